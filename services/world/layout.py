@@ -1,0 +1,96 @@
+"""Arena geometry: fixed dimensions and colours, and the per-seed `Layout`.
+
+Frame: x east, y north, z up, metres, floor at z = 0. The arena is
+`[0, ARENA_X] x [0, ARENA_Y]`; a dividing wall at `x = WALL_X` splits area A
+(west, obstacles, start) from area B (east, goal). The only passage is a door
+centred at `y = DOOR_Y`, hinged at its north end, opening into B (positive
+angle). Area A's walls north of the door line are blue, south of it red; the
+door is white; a green marker sits on B's east wall; everything else is a grey
+too dark to read as white. Pure module: no pybullet here.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+ARENA_X = 4.8
+ARENA_Y = 3.0
+WALL_X = 3.0
+WALL_T = 0.05          # wall thickness
+WALL_H = 0.4           # wall height
+DOOR_Y = 1.5
+DOOR_W = 0.6           # opening width
+DOOR_OPEN = math.pi / 2
+DOOR_CLOSED_TOL = 0.05  # rad: the door counts as closed below this angle
+GOAL = (4.2, DOOR_Y)
+MARKER = (ARENA_X - WALL_T / 2 - 0.03, DOOR_Y, 0.03, 0.2, 0.15)  # x, y, half_x, half_y, half_z
+ROVER_RADIUS = 0.16    # footprint radius used for planning and start sampling
+
+BLUE = (0.1, 0.2, 0.9, 1.0)
+RED = (0.9, 0.1, 0.1, 1.0)
+WHITE = (1.0, 1.0, 1.0, 1.0)
+GREEN = (0.1, 0.8, 0.2, 1.0)
+GREY = (0.45, 0.45, 0.45, 1.0)
+OBSTACLE = (0.35, 0.33, 0.3, 1.0)
+FLOOR = (0.3, 0.3, 0.32, 1.0)
+
+Box = tuple[float, float, float, float]  # centre x, y, half_x, half_y
+
+
+@dataclass(frozen=True)
+class Layout:
+    """One episode's arena: fixed walls and door, seeded obstacles and start pose."""
+
+    seed: int
+    obstacles: tuple[Box, ...]
+    start: tuple[float, float, float]  # x, y, yaw
+    bounds: tuple[float, float, float, float] = (0.0, 0.0, ARENA_X, ARENA_Y)  # xmin, ymin, xmax, ymax
+    wall_x: float = WALL_X
+    door_y: float = DOOR_Y
+    door_width: float = DOOR_W
+    goal: tuple[float, float] = GOAL
+
+    @property
+    def door_centre(self) -> tuple[float, float]:
+        return (self.wall_x, self.door_y)
+
+    @property
+    def hinge(self) -> tuple[float, float]:
+        return (self.wall_x, self.door_y + self.door_width / 2)
+
+    def area(self, x: float) -> str:
+        """'A' or 'B' when the whole footprint is on one side of the wall, else 'door'."""
+        margin = WALL_T / 2 + ROVER_RADIUS
+        if x < self.wall_x - margin:
+            return "A"
+        if x > self.wall_x + margin:
+            return "B"
+        return "door"
+
+
+def wall_boxes(layout: Layout) -> list[tuple[str, Box, tuple[float, float, float, float]]]:
+    """Static walls as (name, (cx, cy, hx, hy), rgba); full height WALL_H."""
+    t, x0, y0, x1, y1 = WALL_T / 2, *layout.bounds
+    wx, dy, dw = layout.wall_x, layout.door_y, layout.door_width
+    door_n, door_s = dy + dw / 2, dy - dw / 2
+    walls = [
+        ("a_north", ((x0 + wx) / 2, y1 - t, (wx - x0) / 2, t), BLUE),
+        ("a_south", ((x0 + wx) / 2, y0 + t, (wx - x0) / 2, t), RED),
+        ("a_west_n", (x0 + t, (dy + y1) / 2, t, (y1 - dy) / 2), BLUE),
+        ("a_west_s", (x0 + t, (y0 + dy) / 2, t, (dy - y0) / 2), RED),
+        ("div_n", (wx, (door_n + y1) / 2, t, (y1 - door_n) / 2), BLUE),
+        ("div_s", (wx, (y0 + door_s) / 2, t, (door_s - y0) / 2), RED),
+        ("b_north", ((wx + x1) / 2, y1 - t, (x1 - wx) / 2, t), GREY),
+        ("b_south", ((wx + x1) / 2, y0 + t, (x1 - wx) / 2, t), GREY),
+        ("b_east", (x1 - t, (y0 + y1) / 2, t, (y1 - y0) / 2), GREY),
+    ]
+    return walls
+
+
+def door_box(layout: Layout, angle: float) -> Box:
+    """Axis-aligned bounds of the door panel at `angle` (for maps and planning)."""
+    hx, hy = layout.hinge
+    w = layout.door_width
+    tx, ty = hx + w * math.sin(angle), hy - w * math.cos(angle)
+    return ((hx + tx) / 2, (hy + ty) / 2, abs(tx - hx) / 2 + WALL_T / 2, abs(ty - hy) / 2 + WALL_T / 2)
