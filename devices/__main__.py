@@ -1,0 +1,39 @@
+"""`python -m devices <device-id>`: run one registered device on the bus until SIGINT/SIGTERM."""
+
+from __future__ import annotations
+
+import argparse
+
+from pydantic_settings import SettingsConfigDict
+
+from devices.catalog import load_all
+from devices.runtime import DeviceRunner
+from services.common.lifecycle import setup_logging, stop_event
+from services.common.settings import BusSettings
+
+
+class DeviceSettings(BusSettings):
+    model_config = SettingsConfigDict(env_prefix="ALEX_", extra="ignore")
+    device_stale_after_s: float = 1.0
+
+
+def main(argv: list[str] | None = None) -> None:
+    registry = load_all()
+    parser = argparse.ArgumentParser(prog="python -m devices", description=__doc__)
+    parser.add_argument("device", choices=registry.ids())
+    args = parser.parse_args(argv)
+    log = setup_logging(f"device.{args.device}")
+    settings = DeviceSettings()
+    stop = stop_event()
+    from services.common.zenoh_bus import ZenohBus
+
+    with ZenohBus(settings) as bus:
+        runner = DeviceRunner(registry.create(args.device), bus, settings.prefix,
+                              settings.device_stale_after_s).start()
+        stop.wait()
+        runner.close()
+    log.info("stopped")
+
+
+if __name__ == "__main__":
+    main()

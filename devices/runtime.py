@@ -1,0 +1,191 @@
+"""The device runtime: everything a device needs on the bus, so device classes stay tiny.
+
+For every device: a liveliness token `<prefix>/device/<id>`, a `describe` and a
+`stats` queryable. For a sensor: read raw readings (or run self-timed) and publish
+each signal on `<prefix>/signal/<id>/<name>`. For an effector: take actions from its
+ALEX instance on `<prefix>/action/<id>`, or, while no ALEX instance is attached
+(liveliness `<prefix>/learner/<id>`), the tutor's commands directly; clamp; forward
+them to the world on `<prefix>/world/command/<id>`; apply the safe default when
+commands go stale (watchdog). Malformed messages are rejected, counted and logged.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import threading
+import time
+
+from devices.base import Device, Effector, Sensor
+from schemas.actions import Action, TutorAction
+from schemas.base import MessageError, WireModel
+from schemas.devices import DeviceStats
+from schemas.frames import decode_frame
+from schemas.keyspace import decode, encode, key
+from schemas.signals import SignalSample
+from schemas.world import PhysicsCommand
+from services.common.bus import Bus, Message
+from services.common.messaging import Counter, Rejections, publish, subscribe_typed
+
+log = logging.getLogger(__name__)
+
+RAW_DECODERS = {"camera": decode_frame}
+
+
+class DeviceRunner:
+    """Runs one device on a bus until `close()`. `stale_after_s` arms the watchdog."""
+
+    def __init__(self, device: Device, bus: Bus, prefix: str = "alex",
+                 stale_after_s: float = 1.0) -> None:
+        self.device, self.bus, self.prefix = device, bus, prefix
+        self.stale_after_s = stale_after_s
+        self.description = device.describe()
+        self.received, self.published, self.applied = Counter(), Counter(), Counter()
+        self.watchdog_trips = Counter()
+        self.rejections = Rejections(log)
+        self.learner_attached = False
+        self.last_applied: float | None = None
+        self._last_command: float | None = None  # of the last command from outside
+        self._seq = 0
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._threads: list[threading.Thread] = []
+
+    def _key(self, pattern: str, **parts: str) -> str:
+        return key(pattern, self.prefix, **parts)
+
+    def start(self) -> DeviceRunner:
+        dev_id = self.device.id
+        self.bus.declare_queryable(self._key("device/{device}/describe", device=dev_id),
+                                   lambda _k, _p: encode(self.description))
+        self.bus.declare_queryable(self._key("device/{device}/stats", device=dev_id),
+                                   lambda _k, _p: encode(self.stats()))
+        if isinstance(self.device, Sensor):
+            self._start_sensor(self.device)
+        else:
+            self._start_effector(self.device)
+        self.bus.declare_token(self._key("device/{device}", device=dev_id))
+        log.info("%s %s is up", self.description.kind, dev_id)
+        return self
+
+    def stats(self) -> DeviceStats:
+        return DeviceStats(id=self.device.id, received=self.received.value,
+                           rejected=self.rejections.count.value, published=self.published.value,
+                           applied=self.applied.value, watchdog_trips=self.watchdog_trips.value,
+                           last_applied=self.last_applied)
+
+    # sensors ---------------------------------------------------------------
+
+    def _start_sensor(self, sensor: Sensor) -> None:
+        if sensor.source is None:
+            self._spawn(self._self_timed, sensor)
+            return
+        raw_key = self._key("world/raw/{source}", source=sensor.source)
+        decoder = RAW_DECODERS.get(sensor.source)
+
+        def on_raw(message: Message) -> None:
+            self.received.add()
+            try:
+                raw = decoder(message.payload) if decoder else decode(
+                    message.key, message.payload, self.prefix)
+            except MessageError as err:
+                self.rejections.reject(message.key, err)
+                return
+            header = raw[0] if isinstance(raw, tuple) else raw
+            self.publish_signals(sensor.read(raw), header.tick, header.sim_time)
+
+        self.bus.subscribe(raw_key, on_raw)
+
+    def _self_timed(self, sensor: Sensor) -> None:
+        start, tick = time.monotonic(), 0
+        period = 1.0 / sensor.rate_hz
+        while not self._stop.wait(max(0.0, start + tick * period - time.monotonic())):
+            self.publish_signals(sensor.read(None), tick, time.monotonic() - start)
+            tick += 1
+
+    def publish_signals(self, values, tick: int, sim_time: float) -> None:
+        """Publish one tick of a sensor's values; a bad value is a device bug: logged."""
+        with self._lock:
+            self._seq += 1
+            seq = self._seq
+        for spec in self.description.signals:
+            value = values.get(spec.name)
+            if value is None or not math.isfinite(value):
+                log.error("sensor %s produced %r for %s; not published",
+                          self.device.id, value, spec.name)
+                continue
+            sample = SignalSample(value=float(value), tick=tick, sim_time=sim_time, seq=seq)
+            publish(self.bus, self._key("signal/{device}/{name}", device=self.device.id,
+                                        name=spec.name), sample)
+            self.published.add()
+
+    # effectors -------------------------------------------------------------
+
+    def _start_effector(self, effector: Effector) -> None:
+        dev_id = effector.id
+        subscribe_typed(self.bus, self._key("action/{effector}", effector=dev_id),
+                        self._on_action, self.rejections, self.received, self.prefix)
+        subscribe_typed(self.bus, self._key("tutor/{effector}", effector=dev_id),
+                        self._on_tutor, self.rejections, self.received, self.prefix)
+        self.bus.subscribe_liveliness(self._key("learner/{effector}", effector=dev_id),
+                                      self._on_learner, history=True)
+        self.apply(effector.safe_default, None, "none")
+        if self.stale_after_s > 0:
+            self._spawn(self._watchdog)
+
+    def _on_learner(self, _key: str, alive: bool) -> None:
+        self.learner_attached = alive
+        log.info("%s: ALEX instance %s", self.device.id, "attached" if alive else "gone")
+
+    def _on_action(self, _key: str, action: WireModel) -> None:
+        assert isinstance(action, Action)
+        value = self.device.safe_default if action.value is None else action.value
+        self.apply(value, action.tick, action.origin, external=True)
+
+    def _on_tutor(self, _key: str, command: WireModel) -> None:
+        assert isinstance(command, TutorAction)
+        if self.learner_attached:
+            return  # the learner hears the tutor too and forwards its decision
+        value = self.device.safe_default if command.value is None else command.value
+        self.apply(value, command.tick, "tutor", external=True)
+
+    def apply(self, value: float, tick: int | None, origin: str,
+              external: bool = False) -> float:
+        """Clamp, remember and forward one command; `external` ones feed the watchdog."""
+        applied = self.device.apply(value)
+        with self._lock:
+            if external:
+                self._last_command = time.monotonic()
+            self.last_applied = applied
+        command = PhysicsCommand(value=applied, tick=tick, origin=origin)
+        publish(self.bus, self._key("world/command/{effector}", effector=self.device.id),
+                command)
+        self.applied.add()
+        return applied
+
+    def _watchdog(self) -> None:
+        """Once per silence: after `stale_after_s` without an outside command, apply the
+        safe default; re-armed by the next outside command."""
+        tripped = False
+        while not self._stop.wait(min(0.05, self.stale_after_s / 4)):
+            last = self._last_command
+            stale = last is not None and time.monotonic() - last > self.stale_after_s
+            if stale and not tripped:
+                self.watchdog_trips.add()
+                log.warning("%s: no command for %.2f s, applying safe default %s",
+                            self.device.id, self.stale_after_s, self.device.safe_default)
+                self.apply(self.device.safe_default, None, "watchdog")
+            tripped = stale
+
+    # lifecycle -------------------------------------------------------------
+
+    def _spawn(self, target, *args) -> None:
+        thread = threading.Thread(target=target, args=args, daemon=True,
+                                  name=f"{self.device.id}-{target.__name__}")
+        thread.start()
+        self._threads.append(thread)
+
+    def close(self) -> None:
+        self._stop.set()
+        for thread in self._threads:
+            thread.join(timeout=1.0)

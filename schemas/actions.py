@@ -1,0 +1,32 @@
+"""What the tutor demonstrates and what an effector is told to do."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import Field
+
+from schemas.base import Finite, Tick, WireModel
+
+
+class TutorAction(WireModel):
+    """`alex/tutor/<effector>`: the demonstrated action, or `None` when the tutor is
+    present but silent at this tick (lets lock-step learners stop waiting)."""
+
+    schema_name = "alex.tutor"
+    value: Finite | None
+    tick: Tick | None = None
+    source: Literal["virtual", "human"] = "virtual"
+
+
+class Action(WireModel):
+    """`alex/action/<effector>`: what to apply. `value` is `None` when the learner has
+    no agent yet (the effector keeps its safe default)."""
+
+    schema_name = "alex.action"
+    value: Finite | None
+    origin: Literal["tutor", "alex", "none"]
+    agent_id: int | None = None
+    utility: Finite | None = Field(default=None, ge=0.0, le=1.0)
+    proposal: Finite | None = None
+    tick: Tick | None = None

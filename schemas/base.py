@@ -1,0 +1,38 @@
+"""The base of every message on the bus: frozen, strict, finite, versioned.
+
+Every payload is the JSON of one `WireModel`. Floats must be finite (NaN and inf are
+rejected), unknown fields are rejected, types are strict (no "1.5" -> 1.5), and a
+payload above its key's size limit is rejected before it is parsed. All of these
+raise one error type, `MessageError`, so a service has exactly one thing to catch,
+count and log.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, ClassVar
+
+from pydantic import BaseModel, ConfigDict, Field
+
+SCHEMA_VERSION = 1
+"""Bumped on any incompatible change of a model; carried in the encoding's schema."""
+
+Finite = Annotated[float, Field(allow_inf_nan=False)]
+Tick = Annotated[int, Field(ge=0)]
+Identifier = Annotated[str, Field(pattern=r"^[a-z][a-z0-9_-]{0,62}$")]
+"""Device, effector and signal names: lower case, digits, '-' and '_', no '/'."""
+
+
+class MessageError(ValueError):
+    """A payload that is not a valid message for its key (malformed, out of bounds,
+    non-finite, unknown field, wrong type, wrong schema or too large)."""
+
+
+class WireModel(BaseModel):
+    """A message on the bus. Subclasses set `schema_name`, used in the encoding."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid", strict=True, allow_inf_nan=False)
+    schema_name: ClassVar[str] = "alex.message"
+
+    @classmethod
+    def encoding_schema(cls) -> str:
+        return f"{cls.schema_name}/{SCHEMA_VERSION}"

@@ -1,0 +1,117 @@
+"""Messages of the world service: ticks, raw readings, physics commands, ground truth.
+
+Ground truth (`WorldTruth`, `WorldLayout`) is privileged: for the tutor and for
+evaluation only. No learner subscribes to `alex/world/**`.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import Field
+
+from schemas.base import Finite, Tick, WireModel
+
+
+class WorldTick(WireModel):
+    """`alex/world/tick`: the world has stepped to `tick` (lock-step barrier start)."""
+
+    schema_name = "alex.world_tick"
+    tick: Tick
+    sim_time: Finite
+    episode: Tick
+    clock: Literal["realtime", "lockstep"]
+
+
+class RoverReadings(WireModel):
+    """`alex/world/raw/rover`: the rover's raw sensor readings at a tick."""
+
+    schema_name = "alex.rover_readings"
+    tick: Tick
+    sim_time: Finite
+    distance: Finite = Field(ge=0.0, le=2.0)
+    wheel_left: Finite = Field(ge=-150.0, le=150.0)
+    wheel_right: Finite = Field(ge=-150.0, le=150.0)
+
+
+class PhysicsCommand(WireModel):
+    """`alex/world/command/<effector>`: a clamped command for the world to apply."""
+
+    schema_name = "alex.physics_command"
+    value: Finite
+    tick: Tick | None = None
+    origin: Literal["tutor", "alex", "none", "watchdog"] = "none"
+
+
+class Obstacle(WireModel):
+    schema_name = "alex.obstacle"
+    x: Finite
+    y: Finite
+    half_x: Finite = Field(gt=0.0)
+    half_y: Finite = Field(gt=0.0)
+
+
+class Pose(WireModel):
+    schema_name = "alex.pose"
+    x: Finite
+    y: Finite
+    yaw: Finite
+
+
+class WorldLayout(WireModel):
+    """`alex/world/layout`: the arena drawn from a seed (for the tutor and plots)."""
+
+    schema_name = "alex.world_layout"
+    seed: int
+    x_min: Finite
+    x_max: Finite
+    y_min: Finite
+    y_max: Finite
+    wall_x: Finite
+    door_y: Finite
+    door_width: Finite = Field(gt=0.0)
+    obstacles: tuple[Obstacle, ...]
+    start: Pose
+    goal_x: Finite
+    goal_y: Finite
+
+
+class WorldTruth(WireModel):
+    """`alex/world/truth`: privileged ground truth at a tick."""
+
+    schema_name = "alex.world_truth"
+    tick: Tick
+    sim_time: Finite
+    episode: Tick
+    seed: int
+    x: Finite
+    y: Finite
+    yaw: Finite
+    door_angle: Finite
+    area: Literal["A", "B", "door"]
+    collisions: Tick
+    in_collision: bool
+    complete: bool
+    door_motor: bool
+
+
+class WorldControl(WireModel):
+    """Query payload on `alex/world/control`: reset to a seed, pause or resume."""
+
+    schema_name = "alex.world_control"
+    command: Literal["reset", "pause", "resume", "status"]
+    seed: int | None = None
+    max_ticks: Tick | None = None
+
+
+class WorldStatus(WireModel):
+    """Reply of `alex/world/control`."""
+
+    schema_name = "alex.world_status"
+    episode: Tick
+    seed: int
+    tick: Tick
+    paused: bool
+    clock: Literal["realtime", "lockstep"]
+    effectors: tuple[str, ...]
+    sensors: tuple[str, ...]

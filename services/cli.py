@@ -1,0 +1,112 @@
+"""`alex`: one command for the whole system. Each subcommand imports what it needs."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _compose_path(args: argparse.Namespace) -> Path:
+    return Path(args.file) if args.file else ROOT / "compose.yaml"
+
+
+def cmd_up(args: argparse.Namespace) -> int:
+    from services.common.lifecycle import stop_event
+    from services.launcher.processes import Launcher
+
+    launcher = Launcher(_compose_path(args))
+    stop = stop_event()
+    try:
+        started = launcher.up(args.services or None, with_deps=not args.no_deps,
+                              profiles=tuple(args.profile))
+        if not started:
+            print("nothing to start: already running:", ", ".join(launcher.running()))
+            return 0
+        if args.detach:
+            return 0
+        launcher.wait(stop)
+    finally:
+        if not args.detach:
+            launcher.stop()
+    return 0
+
+
+def cmd_down(args: argparse.Namespace) -> int:
+    from services.launcher.processes import Launcher
+
+    launcher = Launcher(_compose_path(args))
+    launcher.stop(args.services or list(launcher.services))
+    return 0
+
+
+def cmd_ps(args: argparse.Namespace) -> int:
+    from services.launcher.processes import Launcher
+
+    for name, pid in Launcher(_compose_path(args)).running().items():
+        print(f"{name:<20} {pid}")
+    return 0
+
+
+def cmd_health(args: argparse.Namespace) -> int:
+    from services.common.health import check
+
+    ok, detail = check(args.what, args.name)
+    print(detail)
+    return 0 if ok else 1
+
+
+def cmd_watch(args: argparse.Namespace) -> int:
+    from services.common.watch import watch
+
+    return watch(duration_s=args.duration)
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    from services.common.watch import demo
+
+    return demo(_compose_path(args), duration_s=args.duration)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="alex", description="ALEX ambient robotics")
+    parser.add_argument("-f", "--file", help="compose file (default: the repo's compose.yaml)")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    up = sub.add_parser("up", help="start services from compose.yaml as local processes")
+    up.add_argument("services", nargs="*", help="services to start (default: the default set)")
+    up.add_argument("--profile", action="append", default=[], help="also start this profile")
+    up.add_argument("--no-deps", action="store_true", help="do not start dependencies")
+    up.add_argument("-d", "--detach", action="store_true", help="start and return")
+    up.set_defaults(func=cmd_up)
+
+    down = sub.add_parser("down", help="stop services started by `alex up`")
+    down.add_argument("services", nargs="*")
+    down.set_defaults(func=cmd_down)
+
+    sub.add_parser("ps", help="list services started by `alex up`").set_defaults(func=cmd_ps)
+
+    health = sub.add_parser("health", help="exit 0 when a service is alive on the bus")
+    health.add_argument("what", choices=["router", "device", "learner", "world", "tutor"])
+    health.add_argument("name", nargs="?", default=None)
+    health.set_defaults(func=cmd_health)
+
+    watch = sub.add_parser("watch", help="print devices as they appear and leave")
+    watch.add_argument("--duration", type=float, default=None, help="seconds (default: forever)")
+    watch.set_defaults(func=cmd_watch)
+
+    demo = sub.add_parser("demo", help="start the system and show devices appearing")
+    demo.add_argument("--duration", type=float, default=20.0)
+    demo.set_defaults(func=cmd_demo)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> None:
+    args = build_parser().parse_args(argv)
+    sys.exit(args.func(args))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,31 @@
+"""Health checks used by compose healthchecks and the launcher: is X alive on the bus?"""
+
+from __future__ import annotations
+
+from services.common.settings import BusSettings
+
+TOKENS = {
+    "router": "service/router",
+    "device": "device/{name}",
+    "learner": "learner/{name}",
+    "world": "service/world",
+    "tutor": "service/tutor",
+}
+
+
+def check(what: str, name: str | None = None, timeout_s: float = 2.0) -> tuple[bool, str]:
+    """(alive, detail) for the liveliness token of `what` (and `name`) via the router."""
+    import zenoh
+
+    from services.common.zenoh_bus import ZenohBus
+
+    settings = BusSettings(connect_timeout_ms=int(timeout_s * 1000))
+    if "{name}" in TOKENS[what] and not name:
+        return False, f"health {what} needs a name"
+    token = f"{settings.prefix}/{TOKENS[what].format(name=name)}"
+    try:
+        with ZenohBus(settings) as bus:
+            alive = token in bus.alive(token, timeout=timeout_s)
+    except zenoh.ZError as err:
+        return False, f"cannot reach the router at {settings.zenoh_connect}: {err}"
+    return alive, f"{token}: {'alive' if alive else 'not alive'}"

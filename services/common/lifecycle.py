@@ -1,0 +1,29 @@
+"""Process lifecycle shared by every service: logging, and a clean stop on SIGINT/SIGTERM."""
+
+from __future__ import annotations
+
+import logging
+import os
+import signal
+import sys
+import threading
+
+
+def setup_logging(name: str) -> logging.Logger:
+    level = os.environ.get("ALEX_LOG_LEVEL", "INFO").upper()
+    logging.basicConfig(level=level, stream=sys.stderr,
+                        format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    return logging.getLogger(name)
+
+
+def stop_event() -> threading.Event:
+    """An event set by SIGINT or SIGTERM. The main thread waits on it; Zenoh callbacks
+    keep running on their own threads until the service closes its bus."""
+    event = threading.Event()
+
+    def on_signal(signum: int, _frame: object) -> None:
+        event.set()
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    return event

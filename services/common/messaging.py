@@ -1,0 +1,78 @@
+"""Typed publish and subscribe on top of a `Bus`, with rejection counting.
+
+A malformed payload is rejected with a `MessageError`, counted, and logged (the first
+few, then every hundredth, so a flood cannot fill the log); the callback never sees it.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+from collections.abc import Callable
+
+from schemas.base import MessageError, WireModel
+from schemas.keyspace import DEFAULT_PREFIX, decode, encode
+from services.common.bus import Bus, Handle, Message
+
+
+def encoding_of(message: WireModel) -> str:
+    return f"application/json;{message.encoding_schema()}"
+
+
+def publish(bus: Bus, key: str, message: WireModel) -> None:
+    bus.put(key, encode(message), encoding_of(message))
+
+
+class Counter:
+    """A thread-safe integer (callbacks arrive on several Zenoh threads)."""
+
+    def __init__(self) -> None:
+        self._value = 0
+        self._lock = threading.Lock()
+
+    def add(self, n: int = 1) -> int:
+        with self._lock:
+            self._value += n
+            return self._value
+
+    @property
+    def value(self) -> int:
+        return self._value
+
+
+class Rejections:
+    """Counts and logs rejected payloads, rate-limited."""
+
+    def __init__(self, logger: logging.Logger, first: int = 5, every: int = 100) -> None:
+        self.count = Counter()
+        self._log, self._first, self._every = logger, first, every
+
+    def reject(self, key: str, error: Exception) -> None:
+        n = self.count.add()
+        if n <= self._first or n % self._every == 0:
+            self._log.warning("rejected message #%d on %s: %s", n, key, error)
+
+
+def subscribe_typed(bus: Bus, key_expr: str, on_message: Callable[[str, WireModel], None],
+                    rejections: Rejections, received: Counter | None = None,
+                    prefix: str = DEFAULT_PREFIX) -> Handle:
+    """Subscribe and deliver only payloads that decode against their key's model."""
+
+    def on_raw(message: Message) -> None:
+        if received is not None:
+            received.add()
+        try:
+            model = decode(message.key, message.payload, prefix)
+        except MessageError as err:
+            rejections.reject(message.key, err)
+            return
+        on_message(message.key, model)
+
+    return bus.subscribe(key_expr, on_raw)
+
+
+def query_typed(bus: Bus, selector: str, payload: WireModel | None = None,
+                timeout: float = 2.0, prefix: str = DEFAULT_PREFIX) -> list[WireModel]:
+    """Query and decode every reply (a malformed reply raises `MessageError`)."""
+    raw = bus.get(selector, encode(payload) if payload is not None else None, timeout)
+    return [decode(m.key, m.payload, prefix) for m in raw]

@@ -1,0 +1,78 @@
+"""Settings shared by every service, and the one place a `zenoh.Config` is built.
+
+Values come from the environment (`ALEX_*`), which `compose.yaml` fills for each
+service; the defaults keep every endpoint on loopback.
+"""
+
+from __future__ import annotations
+
+import json
+
+from pydantic import Field
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
+
+
+class BusSettings(BaseSettings):
+    """How a service reaches the key space.
+
+    `ALEX_ZENOH_CONNECT` takes one or more comma-separated endpoints (a router on
+    another host makes this a distributed system; nothing else changes).
+    `ALEX_ZENOH_USER` / `ALEX_ZENOH_PASSWORD` are passed to Zenoh's user-password
+    authentication when set; `ALEX_ZENOH_CONFIG` names a JSON5 file merged first,
+    for TLS or access control.
+    """
+
+    model_config = SettingsConfigDict(env_prefix="ALEX_", extra="ignore")
+
+    zenoh_connect: str = DEFAULT_ENDPOINT
+    prefix: str = Field(default="alex", pattern=r"^[a-z][a-z0-9_-]*$")
+    zenoh_user: str | None = None
+    zenoh_password: str | None = None
+    zenoh_config: str | None = None
+    connect_timeout_ms: int = 10_000
+
+    @property
+    def endpoints(self) -> list[str]:
+        return [e.strip() for e in self.zenoh_connect.split(",") if e.strip()]
+
+
+def zenoh_config_dict(settings: BusSettings, *, mode: str = "client",
+                      listen: list[str] | None = None) -> dict:
+    """The config as a dict: multicast and gossip scouting off, explicit endpoints."""
+    conf: dict = {
+        "mode": mode,
+        "scouting": {"multicast": {"enabled": False}, "gossip": {"enabled": False}},
+        "listen": {"endpoints": list(listen or [])},
+    }
+    if mode == "client":
+        conf["connect"] = {"endpoints": settings.endpoints,
+                           "timeout_ms": settings.connect_timeout_ms}
+    if mode == "router":
+        conf["adminspace"] = {"enabled": True}
+    if settings.zenoh_user and settings.zenoh_password:
+        conf["transport"] = {"auth": {"usrpwd": {"user": settings.zenoh_user,
+                                                 "password": settings.zenoh_password}}}
+    return conf
+
+
+def zenoh_config(settings: BusSettings, *, mode: str = "client",
+                 listen: list[str] | None = None):
+    """Build the `zenoh.Config` of a service (imported lazily: unit tests need no zenoh)."""
+    import zenoh
+
+    base = zenoh.Config.from_file(settings.zenoh_config) if settings.zenoh_config else None
+    conf = base or zenoh.Config()
+    for path, value in _flatten(zenoh_config_dict(settings, mode=mode, listen=listen)):
+        conf.insert_json5(path, json.dumps(value))
+    return conf
+
+
+def _flatten(tree: dict, prefix: str = ""):
+    for name, value in tree.items():
+        path = f"{prefix}/{name}" if prefix else name
+        if isinstance(value, dict) and value and path not in ("transport/auth/usrpwd",):
+            yield from _flatten(value, path)
+        else:
+            yield path, value

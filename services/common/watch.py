@@ -1,0 +1,103 @@
+"""`alex watch` / `alex demo`: show devices joining and leaving, and their signal rates."""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections import Counter as Tally
+from pathlib import Path
+
+from schemas.base import MessageError
+from schemas.devices import DeviceDescription
+from schemas.keyspace import decode
+from services.common.bus import Bus, Message
+from services.common.settings import BusSettings
+
+
+def describe(bus: Bus, prefix: str, device: str) -> DeviceDescription | None:
+    for reply in bus.get(f"{prefix}/device/{device}/describe", timeout=2.0):
+        try:
+            model = decode(reply.key, reply.payload, prefix)
+        except MessageError:
+            return None
+        return model if isinstance(model, DeviceDescription) else None
+    return None
+
+
+def _summary(description: DeviceDescription | None) -> str:
+    if description is None:
+        return "(no description)"
+    if description.kind == "sensor":
+        names = ", ".join(s.name for s in description.signals)
+        return f"sensor: {names}"
+    return f"effector: {description.action_min}..{description.action_max}, " \
+           f"safe {description.safe_default}"
+
+
+def watch_bus(bus: Bus, prefix: str, stop: threading.Event, print_every_s: float = 5.0) -> None:
+    tally: Tally[str] = Tally()
+    lock = threading.Lock()
+
+    def on_device(key: str, alive: bool) -> None:
+        device = key.rsplit("/", 1)[1]
+        if alive:
+            threading.Thread(target=lambda: print(
+                f"+ device {device:<12} {_summary(describe(bus, prefix, device))}",
+                flush=True), daemon=True).start()
+        else:
+            print(f"- device {device:<12} left", flush=True)
+
+    def on_signal(message: Message) -> None:
+        with lock:
+            tally[message.key.split("/")[-2]] += 1
+
+    bus.subscribe_liveliness(f"{prefix}/device/*", on_device, history=True)
+    bus.subscribe(f"{prefix}/signal/**", on_signal)
+    last = time.monotonic()
+    while not stop.wait(0.2):
+        if time.monotonic() - last >= print_every_s:
+            with lock:
+                rates = ", ".join(f"{d} {n / (time.monotonic() - last):.0f}/s"
+                                  for d, n in sorted(tally.items())) or "none"
+                tally.clear()
+            last = time.monotonic()
+            print(f"  signal samples: {rates}", flush=True)
+
+
+def watch(duration_s: float | None = None) -> int:
+    from services.common.lifecycle import stop_event
+    from services.common.zenoh_bus import ZenohBus
+
+    settings = BusSettings()
+    stop = stop_event()
+    if duration_s is not None:
+        threading.Timer(duration_s, stop.set).start()
+    with ZenohBus(settings) as bus:
+        watch_bus(bus, settings.prefix, stop)
+    return 0
+
+
+def demo(compose_path: Path, duration_s: float = 20.0) -> int:
+    """Start the default services, then add the toy profile a few seconds later (a
+    hot-plug), while printing what appears on the bus."""
+    from services.common.lifecycle import stop_event
+    from services.common.zenoh_bus import ZenohBus
+    from services.launcher.processes import Launcher
+
+    launcher = Launcher(compose_path)
+    stop = stop_event()
+    threading.Timer(duration_s, stop.set).start()
+    try:
+        launcher.up()
+        with ZenohBus(BusSettings()) as bus:
+            watcher = threading.Thread(target=watch_bus, args=(bus, BusSettings().prefix, stop),
+                                       daemon=True)
+            watcher.start()
+            if not stop.wait(min(5.0, duration_s / 3)):
+                print("hot-plugging the toy profile (alex up --profile toy) ...", flush=True)
+                launcher.up(profiles=("toy",))
+            stop.wait()
+            watcher.join(timeout=2.0)
+    finally:
+        launcher.stop()
+    return 0

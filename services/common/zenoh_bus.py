@@ -1,0 +1,115 @@
+"""The real bus: one Zenoh session (a client of the router, by default)."""
+
+from __future__ import annotations
+
+import logging
+import threading
+
+import zenoh
+
+from services.common.bus import (
+    Bus,
+    Handle,
+    LivelinessCallback,
+    Message,
+    MessageCallback,
+    QueryHandler,
+)
+from services.common.settings import BusSettings, zenoh_config
+
+log = logging.getLogger(__name__)
+
+
+class _ZenohHandle(Handle):
+    def __init__(self, entity) -> None:
+        self._entity = entity
+        self._lock = threading.Lock()
+
+    def close(self) -> None:
+        with self._lock:
+            entity, self._entity = self._entity, None
+        if entity is not None:
+            try:
+                entity.undeclare()
+            except zenoh.ZError:
+                log.debug("undeclare after session close", exc_info=True)
+
+
+class ZenohBus(Bus):
+    """Use as a context manager, or call `close()`: a process with declared callbacks
+    does not exit until they are undeclared (platform notes)."""
+
+    def __init__(self, settings: BusSettings | None = None, config: zenoh.Config | None = None):
+        super().__init__()
+        self.settings = settings or BusSettings()
+        self.session = zenoh.open(config or zenoh_config(self.settings))
+        self._handles: list[_ZenohHandle] = []
+        self._closed = False
+
+    def _track(self, entity) -> Handle:
+        handle = _ZenohHandle(entity)
+        self._handles.append(handle)
+        return handle
+
+    def put(self, key: str, payload: bytes, encoding: str = "") -> None:
+        if encoding:
+            self.session.put(key, payload, encoding=zenoh.Encoding(encoding))
+        else:
+            self.session.put(key, payload)
+
+    def subscribe(self, key_expr: str, callback: MessageCallback) -> Handle:
+        def on_sample(sample: zenoh.Sample) -> None:
+            if sample.kind == zenoh.SampleKind.PUT:
+                message = Message(str(sample.key_expr), sample.payload.to_bytes(),
+                                  str(sample.encoding))
+                self._guard(callback, message)
+
+        return self._track(self.session.declare_subscriber(key_expr, on_sample))
+
+    def declare_token(self, key: str) -> Handle:
+        return self._track(self.session.liveliness().declare_token(key))
+
+    def subscribe_liveliness(self, key_expr: str, callback: LivelinessCallback,
+                             history: bool = True) -> Handle:
+        def on_sample(sample: zenoh.Sample) -> None:
+            self._guard(callback, str(sample.key_expr), sample.kind == zenoh.SampleKind.PUT)
+
+        subscriber = self.session.liveliness().declare_subscriber(key_expr, on_sample,
+                                                                  history=history)
+        return self._track(subscriber)
+
+    def alive(self, key_expr: str, timeout: float = 1.0) -> list[str]:
+        keys = []
+        for reply in self.session.liveliness().get(key_expr, timeout=timeout):
+            if reply.ok is not None:
+                keys.append(str(reply.ok.key_expr))
+        return sorted(set(keys))
+
+    def declare_queryable(self, key_expr: str, handler: QueryHandler) -> Handle:
+        def on_query(query: zenoh.Query) -> None:
+            payload = query.payload.to_bytes() if query.payload is not None else None
+            answer = self._guard(handler, key_expr, payload)
+            if isinstance(answer, bytes):
+                query.reply(key_expr, answer, encoding=zenoh.Encoding.APPLICATION_JSON)
+
+        return self._track(self.session.declare_queryable(key_expr, on_query))
+
+    def get(self, selector: str, payload: bytes | None = None,
+            timeout: float = 2.0) -> list[Message]:
+        replies = self.session.get(selector, payload=payload, timeout=timeout)
+        out = []
+        for reply in replies:
+            if reply.ok is not None:
+                sample = reply.ok
+                out.append(Message(str(sample.key_expr), sample.payload.to_bytes(),
+                                   str(sample.encoding)))
+        return out
+
+    def close(self) -> None:
+        if self._closed:
+            return
+        self._closed = True
+        for handle in reversed(self._handles):
+            handle.close()
+        self._handles.clear()
+        self.session.close()

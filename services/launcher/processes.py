@@ -1,0 +1,200 @@
+"""The local launcher: run `compose.yaml` services as local processes, no Docker needed.
+
+Each service runs in its own process group with its compose environment, in
+`depends_on` order (waiting for `service_healthy` dependencies by running their
+healthcheck command), its output prefixed and coloured. A pid file per service in the
+run directory lets a second `alex up camera` hot-plug one more service into a running
+system (dependencies already running are left alone) and `alex down` stop them.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Mapping
+from pathlib import Path
+from typing import TextIO
+
+from services.launcher.compose import ServiceDef, default_set, load_compose, start_order
+
+COLOURS = ("36", "33", "35", "32", "34", "31", "96", "93", "95", "92", "94", "91")
+
+
+class LaunchError(RuntimeError):
+    pass
+
+
+def resolve(command: tuple[str, ...]) -> list[str]:
+    """Map the image's `python` and `alex` onto this interpreter."""
+    head, rest = command[0], list(command[1:])
+    if head in ("python", "python3"):
+        return [sys.executable, *rest]
+    if head == "alex":
+        return [sys.executable, "-m", "services.cli", *rest]
+    return [head, *rest]
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except (ProcessLookupError, PermissionError):
+        return False
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return True
+    return state != "Z"
+
+
+class Launcher:
+    def __init__(self, compose_path: Path, env: Mapping[str, str] | None = None,
+                 run_dir: Path | None = None, out: TextIO | None = None,
+                 colour: bool | None = None) -> None:
+        self.root = Path(compose_path).resolve().parent
+        self.env = dict(os.environ if env is None else env)
+        self.services = load_compose(compose_path, self.env)
+        self.run_dir = Path(run_dir or self.env.get("ALEX_RUN_DIR") or self.root / ".alex/run")
+        self.out = out or sys.stdout
+        if colour is None:
+            colour = self.out.isatty() and "NO_COLOR" not in self.env
+        self.colour = colour
+        self.children: dict[str, subprocess.Popen] = {}
+        self._write_lock = threading.Lock()
+        self._pumps: list[threading.Thread] = []
+
+    # state -----------------------------------------------------------------
+
+    def _pid_file(self, name: str) -> Path:
+        return self.run_dir / f"{name}.json"
+
+    def running_pid(self, name: str) -> int | None:
+        """The pid of `name` if a launcher started it and it still runs."""
+        try:
+            pid = int(json.loads(self._pid_file(name).read_text())["pid"])
+        except (OSError, ValueError, KeyError):
+            return None
+        return pid if _alive(pid) else None
+
+    def running(self) -> dict[str, int]:
+        return {n: pid for n in self.services if (pid := self.running_pid(n)) is not None}
+
+    # starting ----------------------------------------------------------------
+
+    def service_env(self, service: ServiceDef) -> dict[str, str]:
+        return {**self.env, **service.environment, "PYTHONUNBUFFERED": "1"}
+
+    def up(self, names: list[str] | None = None, with_deps: bool = True,
+           profiles: tuple[str, ...] = (), health_timeout_s: float = 60.0) -> list[str]:
+        """Start `names` (default: the default set) and their dependencies; returns
+        the services this call started. Already running ones are skipped."""
+        wanted = names or default_set(self.services, profiles)
+        started = []
+        for name in start_order(self.services, wanted, with_deps):
+            if self.running_pid(name) is not None:
+                continue
+            self._start(self.services[name])
+            started.append(name)
+            dependants = [s for s in self.services.values() if name in s.depends_on]
+            if any(s.depends_on[name] == "service_healthy" for s in dependants):
+                self.wait_healthy(name, health_timeout_s)
+        return started
+
+    def _start(self, service: ServiceDef) -> None:
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        command = resolve(service.command)
+        child = subprocess.Popen(command, cwd=self.root, env=self.service_env(service),
+                                 stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                 stdin=subprocess.DEVNULL, start_new_session=True, text=True,
+                                 bufsize=1)
+        self.children[service.name] = child
+        self._pid_file(service.name).write_text(json.dumps(
+            {"pid": child.pid, "command": command, "started": time.time()}))
+        pump = threading.Thread(target=self._pump, args=(service.name, child), daemon=True)
+        pump.start()
+        self._pumps.append(pump)
+        self.say(service.name, f"started (pid {child.pid}): {' '.join(service.command)}")
+
+    def wait_healthy(self, name: str, timeout_s: float) -> None:
+        service = self.services[name]
+        if not service.healthcheck:
+            return
+        deadline = time.monotonic() + timeout_s
+        command = resolve(service.healthcheck)
+        while time.monotonic() < deadline:
+            child = self.children.get(name)
+            if child is not None and child.poll() is not None:
+                raise LaunchError(f"{name} exited with {child.returncode} before it was healthy")
+            try:
+                result = subprocess.run(command, env=self.service_env(service), cwd=self.root,
+                                        capture_output=True, timeout=15)
+                if result.returncode == 0:
+                    self.say(name, "healthy")
+                    return
+            except subprocess.TimeoutExpired:
+                pass
+            time.sleep(min(service.health_interval_s, 0.5))
+        raise LaunchError(f"{name} not healthy after {timeout_s:.0f} s")
+
+    # output ------------------------------------------------------------------
+
+    def say(self, name: str, line: str) -> None:
+        width = max(len(n) for n in self.services)
+        tag = f"{name:<{width}} |"
+        if self.colour:
+            code = COLOURS[list(self.services).index(name) % len(COLOURS)]
+            tag = f"\x1b[{code}m{tag}\x1b[0m"
+        with self._write_lock:
+            self.out.write(f"{tag} {line.rstrip()}\n")
+            self.out.flush()
+
+    def _pump(self, name: str, child: subprocess.Popen) -> None:
+        assert child.stdout is not None
+        for line in child.stdout:
+            self.say(name, line)
+        self.say(name, f"exited with {child.wait()}")
+
+    # stopping ----------------------------------------------------------------
+
+    def stop(self, names: list[str] | None = None, timeout_s: float = 5.0) -> None:
+        """Stop services (default: all this launcher started), dependants first:
+        SIGINT to the process group, SIGKILL after `timeout_s`."""
+        pids = {n: p for n, p in self.running().items() if names is None and n in self.children
+                or names is not None and n in names}
+        order = [n for n in reversed(start_order(self.services, list(self.services)))
+                 if n in pids]
+        for name in order:
+            _signal_group(pids[name], signal.SIGINT)
+            deadline = time.monotonic() + timeout_s
+            while _alive(pids[name]) and time.monotonic() < deadline:
+                self._reap(name)
+                time.sleep(0.05)
+            if _alive(pids[name]):
+                self.say(name, f"did not stop in {timeout_s:.0f} s; killing")
+                _signal_group(pids[name], signal.SIGKILL)
+            self._reap(name)
+            self._pid_file(name).unlink(missing_ok=True)
+        for pump in self._pumps:
+            pump.join(timeout=1.0)
+
+    def _reap(self, name: str) -> None:
+        child = self.children.get(name)
+        if child is not None:
+            child.poll()
+
+    def wait(self, stop: threading.Event) -> None:
+        """Block until `stop` is set or every child of this launcher has exited."""
+        while not stop.wait(0.2):
+            if self.children and all(c.poll() is not None for c in self.children.values()):
+                return
+
+
+def _signal_group(pid: int, signum: int) -> None:
+    try:
+        os.killpg(os.getpgid(pid), signum)
+    except (ProcessLookupError, PermissionError):
+        pass
