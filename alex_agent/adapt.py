@@ -1,0 +1,110 @@
+"""The four adaptation processes of a learning tick: reduction, suppression, expansion, creation.
+
+Each function works on one agent row of an :class:`AgentTable` given the current observation
+held by the :class:`SignalTable` (``sig.x``, ``sig.present``, spans).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .agents import AgentTable
+from .avt import DOWN, NONE, UP, track
+from .config import AlexConfig
+from .signals import SignalTable
+from .window import DemoWindow
+
+
+def _move(agents: AgentTable, cfg: AlexConfig, span: float, s: int, r: int, side: str, fb: int):
+    """Send AVT feedback ``fb`` to bound ``side`` ('lo'/'hi') of signal ``s`` on row ``r``."""
+    val, step = getattr(agents, side), getattr(agents, "d" + side)
+    last = getattr(agents, "f" + side)
+    v, d = track(
+        float(val[s, r]), float(step[s, r]), int(last[s, r]), fb,
+        cfg.avt_min_step * span, cfg.avt_max_step * span, cfg.avt_increase, cfg.avt_decrease,
+    )
+    val[s, r], step[s, r], last[s, r] = v, d, fb
+    return v
+
+
+def choose_reduction(agents, sig, window, cfg, r: int, tol: float) -> tuple[int, str]:
+    """The ONE bound ``(signal, 'lo'|'hi')`` to move on wrong agent ``r``, by evidence.
+
+    Count the window's demonstrations of the agent's own action inside its box that would
+    stay inside if that bound were set just past x; take the largest count. Ties: smallest
+    fraction of width lost (zero width or degenerate span costs 1), then hi before lo, then
+    signal order. A signal unbounded on the agent is costed on its full observed span.
+    """
+    present = np.flatnonzero(sig.present)
+    x, span = sig.x[present], sig.span[present]
+    lo, hi = agents.lo[present, r], agents.hi[present, r]
+    eps = cfg.avt_min_step * span
+    new_hi, new_lo = x - eps, x + eps
+    wx, wp, wa = window.view()
+    own = np.flatnonzero(np.abs(wa - agents.action[r]) <= tol)
+    if own.size:
+        box = window.inside(agents.lo[:, r], agents.hi[:, r], own)
+        dx, dp = wx[own[box]][:, present], wp[own[box]][:, present]
+        keep_hi = ((dx <= new_hi) | ~dp).sum(axis=0)
+        keep_lo = ((dx >= new_lo) | ~dp).sum(axis=0)
+    else:
+        keep_hi = keep_lo = np.zeros(present.size, int)
+    elo = np.where(np.isfinite(lo), lo, sig.lo[present])
+    ehi = np.where(np.isfinite(hi), hi, sig.hi[present])
+    width = ehi - elo
+    ok = (width > 0) & ~sig.degenerate()[present]
+    safe = np.where(ok, width, 1.0)
+    loss_hi = np.where(ok, np.clip((ehi - new_hi) / safe, 0.0, 1.0), 1.0)
+    loss_lo = np.where(ok, np.clip((new_lo - elo) / safe, 0.0, 1.0), 1.0)
+    count = np.concatenate([keep_hi, keep_lo])
+    loss = np.concatenate([loss_hi, loss_lo])
+    side = np.repeat([0, 1], present.size)
+    order = np.tile(np.arange(present.size), 2)
+    best = np.lexsort((order, side, loss, -count))[0]
+    return int(present[order[best]]), ("hi" if side[best] == 0 else "lo")
+
+
+def reduce(agents, sig: SignalTable, window: DemoWindow, cfg: AlexConfig, r: int, tol: float):
+    """Reduction then suppression of wrong agent ``r``: move the chosen bound inward (AVT
+    ``down`` for hi, ``up`` for lo) and clamp it just past x (by d_min) if x is still inside.
+    Returns True when the agent's box became empty and it was destroyed."""
+    s, side = choose_reduction(agents, sig, window, cfg, r, tol)
+    span, xs = float(sig.span[s]), float(sig.x[s])
+    if not np.isfinite(agents.lo[s, r]):  # first bound on this signal: its full span
+        agents.lo[s, r], agents.hi[s, r] = sig.lo[s], sig.hi[s]
+        agents.dlo[s, r] = agents.dhi[s, r] = cfg.avt_initial_step * span
+        agents.flo[s, r] = agents.fhi[s, r] = NONE
+    eps = cfg.avt_min_step * span
+    if side == "hi":
+        if _move(agents, cfg, span, s, r, "hi", DOWN) >= xs:
+            agents.hi[s, r] = xs - eps
+    elif _move(agents, cfg, span, s, r, "lo", UP) <= xs:
+        agents.lo[s, r] = xs + eps
+    if agents.hi[s, r] < agents.lo[s, r]:
+        agents.remove(r)
+        return True
+    agents.refresh(r)
+    return False
+
+
+def expand(agents: AgentTable, sig: SignalTable, cfg: AlexConfig, r: int) -> None:
+    """Expansion: every bound of row ``r`` that x lies outside of moves outward by its AVT
+    step (after the step update), and at least up to x_s, so the agent now contains x."""
+    for s in np.flatnonzero(sig.present):
+        xs, span = float(sig.x[s]), float(sig.span[s])
+        if xs > agents.hi[s, r]:
+            agents.hi[s, r] = max(_move(agents, cfg, span, s, r, "hi", UP), xs)
+        elif xs < agents.lo[s, r]:
+            agents.lo[s, r] = min(_move(agents, cfg, span, s, r, "lo", DOWN), xs)
+    agents.refresh(r)
+
+
+def create(agents: AgentTable, sig: SignalTable, cfg: AlexConfig, action: float) -> int:
+    """Creation: bounds x_s +/- radius x span on every present signal whose span is above the
+    floor (other signals stay unbounded); steps at their initial value; returns the row."""
+    bounded = sig.present & ~sig.degenerate()
+    radius = cfg.creation_radius * sig.span
+    lo = np.where(bounded, sig.x - radius, -np.inf)
+    hi = np.where(bounded, sig.x + radius, np.inf)
+    step = np.where(bounded, cfg.avt_initial_step * sig.span, 0.0)
+    return agents.add(action, cfg.initial_utility, lo, hi, step, step)

@@ -1,0 +1,147 @@
+"""Context agents as arrays: one row per agent, one column per signal, stored signal-major.
+
+Logically ``lo[n, m]`` / ``hi[n, m]`` (agents x signals); physically each array is
+``[m, capacity]`` C-ordered (i.e. agents x signals in column-major order), so one signal's
+bounds over all agents are contiguous and validity is one broadcast comparison per bound
+side plus a reduction over signals. Unbounded is ``-inf`` / ``+inf`` (never NaN). Rows are
+preallocated with capacity doubling; removal swaps the last row in. Adding a signal appends
+a column of +/-inf. ``elo`` / ``ehi`` (the extensible box, bound -/+ AVT step) are kept up to
+date row by row through :meth:`refresh`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+_INF = np.inf
+_BOUND_FIELDS = ("lo", "hi", "dlo", "dhi", "flo", "fhi", "elo", "ehi")
+_FILL = {"lo": -_INF, "hi": _INF, "elo": -_INF, "ehi": _INF}
+_ROW_FIELDS = ("ids", "action", "utility", "n_valid", "n_right", "n_wrong")
+
+
+class AgentTable:
+    """All context agents of one learner; see the module docstring for the layout.
+
+    Per-agent fields: ``ids`` (creation order, so a smaller id is older), ``action``,
+    ``utility``, ``n_valid`` / ``n_right`` / ``n_wrong`` (feedback counters). Per bound:
+    ``lo``/``hi`` value, ``dlo``/``dhi`` AVT step (signal units), ``flo``/``fhi`` last AVT
+    feedback (see :mod:`alex_agent.avt`). ``changed`` / ``removed`` collect agent ids touched
+    since the store last drained them.
+    """
+
+    def __init__(self, m: int = 0, capacity: int = 64) -> None:
+        self.n = 0
+        self.m = m
+        self.cap = max(1, capacity)
+        self.next_id = 0
+        self.row_of: dict[int, int] = {}
+        self.changed: set[int] = set()
+        self.removed: set[int] = set()
+        self._alloc(self.cap, m)
+
+    def _alloc(self, cap: int, m: int) -> None:
+        """(Re)allocate every buffer at ``cap`` rows and ``m`` columns, keeping live rows."""
+        n, old = self.n, dict(self.__dict__)
+        for f in _BOUND_FIELDS:
+            dtype = np.int8 if f in ("flo", "fhi") else np.float64
+            a = np.full((m, cap), _FILL.get(f, 0), dtype=dtype)
+            if f in old:
+                om = old[f].shape[0]
+                a[:om, :n] = old[f][:, :n]
+            setattr(self, f, a)
+        for f in _ROW_FIELDS:
+            dtype = np.float64 if f in ("action", "utility") else np.int64
+            a = np.zeros(cap, dtype=dtype)
+            if f in old:
+                a[:n] = old[f][:n]
+            setattr(self, f, a)
+        self._b1 = np.empty((m, cap), bool)
+        self._b2 = np.empty((m, cap), bool)
+        self._f1 = np.empty((m, cap))
+        self._f2 = np.empty((m, cap))
+        self._mask = np.empty(cap, bool)
+        self._dist = np.empty(cap)
+        self.cap, self.m = cap, m
+
+    def add_column(self) -> None:
+        """Append one signal column, unbounded on every existing agent."""
+        self._alloc(self.cap, self.m + 1)
+
+    def add(self, action: float, utility: float, lo, hi, dlo, dhi, agent_id: int | None = None):
+        """Append an agent (bounds are length-m vectors) and return its row."""
+        if self.n == self.cap:
+            self._alloc(self.cap * 2, self.m)
+        r = self.n
+        self.n += 1
+        aid = self.next_id if agent_id is None else agent_id
+        self.next_id = max(self.next_id, aid + 1)
+        self.ids[r], self.action[r], self.utility[r] = aid, action, utility
+        self.n_valid[r] = self.n_right[r] = self.n_wrong[r] = 0
+        self.lo[:, r], self.hi[:, r], self.dlo[:, r], self.dhi[:, r] = lo, hi, dlo, dhi
+        self.flo[:, r] = self.fhi[:, r] = 0
+        self.row_of[aid] = r
+        self.refresh(r)
+        return r
+
+    def remove(self, r: int) -> None:
+        """Destroy the agent at row ``r`` (the last row moves into its place)."""
+        aid = int(self.ids[r])
+        last = self.n - 1
+        if r != last:
+            for f in _BOUND_FIELDS:
+                a = getattr(self, f)
+                a[:, r] = a[:, last]
+            for f in _ROW_FIELDS:
+                a = getattr(self, f)
+                a[r] = a[last]
+            moved = int(self.ids[r])
+            self.row_of[moved] = r
+            self.changed.add(moved)
+        del self.row_of[aid]
+        self.n = last
+        self.changed.discard(aid)
+        self.removed.add(aid)
+
+    def refresh(self, r: int) -> None:
+        """Recompute row ``r``'s extensible box after its bounds or steps changed."""
+        np.subtract(self.lo[:, r], self.dlo[:, r], out=self.elo[:, r])
+        np.add(self.hi[:, r], self.dhi[:, r], out=self.ehi[:, r])
+        self.changed.add(int(self.ids[r]))
+
+    def _inside(self, lo: np.ndarray, hi: np.ndarray, xa: np.ndarray, xb: np.ndarray):
+        n = self.n
+        b1, b2, out = self._b1[:, :n], self._b2[:, :n], self._mask[:n]
+        np.less_equal(lo[:, :n], xa[:, None], out=b1)
+        np.less_equal(xb[:, None], hi[:, :n], out=b2)
+        np.logical_and(b1, b2, out=b1)
+        np.logical_and.reduce(b1, axis=0, out=out)
+        return out
+
+    def valid(self, xa: np.ndarray, xb: np.ndarray) -> np.ndarray:
+        """Bool per row: ``lo <= x <= hi`` on every present signal (a reused buffer)."""
+        return self._inside(self.lo, self.hi, xa, xb)
+
+    def extensible(self, xa: np.ndarray, xb: np.ndarray) -> np.ndarray:
+        """Bool per row: x inside the box widened by each bound's AVT step (a reused buffer)."""
+        return self._inside(self.elo, self.ehi, xa, xb)
+
+    def distance(self, x0: np.ndarray, weight: np.ndarray, rows=None) -> np.ndarray:
+        """Squared normalised distance from x to each box (all rows, or ``rows`` only).
+
+        Per signal ``max(lo - x, x - hi, 0) / span`` over present signals, squared and summed.
+        """
+        if rows is None:
+            n = self.n
+            f1, f2, out = self._f1[:, :n], self._f2[:, :n], self._dist[:n]
+            lo, hi = self.lo[:, :n], self.hi[:, :n]
+        else:
+            lo, hi = self.lo[:, rows], self.hi[:, rows]
+            f1, f2, out = np.empty_like(lo), np.empty_like(lo), np.empty(len(rows))
+        np.subtract(lo, x0[:, None], out=f1)
+        np.subtract(x0[:, None], hi, out=f2)
+        np.maximum(f1, f2, out=f1)
+        np.maximum(f1, 0.0, out=f1)
+        np.multiply(f1, weight[:, None], out=f1)
+        np.multiply(f1, f1, out=f1)
+        np.add.reduce(f1, axis=0, out=out)
+        return out

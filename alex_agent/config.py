@@ -1,0 +1,38 @@
+"""Every tunable of the ALEX specification (alex-algorithm.md), with its default."""
+
+from __future__ import annotations
+
+from pydantic import BaseModel, ConfigDict, Field
+
+
+class AlexConfig(BaseModel):
+    """Learner parameters. Fractions are of the effector's action range or of a signal's span.
+
+    The defaults are the specification's; ``docs`` of each field names the rule it drives.
+    """
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    action_tolerance: float = Field(
+        0.05, gt=0.0, lt=1.0, description="two actions are the same when |a-b| <= this x range"
+    )
+    utility_rate: float = Field(
+        0.8, gt=0.0, le=1.0, description="u <- u (1 - rate) + F rate (the paper's 0.8)"
+    )
+    initial_utility: float = Field(0.5, ge=0.0, le=1.0, description="utility of a new agent")
+    creation_radius: float = Field(
+        0.25, gt=0.0, description="new agent bounds x_s +/- radius x span (AMOEBA's span/4)"
+    )
+    avt_initial_step: float = Field(0.2, gt=0.0, description="initial AVT step, x span")
+    avt_min_step: float = Field(0.001, gt=0.0, description="AVT step floor, x span")
+    avt_max_step: float = Field(0.5, gt=0.0, description="AVT step ceiling, x span")
+    avt_increase: float = Field(2.0, gt=1.0, description="step factor on same-direction feedback")
+    avt_decrease: float = Field(3.0, gt=1.0, description="step divisor on a reversal or 'good'")
+    span_floor: float = Field(1e-6, gt=0.0, description="a span is never below this")
+    demo_window: int = Field(
+        300, ge=1, description="recent demonstrations kept for reduction evidence and diagnostics"
+    )
+    inconsistency_radius: float = Field(
+        0.05, gt=0.0, description="neighbour radius (relevance-weighted, span units)"
+    )
+    initial_capacity: int = Field(64, ge=1, description="agent rows preallocated at start")

@@ -1,0 +1,218 @@
+"""``Alex``: one ALEX learner for one effector (alex-algorithm.md, rule by rule)."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from . import adapt, decide, diagnostics
+from .agents import AgentTable
+from .config import AlexConfig
+from .models import Ambiguities, SignalView, Snapshot, Stats
+from .signals import SignalTable
+from .window import DemoWindow
+
+
+@dataclass(frozen=True, slots=True)
+class Decision:
+    """What the last step did. ``proposal`` is what ALEX would output without a tutor (best
+    valid agent, else the nearest); ``action`` what was applied (T when the tutor spoke)."""
+
+    tick: int
+    tutor_present: bool
+    action: float | None
+    proposal: float | None
+    agent_id: int | None
+    utility: float | None
+    from_valid_agent: bool
+    n_valid: int
+
+
+@dataclass(slots=True)
+class Counters:
+    ticks: int = 0
+    demonstrations: int = 0
+    agreements: int = 0
+    agents_created: int = 0
+    agents_destroyed: int = 0
+
+
+class Alex:
+    """Learns one effector's behaviour from a tutor's demonstrations.
+
+    ``Alex(action_range=(lo, hi), config=AlexConfig(), store=None)``. With ``store`` (a
+    path), every step's adaptations are committed to SQLite before ``step`` returns, and an
+    existing store is reopened with its full learner state (its config and action range
+    must match the arguments, when given).
+
+    ``step(observation, tutor_action=None)``: with a tutor action, learn (utility update,
+    reduction, suppression, expansion, creation) and return the tutor's action (clipped to
+    the range); without, return the proposal (None with no agent). Unknown signal ids are
+    added as columns (existing agents stay unbounded on them); a signal missing from the
+    observation is ignored; NaN, inf or non-numeric values raise ValueError and change
+    nothing.
+    """
+
+    def __init__(self, action_range=(-1.0, 1.0), config: AlexConfig | None = None, store=None):
+        lo, hi = (float(v) for v in action_range)
+        if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+            raise ValueError(f"action_range must be finite with lo < hi, got {action_range!r}")
+        self.action_range = (lo, hi)
+        self.config = config or AlexConfig()
+        self.tolerance = self.config.action_tolerance * (hi - lo)
+        self._sig = SignalTable(self.config.span_floor)
+        self._agents = AgentTable(0, self.config.initial_capacity)
+        self._window = DemoWindow(self.config.demo_window)
+        self.counters = Counters()
+        self.last_decision: Decision | None = None
+        self._store = None
+        if store is not None:
+            from .store import SqliteStore
+
+            self._store = SqliteStore(Path(store))
+            self._store.attach(self, explicit_config=config)
+
+    # -- signals ---------------------------------------------------------------------------
+    def declare_signal(self, signal_id: str, min: float | None = None, max: float | None = None):
+        """Declare a signal (optionally its range, metadata used only to normalise)."""
+        bounds = [v for v in (min, max) if v is not None]
+        if any(not math.isfinite(float(v)) for v in bounds) or (len(bounds) == 1):
+            raise ValueError("declare both min and max, finite, or neither")
+        if bounds and float(min) > float(max):
+            raise ValueError(f"min {min} > max {max}")
+        i = self._sig.index.get(signal_id)
+        if i is None:
+            self._add_signal(signal_id)
+            i = self._sig.index[signal_id]
+        if bounds:
+            self._sig.declare(i, float(min), float(max))
+        self._flush()
+
+    def _add_signal(self, signal_id: str) -> None:
+        self._sig.add(signal_id)
+        self._agents.add_column()
+        self._window.add_column()
+
+    @property
+    def signals(self) -> list[SignalView]:
+        """Known signals in column order, with declared range, observed extent and span."""
+        return diagnostics.signal_views(self._sig)
+
+    @property
+    def n_agents(self) -> int:
+        return self._agents.n
+
+    # -- the tick ---------------------------------------------------------------------------
+    def step(self, observation: Mapping[str, float], tutor_action: float | None = None):
+        """One tick; see the class docstring. Returns the applied action or None."""
+        items = SignalTable.check(observation)
+        if tutor_action is not None:
+            tutor_action = self._check_action(tutor_action)
+        sig, agents = self._sig, self._agents
+        for _ in sig.read(items):  # hot-plugged signals: a new column everywhere
+            agents.add_column()
+            self._window.add_column()
+        valid_rows = np.flatnonzero(agents.valid(sig.xa, sig.xb))
+        row = decide.best_valid(agents, valid_rows, sig)
+        from_valid = row is not None
+        if row is None:
+            row = decide.nearest(agents, sig)
+        proposal = None if row is None else float(agents.action[row])
+        agent_id = None if row is None else int(agents.ids[row])
+        utility = None if row is None else float(agents.utility[row])
+        self.counters.ticks += 1
+        if tutor_action is not None:
+            self._learn(valid_rows, tutor_action)
+            if proposal is not None and abs(proposal - tutor_action) <= self.tolerance:
+                self.counters.agreements += 1
+        applied = tutor_action if tutor_action is not None else proposal
+        self.last_decision = Decision(
+            self.counters.ticks, tutor_action is not None, applied, proposal, agent_id,
+            utility, from_valid, int(valid_rows.size),
+        )
+        self._flush()
+        return applied
+
+    def _check_action(self, value) -> float:
+        if isinstance(value, bool) or not isinstance(value, int | float | np.number):
+            raise ValueError(f"tutor action {value!r} is not a number")
+        value = float(value)
+        if not math.isfinite(value):
+            raise ValueError(f"tutor action {value!r} is not finite")
+        return min(max(value, self.action_range[0]), self.action_range[1])
+
+    def _learn(self, valid_rows: np.ndarray, t: float) -> None:
+        """Feedback, reduction + suppression, expansion, creation; then remember the demo."""
+        agents, sig, cfg, tol = self._agents, self._sig, self.config, self.tolerance
+        same = np.abs(agents.action[valid_rows] - t) <= tol
+        rate = cfg.utility_rate
+        agents.utility[valid_rows] = agents.utility[valid_rows] * (1.0 - rate) + same * rate
+        agents.n_valid[valid_rows] += 1
+        agents.n_right[valid_rows[same]] += 1
+        agents.n_wrong[valid_rows[~same]] += 1
+        agents.changed.update(agents.ids[valid_rows].tolist())
+        for aid in agents.ids[valid_rows[~same]].tolist():
+            if adapt.reduce(agents, sig, self._window, cfg, agents.row_of[aid], tol):
+                self.counters.agents_destroyed += 1
+        if not same.any():
+            rows = np.flatnonzero(np.abs(agents.action[: agents.n] - t) <= tol)
+            if rows.size:
+                rows = rows[agents.extensible(sig.xa, sig.xb)[rows]]
+            target = decide.nearest(agents, sig, rows) if rows.size else None
+            if target is not None:
+                adapt.expand(agents, sig, cfg, target)
+            else:
+                adapt.create(agents, sig, cfg, t)
+                self.counters.agents_created += 1
+        self._window.push(sig.x, sig.present, t)
+        self.counters.demonstrations += 1
+
+    def _flush(self) -> None:
+        """Commit this step's changes to the store (if any), then forget the change sets."""
+        if self._store is not None:
+            self._store.commit(self)
+        self._agents.changed.clear()
+        self._agents.removed.clear()
+        self._sig.changed.clear()
+        self._window.changed.clear()
+
+    # -- inspection -------------------------------------------------------------------------
+    def stats(self) -> Stats:
+        """Counters, agent and signal counts, agreement rate, agents per demonstration."""
+        return diagnostics.stats(self)
+
+    def snapshot(self) -> Snapshot:
+        """Every context agent (ids in creation order) with bounds and AVT steps."""
+        return diagnostics.snapshot(self)
+
+    def relevance(self) -> dict[str, float]:
+        """Per signal, how much the agents' bounds discriminate (contrast, see the spec)."""
+        return diagnostics.relevance(self)
+
+    def ambiguities(self, max_pairs: int = 100) -> Ambiguities:
+        """Overlapping agents of different actions and the inconsistent-demonstration rate."""
+        return diagnostics.ambiguities(self, max_pairs)
+
+    # -- persistence ------------------------------------------------------------------------
+    def save(self, path) -> None:
+        """Write the full learner state to a fresh SQLite file at ``path`` (atomic replace)."""
+        from .store import save_to
+
+        save_to(self, Path(path))
+
+    @classmethod
+    def load(cls, path) -> Alex:
+        """A learner restored from a store or a saved file (not attached to it)."""
+        from .store import load_from
+
+        return load_from(cls, Path(path))
+
+    def close(self) -> None:
+        """Close the attached store, if any (the learner stays usable in memory)."""
+        if self._store is not None:
+            self._store.close()
+            self._store = None

@@ -1,0 +1,128 @@
+"""The signals a learner knows: column order, declared ranges, spans, observation parsing."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from numbers import Real
+
+import numpy as np
+
+_INF = math.inf
+
+
+class SignalTable:
+    """Signal ids in column order (append-only) with their span.
+
+    ``span(s)`` = ``max(hi - lo, floor)`` where ``[lo, hi]`` is the declared range widened by
+    every value seen. ``read`` turns an observation into the per-step vectors the learner uses
+    (preallocated; they are overwritten by the next call):
+
+    - ``x``: value per column, NaN where absent;  ``present``: bool per column;
+    - ``xa`` / ``xb``: x with absent columns at +inf / -inf, so that ``lo <= xa`` and
+      ``xb <= hi`` hold for absent signals (an absent signal never invalidates an agent);
+    - ``x0``: x with absent columns at 0; ``weight``: ``present / span``.
+    """
+
+    def __init__(self, floor: float) -> None:
+        self.floor = floor
+        self.ids: list[str] = []
+        self.index: dict[str, int] = {}
+        self.declared_min: list[float | None] = []
+        self.declared_max: list[float | None] = []
+        self.lo = np.empty(0)
+        self.hi = np.empty(0)
+        self.span = np.empty(0)
+        self.changed: set[int] = set()
+        self._alloc_vectors()
+
+    @property
+    def m(self) -> int:
+        return len(self.ids)
+
+    def _alloc_vectors(self) -> None:
+        m = self.m
+        self.x = np.full(m, np.nan)
+        self.present = np.zeros(m, bool)
+        self.xa = np.full(m, _INF)
+        self.xb = np.full(m, -_INF)
+        self.x0 = np.zeros(m)
+        self.weight = np.zeros(m)
+        self.inv_span = 1.0 / self.span if m else np.empty(0)
+
+    def add(self, sid: str, lo: float | None = None, hi: float | None = None) -> int:
+        """Append a column for ``sid`` (optional declared range) and return its index."""
+        i = self.m
+        self.ids.append(sid)
+        self.index[sid] = i
+        self.declared_min.append(lo)
+        self.declared_max.append(hi)
+        self.lo = np.append(self.lo, _INF if lo is None else lo)
+        self.hi = np.append(self.hi, -_INF if hi is None else hi)
+        self.span = np.append(self.span, self.floor)
+        self._refresh_span(i)
+        self._alloc_vectors()
+        self.changed.add(i)
+        return i
+
+    def declare(self, i: int, lo: float, hi: float) -> None:
+        """Record a declared range on column ``i`` and widen its span to cover it."""
+        self.declared_min[i], self.declared_max[i] = lo, hi
+        self.lo[i] = min(self.lo[i], lo)
+        self.hi[i] = max(self.hi[i], hi)
+        self._refresh_span(i)
+        self.changed.add(i)
+
+    def _refresh_span(self, i: int) -> None:
+        width = self.hi[i] - self.lo[i]
+        self.span[i] = width if math.isfinite(width) and width > self.floor else self.floor
+        if i < len(self.inv_span):
+            self.inv_span[i] = 1.0 / self.span[i]
+
+    def degenerate(self) -> np.ndarray:
+        """Bool per column: the span is still below the floor (seen once, no range)."""
+        width = self.hi - self.lo
+        return ~(np.isfinite(width) & (width >= self.floor))
+
+    @staticmethod
+    def check(observation: Mapping[str, object]) -> list[tuple[str, float]]:
+        """Validate every value (finite real number, not bool) before anything changes."""
+        items = []
+        for sid, value in observation.items():
+            if not isinstance(sid, str):
+                raise ValueError(f"signal id must be a str, got {sid!r}")
+            if isinstance(value, bool) or not isinstance(value, Real | np.number):
+                raise ValueError(f"signal {sid!r}: value {value!r} is not a number")
+            v = float(value)
+            if not math.isfinite(v):
+                raise ValueError(f"signal {sid!r}: value {v!r} is not finite")
+            items.append((sid, v))
+        return items
+
+    def read(self, items: list[tuple[str, float]]) -> list[int]:
+        """Load checked ``items`` into the step vectors, adding unknown signals as columns.
+
+        Returns the indices of the columns added (the caller appends agent columns).
+        """
+        added = [self.add(sid) for sid, _ in items if sid not in self.index]
+        x, present, index = self.x, self.present, self.index
+        x.fill(np.nan)
+        present.fill(False)
+        for sid, v in items:
+            i = index[sid]
+            x[i] = v
+            present[i] = True
+            if v < self.lo[i] or v > self.hi[i]:
+                self.lo[i] = min(self.lo[i], v)
+                self.hi[i] = max(self.hi[i], v)
+                self._refresh_span(i)
+                self.changed.add(i)
+        np.copyto(self.xa, x)
+        np.copyto(self.xb, x)
+        np.copyto(self.x0, x)
+        absent = ~present
+        self.xa[absent] = _INF
+        self.xb[absent] = -_INF
+        self.x0[absent] = 0.0
+        np.multiply(self.inv_span, present, out=self.weight)
+        return added
