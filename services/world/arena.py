@@ -18,15 +18,15 @@ OBSTACLE_H = 0.2
 
 
 def generate_layout(seed: int) -> Layout:
-    """Obstacles (2-4 boxes in area A) and a start pose in A, redrawn until the
+    """Obstacles (3-5 boxes in area A) and a start pose in A, redrawn until the
     grid planner finds a path from the start through the door to the goal."""
     rng = np.random.default_rng(seed)
     for _ in range(200):
         obstacles: list[tuple[float, float, float, float]] = []
-        for _ in range(int(rng.integers(2, 5))):
+        for _ in range(int(rng.integers(3, 6))):
             for _ in range(50):
                 hx, hy = (float(v) for v in rng.uniform(0.08, 0.22, 2))
-                cx, cy = float(rng.uniform(0.5, 2.4)), float(rng.uniform(0.35, ARENA_Y - 0.35))
+                cx, cy = float(rng.uniform(0.5, WALL_X - 0.6)), float(rng.uniform(0.35, ARENA_Y - 0.35))
                 if math.hypot(cx - DOOR_APPROACH[0], cy - DOOR_APPROACH[1]) < 0.55 + max(hx, hy):
                     continue  # keep the door approach open
                 if any(abs(cx - ox) < hx + ohx + 0.1 and abs(cy - oy) < hy + ohy + 0.1
@@ -34,7 +34,7 @@ def generate_layout(seed: int) -> Layout:
                     continue
                 obstacles.append((round(cx, 3), round(cy, 3), round(hx, 3), round(hy, 3)))
                 break
-        sx, sy = float(rng.uniform(0.3, 2.2)), float(rng.uniform(0.3, ARENA_Y - 0.3))
+        sx, sy = float(rng.uniform(0.3, 1.8)), float(rng.uniform(0.3, ARENA_Y - 0.3))
         yaw = float(rng.uniform(-math.pi, math.pi))
         layout = Layout(seed=seed, obstacles=tuple(obstacles), start=(round(sx, 3), round(sy, 3), round(yaw, 4)))
         if min_gap(layout, sx, sy) < ROVER_RADIUS + 0.1:

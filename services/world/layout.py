@@ -14,16 +14,16 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-ARENA_X = 4.8
-ARENA_Y = 3.0
-WALL_X = 3.0
+ARENA_X = 6.0
+ARENA_Y = 4.0
+WALL_X = 4.0
 WALL_T = 0.05          # wall thickness
 WALL_H = 0.4           # wall height
-DOOR_Y = 1.5
+DOOR_Y = 2.0
 DOOR_W = 0.6           # opening width
 DOOR_OPEN = math.pi / 2
 DOOR_CLOSED_TOL = 0.05  # rad: the door counts as closed below this angle
-GOAL = (4.2, DOOR_Y)
+GOAL = (WALL_X + 1.35, DOOR_Y)
 MARKER = (ARENA_X - WALL_T / 2 - 0.03, DOOR_Y, 0.03, 0.2, 0.15)  # x, y, half_x, half_y, half_z
 ROVER_RADIUS = 0.16    # footprint radius used for planning and start sampling
 

@@ -1,0 +1,129 @@
+"""The virtual tutor: a ground-truth planner that demonstrates the task with keyboard-style commands.
+
+`VirtualTutor(layout).act(truth)` returns a `TutorCommand` each control tick.
+It plans with A* on the layout's inflated occupancy grid from wherever the
+rover is (so it can also take over mid-run, replanning when the rover is off
+the path), drives to just in front of the door along the door's centre line,
+and then, if a door motor is present (`truth.door_motor`), opens the door
+(door = 1 from about 1 m away; door = 0 is demonstrated while far), waits
+only if it is not open yet, drives into area B towards the goal, closes the
+door (door = 0) once the rover is clear of the door's swing, and stops the
+moment the task is complete (`done`; no idling at the goal: the stop trap).
+Without a motor it drives to the door, faces it, stops and is `finished`;
+the door command stays None. Deterministic: a function of the truth sequence.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from services.tutor.grid import Grid
+from services.tutor.pursuit import FORWARD, STOP, Pursuit, resample, smooth, wrap
+from services.world.layout import DOOR_OPEN, ROVER_RADIUS, Layout
+
+APPROACH_BACK = 0.5       # m in front of the door where the approach line starts
+THROUGH = 0.8             # m past the wall on the centre line before turning to the goal
+OPEN_AT = 1.0             # m from the door centre: command the door open
+OPEN_ENOUGH = 0.85 * DOOR_OPEN
+WAIT_AT = 0.45            # m before the wall: stop there if the door is not open enough
+REPLAN_OFF = 0.35         # m cross-track error that triggers a replan
+SAFE = ROVER_RADIUS + 0.12
+
+
+@dataclass(frozen=True)
+class TutorCommand:
+    left: float | None
+    right: float | None
+    door: float | None
+    phase: str = ""
+    done: bool = False
+
+
+class VirtualTutor:
+    def __init__(self, layout: Layout, control_hz: int = 20) -> None:
+        self.layout, self.control_hz = layout, control_hz
+        self.grid = Grid(layout)
+        wx, dy = layout.wall_x, layout.door_y
+        self.approach = (wx - APPROACH_BACK, dy)
+        self.through = (wx + THROUGH, dy)
+        self.pursuit: Pursuit | None = None
+        self.door_cmd = 0.0
+        self.closed_after = False
+        self.done = False
+        self.finished = False   # nothing more to do: done, or stopped at a door it cannot open
+        self.phase = "start"
+
+    # --- planning ----------------------------------------------------------------
+    def plan(self, x: float, y: float) -> None:
+        """A path from (x, y): A* to the approach point, then the door's centre line to the goal."""
+        lay, start = self.layout, self._nearest_free(x, y)
+        if x < lay.wall_x - APPROACH_BACK + 0.05:
+            head = self.grid.astar(start, self.approach) or [start, self.approach]
+            head = smooth(self.grid, head, SAFE)
+            points = [(x, y), *head[1:], self.through, lay.goal]
+        elif x < self.through[0]:
+            points = [(x, y), (max(x, lay.wall_x - APPROACH_BACK) + 0.3, lay.door_y), self.through, lay.goal]
+        else:
+            points = [(x, y), lay.goal]
+        self.pursuit = Pursuit(resample(points))
+
+    def _nearest_free(self, x: float, y: float) -> tuple[float, float]:
+        if self.grid.free(x, y):
+            return (x, y)
+        ci, cj = self.grid.to_cell(x, y)
+        for r in range(1, 20):
+            cells = [(ci + di, cj + dj) for di in range(-r, r + 1) for dj in range(-r, r + 1)
+                     if max(abs(di), abs(dj)) == r]
+            for i, j in sorted(cells, key=lambda c: (math.hypot(c[0] - ci, c[1] - cj), c)):
+                if 0 <= i < self.grid.nx and 0 <= j < self.grid.ny and not self.grid.blocked[j, i]:
+                    return self.grid.to_point(i, j)
+        return (x, y)
+
+    # --- acting ------------------------------------------------------------------
+    def act(self, truth) -> TutorCommand:
+        """One tick's command from ground truth (x, y, yaw, door_angle, door_motor, complete)."""
+        lay, motor = self.layout, bool(truth.door_motor)
+        x, y, yaw = truth.x, truth.y, truth.yaw
+        if self.done or truth.complete:
+            self.done = self.finished = True
+            return self._cmd(STOP, motor, "done")
+        if self.finished:
+            return self._cmd(STOP, motor, self.phase)
+        if self.pursuit is None:
+            self.plan(x, y)
+        _, off = self.pursuit.progress(x, y)
+        if off > REPLAN_OFF:
+            self.plan(x, y)
+        door_dist = math.hypot(x - lay.wall_x, y - lay.door_y)
+        in_front = x < lay.wall_x
+        if motor and not self.closed_after:
+            if in_front and door_dist < OPEN_AT:
+                self.door_cmd = 1.0
+            elif not in_front and math.dist((x, y), lay.hinge) > lay.door_width + ROVER_RADIUS + 0.05:
+                self.door_cmd, self.closed_after = 0.0, True
+        near_wall = in_front and lay.wall_x - x < WAIT_AT and abs(y - lay.door_y) < lay.door_width
+        if near_wall and truth.door_angle < OPEN_ENOUGH:
+            if not motor:
+                return self._face_door(yaw)
+            self.phase = "wait_door"
+            return self._cmd(self._hold(STOP), motor, self.phase)
+        self.phase = "to_door" if in_front else "to_goal"
+        if not in_front and self.pursuit.remaining() < 0.06:
+            return self._cmd(self._hold(STOP), motor, "wait_close")
+        return self._cmd(self.pursuit.command(x, y, yaw), motor, self.phase)
+
+    def _face_door(self, yaw: float) -> TutorCommand:
+        """No motor: turn to face the door, then stop for good."""
+        key = self.pursuit.steer(wrap(0.0 - yaw))
+        if key == FORWARD:
+            self.finished, self.phase = True, "at_door"
+            return self._cmd(STOP, False, self.phase)
+        return self._cmd(key, False, "face_door")
+
+    def _hold(self, key):
+        return self.pursuit.hold(key)
+
+    def _cmd(self, key, motor: bool, phase: str) -> TutorCommand:
+        return TutorCommand(left=key[0], right=key[1], door=self.door_cmd if motor else None,
+                            phase=phase, done=self.done)
