@@ -60,11 +60,11 @@ class Layout:
         return (self.wall_x, self.door_y + self.door_width / 2)
 
     def area(self, x: float) -> str:
-        """'A' or 'B' when the whole footprint is on one side of the wall, else 'door'."""
-        margin = WALL_T / 2 + ROVER_RADIUS
-        if x < self.wall_x - margin:
+        """'B' when the whole footprint is past the wall; 'A' when the centre is at least
+        0.1 m before the wall (pressed against the shut door is still A); else 'door'."""
+        if x < self.wall_x - WALL_T / 2 - 0.1:
             return "A"
-        if x > self.wall_x + margin:
+        if x > self.wall_x + WALL_T / 2 + ROVER_RADIUS:
             return "B"
         return "door"
 

@@ -24,7 +24,10 @@ RAY_START = 0.08                  # the ray starts inside the chassis ...
 SENSOR_X = CHASSIS_HALF[0]        # ... and distances are measured from the front face
 RAY_RANGE = 2.0
 CAMERA_POS = (CHASSIS_HALF[0] + 0.005, 0.0, 0.06)  # relative to the chassis centre
-ROVER_GROUP, RAY_MASK = 2, 1      # collision group of the rover; the ray sees group 1 only
+# Bullet puts static bodies in group 2 and dynamic ones in group 1; the rover gets its own
+# group so the distance ray (mask) skips it: a ray starting inside a moving body can hit it.
+ROVER_GROUP = 4
+RAY_MASK = 0xFFFF ^ ROVER_GROUP
 LEFT, RIGHT = 0, 1                # joint indices (2 = caster, fixed)
 
 

@@ -1,0 +1,179 @@
+"""World dynamics: determinism, commands, the distance ray, the door."""
+
+import hashlib
+import math
+import struct
+
+import pytest
+
+from services.world.arena import generate_layout
+from services.world.core import World, WorldConfig
+from services.world.layout import WALL_T, wall_boxes
+from services.world.rover import CHASSIS_HALF, RAY_RANGE
+
+PUSH = {"left-wheel": 100.0, "right-wheel": 100.0}
+
+
+@pytest.fixture(scope="module")
+def world():
+    w = World(WorldConfig())
+    yield w
+    w.close()
+
+
+def trajectory_hash(w: World, seed: int, ticks: int = 200) -> str:
+    w.set_door_motor(False)
+    w.reset(seed)
+    h = hashlib.sha256()
+    for k in range(ticks):
+        cmd = {"left-wheel": 80.0, "right-wheel": 40.0} if (k // 50) % 2 else {"left-wheel": -30.0, "right-wheel": 60.0}
+        t = w.step(cmd).truth
+        h.update(struct.pack("<4d", t.x, t.y, t.yaw, t.door_angle))
+    return h.hexdigest()
+
+
+def test_same_seed_same_trajectory_and_seeds_differ(world):
+    a = trajectory_hash(world, 7)
+    other = World(WorldConfig())   # a second world in the same process
+    try:
+        assert trajectory_hash(other, 7) == a
+        assert trajectory_hash(other, 8) != a
+    finally:
+        other.close()
+    assert trajectory_hash(world, 7) == a
+
+
+def test_layouts_are_seeded_feasible_and_start_in_area_a():
+    for seed in range(30):
+        lay = generate_layout(seed)
+        assert lay == generate_layout(seed)
+        assert 3 <= len(lay.obstacles) <= 5
+        assert lay.area(lay.start[0]) == "A"
+    assert generate_layout(1) != generate_layout(2)
+
+
+def test_reset_state_and_tick_clock(world):
+    s = world.reset(3)
+    assert (s.tick, s.sim_time) == (0, 0.0)
+    assert s.truth.area == "A" and s.truth.door_angle == pytest.approx(0.0, abs=1e-3)
+    assert (s.truth.x, s.truth.y) == pytest.approx(world.layout.start[:2], abs=1e-3)
+    assert not s.truth.complete and s.truth.collisions == 0
+    s = world.step({})
+    assert (s.tick, s.sim_time) == (1, pytest.approx(0.05))
+
+
+def test_commands_are_clamped_and_latched(world):
+    world.reset(3)
+    lay = world.layout
+    world.place_rover(lay.start[0], lay.start[1], lay.start[2])
+    for _ in range(10):
+        s = world.step({"left-wheel": 500.0, "right-wheel": -500.0})
+    assert s.readings.wheel_left == pytest.approx(100.0, abs=2.0)
+    assert s.readings.wheel_right == pytest.approx(-100.0, abs=2.0)
+    assert world.commands["left-wheel"] == 100.0 and world.commands["right-wheel"] == -100.0
+    s = world.step({"left-wheel": 0.0})   # right wheel keeps its last command
+    assert world.commands == {"left-wheel": 0.0, "right-wheel": -100.0, "door": 0.0}
+    world.step({"door": 7.0})
+    assert world.commands["door"] == 1.0
+
+
+def _ray_box(ox, oy, dx, dy, box):
+    cx, cy, hx, hy = box
+    t0, t1 = -math.inf, math.inf
+    for o, d, lo, hi in ((ox, dx, cx - hx, cx + hx), (oy, dy, cy - hy, cy + hy)):
+        if abs(d) < 1e-12:
+            if not lo <= o <= hi:
+                return math.inf
+            continue
+        a, b = (lo - o) / d, (hi - o) / d
+        t0, t1 = max(t0, min(a, b)), min(t1, max(a, b))
+    return t0 if t1 >= t0 >= 0 else math.inf
+
+
+def test_distance_ray_matches_geometry(world):
+    world.reset(5)
+    lay = world.layout
+    boxes = [b for _, b, _ in wall_boxes(lay)] + list(lay.obstacles)
+    boxes.append((lay.wall_x, lay.door_y, WALL_T / 2, lay.door_width / 2 - 0.01))  # the closed door
+    poses = [(1.0, 3.0, math.pi), (1.0, 3.5, math.pi / 2), (2.0, 0.6, -math.pi / 2), (3.4, 2.0, 0.0)]
+    poses += [(0.3 + 0.35 * k, 0.4 + 0.3 * k, 0.7 * k) for k in range(10)]
+    checked = 0
+    for x, y, yaw in poses:
+        if any(abs(x - cx) < hx + 0.2 and abs(y - cy) < hy + 0.2 for cx, cy, hx, hy in boxes):
+            continue
+        s = world.place_rover(x, y, yaw)
+        fx, fy = x + CHASSIS_HALF[0] * math.cos(yaw), y + CHASSIS_HALF[0] * math.sin(yaw)
+        expect = min(RAY_RANGE, min(_ray_box(fx, fy, math.cos(yaw), math.sin(yaw), b) for b in boxes))
+        assert s.readings.distance == pytest.approx(expect, abs=0.01), (x, y, yaw)
+        checked += 1
+    assert checked >= 8
+    # known poses, by hand: facing the west wall 1 m away, and facing a long free stretch
+    assert world.place_rover(1.0, 3.0, math.pi).readings.distance == pytest.approx(1.0 - 0.12 - WALL_T, abs=0.01)
+    assert world.place_rover(4.3, 2.0, 0.0).readings.distance == pytest.approx(5.95 - 4.3 - 0.12, abs=0.01)
+
+
+def test_distance_ray_while_driving_never_sees_the_rover(world):
+    world.reset(5)
+    world.place_rover(1.0, 3.0, math.pi)
+    for k in range(15):
+        s = world.step({"left-wheel": 60.0, "right-wheel": 60.0})
+        assert 0.05 < s.readings.distance < 0.85, k
+
+
+def test_door_stays_shut_without_motor(world):
+    world.set_door_motor(False)
+    world.reset(2)
+    lay = world.layout
+    world.place_rover(lay.wall_x - 0.4, lay.door_y, 0.0)
+    peak = 0.0
+    for _ in range(100):   # 5 s at full power
+        s = world.step(PUSH)
+        peak = max(peak, abs(s.truth.door_angle))
+    assert peak < math.radians(2.0)
+    assert s.truth.area == "A" and s.truth.x < lay.wall_x
+    assert s.truth.in_collision and s.truth.collisions >= 1
+    assert s.truth.door_reached and not s.truth.door_motor
+
+
+def test_door_opens_and_closes_with_motor(world):
+    world.set_door_motor(False)
+    world.reset(2)
+    world.set_door_motor(True)
+    for k in range(1, 41):
+        s = world.step({"door": 1.0})
+        if s.truth.door_angle > math.radians(85):
+            break
+    assert k * 0.05 < 2.0, "door took 2 s or more to open"
+    assert s.truth.door_motor
+    for _ in range(40):
+        s = world.step({"door": 0.0})
+    assert s.truth.door_angle < math.radians(3)
+    world.step({"door": 1.0})
+    for _ in range(30):
+        world.step({})
+    world.set_door_motor(False)   # unplugging the motor shuts the door
+    for _ in range(40):
+        s = world.step({})
+    assert s.truth.door_angle < math.radians(3)
+
+
+def test_drives_forward_at_top_speed(world):
+    world.reset(5)
+    world.place_rover(1.0, 3.0, 0.0)
+    s0 = world.state()
+    for _ in range(20):
+        s = world.step(PUSH)
+    assert s.truth.x - s0.truth.x == pytest.approx(0.35, abs=0.05)   # 0.4 m/s after a short ramp
+    assert abs(s.truth.y - s0.truth.y) < 0.01 and abs(s.truth.yaw) < 0.02
+
+
+def test_walls_stop_the_rover_and_count_one_collision_onset(world):
+    world.reset(5)
+    world.place_rover(0.6, 3.0, math.pi)
+    for _ in range(60):
+        s = world.step(PUSH)
+    assert s.truth.x > WALL_T + CHASSIS_HALF[0] - 0.01
+    assert s.truth.in_collision and s.truth.collisions == 1
+    for _ in range(20):
+        s = world.step({"left-wheel": -100.0, "right-wheel": -100.0})
+    assert not s.truth.in_collision and s.truth.collisions == 1
