@@ -1,0 +1,113 @@
+"""Real processes on loopback: a Zenoh router on a free port and services as subprocesses."""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+import uuid
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+
+from services.common.settings import BusSettings
+from services.common.zenoh_bus import ZenohBus
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def free_port() -> int:
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
+@dataclass
+class Router:
+    port: int
+    process: subprocess.Popen
+
+    @property
+    def endpoint(self) -> str:
+        return f"tcp/127.0.0.1:{self.port}"
+
+
+def service_env(router: Router, prefix: str = "alex", **extra: str) -> dict[str, str]:
+    return {**os.environ, "ALEX_ZENOH_CONNECT": router.endpoint, "ALEX_ROUTER_PORT":
+            str(router.port), "ALEX_PREFIX": prefix, "PYTHONUNBUFFERED": "1", **extra}
+
+
+def spawn(args: list[str], env: dict[str, str], log: Path | None = None) -> subprocess.Popen:
+    out = open(log, "wb") if log else subprocess.DEVNULL  # noqa: SIM115 - owned by the child
+    return subprocess.Popen([sys.executable, *args], cwd=ROOT, env=env, stdout=out,
+                            stderr=subprocess.STDOUT, start_new_session=True)
+
+
+def stop(process: subprocess.Popen, signum: int = signal.SIGINT, timeout: float = 5.0) -> int:
+    if process.poll() is None:
+        os.killpg(process.pid, signum)
+        try:
+            process.wait(timeout)
+        except subprocess.TimeoutExpired:
+            os.killpg(process.pid, signal.SIGKILL)
+            process.wait()
+    return process.returncode
+
+
+def wait_for_token(bus: ZenohBus, key: str, alive: bool = True, timeout: float = 15.0) -> float:
+    """Block on liveliness events until `key` is (not) alive; returns seconds waited."""
+    seen = threading.Event()
+    start = time.monotonic()
+
+    def on_change(changed: str, is_alive: bool) -> None:
+        if changed == key and is_alive == alive:
+            seen.set()
+
+    handle = bus.subscribe_liveliness(key, on_change, history=True)
+    try:
+        if not alive and key not in bus.alive(key):
+            return 0.0
+        if not seen.wait(timeout):
+            raise AssertionError(f"{key} not {'alive' if alive else 'gone'} after {timeout} s")
+        return time.monotonic() - start
+    finally:
+        handle.close()
+
+
+@pytest.fixture(scope="module")
+def router(tmp_path_factory) -> Iterator[Router]:
+    port = free_port()
+    log = tmp_path_factory.mktemp("router") / "router.log"
+    env = {**os.environ, "ALEX_ROUTER_PORT": str(port),
+           "ALEX_ZENOH_CONNECT": f"tcp/127.0.0.1:{port}"}
+    process = spawn(["-m", "services.router"], env, log)
+    handle = Router(port, process)
+    deadline = time.monotonic() + 20
+    while True:
+        try:
+            with ZenohBus(BusSettings(zenoh_connect=handle.endpoint, connect_timeout_ms=1000)):
+                break
+        except Exception:
+            if time.monotonic() > deadline or process.poll() is not None:
+                raise AssertionError(f"router did not start: {log.read_text()}") from None
+            time.sleep(0.2)
+    yield handle
+    stop(process)
+
+
+@pytest.fixture
+def prefix() -> str:
+    """A key prefix per test, so tests sharing a router cannot see each other."""
+    return f"t{uuid.uuid4().hex[:10]}"
+
+
+@pytest.fixture
+def bus(router: Router, prefix: str) -> Iterator[ZenohBus]:
+    with ZenohBus(BusSettings(zenoh_connect=router.endpoint, prefix=prefix)) as client:
+        yield client

@@ -1,0 +1,75 @@
+"""`alex up` runs compose.yaml services locally; a second `alex up X` hot-plugs one more."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import signal
+
+import pytest
+
+from services.common.settings import BusSettings
+from services.common.zenoh_bus import ZenohBus
+from tests.integration.conftest import free_port, spawn, stop, wait_for_token
+
+pytestmark = pytest.mark.integration
+
+
+def _pids(run_dir) -> dict[str, int]:
+    return {p.stem: json.loads(p.read_text())["pid"] for p in run_dir.glob("*.json")}
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+        return True
+    except ProcessLookupError:
+        return False
+
+
+def test_up_then_hot_plug_another_service(tmp_path):
+    port, run_dir = free_port(), tmp_path / "run"
+    env = {**os.environ, "ALEX_ROUTER_PORT": str(port), "ALEX_ZENOH_CONNECT":
+           f"tcp/127.0.0.1:{port}", "ALEX_RUN_DIR": str(run_dir), "NO_COLOR": "1"}
+    first = spawn(["-m", "services.cli", "up", "sine"], env, tmp_path / "first.log")
+    second = None
+    try:
+        bus = _connect(env, first, tmp_path / "first.log")
+        with bus:
+            wait_for_token(bus, "alex/device/sine", timeout=30)
+            before = _pids(run_dir)
+            assert set(before) == {"router", "sine"}
+
+            second = spawn(["-m", "services.cli", "up", "lamp"], env, tmp_path / "second.log")
+            wait_for_token(bus, "alex/device/lamp", timeout=30)
+            after = _pids(run_dir)
+            assert {k: after[k] for k in before} == before  # nothing restarted
+            second_log = (tmp_path / "second.log").read_text()
+            assert re.search(r"^lamp +\| started", second_log, re.M)
+            assert not re.search(r"^router +\| started", second_log, re.M)
+
+            assert stop(second, signal.SIGINT, timeout=10) == 0
+            wait_for_token(bus, "alex/device/lamp", alive=False, timeout=5)
+            assert all(_alive(before[name]) for name in before)
+        assert stop(first, signal.SIGINT, timeout=15) == 0
+        assert not any(_alive(pid) for pid in before.values())
+        assert list(run_dir.glob("*.json")) == []
+    finally:
+        for process in (second, first):
+            if process is not None:
+                stop(process, signal.SIGKILL)
+
+
+def _connect(env, process, log) -> ZenohBus:
+    import time
+
+    deadline = time.monotonic() + 30
+    settings = BusSettings(zenoh_connect=env["ALEX_ZENOH_CONNECT"], connect_timeout_ms=1000)
+    while True:
+        try:
+            return ZenohBus(settings)
+        except Exception:
+            if time.monotonic() > deadline or process.poll() is not None:
+                raise AssertionError(log.read_text()) from None
+            time.sleep(0.2)

@@ -1,0 +1,66 @@
+"""The launcher reads compose.yaml as Docker Compose would."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from services.launcher.compose import (
+    ComposeError,
+    default_set,
+    interpolate,
+    load_compose,
+    start_order,
+)
+from services.launcher.processes import resolve
+
+REPO_COMPOSE = Path(__file__).resolve().parents[2] / "compose.yaml"
+
+
+def test_interpolation_forms():
+    env = {"SET": "x", "EMPTY": ""}
+    assert interpolate("${SET}-${MISSING:-d}-${EMPTY:-e}-${EMPTY-f}-$$", env) == "x-d-e--$"
+
+
+def test_repo_compose_parses_with_env_overrides():
+    services = load_compose(REPO_COMPOSE, {"ALEX_ZENOH_CONNECT": "tcp/127.0.0.1:9999"})
+    assert services["router"].command == ("python", "-m", "services.router")
+    assert services["sine"].environment["ALEX_ZENOH_CONNECT"] == "tcp/127.0.0.1:9999"
+    assert services["sine"].depends_on == {"router": "service_healthy"}
+    assert services["router"].healthcheck == ("alex", "health", "router")
+    assert "lamp" not in default_set(services) and "lamp" in default_set(services, ("toy",))
+
+
+def test_start_order_puts_dependencies_first(tmp_path):
+    path = tmp_path / "compose.yaml"
+    path.write_text("""
+services:
+  c: {command: "echo c", depends_on: [b]}
+  b: {command: ["echo", "b"], depends_on: {a: {condition: service_healthy}}}
+  a: {command: "echo a", environment: ["K=v", "MISSING"]}
+""")
+    services = load_compose(path, {})
+    assert start_order(services, ["c"]) == ["a", "b", "c"]
+    assert start_order(services, ["c"], with_deps=False) == ["c"]
+    assert services["a"].environment == {"K": "v", "MISSING": ""}
+    with pytest.raises(ComposeError, match="no service"):
+        start_order(services, ["zzz"])
+
+
+def test_cycles_and_unknown_dependencies_are_errors(tmp_path):
+    path = tmp_path / "compose.yaml"
+    path.write_text("services:\n  a: {command: x, depends_on: [b]}\n"
+                    "  b: {command: y, depends_on: [a]}\n")
+    with pytest.raises(ComposeError, match="cycle"):
+        start_order(load_compose(path, {}), ["a"])
+    path.write_text("services:\n  a: {command: x, depends_on: [nope]}\n")
+    with pytest.raises(ComposeError, match="unknown"):
+        load_compose(path, {})
+
+
+def test_image_commands_map_to_this_interpreter():
+    import sys
+
+    assert resolve(("python", "-m", "devices", "sine")) == [sys.executable, "-m", "devices", "sine"]
+    assert resolve(("alex", "health", "router"))[:3] == [sys.executable, "-m", "services.cli"]

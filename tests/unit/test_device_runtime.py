@@ -1,0 +1,132 @@
+"""The device runtime on the in-memory bus: announce, publish, clamp, watchdog, rejections."""
+
+from __future__ import annotations
+
+import time
+
+import pytest
+
+from devices.base import Effector, Sensor
+from devices.runtime import DeviceRunner
+from schemas import decode, encode
+from schemas.actions import Action, TutorAction
+from schemas.devices import DeviceDescription, DeviceStats, SignalSpec
+from schemas.signals import SignalSample
+from schemas.world import PhysicsCommand, RoverReadings
+from services.common.memory_bus import MemoryBus
+
+
+class RangeSensor(Sensor):
+    id = "ranger"
+    signals = (SignalSpec(name="range", min=0.0, max=2.0),)
+    source = "rover"
+
+    def read(self, raw):
+        return {"range": raw.distance}
+
+
+class Wheel(Effector):
+    id = "wheel"
+    action_min, action_max, safe_default = -100.0, 100.0, 0.0
+
+
+def _collect(bus, expr):
+    got = []
+    bus.subscribe(expr, lambda m: got.append(decode(m.key, m.payload)))
+    return got
+
+
+@pytest.fixture
+def hub():
+    bus = MemoryBus()
+    yield bus
+    bus.close()
+
+
+def test_sensor_announces_describes_and_publishes(hub):
+    runner = DeviceRunner(RangeSensor(), hub.attach()).start()
+    client = hub.attach()
+    assert client.alive("alex/device/*") == ["alex/device/ranger"]
+    [reply] = client.get("alex/device/ranger/describe")
+    assert decode(reply.key, reply.payload) == RangeSensor().describe()
+    samples = _collect(client, "alex/signal/**")
+    raw = RoverReadings(tick=7, sim_time=0.35, distance=1.25, wheel_left=0, wheel_right=0)
+    client.put("alex/world/raw/rover", encode(raw))
+    assert samples == [SignalSample(value=1.25, tick=7, sim_time=0.35, seq=1)]
+    runner.close()
+
+
+def test_sensor_rejects_malformed_raw_and_keeps_going(hub):
+    runner = DeviceRunner(RangeSensor(), hub.attach()).start()
+    client = hub.attach()
+    samples = _collect(client, "alex/signal/**")
+    for bad in (b"{", b'{"tick": 1}', b'{"tick":1,"sim_time":0,"distance":NaN,'
+                                       b'"wheel_left":0,"wheel_right":0}'):
+        client.put("alex/world/raw/rover", bad)
+    client.put("alex/world/raw/rover", encode(RoverReadings(
+        tick=1, sim_time=0.0, distance=0.5, wheel_left=0, wheel_right=0)))
+    assert runner.stats().rejected == 3 and runner.stats().received == 4
+    assert [s.value for s in samples] == [0.5]
+    runner.close()
+
+
+def test_effector_clamps_tutor_commands_without_learner(hub):
+    runner = DeviceRunner(Wheel(), hub.attach(), stale_after_s=0).start()
+    client = hub.attach()
+    commands = _collect(client, "alex/world/command/wheel")
+    client.put("alex/tutor/wheel", encode(TutorAction(value=250.0, tick=3)))
+    assert commands[-1] == PhysicsCommand(value=100.0, tick=3, origin="tutor")
+    client.put("alex/tutor/wheel", encode(TutorAction(value=None, tick=4)))
+    assert commands[-1] == PhysicsCommand(value=0.0, tick=4, origin="tutor")
+    runner.close()
+
+
+def test_effector_follows_its_learner_once_attached(hub):
+    runner = DeviceRunner(Wheel(), hub.attach(), stale_after_s=0).start()
+    client = hub.attach()
+    commands = _collect(client, "alex/world/command/wheel")
+    learner_token = client.declare_token("alex/learner/wheel")
+    assert runner.learner_attached
+    client.put("alex/tutor/wheel", encode(TutorAction(value=50.0, tick=1)))
+    assert commands == []  # the learner relays the tutor; the device must not double-apply
+    client.put("alex/action/wheel", encode(Action(value=-30.0, origin="alex", tick=1)))
+    client.put("alex/action/wheel", encode(Action(value=None, origin="none", tick=2)))
+    assert [(c.value, c.origin) for c in commands] == [(-30.0, "alex"), (0.0, "none")]
+    learner_token.close()
+    assert not runner.learner_attached
+    runner.close()
+
+
+def test_effector_counts_rejections(hub):
+    runner = DeviceRunner(Wheel(), hub.attach(), stale_after_s=0).start()
+    client = hub.attach()
+    for i in range(50):
+        client.put("alex/action/wheel", b'{"value": "fast"}' if i % 2 else b"\xff")
+    stats = runner.stats()
+    assert stats.rejected == 50 and stats.received == 50 and stats.applied == 1
+    [reply] = client.get("alex/device/wheel/stats")
+    assert decode(reply.key, reply.payload) == DeviceStats(
+        id="wheel", received=50, rejected=50, applied=1, last_applied=0.0)
+    runner.close()
+
+
+def test_watchdog_applies_safe_default_once_per_silence(hub):
+    runner = DeviceRunner(Wheel(), hub.attach(), stale_after_s=0.1).start()
+    client = hub.attach()
+    commands = _collect(client, "alex/world/command/wheel")
+    client.put("alex/tutor/wheel", encode(TutorAction(value=80.0)))
+    deadline = time.monotonic() + 2.0
+    while runner.watchdog_trips.value == 0 and time.monotonic() < deadline:
+        time.sleep(0.02)
+    time.sleep(0.3)
+    assert runner.watchdog_trips.value == 1
+    assert commands[-1] == PhysicsCommand(value=0.0, origin="watchdog")
+    client.put("alex/tutor/wheel", encode(TutorAction(value=60.0)))
+    time.sleep(0.4)
+    assert runner.watchdog_trips.value == 2
+    runner.close()
+
+
+def test_description_of_effector():
+    assert Wheel().describe() == DeviceDescription(
+        id="wheel", kind="effector", action_min=-100, action_max=100, safe_default=0)
