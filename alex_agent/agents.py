@@ -5,8 +5,11 @@ Logically ``lo[n, m]`` / ``hi[n, m]`` (agents x signals); physically each array 
 bounds over all agents are contiguous and validity is one broadcast comparison per bound
 side plus a reduction over signals. Unbounded is ``-inf`` / ``+inf`` (never NaN). Rows are
 preallocated with capacity doubling; removal swaps the last row in. Adding a signal appends
-a column of +/-inf. ``elo`` / ``ehi`` (the extensible box, bound -/+ AVT step) are kept up to
-date row by row through :meth:`refresh`.
+a column of +/-inf. ``elo`` / ``ehi`` (the extensible box, bound -/+ AVT step) and float32
+mirrors of the four boxes (lower bounds rounded down, upper bounds up, so they contain the
+float64 boxes) are kept up to date row by row through :meth:`refresh`. Validity is tested on
+the float32 mirrors (half the memory traffic), then confirmed in float64 on the few
+candidate rows, so the result is exact.
 """
 
 from __future__ import annotations
@@ -15,7 +18,20 @@ import numpy as np
 
 _INF = np.inf
 _BOUND_FIELDS = ("lo", "hi", "dlo", "dhi", "flo", "fhi", "elo", "ehi")
+_MIRRORS = ("lo32", "hi32", "elo32", "ehi32")
 _FILL = {"lo": -_INF, "hi": _INF, "elo": -_INF, "ehi": _INF}
+_F32 = np.float32
+
+
+def _down32(a: np.ndarray) -> np.ndarray:
+    """float32 values <= ``a`` (nearest, stepped down where rounding went up)."""
+    b = a.astype(_F32)
+    return np.where(b > a, np.nextafter(b, _F32(-_INF)), b)
+
+
+def _up32(a: np.ndarray) -> np.ndarray:
+    b = a.astype(_F32)
+    return np.where(b < a, np.nextafter(b, _F32(_INF)), b)
 _ROW_FIELDS = ("ids", "action", "utility", "n_valid", "n_right", "n_wrong")
 
 
@@ -49,6 +65,9 @@ class AgentTable:
                 om = old[f].shape[0]
                 a[:om, :n] = old[f][:, :n]
             setattr(self, f, a)
+        for f, src in zip(_MIRRORS, ("lo", "hi", "elo", "ehi"), strict=True):
+            rnd = _down32 if src in ("lo", "elo") else _up32
+            setattr(self, f, np.ascontiguousarray(rnd(getattr(self, src))))
         for f in _ROW_FIELDS:
             dtype = np.float64 if f in ("action", "utility") else np.int64
             a = np.zeros(cap, dtype=dtype)
@@ -62,6 +81,11 @@ class AgentTable:
         self._mask = np.empty(cap, bool)
         self._dist = np.empty(cap)
         self.cap, self.m = cap, m
+
+    def reserve(self, capacity: int) -> None:
+        """Grow the row buffers to at least ``capacity`` rows now (not during a step)."""
+        if capacity > self.cap:
+            self._alloc(capacity, self.m)
 
     def add_column(self) -> None:
         """Append one signal column, unbounded on every existing agent."""
@@ -88,7 +112,7 @@ class AgentTable:
         aid = int(self.ids[r])
         last = self.n - 1
         if r != last:
-            for f in _BOUND_FIELDS:
+            for f in _BOUND_FIELDS + _MIRRORS:
                 a = getattr(self, f)
                 a[:, r] = a[:, last]
             for f in _ROW_FIELDS:
@@ -97,6 +121,8 @@ class AgentTable:
             moved = int(self.ids[r])
             self.row_of[moved] = r
             self.changed.add(moved)
+        for f in _BOUND_FIELDS + _MIRRORS:
+            getattr(self, f)[:, last] = _FILL.get(f.removesuffix("32"), 0)
         del self.row_of[aid]
         self.n = last
         self.changed.discard(aid)
@@ -106,34 +132,40 @@ class AgentTable:
         """Recompute row ``r``'s extensible box after its bounds or steps changed."""
         np.subtract(self.lo[:, r], self.dlo[:, r], out=self.elo[:, r])
         np.add(self.hi[:, r], self.dhi[:, r], out=self.ehi[:, r])
+        self.lo32[:, r], self.hi32[:, r] = _down32(self.lo[:, r]), _up32(self.hi[:, r])
+        self.elo32[:, r], self.ehi32[:, r] = _down32(self.elo[:, r]), _up32(self.ehi[:, r])
         self.changed.add(int(self.ids[r]))
 
-    def _inside(self, lo: np.ndarray, hi: np.ndarray, xa: np.ndarray, xb: np.ndarray):
+    def _inside(self, box: str, xa: np.ndarray, xb: np.ndarray) -> np.ndarray:
+        """Rows (ascending) whose ``box`` ('' or 'e' for extensible) contains x."""
         n = self.n
-        b1, b2, out = self._b1[:, :n], self._b2[:, :n], self._mask[:n]
-        np.less_equal(lo[:, :n], xa[:, None], out=b1)
-        np.less_equal(xb[:, None], hi[:, :n], out=b2)
-        np.logical_and(b1, b2, out=b1)
-        np.logical_and.reduce(b1, axis=0, out=out)
-        return out
+        b1, b2, mask = self._b1[:, :n], self._b2[:, :n], self._mask[:n]
+        np.less_equal(getattr(self, box + "lo32")[:, :n], xa.astype(_F32)[:, None], out=b1)
+        np.less_equal(xb.astype(_F32)[:, None], getattr(self, box + "hi32")[:, :n], out=b2)
+        np.logical_and.reduce(b1, axis=0, out=mask)
+        mask &= np.logical_and.reduce(b2, axis=0)
+        rows = np.flatnonzero(mask)
+        if rows.size:
+            lo, hi = getattr(self, box + "lo")[:, rows], getattr(self, box + "hi")[:, rows]
+            rows = rows[((lo <= xa[:, None]) & (xb[:, None] <= hi)).all(axis=0)]
+        return rows
 
     def valid(self, xa: np.ndarray, xb: np.ndarray) -> np.ndarray:
-        """Bool per row: ``lo <= x <= hi`` on every present signal (a reused buffer)."""
-        return self._inside(self.lo, self.hi, xa, xb)
+        """Rows with ``lo <= x <= hi`` on every present signal (``xa``/``xb``: see signals)."""
+        return self._inside("", xa, xb)
 
     def extensible(self, xa: np.ndarray, xb: np.ndarray) -> np.ndarray:
-        """Bool per row: x inside the box widened by each bound's AVT step (a reused buffer)."""
-        return self._inside(self.elo, self.ehi, xa, xb)
+        """Rows whose box widened by each bound's AVT step contains x."""
+        return self._inside("e", xa, xb)
 
     def distance(self, x0: np.ndarray, weight: np.ndarray, rows=None) -> np.ndarray:
         """Squared normalised distance from x to each box (all rows, or ``rows`` only).
 
-        Per signal ``max(lo - x, x - hi, 0) / span`` over present signals, squared and summed.
+        Per signal ``max(lo - x, x - hi, 0) / span`` over present signals, squared and summed
+        (``weight = present / span``; the sum is one matrix-vector product).
         """
-        if rows is None:
-            n = self.n
-            f1, f2, out = self._f1[:, :n], self._f2[:, :n], self._dist[:n]
-            lo, hi = self.lo[:, :n], self.hi[:, :n]
+        if rows is None:  # the whole contiguous buffer (spare rows are +/-inf: distance 0)
+            f1, f2, out, lo, hi = self._f1, self._f2, self._dist, self.lo, self.hi
         else:
             lo, hi = self.lo[:, rows], self.hi[:, rows]
             f1, f2, out = np.empty_like(lo), np.empty_like(lo), np.empty(len(rows))
@@ -141,7 +173,6 @@ class AgentTable:
         np.subtract(x0[:, None], hi, out=f2)
         np.maximum(f1, f2, out=f1)
         np.maximum(f1, 0.0, out=f1)
-        np.multiply(f1, weight[:, None], out=f1)
         np.multiply(f1, f1, out=f1)
-        np.add.reduce(f1, axis=0, out=out)
-        return out
+        np.matmul(weight * weight, f1, out=out)
+        return out if rows is not None else out[: self.n]

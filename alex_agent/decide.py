@@ -44,7 +44,7 @@ def nearest(agents: AgentTable, sig: SignalTable, rows: np.ndarray | None = None
     if agents.n == 0:
         return None
     if rows is None:
-        ext = np.flatnonzero(agents.extensible(sig.xa, sig.xb))
+        ext = agents.extensible(sig.xa, sig.xb)
         if ext.size:
             rows = ext
     if rows is None:

@@ -116,7 +116,7 @@ class Alex:
         for _ in sig.read(items):  # hot-plugged signals: a new column everywhere
             agents.add_column()
             self._window.add_column()
-        valid_rows = np.flatnonzero(agents.valid(sig.xa, sig.xb))
+        valid_rows = agents.valid(sig.xa, sig.xb)
         row = decide.best_valid(agents, valid_rows, sig)
         from_valid = row is not None
         if row is None:
@@ -161,7 +161,7 @@ class Alex:
         if not same.any():
             rows = np.flatnonzero(np.abs(agents.action[: agents.n] - t) <= tol)
             if rows.size:
-                rows = rows[agents.extensible(sig.xa, sig.xb)[rows]]
+                rows = np.intersect1d(rows, agents.extensible(sig.xa, sig.xb))
             target = decide.nearest(agents, sig, rows) if rows.size else None
             if target is not None:
                 adapt.expand(agents, sig, cfg, target)

@@ -89,12 +89,20 @@ class SignalTable:
         """Validate every value (finite real number, not bool) before anything changes."""
         items = []
         for sid, value in observation.items():
-            if not isinstance(sid, str):
-                raise ValueError(f"signal id must be a str, got {sid!r}")
-            if isinstance(value, bool) or not isinstance(value, Real | np.number):
+            t = type(value)
+            if t is float:
+                v = value
+            elif t is int:
+                v = float(value)
+            elif t is not bool and isinstance(value, Real | np.number) and not isinstance(
+                value, np.bool_
+            ):
+                v = float(value)
+            else:
                 raise ValueError(f"signal {sid!r}: value {value!r} is not a number")
-            v = float(value)
-            if not math.isfinite(v):
+            if v - v != 0.0 or type(sid) is not str:
+                if type(sid) is not str:
+                    raise ValueError(f"signal id must be a str, got {sid!r}")
                 raise ValueError(f"signal {sid!r}: value {v!r} is not finite")
             items.append((sid, v))
         return items

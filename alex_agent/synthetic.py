@@ -1,0 +1,55 @@
+"""Internal helpers that build learner state directly (benchmarks, tests); not the learning
+path. ``populate_random`` fills an empty learner with random boxes so that a benchmark can
+measure the real ``Alex.step`` at a chosen agent count."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .learner import Alex
+
+
+def signal_ids(m: int) -> list[str]:
+    return [f"sig/{i:02d}" for i in range(m)]
+
+
+def populate_random(
+    alex: Alex,
+    n_agents: int,
+    n_signals: int,
+    rng: np.random.Generator,
+    actions: tuple[float, ...] = (-100.0, -50.0, 0.0, 50.0, 100.0),
+    half_width: tuple[float, float] = (0.05, 0.3),
+    demos: int | None = None,
+) -> list[str]:
+    """Declare ``n_signals`` signals on [0, 1] and add ``n_agents`` agents bounding every
+    signal (random centres, half widths uniform in ``half_width``, random action among
+    ``actions``, random utility), then fill the demonstration window with points drawn
+    inside random agents (labelled with that agent's action). Returns the signal ids."""
+    ids = signal_ids(n_signals)
+    for sid in ids:
+        alex.declare_signal(sid, min=0.0, max=1.0)
+    ag, cfg = alex._agents, alex.config
+    ag.reserve(2 * (ag.n + n_agents))
+    centre = rng.random((n_agents, n_signals))
+    half = rng.uniform(*half_width, size=(n_agents, n_signals))
+    step = np.full(n_signals, cfg.avt_initial_step)
+    for a in range(n_agents):
+        r = ag.add(float(rng.choice(actions)), float(rng.uniform(0.2, 1.0)),
+                   centre[a] - half[a], centre[a] + half[a], step, step)
+        ag.n_valid[r] = int(rng.integers(0, 50))
+    alex.counters.agents_created += n_agents
+    present = np.ones(n_signals, bool)
+    for _ in range(cfg.demo_window if demos is None else demos):
+        x, action = point_inside(alex, rng)
+        alex._window.push(x, present, action)
+    alex._flush()
+    return ids
+
+
+def point_inside(alex: Alex, rng: np.random.Generator) -> tuple[np.ndarray, float]:
+    """A point inside a random agent's box (clipped to [0, 1]) and that agent's action."""
+    ag = alex._agents
+    r = int(rng.integers(ag.n))
+    lo, hi = np.clip(ag.lo[:, r], 0, 1), np.clip(ag.hi[:, r], 0, 1)
+    return lo + rng.random(lo.size) * (hi - lo), float(ag.action[r])
