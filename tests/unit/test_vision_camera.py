@@ -1,0 +1,98 @@
+"""Real OpenCV detection on real rendered frames, against projections of the scene geometry."""
+
+import math
+
+import numpy as np
+import pytest
+
+from devices.vision import detect_colours
+from services.world.core import World, WorldConfig
+from services.world.arena import generate_layout
+from services.world.layout import DOOR_Y, MARKER, WALL_H, WALL_T
+
+TOL = 3.0  # pixels
+NOT_SEEN = (-1.0, -1.0)
+
+
+@pytest.fixture(scope="module")
+def world():
+    w = World(WorldConfig(camera_width=160, camera_height=120))
+    # a seed with no obstacle between the test poses and the walls they look at
+    views = [(0.0, DOOR_Y - 0.8, 1.2, DOOR_Y + 0.8), (1.3, 0.0, 2.7, 1.2)]   # xmin, ymin, xmax, ymax
+    seed = next(s for s in range(200) if not any(
+        cx + hx > x0 and cx - hx < x1 and cy + hy > y0 and cy - hy < y1
+        for cx, cy, hx, hy in generate_layout(s).obstacles for x0, y0, x1, y1 in views))
+    w.reset(seed)
+    yield w
+    w.close()
+
+
+def pixel(world, point):
+    """Projection of a world point as a pixel index coordinate (pixel i spans [i, i+1))."""
+    view, proj = world.camera_matrices()
+    u, v, w = world.camera.project(view, proj, point)
+    assert w > 0
+    return u - 0.5, v - 0.5
+
+
+def look(world, x, y, yaw, door=0.0):
+    world.set_door_angle(door)
+    world.place_rover(x, y, yaw)
+    frame = world.render_camera()
+    assert frame.shape == (120, 160, 3) and frame.dtype == np.uint8
+    return frame, detect_colours(frame)
+
+
+def test_background_is_black_and_floor_is_not_white(world):
+    frame, det = look(world, 1.0, 3.0, math.pi)
+    assert (frame[0] == 0).all()           # sky: far depth masked
+    assert frame[-1].max() < 150           # plain floor stays below the white threshold
+    assert det["white"] == NOT_SEEN
+
+
+def test_closed_door_is_white_between_blue_and_red(world):
+    lay = world.layout
+    _, det = look(world, lay.wall_x - 1.5, lay.door_y, 0.0)
+    face = (lay.wall_x - WALL_T / 2, lay.door_y, WALL_H / 2)
+    assert det["white"] == pytest.approx(pixel(world, face), abs=TOL)
+    assert det["green"] == NOT_SEEN
+    assert 0 <= det["blue"][0] < det["white"][0] < det["red"][0]
+
+
+def test_green_marker_through_the_open_door(world):
+    lay = world.layout
+    _, det = look(world, lay.wall_x - 1.0, lay.door_y, 0.0, door=math.pi / 2)
+    mx, my, mhx, _, mhz = MARKER
+    assert det["green"] == pytest.approx(pixel(world, (mx - mhx, my, 0.12 + mhz)), abs=TOL)
+    _, det = look(world, lay.wall_x - 1.0, lay.door_y, 0.0, door=0.0)
+    assert det["green"] == NOT_SEEN
+
+
+def _visible_half(world, y_split, y_far, x_face):
+    """Expected centre of a wall half from the split line to where the view frustum clips it."""
+    u_split, v_mid = pixel(world, (x_face, y_split, WALL_H / 2))
+    u_far, _ = pixel(world, (x_face, y_far, WALL_H / 2))
+    edge = min(max(u_far, -0.5), world.cfg.camera_width - 0.5)
+    return (u_split + edge) / 2, v_mid
+
+
+def test_blue_and_red_halves_of_the_west_wall(world):
+    lay = world.layout
+    _, det = look(world, 1.0, lay.door_y, math.pi)   # facing west: north (blue) is on the right
+    assert det["blue"] == pytest.approx(_visible_half(world, lay.door_y, lay.door_y + 3, WALL_T), abs=TOL)
+    assert det["red"] == pytest.approx(_visible_half(world, lay.door_y, lay.door_y - 3, WALL_T), abs=TOL)
+    assert det["white"] == NOT_SEEN and det["green"] == NOT_SEEN
+
+
+def test_colours_out_of_view_are_absent(world):
+    _, det = look(world, 5.0, 3.0, math.pi / 2)      # facing B's grey north wall
+    assert det == {c: NOT_SEEN for c in ("blue", "white", "green", "red")}
+    _, det = look(world, 2.0, 1.0, -math.pi / 2)     # facing A's red south wall
+    assert det["red"] == pytest.approx((79.5, pixel(world, (2.0, WALL_T, WALL_H / 2))[1]), abs=TOL)
+    assert det["blue"] == NOT_SEEN and det["white"] == NOT_SEEN and det["green"] == NOT_SEEN
+
+
+def test_render_is_deterministic(world):
+    a, _ = look(world, 2.0, 2.0, 0.3)
+    b, _ = look(world, 2.0, 2.0, 0.3)
+    assert np.array_equal(a, b)

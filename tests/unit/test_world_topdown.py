@@ -1,0 +1,26 @@
+"""Top-down maps and camera PNGs are written and are real images."""
+
+import cv2
+
+from devices.vision import detect_colours
+from services.world.arena import generate_layout
+from services.world.core import World, WorldConfig
+from services.world.topdown import render_topdown, save_camera_png
+
+
+def test_topdown_png_with_trajectory_and_pose(tmp_path):
+    lay = generate_layout(3)
+    path = render_topdown(lay, str(tmp_path / "map.png"), trajectories=[("tutor", [(1, 1), (2, 2), (3, 2)]),
+                                                                        [(1, 3), (2, 3)]],
+                          rover_pose=(2.0, 2.0, 0.5), door_angle=1.0)
+    img = cv2.imread(path)
+    assert img is not None and img.shape[0] > 200 and img.shape[1] > 300
+
+
+def test_camera_png(tmp_path):
+    with World(WorldConfig()) as w:
+        w.reset(3)
+        w.place_rover(w.layout.wall_x - 1.2, w.layout.door_y, 0.0)
+        frame = w.render_camera()
+    path = save_camera_png(frame, detect_colours(frame), str(tmp_path / "cam.png"))
+    assert cv2.imread(path).shape == (360, 480, 3)
