@@ -24,7 +24,12 @@ THRESHOLDS: dict[str, list[tuple[tuple[int, int, int], tuple[int, int, int]]]] =
     "red": [((0, 120, 60), (8, 255, 255)), ((172, 120, 60), (179, 255, 255))],
     "white": [((0, 0, 150), (179, 45, 255))],
 }
-DRAW_BGR = {"blue": (255, 128, 0), "white": (200, 200, 200), "green": (0, 200, 0), "red": (0, 0, 255)}
+DRAW_BGR = {
+    "blue": (255, 128, 0),
+    "white": (200, 200, 200),
+    "green": (0, 200, 0),
+    "red": (0, 0, 255),
+}
 
 
 def colour_mask(hsv: np.ndarray, colour: str) -> np.ndarray:
@@ -51,15 +56,24 @@ def detect_colours(rgb: np.ndarray, min_area: int = MIN_AREA) -> dict[str, tuple
     return {c: largest_blob(colour_mask(hsv, c), min_area) for c in COLOURS}
 
 
-def draw_detections(rgb: np.ndarray, detections: dict[str, tuple[float, float]], scale: int = 3) -> np.ndarray:
+def draw_detections(
+    rgb: np.ndarray, detections: dict[str, tuple[float, float]], scale: int = 3
+) -> np.ndarray:
     """BGR image (upscaled by `scale`) with a labelled cross at each detected centre."""
-    bgr = cv2.resize(cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR), None, fx=scale, fy=scale,
-                     interpolation=cv2.INTER_NEAREST)
+    bgr = cv2.resize(
+        cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR),
+        None,
+        fx=scale,
+        fy=scale,
+        interpolation=cv2.INTER_NEAREST,
+    )
     for colour, (x, y) in detections.items():
         if x < 0:
             continue
         c = (int(round((x + 0.5) * scale)), int(round((y + 0.5) * scale)))
         cv2.drawMarker(bgr, c, (0, 0, 0), cv2.MARKER_CROSS, 16, 4)
         cv2.drawMarker(bgr, c, DRAW_BGR[colour], cv2.MARKER_CROSS, 14, 2)
-        cv2.putText(bgr, colour, (c[0] + 6, c[1] - 6), cv2.FONT_HERSHEY_SIMPLEX, 0.4, DRAW_BGR[colour], 1)
+        cv2.putText(
+            bgr, colour, (c[0] + 6, c[1] - 6), cv2.FONT_HERSHEY_SIMPLEX, 0.4, DRAW_BGR[colour], 1
+        )
     return bgr

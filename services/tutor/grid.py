@@ -23,8 +23,14 @@ CELL = 0.05
 class Grid:
     """Clearance map of `layout` at `cell` metres; `radius` is the inflation."""
 
-    def __init__(self, layout: Layout, *, cell: float = CELL, radius: float = ROVER_RADIUS + 0.04,
-                 comfort: float = 0.15) -> None:
+    def __init__(
+        self,
+        layout: Layout,
+        *,
+        cell: float = CELL,
+        radius: float = ROVER_RADIUS + 0.04,
+        comfort: float = 0.15,
+    ) -> None:
         x0, y0, x1, y1 = layout.bounds
         self.cell, self.origin = cell, (x0, y0)
         self.nx, self.ny = int(round((x1 - x0) / cell)), int(round((y1 - y0) / cell))
@@ -33,13 +39,13 @@ class Grid:
         for cx, cy, hx, hy in boxes:
             i0, j0 = self.to_cell(cx - hx, cy - hy)
             i1, j1 = self.to_cell(cx + hx, cy + hy)
-            occ[max(j0, 0):j1 + 1, max(i0, 0):i1 + 1] = 1
+            occ[max(j0, 0) : j1 + 1, max(i0, 0) : i1 + 1] = 1
         occ[0, :] = occ[-1, :] = occ[:, 0] = occ[:, -1] = 1
         free = (occ == 0).astype(np.uint8)
         self.clearance = cv2.distanceTransform(free, cv2.DIST_L2, 5).astype(np.float64) * cell
         self.blocked = self.clearance < radius
         extra = np.clip(radius + comfort - self.clearance, 0.0, None) / comfort
-        self.cost = 1.0 + 4.0 * extra ** 2
+        self.cost = 1.0 + 4.0 * extra**2
         self.wall_t = WALL_T
 
     def to_cell(self, x: float, y: float) -> tuple[int, int]:
@@ -52,13 +58,23 @@ class Grid:
         i, j = self.to_cell(x, y)
         return 0 <= i < self.nx and 0 <= j < self.ny and not self.blocked[j, i]
 
-    def astar(self, start: tuple[float, float], goal: tuple[float, float]) -> list[tuple[float, float]] | None:
+    def astar(
+        self, start: tuple[float, float], goal: tuple[float, float]
+    ) -> list[tuple[float, float]] | None:
         """Cell-centre path from start to goal (8-connected), or None if unreachable."""
         s, g = self.to_cell(*start), self.to_cell(*goal)
         if not (self.free(*start) and self.free(*goal)):
             return None
-        moves = [(1, 0, 1.0), (-1, 0, 1.0), (0, 1, 1.0), (0, -1, 1.0),
-                 (1, 1, math.sqrt(2)), (1, -1, math.sqrt(2)), (-1, 1, math.sqrt(2)), (-1, -1, math.sqrt(2))]
+        moves = [
+            (1, 0, 1.0),
+            (-1, 0, 1.0),
+            (0, 1, 1.0),
+            (0, -1, 1.0),
+            (1, 1, math.sqrt(2)),
+            (1, -1, math.sqrt(2)),
+            (-1, 1, math.sqrt(2)),
+            (-1, -1, math.sqrt(2)),
+        ]
         best = {s: 0.0}
         parent: dict[tuple[int, int], tuple[int, int]] = {}
         heap = [(0.0, 0, s)]
@@ -87,4 +103,4 @@ class Grid:
 
 
 def path_length(points: list[tuple[float, float]]) -> float:
-    return float(sum(math.dist(a, b) for a, b in zip(points, points[1:])))
+    return float(sum(math.dist(a, b) for a, b in zip(points, points[1:], strict=False)))

@@ -8,8 +8,15 @@ from services.tutor.planner import VirtualTutor
 from services.world.core import World, WorldConfig
 
 
-def run_offline(seed: int, *, max_time_s: float = 60.0, door_motor: bool = True, control_hz: int = 20,
-                trajectory: bool = False, world: World | None = None) -> dict:
+def run_offline(
+    seed: int,
+    *,
+    max_time_s: float = 60.0,
+    door_motor: bool = True,
+    control_hz: int = 20,
+    trajectory: bool = False,
+    world: World | None = None,
+) -> dict:
     """Drive World + VirtualTutor from `seed` until the tutor is finished or time runs out.
 
     Returns {"seed", "complete", "sim_time", "collisions", "path_length",
@@ -34,9 +41,16 @@ def run_offline(seed: int, *, max_time_s: float = 60.0, door_motor: bool = True,
             state = w.step(commands)
             length += math.dist(traj[-1], (state.truth.x, state.truth.y))
             traj.append((state.truth.x, state.truth.y))
-        out = {"seed": seed, "complete": state.truth.complete, "sim_time": state.sim_time,
-               "collisions": state.truth.collisions, "path_length": round(length, 4),
-               "door_reached": state.truth.door_reached, "ticks": state.tick, "finished": tutor.finished}
+        out = {
+            "seed": seed,
+            "complete": state.truth.complete,
+            "sim_time": state.sim_time,
+            "collisions": state.truth.collisions,
+            "path_length": round(length, 4),
+            "door_reached": state.truth.door_reached,
+            "ticks": state.tick,
+            "finished": tutor.finished,
+        }
         if trajectory:
             out["trajectory"] = traj
         return out

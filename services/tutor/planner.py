@@ -1,4 +1,4 @@
-"""The virtual tutor: a ground-truth planner that demonstrates the task with keyboard-style commands.
+"""The virtual tutor: a ground-truth planner demonstrating the task with keyboard-style commands.
 
 `VirtualTutor(layout).act(truth)` returns a `TutorCommand` each control tick.
 It plans with A* on the layout's inflated occupancy grid from wherever the
@@ -22,12 +22,12 @@ from services.tutor.grid import Grid
 from services.tutor.pursuit import FORWARD, STOP, Pursuit, resample, smooth, wrap
 from services.world.layout import DOOR_OPEN, ROVER_RADIUS, Layout
 
-APPROACH_BACK = 0.5       # m in front of the door where the approach line starts
-THROUGH = 0.8             # m past the wall on the centre line before turning to the goal
-OPEN_AT = 1.0             # m from the door centre: command the door open
+APPROACH_BACK = 0.5  # m in front of the door where the approach line starts
+THROUGH = 0.8  # m past the wall on the centre line before turning to the goal
+OPEN_AT = 1.0  # m from the door centre: command the door open
 OPEN_ENOUGH = 0.85 * DOOR_OPEN
-WAIT_AT = 0.45            # m before the wall: stop there if the door is not open enough
-REPLAN_OFF = 0.35         # m cross-track error that triggers a replan
+WAIT_AT = 0.45  # m before the wall: stop there if the door is not open enough
+REPLAN_OFF = 0.35  # m cross-track error that triggers a replan
 SAFE = ROVER_RADIUS + 0.12
 
 
@@ -51,7 +51,7 @@ class VirtualTutor:
         self.door_cmd = 0.0
         self.closed_after = False
         self.done = False
-        self.finished = False   # nothing more to do: done, or stopped at a door it cannot open
+        self.finished = False  # nothing more to do: done, or stopped at a door it cannot open
         self.phase = "start"
 
     # --- planning ----------------------------------------------------------------
@@ -63,7 +63,12 @@ class VirtualTutor:
             head = smooth(self.grid, head, SAFE)
             points = [(x, y), *head[1:], self.through, lay.goal]
         elif x < self.through[0]:
-            points = [(x, y), (max(x, lay.wall_x - APPROACH_BACK) + 0.3, lay.door_y), self.through, lay.goal]
+            points = [
+                (x, y),
+                (max(x, lay.wall_x - APPROACH_BACK) + 0.3, lay.door_y),
+                self.through,
+                lay.goal,
+            ]
         else:
             points = [(x, y), lay.goal]
         self.pursuit = Pursuit(resample(points))
@@ -73,8 +78,12 @@ class VirtualTutor:
             return (x, y)
         ci, cj = self.grid.to_cell(x, y)
         for r in range(1, 20):
-            cells = [(ci + di, cj + dj) for di in range(-r, r + 1) for dj in range(-r, r + 1)
-                     if max(abs(di), abs(dj)) == r]
+            cells = [
+                (ci + di, cj + dj)
+                for di in range(-r, r + 1)
+                for dj in range(-r, r + 1)
+                if max(abs(di), abs(dj)) == r
+            ]
             for i, j in sorted(cells, key=lambda c: (math.hypot(c[0] - ci, c[1] - cj), c)):
                 if 0 <= i < self.grid.nx and 0 <= j < self.grid.ny and not self.grid.blocked[j, i]:
                     return self.grid.to_point(i, j)
@@ -100,7 +109,9 @@ class VirtualTutor:
         if motor and not self.closed_after:
             if in_front and door_dist < OPEN_AT:
                 self.door_cmd = 1.0
-            elif not in_front and math.dist((x, y), lay.hinge) > lay.door_width + ROVER_RADIUS + 0.05:
+            elif (
+                not in_front and math.dist((x, y), lay.hinge) > lay.door_width + ROVER_RADIUS + 0.05
+            ):
                 self.door_cmd, self.closed_after = 0.0, True
         near_wall = in_front and lay.wall_x - x < WAIT_AT and abs(y - lay.door_y) < lay.door_width
         if near_wall and truth.door_angle < OPEN_ENOUGH:
@@ -125,5 +136,10 @@ class VirtualTutor:
         return self.pursuit.hold(key)
 
     def _cmd(self, key, motor: bool, phase: str) -> TutorCommand:
-        return TutorCommand(left=key[0], right=key[1], door=self.door_cmd if motor else None,
-                            phase=phase, done=self.done)
+        return TutorCommand(
+            left=key[0],
+            right=key[1],
+            door=self.door_cmd if motor else None,
+            phase=phase,
+            done=self.done,
+        )

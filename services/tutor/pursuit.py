@@ -16,9 +16,9 @@ ARC_LEFT, ARC_RIGHT = (50.0, 100.0), (100.0, 50.0)
 SPIN_LEFT, SPIN_RIGHT = (-50.0, 50.0), (50.0, -50.0)
 KEYS = (FORWARD, ARC_LEFT, ARC_RIGHT, SPIN_LEFT, SPIN_RIGHT, STOP)
 
-SPIN_ENTER, SPIN_EXIT = 0.7, 0.25   # rad: heading error to start / stop spinning
-ARC_ENTER, ARC_EXIT = 0.2, 0.08     # rad: heading error to start / stop arcing
-MIN_HOLD = 2                        # ticks a command is held before it may change
+SPIN_ENTER, SPIN_EXIT = 0.7, 0.25  # rad: heading error to start / stop spinning
+ARC_ENTER, ARC_EXIT = 0.2, 0.08  # rad: heading error to start / stop arcing
+MIN_HOLD = 2  # ticks a command is held before it may change
 
 
 def wrap(a: float) -> float:
@@ -35,7 +35,7 @@ def smooth(grid: Grid, path: list[tuple[float, float]], safe: float) -> list[tup
     while i < len(path) - 1:
         j = len(path) - 1
         while j > i + 1:
-            need = min(safe, min(clear[i:j + 1])) - 1e-9
+            need = min(safe, min(clear[i : j + 1])) - 1e-9
             if _segment_clear(grid, path[i], path[j], need):
                 break
             j -= 1
@@ -56,9 +56,11 @@ def _segment_clear(grid: Grid, a, b, need: float) -> bool:
 
 def resample(points: list[tuple[float, float]], step: float = 0.05) -> list[tuple[float, float]]:
     out = [points[0]]
-    for a, b in zip(points, points[1:]):
+    for a, b in zip(points, points[1:], strict=False):
         n = max(1, int(math.ceil(math.dist(a, b) / step)))
-        out += [(a[0] + (b[0] - a[0]) * k / n, a[1] + (b[1] - a[1]) * k / n) for k in range(1, n + 1)]
+        out += [
+            (a[0] + (b[0] - a[0]) * k / n, a[1] + (b[1] - a[1]) * k / n) for k in range(1, n + 1)
+        ]
     return out
 
 
@@ -70,7 +72,7 @@ class Pursuit:
         self.last, self.held = STOP, MIN_HOLD
 
     def progress(self, x: float, y: float) -> tuple[int, float]:
-        """Advance and return the closest path index (searching ahead only) and the cross-track distance."""
+        """Advance to the closest path index (looking ahead only); return it and the offset."""
         end = min(len(self.path), self.index + 40)
         best = min(range(self.index, end), key=lambda k: math.dist(self.path[k], (x, y)))
         self.index = best

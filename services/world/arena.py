@@ -9,8 +9,19 @@ import numpy as np
 
 from services.tutor.grid import Grid
 from services.world.layout import (
-    FLOOR, GREEN, MARKER, OBSTACLE, ROVER_RADIUS, WALL_H, WALL_T, WALL_X, WHITE, ARENA_Y, DOOR_Y,
-    Layout, wall_boxes,
+    ARENA_Y,
+    DOOR_Y,
+    FLOOR,
+    GREEN,
+    MARKER,
+    OBSTACLE,
+    ROVER_RADIUS,
+    WALL_H,
+    WALL_T,
+    WALL_X,
+    WHITE,
+    Layout,
+    wall_boxes,
 )
 
 DOOR_APPROACH = (WALL_X - 0.5, DOOR_Y)
@@ -26,17 +37,24 @@ def generate_layout(seed: int) -> Layout:
         for _ in range(int(rng.integers(3, 6))):
             for _ in range(50):
                 hx, hy = (float(v) for v in rng.uniform(0.08, 0.22, 2))
-                cx, cy = float(rng.uniform(0.5, WALL_X - 0.6)), float(rng.uniform(0.35, ARENA_Y - 0.35))
+                cx, cy = (
+                    float(rng.uniform(0.5, WALL_X - 0.6)),
+                    float(rng.uniform(0.35, ARENA_Y - 0.35)),
+                )
                 if math.hypot(cx - DOOR_APPROACH[0], cy - DOOR_APPROACH[1]) < 0.55 + max(hx, hy):
                     continue  # keep the door approach open
-                if any(abs(cx - ox) < hx + ohx + 0.1 and abs(cy - oy) < hy + ohy + 0.1
-                       for ox, oy, ohx, ohy in obstacles):
+                if any(
+                    abs(cx - ox) < hx + ohx + 0.1 and abs(cy - oy) < hy + ohy + 0.1
+                    for ox, oy, ohx, ohy in obstacles
+                ):
                     continue
                 obstacles.append((round(cx, 3), round(cy, 3), round(hx, 3), round(hy, 3)))
                 break
         sx, sy = float(rng.uniform(0.3, 1.8)), float(rng.uniform(0.3, ARENA_Y - 0.3))
         yaw = float(rng.uniform(-math.pi, math.pi))
-        layout = Layout(seed=seed, obstacles=tuple(obstacles), start=(round(sx, 3), round(sy, 3), round(yaw, 4)))
+        layout = Layout(
+            seed=seed, obstacles=tuple(obstacles), start=(round(sx, 3), round(sy, 3), round(yaw, 4))
+        )
         if min_gap(layout, sx, sy) < ROVER_RADIUS + 0.1:
             continue
         grid = Grid(layout)
@@ -48,7 +66,10 @@ def generate_layout(seed: int) -> Layout:
 def min_gap(layout: Layout, x: float, y: float) -> float:
     """Distance from (x, y) to the nearest wall or obstacle box."""
     boxes = [b for _, b, _ in wall_boxes(layout)] + list(layout.obstacles)
-    return min(math.hypot(max(abs(x - cx) - hx, 0.0), max(abs(y - cy) - hy, 0.0)) for cx, cy, hx, hy in boxes)
+    return min(
+        math.hypot(max(abs(x - cx) - hx, 0.0), max(abs(y - cy) - hy, 0.0))
+        for cx, cy, hx, hy in boxes
+    )
 
 
 @dataclass
@@ -74,12 +95,21 @@ def _box(p, centre, half, rgba, mass: float = 0.0) -> int:
 def build_arena(p, layout: Layout) -> ArenaBodies:
     """Create the static bodies and the hinged door in client `p`."""
     x0, y0, x1, y1 = layout.bounds
-    floor = _box(p, [(x0 + x1) / 2, (y0 + y1) / 2, -0.01], [(x1 - x0) / 2 + 0.2, (y1 - y0) / 2 + 0.2, 0.01], FLOOR)
+    floor = _box(
+        p,
+        [(x0 + x1) / 2, (y0 + y1) / 2, -0.01],
+        [(x1 - x0) / 2 + 0.2, (y1 - y0) / 2 + 0.2, 0.01],
+        FLOOR,
+    )
     p.changeDynamics(floor, -1, lateralFriction=1.0)
-    walls = {name: _box(p, [cx, cy, WALL_H / 2], [hx, hy, WALL_H / 2], rgba)
-             for name, (cx, cy, hx, hy), rgba in wall_boxes(layout)}
-    obstacles = [_box(p, [cx, cy, OBSTACLE_H / 2], [hx, hy, OBSTACLE_H / 2], OBSTACLE)
-                 for cx, cy, hx, hy in layout.obstacles]
+    walls = {
+        name: _box(p, [cx, cy, WALL_H / 2], [hx, hy, WALL_H / 2], rgba)
+        for name, (cx, cy, hx, hy), rgba in wall_boxes(layout)
+    }
+    obstacles = [
+        _box(p, [cx, cy, OBSTACLE_H / 2], [hx, hy, OBSTACLE_H / 2], OBSTACLE)
+        for cx, cy, hx, hy in layout.obstacles
+    ]
     mx, my, mhx, mhy, mhz = MARKER
     marker = _box(p, [mx, my, 0.12 + mhz], [mhx, mhy, mhz], GREEN)
     door = _build_door(p, layout)
@@ -96,13 +126,23 @@ def _build_door(p, layout: Layout) -> int:
     half = [WALL_T / 2, w / 2, WALL_H / 2 - 0.01]
     offset = [0, -w / 2, WALL_H / 2]
     col = p.createCollisionShape(p.GEOM_BOX, halfExtents=half, collisionFramePosition=offset)
-    vis = p.createVisualShape(p.GEOM_BOX, halfExtents=half, rgbaColor=WHITE, visualFramePosition=offset)
+    vis = p.createVisualShape(
+        p.GEOM_BOX, halfExtents=half, rgbaColor=WHITE, visualFramePosition=offset
+    )
     door = p.createMultiBody(
-        baseMass=0, baseCollisionShapeIndex=-1, baseVisualShapeIndex=-1,
+        baseMass=0,
+        baseCollisionShapeIndex=-1,
+        baseVisualShapeIndex=-1,
         basePosition=[hx, hy - 0.01, 0.0],
-        linkMasses=[2.0], linkCollisionShapeIndices=[col], linkVisualShapeIndices=[vis],
-        linkPositions=[[0, 0, 0]], linkOrientations=[[0, 0, 0, 1]],
-        linkInertialFramePositions=[offset], linkInertialFrameOrientations=[[0, 0, 0, 1]],
-        linkParentIndices=[0], linkJointTypes=[p.JOINT_REVOLUTE], linkJointAxis=[[0, 0, 1]],
+        linkMasses=[2.0],
+        linkCollisionShapeIndices=[col],
+        linkVisualShapeIndices=[vis],
+        linkPositions=[[0, 0, 0]],
+        linkOrientations=[[0, 0, 0, 1]],
+        linkInertialFramePositions=[offset],
+        linkInertialFrameOrientations=[[0, 0, 0, 1]],
+        linkParentIndices=[0],
+        linkJointTypes=[p.JOINT_REVOLUTE],
+        linkJointAxis=[[0, 0, 1]],
     )
     return door

@@ -13,10 +13,17 @@ import numpy as np
 
 from services.world.rover import CAMERA_POS
 
-FOV_DEG = 50.0     # vertical; about 64 deg horizontal at 4:3
+FOV_DEG = 50.0  # vertical; about 64 deg horizontal at 4:3
 NEAR, FAR = 0.03, 8.0
-LIGHT = dict(lightDirection=[0.2, 0.1, 1.0], lightColor=[1, 1, 1], lightDistance=10.0,
-             lightAmbientCoeff=0.75, lightDiffuseCoeff=0.35, lightSpecularCoeff=0.0, shadow=0)
+LIGHT = dict(
+    lightDirection=[0.2, 0.1, 1.0],
+    lightColor=[1, 1, 1],
+    lightDistance=10.0,
+    lightAmbientCoeff=0.75,
+    lightDiffuseCoeff=0.35,
+    lightSpecularCoeff=0.0,
+    shadow=0,
+)
 
 
 @dataclass(frozen=True)
@@ -30,7 +37,9 @@ class CameraModel:
     def matrices(self, p, pos, orn) -> tuple[list[float], list[float]]:
         """(view, projection) as pybullet 16-float column-major lists for a chassis pose."""
         eye, _ = p.multiplyTransforms(pos, orn, CAMERA_POS, [0, 0, 0, 1])
-        target, _ = p.multiplyTransforms(pos, orn, [CAMERA_POS[0] + 1.0, 0, CAMERA_POS[2]], [0, 0, 0, 1])
+        target, _ = p.multiplyTransforms(
+            pos, orn, [CAMERA_POS[0] + 1.0, 0, CAMERA_POS[2]], [0, 0, 0, 1]
+        )
         rot = np.array(p.getMatrixFromQuaternion(orn)).reshape(3, 3)
         view = p.computeViewMatrix(eye, target, rot[:, 2].tolist())
         proj = p.computeProjectionMatrixFOV(self.fov_deg, self.width / self.height, NEAR, FAR)
@@ -50,8 +59,14 @@ class CameraModel:
         """HxWx3 uint8 RGB; background (far depth) black."""
         view, proj = self.matrices(p, pos, orn)
         _, _, rgba, depth, _ = p.getCameraImage(
-            self.width, self.height, viewMatrix=view, projectionMatrix=proj,
-            renderer=p.ER_TINY_RENDERER, flags=p.ER_NO_SEGMENTATION_MASK, **LIGHT)
+            self.width,
+            self.height,
+            viewMatrix=view,
+            projectionMatrix=proj,
+            renderer=p.ER_TINY_RENDERER,
+            flags=p.ER_NO_SEGMENTATION_MASK,
+            **LIGHT,
+        )
         rgb = np.asarray(rgba, dtype=np.uint8).reshape(self.height, self.width, 4)[:, :, :3].copy()
         far = np.asarray(depth, dtype=np.float32).reshape(self.height, self.width) >= 0.9999
         rgb[far] = 0

@@ -24,7 +24,7 @@ from services.world.camera import CameraModel
 from services.world.layout import DOOR_CLOSED_TOL, DOOR_OPEN, Layout
 from services.world.rover import Rover
 
-DOOR_REACHED_DIST = 0.6   # rover centre within this of the door centre, on the A side or in it
+DOOR_REACHED_DIST = 0.6  # m: the rover centre came this close to the door centre
 DOOR_LOCK_FORCE = 5000.0  # no motor device: the door is held shut this hard
 DOOR_MOTOR_FORCE = 20.0
 DOOR_MOTOR_SPEED = 1.5
@@ -36,13 +36,13 @@ class WorldConfig:
     physics_hz: int = 240
     camera_width: int = 160
     camera_height: int = 120
-    door_motor: bool = False      # initial presence of the door motor device
+    door_motor: bool = False  # initial presence of the door motor device
 
 
 @dataclass(frozen=True)
 class Readings:
-    distance: float       # forward ray, metres from the rover's front, 0..2 (2 = nothing in range)
-    wheel_left: float     # measured wheel speed, command scale -100..100
+    distance: float  # forward ray, metres from the rover's front, 0..2 (2 = nothing in range)
+    wheel_left: float  # measured wheel speed, command scale -100..100
     wheel_right: float
 
 
@@ -51,13 +51,13 @@ class Truth:
     x: float
     y: float
     yaw: float
-    door_angle: float     # rad, 0 closed, pi/2 open
-    area: str             # "A" | "B" | "door"
-    collisions: int       # collision onsets this episode (walls, obstacles, door, marker)
+    door_angle: float  # rad, 0 closed, pi/2 open
+    area: str  # "A" | "B" | "door"
+    collisions: int  # collision onsets this episode (walls, obstacles, door, marker)
     in_collision: bool
-    complete: bool        # rover in B and door closed
+    complete: bool  # rover in B and door closed
     door_motor: bool
-    door_reached: bool    # latched: the rover came within DOOR_REACHED_DIST of the door
+    door_reached: bool  # latched: the rover came within DOOR_REACHED_DIST of the door
 
 
 @dataclass(frozen=True)
@@ -100,7 +100,7 @@ class World:
         self.commands = {"left-wheel": 0.0, "right-wheel": 0.0, "door": 0.0}
         self.tick, self.collisions, self.in_collision, self.door_reached = 0, 0, False, False
         self._apply_door()
-        for _ in range(24):   # settle onto the floor
+        for _ in range(24):  # settle onto the floor
             p.stepSimulation()
         self.rover.place(*self._layout.start)
         return self.state()
@@ -138,11 +138,24 @@ class World:
             self.door_reached = True
         area = lay.area(x)
         wl, wr = rover.wheel_speeds()
-        truth = Truth(x=x, y=y, yaw=yaw, door_angle=door_angle, area=area, collisions=self.collisions,
-                      in_collision=self.in_collision, complete=area == "B" and door_angle < DOOR_CLOSED_TOL,
-                      door_motor=self.door_motor, door_reached=self.door_reached)
-        return WorldState(tick=self.tick, sim_time=self.tick / self.cfg.control_hz,
-                          readings=Readings(distance=rover.distance(), wheel_left=wl, wheel_right=wr), truth=truth)
+        truth = Truth(
+            x=x,
+            y=y,
+            yaw=yaw,
+            door_angle=door_angle,
+            area=area,
+            collisions=self.collisions,
+            in_collision=self.in_collision,
+            complete=area == "B" and door_angle < DOOR_CLOSED_TOL,
+            door_motor=self.door_motor,
+            door_reached=self.door_reached,
+        )
+        return WorldState(
+            tick=self.tick,
+            sim_time=self.tick / self.cfg.control_hz,
+            readings=Readings(distance=rover.distance(), wheel_left=wl, wheel_right=wr),
+            truth=truth,
+        )
 
     # --- door --------------------------------------------------------------------
     def set_door_motor(self, present: bool) -> None:
@@ -156,12 +169,24 @@ class World:
 
     def _apply_door(self) -> None:
         if self.door_motor:
-            self.p.setJointMotorControl2(self.bodies.door, 0, self.p.POSITION_CONTROL,
-                                         targetPosition=self.commands["door"] * DOOR_OPEN,
-                                         force=DOOR_MOTOR_FORCE, maxVelocity=DOOR_MOTOR_SPEED)
+            self.p.setJointMotorControl2(
+                self.bodies.door,
+                0,
+                self.p.POSITION_CONTROL,
+                targetPosition=self.commands["door"] * DOOR_OPEN,
+                force=DOOR_MOTOR_FORCE,
+                maxVelocity=DOOR_MOTOR_SPEED,
+            )
         else:
-            self.p.setJointMotorControl2(self.bodies.door, 0, self.p.POSITION_CONTROL, targetPosition=0.0,
-                                         force=DOOR_LOCK_FORCE, positionGain=1.0, maxVelocity=DOOR_MOTOR_SPEED)
+            self.p.setJointMotorControl2(
+                self.bodies.door,
+                0,
+                self.p.POSITION_CONTROL,
+                targetPosition=0.0,
+                force=DOOR_LOCK_FORCE,
+                positionGain=1.0,
+                maxVelocity=DOOR_MOTOR_SPEED,
+            )
 
     def set_door_angle(self, angle: float) -> None:
         """Test utility: put the door at `angle` (rad) at rest, ignoring the motor."""

@@ -17,15 +17,15 @@ from dataclasses import dataclass
 ARENA_X = 6.0
 ARENA_Y = 4.0
 WALL_X = 4.0
-WALL_T = 0.05          # wall thickness
-WALL_H = 0.4           # wall height
+WALL_T = 0.05  # wall thickness
+WALL_H = 0.4  # wall height
 DOOR_Y = 2.0
-DOOR_W = 0.6           # opening width
+DOOR_W = 0.6  # opening width
 DOOR_OPEN = math.pi / 2
 DOOR_CLOSED_TOL = 0.05  # rad: the door counts as closed below this angle
 GOAL = (WALL_X + 1.35, DOOR_Y)
 MARKER = (ARENA_X - WALL_T / 2 - 0.03, DOOR_Y, 0.03, 0.2, 0.15)  # x, y, half_x, half_y, half_z
-ROVER_RADIUS = 0.16    # footprint radius used for planning and start sampling
+ROVER_RADIUS = 0.16  # footprint radius used for planning and start sampling
 
 BLUE = (0.1, 0.2, 0.9, 1.0)
 RED = (0.9, 0.1, 0.1, 1.0)
@@ -45,7 +45,12 @@ class Layout:
     seed: int
     obstacles: tuple[Box, ...]
     start: tuple[float, float, float]  # x, y, yaw
-    bounds: tuple[float, float, float, float] = (0.0, 0.0, ARENA_X, ARENA_Y)  # xmin, ymin, xmax, ymax
+    bounds: tuple[float, float, float, float] = (
+        0.0,
+        0.0,
+        ARENA_X,
+        ARENA_Y,
+    )  # xmin, ymin, xmax, ymax
     wall_x: float = WALL_X
     door_y: float = DOOR_Y
     door_width: float = DOOR_W
@@ -93,4 +98,9 @@ def door_box(layout: Layout, angle: float) -> Box:
     hx, hy = layout.hinge
     w = layout.door_width
     tx, ty = hx + w * math.sin(angle), hy - w * math.cos(angle)
-    return ((hx + tx) / 2, (hy + ty) / 2, abs(tx - hx) / 2 + WALL_T / 2, abs(ty - hy) / 2 + WALL_T / 2)
+    return (
+        (hx + tx) / 2,
+        (hy + ty) / 2,
+        abs(tx - hx) / 2 + WALL_T / 2,
+        abs(ty - hy) / 2 + WALL_T / 2,
+    )

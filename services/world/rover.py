@@ -10,25 +10,25 @@ from __future__ import annotations
 import math
 
 CHASSIS_HALF = (0.12, 0.09, 0.035)
-CHASSIS_Z = 0.065                 # chassis centre height when resting
+CHASSIS_Z = 0.065  # chassis centre height when resting
 WHEEL_R, WHEEL_W = 0.05, 0.025
-WHEEL_Y = 0.115                   # lateral wheel offset
-WHEEL_X = 0.03                    # axle ahead of the chassis centre
+WHEEL_Y = 0.115  # lateral wheel offset
+WHEEL_X = 0.03  # axle ahead of the chassis centre
 CASTER_R = 0.02
 CASTER_POS = (-0.09, 0.0, CASTER_R - CHASSIS_Z)
 COM_OFFSET = (0.0, 0.0, -0.015)
-MAX_WHEEL_SPEED = 8.0             # rad/s at command 100: 0.4 m/s
-WHEEL_FORCE = 1.5                 # N m
-WHEEL_ACCEL = 40.0                # rad/s^2 ramp on the target speed (avoids slip)
-RAY_START = 0.08                  # the ray starts inside the chassis ...
-SENSOR_X = CHASSIS_HALF[0]        # ... and distances are measured from the front face
+MAX_WHEEL_SPEED = 8.0  # rad/s at command 100: 0.4 m/s
+WHEEL_FORCE = 1.5  # N m
+WHEEL_ACCEL = 40.0  # rad/s^2 ramp on the target speed (avoids slip)
+RAY_START = 0.08  # the ray starts inside the chassis ...
+SENSOR_X = CHASSIS_HALF[0]  # ... and distances are measured from the front face
 RAY_RANGE = 2.0
 CAMERA_POS = (CHASSIS_HALF[0] + 0.005, 0.0, 0.06)  # relative to the chassis centre
 # Bullet puts static bodies in group 2 and dynamic ones in group 1; the rover gets its own
 # group so the distance ray (mask) skips it: a ray starting inside a moving body can hit it.
 ROVER_GROUP = 4
 RAY_MASK = 0xFFFF ^ ROVER_GROUP
-LEFT, RIGHT = 0, 1                # joint indices (2 = caster, fixed)
+LEFT, RIGHT = 0, 1  # joint indices (2 = caster, fixed)
 
 
 class Rover:
@@ -37,34 +37,52 @@ class Rover:
     def __init__(self, p, x: float, y: float, yaw: float) -> None:
         self.p = p
         chassis_col = p.createCollisionShape(p.GEOM_BOX, halfExtents=CHASSIS_HALF)
-        chassis_vis = p.createVisualShape(p.GEOM_BOX, halfExtents=CHASSIS_HALF, rgbaColor=[0.2, 0.2, 0.2, 1])
+        chassis_vis = p.createVisualShape(
+            p.GEOM_BOX, halfExtents=CHASSIS_HALF, rgbaColor=[0.2, 0.2, 0.2, 1]
+        )
         wheel_col = p.createCollisionShape(p.GEOM_CYLINDER, radius=WHEEL_R, height=WHEEL_W)
-        wheel_vis = p.createVisualShape(p.GEOM_CYLINDER, radius=WHEEL_R, length=WHEEL_W, rgbaColor=[0.1, 0.1, 0.1, 1])
+        wheel_vis = p.createVisualShape(
+            p.GEOM_CYLINDER, radius=WHEEL_R, length=WHEEL_W, rgbaColor=[0.1, 0.1, 0.1, 1]
+        )
         caster_col = p.createCollisionShape(p.GEOM_SPHERE, radius=CASTER_R)
-        caster_vis = p.createVisualShape(p.GEOM_SPHERE, radius=CASTER_R, rgbaColor=[0.5, 0.5, 0.5, 1])
+        caster_vis = p.createVisualShape(
+            p.GEOM_SPHERE, radius=CASTER_R, rgbaColor=[0.5, 0.5, 0.5, 1]
+        )
         axle_z = WHEEL_R - CHASSIS_Z
         wheel_orn = p.getQuaternionFromEuler([-math.pi / 2, 0, 0])  # cylinder z -> world +y
         self.body = p.createMultiBody(
-            baseMass=1.2, baseCollisionShapeIndex=chassis_col, baseVisualShapeIndex=chassis_vis,
-            basePosition=[x, y, CHASSIS_Z], baseOrientation=p.getQuaternionFromEuler([0, 0, yaw]),
+            baseMass=1.2,
+            baseCollisionShapeIndex=chassis_col,
+            baseVisualShapeIndex=chassis_vis,
+            basePosition=[x, y, CHASSIS_Z],
+            baseOrientation=p.getQuaternionFromEuler([0, 0, yaw]),
             baseInertialFramePosition=COM_OFFSET,
             linkMasses=[0.1, 0.1, 0.02],
             linkCollisionShapeIndices=[wheel_col, wheel_col, caster_col],
             linkVisualShapeIndices=[wheel_vis, wheel_vis, caster_vis],
-            linkPositions=[[WHEEL_X, WHEEL_Y, axle_z], [WHEEL_X, -WHEEL_Y, axle_z], list(CASTER_POS)],
+            linkPositions=[
+                [WHEEL_X, WHEEL_Y, axle_z],
+                [WHEEL_X, -WHEEL_Y, axle_z],
+                list(CASTER_POS),
+            ],
             linkOrientations=[wheel_orn, wheel_orn, [0, 0, 0, 1]],
-            linkInertialFramePositions=[[0, 0, 0]] * 3, linkInertialFrameOrientations=[[0, 0, 0, 1]] * 3,
+            linkInertialFramePositions=[[0, 0, 0]] * 3,
+            linkInertialFrameOrientations=[[0, 0, 0, 1]] * 3,
             linkParentIndices=[0, 0, 0],
             linkJointTypes=[p.JOINT_REVOLUTE, p.JOINT_REVOLUTE, p.JOINT_FIXED],
             linkJointAxis=[[0, 0, 1], [0, 0, 1], [0, 0, 1]],
         )
         for link in (LEFT, RIGHT):
-            p.changeDynamics(self.body, link, lateralFriction=1.0, rollingFriction=0.0, spinningFriction=0.0)
-        p.changeDynamics(self.body, 2, lateralFriction=0.0, rollingFriction=0.0, spinningFriction=0.0)
+            p.changeDynamics(
+                self.body, link, lateralFriction=1.0, rollingFriction=0.0, spinningFriction=0.0
+            )
+        p.changeDynamics(
+            self.body, 2, lateralFriction=0.0, rollingFriction=0.0, spinningFriction=0.0
+        )
         p.changeDynamics(self.body, -1, lateralFriction=0.3)
-        for link in (-1, LEFT, RIGHT, 2):   # own group, so the distance ray skips the rover
+        for link in (-1, LEFT, RIGHT, 2):  # own group, so the distance ray skips the rover
             p.setCollisionFilterGroupMask(self.body, link, ROVER_GROUP, 0xFFFF)
-        self.target = [0.0, 0.0]   # ramped wheel speed targets, rad/s
+        self.target = [0.0, 0.0]  # ramped wheel speed targets, rad/s
         self.place(x, y, yaw)
 
     def place(self, x: float, y: float, yaw: float) -> None:
@@ -102,8 +120,13 @@ class Rover:
             goal = cmd / 100.0 * MAX_WHEEL_SPEED
             step = WHEEL_ACCEL * dt
             self.target[k] += max(-step, min(step, goal - self.target[k]))
-        self.p.setJointMotorControlArray(self.body, [LEFT, RIGHT], self.p.VELOCITY_CONTROL,
-                                         targetVelocities=self.target, forces=[WHEEL_FORCE] * 2)
+        self.p.setJointMotorControlArray(
+            self.body,
+            [LEFT, RIGHT],
+            self.p.VELOCITY_CONTROL,
+            targetVelocities=self.target,
+            forces=[WHEEL_FORCE] * 2,
+        )
 
     def wheel_speeds(self) -> tuple[float, float]:
         """Measured wheel speeds in the command scale, clamped to -100..100."""

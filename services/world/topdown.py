@@ -14,8 +14,14 @@ from matplotlib.patches import Circle, Polygon, Rectangle  # noqa: E402
 from services.world.layout import GREEN, MARKER, OBSTACLE, ROVER_RADIUS, WALL_T, Layout, wall_boxes  # noqa: E402
 
 
-def render_topdown(layout: Layout, path_png: str, trajectories: Sequence = (), rover_pose=None,
-                   door_angle: float = 0.0, title: str | None = None) -> str:
+def render_topdown(
+    layout: Layout,
+    path_png: str,
+    trajectories: Sequence = (),
+    rover_pose=None,
+    door_angle: float = 0.0,
+    title: str | None = None,
+) -> str:
     """Draw walls (in their colours), the door at `door_angle`, obstacles, the
     start pose, the goal, optional trajectories (sequences of (x, y), or
     (label, points) pairs) and an optional rover pose (x, y, yaw); save a PNG."""
@@ -25,14 +31,23 @@ def render_topdown(layout: Layout, path_png: str, trajectories: Sequence = (), r
     for _, (cx, cy, hx, hy), rgba in wall_boxes(layout):
         ax.add_patch(Rectangle((cx - hx, cy - hy), 2 * hx, 2 * hy, color=rgba[:3], ec="k", lw=0.3))
     for cx, cy, hx, hy in layout.obstacles:
-        ax.add_patch(Rectangle((cx - hx, cy - hy), 2 * hx, 2 * hy, color=OBSTACLE[:3], ec="k", lw=0.5))
+        ax.add_patch(
+            Rectangle((cx - hx, cy - hy), 2 * hx, 2 * hy, color=OBSTACLE[:3], ec="k", lw=0.5)
+        )
     mx, my, mhx, mhy, _ = MARKER
     ax.add_patch(Rectangle((mx - mhx, my - mhy), 2 * mhx, 2 * mhy, color=GREEN[:3]))
     hx, hy = layout.hinge
     w = layout.door_width
     tip = (hx + w * math.sin(door_angle), hy - w * math.cos(door_angle))
-    ax.plot([hx, tip[0]], [hy, tip[1]], color="white", lw=5, solid_capstyle="butt",
-            path_effects=None, zorder=3)
+    ax.plot(
+        [hx, tip[0]],
+        [hy, tip[1]],
+        color="white",
+        lw=5,
+        solid_capstyle="butt",
+        path_effects=None,
+        zorder=3,
+    )
     ax.plot([hx, tip[0]], [hy, tip[1]], color="k", lw=0.6, zorder=4)
     sx, sy, syaw = layout.start
     _rover(ax, sx, sy, syaw, face=(0.7, 0.7, 0.7), label="start")
@@ -40,7 +55,7 @@ def render_topdown(layout: Layout, path_png: str, trajectories: Sequence = (), r
     for k, traj in enumerate(trajectories):
         label, pts = traj if isinstance(traj, tuple) and isinstance(traj[0], str) else (None, traj)
         if len(pts):
-            xs, ys = zip(*[(p[0], p[1]) for p in pts])
+            xs, ys = zip(*[(p[0], p[1]) for p in pts], strict=True)
             ax.plot(xs, ys, lw=1.4, label=label, color=f"C{k % 10}", zorder=6)
     if rover_pose is not None:
         _rover(ax, *rover_pose, face=(0.15, 0.15, 0.15))
@@ -61,9 +76,11 @@ def render_topdown(layout: Layout, path_png: str, trajectories: Sequence = (), r
 def _rover(ax, x, y, yaw, face, label=None) -> None:
     ax.add_patch(Circle((x, y), ROVER_RADIUS, color=face, ec="k", lw=0.8, zorder=7))
     r = ROVER_RADIUS
-    tri = [(x + r * math.cos(yaw), y + r * math.sin(yaw)),
-           (x + 0.5 * r * math.cos(yaw + 2.4), y + 0.5 * r * math.sin(yaw + 2.4)),
-           (x + 0.5 * r * math.cos(yaw - 2.4), y + 0.5 * r * math.sin(yaw - 2.4))]
+    tri = [
+        (x + r * math.cos(yaw), y + r * math.sin(yaw)),
+        (x + 0.5 * r * math.cos(yaw + 2.4), y + 0.5 * r * math.sin(yaw + 2.4)),
+        (x + 0.5 * r * math.cos(yaw - 2.4), y + 0.5 * r * math.sin(yaw - 2.4)),
+    ]
     ax.add_patch(Polygon(tri, color="white", zorder=8))
     if label:
         ax.annotate(label, (x, y + r + WALL_T), ha="center", fontsize=7, zorder=8)

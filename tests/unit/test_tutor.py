@@ -1,4 +1,4 @@
-"""The virtual tutor: task success over seeds, keyboard-style commands, door handling, determinism."""
+"""The virtual tutor: success over seeds, keyboard-style commands, door handling, determinism."""
 
 import math
 
@@ -31,7 +31,13 @@ def drive(w, seed, *, door_motor=True, max_ticks=1200, start=None):
         cmds.append(c)
         if tutor.finished:
             break
-        s = w.step({"left-wheel": c.left, "right-wheel": c.right, **({} if c.door is None else {"door": c.door})})
+        s = w.step(
+            {
+                "left-wheel": c.left,
+                "right-wheel": c.right,
+                **({} if c.door is None else {"door": c.door}),
+            }
+        )
     return tutor, cmds, s
 
 
@@ -52,7 +58,7 @@ def test_commands_are_discrete_held_and_end_at_completion(world):
     wheel = [(c.left, c.right) for c in cmds[:-1]]
     assert set(wheel) <= set(KEYS)
     runs, k = [], 0
-    while k < len(wheel):          # lengths of runs of the same key
+    while k < len(wheel):  # lengths of runs of the same key
         j = k
         while j < len(wheel) and wheel[j] == wheel[k]:
             j += 1
@@ -60,11 +66,11 @@ def test_commands_are_discrete_held_and_end_at_completion(world):
         k = j
     assert min(runs[:-1]) >= MIN_HOLD
     stops = sum(w == (0.0, 0.0) for w in wheel)
-    assert stops <= 0.05 * len(wheel)   # no idling (the stop trap)
+    assert stops <= 0.05 * len(wheel)  # no idling (the stop trap)
     doors = [c.door for c in cmds]
     assert doors[0] == 0.0 and 1.0 in doors and doors[-1] == 0.0
     first_open = doors.index(1.0)
-    assert all(d == 1.0 for d in doors[first_open:doors.index(0.0, first_open)])
+    assert all(d == 1.0 for d in doors[first_open : doors.index(0.0, first_open)])
 
 
 def test_without_motor_stops_at_the_shut_door(world):
@@ -88,4 +94,12 @@ def test_deterministic(world):
     a = run_offline(1007, world=world, trajectory=True)
     b = run_offline(1007, world=world, trajectory=True)
     assert a == b and a["complete"]
-    assert set(a) >= {"seed", "complete", "sim_time", "collisions", "path_length", "door_reached", "trajectory"}
+    assert set(a) >= {
+        "seed",
+        "complete",
+        "sim_time",
+        "collisions",
+        "path_length",
+        "door_reached",
+        "trajectory",
+    }

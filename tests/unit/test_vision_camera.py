@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from devices.vision import detect_colours
-from services.world.core import World, WorldConfig
 from services.world.arena import generate_layout
+from services.world.core import World, WorldConfig
 from services.world.layout import DOOR_Y, MARKER, WALL_H, WALL_T
 
 TOL = 3.0  # pixels
@@ -18,10 +18,16 @@ NOT_SEEN = (-1.0, -1.0)
 def world():
     w = World(WorldConfig(camera_width=160, camera_height=120))
     # a seed with no obstacle between the test poses and the walls they look at
-    views = [(0.0, DOOR_Y - 0.8, 1.2, DOOR_Y + 0.8), (1.3, 0.0, 2.7, 1.2)]   # xmin, ymin, xmax, ymax
-    seed = next(s for s in range(200) if not any(
-        cx + hx > x0 and cx - hx < x1 and cy + hy > y0 and cy - hy < y1
-        for cx, cy, hx, hy in generate_layout(s).obstacles for x0, y0, x1, y1 in views))
+    views = [(0.0, DOOR_Y - 0.8, 1.2, DOOR_Y + 0.8), (1.3, 0.0, 2.7, 1.2)]  # xmin, ymin, xmax, ymax
+    seed = next(
+        s
+        for s in range(200)
+        if not any(
+            cx + hx > x0 and cx - hx < x1 and cy + hy > y0 and cy - hy < y1
+            for cx, cy, hx, hy in generate_layout(s).obstacles
+            for x0, y0, x1, y1 in views
+        )
+    )
     w.reset(seed)
     yield w
     w.close()
@@ -45,8 +51,8 @@ def look(world, x, y, yaw, door=0.0):
 
 def test_background_is_black_and_floor_is_not_white(world):
     frame, det = look(world, 1.0, 3.0, math.pi)
-    assert (frame[0] == 0).all()           # sky: far depth masked
-    assert frame[-1].max() < 150           # plain floor stays below the white threshold
+    assert (frame[0] == 0).all()  # sky: far depth masked
+    assert frame[-1].max() < 150  # plain floor stays below the white threshold
     assert det["white"] == NOT_SEEN
 
 
@@ -78,16 +84,20 @@ def _visible_half(world, y_split, y_far, x_face):
 
 def test_blue_and_red_halves_of_the_west_wall(world):
     lay = world.layout
-    _, det = look(world, 1.0, lay.door_y, math.pi)   # facing west: north (blue) is on the right
-    assert det["blue"] == pytest.approx(_visible_half(world, lay.door_y, lay.door_y + 3, WALL_T), abs=TOL)
-    assert det["red"] == pytest.approx(_visible_half(world, lay.door_y, lay.door_y - 3, WALL_T), abs=TOL)
+    _, det = look(world, 1.0, lay.door_y, math.pi)  # facing west: north (blue) is on the right
+    assert det["blue"] == pytest.approx(
+        _visible_half(world, lay.door_y, lay.door_y + 3, WALL_T), abs=TOL
+    )
+    assert det["red"] == pytest.approx(
+        _visible_half(world, lay.door_y, lay.door_y - 3, WALL_T), abs=TOL
+    )
     assert det["white"] == NOT_SEEN and det["green"] == NOT_SEEN
 
 
 def test_colours_out_of_view_are_absent(world):
-    _, det = look(world, 5.0, 3.0, math.pi / 2)      # facing B's grey north wall
+    _, det = look(world, 5.0, 3.0, math.pi / 2)  # facing B's grey north wall
     assert det == {c: NOT_SEEN for c in ("blue", "white", "green", "red")}
-    _, det = look(world, 2.0, 1.0, -math.pi / 2)     # facing A's red south wall
+    _, det = look(world, 2.0, 1.0, -math.pi / 2)  # facing A's red south wall
     assert det["red"] == pytest.approx((79.5, pixel(world, (2.0, WALL_T, WALL_H / 2))[1]), abs=TOL)
     assert det["blue"] == NOT_SEEN and det["white"] == NOT_SEEN and det["green"] == NOT_SEEN
 

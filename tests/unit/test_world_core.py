@@ -26,7 +26,11 @@ def trajectory_hash(w: World, seed: int, ticks: int = 200) -> str:
     w.reset(seed)
     h = hashlib.sha256()
     for k in range(ticks):
-        cmd = {"left-wheel": 80.0, "right-wheel": 40.0} if (k // 50) % 2 else {"left-wheel": -30.0, "right-wheel": 60.0}
+        cmd = (
+            {"left-wheel": 80.0, "right-wheel": 40.0}
+            if (k // 50) % 2
+            else {"left-wheel": -30.0, "right-wheel": 60.0}
+        )
         t = w.step(cmd).truth
         h.update(struct.pack("<4d", t.x, t.y, t.yaw, t.door_angle))
     return h.hexdigest()
@@ -34,7 +38,7 @@ def trajectory_hash(w: World, seed: int, ticks: int = 200) -> str:
 
 def test_same_seed_same_trajectory_and_seeds_differ(world):
     a = trajectory_hash(world, 7)
-    other = World(WorldConfig())   # a second world in the same process
+    other = World(WorldConfig())  # a second world in the same process
     try:
         assert trajectory_hash(other, 7) == a
         assert trajectory_hash(other, 8) != a
@@ -71,7 +75,7 @@ def test_commands_are_clamped_and_latched(world):
     assert s.readings.wheel_left == pytest.approx(100.0, abs=2.0)
     assert s.readings.wheel_right == pytest.approx(-100.0, abs=2.0)
     assert world.commands["left-wheel"] == 100.0 and world.commands["right-wheel"] == -100.0
-    s = world.step({"left-wheel": 0.0})   # right wheel keeps its last command
+    s = world.step({"left-wheel": 0.0})  # right wheel keeps its last command
     assert world.commands == {"left-wheel": 0.0, "right-wheel": -100.0, "door": 0.0}
     world.step({"door": 7.0})
     assert world.commands["door"] == 1.0
@@ -95,7 +99,12 @@ def test_distance_ray_matches_geometry(world):
     lay = world.layout
     boxes = [b for _, b, _ in wall_boxes(lay)] + list(lay.obstacles)
     boxes.append((lay.wall_x, lay.door_y, WALL_T / 2, lay.door_width / 2 - 0.01))  # the closed door
-    poses = [(1.0, 3.0, math.pi), (1.0, 3.5, math.pi / 2), (2.0, 0.6, -math.pi / 2), (3.4, 2.0, 0.0)]
+    poses = [
+        (1.0, 3.0, math.pi),
+        (1.0, 3.5, math.pi / 2),
+        (2.0, 0.6, -math.pi / 2),
+        (3.4, 2.0, 0.0),
+    ]
     poses += [(0.3 + 0.35 * k, 0.4 + 0.3 * k, 0.7 * k) for k in range(10)]
     checked = 0
     for x, y, yaw in poses:
@@ -103,13 +112,19 @@ def test_distance_ray_matches_geometry(world):
             continue
         s = world.place_rover(x, y, yaw)
         fx, fy = x + CHASSIS_HALF[0] * math.cos(yaw), y + CHASSIS_HALF[0] * math.sin(yaw)
-        expect = min(RAY_RANGE, min(_ray_box(fx, fy, math.cos(yaw), math.sin(yaw), b) for b in boxes))
+        expect = min(
+            RAY_RANGE, min(_ray_box(fx, fy, math.cos(yaw), math.sin(yaw), b) for b in boxes)
+        )
         assert s.readings.distance == pytest.approx(expect, abs=0.01), (x, y, yaw)
         checked += 1
     assert checked >= 8
     # known poses, by hand: facing the west wall 1 m away, and facing a long free stretch
-    assert world.place_rover(1.0, 3.0, math.pi).readings.distance == pytest.approx(1.0 - 0.12 - WALL_T, abs=0.01)
-    assert world.place_rover(4.3, 2.0, 0.0).readings.distance == pytest.approx(5.95 - 4.3 - 0.12, abs=0.01)
+    assert world.place_rover(1.0, 3.0, math.pi).readings.distance == pytest.approx(
+        1.0 - 0.12 - WALL_T, abs=0.01
+    )
+    assert world.place_rover(4.3, 2.0, 0.0).readings.distance == pytest.approx(
+        5.95 - 4.3 - 0.12, abs=0.01
+    )
 
 
 def test_distance_ray_while_driving_never_sees_the_rover(world):
@@ -126,7 +141,7 @@ def test_door_stays_shut_without_motor(world):
     lay = world.layout
     world.place_rover(lay.wall_x - 0.4, lay.door_y, 0.0)
     peak = 0.0
-    for _ in range(100):   # 5 s at full power
+    for _ in range(100):  # 5 s at full power
         s = world.step(PUSH)
         peak = max(peak, abs(s.truth.door_angle))
     assert peak < math.radians(2.0)
@@ -139,11 +154,11 @@ def test_door_opens_and_closes_with_motor(world):
     world.set_door_motor(False)
     world.reset(2)
     world.set_door_motor(True)
-    for k in range(1, 41):
+    ticks = 0
+    while ticks < 40 and world.state().truth.door_angle <= math.radians(85):
         s = world.step({"door": 1.0})
-        if s.truth.door_angle > math.radians(85):
-            break
-    assert k * 0.05 < 2.0, "door took 2 s or more to open"
+        ticks += 1
+    assert ticks * 0.05 < 2.0, "door took 2 s or more to open"
     assert s.truth.door_motor
     for _ in range(40):
         s = world.step({"door": 0.0})
@@ -151,7 +166,7 @@ def test_door_opens_and_closes_with_motor(world):
     world.step({"door": 1.0})
     for _ in range(30):
         world.step({})
-    world.set_door_motor(False)   # unplugging the motor shuts the door
+    world.set_door_motor(False)  # unplugging the motor shuts the door
     for _ in range(40):
         s = world.step({})
     assert s.truth.door_angle < math.radians(3)
@@ -163,7 +178,7 @@ def test_drives_forward_at_top_speed(world):
     s0 = world.state()
     for _ in range(20):
         s = world.step(PUSH)
-    assert s.truth.x - s0.truth.x == pytest.approx(0.35, abs=0.05)   # 0.4 m/s after a short ramp
+    assert s.truth.x - s0.truth.x == pytest.approx(0.35, abs=0.05)  # 0.4 m/s after a short ramp
     assert abs(s.truth.y - s0.truth.y) < 0.01 and abs(s.truth.yaw) < 0.02
 
 
