@@ -15,9 +15,21 @@ x-env: &env
   ALEX_PREFIX: ${ALEX_PREFIX:-alex}
   ALEX_LOG_LEVEL: ${ALEX_LOG_LEVEL:-INFO}
 
+x-device-env: &device-env
+  <<: *env
+  ALEX_DEVICE_STALE_AFTER_S: ${ALEX_DEVICE_STALE_AFTER_S:-1.0}
+  ALEX_CAMERA_WIDTH: ${ALEX_CAMERA_WIDTH:-160}
+  ALEX_CAMERA_HEIGHT: ${ALEX_CAMERA_HEIGHT:-120}
+
 x-after-router: &after-router
   router:
     condition: service_healthy
+
+x-after-world: &after-world
+  router:
+    condition: service_healthy
+  world:
+    condition: service_started
 
 services:
   router:
@@ -34,9 +46,111 @@ services:
       retries: 15
       start_period: 1s
 
+  # The simulated world: PyBullet arena, rover and door (privileged ground truth).
+  world:
+    <<: *service
+    command: ["python", "-m", "services.world"]
+    environment:
+      <<: *env
+      ALEX_WORLD_CLOCK: ${ALEX_WORLD_CLOCK:-realtime}
+      ALEX_WORLD_SEED: ${ALEX_WORLD_SEED:-0}
+      ALEX_WORLD_EPISODE_S: ${ALEX_WORLD_EPISODE_S:-60}
+      ALEX_CAMERA_WIDTH: ${ALEX_CAMERA_WIDTH:-160}
+      ALEX_CAMERA_HEIGHT: ${ALEX_CAMERA_HEIGHT:-120}
+    depends_on: *after-router
+    healthcheck:
+      test: ["CMD", "alex", "health", "world"]
+      interval: 2s
+      timeout: 10s
+      retries: 15
+
+  # Sensors and effectors of the rover, each an autonomous device.
+  distance:
+    <<: *service
+    command: ["python", "-m", "devices", "distance"]
+    environment: *device-env
+    depends_on: *after-world
+    healthcheck:
+      test: ["CMD", "alex", "health", "device", "distance"]
+      interval: 2s
+      timeout: 10s
+      retries: 15
+
+  encoders:
+    <<: *service
+    command: ["python", "-m", "devices", "encoders"]
+    environment: *device-env
+    depends_on: *after-world
+    healthcheck:
+      test: ["CMD", "alex", "health", "device", "encoders"]
+      interval: 2s
+      timeout: 10s
+      retries: 15
+
+  camera:
+    <<: *service
+    profiles: ["camera"]
+    command: ["python", "-m", "devices", "camera"]
+    environment: *device-env
+    depends_on: *after-world
+    healthcheck:
+      test: ["CMD", "alex", "health", "device", "camera"]
+      interval: 2s
+      timeout: 10s
+      retries: 15
+
+  left-wheel:
+    <<: *service
+    command: ["python", "-m", "devices", "left-wheel"]
+    environment: *device-env
+    depends_on: *after-world
+    healthcheck:
+      test: ["CMD", "alex", "health", "device", "left-wheel"]
+      interval: 2s
+      timeout: 10s
+      retries: 15
+
+  right-wheel:
+    <<: *service
+    command: ["python", "-m", "devices", "right-wheel"]
+    environment: *device-env
+    depends_on: *after-world
+    healthcheck:
+      test: ["CMD", "alex", "health", "device", "right-wheel"]
+      interval: 2s
+      timeout: 10s
+      retries: 15
+
+  door:
+    <<: *service
+    profiles: ["door"]
+    command: ["python", "-m", "devices", "door"]
+    environment: *device-env
+    depends_on: *after-world
+    healthcheck:
+      test: ["CMD", "alex", "health", "device", "door"]
+      interval: 2s
+      timeout: 10s
+      retries: 15
+
+  # The virtual tutor: a planner with ground truth, demonstrating on alex/tutor/<effector>.
+  tutor:
+    <<: *service
+    command: ["python", "-m", "services.tutor"]
+    environment:
+      <<: *env
+      ALEX_TUTOR_MODE: ${ALEX_TUTOR_MODE:-demonstrate}
+    depends_on: *after-world
+    healthcheck:
+      test: ["CMD", "alex", "health", "tutor"]
+      interval: 2s
+      timeout: 10s
+      retries: 15
+
   # Toy devices that need no world: they exercise the runtime (`alex up sine lamp`).
   sine:
     <<: *service
+    profiles: ["toy"]
     command: ["python", "-m", "devices", "sine"]
     environment: *env
     depends_on: *after-router

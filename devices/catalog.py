@@ -6,7 +6,7 @@ import importlib
 
 from devices.base import REGISTRY, Registry
 
-DEVICE_MODULES = ("devices.demo",)
+DEVICE_MODULES = ("devices.demo", "devices.rover", "devices.camera")
 
 
 def load_all() -> Registry:

@@ -18,6 +18,7 @@ from schemas.actions import Action, TutorAction
 from schemas.base import MessageError, WireModel
 from schemas.devices import DeviceDescription, DeviceStats
 from schemas.learner import LearnerStats, RelevanceReply
+from schemas.run import TutorControl, TutorStatus
 from schemas.signals import SignalSample
 from schemas.world import (
     PhysicsCommand,
@@ -75,6 +76,14 @@ KEYSPACE: tuple[KeySpec, ...] = (
             "a clamped physics command"),
     KeySpec("world/truth", WorldTruth, "put", "world", "ground truth, tutor/eval only"),
     KeySpec("world/layout", WorldLayout, "put", "world", "the arena of the episode"),
+    KeySpec("world/layout", WorldLayout, "queryable", "world", "the arena of the episode"),
+    KeySpec("service/{service}", None, "liveliness", "router, world, tutor",
+            "a service is alive"),
+    KeySpec("run/tutor", TutorStatus, "queryable", "tutor",
+            "switch the virtual tutor's mode: demonstrate, silent, corrective",
+            query_model=TutorControl),
+    KeySpec("run/tutor/status", TutorStatus, "put", "tutor",
+            "what the tutor did this tick: phase, finished, demonstrating"),
     KeySpec("world/control", WorldStatus, "queryable", "world",
             "reset to a seed, pause, resume, status", query_model=WorldControl),
 )

@@ -93,6 +93,7 @@ class WorldTruth(WireModel):
     in_collision: bool
     complete: bool
     door_motor: bool
+    door_reached: bool = False
 
 
 class WorldControl(WireModel):
@@ -111,7 +112,9 @@ class WorldStatus(WireModel):
     episode: Tick
     seed: int
     tick: Tick
+    episode_tick: Tick
     paused: bool
+    ended: bool
     clock: Literal["realtime", "lockstep"]
     effectors: tuple[str, ...]
     sensors: tuple[str, ...]

@@ -78,8 +78,8 @@ def watch(duration_s: float | None = None) -> int:
 
 
 def demo(compose_path: Path, duration_s: float = 20.0) -> int:
-    """Start the default services, then add the toy profile a few seconds later (a
-    hot-plug), while printing what appears on the bus."""
+    """Start the default services, then hot-plug the camera a few seconds later, while
+    printing what appears on the bus."""
     from services.common.lifecycle import stop_event
     from services.common.zenoh_bus import ZenohBus
     from services.launcher.processes import Launcher
@@ -94,8 +94,8 @@ def demo(compose_path: Path, duration_s: float = 20.0) -> int:
                                        daemon=True)
             watcher.start()
             if not stop.wait(min(5.0, duration_s / 3)):
-                print("hot-plugging the toy profile (alex up --profile toy) ...", flush=True)
-                launcher.up(profiles=("toy",))
+                print("hot-plugging the camera (alex up camera) ...", flush=True)
+                launcher.up(["camera"])
             stop.wait()
             watcher.join(timeout=2.0)
     finally:

@@ -30,6 +30,7 @@ def test_repo_compose_parses_with_env_overrides():
     assert services["sine"].depends_on == {"router": "service_healthy"}
     assert services["router"].healthcheck == ("alex", "health", "router")
     assert "lamp" not in default_set(services) and "lamp" in default_set(services, ("toy",))
+    assert "camera" not in default_set(services) and "world" in default_set(services)
 
 
 def test_start_order_puts_dependencies_first(tmp_path):

@@ -1,0 +1,34 @@
+"""Experiment control (`alex/run/**`): the tutor's mode and what it is doing."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import Field
+
+from schemas.base import Tick, WireModel
+
+TutorMode = Literal["demonstrate", "silent", "corrective"]
+
+
+class TutorControl(WireModel):
+    """Query payload on `alex/run/tutor`: switch the virtual tutor's mode."""
+
+    schema_name = "alex.tutor_control"
+    mode: TutorMode | None = None
+    takeover_after: int | None = Field(default=None, ge=1, le=1000)
+    takeover_ticks: int | None = Field(default=None, ge=1, le=10000)
+
+
+class TutorStatus(WireModel):
+    """`alex/run/tutor/status` (each tick) and the reply of `alex/run/tutor`."""
+
+    schema_name = "alex.tutor_status"
+    tick: Tick
+    episode: Tick
+    mode: TutorMode
+    phase: str = Field(max_length=32)
+    finished: bool
+    demonstrating: bool
+    takeovers: Tick = 0
+    demonstrated_ticks: Tick = 0

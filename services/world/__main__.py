@@ -1,0 +1,50 @@
+"""`python -m services.world`: the PyBullet world on the bus (settings from `ALEX_*`)."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic_settings import SettingsConfigDict
+
+from services.common.lifecycle import setup_logging, stop_event
+from services.common.settings import BusSettings
+
+
+class WorldSettings(BusSettings):
+    """`ALEX_WORLD_CLOCK` realtime|lockstep, `ALEX_WORLD_SEED`, `ALEX_WORLD_EPISODE_S`,
+    `ALEX_WORLD_DEADLINE_S` (lock-step barrier), `ALEX_WORLD_AUTOSTART`,
+    `ALEX_CAMERA_WIDTH` / `ALEX_CAMERA_HEIGHT`."""
+
+    model_config = SettingsConfigDict(env_prefix="ALEX_", extra="ignore")
+    world_clock: Literal["realtime", "lockstep"] = "realtime"
+    world_seed: int = 0
+    world_control_hz: int = 20
+    world_episode_s: float = 60.0
+    world_deadline_s: float = 1.0
+    world_autostart: bool = True
+    camera_width: int = 160
+    camera_height: int = 120
+
+
+def main() -> None:
+    log = setup_logging("world")
+    settings = WorldSettings()
+    stop = stop_event()
+    from services.common.zenoh_bus import ZenohBus
+    from services.world.core import World, WorldConfig
+    from services.world.service import WorldService
+
+    config = WorldConfig(control_hz=settings.world_control_hz,
+                         camera_width=settings.camera_width, camera_height=settings.camera_height)
+    with World(config) as world, ZenohBus(settings) as bus:
+        service = WorldService(
+            world, bus, settings.prefix, settings.world_clock, settings.world_seed,
+            episode_ticks=int(settings.world_episode_s * settings.world_control_hz),
+            deadline_s=settings.world_deadline_s, autostart=settings.world_autostart).start()
+        log.info("world up: %s clock, seed %d", settings.world_clock, settings.world_seed)
+        service.run(stop, settings.world_control_hz)
+    log.info("stopped")
+
+
+if __name__ == "__main__":
+    main()

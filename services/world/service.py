@@ -1,0 +1,220 @@
+"""The world service: the PyBullet `World` on the bus, in real time or lock-step.
+
+Each tick it publishes raw readings (`world/raw/rover`, and `world/raw/camera` only
+while a camera device is alive), ground truth (`world/truth`) and `world/tick`; it
+applies the latest `world/command/<effector>` of each effector. Ticks are counted
+across episodes, so a late command of an old episode can never pass for a new one.
+
+Lock-step: after publishing tick N it waits until every live effector has sent its
+tick-N command (or `deadline_s` passes), then steps. Deterministic for a seed and a
+command sequence. Real time: it steps at `control_hz` of wall clock with the latest
+commands. The door motor exists exactly while the `door` device is alive.
+
+`world/control` (query): reset to a seed (with an episode length), pause, resume,
+status. In lock-step an episode pauses itself when complete or at `max_ticks`; in
+real time, with `autostart`, the next episode (seed + 1) begins.
+"""
+
+from __future__ import annotations
+
+import logging
+import queue
+import threading
+import time
+from typing import Literal
+
+from schemas.base import MessageError, WireModel
+from schemas.devices import DeviceDescription
+from schemas.frames import FrameHeader, encode_frame
+from schemas.keyspace import decode, encode, key
+from schemas.world import PhysicsCommand, WorldControl, WorldStatus, WorldTick
+from services.common.bus import Bus
+from services.common.messaging import Rejections, publish, subscribe_typed
+from services.world.core import World, WorldState
+from services.world.wire import layout_message, readings_message, truth_message
+
+log = logging.getLogger(__name__)
+Clock = Literal["realtime", "lockstep"]
+
+
+class WorldService:
+    def __init__(self, world: World, bus: Bus, prefix: str = "alex", clock: Clock = "realtime",
+                 seed: int = 0, episode_ticks: int = 1200, deadline_s: float = 1.0,
+                 autostart: bool = True) -> None:
+        self.world, self.bus, self.prefix, self.clock = world, bus, prefix, clock
+        self.seed, self.episode_ticks, self.deadline_s = seed, episode_ticks, deadline_s
+        self.rejections = Rejections(log)
+        self.effectors: set[str] = set()
+        self.sensors: set[str] = set()
+        self.alive: set[str] = set()
+        self.commands: dict[str, PhysicsCommand] = {}
+        self.tick, self.episode = 0, 0
+        self.paused = not autostart
+        self.ended = False
+        self.autostart = autostart
+        self.state: WorldState | None = None
+        self._cond = threading.Condition()
+        self._requests: queue.Queue[tuple[WorldControl, queue.Queue]] = queue.Queue()
+
+    def _key(self, pattern: str, **parts: str) -> str:
+        return key(pattern, self.prefix, **parts)
+
+    # bus side (Zenoh threads) ------------------------------------------------
+
+    def start(self) -> WorldService:
+        self.bus.subscribe_liveliness(self._key("device/*"), self._on_device, history=True)
+        subscribe_typed(self.bus, self._key("world/command/*"), self._on_command,
+                        self.rejections, prefix=self.prefix)
+        self.bus.declare_queryable(self._key("world/control"), self._on_control)
+        self.bus.declare_queryable(self._key("world/layout"), lambda _k, _p: encode(
+            layout_message(self.world.layout)))
+        self._reset(self.seed)
+        self.bus.declare_token(self._key("service/world"))
+        return self
+
+    def _on_device(self, device_key: str, alive: bool) -> None:
+        device = device_key.rsplit("/", 1)[1]
+        with self._cond:
+            if alive:
+                self.alive.add(device)
+            else:
+                self.alive.discard(device)
+                self.effectors.discard(device)
+                self.sensors.discard(device)
+            self._cond.notify_all()
+        if alive:
+            threading.Thread(target=self._describe, args=(device,), daemon=True).start()
+
+    def _describe(self, device: str) -> None:
+        for reply in self.bus.get(self._key("device/{device}/describe", device=device)):
+            try:
+                description = decode(reply.key, reply.payload, self.prefix)
+            except MessageError as err:
+                self.rejections.reject(reply.key, err)
+                continue
+            if isinstance(description, DeviceDescription):
+                with self._cond:
+                    if device in self.alive:
+                        target = self.effectors if description.kind == "effector" else self.sensors
+                        target.add(device)
+                log.info("%s %s joined", description.kind, device)
+
+    def _on_command(self, command_key: str, command: WireModel) -> None:
+        assert isinstance(command, PhysicsCommand)
+        with self._cond:
+            self.commands[command_key.rsplit("/", 1)[1]] = command
+            self._cond.notify_all()
+
+    def _on_control(self, _key: str, payload: bytes | None) -> bytes:
+        request = decode(self._key("world/control"), payload or b"", self.prefix,
+                         model=WorldControl)
+        assert isinstance(request, WorldControl)
+        reply: queue.Queue = queue.Queue()
+        self._requests.put((request, reply))
+        with self._cond:
+            self._cond.notify_all()
+        return encode(reply.get(timeout=10.0))
+
+    # loop side (the main thread owns PyBullet) -------------------------------
+
+    def status(self) -> WorldStatus:
+        with self._cond:
+            return WorldStatus(episode=self.episode, seed=self.seed, tick=self.tick,
+                               episode_tick=self.world.tick, paused=self.paused, ended=self.ended,
+                               clock=self.clock, effectors=tuple(sorted(self.effectors)),
+                               sensors=tuple(sorted(self.sensors)))
+
+    def _serve_requests(self) -> None:
+        while True:
+            try:
+                request, reply = self._requests.get_nowait()
+            except queue.Empty:
+                return
+            if request.command == "reset":
+                if request.max_ticks is not None:
+                    self.episode_ticks = request.max_ticks
+                self._reset(self.seed if request.seed is None else request.seed)
+                self.paused = False
+            elif request.command in ("pause", "resume"):
+                self.paused = request.command == "pause"
+            reply.put(self.status())
+
+    def _reset(self, seed: int) -> None:
+        self.seed, self.ended = seed, False
+        with self._cond:
+            self.commands.clear()
+        self.world.set_door_motor("door" in self.alive)
+        self.state = self.world.reset(seed)
+        if self.tick or self.episode:
+            self.episode += 1
+        self.tick += 1
+        publish(self.bus, self._key("world/layout"), layout_message(self.world.layout))
+        log.info("episode %d: seed %d", self.episode, seed)
+
+    def run(self, stop: threading.Event, control_hz: int = 20) -> None:
+        period, next_at = 1.0 / control_hz, time.monotonic()
+        published = -1
+        while not stop.is_set():
+            self._serve_requests()
+            if self.paused:
+                with self._cond:
+                    self._cond.wait(0.1)
+                next_at = time.monotonic()
+                continue
+            if published != self.tick:
+                self._publish_tick()
+                published = self.tick
+            if self.clock == "lockstep":
+                self._await_commands(self.tick, stop)
+            else:
+                next_at += period
+                stop.wait(max(0.0, next_at - time.monotonic()))
+            self._step()
+
+    def _publish_tick(self) -> None:
+        state, tick = self.state, self.tick
+        assert state is not None
+        publish(self.bus, self._key("world/raw/rover"), readings_message(state, tick))
+        if "camera" in self.alive:
+            frame = self.world.render_camera()
+            header = FrameHeader(tick=tick, sim_time=state.sim_time, height=frame.shape[0],
+                                 width=frame.shape[1], channels=frame.shape[2])
+            self.bus.put(self._key("world/raw/camera"), encode_frame(header, frame))
+        publish(self.bus, self._key("world/truth"),
+                truth_message(state, tick, self.episode, self.seed))
+        publish(self.bus, self._key("world/tick"), WorldTick(
+            tick=tick, sim_time=state.sim_time, episode=self.episode, clock=self.clock))
+
+    def _await_commands(self, tick: int, stop: threading.Event) -> None:
+        deadline = time.monotonic() + self.deadline_s
+        with self._cond:
+            while not stop.is_set() and self._requests.empty():
+                missing = [e for e in self.effectors
+                           if (c := self.commands.get(e)) is None or c.tick != tick]
+                remaining = deadline - time.monotonic()
+                if not missing or remaining <= 0:
+                    if missing:
+                        log.debug("tick %d: no command from %s", tick, ", ".join(missing))
+                    return
+                self._cond.wait(remaining)
+
+    def _step(self) -> None:
+        if not self._requests.empty():
+            return  # a reset or pause came in while waiting: serve it before stepping
+        self.world.set_door_motor("door" in self.alive)
+        with self._cond:
+            commands = {name: c.value for name, c in self.commands.items()}
+        self.state = self.world.step(commands)
+        self.tick += 1
+        if self.state.truth.complete or self.world.tick >= self.episode_ticks:
+            self._end_episode()
+
+    def _end_episode(self) -> None:
+        assert self.state is not None
+        self._publish_tick()
+        log.info("episode %d ends: complete=%s after %.1f s", self.episode,
+                 self.state.truth.complete, self.state.sim_time)
+        if self.clock == "realtime" and self.autostart:
+            self._reset(self.seed + 1)
+        else:
+            self.paused, self.ended = True, True
