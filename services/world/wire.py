@@ -29,7 +29,8 @@ def layout_from_message(message: WorldLayout) -> Layout:
 
 def readings_message(state: WorldState, tick: int) -> RoverReadings:
     r = state.readings
-    return RoverReadings(tick=tick, sim_time=state.sim_time, distance=min(max(r.distance, 0.0), 2.0),
+    return RoverReadings(tick=tick, sim_time=state.sim_time,
+                         distance=min(max(r.distance, 0.0), 2.0),
                          wheel_left=min(max(r.wheel_left, -150.0), 150.0),
                          wheel_right=min(max(r.wheel_right, -150.0), 150.0))
 
