@@ -80,6 +80,17 @@ def wait_for_token(bus: ZenohBus, key: str, alive: bool = True, timeout: float =
         handle.close()
 
 
+def poll_until(probe, timeout: float, every: float = 0.05):
+    """Call `probe` until it returns something truthy (for state only a query can tell)."""
+    deadline = time.monotonic() + timeout
+    while True:
+        result = probe()
+        if result or time.monotonic() > deadline:
+            assert result, f"condition not met within {timeout} s"
+            return result
+        time.sleep(every)
+
+
 @pytest.fixture(scope="module")
 def router(tmp_path_factory) -> Iterator[Router]:
     port = free_port()
