@@ -70,6 +70,44 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return demo(_compose_path(args), duration_s=args.duration)
 
 
+def cmd_world_snapshot(args: argparse.Namespace) -> int:
+    from services.world.snapshot import snapshot
+
+    trajectory = None
+    if args.trajectory:
+        from services.tutor.offline import run_offline
+
+        trajectory = run_offline(args.seed, trajectory=True)["trajectory"]
+    pose = tuple(float(v) for v in args.pose.split(",")) if args.pose else None
+    for name, value in snapshot(args.seed, Path(args.out), pose, trajectory).items():
+        print(f"{name:<7} {value}")
+    return 0
+
+
+def cmd_tutor_run(args: argparse.Namespace) -> int:
+    import json
+
+    from services.tutor.offline import run_offline
+
+    result = run_offline(args.seed, max_time_s=args.max_time, door_motor=not args.no_door_motor)
+    if args.json:
+        print(json.dumps(result))
+    else:
+        for name, value in result.items():
+            print(f"{name:<12} {value}")
+    return 0 if result["complete"] or args.no_door_motor else 1
+
+
+def cmd_teleop(args: argparse.Namespace) -> int:
+    from services.common.settings import BusSettings
+    from services.common.zenoh_bus import ZenohBus
+    from services.tutor.teleop import run
+
+    settings = BusSettings()
+    with ZenohBus(settings) as bus:
+        return run(bus, settings.prefix)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="alex", description="ALEX ambient robotics")
     parser.add_argument("-f", "--file", help="compose file (default: the repo's compose.yaml)")
@@ -96,6 +134,27 @@ def build_parser() -> argparse.ArgumentParser:
     watch = sub.add_parser("watch", help="print devices as they appear and leave")
     watch.add_argument("--duration", type=float, default=None, help="seconds (default: forever)")
     watch.set_defaults(func=cmd_watch)
+
+    world = sub.add_parser("world", help="the simulated world").add_subparsers(
+        dest="world_command", required=True)
+    snap = world.add_parser("snapshot", help="top-down PNG of an arena and the camera view")
+    snap.add_argument("--seed", type=int, default=0)
+    snap.add_argument("--out", default="results/snapshot")
+    snap.add_argument("--pose", help="put the rover at x,y,yaw (m, m, rad) first")
+    snap.add_argument("--trajectory", action="store_true", help="draw the tutor's path")
+    snap.set_defaults(func=cmd_world_snapshot)
+
+    tutor = sub.add_parser("tutor", help="the virtual tutor").add_subparsers(
+        dest="tutor_command", required=True)
+    tutor_run = tutor.add_parser("run", help="run the tutor in the world alone (no bus)")
+    tutor_run.add_argument("--seed", type=int, default=0)
+    tutor_run.add_argument("--max-time", type=float, default=60.0, help="simulated seconds")
+    tutor_run.add_argument("--no-door-motor", action="store_true")
+    tutor_run.add_argument("--json", action="store_true")
+    tutor_run.set_defaults(func=cmd_tutor_run)
+
+    sub.add_parser("teleop", help="drive the rover by hand with the arrow keys").set_defaults(
+        func=cmd_teleop)
 
     demo = sub.add_parser("demo", help="start the system and show devices appearing")
     demo.add_argument("--duration", type=float, default=20.0)

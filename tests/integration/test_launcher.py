@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import re
@@ -59,6 +60,9 @@ def test_up_then_hot_plug_another_service(tmp_path):
         for process in (second, first):
             if process is not None:
                 stop(process, signal.SIGKILL)
+        for pid in _pids(run_dir).values():  # children live in their own process groups
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(pid, signal.SIGKILL)
 
 
 def _connect(env, process, log) -> ZenohBus:

@@ -1,0 +1,160 @@
+"""A running system driven from outside: the launcher plus one client on the bus.
+
+Used by the experiment runner and the benchmarks: start services from compose.yaml
+(and hot-plug more later), reset the world to a seed, and run one lock-step episode
+while recording what happened.
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from schemas.base import MessageError, WireModel
+from schemas.keyspace import decode, encode, key
+from schemas.run import TutorControl, TutorMode, TutorStatus
+from schemas.world import WorldControl, WorldStatus, WorldTruth
+from services.common.bus import Message
+from services.common.settings import BusSettings
+from services.common.zenoh_bus import ZenohBus
+from services.launcher.processes import Launcher
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+@dataclass
+class Episode:
+    seed: int
+    truths: list[WorldTruth] = field(default_factory=list)
+    tutor: list[TutorStatus] = field(default_factory=list)
+    wall_s: float = 0.0
+
+    @property
+    def final(self) -> WorldTruth:
+        return self.truths[-1]
+
+
+class System:
+    """Owns a launcher (its processes) and a client session on the same router."""
+
+    def __init__(self, run_dir: Path, port: int, log_path: Path, prefix: str = "alex",
+                 env: dict[str, str] | None = None, compose: Path = ROOT / "compose.yaml"):
+        self.prefix = prefix
+        self.env = {**os.environ, "ALEX_ROUTER_PORT": str(port),
+                    "ALEX_ZENOH_CONNECT": f"tcp/127.0.0.1:{port}", "ALEX_PREFIX": prefix,
+                    "ALEX_WORLD_CLOCK": "lockstep", "ALEX_WORLD_AUTOSTART": "false",
+                    "ALEX_RUN_DIR": str(run_dir), "NO_COLOR": "1", **(env or {})}
+        self.log = open(log_path, "a", buffering=1)  # noqa: SIM115 - closed in close()
+        self.launcher = Launcher(compose, env=self.env, out=self.log, colour=False)
+        self.control_hz = int(self.env.get("ALEX_WORLD_CONTROL_HZ", "20"))
+        self.bus: ZenohBus | None = None
+        self._episode: Episode | None = None
+        self._cond = threading.Condition()
+
+    def _key(self, pattern: str, **parts: str) -> str:
+        return key(pattern, self.prefix, **parts)
+
+    def up(self, services: list[str]) -> list[str]:
+        started = self.launcher.up(services)
+        if self.bus is None:
+            self.bus = ZenohBus(BusSettings(zenoh_connect=self.env["ALEX_ZENOH_CONNECT"],
+                                            prefix=self.prefix))
+            self.bus.subscribe(self._key("world/truth"), self._on_truth)
+            self.bus.subscribe(self._key("run/tutor/status"), self._on_tutor)
+        return started
+
+    def pids(self) -> dict[str, int]:
+        return self.launcher.running()
+
+    def wait_alive(self, tokens: list[str], timeout: float = 60.0) -> None:
+        deadline = time.monotonic() + timeout
+        wanted = {self._key(t) for t in tokens}
+        while True:
+            alive = set(self.bus.alive(self._key("**")))
+            if wanted <= alive:
+                return
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"not alive after {timeout} s: {sorted(wanted - alive)}")
+            time.sleep(0.1)
+
+    def world(self, **request) -> WorldStatus:
+        return self._query("world/control", WorldControl(**request))
+
+    def tutor(self, mode: TutorMode, **options) -> TutorStatus:
+        return self._query("run/tutor", TutorControl(mode=mode, **options))
+
+    def _query(self, pattern: str, request: WireModel):
+        replies = self.bus.get(self._key(pattern), encode(request), timeout=10.0)
+        if not replies:
+            raise TimeoutError(f"no reply on {pattern}")
+        return decode(replies[0].key, replies[0].payload, self.prefix)
+
+    def wait_world_knows(self, effectors: set[str], sensors: set[str],
+                         timeout: float = 30.0) -> WorldStatus:
+        deadline = time.monotonic() + timeout
+        while True:
+            status = self.world(command="status")
+            if effectors <= set(status.effectors) and sensors <= set(status.sensors):
+                return status
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"world knows only {status}")
+            time.sleep(0.1)
+
+    def _on_truth(self, message: Message) -> None:
+        try:
+            truth = decode(message.key, message.payload, self.prefix)
+        except MessageError:
+            return
+        with self._cond:
+            if self._episode is not None and truth.seed == self._episode.seed:
+                self._episode.truths.append(truth)
+                self._cond.notify_all()
+
+    def _on_tutor(self, message: Message) -> None:
+        try:
+            status = decode(message.key, message.payload, self.prefix)
+        except MessageError:
+            return
+        with self._cond:
+            if self._episode is not None:
+                self._episode.tutor.append(status)
+                self._cond.notify_all()
+
+    def run_episode(self, seed: int, max_ticks: int,
+                    stop_when: Callable[[Episode], bool] | None = None,
+                    timeout_s: float = 600.0) -> Episode:
+        """Reset to `seed` and run until the world ends the episode (complete or
+        `max_ticks`) or `stop_when(episode)` says so (then the world is paused)."""
+        episode = Episode(seed)
+        with self._cond:
+            self._episode = episode
+        start = time.monotonic()
+        self.world(command="reset", seed=seed, max_ticks=max_ticks)
+
+        def over() -> bool:
+            if not episode.truths:
+                return False
+            last = episode.truths[-1]
+            ended = last.complete or last.sim_time * self.control_hz >= max_ticks - 0.5
+            return ended or (stop_when is not None and stop_when(episode))
+
+        with self._cond:
+            finished = self._cond.wait_for(over, timeout_s)
+            self._episode = None
+        self.world(command="pause")
+        episode.wall_s = time.monotonic() - start
+        if not finished:
+            raise TimeoutError(f"episode {seed} did not end in {timeout_s} s")
+        return episode
+
+    def close(self) -> None:
+        try:
+            if self.bus is not None:
+                self.bus.close()
+        finally:
+            self.launcher.stop(list(self.launcher.services))
+            self.log.close()
