@@ -136,7 +136,7 @@ start_daemon_with() {
         --exec-root "$ALEX_DOCKER_RUN/exec" \
         --pidfile "$ALEX_DOCKER_PIDFILE" \
         -H "unix://$ALEX_DOCKER_SOCK" \
-        >>"$ALEX_DOCKER_LOG" 2>&1 </dev/null &
+        >>"$ALEX_DOCKER_LOG" 2>&1 </dev/null 9>&- &
     pid=$!
     if wait_ready "$pid"; then
         log "daemon: ready, pid $pid, driver $(docker info -f '{{.Driver}}')"
@@ -322,6 +322,16 @@ cmd_status() {
     fi
 }
 
+# One setup at a time on a machine (CI and a developer may both call this).
+lock() {
+    mkdir -p "$ALEX_DOCKER_RUN"
+    exec 9>"$ALEX_DOCKER_RUN/.lock"
+    flock -w 900 9 || die "another docker-env.sh holds $ALEX_DOCKER_RUN/.lock"
+}
+
+case "${1:-up}" in
+    up|start|daemon|stop) lock ;;
+esac
 case "${1:-up}" in
     up|start) cmd_up ;;
     daemon)   step daemon start_daemon ;;   # only the engine, no image or plugin
