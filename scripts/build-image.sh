@@ -19,6 +19,7 @@ ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 cd "$ROOT"
 BASE_IMAGE="${BASE_IMAGE:-alex-base:bookworm}"
 ALEX_IMAGE="${ALEX_IMAGE:-alex-ambient:latest}"
+DEPS_TAG="${ALEX_IMAGE%:*}-deps:cache"
 ALEX_WHEELS="${ALEX_WHEELS:-1}"
 ALEX_CACHE_DIR="${ALEX_CACHE_DIR:-/var/cache/alex-ci}"
 WHEEL_DIR="$ROOT/wheels"
@@ -127,8 +128,14 @@ docker_build() {
     docker image inspect "$BASE_IMAGE" >/dev/null 2>&1 \
         || [[ "$BASE_IMAGE" != alex-base:* ]] \
         || die "$BASE_IMAGE missing; run scripts/docker-env.sh"
+    # Tag the deps stage too: with the classic builder its layers are otherwise
+    # untagged leaves, and `docker image prune` deletes them (next build then
+    # reinstalls every wheel, ~40 s, and adds a new 670 MB layer).
+    log "docker build --build-arg BASE_IMAGE=$BASE_IMAGE --target deps -t $DEPS_TAG ."
+    docker build --build-arg "BASE_IMAGE=$BASE_IMAGE" --target deps -t "$DEPS_TAG" "$ROOT" >"$BUILD_LOG" 2>&1 \
+        || { tail -n 40 "$BUILD_LOG" >&2; die "docker build (deps stage) failed (full log $BUILD_LOG)"; }
     log "docker build --build-arg BASE_IMAGE=$BASE_IMAGE -t $ALEX_IMAGE . (DOCKER_BUILDKIT=$DOCKER_BUILDKIT)"
-    docker build --build-arg "BASE_IMAGE=$BASE_IMAGE" -t "$ALEX_IMAGE" "$ROOT" >"$BUILD_LOG" 2>&1 \
+    docker build --build-arg "BASE_IMAGE=$BASE_IMAGE" -t "$ALEX_IMAGE" "$ROOT" >>"$BUILD_LOG" 2>&1 \
         || { tail -n 40 "$BUILD_LOG" >&2; die "docker build failed (full log $BUILD_LOG)"; }
     grep -E '^Step |Using cache|Successfully' "$BUILD_LOG" | sed 's/^/build-image:   /' >&2 || true
 }
