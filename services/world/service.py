@@ -175,15 +175,15 @@ class WorldService:
         state, tick = self.state, self.tick
         assert state is not None
         publish(self.bus, self._key("world/raw/rover"), readings_message(state, tick))
-        if "camera" in self.alive:
-            frame = self.world.render_camera()
-            header = FrameHeader(tick=tick, sim_time=state.sim_time, height=frame.shape[0],
-                                 width=frame.shape[1], channels=frame.shape[2])
-            self.bus.put(self._key("world/raw/camera"), encode_frame(header, frame))
         publish(self.bus, self._key("world/truth"),
                 truth_message(state, tick, self.episode, self.seed))
         publish(self.bus, self._key("world/tick"), WorldTick(
             tick=tick, sim_time=state.sim_time, episode=self.episode, clock=self.clock))
+        if "camera" in self.alive:  # last: the others' subscribers work while it renders
+            frame = self.world.render_camera()
+            header = FrameHeader(tick=tick, sim_time=state.sim_time, height=frame.shape[0],
+                                 width=frame.shape[1], channels=frame.shape[2])
+            self.bus.put(self._key("world/raw/camera"), encode_frame(header, frame))
 
     def _await_commands(self, tick: int, stop: threading.Event) -> None:
         deadline = time.monotonic() + self.deadline_s
