@@ -11,6 +11,7 @@
 #   ALEX_IMAGE        tag to build                      (alex-ambient:latest)
 #   ALEX_WHEELS       1: offline wheels/; 0: let the image build use the index (1)
 #   ALEX_CACHE_DIR    wheel cache, kept between runs    (/var/cache/alex-ci)
+#   ALEX_PRUNE        1: remove dangling images of earlier builds (1)
 #   PYTHON            host python with pip              (.venv/bin/python, else python3)
 #   DOCKER_HOST       defaults to the socket of scripts/docker-env.sh
 set -euo pipefail
@@ -140,6 +141,17 @@ docker_build() {
     grep -E '^Step |Using cache|Successfully' "$BUILD_LOG" | sed 's/^/build-image:   /' >&2 || true
 }
 
+# Every build whose source changed leaves the previous build stage behind as a
+# dangling image (it holds a copy of the context, wheels included: ~230 MB),
+# plus the previous alex-ambient. Remove those from earlier builds only; the
+# deps stage and the base image are tagged, so their cache survives.
+prune_old() {
+    [[ "${ALEX_PRUNE:-1}" == 1 ]] || return 0
+    local out
+    out=$(docker image prune -f --filter "until=$BUILD_START" 2>&1 | tail -n 1)
+    log "prune: dangling images from earlier builds: $out"
+}
+
 smoke() {
     docker run --rm --network host "$ALEX_IMAGE" \
         python -c "import zenoh, pybullet, cv2, numpy, pydantic; print('ok')" 2>/dev/null
@@ -148,7 +160,9 @@ smoke() {
 mkdir -p "$WHEEL_DIR"
 t_all=$SECONDS
 step wheels download_wheels
+BUILD_START=$(date +%s)
 step docker-build docker_build
+step prune prune_old
 step smoke smoke
 size=$(docker image inspect -f '{{.Size}}' "$ALEX_IMAGE")
 log "image $ALEX_IMAGE: $(awk -v s="$size" 'BEGIN { printf "%.0f MB", s / 1e6 }') ($size bytes), base $BASE_IMAGE"
