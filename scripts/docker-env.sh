@@ -285,9 +285,11 @@ install_compose() {
     [[ -n "$dir" && -d "$dir" ]] || die "go mod download gave no module Dir"
     cp -r "$dir" "$work/src"
     chmod -R u+w "$work/src"
+    local blog="$ALEX_DOCKER_RUN/compose-build.log"
     (cd "$work/src" && CGO_ENABLED=0 GOFLAGS="-mod=mod -buildvcs=false" go build -trimpath \
         -ldflags "-s -w -X github.com/docker/compose/v2/internal.Version=$ALEX_COMPOSE_VERSION" \
-        -o "$cached.tmp" ./cmd)
+        -o "$cached.tmp" ./cmd) >"$blog" 2>&1 \
+        || { tail -n 30 "$blog" >&2; die "go build of compose failed (full log $blog)"; }
     mv "$cached.tmp" "$cached"
     rm -rf "$work"
     install -m 0755 "$cached" "$plugin"
