@@ -19,7 +19,7 @@ import math
 from dataclasses import dataclass
 
 from services.tutor.grid import Grid
-from services.tutor.pursuit import FORWARD, STOP, Pursuit, resample, smooth, wrap
+from services.tutor.pursuit import BACK, FORWARD, STOP, Pursuit, resample, smooth, wrap
 from services.world.layout import DOOR_OPEN, ROVER_RADIUS, Layout
 
 APPROACH_BACK = 0.5  # m in front of the door where the approach line starts
@@ -29,6 +29,8 @@ OPEN_ENOUGH = 0.85 * DOOR_OPEN
 WAIT_AT = 0.45  # m before the wall: stop there if the door is not open enough
 REPLAN_OFF = 0.35  # m cross-track error that triggers a replan
 SAFE = ROVER_RADIUS + 0.12
+ESCAPE_IN, ESCAPE_OUT = ROVER_RADIUS + 0.02, ROVER_RADIUS + 0.08  # centre clearance, m
+STUCK_TICKS, UNSTICK_TICKS = 10, 10
 
 
 @dataclass(frozen=True)
@@ -44,6 +46,7 @@ class VirtualTutor:
     def __init__(self, layout: Layout, control_hz: int = 20) -> None:
         self.layout, self.control_hz = layout, control_hz
         self.grid = Grid(layout)
+        self.tight = Grid(layout, radius=ROVER_RADIUS - 0.025, comfort=0.1)  # to get out of gaps
         wx, dy = layout.wall_x, layout.door_y
         self.approach = (wx - APPROACH_BACK, dy)
         self.through = (wx + THROUGH, dy)
@@ -53,22 +56,29 @@ class VirtualTutor:
         self.done = False
         self.finished = False  # nothing more to do: done, or stopped at a door it cannot open
         self.phase = "start"
+        self.escaping = False
+        self.touching = 0  # consecutive ticks in collision
+        self.unstick = 0  # ticks left of a forced move out of a stuck contact
+        self.unstick_key = BACK
 
     # --- planning ----------------------------------------------------------------
     def plan(self, x: float, y: float) -> None:
         """A path from (x, y): A* to the approach point, then the door's centre line to the goal."""
-        lay, start = self.layout, self._nearest_free(x, y)
-        if x < lay.wall_x - APPROACH_BACK + 0.05:
+        lay, start, lead = self.layout, (x, y), [(x, y)]
+        if not self.grid.free(x, y):  # e.g. a takeover in a gap: leave it on the tight grid
+            out = self.tight.astar((x, y), self.approach) or []
+            k = next((k for k, q in enumerate(out) if self.grid.free(*q)), None)
+            if k is not None:
+                lead, start = [(x, y), *out[1 : k + 1]], out[k]
+            else:
+                start = self._nearest_free(x, y)
+        on_line = abs(y - lay.door_y) < 0.12 and x > self.approach[0] - 0.05
+        if x < lay.wall_x - 0.05 and not on_line:
             head = self.grid.astar(start, self.approach) or [start, self.approach]
             head = smooth(self.grid, head, SAFE)
-            points = [(x, y), *head[1:], self.through, lay.goal]
+            points = [*lead, *head[1:], self.through, lay.goal]
         elif x < self.through[0]:
-            points = [
-                (x, y),
-                (max(x, lay.wall_x - APPROACH_BACK) + 0.3, lay.door_y),
-                self.through,
-                lay.goal,
-            ]
+            points = [(x, y), (max(x, lay.wall_x - 0.15), lay.door_y), self.through, lay.goal]
         else:
             points = [(x, y), lay.goal]
         self.pursuit = Pursuit(resample(points))
@@ -113,6 +123,9 @@ class VirtualTutor:
                 not in_front and math.dist((x, y), lay.hinge) > lay.door_width + ROVER_RADIUS + 0.05
             ):
                 self.door_cmd, self.closed_after = 0.0, True
+        escape = self._escape(truth)
+        if escape is not None:
+            return self._cmd(escape, motor, "escape")
         near_wall = in_front and lay.wall_x - x < WAIT_AT and abs(y - lay.door_y) < lay.door_width
         if near_wall and truth.door_angle < OPEN_ENOUGH:
             if not motor:
@@ -123,6 +136,36 @@ class VirtualTutor:
         if not in_front and self.pursuit.remaining() < 0.06:
             return self._cmd(self._hold(STOP), motor, "wait_close")
         return self._cmd(self.pursuit.command(x, y, yaw), motor, self.phase)
+
+    def _clear(self, x: float, y: float) -> float:
+        i, j = self.grid.to_cell(x, y)
+        inside = 0 <= i < self.grid.nx and 0 <= j < self.grid.ny
+        return float(self.grid.clearance[j, i]) if inside else 0.0
+
+    def _escape(self, truth) -> tuple[float, float] | None:
+        """Back or drive straight out when too close to something (e.g. a takeover against a
+        wall) or stuck in a contact, before turning; None when normal steering applies."""
+        x, y, yaw = truth.x, truth.y, truth.yaw
+        self.touching = self.touching + 1 if truth.in_collision else 0
+        ahead = self._clear(x + 0.1 * math.cos(yaw), y + 0.1 * math.sin(yaw))
+        behind = self._clear(x - 0.1 * math.cos(yaw), y - 0.1 * math.sin(yaw))
+        if self.touching >= STUCK_TICKS and not self.unstick:
+            self.unstick, self.unstick_key = UNSTICK_TICKS, BACK if behind >= ahead else FORWARD
+        if self.unstick:
+            self.unstick -= 1
+            if not self.unstick:
+                self.plan(x, y)
+            return self.pursuit.hold(self.unstick_key)
+        here = self._clear(x, y)
+        if not (self.escaping or here < ESCAPE_IN):
+            return None
+        if here >= ESCAPE_OUT or max(ahead, behind) <= here + 0.005:
+            if self.escaping:
+                self.escaping = False
+                self.plan(x, y)
+            return None
+        self.escaping = True
+        return self.pursuit.hold(BACK if behind > ahead else FORWARD)
 
     def _face_door(self, yaw: float) -> TutorCommand:
         """No motor: turn to face the door, then stop for good."""

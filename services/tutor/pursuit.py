@@ -11,10 +11,10 @@ import math
 
 from services.tutor.grid import Grid
 
-FORWARD, STOP = (100.0, 100.0), (0.0, 0.0)
+FORWARD, BACK, STOP = (100.0, 100.0), (-50.0, -50.0), (0.0, 0.0)
 ARC_LEFT, ARC_RIGHT = (50.0, 100.0), (100.0, 50.0)
 SPIN_LEFT, SPIN_RIGHT = (-50.0, 50.0), (50.0, -50.0)
-KEYS = (FORWARD, ARC_LEFT, ARC_RIGHT, SPIN_LEFT, SPIN_RIGHT, STOP)
+KEYS = (FORWARD, ARC_LEFT, ARC_RIGHT, SPIN_LEFT, SPIN_RIGHT, BACK, STOP)
 
 SPIN_ENTER, SPIN_EXIT = 0.7, 0.25  # rad: heading error to start / stop spinning
 ARC_ENTER, ARC_EXIT = 0.2, 0.08  # rad: heading error to start / stop arcing

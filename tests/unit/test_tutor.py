@@ -103,3 +103,14 @@ def test_deterministic(world):
         "door_reached",
         "trajectory",
     }
+
+
+@pytest.mark.parametrize(
+    "seed,pose",
+    [(2051, (0.25, 2.79, -0.64)), (2009, (3.78, 1.34, -1.99)), (2032, (3.7, 2.62, 0.2))],
+)
+def test_takes_over_from_tight_spots(world, seed, pose):
+    # squeezed between a wall and an obstacle, or beside the door off its centre line
+    tutor, cmds, s = drive(world, seed, start=pose)
+    assert s.truth.complete and s.truth.collisions == 0
+    assert {(c.left, c.right) for c in cmds} <= set(KEYS)
