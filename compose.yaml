@@ -133,6 +133,68 @@ services:
       timeout: 10s
       retries: 15
 
+  # One ALEX learner per effector; each keeps its agents in a volume.
+  alex-left-wheel:
+    <<: *service
+    command: ["python", "-m", "alex_agent"]
+    environment:
+      <<: *env
+      ALEX_LEARNER_EFFECTOR: left-wheel
+      ALEX_LEARNER_STORE: .alex/stores/left-wheel.sqlite
+      ALEX_WORLD_CLOCK: ${ALEX_WORLD_CLOCK:-realtime}
+    volumes:
+      - learner-stores:/app/.alex/stores
+    depends_on:
+      <<: *after-world
+      left-wheel:
+        condition: service_started
+    healthcheck:
+      test: ["CMD", "alex", "health", "learner", "left-wheel"]
+      interval: 2s
+      timeout: 10s
+      retries: 30
+
+  alex-right-wheel:
+    <<: *service
+    command: ["python", "-m", "alex_agent"]
+    environment:
+      <<: *env
+      ALEX_LEARNER_EFFECTOR: right-wheel
+      ALEX_LEARNER_STORE: .alex/stores/right-wheel.sqlite
+      ALEX_WORLD_CLOCK: ${ALEX_WORLD_CLOCK:-realtime}
+    volumes:
+      - learner-stores:/app/.alex/stores
+    depends_on:
+      <<: *after-world
+      right-wheel:
+        condition: service_started
+    healthcheck:
+      test: ["CMD", "alex", "health", "learner", "right-wheel"]
+      interval: 2s
+      timeout: 10s
+      retries: 30
+
+  alex-door:
+    <<: *service
+    profiles: ["door"]
+    command: ["python", "-m", "alex_agent"]
+    environment:
+      <<: *env
+      ALEX_LEARNER_EFFECTOR: door
+      ALEX_LEARNER_STORE: .alex/stores/door.sqlite
+      ALEX_WORLD_CLOCK: ${ALEX_WORLD_CLOCK:-realtime}
+    volumes:
+      - learner-stores:/app/.alex/stores
+    depends_on:
+      <<: *after-world
+      door:
+        condition: service_started
+    healthcheck:
+      test: ["CMD", "alex", "health", "learner", "door"]
+      interval: 2s
+      timeout: 10s
+      retries: 30
+
   # The virtual tutor: a planner with ground truth, demonstrating on alex/tutor/<effector>.
   tutor:
     <<: *service
@@ -171,3 +233,6 @@ services:
       interval: 2s
       timeout: 10s
       retries: 15
+
+volumes:
+  learner-stores:

@@ -17,7 +17,7 @@ from pydantic import ValidationError
 from schemas.actions import Action, TutorAction
 from schemas.base import MessageError, WireModel
 from schemas.devices import DeviceDescription, DeviceStats
-from schemas.learner import LearnerStats, RelevanceReply
+from schemas.learner import AmbiguitiesReply, ContextsReply, LearnerStats, RelevanceReply
 from schemas.run import TutorControl, TutorStatus
 from schemas.signals import SignalSample
 from schemas.world import (
@@ -68,6 +68,10 @@ KEYSPACE: tuple[KeySpec, ...] = (
             "ticks, demonstrations, agreements, agents created and destroyed"),
     KeySpec("learner/{effector}/relevance", RelevanceReply, "queryable", "ALEX instance",
             "relevance of every signal", MAX_REPLY_BYTES),
+    KeySpec("learner/{effector}/contexts", ContextsReply, "queryable", "ALEX instance",
+            "every context agent: action, utility, bounds, AVT steps", MAX_REPLY_BYTES),
+    KeySpec("learner/{effector}/ambiguities", AmbiguitiesReply, "queryable", "ALEX instance",
+            "overlapping agents and the inconsistent-demonstration rate", MAX_REPLY_BYTES),
     KeySpec("world/tick", WorldTick, "put", "world", "the world stepped to a tick"),
     KeySpec("world/raw/rover", RoverReadings, "put", "world", "raw rover readings"),
     KeySpec("world/raw/camera", None, "put", "world",

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pydantic import Field
 
+from alex_agent.models import Ambiguities, Snapshot
 from schemas.base import Finite, Identifier, Tick, WireModel
 
 
@@ -28,3 +29,19 @@ class RelevanceReply(WireModel):
     schema_name = "alex.relevance"
     effector: Identifier
     scores: dict[str, Finite] = Field(default_factory=dict)
+
+
+class ContextsReply(WireModel):
+    """`alex/learner/<effector>/contexts`: every context agent (the learner's snapshot)."""
+
+    schema_name = "alex.contexts"
+    effector: Identifier
+    snapshot: Snapshot
+
+
+class AmbiguitiesReply(WireModel):
+    """`alex/learner/<effector>/ambiguities`: overlaps and the inconsistent-demo rate."""
+
+    schema_name = "alex.ambiguities"
+    effector: Identifier
+    ambiguities: Ambiguities

@@ -1,0 +1,70 @@
+"""`python -m alex_agent`: one ALEX instance for one effector, on the bus.
+
+Settings (`ALEX_*`): `LEARNER_EFFECTOR` (required), `LEARNER_STORE` (SQLite path; the
+learner carries on from it after a restart), `WORLD_CLOCK` realtime|lockstep,
+`LEARNER_DEADLINE_S`. The action range comes from the effector's `describe`.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Literal
+
+from pydantic_settings import SettingsConfigDict
+
+from services.common.lifecycle import setup_logging, stop_event
+from services.common.settings import BusSettings
+
+
+class LearnerSettings(BusSettings):
+    model_config = SettingsConfigDict(env_prefix="ALEX_", extra="ignore")
+    learner_effector: str
+    learner_store: str | None = None
+    world_clock: Literal["realtime", "lockstep"] = "realtime"
+    learner_deadline_s: float = 0.5
+    learner_rate_hz: float = 20.0
+
+
+def effector_range(bus, prefix: str, effector: str, timeout_s: float = 60.0,
+                   stop=None) -> tuple[float, float]:
+    """Ask the effector device for its action range, waiting for it to appear."""
+    from schemas.devices import DeviceDescription
+    from schemas.keyspace import decode
+
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline and not (stop and stop.is_set()):
+        for reply in bus.get(f"{prefix}/device/{effector}/describe", timeout=1.0):
+            description = decode(reply.key, reply.payload, prefix)
+            if isinstance(description, DeviceDescription) and description.kind == "effector":
+                return description.action_min, description.action_max
+        time.sleep(0.2)
+    raise TimeoutError(f"effector {effector} did not describe itself in {timeout_s} s")
+
+
+def main() -> None:
+    settings = LearnerSettings()
+    log = setup_logging(f"alex.{settings.learner_effector}")
+    stop = stop_event()
+    from alex_agent.learner import Alex
+    from alex_agent.service import LearnerService
+    from services.common.zenoh_bus import ZenohBus
+
+    with ZenohBus(settings) as bus:
+        lo, hi = effector_range(bus, settings.prefix, settings.learner_effector, stop=stop)
+        store = settings.learner_store
+        if store:
+            Path(store).parent.mkdir(parents=True, exist_ok=True)
+        alex = Alex(action_range=(lo, hi), store=store)
+        log.info("learning %s in [%s, %s]; %d agents from %s", settings.learner_effector, lo,
+                 hi, alex.n_agents, store or "memory")
+        service = LearnerService(alex, bus, settings.learner_effector, settings.prefix,
+                                 settings.world_clock, settings.learner_deadline_s,
+                                 settings.learner_rate_hz).start()
+        service.run(stop)
+        alex.close()
+    log.info("stopped")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,204 @@
+"""The ALEX service: one learner for one effector, on the bus.
+
+It sees every signal (`signal/**`) with no semantics, learns which devices exist from
+liveliness (with history) and their ranges from `describe`, hears the tutor on
+`tutor/<effector>`, and publishes one `action/<effector>` per tick: the tutor's action
+while the tutor speaks (a demonstration: the learner adapts), its own proposal while
+the tutor is silent. A sensor that joins is used from its first sample; one that
+leaves is ignored. Inspection queryables: `learner/<effector>/{contexts, ambiguities,
+relevance, stats}`. The bus is passed in; this module has no Zenoh in it.
+
+Lock-step: act on tick N once every live sensor and the tutor (when present) have
+delivered tick N (`TickBarrier`). Real time: act at `rate_hz` on the latest values.
+A human tutor's message (no tick) counts for the ticks that follow it for
+`human_hold_s`, so a person can take over at any moment, also in lock-step.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from typing import Literal
+
+from alex_agent.barrier import TickBarrier
+from alex_agent.learner import Alex
+from schemas.actions import Action, TutorAction
+from schemas.base import MessageError, WireModel
+from schemas.devices import DeviceDescription
+from schemas.keyspace import decode, encode, key
+from schemas.learner import AmbiguitiesReply, ContextsReply, LearnerStats, RelevanceReply
+from schemas.signals import SignalSample
+from services.common.bus import Bus
+from services.common.messaging import Rejections, publish, subscribe_typed
+
+log = logging.getLogger(__name__)
+
+
+class LearnerService:
+    def __init__(self, alex: Alex, bus: Bus, effector: str, prefix: str = "alex",
+                 clock: Literal["realtime", "lockstep"] = "lockstep", deadline_s: float = 0.5,
+                 rate_hz: float = 20.0, human_hold_s: float = 0.3) -> None:
+        self.alex, self.bus, self.effector, self.prefix = alex, bus, effector, prefix
+        self.clock, self.rate_hz, self.human_hold_s = clock, rate_hz, human_hold_s
+        self.barrier = TickBarrier(deadline_s)
+        self.rejections = Rejections(log)
+        self.sensors: dict[str, tuple[str, ...]] = {}  # live device -> its signal ids
+        self.latest: dict[str, float] = {}
+        self.latest_tick = -1
+        self.human: tuple[float, float] | None = None  # (value, monotonic time)
+        self.realtime_tutor: tuple[float | None, float] | None = None
+        self.published = 0
+        self._cond = threading.Condition()
+        self._alex_lock = threading.Lock()
+
+    def _key(self, pattern: str, **parts: str) -> str:
+        return key(pattern, self.prefix, **parts)
+
+    def start(self) -> LearnerService:
+        subscribe_typed(self.bus, self._key("signal/**"), self._on_signal, self.rejections,
+                        prefix=self.prefix)
+        subscribe_typed(self.bus, self._key("tutor/{effector}", effector=self.effector),
+                        self._on_tutor, self.rejections, prefix=self.prefix)
+        self.bus.subscribe_liveliness(self._key("device/*"), self._on_device, history=True)
+        self.bus.subscribe_liveliness(self._key("tutor/{effector}", effector=self.effector),
+                                      self._on_tutor_presence, history=True)
+        base = self._key("learner/{effector}", effector=self.effector)
+        for name, reply in (("contexts", self._contexts), ("ambiguities", self._ambiguities),
+                            ("relevance", self._relevance), ("stats", self.stats)):
+            self.bus.declare_queryable(f"{base}/{name}", lambda _k, _p, r=reply: encode(r()))
+        self.bus.declare_token(base)
+        return self
+
+    # inspection ----------------------------------------------------------------
+
+    def _contexts(self) -> ContextsReply:
+        with self._alex_lock:
+            return ContextsReply(effector=self.effector, snapshot=self.alex.snapshot())
+
+    def _ambiguities(self) -> AmbiguitiesReply:
+        with self._alex_lock:
+            return AmbiguitiesReply(effector=self.effector, ambiguities=self.alex.ambiguities())
+
+    def _relevance(self) -> RelevanceReply:
+        with self._alex_lock:
+            return RelevanceReply(effector=self.effector, scores=self.alex.relevance())
+
+    def stats(self) -> LearnerStats:
+        with self._alex_lock:
+            c = self.alex.counters
+            return LearnerStats(
+                effector=self.effector, ticks=c.ticks, demonstrations=c.demonstrations,
+                agreements=c.agreements, agents=self.alex.n_agents, created=c.agents_created,
+                destroyed=c.agents_destroyed, rejected=self.rejections.count.value,
+                signals=tuple(s.id for s in self.alex.signals))
+
+    # bus side --------------------------------------------------------------------
+
+    def _on_device(self, device_key: str, alive: bool) -> None:
+        device = device_key.rsplit("/", 1)[1]
+        if alive:
+            threading.Thread(target=self._describe, args=(device,), daemon=True).start()
+            return
+        with self._cond:
+            gone = self.sensors.pop(device, ())
+            for signal_id in gone:
+                self.latest.pop(signal_id, None)
+            self.barrier.expected.difference_update(gone)
+            self._cond.notify_all()
+        if gone:
+            log.info("sensor %s left: %s ignored from now on", device, ", ".join(gone))
+
+    def _describe(self, device: str) -> None:
+        for reply in self.bus.get(self._key("device/{device}/describe", device=device)):
+            try:
+                description = decode(reply.key, reply.payload, self.prefix)
+            except MessageError as err:
+                self.rejections.reject(reply.key, err)
+                continue
+            assert isinstance(description, DeviceDescription)
+            if description.kind != "sensor":
+                return
+            ids = tuple(f"{device}/{s.name}" for s in description.signals)
+            with self._alex_lock:
+                for spec, signal_id in zip(description.signals, ids, strict=True):
+                    has_range = spec.min is not None and spec.max is not None
+                    self.alex.declare_signal(signal_id, spec.min if has_range else None,
+                                             spec.max if has_range else None)
+            with self._cond:
+                self.sensors[device] = ids
+                self.barrier.expected.update(ids)
+                self._cond.notify_all()
+            log.info("sensor %s joined: %s", device, ", ".join(ids))
+
+    def _on_signal(self, signal_key: str, sample: WireModel) -> None:
+        assert isinstance(sample, SignalSample)
+        signal_id = signal_key.removeprefix(f"{self.prefix}/signal/")
+        with self._cond:
+            self.latest[signal_id] = sample.value
+            self.latest_tick = max(self.latest_tick, sample.tick)
+            self.barrier.sample(signal_id, sample.tick)
+            self._cond.notify_all()
+
+    def _on_tutor(self, _key: str, message: WireModel) -> None:
+        assert isinstance(message, TutorAction)
+        with self._cond:
+            now = time.monotonic()
+            if message.source == "human" and message.value is not None:
+                self.human = (message.value, now)
+            elif message.tick is not None:
+                self.barrier.tutor(message.tick, message.value)
+            self.realtime_tutor = (message.value, now)
+            self._cond.notify_all()
+
+    def _on_tutor_presence(self, _key: str, alive: bool) -> None:
+        with self._cond:
+            self.barrier.tutor_present = alive
+            self._cond.notify_all()
+
+    # acting (the caller's thread) ---------------------------------------------------
+
+    def run(self, stop: threading.Event) -> None:
+        period = 1.0 / self.rate_hz
+        next_at = time.monotonic()
+        while not stop.is_set():
+            if self.clock == "lockstep":
+                with self._cond:
+                    ready = self.barrier.next_ready()
+                    if ready is None:
+                        self._cond.wait(min(0.1, self.barrier.wait_hint() + 1e-3))
+                        continue
+                tick, tutor_value = ready
+                self.act(tick, tutor_value)
+            else:
+                next_at += period
+                stop.wait(max(0.0, next_at - time.monotonic()))
+                with self._cond:
+                    recent = self.realtime_tutor
+                fresh = recent is not None and time.monotonic() - recent[1] < 2 * period
+                self.act(self.latest_tick, recent[0] if fresh else None)
+
+    def act(self, tick: int, tutor_value: float | None) -> Action | None:
+        """One decision: learn from the tutor if it spoke, else exploit; publish it."""
+        with self._cond:
+            observation = dict(self.latest)
+            human = self.human
+        if human is not None and time.monotonic() - human[1] <= self.human_hold_s:
+            tutor_value = human[0]  # a person's takeover beats the virtual tutor
+        if not observation:
+            return None
+        with self._alex_lock:
+            try:
+                value = self.alex.step(observation, tutor_action=tutor_value)
+            except ValueError as err:  # cannot happen for decoded samples; never crash
+                self.rejections.reject(f"tick {tick}", err)
+                return None
+            decision = self.alex.last_decision
+        origin = "tutor" if tutor_value is not None else ("alex" if value is not None else "none")
+        action = Action(value=value, origin=origin, tick=max(tick, 0),
+                        agent_id=decision.agent_id if decision else None,
+                        utility=decision.utility if decision else None,
+                        proposal=decision.proposal if decision else None)
+        publish(self.bus, self._key("action/{effector}", effector=self.effector), action)
+        self.published += 1
+        return action
