@@ -138,7 +138,7 @@ docker_build() {
     log "docker build --build-arg BASE_IMAGE=$BASE_IMAGE -t $ALEX_IMAGE . (DOCKER_BUILDKIT=$DOCKER_BUILDKIT)"
     docker build --build-arg "BASE_IMAGE=$BASE_IMAGE" -t "$ALEX_IMAGE" "$ROOT" >>"$BUILD_LOG" 2>&1 \
         || { tail -n 40 "$BUILD_LOG" >&2; die "docker build failed (full log $BUILD_LOG)"; }
-    grep -E '^Step |Using cache|Successfully' "$BUILD_LOG" | sed 's/^/build-image:   /' >&2 || true
+    grep -E '^Step |Using cache|Successfully' "$BUILD_LOG" | cut -c1-110 | sed 's/^/build-image:   /' >&2 || true
 }
 
 # Every build whose source changed leaves the previous build stage behind as a
