@@ -171,22 +171,34 @@ start_daemon() {
     start_daemon_with vfs || die "dockerd failed with both overlay2 and vfs; see $ALEX_DOCKER_LOG"
 }
 
+# dockerd leaves its data root bind-mounted on itself and the default netns
+# file mounted under the exec-root; undo both so the folders can be removed.
+unmount_leftovers() {
+    local m
+    for m in "$ALEX_DOCKER_RUN/exec/netns/default" "$ALEX_DOCKER_DIR/data"; do
+        if grep -qs " $m " /proc/mounts; then umount "$m" 2>/dev/null || umount -l "$m" 2>/dev/null || true; fi
+    done
+}
+
 stop_daemon() {
     local pid
     if ! pid=$(daemon_pid); then
         log "stop: no dockerd running from $ALEX_DOCKER_PIDFILE"
         rm -f "$ALEX_DOCKER_PIDFILE"
+        unmount_leftovers
         return 0
     fi
     log "stop: stopping dockerd pid $pid"
     kill -TERM "$pid"
     for _ in $(seq 1 300); do   # dockerd stops its containers first (up to ~15 s)
-        kill -0 "$pid" 2>/dev/null || { log "stop: dockerd stopped"; rm -f "$ALEX_DOCKER_PIDFILE"; return 0; }
+        kill -0 "$pid" 2>/dev/null || { log "stop: dockerd stopped"; rm -f "$ALEX_DOCKER_PIDFILE"; unmount_leftovers; return 0; }
         sleep 0.1
     done
     log "stop: dockerd pid $pid still alive after 30 s, SIGKILL"
     kill -KILL "$pid" 2>/dev/null || true
+    sleep 0.5
     rm -f "$ALEX_DOCKER_PIDFILE"
+    unmount_leftovers
 }
 
 # -------------------------------------------------------------- base image --
