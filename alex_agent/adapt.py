@@ -36,32 +36,31 @@ def choose_reduction(agents, sig, window, cfg, r: int, tol: float) -> tuple[int,
     signal order. A signal unbounded on the agent is costed on its full observed span.
     """
     present = np.flatnonzero(sig.present)
+    p = present.size
     x, span = sig.x[present], sig.span[present]
     lo, hi = agents.lo[present, r], agents.hi[present, r]
     eps = cfg.avt_min_step * span
-    new_hi, new_lo = x - eps, x + eps
+    cut = np.concatenate([x - eps, x + eps])  # new hi, new lo
     wx, wp, wa = window.view()
     own = np.flatnonzero(np.abs(wa - agents.action[r]) <= tol)
+    count = np.zeros(2 * p, np.intp)
     if own.size:
-        box = window.inside(agents.lo[:, r], agents.hi[:, r], own)
-        dx, dp = wx[own[box]][:, present], wp[own[box]][:, present]
-        keep_hi = ((dx <= new_hi) | ~dp).sum(axis=0)
-        keep_lo = ((dx >= new_lo) | ~dp).sum(axis=0)
-    else:
-        keep_hi = keep_lo = np.zeros(present.size, int)
-    elo = np.where(np.isfinite(lo), lo, sig.lo[present])
-    ehi = np.where(np.isfinite(hi), hi, sig.hi[present])
-    width = ehi - elo
-    ok = (width > 0) & ~sig.degenerate()[present]
-    safe = np.where(ok, width, 1.0)
-    loss_hi = np.where(ok, np.clip((ehi - new_hi) / safe, 0.0, 1.0), 1.0)
-    loss_lo = np.where(ok, np.clip((new_lo - elo) / safe, 0.0, 1.0), 1.0)
-    count = np.concatenate([keep_hi, keep_lo])
-    loss = np.concatenate([loss_hi, loss_lo])
-    side = np.repeat([0, 1], present.size)
-    order = np.tile(np.arange(present.size), 2)
-    best = np.lexsort((order, side, loss, -count))[0]
-    return int(present[order[best]]), ("hi" if side[best] == 0 else "lo")
+        own = own[window.inside(agents.lo[:, r], agents.hi[:, r], own)]
+        if own.size:
+            dx, dp = wx[np.ix_(own, present)], wp[np.ix_(own, present)]
+            count[:p] = ((dx <= cut[:p]) | ~dp).sum(axis=0)
+            count[p:] = ((dx >= cut[p:]) | ~dp).sum(axis=0)
+    best = np.flatnonzero(count == count.max())
+    if best.size > 1:
+        elo = np.where(np.isfinite(lo), lo, sig.lo[present])
+        ehi = np.where(np.isfinite(hi), hi, sig.hi[present])
+        width = ehi - elo
+        ok = (width > 0) & ~sig.degenerate()[present]
+        lost = np.concatenate([ehi - cut[:p], cut[p:] - elo]) / np.tile(np.where(ok, width, 1), 2)
+        loss = np.where(np.tile(ok, 2), np.clip(lost, 0.0, 1.0), 1.0)[best]
+        best = best[loss == loss.min()]
+    b = int(best[0])  # [hi of each signal..., lo of each signal...]: hi first, then order
+    return int(present[b % p]), ("hi" if b < p else "lo")
 
 
 def reduce(agents, sig: SignalTable, window: DemoWindow, cfg: AlexConfig, r: int, tol: float):

@@ -7,9 +7,9 @@ side plus a reduction over signals. Unbounded is ``-inf`` / ``+inf`` (never NaN)
 preallocated with capacity doubling; removal swaps the last row in. Adding a signal appends
 a column of +/-inf. ``elo`` / ``ehi`` (the extensible box, bound -/+ AVT step) and float32
 mirrors of the four boxes (lower bounds rounded down, upper bounds up, so they contain the
-float64 boxes) are kept up to date row by row through :meth:`refresh`. Validity is tested on
-the float32 mirrors (half the memory traffic), then confirmed in float64 on the few
-candidate rows, so the result is exact.
+float64 boxes) are kept up to date row by row through :meth:`refresh`. With many agents,
+validity is a float32 prefilter on the most selective signals, confirmed in float64 on the
+few candidate rows, so the result is exact (see :meth:`_inside`).
 """
 
 from __future__ import annotations
@@ -21,17 +21,16 @@ _BOUND_FIELDS = ("lo", "hi", "dlo", "dhi", "flo", "fhi", "elo", "ehi")
 _MIRRORS = ("lo32", "hi32", "elo32", "ehi32")
 _FILL = {"lo": -_INF, "hi": _INF, "elo": -_INF, "ehi": _INF}
 _F32 = np.float32
+_SMALL = 192  # below this many agents a plain float64 comparison is cheapest
 
 
 def _down32(a: np.ndarray) -> np.ndarray:
-    """float32 values <= ``a`` (nearest, stepped down where rounding went up)."""
-    b = a.astype(_F32)
-    return np.where(b > a, np.nextafter(b, _F32(-_INF)), b)
+    """float32 values <= ``a`` (rounded, then one ulp down: always on the safe side)."""
+    return np.nextafter(a.astype(_F32), _F32(-_INF))
 
 
 def _up32(a: np.ndarray) -> np.ndarray:
-    b = a.astype(_F32)
-    return np.where(b < a, np.nextafter(b, _F32(_INF)), b)
+    return np.nextafter(a.astype(_F32), _F32(_INF))
 _ROW_FIELDS = ("ids", "action", "utility", "n_valid", "n_right", "n_wrong")
 
 
@@ -80,6 +79,8 @@ class AgentTable:
         self._f2 = np.empty((m, cap))
         self._mask = np.empty(cap, bool)
         self._dist = np.empty(cap)
+        self._order = np.arange(m)
+        self._calls = 0
         self.cap, self.m = cap, m
 
     def reserve(self, capacity: int) -> None:
@@ -137,17 +138,41 @@ class AgentTable:
         self.changed.add(int(self.ids[r]))
 
     def _inside(self, box: str, xa: np.ndarray, xb: np.ndarray) -> np.ndarray:
-        """Rows (ascending) whose ``box`` ('' or 'e' for extensible) contains x."""
+        """Rows (ascending) whose ``box`` ('' or 'e' for extensible) contains x, exactly.
+
+        Small tables: one float64 comparison. Large ones: the float32 mirrors of the most
+        selective signals first (their order re-estimated every 64 calls from a full float32
+        pass), then the few surviving rows in float64 over every signal.
+        """
         n = self.n
-        b1, b2, mask = self._b1[:, :n], self._b2[:, :n], self._mask[:n]
-        np.less_equal(getattr(self, box + "lo32")[:, :n], xa.astype(_F32)[:, None], out=b1)
-        np.less_equal(xb.astype(_F32)[:, None], getattr(self, box + "hi32")[:, :n], out=b2)
-        np.logical_and.reduce(b1, axis=0, out=mask)
-        mask &= np.logical_and.reduce(b2, axis=0)
-        rows = np.flatnonzero(mask)
+        lo, hi = getattr(self, box + "lo"), getattr(self, box + "hi")
+        if n <= _SMALL or self.m == 0:
+            ok = lo[:, :n] <= xa[:, None]
+            ok &= xb[:, None] <= hi[:, :n]
+            return np.flatnonzero(np.logical_and.reduce(ok, axis=0))
+        lo32, hi32 = getattr(self, box + "lo32"), getattr(self, box + "hi32")
+        xa32, xb32 = xa.astype(_F32), xb.astype(_F32)
+        self._calls += 1
+        if self._calls % 64 == 1 or len(self._order) != self.m:
+            b1, b2 = self._b1[:, :n], self._b2[:, :n]
+            np.less_equal(lo32[:, :n], xa32[:, None], out=b1)
+            np.less_equal(xb32[:, None], hi32[:, :n], out=b2)
+            b1 &= b2
+            self._order = np.argsort(b1.sum(axis=1), kind="stable")
+            rows = np.flatnonzero(np.logical_and.reduce(b1, axis=0))
+        else:
+            s = self._order[0]
+            mask = lo32[s, :n] <= xa32[s]
+            mask &= hi32[s, :n] >= xb32[s]
+            rows = np.flatnonzero(mask)
+            for s in self._order[1:4]:
+                if rows.size <= 32:
+                    break
+                rows = rows[(lo32[s, rows] <= xa32[s]) & (hi32[s, rows] >= xb32[s])]
         if rows.size:
-            lo, hi = getattr(self, box + "lo")[:, rows], getattr(self, box + "hi")[:, rows]
-            rows = rows[((lo <= xa[:, None]) & (xb[:, None] <= hi)).all(axis=0)]
+            ok = lo[:, rows] <= xa[:, None]
+            ok &= xb[:, None] <= hi[:, rows]
+            rows = rows[np.logical_and.reduce(ok, axis=0)]
         return rows
 
     def valid(self, xa: np.ndarray, xb: np.ndarray) -> np.ndarray:

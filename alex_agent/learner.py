@@ -109,11 +109,10 @@ class Alex:
     # -- the tick ---------------------------------------------------------------------------
     def step(self, observation: Mapping[str, float], tutor_action: float | None = None):
         """One tick; see the class docstring. Returns the applied action or None."""
-        items = SignalTable.check(observation)
         if tutor_action is not None:
             tutor_action = self._check_action(tutor_action)
         sig, agents = self._sig, self._agents
-        for _ in sig.read(items):  # hot-plugged signals: a new column everywhere
+        for _ in sig.load(observation):  # hot-plugged signals: a new column everywhere
             agents.add_column()
             self._window.add_column()
         valid_rows = agents.valid(sig.xa, sig.xb)
@@ -159,9 +158,8 @@ class Alex:
             if adapt.reduce(agents, sig, self._window, cfg, agents.row_of[aid], tol):
                 self.counters.agents_destroyed += 1
         if not same.any():
-            rows = np.flatnonzero(np.abs(agents.action[: agents.n] - t) <= tol)
-            if rows.size:
-                rows = np.intersect1d(rows, agents.extensible(sig.xa, sig.xb))
+            rows = agents.extensible(sig.xa, sig.xb)
+            rows = rows[np.abs(agents.action[rows] - t) <= tol]
             target = decide.nearest(agents, sig, rows) if rows.size else None
             if target is not None:
                 adapt.expand(agents, sig, cfg, target)

@@ -198,7 +198,8 @@ class LearnerService:
         action = Action(value=value, origin=origin, tick=max(tick, 0),
                         agent_id=decision.agent_id if decision else None,
                         utility=decision.utility if decision else None,
-                        proposal=decision.proposal if decision else None)
+                        proposal=decision.proposal if decision else None,
+                        from_valid=decision.from_valid_agent if decision else None)
         publish(self.bus, self._key("action/{effector}", effector=self.effector), action)
         self.published += 1
         return action

@@ -34,6 +34,8 @@ class SignalTable:
         self.hi = np.empty(0)
         self.span = np.empty(0)
         self.changed: set[int] = set()
+        self._keys: tuple | None = None  # the last observation's ids, for the fast path
+        self._idx = np.empty(0, np.intp)
         self._alloc_vectors()
 
     @property
@@ -41,6 +43,7 @@ class SignalTable:
         return len(self.ids)
 
     def _alloc_vectors(self) -> None:
+        self._keys = None
         m = self.m
         self.x = np.full(m, np.nan)
         self.present = np.zeros(m, bool)
@@ -71,6 +74,7 @@ class SignalTable:
         self.lo[i] = min(self.lo[i], lo)
         self.hi[i] = max(self.hi[i], hi)
         self._refresh_span(i)
+        self._keys = None
         self.changed.add(i)
 
     def _refresh_span(self, i: int) -> None:
@@ -106,6 +110,45 @@ class SignalTable:
                 raise ValueError(f"signal {sid!r}: value {v!r} is not finite")
             items.append((sid, v))
         return items
+
+    def load(self, observation: Mapping[str, object]) -> list[int]:
+        """Validate ``observation`` and load it into the step vectors (ValueError, and no
+        state changed, on a bad value). Returns the indices of signal columns added.
+
+        Fast path: the same ids as the previous call (a sensor set that did not change) and
+        every value a Python float: one vectorised check and scatter, no per-item work.
+        """
+        keys = tuple(observation)
+        if keys != self._keys:
+            return self._load_slow(keys, observation)
+        values = list(observation.values())
+        for v in values:
+            if type(v) is not float:
+                return self._load_slow(keys, observation)
+        arr = np.array(values)
+        if not np.isfinite(arr).all():
+            return self._load_slow(keys, observation)  # raises with the offending id
+        idx = self._idx
+        lo, hi = self.lo[idx], self.hi[idx]
+        out = (arr < lo) | (arr > hi)
+        if out.any():
+            self.lo[idx] = np.minimum(lo, arr)
+            self.hi[idx] = np.maximum(hi, arr)
+            for i in idx[out].tolist():
+                self._refresh_span(i)
+                self.changed.add(i)
+            np.multiply(self.inv_span, self.present, out=self.weight)
+        self.x[idx] = arr  # absent columns are those of the previous call: already set
+        self.xa[idx] = arr
+        self.xb[idx] = arr
+        self.x0[idx] = arr
+        return []
+
+    def _load_slow(self, keys: tuple, observation: Mapping[str, object]) -> list[int]:
+        added = self.read(self.check(observation))
+        self._keys = keys
+        self._idx = np.array([self.index[k] for k in keys], dtype=np.intp)
+        return added
 
     def read(self, items: list[tuple[str, float]]) -> list[int]:
         """Load checked ``items`` into the step vectors, adding unknown signals as columns.

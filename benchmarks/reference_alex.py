@@ -2,8 +2,14 @@
 organised the way the original Java code is (an agent owns its bounds and its trackers).
 
 Same rules and choices as ``alex_agent`` (alex-algorithm.md), written for clarity, not
-speed. Used by the benchmark as the baseline and by a unit test as an oracle for the
-vectorised learner. Lives in benchmarks/ only; nothing in alex_agent imports it.
+speed. Validity follows AMOEBA's organisation (AMOEBA3 ``Percept.computeContextProjection
+Validity``): each percept (signal) checks the projection of every context agent on it and
+notifies the agents it validates; an agent is valid when every bounded, present signal
+validated it. ``short_circuit=True`` instead loops over agents and stops at the first
+failing signal (cheaper when boxes are mostly disjoint; reported separately).
+
+Used by the benchmark as the baseline and by a unit test as an oracle for the vectorised
+learner. Lives in benchmarks/ only; nothing in alex_agent imports it.
 """
 
 from __future__ import annotations
@@ -52,7 +58,9 @@ class RefAgent:
 class RefAlex:
     """``step(observation, tutor_action=None)`` with the same semantics as ``Alex.step``."""
 
-    def __init__(self, action_range=(-1.0, 1.0), config: AlexConfig | None = None):
+    def __init__(self, action_range=(-1.0, 1.0), config: AlexConfig | None = None,
+                 short_circuit: bool = False):
+        self.short_circuit = short_circuit
         self.action_range = tuple(float(v) for v in action_range)
         self.cfg = config or AlexConfig()
         self.tol = self.cfg.action_tolerance * (self.action_range[1] - self.action_range[0])
@@ -62,9 +70,9 @@ class RefAlex:
         self.next_id = 0
 
     @classmethod
-    def from_alex(cls, alex) -> RefAlex:
+    def from_alex(cls, alex, short_circuit: bool = False) -> RefAlex:
         """A reference learner holding the same state as ``alex`` (for benchmarks, tests)."""
-        ref = cls(alex.action_range, alex.config)
+        ref = cls(alex.action_range, alex.config, short_circuit)
         sig, ag, win = alex._sig, alex._agents, alex._window
         for i, sid in enumerate(sig.ids):
             ref.signals[sid] = [float(sig.lo[i]), float(sig.hi[i])]
@@ -97,6 +105,26 @@ class RefAlex:
     def same(self, a, b):
         return abs(a - b) <= self.tol
 
+    def containing(self, x, widen=False):
+        """The agents whose (valid or extensible) box contains x."""
+        if self.short_circuit:
+            return [a for a in self.agents if a.contains(x, widen)]
+        votes = [0] * len(self.agents)
+        needed = [0] * len(self.agents)
+        for s in self.signals:
+            if s not in x:
+                continue
+            v = x[s]
+            for i, a in enumerate(self.agents):
+                if s in a.lo:
+                    needed[i] += 1
+                    lo, hi = a.lo[s], a.hi[s]
+                    if widen:
+                        lo, hi = lo - a.dlo[s], hi + a.dhi[s]
+                    if lo <= v <= hi:
+                        votes[i] += 1
+        return [a for a, v, k in zip(self.agents, votes, needed, strict=True) if v == k]
+
     def nearest(self, agents, x):
         return min(agents, key=lambda a: (a.distance2(x, self.span), a.id)) if agents else None
 
@@ -104,14 +132,14 @@ class RefAlex:
         for s, v in x.items():
             lo, hi = self.signals.setdefault(s, [math.inf, -math.inf])
             self.signals[s] = [min(lo, v), max(hi, v)]
-        valid = [a for a in self.agents if a.contains(x)]
+        valid = self.containing(x)
         best = None
         if valid:
             top = max(a.utility for a in valid)
             tied = [a for a in valid if a.utility == top]
             best = min(tied, key=lambda a: (a.log_volume(self.signals, self.span), a.id))
         else:
-            ext = [a for a in self.agents if a.contains(x, widen=True)]
+            ext = self.containing(x, widen=True)
             best = self.nearest(ext or self.agents, x)
         if tutor_action is None:
             return None if best is None else best.action
@@ -130,7 +158,7 @@ class RefAlex:
         for a in [a for a in valid if not self.same(a.action, t)]:
             self.reduce(a, x)
         if not any(self.same(a.action, t) for a in valid):
-            cands = [a for a in self.agents if self.same(a.action, t) and a.contains(x, True)]
+            cands = [a for a in self.containing(x, True) if self.same(a.action, t)]
             target = self.nearest(cands, x)
             if target is not None:
                 self.expand(target, x)

@@ -15,10 +15,11 @@ reference_alex = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(reference_alex)
 
 
-@pytest.mark.parametrize("seed", [0, 1, 2])
-def test_same_outputs_and_same_agents_as_the_reference(seed):
+@pytest.mark.parametrize(("seed", "short_circuit"), [(0, False), (1, True), (2, False)])
+def test_same_outputs_and_same_agents_as_the_reference(seed, short_circuit):
     rng = np.random.default_rng(seed)
-    alex, ref = Alex((-100.0, 100.0)), reference_alex.RefAlex((-100.0, 100.0))
+    alex = Alex((-100.0, 100.0))
+    ref = reference_alex.RefAlex((-100.0, 100.0), short_circuit=short_circuit)
     for i in range(1500):
         x = {"a": float(rng.random()), "b": float(rng.random() * 10), "c": float(rng.normal())}
         if i > 500:
