@@ -21,7 +21,8 @@ class TutorAction(WireModel):
 
 class Action(WireModel):
     """`alex/action/<effector>`: what to apply. `value` is `None` when the learner has
-    no agent yet (the effector keeps its safe default)."""
+    no agent yet (the effector keeps its safe default). `proposal` is what the learner
+    itself would do, `from_valid` whether a valid agent (not the nearest) proposed it."""
 
     schema_name = "alex.action"
     value: Finite | None
@@ -29,4 +30,5 @@ class Action(WireModel):
     agent_id: int | None = None
     utility: Finite | None = Field(default=None, ge=0.0, le=1.0)
     proposal: Finite | None = None
+    from_valid: bool | None = None
     tick: Tick | None = None

@@ -108,6 +108,12 @@ def cmd_teleop(args: argparse.Namespace) -> int:
         return run(bus, settings.prefix)
 
 
+def cmd_experiment_paper(args: argparse.Namespace) -> int:
+    from services.runner.cli import run_paper_command
+
+    return run_paper_command(args)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="alex", description="ALEX ambient robotics")
     parser.add_argument("-f", "--file", help="compose file (default: the repo's compose.yaml)")
@@ -155,6 +161,18 @@ def build_parser() -> argparse.ArgumentParser:
 
     sub.add_parser("teleop", help="drive the rover by hand with the arrow keys").set_defaults(
         func=cmd_teleop)
+
+    experiment = sub.add_parser("experiment", help="the paper's experiments").add_subparsers(
+        dest="experiment_command", required=True)
+    paper = experiment.add_parser("paper", help="stages 1a, 1b, 2, 3 with hot-plugged devices")
+    paper.add_argument("--demos", type=int, default=6, help="demonstrations per stage")
+    paper.add_argument("--corrections", type=int, default=6,
+                       help="runs with corrective takeover per stage")
+    paper.add_argument("--trial-seeds", default="1000-1009",
+                       help="hold-out seeds, e.g. 1000-1009 or 1000,1003")
+    paper.add_argument("--out", default="results/paper")
+    paper.add_argument("--port", type=int, default=None, help="router port (default: free)")
+    paper.set_defaults(func=cmd_experiment_paper)
 
     demo = sub.add_parser("demo", help="start the system and show devices appearing")
     demo.add_argument("--duration", type=float, default=20.0)

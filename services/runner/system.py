@@ -14,6 +14,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from schemas.actions import Action
 from schemas.base import MessageError, WireModel
 from schemas.keyspace import decode, encode, key
 from schemas.run import TutorControl, TutorMode, TutorStatus
@@ -31,6 +32,7 @@ class Episode:
     seed: int
     truths: list[WorldTruth] = field(default_factory=list)
     tutor: list[TutorStatus] = field(default_factory=list)
+    actions: dict[str, list[Action]] = field(default_factory=dict)
     wall_s: float = 0.0
 
     @property
@@ -65,6 +67,7 @@ class System:
                                             prefix=self.prefix))
             self.bus.subscribe(self._key("world/truth"), self._on_truth)
             self.bus.subscribe(self._key("run/tutor/status"), self._on_tutor)
+            self.bus.subscribe(self._key("action/*"), self._on_action)
         return started
 
     def pids(self) -> dict[str, int]:
@@ -113,6 +116,16 @@ class System:
             if self._episode is not None and truth.seed == self._episode.seed:
                 self._episode.truths.append(truth)
                 self._cond.notify_all()
+
+    def _on_action(self, message: Message) -> None:
+        try:
+            action = decode(message.key, message.payload, self.prefix)
+        except MessageError:
+            return
+        with self._cond:
+            if self._episode is not None:
+                effector = message.key.rsplit("/", 1)[1]
+                self._episode.actions.setdefault(effector, []).append(action)
 
     def _on_tutor(self, message: Message) -> None:
         try:

@@ -22,6 +22,7 @@ from pybullet_utils import bullet_client
 from services.world.arena import ArenaBodies, build_arena, generate_layout
 from services.world.camera import CameraModel
 from services.world.layout import DOOR_CLOSED_TOL, DOOR_OPEN, Layout
+from services.world.quiet import stdout_to_stderr
 from services.world.rover import Rover
 
 DOOR_REACHED_DIST = 0.6  # m: the rover centre came this close to the door centre
@@ -78,7 +79,8 @@ class World:
             raise ValueError("physics_hz must be a multiple of control_hz")
         self.substeps = self.cfg.physics_hz // self.cfg.control_hz
         self.dt = 1.0 / self.cfg.physics_hz
-        self.p = bullet_client.BulletClient(connection_mode=pybullet.DIRECT)
+        with stdout_to_stderr():
+            self.p = bullet_client.BulletClient(connection_mode=pybullet.DIRECT)
         self.camera = CameraModel(self.cfg.camera_width, self.cfg.camera_height)
         self.door_motor = self.cfg.door_motor
         self._layout: Layout | None = None

@@ -14,19 +14,9 @@ from matplotlib.patches import Circle, Polygon, Rectangle  # noqa: E402
 from services.world.layout import GREEN, MARKER, OBSTACLE, ROVER_RADIUS, WALL_T, Layout, wall_boxes  # noqa: E402
 
 
-def render_topdown(
-    layout: Layout,
-    path_png: str,
-    trajectories: Sequence = (),
-    rover_pose=None,
-    door_angle: float = 0.0,
-    title: str | None = None,
-) -> str:
-    """Draw walls (in their colours), the door at `door_angle`, obstacles, the
-    start pose, the goal, optional trajectories (sequences of (x, y), or
-    (label, points) pairs) and an optional rover pose (x, y, yaw); save a PNG."""
+def draw_arena(ax, layout: Layout, door_angle: float = 0.0, start: bool = True) -> None:
+    """Walls in their colours, the door at `door_angle`, obstacles, marker, start, goal."""
     x0, y0, x1, y1 = layout.bounds
-    fig, ax = plt.subplots(figsize=(7, 7 * (y1 - y0) / (x1 - x0) + 0.4), dpi=100)
     ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, color=(0.85, 0.85, 0.86)))
     for _, (cx, cy, hx, hy), rgba in wall_boxes(layout):
         ax.add_patch(Rectangle((cx - hx, cy - hy), 2 * hx, 2 * hy, color=rgba[:3], ec="k", lw=0.3))
@@ -39,29 +29,41 @@ def render_topdown(
     hx, hy = layout.hinge
     w = layout.door_width
     tip = (hx + w * math.sin(door_angle), hy - w * math.cos(door_angle))
-    ax.plot(
-        [hx, tip[0]],
-        [hy, tip[1]],
-        color="white",
-        lw=5,
-        solid_capstyle="butt",
-        path_effects=None,
-        zorder=3,
-    )
+    ax.plot([hx, tip[0]], [hy, tip[1]], color="white", lw=5, solid_capstyle="butt", zorder=3)
     ax.plot([hx, tip[0]], [hy, tip[1]], color="k", lw=0.6, zorder=4)
-    sx, sy, syaw = layout.start
-    _rover(ax, sx, sy, syaw, face=(0.7, 0.7, 0.7), label="start")
+    if start:
+        sx, sy, syaw = layout.start
+        _rover(ax, sx, sy, syaw, face=(0.7, 0.7, 0.7), label="start")
     ax.plot(*layout.goal, marker="*", ms=14, color="gold", mec="k", zorder=5)
-    for k, traj in enumerate(trajectories):
-        label, pts = traj if isinstance(traj, tuple) and isinstance(traj[0], str) else (None, traj)
-        if len(pts):
-            xs, ys = zip(*[(p[0], p[1]) for p in pts], strict=True)
-            ax.plot(xs, ys, lw=1.4, label=label, color=f"C{k % 10}", zorder=6)
-    if rover_pose is not None:
-        _rover(ax, *rover_pose, face=(0.15, 0.15, 0.15))
     ax.set_xlim(x0 - 0.05, x1 + 0.05)
     ax.set_ylim(y0 - 0.05, y1 + 0.05)
     ax.set_aspect("equal")
+
+
+def draw_path(ax, points, color, label=None, lw: float = 1.4) -> None:
+    if len(points):
+        xs, ys = zip(*[(p[0], p[1]) for p in points], strict=True)
+        ax.plot(xs, ys, lw=lw, label=label, color=color, zorder=6)
+
+
+def render_topdown(
+    layout: Layout,
+    path_png: str,
+    trajectories: Sequence = (),
+    rover_pose=None,
+    door_angle: float = 0.0,
+    title: str | None = None,
+) -> str:
+    """Draw the arena (see `draw_arena`), optional trajectories (sequences of (x, y), or
+    (label, points) pairs) and an optional rover pose (x, y, yaw); save a PNG."""
+    x0, y0, x1, y1 = layout.bounds
+    fig, ax = plt.subplots(figsize=(7, 7 * (y1 - y0) / (x1 - x0) + 0.4), dpi=100)
+    draw_arena(ax, layout, door_angle)
+    for k, traj in enumerate(trajectories):
+        label, pts = traj if isinstance(traj, tuple) and isinstance(traj[0], str) else (None, traj)
+        draw_path(ax, pts, f"C{k % 10}", label)
+    if rover_pose is not None:
+        _rover(ax, *rover_pose, face=(0.15, 0.15, 0.15))
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.set_title(title or f"seed {layout.seed}: area A | door | area B")

@@ -1,0 +1,43 @@
+"""`alex experiment paper`: arguments to a `PaperConfig`, a run, and the table at the end."""
+
+from __future__ import annotations
+
+import argparse
+import socket
+from pathlib import Path
+
+from services.runner.paper import PaperConfig
+
+
+def parse_seeds(text: str) -> tuple[int, ...]:
+    seeds: list[int] = []
+    for part in text.split(","):
+        if "-" in part.strip()[1:]:
+            lo, hi = part.split("-", 1)
+            seeds.extend(range(int(lo), int(hi) + 1))
+        elif part.strip():
+            seeds.append(int(part))
+    if not seeds:
+        raise argparse.ArgumentTypeError("no trial seeds")
+    return tuple(seeds)
+
+
+def free_port() -> int:
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
+def run_paper_command(args: argparse.Namespace) -> int:
+    from services.runner.experiment import run_paper
+    from services.runner.report import table
+
+    cfg = PaperConfig(demos=args.demos, corrections=args.corrections,
+                      trial_seeds=parse_seeds(args.trial_seeds))
+    out = Path(args.out)
+    results = run_paper(cfg, out, args.port or free_port(),
+                        progress=lambda line: print(line, flush=True))
+    print()
+    print(table(results))
+    print(f"report: {out / 'report.md'}   results: {out / 'results.json'}")
+    return 0

@@ -1,0 +1,117 @@
+"""`alex experiment paper`: run every stage, then write results.json, report.md and plots."""
+
+from __future__ import annotations
+
+import statistics
+import subprocess
+import time
+from pathlib import Path
+
+from services.runner.paper import (
+    EFFECTORS,
+    SENSORS,
+    STAGES,
+    Inspection,
+    PaperConfig,
+    StageRun,
+    alive_devices,
+    inspect_learner,
+    learner_report,
+    run_stage,
+    wait_learners_see,
+)
+from services.runner.results import PaperResults, Stage
+from services.runner.system import ROOT, System
+from services.tutor.offline import run_offline
+
+
+def code_version() -> str:
+    try:
+        out = subprocess.run(["git", "describe", "--always", "--dirty"], cwd=ROOT,
+                             capture_output=True, text=True, timeout=10)
+        return out.stdout.strip() or "unknown"
+    except OSError:
+        return "unknown"
+
+
+def _rate(flags: list[bool]) -> float:
+    return round(sum(flags) / len(flags), 3) if flags else 0.0
+
+
+def summarise(run: StageRun, meta: dict, devices: list[str],
+              inspections: dict[str, Inspection], pids_unchanged: bool, wall_s: float,
+              cfg: PaperConfig) -> Stage:
+    reports = [learner_report(i) for i in inspections.values()]
+    wheels = [r for r in reports if r.effector in EFFECTORS[:2]]
+    relevance: dict[str, list[float]] = {}
+    for report in wheels:
+        for name, score in report.most_relevant + report.least_relevant:
+            relevance.setdefault(name, []).append(score)
+    ranked = sorted(((n, round(statistics.mean(v), 4)) for n, v in relevance.items()),
+                    key=lambda kv: (-kv[1], kv[0]))
+    trials = run.trials
+    ratios = [t.sim_time / t.tutor_time for t in trials if t.complete and t.tutor_time]
+    return Stage(
+        stage=meta["name"], devices=devices, added=meta["added"], ticks=run.ticks,
+        demonstrations=cfg.demos, corrected_runs=cfg.corrections,
+        demonstrated_ticks=run.demonstrated_ticks, takeovers=run.takeovers,
+        agents={r.effector: r.agents for r in reports}, trials=trials,
+        success_rate=_rate([t.complete for t in trials]),
+        door_reached_rate=_rate([t.door_reached for t in trials]),
+        collision_free_rate=_rate([t.collisions == 0 for t in trials]),
+        time_vs_tutor=round(statistics.mean(ratios), 3) if ratios else None,
+        inconsistent_rate=round(statistics.mean(r.inconsistent_rate for r in wheels), 4),
+        overlapping_pairs=sum(r.overlapping_pairs for r in wheels),
+        most_relevant=ranked[:3], least_relevant=ranked[-3:], learners=reports,
+        pids_unchanged=pids_unchanged, wall_s=round(wall_s, 1))
+
+
+def run_paper(cfg: PaperConfig, out: Path, port: int, progress=print) -> PaperResults:
+    out.mkdir(parents=True, exist_ok=True)
+    started = time.monotonic()
+    tutor_times = {s: run_offline(s)["sim_time"] for s in cfg.trial_seeds}
+    system = System(out / "run", port, out / "services.log",
+                    env={"ALEX_STORE_DIR": str(out / "stores")})
+    stages: list[Stage] = []
+    inspections: dict[str, dict[str, Inspection]] = {}
+    ticks = 0
+    try:
+        learners: list[str] = []
+        for index, (name, added) in enumerate(STAGES):
+            stage_start = time.monotonic()
+            before = system.pids()
+            progress(f"stage {name}: hot-plugging {', '.join(added)}")
+            system.up(list(added))
+            pids_unchanged = all(system.pids().get(n) == p for n, p in before.items())
+            learners = [s.removeprefix("alex-") for s in system.pids() if s.startswith("alex-")]
+            devices = [s for s in system.pids() if s in SENSORS or s in EFFECTORS]
+            system.wait_alive(["service/world", "service/tutor"] +
+                              [f"device/{d}" for d in devices] +
+                              [f"learner/{e}" for e in learners])
+            system.wait_world_knows({d for d in devices if d in EFFECTORS},
+                                    {d for d in devices if d in SENSORS})
+            wait_learners_see(system, learners, {d: 1 for d in devices if d in SENSORS})
+            run, meta = run_stage(system, cfg, index, tutor_times, progress)
+            inspections[name] = {e: inspect_learner(system, e) for e in learners}
+            stage = summarise(run, meta, alive_devices(system), inspections[name],
+                              pids_unchanged, time.monotonic() - stage_start, cfg)
+            ticks += run.ticks
+            stages.append(stage)
+            progress(f"stage {name}: success {stage.success_rate:.0%}, door reached "
+                     f"{stage.door_reached_rate:.0%}, collision-free "
+                     f"{stage.collision_free_rate:.0%}, agents {stage.agents}, "
+                     f"inconsistent {stage.inconsistent_rate:.2f}, "
+                     f"PIDs kept: {stage.pids_unchanged}")
+        from services.runner.report import write_outputs
+
+        wall = time.monotonic() - started
+        results = PaperResults(
+            code_version=code_version(), demo_seeds=[s for i in range(4)
+                                                     for s in cfg.demo_seeds(i)],
+            correction_seeds=[s for i in range(4) for s in cfg.correction_seeds(i)],
+            trial_seeds=list(cfg.trial_seeds), stages=stages,
+            ticks_per_s=round(ticks / wall, 1), wall_s=round(wall, 1))
+        write_outputs(results, inspections, out)
+        return results
+    finally:
+        system.close()

@@ -1,0 +1,205 @@
+"""The paper's experiment (ERTS 2016, section 6), stage by stage, in one running system.
+
+Stage 1a starts router, world, distance sensor, wheels, their ALEX instances and the
+virtual tutor; 1b hot-plugs the encoders, 2 the camera, 3 the door motor and its
+ALEX instance, each with the launcher while everything else keeps running (PIDs are
+checked). Each stage: tutor demonstrations, runs with corrective takeover, then
+autonomous trials with the tutor silent on hold-out seeds. Agents are kept from
+stage to stage.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+from schemas.keyspace import decode
+from schemas.learner import AmbiguitiesReply, ContextsReply, LearnerStats, RelevanceReply
+from services.runner.results import LearnerReport, Trial
+from services.runner.system import Episode, System
+
+STAGES: tuple[tuple[str, tuple[str, ...]], ...] = (
+    ("1a", ("router", "world", "distance", "left-wheel", "right-wheel", "alex-left-wheel",
+            "alex-right-wheel", "tutor")),
+    ("1b", ("encoders",)),
+    ("2", ("camera",)),
+    ("3", ("door", "alex-door")),
+)
+SENSORS = ("distance", "encoders", "camera")
+EFFECTORS = ("left-wheel", "right-wheel", "door")
+
+
+@dataclass(frozen=True)
+class PaperConfig:
+    demos: int = 6
+    corrections: int = 6
+    trial_seeds: tuple[int, ...] = tuple(range(1000, 1010))
+    demo_max_s: float = 40.0
+    trial_max_s: float = 40.0
+    stuck_s: float = 4.0
+    control_hz: int = 20
+
+    def demo_seeds(self, stage: int) -> list[int]:
+        return [100 * (stage + 1) + i for i in range(self.demos)]
+
+    def correction_seeds(self, stage: int) -> list[int]:
+        return [100 * (stage + 1) + 50 + i for i in range(self.corrections)]
+
+
+@dataclass
+class StageRun:
+    """Running totals of one stage, filled while its episodes run."""
+
+    demonstrated_ticks: int = 0
+    takeovers: int = 0
+    ticks: int = 0
+    trials: list[Trial] = field(default_factory=list)
+
+
+def alive_devices(system: System) -> list[str]:
+    prefix = f"{system.prefix}/device/"
+    return sorted(k.removeprefix(prefix) for k in system.bus.alive(f"{prefix}*"))
+
+
+def _moved(episode: Episode, window: int) -> float:
+    truths = episode.truths
+    if len(truths) < window:
+        return math.inf
+    a, b = truths[-window], truths[-1]
+    return math.hypot(a.x - b.x, a.y - b.y)
+
+
+def trial_stop(cfg: PaperConfig, door_motor: bool) -> Callable[[Episode], bool]:
+    window = int(cfg.stuck_s * cfg.control_hz)
+
+    def stop(episode: Episode) -> bool:
+        last = episode.truths[-1]
+        if not door_motor and last.door_reached:
+            return True
+        return _moved(episode, window) < 0.03
+
+    return stop
+
+
+def trial_end(episode: Episode, cfg: PaperConfig, door_motor: bool) -> str:
+    last = episode.final
+    if last.complete:
+        return "complete"
+    if not door_motor and last.door_reached:
+        return "door"
+    if _moved(episode, int(cfg.stuck_s * cfg.control_hz)) < 0.03:
+        return "stuck"
+    return "timeout"
+
+
+def valid_rate(episode: Episode) -> float | None:
+    flags = [a.from_valid for acts in (episode.actions.get(e, []) for e in EFFECTORS[:2])
+             for a in acts if a.origin == "alex" and a.from_valid is not None]
+    return round(sum(flags) / len(flags), 3) if flags else None
+
+
+@dataclass(frozen=True)
+class Inspection:
+    """What a designer sees of one learner at the end of a stage."""
+
+    stats: LearnerStats
+    contexts: ContextsReply
+    ambiguities: AmbiguitiesReply
+    relevance: RelevanceReply
+
+
+def inspect_learner(system: System, effector: str) -> Inspection:
+    def ask(topic: str):
+        replies = system.bus.get(f"{system.prefix}/learner/{effector}/{topic}", timeout=30.0)
+        if not replies:
+            raise TimeoutError(f"learner {effector} did not answer {topic}")
+        return decode(replies[0].key, replies[0].payload, system.prefix)
+
+    return Inspection(ask("stats"), ask("contexts"), ask("ambiguities"), ask("relevance"))
+
+
+def learner_report(inspection: Inspection) -> LearnerReport:
+    stats, amb = inspection.stats, inspection.ambiguities.ambiguities
+    ranked = sorted(inspection.relevance.scores.items(), key=lambda kv: (-kv[1], kv[0]))
+    return LearnerReport(
+        effector=stats.effector, agents=stats.agents, demonstrations=stats.demonstrations,
+        agreements=stats.agreements,
+        agents_per_demonstration=round(stats.agents / stats.demonstrations, 4)
+        if stats.demonstrations else None,
+        overlapping_pairs=amb.n_overlaps, inconsistent_rate=round(amb.inconsistent_rate, 4),
+        most_relevant=[(k, round(v, 4)) for k, v in ranked[:3]],
+        least_relevant=[(k, round(v, 4)) for k, v in ranked[-3:]])
+
+
+def wait_learners_see(system: System, learners: list[str], signals_of: dict[str, int],
+                      timeout: float = 30.0) -> None:
+    """Block until every learner has declared the signals of every live sensor."""
+    deadline = time.monotonic() + timeout
+    for effector in learners:
+        while True:
+            replies = system.bus.get(f"{system.prefix}/learner/{effector}/stats", timeout=5.0)
+            stats = decode(replies[0].key, replies[0].payload, system.prefix) if replies else None
+            devices = {s.split("/")[0] for s in stats.signals} if stats else set()
+            if all(d in devices for d in signals_of):
+                break
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"{effector} sees only {sorted(devices)}")
+            time.sleep(0.1)
+
+
+Progress = Callable[[str], None]
+
+
+def run_episode(system: System, cfg: PaperConfig, seed: int, mode: str, door_motor: bool,
+                progress: Progress, label: str) -> Episode:
+    """One episode in a tutor mode; demonstrations end when the tutor is finished,
+    autonomous and corrected runs when the rover is stuck or (no door motor) at the door."""
+    system.tutor(mode)
+    if mode == "demonstrate":
+        ticks = int(cfg.demo_max_s * cfg.control_hz)
+
+        def stop(e: Episode) -> bool:
+            return bool(e.tutor) and e.tutor[-1].finished
+    else:
+        ticks = int(cfg.trial_max_s * cfg.control_hz)
+        stop = trial_stop(cfg, door_motor)
+    episode = system.run_episode(seed, ticks, stop_when=stop)
+    final = episode.final
+    rate = len(episode.truths) / max(episode.wall_s, 1e-9)
+    progress(f"  {label:<11} seed {seed:<5} {len(episode.truths):>4} ticks {rate:5.0f}/s  "
+             f"{'complete' if final.complete else 'door' if final.door_reached else '-':<8} "
+             f"collisions {final.collisions}")
+    return episode
+
+
+def run_stage(system: System, cfg: PaperConfig, index: int, tutor_times: dict[int, float],
+              progress: Progress) -> tuple[StageRun, dict]:
+    name, added = STAGES[index]
+    door_motor = index == 3
+    run = StageRun()
+    for i, seed in enumerate(cfg.demo_seeds(index)):
+        episode = run_episode(system, cfg, seed, "demonstrate", door_motor, progress,
+                              f"demo {i + 1}/{cfg.demos}")
+        run.demonstrated_ticks += sum(s.demonstrating for s in episode.tutor)
+        run.ticks += len(episode.truths)
+    for i, seed in enumerate(cfg.correction_seeds(index)):
+        episode = run_episode(system, cfg, seed, "corrective", door_motor, progress,
+                              f"correct {i + 1}/{cfg.corrections}")
+        run.demonstrated_ticks += sum(s.demonstrating for s in episode.tutor)
+        run.takeovers += episode.tutor[-1].takeovers - episode.tutor[0].takeovers \
+            if episode.tutor else 0
+        run.ticks += len(episode.truths)
+    for i, seed in enumerate(cfg.trial_seeds):
+        episode = run_episode(system, cfg, seed, "silent", door_motor, progress,
+                              f"trial {i + 1}/{len(cfg.trial_seeds)}")
+        final = episode.final
+        run.ticks += len(episode.truths)
+        run.trials.append(Trial(
+            seed=seed, complete=final.complete, door_reached=final.door_reached,
+            collisions=final.collisions, sim_time=final.sim_time,
+            tutor_time=tutor_times.get(seed), valid_rate=valid_rate(episode),
+            end=trial_end(episode, cfg, door_motor),
+            trajectory=[(t.x, t.y) for t in episode.truths]))
+    return run, {"name": name, "added": list(added), "door_motor": door_motor}

@@ -1,0 +1,69 @@
+"""What `alex experiment paper` writes to `results.json` (documented pydantic models)."""
+
+from __future__ import annotations
+
+from pydantic import BaseModel, ConfigDict, Field
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+
+class Trial(_Model):
+    """One autonomous run with the tutor silent, on a hold-out seed."""
+
+    seed: int
+    complete: bool = Field(description="rover in area B and door closed")
+    door_reached: bool = Field(description="the rover came within 0.6 m of the door")
+    collisions: int = Field(ge=0, description="collision onsets during the run")
+    sim_time: float = Field(description="simulated seconds until complete or the run ended")
+    tutor_time: float | None = Field(description="the tutor's own time on this seed")
+    valid_rate: float | None = Field(description="fraction of ticks a valid agent decided")
+    end: str = Field(description="complete | door | stuck | timeout")
+    trajectory: list[tuple[float, float]] = Field(default_factory=list, exclude=True)
+
+
+class LearnerReport(_Model):
+    effector: str
+    agents: int
+    demonstrations: int
+    agreements: int
+    agents_per_demonstration: float | None
+    overlapping_pairs: int
+    inconsistent_rate: float
+    most_relevant: list[tuple[str, float]]
+    least_relevant: list[tuple[str, float]]
+
+
+class Stage(_Model):
+    stage: str = Field(description='"1a", "1b", "2" or "3"')
+    devices: list[str] = Field(description="sensors and effectors alive in this stage")
+    added: list[str] = Field(description="services hot-plugged at the start of this stage")
+    ticks: int = Field(description="lock-step ticks run in this stage, all episodes")
+    demonstrations: int = Field(description="complete tutor demonstrations given")
+    corrected_runs: int = Field(description="runs with corrective takeover by the tutor")
+    demonstrated_ticks: int = Field(description="ticks where the tutor acted (demos + takeovers)")
+    takeovers: int
+    agents: dict[str, int] = Field(description="context agents per learner at stage end")
+    trials: list[Trial]
+    success_rate: float = Field(description="trials complete (rover in B and door closed)")
+    door_reached_rate: float
+    collision_free_rate: float
+    time_vs_tutor: float | None = Field(description="mean trial time / tutor time, successes")
+    inconsistent_rate: float = Field(description="mean over the wheel learners")
+    overlapping_pairs: int = Field(description="sum over the wheel learners")
+    most_relevant: list[tuple[str, float]]
+    least_relevant: list[tuple[str, float]]
+    learners: list[LearnerReport]
+    pids_unchanged: bool = Field(description="every process of earlier stages kept its PID")
+    wall_s: float
+
+
+class PaperResults(_Model):
+    code_version: str
+    demo_seeds: list[int]
+    correction_seeds: list[int]
+    trial_seeds: list[int]
+    stages: list[Stage]
+    ticks_per_s: float = Field(description="lock-step ticks per wall second, whole run")
+    wall_s: float
