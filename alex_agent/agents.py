@@ -165,7 +165,7 @@ class AgentTable:
             mask = lo32[s, :n] <= xa32[s]
             mask &= hi32[s, :n] >= xb32[s]
             rows = np.flatnonzero(mask)
-            for s in self._order[1:4]:
+            for s in self._order[1:].tolist():
                 if rows.size <= 32:
                     break
                 rows = rows[(lo32[s, rows] <= xa32[s]) & (hi32[s, rows] >= xb32[s])]

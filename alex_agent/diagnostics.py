@@ -129,7 +129,8 @@ def inconsistent_rate(alex: Alex, weights: np.ndarray) -> float:
 def ambiguities(alex: Alex, max_pairs: int = 100) -> Ambiguities:
     """Overlaps between agents of different actions (sorted by demonstrations inside the
     intersection, which is inside both boxes) and the relevance-weighted inconsistency rate
-    (weights = relevance / max relevance; all 1 while nothing is relevant yet)."""
+    (weights = relevance / max relevance; all 1 while nothing is relevant yet).
+    Cost O(n^2 m) for n agents: an on-demand inspection, not a per-tick call."""
     ag, ids = alex._agents, alex._sig.ids
     n = ag.n
     wx, wp, _ = alex._window.view()
@@ -137,14 +138,14 @@ def ambiguities(alex: Alex, max_pairs: int = 100) -> Ambiguities:
     for start in range(0, n, _CHUNK):
         rows = slice(start, min(n, start + _CHUNK))
         inside[rows] = ~_membership(ag, wx, wp, rows).any(axis=2)
-    together = inside @ inside.T
     lo, hi, act = ag.lo[:, :n], ag.hi[:, :n], ag.action[:n]
     pairs = []
     for i in range(n - 1):
         j = np.arange(i + 1, n)
         meet = (np.maximum(lo[:, i, None], lo[:, j]) <= np.minimum(hi[:, i, None], hi[:, j]))
         hit = j[meet.all(axis=0) & (np.abs(act[j] - act[i]) > alex.tolerance)]
-        pairs.extend((-int(together[i, b]), i, int(b)) for b in hit)
+        together = inside[hit] @ inside[i]  # demonstrations inside both = inside the overlap
+        pairs.extend((-int(c), i, int(b)) for c, b in zip(together, hit, strict=True))
     pairs.sort(key=lambda p: (p[0], min(ag.ids[p[1]], ag.ids[p[2]])))
     overlaps = []
     for neg, a, b in pairs[:max_pairs]:

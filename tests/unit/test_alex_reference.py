@@ -44,7 +44,7 @@ def test_reference_built_from_a_populated_learner_agrees():
 
     rng = np.random.default_rng(7)
     alex = Alex((-100.0, 100.0))
-    ids = populate_random(alex, 200, 8, rng)
+    ids = populate_random(alex, 400, 8, rng)  # > 192 agents: the float32 prefilter path
     ref = reference_alex.RefAlex.from_alex(alex)
     for _ in range(200):
         x = dict(zip(ids, point_inside(alex, rng)[0].tolist(), strict=True))
