@@ -22,28 +22,23 @@ from schemas.run import TutorControl, TutorMode, TutorStatus
 from schemas.world import WorldLayout, WorldTruth
 from services.common.bus import Bus
 from services.common.messaging import Rejections, publish, subscribe_typed
-from services.tutor.planner import TutorCommand, VirtualTutor
+from services.tutor.coach import Coach
+from services.tutor.planner import VirtualTutor
 from services.world.wire import layout_from_message
 
 log = logging.getLogger(__name__)
 EFFECTORS = ("left-wheel", "right-wheel", "door")
-TOLERANCE = {"left-wheel": 10.0, "right-wheel": 10.0, "door": 0.05}  # 5 % of each range
 
 
 class TutorService:
     def __init__(self, bus: Bus, prefix: str = "alex", mode: TutorMode = "demonstrate",
                  takeover_after: int = 5, takeover_ticks: int = 20) -> None:
-        self.bus, self.prefix, self.mode = bus, prefix, mode
-        self.takeover_after, self.takeover_ticks = takeover_after, takeover_ticks
+        self.bus, self.prefix = bus, prefix
+        self.coach = Coach(mode, takeover_after, takeover_ticks)
         self.rejections = Rejections(log)
         self.planner: VirtualTutor | None = None
         self.seed: int | None = None
         self.learned: dict[str, float | None] = {}
-        self.last_taught: TutorCommand | None = None
-        self.disagreements = 0
-        self.takeover_left = 0
-        self.takeovers = 0
-        self.demonstrated = 0
         self.status = TutorStatus(tick=0, episode=0, mode=mode, phase="idle", finished=False,
                                   demonstrating=False)
         self._lock = threading.Lock()
@@ -74,11 +69,12 @@ class TutorService:
                          model=TutorControl)
         assert isinstance(request, TutorControl)
         with self._lock:
-            self.mode = request.mode or self.mode
-            self.takeover_after = request.takeover_after or self.takeover_after
-            self.takeover_ticks = request.takeover_ticks or self.takeover_ticks
-            self.takeover_left = self.disagreements = 0
-            self.status = self.status.model_copy(update={"mode": self.mode})
+            coach = self.coach
+            coach.mode = request.mode or coach.mode
+            coach.takeover_after = request.takeover_after or coach.takeover_after
+            coach.takeover_ticks = request.takeover_ticks or coach.takeover_ticks
+            coach.new_episode()
+            self.status = self.status.model_copy(update={"mode": coach.mode})
             return encode(self.status)
 
     def _on_layout(self, _key: str, message: WireModel) -> None:
@@ -86,8 +82,7 @@ class TutorService:
         with self._lock:
             self.planner = VirtualTutor(layout_from_message(message))
             self.seed = message.seed
-            self.takeover_left = self.disagreements = 0
-            self.last_taught = None
+            self.coach.new_episode()
 
     def _on_action(self, action_key: str, message: WireModel) -> None:
         assert isinstance(message, Action)
@@ -100,51 +95,18 @@ class TutorService:
             if self.planner is None or truth.seed != self.seed:
                 return
             command = self.planner.act(truth)
-            teach = self._should_teach(command, truth)
-            if teach:
-                self.demonstrated += 1
+            coach = self.coach
+            teach = coach.decide(command, self.planner.finished, truth.in_collision,
+                                 self.learned)
             values = {"left-wheel": command.left, "right-wheel": command.right,
                       "door": command.door}
-            self.last_taught = command
             self.status = TutorStatus(
-                tick=truth.tick, episode=truth.episode, mode=self.mode, phase=command.phase,
-                finished=self.planner.finished, demonstrating=teach, takeovers=self.takeovers,
-                demonstrated_ticks=self.demonstrated)
+                tick=truth.tick, episode=truth.episode, mode=coach.mode, phase=command.phase,
+                finished=self.planner.finished, demonstrating=teach, takeovers=coach.takeovers,
+                demonstrated_ticks=coach.demonstrated)
             status = self.status
         for effector in EFFECTORS:
             value = values[effector] if teach else None
             publish(self.bus, self._key("tutor/{effector}", effector=effector),
                     TutorAction(value=value, tick=truth.tick))
         publish(self.bus, self._key("run/tutor/status"), status)
-
-    def _should_teach(self, command: TutorCommand, truth: WorldTruth) -> bool:
-        if self.planner is not None and self.planner.finished:
-            return False  # end the demonstration the moment the task is done: no idling
-        if self.mode == "demonstrate":
-            return True
-        if self.mode == "silent":
-            return False
-        if self.takeover_left > 0:
-            self.takeover_left -= 1
-            return True
-        if self._disagrees(command):
-            self.disagreements += 1
-        else:
-            self.disagreements = 0
-        if truth.in_collision or self.disagreements >= self.takeover_after:
-            self.takeovers += 1
-            self.takeover_left, self.disagreements = self.takeover_ticks - 1, 0
-            return True
-        return False
-
-    def _disagrees(self, command: TutorCommand) -> bool:
-        """The learners' last actions against what the planner would have done then."""
-        previous = self.last_taught
-        if previous is None:
-            return False
-        wanted = {"left-wheel": previous.left, "right-wheel": previous.right}
-        for effector, value in wanted.items():
-            got = self.learned.get(effector)
-            if value is not None and (got is None or abs(got - value) > TOLERANCE[effector]):
-                return True
-        return False
