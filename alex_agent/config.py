@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 
 class AlexConfig(BaseModel):
     """Learner parameters. Fractions are of the effector's action range or of a signal's span.
 
-    The defaults are the specification's; ``docs`` of each field names the rule it drives.
+    The defaults are the specification's; each field's description names the rule it
+    drives. Frozen: a learner's config never changes (a store refuses another one).
     """
 
     model_config = ConfigDict(frozen=True, extra="forbid")
@@ -36,3 +37,9 @@ class AlexConfig(BaseModel):
         0.05, gt=0.0, description="neighbour radius (relevance-weighted, span units)"
     )
     initial_capacity: int = Field(64, ge=1, description="agent rows preallocated at start")
+
+    @model_validator(mode="after")
+    def _steps_ordered(self) -> AlexConfig:
+        if not self.avt_min_step <= self.avt_initial_step <= self.avt_max_step:
+            raise ValueError("need avt_min_step <= avt_initial_step <= avt_max_step")
+        return self

@@ -34,6 +34,8 @@ class Decision:
 
 @dataclass(slots=True)
 class Counters:
+    """Ticks, demonstrations, agreements (proposal == tutor), agents created / destroyed."""
+
     ticks: int = 0
     demonstrations: int = 0
     agreements: int = 0
