@@ -1,0 +1,96 @@
+"""ALEX instances as real processes in a running system: hot-plug, SIGKILL and restart."""
+
+from __future__ import annotations
+
+import os
+import signal
+import threading
+
+import pytest
+
+from alex_agent import Alex
+from schemas import decode
+from schemas.learner import ContextsReply, LearnerStats
+from services.runner.system import System
+from tests.integration.conftest import free_port, poll_until
+
+pytestmark = pytest.mark.integration
+
+BASE = ["router", "world", "distance", "encoders", "left-wheel", "right-wheel",
+        "alex-left-wheel", "alex-right-wheel", "tutor"]
+LEARNERS = ("left-wheel", "right-wheel")
+
+
+def _ask(system: System, effector: str, topic: str):
+    [reply] = system.bus.get(f"{system.prefix}/learner/{effector}/{topic}", timeout=10)
+    return decode(reply.key, reply.payload, system.prefix)
+
+
+@pytest.fixture
+def system(tmp_path):
+    running = System(tmp_path / "run", free_port(), tmp_path / "services.log",
+                     env={"ALEX_STORE_DIR": str(tmp_path / "stores")})
+    try:
+        running.up(BASE)
+        running.wait_alive(["service/world", "service/tutor"] +
+                           [f"learner/{e}" for e in LEARNERS])
+        running.wait_world_knows(set(LEARNERS), {"distance", "encoders"})
+        yield running
+    finally:
+        running.close()
+        print((tmp_path / "services.log").read_text()[-3000:])
+
+
+def test_hot_plugged_camera_reaches_every_learner_and_nothing_restarts(system):
+    system.tutor("demonstrate")
+    system.run_episode(seed=11, max_ticks=120)
+    before_pids = system.pids()
+    agents = {e: _ask(system, e, "stats").agents for e in LEARNERS}
+    assert all(n > 0 for n in agents.values())
+
+    system.up(["camera"])
+    system.wait_alive(["device/camera"])
+    system.tutor("demonstrate")
+    system.run_episode(seed=12, max_ticks=10)  # a few ticks suffice to see the camera
+    for effector in LEARNERS:
+        stats = _ask(system, effector, "stats")
+        assert isinstance(stats, LearnerStats)
+        assert {"camera/white_x", "camera/blue_y"} <= set(stats.signals)
+        assert stats.agents >= agents[effector]  # not reset
+        contexts = _ask(system, effector, "contexts")
+        assert isinstance(contexts, ContextsReply)
+        assert "camera/white_x" in {s.id for s in contexts.snapshot.signals}
+    after = system.pids()
+    assert {name: after[name] for name in before_pids} == before_pids
+
+
+def test_killed_learner_restarts_from_its_store_and_the_rover_goes_on(system, tmp_path):
+    system.tutor("demonstrate")
+    done = threading.Event()
+    episode = {}
+
+    def drive():
+        episode["run"] = system.run_episode(seed=21, max_ticks=300)
+        done.set()
+
+    driver = threading.Thread(target=drive, daemon=True)
+    driver.start()
+    poll_until(lambda: _ask(system, "left-wheel", "stats").demonstrations >= 40, timeout=60)
+    pid = system.pids()["alex-left-wheel"]
+    os.killpg(pid, signal.SIGKILL)  # mid-episode, mid-learning
+    assert done.wait(120)
+    first = episode["run"]
+    assert first.final.sim_time > 40 / 20  # the world went on without the learner
+
+    committed = Alex.load(tmp_path / "stores" / "left-wheel.sqlite").snapshot()
+    assert committed.stats.demonstrations >= 40
+    system.up(["alex-left-wheel"])
+    system.wait_alive(["learner/left-wheel"])
+    restored = _ask(system, "left-wheel", "contexts").snapshot
+    assert restored == committed
+    assert system.pids()["alex-left-wheel"] != pid
+
+    system.tutor("demonstrate")
+    second = system.run_episode(seed=22, max_ticks=100)
+    assert len(second.truths) >= 90
+    assert _ask(system, "left-wheel", "stats").demonstrations > committed.stats.demonstrations
