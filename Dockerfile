@@ -56,20 +56,25 @@ RUN set -eu; \
 
 # ---- runtime image ---------------------------------------------------------
 FROM base
-# Non-root user; /data (learner stores, named volumes) and /app writable by it.
-# A named volume mounted on /data starts as a copy of this directory, so it
-# inherits the alex ownership and stays writable.
+# Non-root user; /app, /app/.alex/stores (learner stores), /app/results (runner)
+# and /data writable by it. A named volume mounted on one of them starts as a
+# copy of that directory, so it inherits the alex ownership and stays writable
+# (a directory missing from the image would be created root-owned).
 RUN set -eu; \
     (getent group alex >/dev/null || groupadd --gid 1000 alex); \
     (id alex >/dev/null 2>&1 || useradd --uid 1000 --gid alex --home-dir /app --no-create-home --shell /bin/bash alex); \
-    mkdir -p /app /data; \
-    chown alex:alex /app /data
+    mkdir -p /app/.alex/stores /app/results /data; \
+    chown -R alex:alex /app /data
 COPY --from=deps /opt/venv /opt/venv
 # The project itself, non-editable, from the wheel built above (no deps: they
 # are all installed already, and pip check proves it).
 COPY --from=build /dist/ /tmp/dist/
 RUN set -eu; pip install --no-index --no-deps /tmp/dist/*.whl; rm -rf /tmp/dist; \
     find /opt/venv -name __pycache__ -prune -exec rm -rf {} +; pip check
+# compose.yaml: `alex up`, `alex demo` and the experiment runner read it next to
+# the installed packages (their repo root), so link it there.
+COPY --chown=alex:alex compose.yaml /app/compose.yaml
+RUN ln -s /app/compose.yaml "$(python -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')/compose.yaml"
 
 WORKDIR /app
 USER alex
