@@ -6,6 +6,15 @@ name: alex
 
 x-service: &service
   image: ${ALEX_IMAGE:-alex-ambient:latest}
+  # Only used when the image is missing (or `docker compose build`): with a
+  # registry this builds on python:3.11-slim; scripts/build-image.sh builds it
+  # without one. `network: host` because the engine may run with no bridge.
+  build:
+    context: .
+    dockerfile: Dockerfile
+    network: host
+    args:
+      BASE_IMAGE: ${BASE_IMAGE:-python:3.11-slim}
   network_mode: host
   init: true
   restart: unless-stopped
@@ -234,5 +243,38 @@ services:
       timeout: 10s
       retries: 15
 
+  # Tools (profile `tools`, never started by `up`): the zenoh CLI on the bus, e.g.
+  #   docker compose run --rm cli subscribe -k 'alex/**' --decoder json
+  #   docker compose run --rm cli liveliness get -k 'alex/**'
+  # (The local launcher ignores `entrypoint`; use the host's `zenoh` there.)
+  cli:
+    <<: *service
+    profiles: ["tools"]
+    restart: "no"
+    entrypoint:
+      - zenoh
+      - --mode
+      - client
+      - --connect
+      - ${ALEX_ZENOH_CONNECT:-tcp/127.0.0.1:7447}
+      - --cfg
+      - scouting/multicast/enabled:false
+    command: ["liveliness", "get", "-k", "${ALEX_PREFIX:-alex}/**"]
+    environment: *env
+
+  # The experiment runner: `docker compose run --rm runner` (or with its own
+  # arguments: `docker compose run --rm runner alex experiment paper ...`).
+  # It starts the system as processes inside its container (on a free port);
+  # results go to /app/results/paper (`--out` default), the named volume `results`.
+  runner:
+    <<: *service
+    profiles: ["tools"]
+    restart: "no"
+    command: ["alex", "experiment", "paper"]
+    environment: *env
+    volumes:
+      - results:/app/results
+
 volumes:
   learner-stores:
+  results:
