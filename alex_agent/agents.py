@@ -79,8 +79,8 @@ class AgentTable:
         self._f2 = np.empty((m, cap))
         self._mask = np.empty(cap, bool)
         self._dist = np.empty(cap)
-        self._order = np.arange(m)
-        self._calls = 0
+        self._order = {"": np.arange(m), "e": np.arange(m)}  # most selective signals first
+        self._calls = {"": 0, "e": 0}
         self.cap, self.m = cap, m
 
     def reserve(self, capacity: int) -> None:
@@ -141,8 +141,9 @@ class AgentTable:
         """Rows (ascending) whose ``box`` ('' or 'e' for extensible) contains x, exactly.
 
         Small tables: one float64 comparison. Large ones: the float32 mirrors of the most
-        selective signals first (their order re-estimated every 64 calls from a full float32
-        pass), then the few surviving rows in float64 over every signal.
+        selective signals first (their order, per box kind, re-estimated every 64 calls from
+        a full float32 pass), while they still shrink the candidates; then the surviving
+        rows in float64 over every signal.
         """
         n = self.n
         lo, hi = getattr(self, box + "lo"), getattr(self, box + "hi")
@@ -152,23 +153,32 @@ class AgentTable:
             return np.flatnonzero(np.logical_and.reduce(ok, axis=0))
         lo32, hi32 = getattr(self, box + "lo32"), getattr(self, box + "hi32")
         xa32, xb32 = xa.astype(_F32), xb.astype(_F32)
-        self._calls += 1
-        if self._calls % 64 == 1 or len(self._order) != self.m:
+        calls = self._calls[box] = self._calls[box] + 1
+        order = self._order[box]
+        rows = None
+        if calls % 64 != 1 and len(order) == self.m:
+            s = order[0]
+            mask = lo32[s, :n] <= xa32[s]
+            mask &= hi32[s, :n] >= xb32[s]
+            rows = np.flatnonzero(mask)
+            if rows.size > n // 2:
+                rows = None  # poorly selective boxes: one full float32 pass is cheaper
+        if rows is None:
             b1, b2 = self._b1[:, :n], self._b2[:, :n]
             np.less_equal(lo32[:, :n], xa32[:, None], out=b1)
             np.less_equal(xb32[:, None], hi32[:, :n], out=b2)
             b1 &= b2
-            self._order = np.argsort(b1.sum(axis=1), kind="stable")
+            if calls % 64 == 1 or len(order) != self.m:
+                self._order[box] = np.argsort(b1.sum(axis=1), kind="stable")
             rows = np.flatnonzero(np.logical_and.reduce(b1, axis=0))
         else:
-            s = self._order[0]
-            mask = lo32[s, :n] <= xa32[s]
-            mask &= hi32[s, :n] >= xb32[s]
-            rows = np.flatnonzero(mask)
-            for s in self._order[1:].tolist():
+            for s in order[1:].tolist():
                 if rows.size <= 32:
                     break
-                rows = rows[(lo32[s, rows] <= xa32[s]) & (hi32[s, rows] >= xb32[s])]
+                kept = rows[(lo32[s, rows] <= xa32[s]) & (hi32[s, rows] >= xb32[s])]
+                shrunk, rows = kept.size < 0.8 * rows.size, kept
+                if not shrunk:  # the remaining signals hardly filter: confirm directly
+                    break
         if rows.size:
             ok = lo[:, rows] <= xa[:, None]
             ok &= xb[:, None] <= hi[:, rows]
