@@ -76,9 +76,9 @@ def run(bus: Bus, prefix: str, rate_hz: float = 10.0) -> int:
         print("alex teleop needs a terminal", file=sys.stderr)
         return 2
     saved = termios.tcgetattr(fd)
-    print(HELP, flush=True)
     try:
         tty.setcbreak(fd)
+        print(HELP, flush=True)  # after cbreak: a key pressed from now on is seen at once
         while teleop.running:
             keys = _read_keys(fd, 1.0 / rate_hz)
             if keys:

@@ -1,0 +1,55 @@
+"""A reduced paper experiment over the bus, asserting the paper's qualitative pattern."""
+
+from __future__ import annotations
+
+import pytest
+
+from services.runner.cli import free_port
+from services.runner.experiment import run_paper
+from services.runner.paper import PaperConfig
+from services.runner.results import PaperResults
+
+pytestmark = pytest.mark.e2e
+
+
+@pytest.fixture(scope="module")
+def outcome(tmp_path_factory):
+    out = tmp_path_factory.mktemp("paper")
+    cfg = PaperConfig(demos=3, corrections=2, trial_seeds=(1000, 1001, 1002, 1003))
+    results = run_paper(cfg, out, free_port(), progress=print)
+    return results, out
+
+
+def test_four_stages_in_one_continuous_system(outcome):
+    results, _ = outcome
+    assert [s.stage for s in results.stages] == ["1a", "1b", "2", "3"]
+    assert all(s.pids_unchanged for s in results.stages)
+    assert "encoders" not in results.stages[0].devices
+    assert {"camera", "door"} <= set(results.stages[3].devices)
+    assert set(results.stages[3].agents) == {"left-wheel", "right-wheel", "door"}
+    for earlier, later in zip(results.stages, results.stages[1:], strict=False):
+        for effector, count in earlier.agents.items():
+            assert later.agents[effector] > 0 and count > 0  # agents kept, never reset to 0
+
+
+def test_the_paper_pattern(outcome):
+    results, _ = outcome
+    one_a, one_b, two, three = results.stages
+    assert one_a.overlapping_pairs > 0, "stage 1a must show overlapping agents"
+    # distance alone cannot tell situations apart; the encoders help a little (they say
+    # what the rover is doing, not where the door is); the camera resolves most of it
+    assert one_a.inconsistent_rate >= 0.9
+    assert one_a.inconsistent_rate > one_b.inconsistent_rate > two.inconsistent_rate + 0.2
+    assert one_a.success_rate == one_b.success_rate == two.success_rate == 0.0  # door shut
+    assert three.success_rate > 0.0  # the door motor makes the task possible
+
+
+def test_outputs_are_written(outcome):
+    results, out = outcome
+    loaded = PaperResults.model_validate_json((out / "results.json").read_text())
+    assert loaded.model_dump() == results.model_dump()
+    report = (out / "report.md").read_text()
+    assert "| 1a |" in report and "| 3 |" in report
+    for name in ("trajectories-1a.png", "trajectories-3.png", "fig8-overlap-1a.png",
+                 "relevance-left-wheel.png"):
+        assert (out / name).stat().st_size > 1000, name
