@@ -5,7 +5,7 @@ VENV   := .venv
 STAMP  := $(VENV)/.installed
 PY     := $(VENV)/bin/python
 
-.PHONY: demo test test-unit test-integration bench lint schemas clean
+.PHONY: demo test test-unit test-integration bench bench-lockstep lint schemas clean
 
 $(STAMP): pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -13,7 +13,7 @@ $(STAMP): pyproject.toml
 	@touch $(STAMP)
 
 demo: $(STAMP)
-	$(VENV)/bin/alex demo
+	$(VENV)/bin/alex experiment paper --out results/paper
 
 test: $(STAMP)
 	$(PY) -m pytest -q
@@ -26,6 +26,7 @@ test-integration: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) benchmarks/bench_alex.py
+	$(PY) benchmarks/bench_lockstep.py
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .

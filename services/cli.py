@@ -174,7 +174,7 @@ def build_parser() -> argparse.ArgumentParser:
     paper.add_argument("--port", type=int, default=None, help="router port (default: free)")
     paper.set_defaults(func=cmd_experiment_paper)
 
-    demo = sub.add_parser("demo", help="start the system and show devices appearing")
+    demo = sub.add_parser("demo", help="start the system, hot-plug the camera, show devices")
     demo.add_argument("--duration", type=float, default=20.0)
     demo.set_defaults(func=cmd_demo)
     return parser
