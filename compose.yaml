@@ -149,7 +149,7 @@ services:
     environment:
       <<: *env
       ALEX_LEARNER_EFFECTOR: left-wheel
-      ALEX_LEARNER_STORE: .alex/stores/left-wheel.sqlite
+      ALEX_LEARNER_STORE: ${ALEX_STORE_DIR:-.alex/stores}/left-wheel.sqlite
       ALEX_WORLD_CLOCK: ${ALEX_WORLD_CLOCK:-realtime}
     volumes:
       - learner-stores:/app/.alex/stores
@@ -169,7 +169,7 @@ services:
     environment:
       <<: *env
       ALEX_LEARNER_EFFECTOR: right-wheel
-      ALEX_LEARNER_STORE: .alex/stores/right-wheel.sqlite
+      ALEX_LEARNER_STORE: ${ALEX_STORE_DIR:-.alex/stores}/right-wheel.sqlite
       ALEX_WORLD_CLOCK: ${ALEX_WORLD_CLOCK:-realtime}
     volumes:
       - learner-stores:/app/.alex/stores
@@ -190,7 +190,7 @@ services:
     environment:
       <<: *env
       ALEX_LEARNER_EFFECTOR: door
-      ALEX_LEARNER_STORE: .alex/stores/door.sqlite
+      ALEX_LEARNER_STORE: ${ALEX_STORE_DIR:-.alex/stores}/door.sqlite
       ALEX_WORLD_CLOCK: ${ALEX_WORLD_CLOCK:-realtime}
     volumes:
       - learner-stores:/app/.alex/stores
