@@ -6,11 +6,11 @@ import argparse
 import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
-
 
 def _compose_path(args: argparse.Namespace) -> Path:
-    return Path(args.file) if args.file else ROOT / "compose.yaml"
+    from services.launcher.compose import compose_file
+
+    return Path(args.file) if args.file else compose_file()
 
 
 def cmd_up(args: argparse.Namespace) -> int:
@@ -116,7 +116,8 @@ def cmd_experiment_paper(args: argparse.Namespace) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="alex", description="ALEX ambient robotics")
-    parser.add_argument("-f", "--file", help="compose file (default: the repo's compose.yaml)")
+    parser.add_argument("-f", "--file", help="compose file (default: $ALEX_COMPOSE_FILE, "
+                        "./compose.yaml, or the repo's)")
     sub = parser.add_subparsers(dest="command", required=True)
 
     up = sub.add_parser("up", help="start services from compose.yaml as local processes")

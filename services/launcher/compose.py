@@ -23,6 +23,20 @@ class ComposeError(ValueError):
     pass
 
 
+PACKAGE_ROOT = Path(__file__).resolve().parents[2]
+
+
+def compose_file(env: Mapping[str, str] | None = None) -> Path:
+    """`ALEX_COMPOSE_FILE` if set, else `./compose.yaml` if there, else the repo's."""
+    import os
+
+    env = os.environ if env is None else env
+    if env.get("ALEX_COMPOSE_FILE"):
+        return Path(env["ALEX_COMPOSE_FILE"])
+    here = Path.cwd() / "compose.yaml"
+    return here if here.is_file() else PACKAGE_ROOT / "compose.yaml"
+
+
 @dataclass(frozen=True)
 class ServiceDef:
     name: str

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import shutil
 import statistics
 import subprocess
 import time
@@ -26,11 +27,19 @@ from services.tutor.offline import run_offline
 
 
 def code_version() -> str:
+    """`git describe` of the checkout, or the installed package's version (in an image)."""
     try:
         out = subprocess.run(["git", "describe", "--always", "--dirty"], cwd=ROOT,
                              capture_output=True, text=True, timeout=10)
-        return out.stdout.strip() or "unknown"
+        if out.returncode == 0 and out.stdout.strip():
+            return out.stdout.strip()
     except OSError:
+        pass
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return f"alex-ambient {version('alex-ambient')}"
+    except PackageNotFoundError:
         return "unknown"
 
 
@@ -68,6 +77,9 @@ def summarise(run: StageRun, meta: dict, devices: list[str],
 
 def run_paper(cfg: PaperConfig, out: Path, port: int, progress=print) -> PaperResults:
     out.mkdir(parents=True, exist_ok=True)
+    for stale in ("stores", "run", "inspection"):  # a new experiment starts with no agents
+        shutil.rmtree(out / stale, ignore_errors=True)
+    (out / "services.log").unlink(missing_ok=True)
     started = time.monotonic()
     tutor_times = {s: run_offline(s)["sim_time"] for s in cfg.trial_seeds}
     system = System(out / "run", port, out / "services.log",

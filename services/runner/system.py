@@ -22,6 +22,7 @@ from schemas.world import WorldControl, WorldStatus, WorldTruth
 from services.common.bus import Message
 from services.common.settings import BusSettings
 from services.common.zenoh_bus import ZenohBus
+from services.launcher.compose import compose_file
 from services.launcher.processes import Launcher
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -44,14 +45,15 @@ class System:
     """Owns a launcher (its processes) and a client session on the same router."""
 
     def __init__(self, run_dir: Path, port: int, log_path: Path, prefix: str = "alex",
-                 env: dict[str, str] | None = None, compose: Path = ROOT / "compose.yaml"):
+                 env: dict[str, str] | None = None, compose: Path | None = None):
         self.prefix = prefix
         self.env = {**os.environ, "ALEX_ROUTER_PORT": str(port),
                     "ALEX_ZENOH_CONNECT": f"tcp/127.0.0.1:{port}", "ALEX_PREFIX": prefix,
                     "ALEX_WORLD_CLOCK": "lockstep", "ALEX_WORLD_AUTOSTART": "false",
                     "ALEX_RUN_DIR": str(run_dir), "NO_COLOR": "1", **(env or {})}
         self.log = open(log_path, "a", buffering=1)  # noqa: SIM115 - closed in close()
-        self.launcher = Launcher(compose, env=self.env, out=self.log, colour=False)
+        self.launcher = Launcher(compose or compose_file(self.env), env=self.env, out=self.log,
+                                 colour=False)
         self.control_hz = int(self.env.get("ALEX_WORLD_CONTROL_HZ", "20"))
         self.bus: ZenohBus | None = None
         self._episode: Episode | None = None
