@@ -29,15 +29,13 @@ class LearnerSettings(BusSettings):
 def effector_range(bus, prefix: str, effector: str, timeout_s: float = 60.0,
                    stop=None) -> tuple[float, float]:
     """Ask the effector device for its action range, waiting for it to appear."""
-    from schemas.devices import DeviceDescription
-    from schemas.keyspace import decode
+    from services.common.discovery import describe
 
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline and not (stop and stop.is_set()):
-        for reply in bus.get(f"{prefix}/device/{effector}/describe", timeout=1.0):
-            description = decode(reply.key, reply.payload, prefix)
-            if isinstance(description, DeviceDescription) and description.kind == "effector":
-                return description.action_min, description.action_max
+        description = describe(bus, prefix, effector, timeout=1.0)
+        if description is not None and description.kind == "effector":
+            return description.action_min, description.action_max
         time.sleep(0.2)
     raise TimeoutError(f"effector {effector} did not describe itself in {timeout_s} s")
 

@@ -24,12 +24,12 @@ from typing import Literal
 from alex_agent.barrier import TickBarrier
 from alex_agent.learner import Alex
 from schemas.actions import Action, TutorAction
-from schemas.base import MessageError, WireModel
-from schemas.devices import DeviceDescription
-from schemas.keyspace import decode, encode, key
+from schemas.base import WireModel
+from schemas.keyspace import encode, key
 from schemas.learner import AmbiguitiesReply, ContextsReply, LearnerStats, RelevanceReply
 from schemas.signals import SignalSample
 from services.common.bus import Bus
+from services.common.discovery import describe
 from services.common.messaging import Rejections, publish, subscribe_typed
 
 log = logging.getLogger(__name__)
@@ -110,26 +110,20 @@ class LearnerService:
             log.info("sensor %s left: %s ignored from now on", device, ", ".join(gone))
 
     def _describe(self, device: str) -> None:
-        for reply in self.bus.get(self._key("device/{device}/describe", device=device)):
-            try:
-                description = decode(reply.key, reply.payload, self.prefix)
-            except MessageError as err:
-                self.rejections.reject(reply.key, err)
-                continue
-            assert isinstance(description, DeviceDescription)
-            if description.kind != "sensor":
-                return
-            ids = tuple(f"{device}/{s.name}" for s in description.signals)
-            with self._alex_lock:
-                for spec, signal_id in zip(description.signals, ids, strict=True):
-                    has_range = spec.min is not None and spec.max is not None
-                    self.alex.declare_signal(signal_id, spec.min if has_range else None,
-                                             spec.max if has_range else None)
-            with self._cond:
-                self.sensors[device] = ids
-                self.barrier.expected.update(ids)
-                self._cond.notify_all()
-            log.info("sensor %s joined: %s", device, ", ".join(ids))
+        description = describe(self.bus, self.prefix, device, self.rejections)
+        if description is None or description.kind != "sensor":
+            return
+        ids = tuple(f"{device}/{s.name}" for s in description.signals)
+        with self._alex_lock:
+            for spec, signal_id in zip(description.signals, ids, strict=True):
+                has_range = spec.min is not None and spec.max is not None
+                self.alex.declare_signal(signal_id, spec.min if has_range else None,
+                                         spec.max if has_range else None)
+        with self._cond:
+            self.sensors[device] = ids
+            self.barrier.expected.update(ids)
+            self._cond.notify_all()
+        log.info("sensor %s joined: %s", device, ", ".join(ids))
 
     def _on_signal(self, signal_key: str, sample: WireModel) -> None:
         assert isinstance(sample, SignalSample)

@@ -7,21 +7,10 @@ import time
 from collections import Counter as Tally
 from pathlib import Path
 
-from schemas.base import MessageError
 from schemas.devices import DeviceDescription
-from schemas.keyspace import decode
 from services.common.bus import Bus, Message
+from services.common.discovery import describe
 from services.common.settings import BusSettings
-
-
-def describe(bus: Bus, prefix: str, device: str) -> DeviceDescription | None:
-    for reply in bus.get(f"{prefix}/device/{device}/describe", timeout=2.0):
-        try:
-            model = decode(reply.key, reply.payload, prefix)
-        except MessageError:
-            return None
-        return model if isinstance(model, DeviceDescription) else None
-    return None
 
 
 def _summary(description: DeviceDescription | None) -> str:

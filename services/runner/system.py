@@ -7,6 +7,7 @@ while recording what happened.
 
 from __future__ import annotations
 
+import logging
 import os
 import threading
 import time
@@ -15,11 +16,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from schemas.actions import Action
-from schemas.base import MessageError, WireModel
+from schemas.base import WireModel
 from schemas.keyspace import decode, encode, key
 from schemas.run import TutorControl, TutorMode, TutorStatus
 from schemas.world import WorldControl, WorldStatus, WorldTruth
-from services.common.bus import Message
+from services.common.messaging import Rejections, subscribe_typed
 from services.common.settings import BusSettings
 from services.common.zenoh_bus import ZenohBus
 from services.launcher.compose import compose_file
@@ -56,6 +57,7 @@ class System:
                                  colour=False)
         self.control_hz = int(self.env.get("ALEX_WORLD_CONTROL_HZ", "20"))
         self.bus: ZenohBus | None = None
+        self.rejections = Rejections(logging.getLogger(__name__))
         self._episode: Episode | None = None
         self._cond = threading.Condition()
 
@@ -67,9 +69,11 @@ class System:
         if self.bus is None:
             self.bus = ZenohBus(BusSettings(zenoh_connect=self.env["ALEX_ZENOH_CONNECT"],
                                             prefix=self.prefix))
-            self.bus.subscribe(self._key("world/truth"), self._on_truth)
-            self.bus.subscribe(self._key("run/tutor/status"), self._on_tutor)
-            self.bus.subscribe(self._key("action/*"), self._on_action)
+            for pattern, callback in (("world/truth", self._on_truth),
+                                      ("run/tutor/status", self._on_tutor),
+                                      ("action/*", self._on_action)):
+                subscribe_typed(self.bus, self._key(pattern), callback, self.rejections,
+                                prefix=self.prefix)
         return started
 
     def pids(self) -> dict[str, int]:
@@ -109,31 +113,19 @@ class System:
                 raise TimeoutError(f"world knows only {status}")
             time.sleep(0.1)
 
-    def _on_truth(self, message: Message) -> None:
-        try:
-            truth = decode(message.key, message.payload, self.prefix)
-        except MessageError:
-            return
+    def _on_truth(self, _key: str, truth: WireModel) -> None:
         with self._cond:
             if self._episode is not None and truth.seed == self._episode.seed:
                 self._episode.truths.append(truth)
                 self._cond.notify_all()
 
-    def _on_action(self, message: Message) -> None:
-        try:
-            action = decode(message.key, message.payload, self.prefix)
-        except MessageError:
-            return
+    def _on_action(self, action_key: str, action: WireModel) -> None:
         with self._cond:
             if self._episode is not None:
-                effector = message.key.rsplit("/", 1)[1]
+                effector = action_key.rsplit("/", 1)[1]
                 self._episode.actions.setdefault(effector, []).append(action)
 
-    def _on_tutor(self, message: Message) -> None:
-        try:
-            status = decode(message.key, message.payload, self.prefix)
-        except MessageError:
-            return
+    def _on_tutor(self, _key: str, status: WireModel) -> None:
         with self._cond:
             if self._episode is not None:
                 self._episode.tutor.append(status)

@@ -23,12 +23,12 @@ import threading
 import time
 from typing import Literal
 
-from schemas.base import MessageError, WireModel
-from schemas.devices import DeviceDescription
+from schemas.base import WireModel
 from schemas.frames import FrameHeader, encode_frame
 from schemas.keyspace import decode, encode, key
 from schemas.world import PhysicsCommand, WorldControl, WorldStatus, WorldTick
 from services.common.bus import Bus
+from services.common.discovery import describe
 from services.common.messaging import Rejections, publish, subscribe_typed
 from services.world.core import World, WorldState
 from services.world.wire import layout_message, readings_message, truth_message
@@ -86,18 +86,14 @@ class WorldService:
             threading.Thread(target=self._describe, args=(device,), daemon=True).start()
 
     def _describe(self, device: str) -> None:
-        for reply in self.bus.get(self._key("device/{device}/describe", device=device)):
-            try:
-                description = decode(reply.key, reply.payload, self.prefix)
-            except MessageError as err:
-                self.rejections.reject(reply.key, err)
-                continue
-            if isinstance(description, DeviceDescription):
-                with self._cond:
-                    if device in self.alive:
-                        target = self.effectors if description.kind == "effector" else self.sensors
-                        target.add(device)
-                log.info("%s %s joined", description.kind, device)
+        description = describe(self.bus, self.prefix, device, self.rejections)
+        if description is None:
+            return
+        with self._cond:
+            if device in self.alive:
+                target = self.effectors if description.kind == "effector" else self.sensors
+                target.add(device)
+        log.info("%s %s joined", description.kind, device)
 
     def _on_command(self, command_key: str, command: WireModel) -> None:
         assert isinstance(command, PhysicsCommand)
