@@ -1,0 +1,402 @@
+"""The paper's experiment (services/runner/paper.py) in one process: no bus, no processes.
+
+World + VirtualTutor + Coach + one `Alex` per effector, with the bus version's
+semantics tick by tick:
+
+- the observation of tick N is the sensor readings of state N: `distance/range`
+  (0..2), `encoders/left`, `encoders/right` (-100..100, clamped) from stage 1b, and
+  `camera/{blue,white,green,red}_{x,y}` (detect_colours on world.render_camera(), only
+  rendered in stages 2-3) from stage 2; each signal is declared with its range when its
+  sensor joins (a learner created later, the door's in stage 3, declares all at once);
+- the tutor's command of tick N is `planner.act(truth N)`; the Coach decides from the
+  learners' actions of tick N-1 whether it is given (`tutor_action`) or None;
+- each learner's returned action is the command applied for the step (None -> the
+  effector's safe default 0); the door motor is plugged only in stage 3;
+- demonstrations end when the planner is finished, corrected runs and trials when
+  stuck (moved < 3 cm in `stuck_s`) or, without a motor, at the door; all at the
+  episode length or on completion.
+
+It prints per stage the figures the real runner reports. Usage:
+
+    .venv/bin/python benchmarks/paper_offline.py --demos 2 --corrections 2 \
+        --trial-seeds 1000-1009 --extra-seeds 2000-2009 [--takeover-after 5] \
+        [--takeover-ticks 20] [--stuck-takeover 0] [--creation-radius 0.25] [--json out.json]
+
+`--extra-seeds` runs more silent trials after stages 2 and 3 (no learning happens in
+silent trials, so they do not change what later stages see); `--stage-trials none` skips
+the 1a/1b trials (same reason: the learners end up identical). `--save DIR` writes the
+learners after each stage and `--resume DIR:3` starts at stage 3 from them, to iterate on
+one stage. `--open-at M` moves the planner's door-opening distance (OPEN_AT). Each trial
+in `--json` has its end, final (x, y), valid-agent rate, final and maximum door angle.
+Deterministic: the same arguments give the same numbers.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import statistics
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from alex_agent.config import AlexConfig  # noqa: E402
+from alex_agent.learner import Alex  # noqa: E402
+from devices.vision import COLOURS, detect_colours  # noqa: E402
+from services.runner.cli import parse_seeds  # noqa: E402
+from services.runner.paper import PaperConfig  # noqa: E402
+from services.tutor.coach import Coach  # noqa: E402
+from services.tutor.offline import run_offline  # noqa: E402
+from services.tutor.planner import VirtualTutor  # noqa: E402
+from services.world.core import World, WorldConfig  # noqa: E402
+
+STAGE_NAMES = ("1a", "1b", "2", "3")
+RANGES = {"left-wheel": (-100.0, 100.0), "right-wheel": (-100.0, 100.0), "door": (0.0, 1.0)}
+WHEELS = ("left-wheel", "right-wheel")
+
+
+def sensor_specs(stage: int, width: int = 160, height: int = 120) -> dict[str, tuple]:
+    specs = {"distance/range": (0.0, 2.0)}
+    if stage >= 1:
+        specs.update({"encoders/left": (-100.0, 100.0), "encoders/right": (-100.0, 100.0)})
+    if stage >= 2:
+        for c in COLOURS:
+            specs[f"camera/{c}_x"] = (-1.0, float(width))
+            specs[f"camera/{c}_y"] = (-1.0, float(height))
+    return specs
+
+
+def clamp(v: float, lo: float, hi: float) -> float:
+    return float(min(max(v, lo), hi))
+
+
+def observe(world: World, state, stage: int) -> dict[str, float]:
+    r = state.readings
+    obs = {"distance/range": clamp(r.distance, 0.0, 2.0)}
+    if stage >= 1:
+        obs["encoders/left"] = clamp(r.wheel_left, -100.0, 100.0)
+        obs["encoders/right"] = clamp(r.wheel_right, -100.0, 100.0)
+    if stage >= 2:
+        for c, (x, y) in detect_colours(world.render_camera()).items():
+            obs[f"camera/{c}_x"], obs[f"camera/{c}_y"] = float(x), float(y)
+    return obs
+
+
+@dataclass
+class EpisodeLog:
+    seed: int
+    mode: str
+    truths: list = field(default_factory=list)
+    taught: int = 0
+    takeovers: int = 0
+    valid_flags: list = field(default_factory=list)  # wheels, alex-origin ticks
+    ticks: int = 0
+
+
+def moved(truths: list, window: int) -> float:
+    if len(truths) < window:
+        return math.inf
+    a, b = truths[-window], truths[-1]
+    return math.hypot(a.x - b.x, a.y - b.y)
+
+
+class StuckCoach(Coach):
+    """The Coach, plus (optionally) a takeover when the rover has barely moved for
+    `stuck_after` ticks (moved < `stuck_dist` m) while the learners drive."""
+
+    def __init__(self, *a, stuck_after: int = 0, stuck_dist: float = 0.03, **k):
+        super().__init__(*a, **k)
+        self.stuck_after, self.stuck_dist = stuck_after, stuck_dist
+        self.history: list = []
+
+    def new_episode(self) -> None:
+        super().new_episode()
+        self.history = []
+
+    def observe_truth(self, truth) -> None:
+        self.history.append(truth)
+
+    def _decide(self, previous, finished, in_collision, learned):
+        if (self.mode == "corrective" and not finished and self.stuck_after
+                and self.takeover_left <= 0 and len(self.history) > self.stuck_after
+                and moved(self.history, self.stuck_after + 1) < self.stuck_dist):
+            self.takeovers += 1
+            self.takeover_left, self.disagreements = self.takeover_ticks - 1, 0
+            self.history = self.history[-1:]
+            return True
+        return super()._decide(previous, finished, in_collision, learned)
+
+
+class Experiment:
+    def __init__(self, cfg: PaperConfig, alex_cfg: AlexConfig, coach_kw: dict,
+                 stuck_after: int = 0, door_cfg: AlexConfig | None = None,
+                 progress=print, world: World | None = None):
+        self.cfg, self.alex_cfg, self.door_cfg = cfg, alex_cfg, door_cfg or alex_cfg
+        self.coach = StuckCoach(**coach_kw, stuck_after=stuck_after)
+        self.world = world or World(WorldConfig(control_hz=cfg.control_hz))
+        self.learners: dict[str, Alex] = {}
+        self.progress = progress
+        self.tutor_times: dict[int, float] = {}
+
+    def tutor_time(self, seed: int) -> float:
+        if seed not in self.tutor_times:
+            self.tutor_times[seed] = run_offline(seed, world=self.world)["sim_time"]
+        return self.tutor_times[seed]
+
+    def plug(self, stage: int) -> None:
+        specs = sensor_specs(stage)
+        effectors = ["left-wheel", "right-wheel"] + (["door"] if stage == 3 else [])
+        for e in effectors:
+            if e not in self.learners:
+                self.learners[e] = Alex(RANGES[e], config=self.door_cfg if e == "door"
+                                        else self.alex_cfg)
+            for sid, (lo, hi) in specs.items():
+                self.learners[e].declare_signal(sid, lo, hi)
+
+    def episode(self, seed: int, mode: str, stage: int) -> EpisodeLog:
+        cfg, world, coach = self.cfg, self.world, self.coach
+        motor = stage == 3
+        world.set_door_motor(motor)
+        state = world.reset(seed)
+        planner = VirtualTutor(world.layout, control_hz=cfg.control_hz)
+        coach.mode = mode
+        coach.new_episode()
+        takeovers0 = coach.takeovers
+        log = EpisodeLog(seed, mode, truths=[state.truth])
+        max_ticks = int((cfg.demo_max_s if mode == "demonstrate" else cfg.trial_max_s)
+                        * cfg.control_hz)
+        window = int(cfg.stuck_s * cfg.control_hz)
+        learned: dict[str, float | None] = {}
+        while True:
+            truth = state.truth
+            coach.observe_truth(truth)
+            command = planner.act(truth)
+            teach = coach.decide(command, planner.finished, truth.in_collision, learned)
+            if mode == "demonstrate" and planner.finished:
+                break  # the runner stops a demonstration when the tutor is finished
+            obs = observe(world, state, stage)
+            wanted = {"left-wheel": command.left, "right-wheel": command.right,
+                      "door": command.door}
+            applied: dict[str, float] = {}
+            for e, alex in self.learners.items():
+                t = wanted[e] if teach else None
+                value = alex.step(obs, tutor_action=t)
+                learned[e] = value
+                if t is None and e in WHEELS and value is not None:
+                    log.valid_flags.append(alex.last_decision.from_valid_agent)
+                applied[e] = 0.0 if value is None else value
+            log.taught += teach
+            state = world.step(applied)
+            log.truths.append(state.truth)
+            last = state.truth
+            if last.complete or world.tick >= max_ticks:
+                break
+            if mode != "demonstrate":
+                if not motor and last.door_reached:
+                    break
+                if moved(log.truths, window) < 0.03:
+                    break
+        log.takeovers = coach.takeovers - takeovers0
+        log.ticks = len(log.truths) - 1
+        return log
+
+    def trial(self, seed: int, stage: int) -> dict:
+        log = self.episode(seed, "silent", stage)
+        final = log.truths[-1]
+        motor = stage == 3
+        window = int(self.cfg.stuck_s * self.cfg.control_hz)
+        end = ("complete" if final.complete else "door" if not motor and final.door_reached
+               else "stuck" if moved(log.truths, window) < 0.03 else "timeout")
+        flags = log.valid_flags
+        return {"seed": seed, "complete": final.complete, "door_reached": final.door_reached,
+                "collisions": final.collisions, "sim_time": log.ticks / self.cfg.control_hz,
+                "tutor_time": self.tutor_time(seed), "end": end, "ticks": log.ticks,
+                "valid_rate": round(sum(flags) / len(flags), 3) if flags else None,
+                "final": (round(final.x, 2), round(final.y, 2)),
+                "door_angle": round(final.door_angle, 2),
+                "door_max": round(max(t.door_angle for t in log.truths), 2)}
+
+    def summarise_trials(self, trials: list[dict]) -> dict:
+        n = max(len(trials), 1)
+        ratios = [t["sim_time"] / t["tutor_time"] for t in trials
+                  if t["complete"] and t["tutor_time"]]
+        ends: dict[str, int] = {}
+        for t in trials:
+            ends[t["end"]] = ends.get(t["end"], 0) + 1
+        vr = [t["valid_rate"] for t in trials if t["valid_rate"] is not None]
+        return {"n": n, "success": sum(t["complete"] for t in trials) / n,
+                "door": sum(t["door_reached"] for t in trials) / n,
+                "collision_free": sum(t["collisions"] == 0 for t in trials) / n,
+                "time_vs_tutor": round(statistics.mean(ratios), 2) if ratios else None,
+                "valid_rate": round(statistics.mean(vr), 3) if vr else None,
+                "ends": ends}
+
+    def stage(self, index: int, demo_seeds, corr_seeds, trial_seeds, extra_seeds=()) -> dict:
+        t0 = time.monotonic()
+        self.plug(index)
+        ticks = taught = takeovers = 0
+        for seed in demo_seeds:
+            log = self.episode(seed, "demonstrate", index)
+            ticks += log.ticks
+            taught += log.taught
+        corr = []
+        for seed in corr_seeds:
+            log = self.episode(seed, "corrective", index)
+            ticks += log.ticks
+            taught += log.taught
+            takeovers += log.takeovers
+            f = log.truths[-1]
+            corr.append("C" if f.complete else "D" if f.door_reached else "-")
+        learn_ticks = ticks
+        trials = [self.trial(s, index) for s in trial_seeds]
+        ticks += sum(t["ticks"] for t in trials)
+        extra = [self.trial(s, index) for s in extra_seeds] if extra_seeds else []
+        wheels = [self.learners[e] for e in WHEELS]
+        ambs = {e: a.ambiguities() for e, a in self.learners.items()}
+        rel: dict[str, list[float]] = {}
+        for e in WHEELS:
+            for k, v in self.learners[e].relevance().items():
+                rel.setdefault(k, []).append(v)
+        ranked = sorted(((k, round(statistics.mean(v), 3)) for k, v in rel.items()),
+                        key=lambda kv: -kv[1])
+        out = {
+            "stage": STAGE_NAMES[index], "ticks": ticks, "learn_ticks": learn_ticks,
+            "demonstrated_ticks": taught, "takeovers": takeovers, "corrected": "".join(corr),
+            "agents": {e: a.n_agents for e, a in self.learners.items()},
+            "inconsistent": round(statistics.mean(ambs[e].inconsistent_rate for e in WHEELS), 3),
+            "overlaps": sum(ambs[e].n_overlaps for e in WHEELS),
+            "relevance_top": ranked[:3], "trials": trials,
+            **self.summarise_trials(trials), "wall_s": round(time.monotonic() - t0, 1),
+        }
+        if "door" in self.learners:
+            out["door_inconsistent"] = round(ambs["door"].inconsistent_rate, 3)
+        if extra:
+            out["extra"] = {**self.summarise_trials(extra), "trials": extra}
+        del wheels
+        return out
+
+
+def fmt_stage(s: dict) -> str:
+    line = (f"stage {s['stage']:<2}: success {s['success']:.0%}, door reached {s['door']:.0%}, "
+            f"collision-free {s['collision_free']:.0%}, agents {s['agents']}, "
+            f"inconsistent {s['inconsistent']:.2f}, overlaps {s['overlaps']}, "
+            f"valid {s['valid_rate']}, ends {s['ends']}, time/tutor {s['time_vs_tutor']}, "
+            f"ticks {s['ticks']} (learn {s['learn_ticks']}, taught {s['demonstrated_ticks']}, "
+            f"takeovers {s['takeovers']}, corrected {s['corrected']}), {s['wall_s']} s")
+    if "extra" in s:
+        x = s["extra"]
+        line += (f"\n          extra seeds: success {x['success']:.0%}, door {x['door']:.0%}, "
+                 f"collision-free {x['collision_free']:.0%}, valid {x['valid_rate']}, "
+                 f"ends {x['ends']}")
+    return line
+
+
+def seeds_for(spec: str | None, default: list[int]) -> list[int]:
+    return list(parse_seeds(spec)) if spec else default
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--demos", type=str, default=None,
+                    help="demos per stage: N or N1a,N1b,N2,N3 (default: PaperConfig's)")
+    ap.add_argument("--corrections", type=str, default=None, help="as --demos")
+    ap.add_argument("--trial-seeds", default="1000-1009")
+    ap.add_argument("--extra-seeds", default="", help="more silent trials after stages 2, 3")
+    ap.add_argument("--stage-trials", default="",
+                    help="trial seeds for 1a/1b (default: same; 'none' skips them)")
+    ap.add_argument("--takeover-after", type=int, default=None)
+    ap.add_argument("--takeover-ticks", type=int, default=None)
+    ap.add_argument("--stuck-takeover", type=int, default=None,
+                    help="corrective: also take over after this many ticks without moving")
+    ap.add_argument("--creation-radius", type=float, default=None)
+    ap.add_argument("--action-tolerance", type=float, default=None)
+    ap.add_argument("--avt-initial", type=float, default=None)
+    ap.add_argument("--stages", type=int, default=4, help="run only the first N stages")
+    ap.add_argument("--open-at", type=float, default=None,
+                    help="planner: command the door open this far (m) from its centre")
+    ap.add_argument("--save", default="", help="save the learners after each stage here")
+    ap.add_argument("--resume", default="", help="DIR:STAGE - start at STAGE (1a..3) with the "
+                    "learners --save wrote before it")
+    ap.add_argument("--json", default="")
+    ap.add_argument("--quiet", action="store_true")
+    args = ap.parse_args(argv)
+
+    base = PaperConfig()
+
+    def per_stage(text, default):
+        if text is None:
+            return [default] * 4
+        parts = [int(p) for p in text.split(",")]
+        return parts * 4 if len(parts) == 1 else parts
+
+    demos = per_stage(args.demos, base.demos)
+    corrections = per_stage(args.corrections, base.corrections)
+    cfg = PaperConfig(trial_seeds=parse_seeds(args.trial_seeds), **{
+        k: getattr(base, k) for k in ("demo_max_s", "trial_max_s", "stuck_s", "control_hz")})
+    akw = {k: v for k, v in (("creation_radius", args.creation_radius),
+                             ("action_tolerance", args.action_tolerance),
+                             ("avt_initial_step", args.avt_initial)) if v is not None}
+    alex_cfg = AlexConfig(**akw)
+    coach_kw = {}
+    defaults = getattr(base, "coach", None)
+    for name in ("takeover_after", "takeover_ticks"):
+        v = getattr(args, name)
+        if v is None and defaults is not None:
+            v = getattr(defaults, name, None)
+        if v is not None:
+            coach_kw[name] = v
+    stuck = args.stuck_takeover if args.stuck_takeover is not None else getattr(
+        base, "stuck_takeover_ticks", 0)
+    if args.open_at is not None:
+        import services.tutor.planner as planner_module
+
+        planner_module.OPEN_AT = args.open_at
+    exp = Experiment(cfg, alex_cfg, coach_kw, stuck_after=stuck)
+    first = 0
+    if args.resume:
+        folder, name = args.resume.rsplit(":", 1)
+        first = STAGE_NAMES.index(name)
+        for e in (*WHEELS, "door"):
+            path = Path(folder) / f"{STAGE_NAMES[first - 1]}-{e}.alex"
+            if path.exists():
+                exp.learners[e] = Alex.load(path)
+    extra = list(parse_seeds(args.extra_seeds)) if args.extra_seeds else []
+    early = (list(cfg.trial_seeds) if not args.stage_trials else [] if args.stage_trials == "none"
+             else list(parse_seeds(args.stage_trials)))
+    print(f"demos {demos} corrections {corrections} coach {coach_kw} stuck {stuck} "
+          f"alex {akw}", flush=True)
+    t0 = time.monotonic()
+    stages = []
+    total = 0
+    for i in range(first, args.stages):
+        dseeds = [100 * (i + 1) + k for k in range(demos[i])]
+        cseeds = [100 * (i + 1) + 50 + k for k in range(corrections[i])]
+        s = exp.stage(i, dseeds, cseeds, early if i < 2 else list(cfg.trial_seeds),
+                      extra if i >= 2 else ())
+        total += s["ticks"]
+        stages.append(s)
+        if args.save:
+            Path(args.save).mkdir(parents=True, exist_ok=True)
+            for e, alex in exp.learners.items():
+                alex.save(Path(args.save) / f"{STAGE_NAMES[i]}-{e}.alex")
+        print(fmt_stage(s), flush=True)
+        if not args.quiet:
+            def tag(t):
+                vr = "" if t["valid_rate"] is None else int(100 * t["valid_rate"])
+                return f"{t['seed']}:{t['end'][0]}{vr}"
+
+            print("          trials: " + " ".join(tag(t) for t in s["trials"]), flush=True)
+    wall = time.monotonic() - t0
+    print(f"total ticks {total} (bus-equivalent, excl. extra seeds), wall {wall:.0f} s", flush=True)
+    if args.json:
+        Path(args.json).write_text(json.dumps({"args": vars(args), "stages": stages,
+                                               "ticks": total}, indent=1, default=str))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
