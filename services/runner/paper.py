@@ -33,8 +33,8 @@ EFFECTORS = ("left-wheel", "right-wheel", "door")
 
 @dataclass(frozen=True)
 class PaperConfig:
-    demos: int = 6
-    corrections: int = 6
+    demos: int = 2
+    corrections: int = 2
     trial_seeds: tuple[int, ...] = tuple(range(1000, 1010))
     demo_max_s: float = 40.0
     trial_max_s: float = 40.0
