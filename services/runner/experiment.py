@@ -102,7 +102,7 @@ def run_paper(cfg: PaperConfig, out: Path, port: int, progress=print) -> PaperRe
                               [f"learner/{e}" for e in learners])
             system.wait_world_knows({d for d in devices if d in EFFECTORS},
                                     {d for d in devices if d in SENSORS})
-            wait_learners_see(system, learners, {d: 1 for d in devices if d in SENSORS})
+            wait_learners_see(system, learners, {d for d in devices if d in SENSORS})
             run, meta = run_stage(system, cfg, index, tutor_times, progress)
             inspections[name] = {e: inspect_learner(system, e) for e in learners}
             stage = summarise(run, meta, alive_devices(system), inspections[name],

@@ -133,7 +133,7 @@ def learner_report(inspection: Inspection) -> LearnerReport:
         least_relevant=[(k, round(v, 4)) for k, v in ranked[-3:]])
 
 
-def wait_learners_see(system: System, learners: list[str], signals_of: dict[str, int],
+def wait_learners_see(system: System, learners: list[str], sensors: set[str],
                       timeout: float = 30.0) -> None:
     """Block until every learner has declared the signals of every live sensor."""
     deadline = time.monotonic() + timeout
@@ -142,7 +142,7 @@ def wait_learners_see(system: System, learners: list[str], signals_of: dict[str,
             replies = system.bus.get(f"{system.prefix}/learner/{effector}/stats", timeout=5.0)
             stats = decode(replies[0].key, replies[0].payload, system.prefix) if replies else None
             devices = {s.split("/")[0] for s in stats.signals} if stats else set()
-            if all(d in devices for d in signals_of):
+            if sensors <= devices:
                 break
             if time.monotonic() > deadline:
                 raise TimeoutError(f"{effector} sees only {sorted(devices)}")
