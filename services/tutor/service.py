@@ -64,9 +64,13 @@ class TutorService:
                 self.rejections.reject(reply.key, err)
         return self
 
-    def _on_control(self, _key: str, payload: bytes | None) -> bytes:
-        request = decode(self._key("run/tutor"), payload or b"{}", self.prefix,
-                         model=TutorControl)
+    def _on_control(self, _key: str, payload: bytes | None) -> bytes | None:
+        try:
+            request = decode(self._key("run/tutor"), payload or b"{}", self.prefix,
+                             model=TutorControl)
+        except MessageError as err:
+            self.rejections.reject(self._key("run/tutor"), err)
+            return None
         assert isinstance(request, TutorControl)
         with self._lock:
             coach = self.coach

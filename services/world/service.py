@@ -23,7 +23,7 @@ import threading
 import time
 from typing import Literal
 
-from schemas.base import WireModel
+from schemas.base import MessageError, WireModel
 from schemas.frames import FrameHeader, encode_frame
 from schemas.keyspace import decode, encode, key
 from schemas.world import PhysicsCommand, WorldControl, WorldStatus, WorldTick
@@ -101,9 +101,13 @@ class WorldService:
             self.commands[command_key.rsplit("/", 1)[1]] = command
             self._cond.notify_all()
 
-    def _on_control(self, _key: str, payload: bytes | None) -> bytes:
-        request = decode(self._key("world/control"), payload or b"", self.prefix,
-                         model=WorldControl)
+    def _on_control(self, _key: str, payload: bytes | None) -> bytes | None:
+        try:
+            request = decode(self._key("world/control"), payload or b"", self.prefix,
+                             model=WorldControl)
+        except MessageError as err:
+            self.rejections.reject(self._key("world/control"), err)
+            return None  # no reply: the asker times out, the world goes on
         assert isinstance(request, WorldControl)
         reply: queue.Queue = queue.Queue()
         self._requests.put((request, reply))
@@ -192,7 +196,7 @@ class WorldService:
                     if missing:
                         log.debug("tick %d: no command from %s", tick, ", ".join(missing))
                     return
-                self._cond.wait(remaining)
+                self._cond.wait(min(remaining, 0.1))  # slices: a stop is seen promptly
 
     def _step(self) -> None:
         if not self._requests.empty():
@@ -213,4 +217,6 @@ class WorldService:
         if self.clock == "realtime" and self.autostart:
             self._reset(self.seed + 1)
         else:
-            self.paused, self.ended = True, True
+            with self._cond:
+                self.paused, self.ended = True, True
+                self._cond.notify_all()

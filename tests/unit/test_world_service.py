@@ -1,0 +1,97 @@
+"""The world service on the in-memory bus: control queries, lock-step barrier, camera gating."""
+
+from __future__ import annotations
+
+import threading
+
+import pytest
+
+from devices.rover import LeftWheel, RightWheel
+from devices.runtime import DeviceRunner
+from schemas import decode, encode
+from schemas.world import PhysicsCommand, WorldControl, WorldStatus, WorldTruth
+from services.common.memory_bus import MemoryBus
+from services.world.core import World
+from services.world.service import WorldService
+
+
+@pytest.fixture
+def rig():
+    hub = MemoryBus()
+    world = World()
+    service = WorldService(world, hub.attach(), clock="lockstep", autostart=False,
+                           deadline_s=5.0).start()
+    stop = threading.Event()
+    loop = threading.Thread(target=service.run, args=(stop,), daemon=True)
+    loop.start()
+    yield hub, service
+    stop.set()
+    loop.join(5)
+    world.close()
+    hub.close()
+
+
+def _control(client, **request) -> WorldStatus | None:
+    replies = client.get("alex/world/control", encode(WorldControl(**request)))
+    return decode(replies[0].key, replies[0].payload) if replies else None
+
+
+def test_malformed_control_is_rejected_and_counted(rig):
+    hub, service = rig
+    client = hub.attach()
+    assert client.get("alex/world/control", b'{"command": "explode"}') == []
+    assert service.rejections.count.value == 1
+    assert _control(client, command="status").paused  # and it still answers
+
+
+def test_lockstep_steps_only_on_every_effectors_command(rig):
+    hub, service = rig
+    for device in (LeftWheel(), RightWheel()):
+        DeviceRunner(device, hub.attach(), stale_after_s=0).start()
+    client = hub.attach()
+    truths: list[WorldTruth] = []
+    got = threading.Condition()
+
+    def on_truth(message):
+        with got:
+            truths.append(decode(message.key, message.payload))
+            got.notify_all()
+
+    client.subscribe("alex/world/truth", on_truth)
+    for _ in range(200):  # the world describes the wheels on its own threads
+        if set(_control(client, command="status").effectors) == {"left-wheel", "right-wheel"}:
+            break
+        threading.Event().wait(0.01)
+    status = _control(client, command="reset", seed=7, max_ticks=50)
+    assert not status.paused and status.seed == 7
+    with got:
+        assert got.wait_for(lambda: truths, 5)
+    first = truths[-1]
+    client.put("alex/world/command/left-wheel", encode(PhysicsCommand(value=80.0,
+                                                                      tick=first.tick)))
+    with got:
+        assert not got.wait_for(lambda: truths[-1].tick > first.tick, 0.3)  # right is missing
+    client.put("alex/world/command/right-wheel", encode(PhysicsCommand(value=80.0,
+                                                                       tick=first.tick)))
+    with got:
+        assert got.wait_for(lambda: truths[-1].tick == first.tick + 1, 5)
+    assert service.world.commands["left-wheel"] == 80.0
+
+
+def test_camera_frames_only_while_a_camera_lives(rig):
+    hub, service = rig
+    client = hub.attach()
+    frames = []
+    client.subscribe("alex/world/raw/camera", frames.append)
+    _control(client, command="reset", seed=3, max_ticks=3)
+    token = client.declare_token("alex/device/camera")
+    _control(client, command="reset", seed=4, max_ticks=3)
+    with service._cond:
+        service._cond.wait_for(lambda: service.ended, 10)
+    assert frames  # rendered once the camera device was alive
+    token.close()
+    count = len(frames)
+    _control(client, command="reset", seed=5, max_ticks=3)
+    with service._cond:
+        service._cond.wait_for(lambda: service.ended and service.seed == 5, 10)
+    assert len(frames) == count
