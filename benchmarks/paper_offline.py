@@ -315,6 +315,11 @@ def main(argv=None) -> int:
     ap.add_argument("--creation-radius", type=float, default=None)
     ap.add_argument("--action-tolerance", type=float, default=None)
     ap.add_argument("--avt-initial", type=float, default=None)
+    ap.add_argument("--alex-set", action="append", default=[], metavar="FIELD=VALUE",
+                    help="any AlexConfig field for every learner, e.g. winner=specific "
+                    "fallback=vote utility_rate=0.5 (repeatable)")
+    ap.add_argument("--door-set", action="append", default=[], metavar="FIELD=VALUE",
+                    help="AlexConfig fields for the door learner only (on top of --alex-set)")
     ap.add_argument("--stages", type=int, default=4, help="run only the first N stages")
     ap.add_argument("--open-at", type=float, default=None,
                     help="planner: command the door open this far (m) from its centre")
@@ -340,7 +345,18 @@ def main(argv=None) -> int:
     akw = {k: v for k, v in (("creation_radius", args.creation_radius),
                              ("action_tolerance", args.action_tolerance),
                              ("avt_initial_step", args.avt_initial)) if v is not None}
+
+    def fields(pairs):
+        out = {}
+        for pair in pairs:
+            k, v = pair.split("=", 1)
+            ann = AlexConfig.model_fields[k].annotation
+            out[k] = v if ann not in (int, float) else ann(v)
+        return out
+
+    akw.update(fields(args.alex_set))
     alex_cfg = AlexConfig(**akw)
+    door_cfg = AlexConfig(**{**akw, **fields(args.door_set)}) if args.door_set else None
     coach_kw = {}
     defaults = getattr(base, "coach", None)
     for name in ("takeover_after", "takeover_ticks"):
@@ -355,7 +371,7 @@ def main(argv=None) -> int:
         import services.tutor.planner as planner_module
 
         planner_module.OPEN_AT = args.open_at
-    exp = Experiment(cfg, alex_cfg, coach_kw, stuck_after=stuck)
+    exp = Experiment(cfg, alex_cfg, coach_kw, stuck_after=stuck, door_cfg=door_cfg)
     first = 0
     if args.resume:
         folder, name = args.resume.rsplit(":", 1)
@@ -368,7 +384,7 @@ def main(argv=None) -> int:
     early = (list(cfg.trial_seeds) if not args.stage_trials else [] if args.stage_trials == "none"
              else list(parse_seeds(args.stage_trials)))
     print(f"demos {demos} corrections {corrections} coach {coach_kw} stuck {stuck} "
-          f"alex {akw}", flush=True)
+          f"alex {akw} door {args.door_set}", flush=True)
     t0 = time.monotonic()
     stages = []
     total = 0
