@@ -94,3 +94,33 @@ def test_killed_learner_restarts_from_its_store_and_the_rover_goes_on(system, tm
     second = system.run_episode(seed=22, max_ticks=100)
     assert len(second.truths) >= 90
     assert _ask(system, "left-wheel", "stats").demonstrations > committed.stats.demonstrations
+
+
+def test_human_takeover_during_autonomy_overrides_and_teaches(system):
+    from schemas import encode
+    from schemas.actions import TutorAction
+
+    system.tutor("demonstrate")
+    system.run_episode(seed=31, max_ticks=60)
+    before = _ask(system, "left-wheel", "stats").demonstrations
+    system.tutor("silent")
+    stop = threading.Event()
+
+    def person():  # a human at the keyboard: 10 Hz, no tick, source human
+        while not stop.wait(0.05):
+            for effector in LEARNERS:
+                system.bus.put(f"{system.prefix}/tutor/{effector}",
+                               encode(TutorAction(value=-50.0, source="human")))
+
+    hands = threading.Thread(target=person, daemon=True)
+    hands.start()
+    try:
+        episode = system.run_episode(seed=32, max_ticks=60)
+    finally:
+        stop.set()
+        hands.join(2)
+    taught = [a for a in episode.actions["left-wheel"] if a.origin == "tutor"]
+    assert len(taught) >= 0.8 * len(episode.actions["left-wheel"])
+    assert all(a.value == -50.0 for a in taught)
+    after = _ask(system, "left-wheel", "stats").demonstrations
+    assert after - before >= len(taught) - 1
