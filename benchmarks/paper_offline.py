@@ -320,6 +320,9 @@ def main(argv=None) -> int:
                     "fallback=vote utility_rate=0.5 (repeatable)")
     ap.add_argument("--door-set", action="append", default=[], metavar="FIELD=VALUE",
                     help="AlexConfig fields for the door learner only (on top of --alex-set)")
+    ap.add_argument("--demo-offset", type=int, default=0,
+                    help="add this to every demonstration/correction seed: an independent "
+                    "replicate of the learning phase (the trial seeds stay)")
     ap.add_argument("--stages", type=int, default=4, help="run only the first N stages")
     ap.add_argument("--open-at", type=float, default=None,
                     help="planner: command the door open this far (m) from its centre")
@@ -389,8 +392,8 @@ def main(argv=None) -> int:
     stages = []
     total = 0
     for i in range(first, args.stages):
-        dseeds = [100 * (i + 1) + k for k in range(demos[i])]
-        cseeds = [100 * (i + 1) + 50 + k for k in range(corrections[i])]
+        dseeds = [100 * (i + 1) + args.demo_offset + k for k in range(demos[i])]
+        cseeds = [100 * (i + 1) + 50 + args.demo_offset + k for k in range(corrections[i])]
         s = exp.stage(i, dseeds, cseeds, early if i < 2 else list(cfg.trial_seeds),
                       extra if i >= 2 else ())
         total += s["ticks"]
