@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Literal
+
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 
@@ -37,6 +39,16 @@ class AlexConfig(BaseModel):
         0.05, gt=0.0, description="neighbour radius (relevance-weighted, span units)"
     )
     initial_capacity: int = Field(64, ge=1, description="agent rows preallocated at start")
+    winner: Literal["utility", "specific", "experience"] = Field(
+        "utility", description="valid-agent choice: highest utility (spec); first the agent "
+        "bounded on the most present signals, then utility; or the highest Laplace accuracy "
+        "(n_right + 1) / (n_valid + 2), then utility (see decide.best_valid)"
+    )
+    fallback: Literal["nearest", "nearest-all", "vote"] = Field(
+        "nearest", description="no valid agent: nearest, extensible first (spec); nearest of "
+        "all; or a utility-weighted vote among the fallback_k nearest (see decide.fallback)"
+    )
+    fallback_k: int = Field(5, ge=1, description="agents that vote when fallback='vote'")
 
     @model_validator(mode="after")
     def _steps_ordered(self) -> AlexConfig:

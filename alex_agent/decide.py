@@ -21,13 +21,36 @@ def oldest(agents: AgentTable, rows: np.ndarray) -> int:
     return int(rows[np.argmin(agents.ids[rows])])
 
 
-def best_valid(agents: AgentTable, rows: np.ndarray, sig: SignalTable) -> int | None:
+def n_bounded(agents: AgentTable, rows: np.ndarray, sig: SignalTable) -> np.ndarray:
+    """Per row, how many of the present signals the agent bounds (its specificity)."""
+    present = np.flatnonzero(sig.present)
+    lo, hi = agents.lo[np.ix_(present, rows)], agents.hi[np.ix_(present, rows)]
+    return (np.isfinite(lo) | np.isfinite(hi)).sum(axis=0)
+
+
+def best_valid(agents: AgentTable, rows: np.ndarray, sig: SignalTable,
+               winner: str = "utility") -> int | None:
     """Row of the valid agent with the highest utility; ties: smallest normalised volume,
-    then the oldest. ``rows`` are the valid rows; None when empty."""
+    then the oldest. ``rows`` are the valid rows; None when empty.
+
+    ``winner='specific'`` (choice, AlexConfig.winner): first keep the agents bounded on the
+    most present signals (an agent born before a sensor joined ignores it, and would
+    otherwise outvote the agents that use it), then the rule above. ``winner='experience'``:
+    first the highest (n_right + 1) / (n_valid + 2), then the rule above."""
     if rows.size == 0:
         return None
     if rows.size == 1:
         return int(rows[0])
+    if winner == "specific":
+        nb = n_bounded(agents, rows, sig)
+        rows = rows[nb == nb.max()]
+        if rows.size == 1:
+            return int(rows[0])
+    elif winner == "experience":
+        acc = (agents.n_right[rows] + 1.0) / (agents.n_valid[rows] + 2.0)
+        rows = rows[acc == acc.max()]
+        if rows.size == 1:
+            return int(rows[0])
     u = agents.utility[rows]
     rows = rows[u == u.max()]
     if rows.size > 1:
@@ -56,3 +79,25 @@ def nearest(agents: AgentTable, sig: SignalTable, rows: np.ndarray | None = None
         d = agents.distance(sig.x0, sig.weight, rows)
         best = rows[d == d.min()]
     return oldest(agents, best)
+
+
+def fallback(agents: AgentTable, sig: SignalTable, mode: str = "nearest", k: int = 5,
+             tol: float = 0.0) -> int | None:
+    """Row whose action to output when no agent is valid (AlexConfig.fallback).
+
+    ``nearest``: :func:`nearest` (extensible agents first; the spec). ``nearest-all``: the
+    nearest of every agent. ``vote``: among the ``k`` nearest agents, each action (actions
+    within ``tol`` are one) gets the sum of its agents' utilities; the winning action's
+    nearest agent is returned (ties: the nearest agent's action)."""
+    if agents.n == 0:
+        return None
+    if mode == "nearest":
+        return nearest(agents, sig)
+    rows = np.arange(agents.n)
+    if mode == "nearest-all":
+        return nearest(agents, sig, rows)
+    d = agents.distance(sig.x0, sig.weight, rows)
+    order = np.lexsort((agents.ids[rows], d))[:k]
+    act, u = agents.action[order], agents.utility[order]
+    score = np.array([u[np.abs(act - a) <= tol].sum() for a in act])
+    return int(order[int(np.flatnonzero(score == score.max())[0])])

@@ -118,10 +118,11 @@ class Alex:
             agents.add_column()
             self._window.add_column()
         valid_rows = agents.valid(sig.xa, sig.xb)
-        row = decide.best_valid(agents, valid_rows, sig)
+        cfg = self.config
+        row = decide.best_valid(agents, valid_rows, sig, cfg.winner)
         from_valid = row is not None
         if row is None:
-            row = decide.nearest(agents, sig)
+            row = decide.fallback(agents, sig, cfg.fallback, cfg.fallback_k, self.tolerance)
         proposal = None if row is None else float(agents.action[row])
         agent_id = None if row is None else int(agents.ids[row])
         utility = None if row is None else float(agents.utility[row])

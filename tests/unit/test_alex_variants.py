@@ -1,0 +1,82 @@
+"""The decision-rule variants of AlexConfig (winner, fallback): defaults keep the spec's rules."""
+
+import pytest
+
+from alex_agent import Alex, AlexConfig
+
+
+def _two_agents(cfg):
+    """Agent 0 (action 1) born before signal b exists; agent 1 (action -1) bounded on a and b."""
+    alex = Alex((-1, 1), cfg)
+    alex.declare_signal("a", 0, 1)
+    alex.step({"a": 0.5}, 1.0)
+    alex.declare_signal("b", 0, 1)
+    alex.step({"a": 0.5, "b": 0.5}, -1.0)  # agent 0 reduced away from here, agent 1 created
+    return alex
+
+
+def test_defaults_are_the_spec_rules():
+    cfg = AlexConfig()
+    assert (cfg.winner, cfg.fallback) == ("utility", "nearest")
+
+
+@pytest.mark.parametrize("winner", ["utility", "specific", "experience"])
+def test_every_winner_picks_a_valid_agent(winner):
+    alex = Alex((-1, 1), AlexConfig(winner=winner))
+    alex.declare_signal("a", 0, 1)
+    alex.step({"a": 0.2}, 1.0)
+    alex.step({"a": 0.9}, -1.0)
+    assert alex.step({"a": 0.2}) == 1.0
+    assert alex.last_decision.from_valid_agent
+
+
+def test_specific_prefers_the_agent_bounded_on_more_present_signals():
+    alex = Alex((-1, 1), AlexConfig(winner="specific"))
+    alex.declare_signal("a", 0, 1)
+    alex.step({"a": 0.5}, 1.0)  # agent 0: bounded on a only
+    alex.declare_signal("b", 0, 1)
+    alex._agents.utility[:] = 1.0
+    row = alex._agents.add(-1.0, 0.1, [0.0, 0.0], [1.0, 1.0], [0.1, 0.1], [0.1, 0.1])
+    assert alex.step({"a": 0.5, "b": 0.5}) == -1.0  # lower utility, but bounded on a and b
+    assert alex.last_decision.agent_id == int(alex._agents.ids[row])
+    plain = Alex((-1, 1))
+    plain.declare_signal("a", 0, 1)
+    plain.step({"a": 0.5}, 1.0)
+    plain.declare_signal("b", 0, 1)
+    plain._agents.utility[:] = 1.0
+    plain._agents.add(-1.0, 0.1, [0.0, 0.0], [1.0, 1.0], [0.1, 0.1], [0.1, 0.1])
+    assert plain.step({"a": 0.5, "b": 0.5}) == 1.0  # the spec: highest utility
+
+
+@pytest.mark.parametrize("fallback", ["nearest", "nearest-all", "vote"])
+def test_fallbacks_output_an_agent_action_when_none_is_valid(fallback):
+    alex = Alex((-1, 1), AlexConfig(fallback=fallback, fallback_k=3))
+    alex.declare_signal("a", 0, 10)
+    for x, t in ((1, 1.0), (1.6, 1.0), (9, -1.0)):
+        alex.step({"a": x}, t)
+    out = alex.step({"a": 5.2})
+    assert out in (1.0, -1.0) and not alex.last_decision.from_valid_agent
+
+
+def test_vote_follows_the_summed_utility_of_the_k_nearest():
+    alex = Alex((-1, 1), AlexConfig(fallback="vote", fallback_k=3, creation_radius=0.02,
+                                  avt_initial_step=0.01))
+    alex.declare_signal("a", 0, 10)
+    for x, t in ((4.0, 1.0), (3.0, 1.0), (6.0, -1.0)):
+        alex.step({"a": x}, t)
+    assert alex.step({"a": 5.1}) == 1.0  # nearest says -1, two slightly farther agents say 1
+    near = Alex((-1, 1), AlexConfig(creation_radius=0.02, avt_initial_step=0.01))
+    near.declare_signal("a", 0, 10)
+    for x, t in ((4.0, 1.0), (3.0, 1.0), (6.0, -1.0)):
+        near.step({"a": x}, t)
+    assert near.step({"a": 5.1}) == -1.0
+
+
+def test_store_keeps_the_variant_fields(tmp_path):
+    cfg = AlexConfig(winner="specific", fallback="vote", fallback_k=3)
+    alex = Alex((-1, 1), cfg, store=tmp_path / "s.db")
+    alex.step({"a": 0.1}, 1.0)
+    alex.close()
+    again = Alex((-1, 1), store=tmp_path / "s.db")
+    assert again.config == cfg
+    assert Alex.load(tmp_path / "s.db").config == cfg
