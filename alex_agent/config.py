@@ -44,9 +44,10 @@ class AlexConfig(BaseModel):
         "bounded on the most present signals, then utility; or the highest Laplace accuracy "
         "(n_right + 1) / (n_valid + 2), then utility (see decide.best_valid)"
     )
-    fallback: Literal["nearest", "nearest-all", "vote"] = Field(
+    fallback: Literal["nearest", "nearest-all", "vote", "hold"] = Field(
         "nearest", description="no valid agent: nearest, extensible first (spec); nearest of "
-        "all; or a utility-weighted vote among the fallback_k nearest (see decide.fallback)"
+        "all; a utility-weighted vote among the fallback_k nearest (see decide.fallback); or "
+        "hold the last valid agent's action (nearest before any; not persisted)"
     )
     fallback_k: int = Field(5, ge=1, description="agents that vote when fallback='vote'")
 

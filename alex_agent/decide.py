@@ -91,7 +91,7 @@ def fallback(agents: AgentTable, sig: SignalTable, mode: str = "nearest", k: int
     nearest agent is returned (ties: the nearest agent's action)."""
     if agents.n == 0:
         return None
-    if mode == "nearest":
+    if mode in ("nearest", "hold"):  # hold: the learner keeps its last winner, else nearest
         return nearest(agents, sig)
     rows = np.arange(agents.n)
     if mode == "nearest-all":

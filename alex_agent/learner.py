@@ -71,6 +71,7 @@ class Alex:
         self._window = DemoWindow(self.config.demo_window)
         self.counters = Counters()
         self.last_decision: Decision | None = None
+        self._held: int | None = None  # fallback='hold': the last valid winner's id
         self._store = None
         if store is not None:
             from .store import SqliteStore
@@ -121,8 +122,12 @@ class Alex:
         cfg = self.config
         row = decide.best_valid(agents, valid_rows, sig, cfg.winner)
         from_valid = row is not None
+        if row is None and cfg.fallback == "hold" and self._held is not None:
+            row = agents.row_of.get(self._held)
         if row is None:
             row = decide.fallback(agents, sig, cfg.fallback, cfg.fallback_k, self.tolerance)
+        elif from_valid:
+            self._held = int(agents.ids[row])
         proposal = None if row is None else float(agents.action[row])
         agent_id = None if row is None else int(agents.ids[row])
         utility = None if row is None else float(agents.utility[row])

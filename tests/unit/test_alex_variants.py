@@ -48,7 +48,7 @@ def test_specific_prefers_the_agent_bounded_on_more_present_signals():
     assert plain.step({"a": 0.5, "b": 0.5}) == 1.0  # the spec: highest utility
 
 
-@pytest.mark.parametrize("fallback", ["nearest", "nearest-all", "vote"])
+@pytest.mark.parametrize("fallback", ["nearest", "nearest-all", "vote", "hold"])
 def test_fallbacks_output_an_agent_action_when_none_is_valid(fallback):
     alex = Alex((-1, 1), AlexConfig(fallback=fallback, fallback_k=3))
     alex.declare_signal("a", 0, 10)
