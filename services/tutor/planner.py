@@ -11,6 +11,21 @@ door (door = 0) once the rover is clear of the door's swing, and stops the
 moment the task is complete (`done`; no idling at the goal: the stop trap).
 Without a motor it drives to the door, faces it, stops and is `finished`;
 the door command stays None. Deterministic: a function of the truth sequence.
+
+Steering is reactive (REACTIVE, measured with benchmarks/paper_offline.py): the
+demonstrations should be a function of what the learners perceive, not of the
+planner's hidden path. In A the tutor heads straight for the door centre (white
+centred in the camera) whenever the straight line is free of obstacles and meets
+the wall at most MAX_APPROACH off the centre line (or the rover is already close
+in front of the door); only otherwise does it follow the A* path around what
+blocks it. Keys come from fixed thresholds of the bearing error (no hysteresis):
+forward, arc beyond ARC_AT, spin beyond SPIN_AT, and always spin LEFT when the
+target is out of the camera's view (SEARCH_LEFT). Once the door is open it aims
+OPEN_TARGET past the wall (the open panel shifts the white blob north; the green
+marker comes into view). From THROUGH_AT before the wall it heads for the goal.
+The clearance escape is off while heading through the opening (the rover fits).
+2 demos + 2 corrections, stage 3 success on 1000-1009 / 2000-2009: A* pursuit
+40 % / 20 %, reactive 60 % / 20 % (door reached 90 % / 70 %, was 50 % / 50 %).
 """
 
 from __future__ import annotations
@@ -19,7 +34,20 @@ import math
 from dataclasses import dataclass
 
 from services.tutor.grid import Grid
-from services.tutor.pursuit import BACK, FORWARD, STOP, Pursuit, resample, smooth, wrap
+from services.tutor.pursuit import (
+    ARC_LEFT,
+    ARC_RIGHT,
+    BACK,
+    FORWARD,
+    SPIN_LEFT,
+    SPIN_RIGHT,
+    STOP,
+    Pursuit,
+    _segment_clear,
+    resample,
+    smooth,
+    wrap,
+)
 from services.world.layout import DOOR_OPEN, ROVER_RADIUS, Layout
 
 APPROACH_BACK = 0.5  # m in front of the door where the approach line starts
@@ -31,6 +59,31 @@ REPLAN_OFF = 0.35  # m cross-track error that triggers a replan
 SAFE = ROVER_RADIUS + 0.12
 ESCAPE_IN, ESCAPE_OUT = ROVER_RADIUS + 0.02, ROVER_RADIUS + 0.08  # centre clearance, m
 STUCK_TICKS, UNSTICK_TICKS = 10, 10
+REACTIVE = True  # bearing steering (else: pure pursuit of the A* path everywhere)
+MAX_APPROACH = math.radians(30)  # widest angle off the centre line to head for the door
+CHECK_BEFORE = 0.35  # m before the wall: the straight line is checked up to here
+LINE_CLEAR = ROVER_RADIUS + 0.06  # clearance the straight line needs
+THROUGH_AT = 0.2  # m before the wall: from here on, head for the goal
+GOAL_STOP = 0.12  # m from the goal: stop there (waiting for the door to close)
+ARC_AT, SPIN_AT = 0.12, 0.5  # rad bearing error: arc beyond, spin beyond
+SEARCH_LEFT = True  # spin always left when the target is beyond SEARCH_AT
+NEAR_DOOR, NEAR_OFF = 0.6, 0.25  # m: this close to the wall and the line, head for the door
+DOORWAY_OFF = 0.12  # m off the centre line in the doorway: no clearance escape
+OPEN_TARGET = 0.3  # m past the wall to aim at once the door is open (0: the door centre)
+SEARCH_AT = 0.56  # rad: about half the camera's horizontal field of view
+
+
+def bearing_key(err: float) -> tuple[float, float]:
+    """Discrete key from thresholds of the bearing error (no hysteresis): what a person
+    does keeping the door centred in view."""
+    a = abs(err)
+    if SEARCH_LEFT and a > SEARCH_AT:
+        return SPIN_LEFT
+    if a > SPIN_AT:
+        return SPIN_LEFT if err > 0 else SPIN_RIGHT
+    if a > ARC_AT:
+        return ARC_LEFT if err > 0 else ARC_RIGHT
+    return FORWARD
 
 
 @dataclass(frozen=True)
@@ -57,6 +110,8 @@ class VirtualTutor:
         self.finished = False  # nothing more to do: done, or stopped at a door it cannot open
         self.phase = "start"
         self.escaping = False
+        self.direct = False
+        self.door_angle = 0.0
         self.touching = 0  # consecutive ticks in collision
         self.unstick = 0  # ticks left of a forced move out of a stuck contact
         self.unstick_key = BACK
@@ -104,6 +159,7 @@ class VirtualTutor:
         """One tick's command from ground truth (x, y, yaw, door_angle, door_motor, complete)."""
         lay, motor = self.layout, bool(truth.door_motor)
         x, y, yaw = truth.x, truth.y, truth.yaw
+        self.door_angle = truth.door_angle
         if self.done or truth.complete:
             self.done = self.finished = True
             return self._cmd(STOP, motor, "done")
@@ -133,9 +189,62 @@ class VirtualTutor:
             self.phase = "wait_door"
             return self._cmd(self._hold(STOP), motor, self.phase)
         self.phase = "to_door" if in_front else "to_goal"
-        if not in_front and self.pursuit.remaining() < 0.06:
-            return self._cmd(self._hold(STOP), motor, "wait_close")
-        return self._cmd(self.pursuit.command(x, y, yaw), motor, self.phase)
+        if not REACTIVE:
+            if not in_front and self.pursuit.remaining() < 0.06:
+                return self._cmd(self._hold(STOP), motor, "wait_close")
+            return self._cmd(self.pursuit.command(x, y, yaw), motor, self.phase)
+        return self._reactive(x, y, yaw, motor)
+
+    # --- the reactive policy -------------------------------------------------------
+    def _direct(self, x: float, y: float) -> bool:
+        """Whether the rover can head straight for the door centre: the line to it is
+        free of obstacles and meets the wall at most MAX_APPROACH off the centre line."""
+        lay = self.layout
+        s, o = lay.wall_x - x, y - lay.door_y
+        if s <= 0.0 or (s < NEAR_DOOR and abs(o) < NEAR_OFF):
+            return True
+        if math.atan2(abs(o), s) > MAX_APPROACH:
+            return False
+        end_x = lay.wall_x - CHECK_BEFORE
+        if x >= end_x:
+            return True
+        t = (end_x - x) / s
+        a = (x, y)
+        b = (end_x, y - o * t)
+        d = math.dist(a, b)
+        if d < 1e-6:
+            return True
+        skip = min(0.12, d / 2) / d  # the rover's own spot may be tight
+        a = (x + (b[0] - x) * skip, y + (b[1] - y) * skip)
+        return _segment_clear(self.grid, a, b, LINE_CLEAR)
+
+    def _reactive(self, x: float, y: float, yaw: float, motor: bool) -> TutorCommand:
+        """Bearing steering with discrete keys: straight for the door centre when the line
+        is clear (white centred in the image), the A* path only around what blocks it;
+        in B straight for the goal (the green marker)."""
+        lay = self.layout
+        if x < lay.wall_x - THROUGH_AT:
+            if self._direct(x, y):
+                self.direct = True
+                tx, ty = lay.wall_x, lay.door_y
+                if OPEN_TARGET and self.door_angle > 0.5:  # green in view: aim past the door
+                    tx = lay.wall_x + OPEN_TARGET
+                phase = "to_door"
+            else:
+                if self.direct:
+                    self.plan(x, y)
+                    self.direct = False
+                self.pursuit.progress(x, y)
+                tx, ty = self.pursuit.target()
+                phase = "around"
+        else:
+            if math.dist((x, y), lay.goal) < GOAL_STOP:
+                return self._cmd(self._hold(STOP), motor, "wait_close")
+            tx, ty = lay.goal
+            phase = "to_goal"
+        self.phase = phase
+        err = wrap(math.atan2(ty - y, tx - x) - yaw)
+        return self._cmd(self._hold(bearing_key(err)), motor, phase)
 
     def _clear(self, x: float, y: float) -> float:
         i, j = self.grid.to_cell(x, y)
@@ -157,6 +266,8 @@ class VirtualTutor:
                 self.plan(x, y)
             return self.pursuit.hold(self.unstick_key)
         here = self._clear(x, y)
+        if REACTIVE and self._into_doorway(x, y, yaw):
+            here = max(here, ESCAPE_OUT)  # heading through the opening: the rover fits
         if not (self.escaping or here < ESCAPE_IN):
             return None
         if here >= ESCAPE_OUT or max(ahead, behind) <= here + 0.005:
@@ -166,6 +277,18 @@ class VirtualTutor:
             return None
         self.escaping = True
         return self.pursuit.hold(BACK if behind > ahead else FORWARD)
+
+    def _into_doorway(self, x: float, y: float, yaw: float) -> bool:
+        """In the doorway near its centre, or just before it heading through the opening."""
+        lay = self.layout
+        if abs(x - lay.wall_x) < 0.35 and abs(y - lay.door_y) < DOORWAY_OFF:
+            return True
+        if not (lay.wall_x - 0.4 < x < lay.wall_x) or abs(y - lay.door_y) > 0.3:
+            return False
+        if math.cos(yaw) < 0.5:
+            return False
+        cross = y + (lay.wall_x - x) * math.tan(yaw)
+        return abs(cross - lay.door_y) < DOORWAY_OFF
 
     def _face_door(self, yaw: float) -> TutorCommand:
         """No motor: turn to face the door, then stop for good."""
