@@ -329,9 +329,15 @@ def main(argv=None) -> int:
     ap.add_argument("--save", default="", help="save the learners after each stage here")
     ap.add_argument("--resume", default="", help="DIR:STAGE - start at STAGE (1a..3) with the "
                     "learners --save wrote before it")
+    ap.add_argument("--pursuit", action="store_true",
+                    help="the tutor pure-pursues its A* path everywhere (planner.REACTIVE off)")
     ap.add_argument("--json", default="")
     ap.add_argument("--quiet", action="store_true")
     args = ap.parse_args(argv)
+    if args.pursuit:
+        import services.tutor.planner as planner
+
+        planner.REACTIVE = False
 
     base = PaperConfig()
 

@@ -60,6 +60,7 @@ SAFE = ROVER_RADIUS + 0.12
 ESCAPE_IN, ESCAPE_OUT = ROVER_RADIUS + 0.02, ROVER_RADIUS + 0.08  # centre clearance, m
 STUCK_TICKS, UNSTICK_TICKS = 10, 10
 REACTIVE = True  # bearing steering (else: pure pursuit of the A* path everywhere)
+REACTIVE_GIVE_UP_S = 20.0  # a reactive run not done by then pure-pursues its A* path instead
 MAX_APPROACH = math.radians(30)  # widest angle off the centre line to head for the door
 CHECK_BEFORE = 0.35  # m before the wall: the straight line is checked up to here
 LINE_CLEAR = ROVER_RADIUS + 0.06  # clearance the straight line needs
@@ -98,6 +99,8 @@ class TutorCommand:
 class VirtualTutor:
     def __init__(self, layout: Layout, control_hz: int = 20) -> None:
         self.layout, self.control_hz = layout, control_hz
+        self.reactive = REACTIVE
+        self.ticks = 0
         self.grid = Grid(layout)
         self.tight = Grid(layout, radius=ROVER_RADIUS - 0.025, comfort=0.1)  # to get out of gaps
         wx, dy = layout.wall_x, layout.door_y
@@ -165,6 +168,10 @@ class VirtualTutor:
             return self._cmd(STOP, motor, "done")
         if self.finished:
             return self._cmd(STOP, motor, self.phase)
+        self.ticks += 1
+        if self.reactive and self.ticks > REACTIVE_GIVE_UP_S * self.control_hz:
+            self.reactive = False  # measured: 6 of 100 seeds loop reactively; A* gets there
+            self.plan(x, y)
         if self.pursuit is None:
             self.plan(x, y)
         _, off = self.pursuit.progress(x, y)
@@ -189,7 +196,7 @@ class VirtualTutor:
             self.phase = "wait_door"
             return self._cmd(self._hold(STOP), motor, self.phase)
         self.phase = "to_door" if in_front else "to_goal"
-        if not REACTIVE:
+        if not self.reactive:
             if not in_front and self.pursuit.remaining() < 0.06:
                 return self._cmd(self._hold(STOP), motor, "wait_close")
             return self._cmd(self.pursuit.command(x, y, yaw), motor, self.phase)
@@ -266,7 +273,7 @@ class VirtualTutor:
                 self.plan(x, y)
             return self.pursuit.hold(self.unstick_key)
         here = self._clear(x, y)
-        if REACTIVE and self._into_doorway(x, y, yaw):
+        if self.reactive and self._into_doorway(x, y, yaw):
             here = max(here, ESCAPE_OUT)  # heading through the opening: the rover fits
         if not (self.escaping or here < ESCAPE_IN):
             return None
