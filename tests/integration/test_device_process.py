@@ -26,9 +26,14 @@ def lamp(router, prefix, tmp_path):
 
 def test_late_joiner_sees_token_and_gets_description(bus, prefix, lamp):
     wait_for_token(bus, f"{prefix}/device/lamp")
-    events = []
-    bus.subscribe_liveliness(f"{prefix}/device/*", lambda k, a: events.append((k, a)))
-    assert (f"{prefix}/device/lamp", True) in events  # history delivers the earlier token
+    seen = threading.Event()  # a new subscriber, after the token: history must deliver it
+
+    def on_token(key: str, alive: bool) -> None:
+        if key == f"{prefix}/device/lamp" and alive:
+            seen.set()
+
+    bus.subscribe_liveliness(f"{prefix}/device/*", on_token, history=True)
+    assert seen.wait(5.0), "liveliness history did not deliver the earlier token"
     [reply] = bus.get(f"{prefix}/device/lamp/describe")
     description = decode(reply.key, reply.payload, prefix)
     assert isinstance(description, DeviceDescription)
