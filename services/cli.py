@@ -17,7 +17,7 @@ def cmd_up(args: argparse.Namespace) -> int:
     from services.common.lifecycle import stop_event
     from services.launcher.processes import Launcher
 
-    launcher = Launcher(_compose_path(args))
+    launcher = Launcher(_compose_path(args), detach=args.detach)
     stop = stop_event()
     try:
         started = launcher.up(args.services or None, with_deps=not args.no_deps,

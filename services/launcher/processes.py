@@ -39,7 +39,7 @@ def resolve(command: tuple[str, ...]) -> list[str]:
     return [head, *rest]
 
 
-def _alive(pid: int) -> bool:
+def pid_alive(pid: int) -> bool:
     try:
         os.kill(pid, 0)
     except (ProcessLookupError, PermissionError):
@@ -54,7 +54,7 @@ def _alive(pid: int) -> bool:
 class Launcher:
     def __init__(self, compose_path: Path, env: Mapping[str, str] | None = None,
                  run_dir: Path | None = None, out: TextIO | None = None,
-                 colour: bool | None = None) -> None:
+                 colour: bool | None = None, detach: bool = False) -> None:
         self.root = Path(compose_path).resolve().parent
         self.env = dict(os.environ if env is None else env)
         self.services = load_compose(compose_path, self.env)
@@ -63,6 +63,7 @@ class Launcher:
         if colour is None:
             colour = self.out.isatty() and "NO_COLOR" not in self.env
         self.colour = colour
+        self.detach = detach  # children outlive this launcher: their output goes to files
         self.children: dict[str, subprocess.Popen] = {}
         self._write_lock = threading.Lock()
         self._pumps: list[threading.Thread] = []
@@ -78,7 +79,7 @@ class Launcher:
             pid = int(json.loads(self._pid_file(name).read_text())["pid"])
         except (OSError, ValueError, KeyError):
             return None
-        return pid if _alive(pid) else None
+        return pid if pid_alive(pid) else None
 
     def running(self) -> dict[str, int]:
         return {n: pid for n in self.services if (pid := self.running_pid(n)) is not None}
@@ -107,13 +108,19 @@ class Launcher:
     def _start(self, service: ServiceDef) -> None:
         self.run_dir.mkdir(parents=True, exist_ok=True)
         command = resolve(service.command)
+        log_path = self.run_dir / f"{service.name}.log"
+        output = open(log_path, "ab") if self.detach else subprocess.PIPE  # noqa: SIM115
         child = subprocess.Popen(command, cwd=self.root, env=self.service_env(service),
-                                 stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                                 stdin=subprocess.DEVNULL, start_new_session=True, text=True,
-                                 bufsize=1)
+                                 stdout=output, stderr=subprocess.STDOUT,
+                                 stdin=subprocess.DEVNULL, start_new_session=True,
+                                 text=not self.detach, bufsize=1 if not self.detach else -1)
         self.children[service.name] = child
         self._pid_file(service.name).write_text(json.dumps(
             {"pid": child.pid, "command": command, "started": time.time()}))
+        if self.detach:
+            output.close()  # the child holds its own descriptor
+            self.say(service.name, f"started (pid {child.pid}), logging to {log_path}")
+            return
         pump = threading.Thread(target=self._pump, args=(service.name, child), daemon=True)
         pump.start()
         self._pumps.append(pump)
@@ -170,10 +177,10 @@ class Launcher:
         for name in order:
             _signal_group(pids[name], signal.SIGINT)
             deadline = time.monotonic() + timeout_s
-            while _alive(pids[name]) and time.monotonic() < deadline:
+            while pid_alive(pids[name]) and time.monotonic() < deadline:
                 self._reap(name)
                 time.sleep(0.05)
-            if _alive(pids[name]):
+            if pid_alive(pids[name]):
                 self.say(name, f"did not stop in {timeout_s:.0f} s; killing")
                 _signal_group(pids[name], signal.SIGKILL)
             self._reap(name)

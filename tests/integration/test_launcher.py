@@ -7,11 +7,14 @@ import json
 import os
 import re
 import signal
+import subprocess
+import sys
 
 import pytest
 
 from services.common.settings import BusSettings
 from services.common.zenoh_bus import ZenohBus
+from services.launcher.processes import pid_alive
 from tests.integration.conftest import free_port, spawn, stop, wait_for_token
 
 pytestmark = pytest.mark.integration
@@ -22,11 +25,7 @@ def _pids(run_dir) -> dict[str, int]:
 
 
 def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-        return True
-    except ProcessLookupError:
-        return False
+    return pid_alive(pid)  # a zombie waiting for its reaper counts as gone
 
 
 def test_up_then_hot_plug_another_service(tmp_path):
@@ -77,3 +76,29 @@ def _connect(env, process, log) -> ZenohBus:
             if time.monotonic() > deadline or process.poll() is not None:
                 raise AssertionError(log.read_text()) from None
             time.sleep(0.2)
+
+
+def test_detached_up_then_ps_and_down(tmp_path):
+    port, run_dir = free_port(), tmp_path / "run"
+    env = {**os.environ, "ALEX_ROUTER_PORT": str(port), "ALEX_ZENOH_CONNECT":
+           f"tcp/127.0.0.1:{port}", "ALEX_RUN_DIR": str(run_dir), "NO_COLOR": "1"}
+
+    def alex(*args: str) -> str:
+        result = subprocess.run([sys.executable, "-m", "services.cli", *args], env=env,
+                                capture_output=True, text=True, timeout=60)
+        assert result.returncode == 0, result.stdout + result.stderr
+        return result.stdout
+
+    try:
+        alex("up", "-d", "sine")  # returns once started; the services keep running
+        pids = _pids(run_dir)
+        assert set(pids) == {"router", "sine"} and all(_alive(p) for p in pids.values())
+        assert set(alex("ps").split()[::2]) == {"router", "sine"}
+        assert "alive" in alex("health", "device", "sine")
+        alex("down")
+        assert not any(_alive(p) for p in pids.values())
+        assert alex("ps") == ""
+    finally:
+        for pid in _pids(run_dir).values():
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(pid, signal.SIGKILL)
