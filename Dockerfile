@@ -1,5 +1,5 @@
 # One image for every ALEX ambient service (router, world, devices, alex, tutor,
-# runner, dashboard, cli); compose.yaml picks the command.
+# runner, cli); compose.yaml picks the command.
 #
 #   registry users:   docker build -t alex-ambient:latest .
 #   this machine:     scripts/build-image.sh   (BASE_IMAGE=alex-base:bookworm,

@@ -49,18 +49,25 @@ def main() -> None:
     from services.common.zenoh_bus import ZenohBus
 
     with ZenohBus(settings) as bus:
-        lo, hi = effector_range(bus, settings.prefix, settings.learner_effector, stop=stop)
+        try:
+            lo, hi = effector_range(bus, settings.prefix, settings.learner_effector, stop=stop)
+        except TimeoutError:
+            if stop.is_set():
+                return  # asked to stop while waiting for the effector: not an error
+            raise
         store = settings.learner_store
         if store:
             Path(store).parent.mkdir(parents=True, exist_ok=True)
         alex = Alex(action_range=(lo, hi), store=store)
         log.info("learning %s in [%s, %s]; %d agents from %s", settings.learner_effector, lo,
                  hi, alex.n_agents, store or "memory")
-        service = LearnerService(alex, bus, settings.learner_effector, settings.prefix,
-                                 settings.world_clock, settings.learner_deadline_s,
-                                 settings.learner_rate_hz).start()
-        service.run(stop)
-        alex.close()
+        try:
+            service = LearnerService(alex, bus, settings.learner_effector, settings.prefix,
+                                     settings.world_clock, settings.learner_deadline_s,
+                                     settings.learner_rate_hz).start()
+            service.run(stop)
+        finally:
+            alex.close()
     log.info("stopped")
 
 

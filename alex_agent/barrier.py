@@ -4,7 +4,9 @@ Samples arrive one signal at a time, tagged with the world tick. Tick N is ready
 when every expected signal (those of live, described sensors) has delivered tick N
 and, if a tutor is present, the tutor's tick-N message has arrived; or when
 `deadline_s` has passed since tick N's first sample. Older ticks are dropped once a
-newer one is acted on, so a learner never goes back in time.
+newer one is acted on, so a learner never goes back in time; a tick more than
+`RESTART_GAP` behind the last one acted on means the clock restarted (a new world),
+and the barrier follows it. At most `MAX_PENDING` ticks wait at once.
 """
 
 from __future__ import annotations
@@ -21,6 +23,10 @@ class _Pending:
     tutor_value: float | None = None
 
 
+RESTART_GAP = 100
+MAX_PENDING = 64
+
+
 class TickBarrier:
     def __init__(self, deadline_s: float = 0.5) -> None:
         self.deadline_s = deadline_s
@@ -30,8 +36,15 @@ class TickBarrier:
         self._pending: dict[int, _Pending] = {}
 
     def _entry(self, tick: int) -> _Pending | None:
+        if tick < self.done - RESTART_GAP:
+            # far behind what we acted on: the world restarted its clock (or a bogus
+            # future tick was acted on): follow the new clock instead of ignoring it
+            self._pending.clear()
+            self.done = tick - 1
         if tick <= self.done:
             return None
+        if tick not in self._pending and len(self._pending) >= MAX_PENDING:
+            del self._pending[min(self._pending)]
         entry = self._pending.get(tick)
         if entry is None:
             entry = self._pending[tick] = _Pending(time.monotonic())

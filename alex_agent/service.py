@@ -43,6 +43,7 @@ class LearnerService:
         self.clock, self.rate_hz, self.human_hold_s = clock, rate_hz, human_hold_s
         self.barrier = TickBarrier(deadline_s)
         self.rejections = Rejections(log)
+        self.alive: set[str] = set()  # devices whose liveliness token is up
         self.sensors: dict[str, tuple[str, ...]] = {}  # live device -> its signal ids
         self.latest: dict[str, float] = {}
         self.latest_tick = -1
@@ -98,9 +99,12 @@ class LearnerService:
     def _on_device(self, device_key: str, alive: bool) -> None:
         device = device_key.rsplit("/", 1)[1]
         if alive:
+            with self._cond:
+                self.alive.add(device)
             threading.Thread(target=self._describe, args=(device,), daemon=True).start()
             return
         with self._cond:
+            self.alive.discard(device)
             gone = self.sensors.pop(device, ())
             for signal_id in gone:
                 self.latest.pop(signal_id, None)
@@ -120,6 +124,8 @@ class LearnerService:
                 self.alex.declare_signal(signal_id, spec.min if has_range else None,
                                          spec.max if has_range else None)
         with self._cond:
+            if device not in self.alive:
+                return  # it left while we asked
             self.sensors[device] = ids
             self.barrier.expected.update(ids)
             self._cond.notify_all()
@@ -129,6 +135,8 @@ class LearnerService:
         assert isinstance(sample, SignalSample)
         signal_id = signal_key.removeprefix(f"{self.prefix}/signal/")
         with self._cond:
+            if signal_id.split("/", 1)[0] not in self.alive:
+                return  # a late sample of a device that left (or never announced itself)
             self.latest[signal_id] = sample.value
             self.latest_tick = max(self.latest_tick, sample.tick)
             self.barrier.sample(signal_id, sample.tick)

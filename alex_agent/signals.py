@@ -11,6 +11,10 @@ import numpy as np
 _INF = math.inf
 
 
+MAX_MAGNITUDE = 1e12
+"""Larger finite values are rejected: a span of 1e308 (or an overflowing width) would
+normalise every real value of the signal to one point and poison the learner."""
+
 class SignalTable:
     """Signal ids in column order (append-only) with their span.
 
@@ -104,9 +108,11 @@ class SignalTable:
                 v = float(value)
             else:
                 raise ValueError(f"signal {sid!r}: value {value!r} is not a number")
-            if v - v != 0.0 or type(sid) is not str:
+            if v - v != 0.0 or type(sid) is not str or not -MAX_MAGNITUDE <= v <= MAX_MAGNITUDE:
                 if type(sid) is not str:
                     raise ValueError(f"signal id must be a str, got {sid!r}")
+                if v - v == 0.0:
+                    raise ValueError(f"signal {sid!r}: |{v!r}| exceeds {MAX_MAGNITUDE:g}")
                 raise ValueError(f"signal {sid!r}: value {v!r} is not finite")
             items.append((sid, v))
         return items

@@ -17,7 +17,7 @@ SCHEMA_VERSION = 1
 """Bumped on any incompatible change of a model; carried in the encoding's schema."""
 
 Finite = Annotated[float, Field(allow_inf_nan=False)]
-Tick = Annotated[int, Field(ge=0)]
+Tick = Annotated[int, Field(ge=0, le=2**53)]
 Identifier = Annotated[str, Field(pattern=r"^[a-z][a-z0-9_-]{0,62}$")]
 """Device, effector and signal names: lower case, digits, '-' and '_', no '/'."""
 

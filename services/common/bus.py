@@ -11,6 +11,7 @@ print and swallow it silently).
 from __future__ import annotations
 
 import logging
+import threading
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -44,6 +45,7 @@ class Bus(ABC):
 
     def __init__(self) -> None:
         self.callback_errors = 0
+        self._errors_lock = threading.Lock()
 
     @abstractmethod
     def put(self, key: str, payload: bytes, encoding: str = "") -> None: ...
@@ -82,6 +84,7 @@ class Bus(ABC):
         try:
             return callback(*args)
         except Exception:  # noqa: BLE001 - a callback must never take the bus down
-            self.callback_errors += 1
+            with self._errors_lock:  # callbacks run on several Zenoh threads
+                self.callback_errors += 1
             log.exception("callback %s failed", getattr(callback, "__name__", callback))
             return None

@@ -72,7 +72,7 @@ def zenoh_config(settings: BusSettings, *, mode: str = "client",
 def _flatten(tree: dict, prefix: str = ""):
     for name, value in tree.items():
         path = f"{prefix}/{name}" if prefix else name
-        if isinstance(value, dict) and value and path not in ("transport/auth/usrpwd",):
+        if isinstance(value, dict) and value:
             yield from _flatten(value, path)
         else:
             yield path, value

@@ -60,7 +60,7 @@ def watch(duration_s: float | None = None) -> int:
     settings = BusSettings()
     stop = stop_event()
     if duration_s is not None:
-        threading.Timer(duration_s, stop.set).start()
+        _timer(duration_s, stop)
     with ZenohBus(settings) as bus:
         watch_bus(bus, settings.prefix, stop)
     return 0
@@ -75,7 +75,7 @@ def demo(compose_path: Path, duration_s: float = 20.0) -> int:
 
     launcher = Launcher(compose_path)
     stop = stop_event()
-    threading.Timer(duration_s, stop.set).start()
+    _timer(duration_s, stop)
     try:
         launcher.up()
         with ZenohBus(BusSettings()) as bus:
@@ -90,3 +90,10 @@ def demo(compose_path: Path, duration_s: float = 20.0) -> int:
     finally:
         launcher.stop()
     return 0
+
+
+def _timer(seconds: float, stop: threading.Event) -> None:
+    """Set `stop` after `seconds`, without keeping the process alive after Ctrl-C."""
+    timer = threading.Timer(seconds, stop.set)
+    timer.daemon = True
+    timer.start()

@@ -23,7 +23,7 @@ from schemas.world import WorldLayout, WorldTruth
 from services.common.bus import Bus
 from services.common.messaging import Rejections, publish, subscribe_typed
 from services.tutor.coach import Coach
-from services.tutor.planner import VirtualTutor
+from services.tutor.planner import TutorCommand, VirtualTutor
 from services.world.wire import layout_from_message
 
 log = logging.getLogger(__name__)
@@ -98,7 +98,11 @@ class TutorService:
         with self._lock:
             if self.planner is None or truth.seed != self.seed:
                 return
-            command = self.planner.act(truth)
+            try:
+                command = self.planner.act(truth)
+            except Exception:  # noqa: BLE001 - the learners must not wait on a broken tutor
+                log.exception("planner failed at tick %d; silent this tick", truth.tick)
+                command = TutorCommand(left=None, right=None, door=None, phase="error")
             coach = self.coach
             teach = coach.decide(command, self.planner.finished, truth.in_collision,
                                  self.learned)

@@ -48,6 +48,7 @@ class WorldService:
         self.sensors: set[str] = set()
         self.alive: set[str] = set()
         self.commands: dict[str, PhysicsCommand] = {}
+        self.safe_defaults: dict[str, float] = {}
         self.tick, self.episode = 0, 0
         self.paused = not autostart
         self.ended = False
@@ -79,8 +80,11 @@ class WorldService:
                 self.alive.add(device)
             else:
                 self.alive.discard(device)
-                self.effectors.discard(device)
                 self.sensors.discard(device)
+                if device in self.effectors:  # its watchdog died with it: stop its motor
+                    self.effectors.discard(device)
+                    self.commands[device] = PhysicsCommand(
+                        value=self.safe_defaults.get(device, 0.0), origin="none")
             self._cond.notify_all()
         if alive:
             threading.Thread(target=self._describe, args=(device,), daemon=True).start()
@@ -93,6 +97,8 @@ class WorldService:
             if device in self.alive:
                 target = self.effectors if description.kind == "effector" else self.sensors
                 target.add(device)
+                if description.safe_default is not None:
+                    self.safe_defaults[device] = description.safe_default
         log.info("%s %s joined", description.kind, device)
 
     def _on_command(self, command_key: str, command: WireModel) -> None:

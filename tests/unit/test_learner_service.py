@@ -147,3 +147,20 @@ def test_malformed_samples_are_counted_and_never_reach_the_learner(rig):
     for bad in (b'{"value": NaN, "tick": 1, "sim_time": 0, "seq": 1}', b"{}", b"\x00"):
         client.put("alex/signal/distance/range", bad)
     assert service.stats().rejected == 3 and service.latest == {}
+
+
+def test_late_sample_of_a_departed_sensor_is_dropped(rig):
+    _hub, service, client, _actions, sensor_runner = rig
+    sensor_runner.bus.close()
+    _signal(client, "distance/range", 1.0, tick=9)  # arrives after the token went
+    assert "distance/range" not in service.latest
+
+
+def test_huge_values_never_reach_the_learner(rig):
+    _hub, service, client, _actions, _ = rig
+    client.put("alex/signal/distance/range",
+               b'{"value": 1e300, "tick": 1, "sim_time": 0.0, "seq": 1}')
+    assert service.stats().rejected == 1 and service.latest == {}
+    with pytest.raises(ValueError, match="exceeds"):
+        service.alex.step({"distance/range": 1e300}, tutor_action=1.0)
+    assert service.alex.n_agents == 0

@@ -95,3 +95,17 @@ def test_camera_frames_only_while_a_camera_lives(rig):
     with service._cond:
         service._cond.wait_for(lambda: service.ended and service.seed == 5, 10)
     assert len(frames) == count
+
+
+def test_an_effector_that_leaves_gets_its_safe_default(rig):
+    hub, service = rig
+    wheel_bus = hub.attach()
+    DeviceRunner(LeftWheel(), wheel_bus, stale_after_s=0).start()
+    for _ in range(200):
+        if "left-wheel" in service.effectors:
+            break
+        threading.Event().wait(0.01)
+    wheel_bus.put("alex/world/command/left-wheel", encode(PhysicsCommand(value=100.0)))
+    assert service.commands["left-wheel"].value == 100.0
+    wheel_bus.close()  # the device dies: its token goes, its watchdog with it
+    assert service.commands["left-wheel"].value == 0.0 and "left-wheel" not in service.effectors
