@@ -114,7 +114,8 @@ class LearnerService:
             log.info("sensor %s left: %s ignored from now on", device, ", ".join(gone))
 
     def _describe(self, device: str) -> None:
-        description = describe(self.bus, self.prefix, device, self.rejections)
+        description = describe(self.bus, self.prefix, device, self.rejections,
+                               still_wanted=lambda: device in self.alive)
         if description is None or description.kind != "sensor":
             return
         ids = tuple(f"{device}/{s.name}" for s in description.signals)

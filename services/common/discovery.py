@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 from schemas.base import MessageError
 from schemas.devices import DeviceDescription
 from schemas.keyspace import decode, key
@@ -10,16 +12,22 @@ from services.common.messaging import Rejections
 
 
 def describe(bus: Bus, prefix: str, device: str, rejections: Rejections | None = None,
-             timeout: float = 2.0) -> DeviceDescription | None:
-    """The device's description, or None if it did not answer (or answered garbage,
-    which is counted in `rejections`)."""
-    for reply in bus.get(key("device/{device}/describe", prefix, device=device), timeout=timeout):
-        try:
-            description = decode(reply.key, reply.payload, prefix)
-        except MessageError as err:
-            if rejections is not None:
-                rejections.reject(reply.key, err)
-            continue
-        if isinstance(description, DeviceDescription):
-            return description
+             timeout: float = 2.0, attempts: int = 3,
+             still_wanted: Callable[[], bool] = lambda: True) -> DeviceDescription | None:
+    """The device's description, or None if it did not answer `attempts` times (a
+    garbage answer is counted in `rejections`). Asking again matters: a device missed
+    at start-up, under load, would otherwise never join the lock-step barrier."""
+    for attempt in range(attempts):
+        if attempt and not still_wanted():
+            return None
+        selector = key("device/{device}/describe", prefix, device=device)
+        for reply in bus.get(selector, timeout=timeout * (attempt + 1)):
+            try:
+                description = decode(reply.key, reply.payload, prefix)
+            except MessageError as err:
+                if rejections is not None:
+                    rejections.reject(reply.key, err)
+                continue
+            if isinstance(description, DeviceDescription):
+                return description
     return None

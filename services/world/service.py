@@ -90,7 +90,8 @@ class WorldService:
             threading.Thread(target=self._describe, args=(device,), daemon=True).start()
 
     def _describe(self, device: str) -> None:
-        description = describe(self.bus, self.prefix, device, self.rejections)
+        description = describe(self.bus, self.prefix, device, self.rejections,
+                               still_wanted=lambda: device in self.alive)
         if description is None:
             return
         with self._cond:
@@ -103,8 +104,13 @@ class WorldService:
 
     def _on_command(self, command_key: str, command: WireModel) -> None:
         assert isinstance(command, PhysicsCommand)
+        effector = command_key.rsplit("/", 1)[1]
         with self._cond:
-            self.commands[command_key.rsplit("/", 1)[1]] = command
+            held = self.commands.get(effector)
+            if held is not None and None not in (held.tick, command.tick) and \
+                    command.tick < held.tick:
+                return  # an older tick's command arriving late: the newer one stands
+            self.commands[effector] = command
             self._cond.notify_all()
 
     def _on_control(self, _key: str, payload: bytes | None) -> bytes | None:
