@@ -94,7 +94,6 @@ def run_paper(cfg: PaperConfig, out: Path, port: int, progress=print) -> PaperRe
             before = system.pids()
             progress(f"stage {name}: hot-plugging {', '.join(added)}")
             system.up(list(added))
-            pids_unchanged = all(system.pids().get(n) == p for n, p in before.items())
             learners = [s.removeprefix("alex-") for s in system.pids() if s.startswith("alex-")]
             devices = [s for s in system.pids() if s in SENSORS or s in EFFECTORS]
             system.wait_alive(["service/world", "service/tutor"] +
@@ -104,6 +103,8 @@ def run_paper(cfg: PaperConfig, out: Path, port: int, progress=print) -> PaperRe
                                     {d for d in devices if d in SENSORS})
             wait_learners_see(system, learners, {d for d in devices if d in SENSORS})
             run, meta = run_stage(system, cfg, index, tutor_times, progress)
+            # every earlier process survived the hot-plug and the whole stage
+            pids_unchanged = all(system.pids().get(n) == p for n, p in before.items())
             inspections[name] = {e: inspect_learner(system, e) for e in learners}
             stage = summarise(run, meta, alive_devices(system), inspections[name],
                               pids_unchanged, time.monotonic() - stage_start, cfg)
