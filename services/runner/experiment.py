@@ -62,7 +62,8 @@ def summarise(run: StageRun, meta: dict, devices: list[str],
     ratios = [t.sim_time / t.tutor_time for t in trials if t.complete and t.tutor_time]
     return Stage(
         stage=meta["name"], devices=devices, added=meta["added"], ticks=run.ticks,
-        demonstrations=cfg.demos, corrected_runs=cfg.corrections,
+        demonstrations=cfg.demos, demonstrations_complete=run.demos_complete,
+        corrected_runs=cfg.corrections,
         demonstrated_ticks=run.demonstrated_ticks, takeovers=run.takeovers,
         agents={r.effector: r.agents for r in reports}, trials=trials,
         success_rate=_rate([t.complete for t in trials]),

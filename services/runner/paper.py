@@ -55,6 +55,7 @@ class StageRun:
     demonstrated_ticks: int = 0
     takeovers: int = 0
     ticks: int = 0
+    demos_complete: int = 0
     trials: list[Trial] = field(default_factory=list)
 
 
@@ -184,6 +185,7 @@ def run_stage(system: System, cfg: PaperConfig, index: int, tutor_times: dict[in
                               f"demo {i + 1}/{cfg.demos}")
         run.demonstrated_ticks += sum(s.demonstrating for s in episode.tutor)
         run.ticks += len(episode.truths)
+        run.demos_complete += episode.final.complete
     for i, seed in enumerate(cfg.correction_seeds(index)):
         episode = run_episode(system, cfg, seed, "corrective", door_motor, progress,
                               f"correct {i + 1}/{cfg.corrections}")

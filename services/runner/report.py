@@ -97,11 +97,13 @@ def tight_white_agent(snapshot: Snapshot) -> int | None:
 def write_figures(results: PaperResults, inspections: dict[str, dict[str, Inspection]],
                   out: Path) -> list[Path]:
     figures = [plot_trajectories(s, out / f"trajectories-{s.stage}.png") for s in results.stages]
-    first = inspections.get("1a", {}).get("left-wheel")
-    pair = overlapping_pair(first) if first else None
-    if pair:
-        figures.append(plot_agent_bounds(first.contexts.snapshot, out / "fig8-overlap-1a.png",
-                                         agent_ids=list(pair)))
+    for effector in ("left-wheel", "right-wheel"):  # the first wheel learner with an overlap
+        first = inspections.get("1a", {}).get(effector)
+        pair = overlapping_pair(first) if first else None
+        if pair:
+            figures.append(plot_agent_bounds(first.contexts.snapshot,
+                                             out / "fig8-overlap-1a.png", agent_ids=list(pair)))
+            break
     for stage in ("3", "2"):
         inspection = inspections.get(stage, {}).get("left-wheel")
         agent = tight_white_agent(inspection.contexts.snapshot) if inspection else None

@@ -40,7 +40,9 @@ class Stage(_Model):
     devices: list[str] = Field(description="sensors and effectors alive in this stage")
     added: list[str] = Field(description="services hot-plugged at the start of this stage")
     ticks: int = Field(description="lock-step ticks run in this stage, all episodes")
-    demonstrations: int = Field(description="complete tutor demonstrations given")
+    demonstrations: int = Field(description="tutor demonstrations given")
+    demonstrations_complete: int = Field(
+        description="demonstrations that ended with the task complete (only possible in 3)")
     corrected_runs: int = Field(description="runs with corrective takeover by the tutor")
     demonstrated_ticks: int = Field(description="ticks where the tutor acted (demos + takeovers)")
     takeovers: int
