@@ -7,6 +7,7 @@ service; the defaults keep every endpoint on loopback.
 from __future__ import annotations
 
 import json
+import socket
 
 from pydantic import Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
@@ -76,3 +77,10 @@ def _flatten(tree: dict, prefix: str = ""):
             yield from _flatten(value, path)
         else:
             yield path, value
+
+
+def free_port(host: str = "127.0.0.1") -> int:
+    """A TCP port free on `host` right now (for a private router in tests and runs)."""
+    with socket.socket() as sock:
+        sock.bind((host, 0))
+        return sock.getsockname()[1]

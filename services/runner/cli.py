@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import argparse
-import socket
 from pathlib import Path
 
+from services.common.settings import free_port
 from services.runner.paper import PaperConfig
 
 
@@ -21,11 +21,6 @@ def parse_seeds(text: str) -> tuple[int, ...]:
         raise argparse.ArgumentTypeError("no trial seeds")
     return tuple(seeds)
 
-
-def free_port() -> int:
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        return sock.getsockname()[1]
 
 
 def run_paper_command(args: argparse.Namespace) -> int:

@@ -15,7 +15,6 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from schemas.keyspace import decode
 from schemas.learner import AmbiguitiesReply, ContextsReply, LearnerStats, RelevanceReply
 from services.runner.results import LearnerReport, Trial
 from services.runner.system import Episode, System
@@ -112,13 +111,8 @@ class Inspection:
 
 
 def inspect_learner(system: System, effector: str) -> Inspection:
-    def ask(topic: str):
-        replies = system.bus.get(f"{system.prefix}/learner/{effector}/{topic}", timeout=30.0)
-        if not replies:
-            raise TimeoutError(f"learner {effector} did not answer {topic}")
-        return decode(replies[0].key, replies[0].payload, system.prefix)
-
-    return Inspection(ask("stats"), ask("contexts"), ask("ambiguities"), ask("relevance"))
+    return Inspection(*(system.query(f"learner/{effector}/{topic}", timeout=30.0)
+                        for topic in ("stats", "contexts", "ambiguities", "relevance")))
 
 
 def learner_report(inspection: Inspection) -> LearnerReport:
@@ -140,8 +134,10 @@ def wait_learners_see(system: System, learners: list[str], sensors: set[str],
     deadline = time.monotonic() + timeout
     for effector in learners:
         while True:
-            replies = system.bus.get(f"{system.prefix}/learner/{effector}/stats", timeout=5.0)
-            stats = decode(replies[0].key, replies[0].payload, system.prefix) if replies else None
+            try:
+                stats = system.query(f"learner/{effector}/stats", timeout=5.0)
+            except TimeoutError:
+                stats = None
             devices = {s.split("/")[0] for s in stats.signals} if stats else set()
             if sensors <= devices:
                 break

@@ -23,10 +23,10 @@ from schemas.world import WorldControl, WorldStatus, WorldTruth
 from services.common.messaging import Rejections, subscribe_typed
 from services.common.settings import BusSettings
 from services.common.zenoh_bus import ZenohBus
-from services.launcher.compose import compose_file
+from services.launcher.compose import PACKAGE_ROOT, compose_file
 from services.launcher.processes import Launcher
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = PACKAGE_ROOT
 
 
 @dataclass
@@ -91,13 +91,15 @@ class System:
             time.sleep(0.1)
 
     def world(self, **request) -> WorldStatus:
-        return self._query("world/control", WorldControl(**request))
+        return self.query("world/control", WorldControl(**request))
 
     def tutor(self, mode: TutorMode, **options) -> TutorStatus:
-        return self._query("run/tutor", TutorControl(mode=mode, **options))
+        return self.query("run/tutor", TutorControl(mode=mode, **options))
 
-    def _query(self, pattern: str, request: WireModel):
-        replies = self.bus.get(self._key(pattern), encode(request), timeout=10.0)
+    def query(self, pattern: str, request: WireModel | None = None, timeout: float = 10.0):
+        """Ask a queryable below the prefix and decode its first reply."""
+        payload = None if request is None else encode(request)
+        replies = self.bus.get(self._key(pattern), payload, timeout=timeout)
         if not replies:
             raise TimeoutError(f"no reply on {pattern}")
         return decode(replies[0].key, replies[0].payload, self.prefix)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from services.runner.cli import free_port
+from services.common.settings import free_port
 from services.runner.experiment import run_paper
 from services.runner.paper import PaperConfig
 from services.runner.results import PaperResults

@@ -9,7 +9,6 @@ import threading
 import pytest
 
 from alex_agent import Alex
-from schemas import decode
 from schemas.learner import ContextsReply, LearnerStats
 from services.runner.system import System
 from tests.integration.conftest import free_port, poll_until
@@ -22,8 +21,7 @@ LEARNERS = ("left-wheel", "right-wheel")
 
 
 def _ask(system: System, effector: str, topic: str):
-    [reply] = system.bus.get(f"{system.prefix}/learner/{effector}/{topic}", timeout=10)
-    return decode(reply.key, reply.payload, system.prefix)
+    return system.query(f"learner/{effector}/{topic}")
 
 
 @pytest.fixture
