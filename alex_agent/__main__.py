@@ -22,7 +22,8 @@ class LearnerSettings(BusSettings):
     learner_effector: str
     learner_store: str | None = None
     world_clock: Literal["realtime", "lockstep"] = "realtime"
-    learner_deadline_s: float = 0.5
+    learner_deadline_s: float = 0.5  # lock-step: wait this long for a late sensor
+    learner_tutor_deadline_s: float = 1.5  # ... and this long for a present tutor
     learner_rate_hz: float = 20.0
 
 
@@ -64,7 +65,9 @@ def main() -> None:
         try:
             service = LearnerService(alex, bus, settings.learner_effector, settings.prefix,
                                      settings.world_clock, settings.learner_deadline_s,
-                                     settings.learner_rate_hz).start()
+                                     settings.learner_rate_hz,
+                                     tutor_deadline_s=settings.learner_tutor_deadline_s
+                                     ).start()
             service.run(stop)
         finally:
             alex.close()

@@ -1,10 +1,14 @@
-"""Which tick an ALEX instance may act on: the lock-step barrier, without any bus.
+"""Which tick an ALEX instance may act on, and what it saw then: the lock-step barrier.
 
-Samples arrive one signal at a time, tagged with the world tick. Tick N is ready
-when every expected signal (those of live, described sensors) has delivered tick N
-and, if a tutor is present, the tutor's tick-N message has arrived; or when
-`deadline_s` has passed since tick N's first sample. Older ticks are dropped once a
-newer one is acted on, so a learner never goes back in time; a tick more than
+Samples arrive one signal at a time, tagged with the world tick; the barrier keeps
+each tick's values apart, so the learner observes exactly what the sensors read at
+tick N, not whatever arrived last. Tick N is ready when every expected signal (those
+of live, described sensors) has delivered tick N and, if a tutor is present, the
+tutor's tick-N message has arrived. A missing signal is waited for `deadline_s`, a
+missing tutor message `tutor_deadline_s` (longer: a tutor that is present promises
+one message per tick, and a demonstration tick acted on without it would be an
+autonomous tick), both counted from tick N's first message. Older ticks are dropped
+once a newer one is acted on, so a learner never goes back in time; a tick more than
 `RESTART_GAP` behind the last one acted on means the clock restarted (a new world),
 and the barrier follows it. At most `MAX_PENDING` ticks wait at once.
 """
@@ -18,9 +22,20 @@ from dataclasses import dataclass, field
 @dataclass
 class _Pending:
     first_seen: float
-    signals: set[str] = field(default_factory=set)
+    values: dict[str, float] = field(default_factory=dict)
     tutor: bool = False
     tutor_value: float | None = None
+
+
+@dataclass(frozen=True)
+class Ready:
+    """A tick to act on: its tutor value, the values read at that tick, what was late."""
+
+    tick: int
+    tutor_value: float | None
+    values: dict[str, float]
+    signals_late: bool = False  # released by the deadline with expected signals missing
+    tutor_late: bool = False  # released with the present tutor's message missing
 
 
 RESTART_GAP = 100
@@ -28,8 +43,9 @@ MAX_PENDING = 64
 
 
 class TickBarrier:
-    def __init__(self, deadline_s: float = 0.5) -> None:
+    def __init__(self, deadline_s: float = 0.5, tutor_deadline_s: float | None = None) -> None:
         self.deadline_s = deadline_s
+        self.tutor_deadline_s = max(deadline_s, tutor_deadline_s or deadline_s)
         self.expected: set[str] = set()
         self.tutor_present = False
         self.done = -1
@@ -50,34 +66,40 @@ class TickBarrier:
             entry = self._pending[tick] = _Pending(time.monotonic())
         return entry
 
-    def sample(self, signal_id: str, tick: int) -> None:
+    def sample(self, signal_id: str, tick: int, value: float = 0.0) -> None:
         entry = self._entry(tick)
         if entry is not None:
-            entry.signals.add(signal_id)
+            entry.values[signal_id] = value
 
     def tutor(self, tick: int, value: float | None) -> None:
         entry = self._entry(tick)
         if entry is not None:
             entry.tutor, entry.tutor_value = True, value
 
-    def next_ready(self) -> tuple[int, float | None] | None:
-        """(tick, tutor value) of the oldest tick that may be acted on now, else None."""
+    def next_ready(self) -> Ready | None:
+        """The oldest tick that may be acted on now, else None."""
         if not self._pending:
             return None
         tick = min(self._pending)
         entry = self._pending[tick]
-        complete = self.expected <= entry.signals and (entry.tutor or not self.tutor_present)
-        late = time.monotonic() - entry.first_seen >= self.deadline_s
-        if not (complete or late):
+        age = time.monotonic() - entry.first_seen
+        signals_missing = not self.expected <= entry.values.keys()
+        tutor_missing = self.tutor_present and not entry.tutor
+        if signals_missing and age < self.deadline_s:
+            return None
+        if tutor_missing and age < self.tutor_deadline_s:
             return None
         self.done = tick
         for old in [t for t in self._pending if t <= tick]:
             del self._pending[old]
-        return tick, entry.tutor_value
+        return Ready(tick, entry.tutor_value, entry.values, signals_missing, tutor_missing)
 
     def wait_hint(self) -> float:
-        """Seconds until the oldest pending tick's deadline (a cap for condition waits)."""
+        """Seconds until the oldest pending tick's next deadline (a cap for condition waits)."""
         if not self._pending:
             return self.deadline_s
         first = self._pending[min(self._pending)].first_seen
-        return max(0.0, first + self.deadline_s - time.monotonic())
+        remaining = first + self.deadline_s - time.monotonic()
+        if remaining <= 0:
+            remaining = first + self.tutor_deadline_s - time.monotonic()
+        return max(0.0, remaining)

@@ -9,7 +9,8 @@ leaves is ignored. Inspection queryables: `learner/<effector>/{contexts, ambigui
 relevance, stats}`. The bus is passed in; this module has no Zenoh in it.
 
 Lock-step: act on tick N once every live sensor and the tutor (when present) have
-delivered tick N (`TickBarrier`). Real time: act at `rate_hz` on the latest values.
+delivered tick N (`TickBarrier`), on the values read at tick N. Real time: act at
+`rate_hz` on the latest values.
 A human tutor's message (no tick) counts for the ticks that follow it for
 `human_hold_s`, so a person can take over at any moment, also in lock-step.
 """
@@ -38,10 +39,12 @@ log = logging.getLogger(__name__)
 class LearnerService:
     def __init__(self, alex: Alex, bus: Bus, effector: str, prefix: str = "alex",
                  clock: Literal["realtime", "lockstep"] = "lockstep", deadline_s: float = 0.5,
-                 rate_hz: float = 20.0, human_hold_s: float = 0.3) -> None:
+                 rate_hz: float = 20.0, human_hold_s: float = 0.3,
+                 tutor_deadline_s: float = 1.5) -> None:
         self.alex, self.bus, self.effector, self.prefix = alex, bus, effector, prefix
         self.clock, self.rate_hz, self.human_hold_s = clock, rate_hz, human_hold_s
-        self.barrier = TickBarrier(deadline_s)
+        self.barrier = TickBarrier(deadline_s, tutor_deadline_s)
+        self.late_signal_ticks = self.late_tutor_ticks = 0
         self.rejections = Rejections(log)
         self.alive: set[str] = set()  # devices whose liveliness token is up
         self.sensors: dict[str, tuple[str, ...]] = {}  # live device -> its signal ids
@@ -92,7 +95,9 @@ class LearnerService:
                 effector=self.effector, ticks=c.ticks, demonstrations=c.demonstrations,
                 agreements=c.agreements, agents=self.alex.n_agents, created=c.agents_created,
                 destroyed=c.agents_destroyed, rejected=self.rejections.count.value,
-                signals=tuple(s.id for s in self.alex.signals))
+                signals=tuple(s.id for s in self.alex.signals),
+                late_signal_ticks=self.late_signal_ticks,
+                late_tutor_ticks=self.late_tutor_ticks)
 
     # bus side --------------------------------------------------------------------
 
@@ -140,7 +145,7 @@ class LearnerService:
                 return  # a late sample of a device that left (or never announced itself)
             self.latest[signal_id] = sample.value
             self.latest_tick = max(self.latest_tick, sample.tick)
-            self.barrier.sample(signal_id, sample.tick)
+            self.barrier.sample(signal_id, sample.tick, sample.value)
             self._cond.notify_all()
 
     def _on_tutor(self, _key: str, message: WireModel) -> None:
@@ -171,8 +176,12 @@ class LearnerService:
                     if ready is None:
                         self._cond.wait(min(0.1, self.barrier.wait_hint() + 1e-3))
                         continue
-                tick, tutor_value = ready
-                self.act(tick, tutor_value)
+                if ready.signals_late or ready.tutor_late:
+                    log.debug("tick %d acted on at its deadline (signals late: %s, tutor "
+                              "late: %s)", ready.tick, ready.signals_late, ready.tutor_late)
+                self.late_signal_ticks += ready.signals_late
+                self.late_tutor_ticks += ready.tutor_late
+                self.act(ready.tick, ready.tutor_value, ready.values)
             else:
                 next_at += period
                 stop.wait(max(0.0, next_at - time.monotonic()))
@@ -181,10 +190,14 @@ class LearnerService:
                 fresh = recent is not None and time.monotonic() - recent[1] < 2 * period
                 self.act(self.latest_tick, recent[0] if fresh else None)
 
-    def act(self, tick: int, tutor_value: float | None) -> Action | None:
-        """One decision: learn from the tutor if it spoke, else exploit; publish it."""
+    def act(self, tick: int, tutor_value: float | None,
+            values: dict[str, float] | None = None) -> Action | None:
+        """One decision: learn from the tutor if it spoke, else exploit; publish it.
+        `values` are the samples of tick `tick`; a signal without one there counts with
+        its latest value (it was late, or the clock is real time)."""
         with self._cond:
-            observation = dict(self.latest)
+            observation = {**self.latest, **{k: v for k, v in (values or {}).items()
+                                             if k.split("/", 1)[0] in self.alive}}
             human = self.human
         if human is not None and time.monotonic() - human[1] <= self.human_hold_s:
             tutor_value = human[0]  # a person's takeover beats the virtual tutor

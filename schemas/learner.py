@@ -21,6 +21,10 @@ class LearnerStats(WireModel):
     destroyed: Tick
     rejected: Tick
     signals: tuple[str, ...] = ()
+    # lock-step ticks acted on at a deadline: with a sensor's sample missing, or with
+    # the present tutor's message missing (that tick was autonomous, not a demonstration)
+    late_signal_ticks: Tick = 0
+    late_tutor_ticks: Tick = 0
 
 
 class RelevanceReply(WireModel):

@@ -20,7 +20,7 @@ class WorldSettings(BusSettings):
     world_seed: int = 0
     world_control_hz: int = 20
     world_episode_s: float = 60.0
-    world_deadline_s: float = 1.0
+    world_deadline_s: float = 2.0  # > a learner's wait for its tutor (1.5 s)
     world_autostart: bool = True
     camera_width: int = 160
     camera_height: int = 120

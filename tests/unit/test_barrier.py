@@ -13,7 +13,9 @@ def test_ready_when_every_signal_and_the_tutor_arrived():
     barrier.sample("b/y", 5)
     assert barrier.next_ready() is None
     barrier.tutor(5, 40.0)
-    assert barrier.next_ready() == (5, 40.0)
+    ready = barrier.next_ready()
+    assert (ready.tick, ready.tutor_value, ready.values) == (5, 40.0, {"a/x": 0.0, "b/y": 0.0})
+    assert not (ready.signals_late or ready.tutor_late)
     barrier.sample("a/x", 4)  # older than what was acted on: ignored
     assert barrier.next_ready() is None
 
@@ -21,18 +23,43 @@ def test_ready_when_every_signal_and_the_tutor_arrived():
 def test_late_tick_is_released_by_the_deadline():
     barrier = TickBarrier(deadline_s=0.0)
     barrier.expected = {"a/x", "b/y"}
-    barrier.sample("a/x", 1)
-    assert barrier.next_ready() == (1, None)
+    barrier.sample("a/x", 1, 0.7)
+    ready = barrier.next_ready()
+    assert (ready.tick, ready.values, ready.signals_late) == (1, {"a/x": 0.7}, True)
+
+
+def test_each_tick_keeps_its_own_values():
+    barrier = TickBarrier(deadline_s=60)
+    barrier.expected = {"a/x"}
+    barrier.sample("a/x", 1, 1.5)
+    barrier.sample("a/x", 2, 0.2)
+    assert barrier.next_ready().values == {"a/x": 1.5}
+    assert barrier.next_ready().values == {"a/x": 0.2}
+
+
+def test_a_present_tutor_is_waited_for_longer_than_a_sensor(monkeypatch):
+    clock = [100.0]
+    monkeypatch.setattr("alex_agent.barrier.time.monotonic", lambda: clock[0])
+    barrier = TickBarrier(deadline_s=0.5, tutor_deadline_s=1.5)
+    barrier.expected, barrier.tutor_present = {"a/x"}, True
+    barrier.sample("a/x", 1, 1.0)
+    clock[0] += 1.0  # past the sensor deadline, not the tutor's
+    assert barrier.next_ready() is None
+    assert 0.4 < barrier.wait_hint() <= 0.5
+    clock[0] += 0.6
+    ready = barrier.next_ready()
+    assert (ready.tick, ready.tutor_value, ready.tutor_late, ready.signals_late) == \
+        (1, None, True, False)
 
 
 def test_a_restarted_clock_is_followed_not_ignored():
     barrier = TickBarrier(deadline_s=0.0)
     barrier.sample("a/x", 10**12)  # a bogus future tick (or the old world's clock)
-    assert barrier.next_ready() == (10**12, None)
+    assert barrier.next_ready().tick == 10**12
     barrier.sample("a/x", 3)
-    assert barrier.next_ready() == (3, None)
+    assert barrier.next_ready().tick == 3
     barrier.sample("a/x", 4)
-    assert barrier.next_ready() == (4, None)
+    assert barrier.next_ready().tick == 4
     assert RESTART_GAP < 10**12
 
 

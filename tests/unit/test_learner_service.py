@@ -68,7 +68,7 @@ def _signal(client, signal: str, value: float, tick: int) -> None:
 def _act_ready(service) -> Action | None:
     with service._cond:
         ready = service.barrier.next_ready()
-    return None if ready is None else service.act(*ready)
+    return None if ready is None else service.act(ready.tick, ready.tutor_value, ready.values)
 
 
 def test_declares_ranges_from_describe(rig):
@@ -87,6 +87,17 @@ def test_waits_for_tutor_then_learns_and_relays(rig):
     assert (action.value, action.origin, action.tick) == (100.0, "tutor", 1)
     assert service.alex.n_agents == 1 and actions[-1] == action
     token.close()
+
+
+def test_acts_on_the_values_of_its_tick_not_the_latest(rig):
+    _hub, service, client, _actions, _ = rig
+    _signal(client, "distance/range", 1.5, tick=1)
+    _signal(client, "distance/range", 0.2, tick=2)  # tick 2 arrives before tick 1 is acted on
+    client.put("alex/tutor/left-wheel", encode(TutorAction(value=100.0, tick=1)))
+    assert _act_ready(service).tick == 1
+    [agent] = service.alex.snapshot().agents
+    bounds = agent.bounds["distance/range"]
+    assert bounds.lo <= 1.5 <= bounds.hi and not bounds.lo <= 0.2 <= bounds.hi
 
 
 def test_exploits_when_the_tutor_is_silent(rig):
