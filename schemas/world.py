@@ -63,6 +63,7 @@ class WorldLayout(WireModel):
 
     schema_name = "alex.world_layout"
     seed: int
+    episode: Tick = 0  # the world's episode counter (a seed may be run again)
     x_min: Finite
     x_max: Finite
     y_min: Finite

@@ -38,9 +38,11 @@ class TutorService:
         self.rejections = Rejections(log)
         self.planner: VirtualTutor | None = None
         self.seed: int | None = None
+        self.episode = -1
         self.learned: dict[str, float | None] = {}
         self.status = TutorStatus(tick=0, episode=0, mode=mode, phase="idle", finished=False,
                                   demonstrating=False)
+        self._early_truth: WorldTruth | None = None
         self._lock = threading.Lock()
 
     def _key(self, pattern: str, **parts: str) -> str:
@@ -85,8 +87,11 @@ class TutorService:
         assert isinstance(message, WorldLayout)
         with self._lock:
             self.planner = VirtualTutor(layout_from_message(message))
-            self.seed = message.seed
+            self.seed, self.episode = message.seed, message.episode
             self.coach.new_episode()
+            early, self._early_truth = self._early_truth, None
+        if early is not None and (early.seed, early.episode) == (self.seed, self.episode):
+            self._on_truth("", early)  # its tick was waiting for us: answer it now
 
     def _on_action(self, action_key: str, message: WireModel) -> None:
         assert isinstance(message, Action)
@@ -96,7 +101,10 @@ class TutorService:
     def _on_truth(self, _key: str, truth: WireModel) -> None:
         assert isinstance(truth, WorldTruth)
         with self._lock:
-            if self.planner is None or truth.seed != self.seed:
+            if self.planner is None or (truth.seed, truth.episode) != (self.seed, self.episode):
+                # callbacks of different keys are not ordered: the new episode's first
+                # truth can come before its layout; answer it when the layout comes
+                self._early_truth = truth
                 return
             try:
                 command = self.planner.act(truth)

@@ -39,7 +39,7 @@ Clock = Literal["realtime", "lockstep"]
 
 class WorldService:
     def __init__(self, world: World, bus: Bus, prefix: str = "alex", clock: Clock = "realtime",
-                 seed: int = 0, episode_ticks: int = 1200, deadline_s: float = 1.0,
+                 seed: int = 0, episode_ticks: int = 1200, deadline_s: float = 2.0,
                  autostart: bool = True) -> None:
         self.world, self.bus, self.prefix, self.clock = world, bus, prefix, clock
         self.seed, self.episode_ticks, self.deadline_s = seed, episode_ticks, deadline_s
@@ -68,7 +68,7 @@ class WorldService:
                         self.rejections, prefix=self.prefix)
         self.bus.declare_queryable(self._key("world/control"), self._on_control)
         self.bus.declare_queryable(self._key("world/layout"), lambda _k, _p: encode(
-            layout_message(self.world.layout)))
+            layout_message(self.world.layout, self.episode)))
         self._reset(self.seed)
         self.bus.declare_token(self._key("service/world"))
         return self
@@ -160,7 +160,8 @@ class WorldService:
         if self.tick or self.episode:
             self.episode += 1
         self.tick += 1
-        publish(self.bus, self._key("world/layout"), layout_message(self.world.layout))
+        publish(self.bus, self._key("world/layout"),
+                layout_message(self.world.layout, self.episode))
         log.info("episode %d: seed %d", self.episode, seed)
 
     def run(self, stop: threading.Event, control_hz: int = 20) -> None:

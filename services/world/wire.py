@@ -7,10 +7,10 @@ from services.world.core import WorldState
 from services.world.layout import Layout
 
 
-def layout_message(layout: Layout) -> WorldLayout:
+def layout_message(layout: Layout, episode: int = 0) -> WorldLayout:
     x0, y0, x1, y1 = layout.bounds
     return WorldLayout(
-        seed=layout.seed, x_min=x0, x_max=x1, y_min=y0, y_max=y1, wall_x=layout.wall_x,
+        seed=layout.seed, episode=episode, x_min=x0, x_max=x1, y_min=y0, y_max=y1, wall_x=layout.wall_x,
         door_y=layout.door_y, door_width=layout.door_width,
         obstacles=tuple(Obstacle(x=x, y=y, half_x=hx, half_y=hy)
                         for x, y, hx, hy in layout.obstacles),

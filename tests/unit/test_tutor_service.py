@@ -1,0 +1,59 @@
+"""The tutor service on the in-memory bus: one answer per tick, also when a tick's
+truth comes before the layout of its episode (callbacks of two keys are not ordered)."""
+
+from __future__ import annotations
+
+import pytest
+
+from schemas import decode, encode
+from schemas.actions import TutorAction
+from services.common.memory_bus import MemoryBus
+from services.tutor.service import TutorService
+from services.world.core import World, WorldConfig
+from services.world.wire import layout_message, truth_message
+
+
+@pytest.fixture
+def rig():
+    world = World(WorldConfig())
+    world.set_door_motor(True)
+    hub = MemoryBus()
+    tutor = TutorService(hub.attach(), mode="demonstrate").start()
+    client = hub.attach()
+    answers: list[TutorAction] = []
+    client.subscribe("alex/tutor/left-wheel",
+                     lambda m: answers.append(decode(m.key, m.payload)))
+    yield world, tutor, client, answers
+    hub.close()
+    world.close()
+
+
+def _episode(world, client, seed: int, episode: int, tick: int, layout_first: bool) -> None:
+    state = world.reset(seed)
+    layout = encode(layout_message(world.layout, episode))
+    truth = encode(truth_message(state, tick, episode, seed))
+    messages = [("alex/world/layout", layout), ("alex/world/truth", truth)]
+    for key_expr, payload in messages if layout_first else reversed(messages):
+        client.put(key_expr, payload)
+
+
+def test_answers_every_tick_of_an_episode(rig):
+    world, _tutor, client, answers = rig
+    _episode(world, client, seed=3, episode=0, tick=1, layout_first=True)
+    assert [(a.tick, a.value is not None) for a in answers] == [(1, True)]
+
+
+def test_a_truth_before_its_layout_is_answered_when_the_layout_comes(rig):
+    world, _tutor, client, answers = rig
+    _episode(world, client, seed=3, episode=0, tick=1, layout_first=False)
+    assert [a.tick for a in answers] == [1]
+
+
+def test_the_same_seed_again_is_a_new_episode_not_the_old_plan(rig):
+    world, tutor, client, answers = rig
+    _episode(world, client, seed=3, episode=0, tick=1, layout_first=True)
+    old_planner = tutor.planner
+    _episode(world, client, seed=3, episode=1, tick=2, layout_first=False)
+    assert [a.tick for a in answers] == [1, 2]
+    # tick 2 was answered by the new episode's plan, not by the old one
+    assert tutor.planner is not old_planner and tutor.planner.ticks == old_planner.ticks == 1
