@@ -35,7 +35,7 @@ class PaperConfig:
     demos: int = 2
     corrections: int = 2
     trial_seeds: tuple[int, ...] = tuple(range(1000, 1010))
-    demo_max_s: float = 40.0
+    demo_max_s: float = 60.0  # a demonstration ends when the tutor is done (27.5 s at most over the demo seeds)
     trial_max_s: float = 40.0
     stuck_s: float = 4.0
     control_hz: int = 20
@@ -158,7 +158,11 @@ def run_episode(system: System, cfg: PaperConfig, seed: int, mode: str, door_mot
         ticks = int(cfg.demo_max_s * cfg.control_hz)
 
         def stop(e: Episode) -> bool:
-            return bool(e.tutor) and e.tutor[-1].finished
+            # the tutor's status and the world's truth come by different routes: wait
+            # for the truth of the tick the tutor finished on, or a completed demo
+            # would be recorded one tick short of complete
+            return bool(e.tutor and e.truths) and e.tutor[-1].finished \
+                and e.truths[-1].tick >= e.tutor[-1].tick
     else:
         ticks = int(cfg.trial_max_s * cfg.control_hz)
         stop = trial_stop(cfg, door_motor)
