@@ -37,7 +37,13 @@ MessageCallback = Callable[[Message], None]
 LivelinessCallback = Callable[[str, bool], None]
 """Called with (key, alive): alive is False when the token was undeclared or lost."""
 QueryHandler = Callable[[str, bytes | None], bytes]
-"""Called with (key, query payload); returns the reply payload (JSON bytes)."""
+"""Called with (key, query payload); returns the reply payload (JSON bytes), or raises
+`QueryRejected` to answer with an error."""
+
+
+class QueryRejected(Exception):
+    """A query handler refuses the request; the asker's `get` raises it with the reason
+    (when no other queryable answered), instead of waiting out its timeout."""
 
 
 class Bus(ABC):
@@ -83,6 +89,8 @@ class Bus(ABC):
     def _guard(self, callback: Callable[..., object], *args: object) -> object:
         try:
             return callback(*args)
+        except QueryRejected:
+            raise  # an answer, not a failure: the queryable replies with the error
         except Exception:  # noqa: BLE001 - a callback must never take the bus down
             with self._errors_lock:  # callbacks run on several Zenoh threads
                 self.callback_errors += 1

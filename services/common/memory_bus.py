@@ -17,6 +17,7 @@ from services.common.bus import (
     Message,
     MessageCallback,
     QueryHandler,
+    QueryRejected,
 )
 
 
@@ -129,12 +130,18 @@ class MemoryBus(Bus):
         with self.hub.lock:
             targets = [(e, h, b) for e, h, b in self.hub.queryables if intersects(key_expr, e)
                        or intersects(e, key_expr)]
-        replies = []
+        replies, errors = [], []
         for expr, handler, bus in targets:
             reply_key = key_expr if "*" not in key_expr else expr
-            answer = bus._guard(handler, reply_key, payload)
+            try:
+                answer = bus._guard(handler, reply_key, payload)
+            except QueryRejected as err:
+                errors.append(str(err))
+                continue
             if isinstance(answer, bytes):
                 replies.append(Message(reply_key, answer))
+        if errors and not replies:
+            raise QueryRejected("; ".join(errors))
         return replies
 
     def close(self) -> None:

@@ -14,6 +14,7 @@ from services.common.bus import (
     Message,
     MessageCallback,
     QueryHandler,
+    QueryRejected,
 )
 from services.common.settings import BusSettings, zenoh_config
 
@@ -88,7 +89,11 @@ class ZenohBus(Bus):
     def declare_queryable(self, key_expr: str, handler: QueryHandler) -> Handle:
         def on_query(query: zenoh.Query) -> None:
             payload = query.payload.to_bytes() if query.payload is not None else None
-            answer = self._guard(handler, key_expr, payload)
+            try:
+                answer = self._guard(handler, key_expr, payload)
+            except QueryRejected as err:
+                query.reply_err(str(err), encoding=zenoh.Encoding.TEXT_PLAIN)
+                return
             if isinstance(answer, bytes):
                 query.reply(key_expr, answer, encoding=zenoh.Encoding.APPLICATION_JSON)
 
@@ -97,12 +102,16 @@ class ZenohBus(Bus):
     def get(self, selector: str, payload: bytes | None = None,
             timeout: float = 2.0) -> list[Message]:
         replies = self.session.get(selector, payload=payload, timeout=timeout)
-        out = []
+        out, errors = [], []
         for reply in replies:
             if reply.ok is not None:
                 sample = reply.ok
                 out.append(Message(str(sample.key_expr), sample.payload.to_bytes(),
                                    str(sample.encoding)))
+            elif reply.err is not None:
+                errors.append(reply.err.payload.to_bytes().decode("utf-8", "replace"))
+        if errors and not out:
+            raise QueryRejected("; ".join(errors))
         return out
 
     def close(self) -> None:

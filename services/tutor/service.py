@@ -20,7 +20,7 @@ from schemas.base import MessageError, WireModel
 from schemas.keyspace import decode, encode, key
 from schemas.run import TutorControl, TutorMode, TutorStatus
 from schemas.world import WorldLayout, WorldTruth
-from services.common.bus import Bus
+from services.common.bus import Bus, QueryRejected
 from services.common.messaging import Rejections, publish, subscribe_typed
 from services.tutor.coach import Coach
 from services.tutor.planner import TutorCommand, VirtualTutor
@@ -72,7 +72,7 @@ class TutorService:
                              model=TutorControl)
         except MessageError as err:
             self.rejections.reject(self._key("run/tutor"), err)
-            return None
+            raise QueryRejected(str(err)) from err
         assert isinstance(request, TutorControl)
         with self._lock:
             coach = self.coach

@@ -27,7 +27,7 @@ from schemas.base import MessageError, WireModel
 from schemas.frames import FrameHeader, encode_frame
 from schemas.keyspace import decode, encode, key
 from schemas.world import PhysicsCommand, WorldControl, WorldStatus, WorldTick
-from services.common.bus import Bus
+from services.common.bus import Bus, QueryRejected
 from services.common.discovery import describe
 from services.common.messaging import Rejections, publish, subscribe_typed
 from services.world.core import World, WorldState
@@ -119,7 +119,7 @@ class WorldService:
                              model=WorldControl)
         except MessageError as err:
             self.rejections.reject(self._key("world/control"), err)
-            return None  # no reply: the asker times out, the world goes on
+            raise QueryRejected(str(err)) from err  # the asker hears why; the world goes on
         assert isinstance(request, WorldControl)
         reply: queue.Queue = queue.Queue()
         self._requests.put((request, reply))

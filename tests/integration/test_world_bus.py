@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import threading
+import time
 
 import pytest
 
 from schemas import decode, encode
 from schemas.world import WorldControl, WorldStatus, WorldTruth
-from services.common.bus import Message
+from services.common.bus import Message, QueryRejected
 from tests.integration.conftest import poll_until, service_env, spawn, stop, wait_for_token
 
 pytestmark = pytest.mark.integration
@@ -76,6 +77,10 @@ def test_tutor_drives_through_the_door_over_the_bus(system, bus, prefix):
     # the world describes devices as they join: poll its status until it knows them all
     status = poll_until(lambda: _known(_control(bus, prefix, command="status")), timeout=20)
     assert set(status.effectors) == {"left-wheel", "right-wheel", "door"}
+    started = time.monotonic()
+    with pytest.raises(QueryRejected, match="command"):  # an error reply, not a timeout
+        bus.get(f"{prefix}/world/control", b'{"command": "explode"}', timeout=10)
+    assert time.monotonic() - started < 2.0
     assert _control(bus, prefix, command="reset", seed=3, max_ticks=900).paused is False
 
     final = recorder.wait(lambda t: t.complete or t.sim_time >= 45.0, timeout=240)

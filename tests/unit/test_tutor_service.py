@@ -7,6 +7,7 @@ import pytest
 
 from schemas import decode, encode
 from schemas.actions import TutorAction
+from services.common.bus import QueryRejected
 from services.common.memory_bus import MemoryBus
 from services.tutor.service import TutorService
 from services.world.core import World, WorldConfig
@@ -57,3 +58,10 @@ def test_the_same_seed_again_is_a_new_episode_not_the_old_plan(rig):
     assert [a.tick for a in answers] == [1, 2]
     # tick 2 was answered by the new episode's plan, not by the old one
     assert tutor.planner is not old_planner and tutor.planner.ticks == old_planner.ticks == 1
+
+
+def test_a_malformed_control_request_gets_an_error_reply(rig):
+    _world, tutor, client, _answers = rig
+    with pytest.raises(QueryRejected, match="mode"):
+        client.get("alex/run/tutor", b'{"mode": "dance"}')
+    assert tutor.rejections.count.value == 1 and tutor.coach.mode == "demonstrate"

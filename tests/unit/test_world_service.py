@@ -10,6 +10,7 @@ from devices.rover import LeftWheel, RightWheel
 from devices.runtime import DeviceRunner
 from schemas import decode, encode
 from schemas.world import PhysicsCommand, WorldControl, WorldStatus, WorldTruth
+from services.common.bus import QueryRejected
 from services.common.memory_bus import MemoryBus
 from services.world.core import World
 from services.world.service import WorldService
@@ -39,7 +40,8 @@ def _control(client, **request) -> WorldStatus | None:
 def test_malformed_control_is_rejected_and_counted(rig):
     hub, service = rig
     client = hub.attach()
-    assert client.get("alex/world/control", b'{"command": "explode"}') == []
+    with pytest.raises(QueryRejected, match="command"):  # the asker hears why, at once
+        client.get("alex/world/control", b'{"command": "explode"}')
     assert service.rejections.count.value == 1
     assert _control(client, command="status").paused  # and it still answers
 
