@@ -35,7 +35,7 @@ class PaperConfig:
     demos: int = 2
     corrections: int = 2
     trial_seeds: tuple[int, ...] = tuple(range(1000, 1010))
-    demo_max_s: float = 60.0  # a demonstration ends when the tutor is done (27.5 s at most over the demo seeds)
+    demo_max_s: float = 60.0  # a demonstration ends when the tutor is done (27.5 s at most)
     trial_max_s: float = 40.0
     stuck_s: float = 4.0
     control_hz: int = 20
