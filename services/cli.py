@@ -21,7 +21,9 @@ def cmd_up(args: argparse.Namespace) -> int:
     stop = stop_event()
     try:
         started = launcher.up(args.services or None, with_deps=not args.no_deps,
-                              profiles=tuple(args.profile))
+                              profiles=tuple(args.profile), stop=stop)
+        if stop.is_set():
+            return 130  # Ctrl-C during start-up: what started is stopped below
         if not started:
             print("nothing to start: already running:", ", ".join(launcher.running()))
             return 0
@@ -29,8 +31,8 @@ def cmd_up(args: argparse.Namespace) -> int:
             return 0
         launcher.wait(stop)
     finally:
-        if not args.detach:
-            launcher.stop()
+        if not args.detach or stop.is_set():
+            launcher.stop()  # (with -d only an interrupted start-up is undone)
     return 0
 
 

@@ -90,19 +90,23 @@ class Launcher:
         return {**self.env, **service.environment, "PYTHONUNBUFFERED": "1"}
 
     def up(self, names: list[str] | None = None, with_deps: bool = True,
-           profiles: tuple[str, ...] = (), health_timeout_s: float = 60.0) -> list[str]:
+           profiles: tuple[str, ...] = (), health_timeout_s: float = 60.0,
+           stop: threading.Event | None = None) -> list[str]:
         """Start `names` (default: the default set) and their dependencies; returns
-        the services this call started. Already running ones are skipped."""
+        the services this call started. Already running ones are skipped. Setting
+        `stop` (Ctrl-C) ends the start-up at once, also while a health check waits."""
         wanted = names or default_set(self.services, profiles)
         started = []
         for name in start_order(self.services, wanted, with_deps):
+            if stop is not None and stop.is_set():
+                break
             if self.running_pid(name) is not None:
                 continue
             self._start(self.services[name])
             started.append(name)
             dependants = [s for s in self.services.values() if name in s.depends_on]
             if any(s.depends_on[name] == "service_healthy" for s in dependants):
-                self.wait_healthy(name, health_timeout_s)
+                self.wait_healthy(name, health_timeout_s, stop)
         return started
 
     def _start(self, service: ServiceDef) -> None:
@@ -126,13 +130,16 @@ class Launcher:
         self._pumps.append(pump)
         self.say(service.name, f"started (pid {child.pid}): {' '.join(service.command)}")
 
-    def wait_healthy(self, name: str, timeout_s: float) -> None:
+    def wait_healthy(self, name: str, timeout_s: float,
+                     stop: threading.Event | None = None) -> None:
+        """Run `name`'s healthcheck until it passes; returns early when `stop` is set."""
         service = self.services[name]
         if not service.healthcheck:
             return
+        stop = stop or threading.Event()
         deadline = time.monotonic() + timeout_s
         command = resolve(service.healthcheck)
-        while time.monotonic() < deadline:
+        while time.monotonic() < deadline and not stop.is_set():
             child = self.children.get(name)
             if child is not None and child.poll() is not None:
                 raise LaunchError(f"{name} exited with {child.returncode} before it was healthy")
@@ -144,7 +151,9 @@ class Launcher:
                     return
             except subprocess.TimeoutExpired:
                 pass
-            time.sleep(min(service.health_interval_s, 0.5))
+            stop.wait(min(service.health_interval_s, 0.5))
+        if stop.is_set():
+            return
         raise LaunchError(f"{name} not healthy after {timeout_s:.0f} s")
 
     # output ------------------------------------------------------------------

@@ -9,6 +9,7 @@ import re
 import signal
 import subprocess
 import sys
+import time
 
 import pytest
 
@@ -102,3 +103,32 @@ def test_detached_up_then_ps_and_down(tmp_path):
         for pid in _pids(run_dir).values():
             with contextlib.suppress(ProcessLookupError):
                 os.killpg(pid, signal.SIGKILL)
+
+
+def test_ctrl_c_during_a_health_check_stops_the_start_up(tmp_path):
+    compose = tmp_path / "compose.yaml"
+    compose.write_text(
+        "services:\n"
+        "  slow:\n"
+        "    command: [\"python\", \"-c\", \"import time; time.sleep(120)\"]\n"
+        "    healthcheck:\n"
+        "      test: [\"CMD\", \"python\", \"-c\", \"raise SystemExit(1)\"]\n"
+        "  after:\n"
+        "    command: [\"python\", \"-c\", \"import time; time.sleep(120)\"]\n"
+        "    depends_on: {slow: {condition: service_healthy}}\n")
+    run_dir = tmp_path / "run"
+    env = {**os.environ, "ALEX_RUN_DIR": str(run_dir), "NO_COLOR": "1"}
+    log = tmp_path / "up.log"
+    up = spawn(["-m", "services.cli", "-f", str(compose), "up", "after"], env, log)
+    try:
+        deadline = time.monotonic() + 30
+        while "slow" not in _pids(run_dir) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        slow = _pids(run_dir)["slow"]
+        time.sleep(1.0)  # inside the health-check loop now
+        interrupted = time.monotonic()
+        assert stop(up, signal.SIGINT, timeout=10) == 130
+        assert time.monotonic() - interrupted < 8  # not the 60 s health timeout
+        assert not _alive(slow) and "after" not in log.read_text().split("slow", 1)[-1]
+    finally:
+        stop(up)
