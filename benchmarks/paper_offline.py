@@ -57,6 +57,7 @@ from services.world.core import World, WorldConfig  # noqa: E402
 STAGE_NAMES = ("1a", "1b", "2", "3")
 RANGES = {"left-wheel": (-100.0, 100.0), "right-wheel": (-100.0, 100.0), "door": (0.0, 1.0)}
 WHEELS = ("left-wheel", "right-wheel")
+HIDE_OPEN_DOOR = False  # --hide-open-door
 
 
 def sensor_specs(stage: int, width: int = 160, height: int = 120) -> dict[str, tuple]:
@@ -81,6 +82,10 @@ def observe(world: World, state, stage: int) -> dict[str, float]:
         obs["encoders/left"] = clamp(r.wheel_left, -100.0, 100.0)
         obs["encoders/right"] = clamp(r.wheel_right, -100.0, 100.0)
     if stage >= 2:
+        if HIDE_OPEN_DOOR:  # diagnostic only: an open door stops reading as white
+            from services.world.layout import GREY, WHITE
+            open_ = world.p.getJointState(world.bodies.door, 0)[0] > 0.3
+            world.p.changeVisualShape(world.bodies.door, 0, rgbaColor=GREY if open_ else WHITE)
         for c, (x, y) in detect_colours(world.render_camera()).items():
             obs[f"camera/{c}_x"], obs[f"camera/{c}_y"] = float(x), float(y)
     return obs
@@ -329,11 +334,25 @@ def main(argv=None) -> int:
     ap.add_argument("--save", default="", help="save the learners after each stage here")
     ap.add_argument("--resume", default="", help="DIR:STAGE - start at STAGE (1a..3) with the "
                     "learners --save wrote before it")
+    ap.add_argument("--planner-set", action="append", default=[], metavar="NAME=VALUE",
+                    help="set a float constant of services/tutor/planner.py, e.g. WAIT_AT=0.3")
+    ap.add_argument("--hide-open-door", action="store_true",
+                    help="diagnostic: render the door grey once open (is the open panel's "
+                    "white blob what misleads the learners?)")
     ap.add_argument("--pursuit", action="store_true",
                     help="the tutor pure-pursues its A* path everywhere (planner.REACTIVE off)")
     ap.add_argument("--json", default="")
     ap.add_argument("--quiet", action="store_true")
     args = ap.parse_args(argv)
+    global HIDE_OPEN_DOOR
+    HIDE_OPEN_DOOR = args.hide_open_door
+    for pair in args.planner_set:
+        import services.tutor.planner as planner_constants
+
+        name, value = pair.split("=", 1)
+        if not isinstance(getattr(planner_constants, name, None), float):
+            ap.error(f"--planner-set: {name} is not a float constant of the planner")
+        setattr(planner_constants, name, float(value))
     if args.pursuit:
         import services.tutor.planner as planner
 

@@ -5,7 +5,7 @@ It plans with A* on the layout's inflated occupancy grid from wherever the
 rover is (so it can also take over mid-run, replanning when the rover is off
 the path), drives to just in front of the door along the door's centre line,
 and then, if a door motor is present (`truth.door_motor`), opens the door
-(door = 1 from about 1 m away; door = 0 is demonstrated while far), waits
+(door = 1 from 0.7 m away; door = 0 is demonstrated while far), waits
 only if it is not open yet, drives into area B towards the goal, closes the
 door (door = 0) once the rover is clear of the door's swing, and stops the
 moment the task is complete (`done`; no idling at the goal: the stop trap).
@@ -26,6 +26,14 @@ marker comes into view). From THROUGH_AT before the wall it heads for the goal.
 The clearance escape is off while heading through the opening (the rover fits).
 2 demos + 2 corrections, stage 3 success on 1000-1009 / 2000-2009: A* pursuit
 40 % / 20 %, reactive 60 % / 20 % (door reached 90 % / 70 %, was 50 % / 50 %).
+
+The door opens late (OPEN_AT 0.7 m, WAIT_AT 0.3 m; were 1.0 and 0.45): the rover
+lines up on the shut door, whose white blob marks the opening's centre (the open
+panel's blob sits at the hinge), and the door is open by the time the rover gets
+there, so the tutor never demonstrates a stop (0 wait ticks over 30 seeds; the stop
+trap). Measured with benchmarks/paper_offline.py, 3 teaching replicates x 20 seeds:
+stage 3 18/60 against 3/60, stage 2 door reached 26/60 against 16/60; the tutor
+alone still completes 100/100 seeds with no collision (13.4 s mean, was 14.1).
 """
 
 from __future__ import annotations
@@ -52,9 +60,9 @@ from services.world.layout import DOOR_OPEN, ROVER_RADIUS, Layout
 
 APPROACH_BACK = 0.5  # m in front of the door where the approach line starts
 THROUGH = 0.8  # m past the wall on the centre line before turning to the goal
-OPEN_AT = 1.0  # m from the door centre: command the door open
+OPEN_AT = 0.7  # m from the door centre: command the door open
 OPEN_ENOUGH = 0.85 * DOOR_OPEN
-WAIT_AT = 0.45  # m before the wall: stop there if the door is not open enough
+WAIT_AT = 0.3  # m before the wall: stop there if the door is not open enough
 REPLAN_OFF = 0.35  # m cross-track error that triggers a replan
 SAFE = ROVER_RADIUS + 0.12
 ESCAPE_IN, ESCAPE_OUT = ROVER_RADIUS + 0.02, ROVER_RADIUS + 0.08  # centre clearance, m
