@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import argparse
+import time
 
 from pydantic_settings import SettingsConfigDict
 
 from devices.catalog import load_all
 from devices.runtime import DeviceRunner
-from services.common.lifecycle import setup_logging, stop_event
+from services.common.lifecycle import setup_logging, shutdown_deadline, stop_event
 from services.common.settings import BusSettings
 
 
@@ -31,8 +32,11 @@ def main(argv: list[str] | None = None) -> None:
         runner = DeviceRunner(registry.create(args.device), bus, settings.prefix,
                               settings.device_stale_after_s).start()
         stop.wait()
+        started = time.monotonic()
+        deadline = shutdown_deadline(1.5, log)  # a prompt stop, whatever Zenoh does
         runner.close()
-    log.info("stopped")
+    deadline.cancel()
+    log.info("stopped in %.2f s", time.monotonic() - started)
 
 
 if __name__ == "__main__":

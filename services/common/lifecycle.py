@@ -27,3 +27,18 @@ def stop_event() -> threading.Event:
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
     return event
+
+
+def shutdown_deadline(seconds: float, log: logging.Logger) -> threading.Timer:
+    """Bound the clean-up after a stop: if closing (threads, the Zenoh session) has not
+    finished in `seconds`, log it and exit at once, as a supervisor's SIGKILL would.
+    Only for processes whose state is safe at any instant (devices hold none)."""
+    def give_up() -> None:
+        log.warning("shutdown did not finish in %.1f s; exiting now", seconds)
+        logging.shutdown()
+        os._exit(0)
+
+    timer = threading.Timer(seconds, give_up)
+    timer.daemon = True
+    timer.start()
+    return timer

@@ -52,12 +52,18 @@ def test_sigkill_gives_liveliness_delete_within_a_second(bus, prefix, lamp):
     assert time.monotonic() - killed_at < 1.0
 
 
-def test_sigterm_stops_within_two_seconds(bus, prefix, lamp):
+def test_sigterm_stops_within_two_seconds(bus, prefix, lamp, tmp_path):
     wait_for_token(bus, f"{prefix}/device/lamp")
     start = time.monotonic()
     lamp.send_signal(signal.SIGTERM)
-    assert lamp.wait(timeout=2.0) == 0
+    try:
+        code = lamp.wait(timeout=2.0)
+    except subprocess.TimeoutExpired:
+        code = None
+    log = (tmp_path / "lamp.log").read_text()[-2000:]
+    assert code == 0, f"no clean exit within 2 s of SIGTERM; the device's log ends:\n{log}"
     assert time.monotonic() - start < 2.0
+    assert "stopped in" in log
 
 
 def test_thousand_malformed_actions_are_counted_and_survived(bus, prefix, lamp):
