@@ -3,14 +3,16 @@
 Samples arrive one signal at a time, tagged with the world tick; the barrier keeps
 each tick's values apart, so the learner observes exactly what the sensors read at
 tick N, not whatever arrived last. Tick N is ready when every expected signal (those
-of live, described sensors) has delivered tick N and, if a tutor is present, the
-tutor's tick-N message has arrived. A missing signal is waited for `deadline_s`, a
-missing tutor message `tutor_deadline_s` (longer: a tutor that is present promises
-one message per tick, and a demonstration tick acted on without it would be an
-autonomous tick), both counted from tick N's first message. Older ticks are dropped
-once a newer one is acted on, so a learner never goes back in time; a tick more than
-`RESTART_GAP` behind the last one acted on means the clock restarted (a new world),
-and the barrier follows it. At most `MAX_PENDING` ticks wait at once.
+of live, described sensors, each from the tick of its first sample on: a sensor that
+joins in the middle of a tick is not waited for on that tick) has delivered tick N
+and, if a tutor is present, the tutor's tick-N message has arrived. A missing signal
+is waited for `deadline_s`, a missing tutor message `tutor_deadline_s` (longer: a
+tutor that is present promises one message per tick, and a demonstration tick acted on
+without it would be an autonomous tick), both counted from tick N's first message.
+Older ticks are dropped once a newer one is acted on, so a learner never goes back in
+time; a tick more than `RESTART_GAP` behind the last one acted on means the clock
+restarted (a new world), and the barrier follows it. At most `MAX_PENDING` ticks wait
+at once.
 """
 
 from __future__ import annotations
@@ -46,10 +48,23 @@ class TickBarrier:
     def __init__(self, deadline_s: float = 0.5, tutor_deadline_s: float | None = None) -> None:
         self.deadline_s = deadline_s
         self.tutor_deadline_s = max(deadline_s, tutor_deadline_s or deadline_s)
-        self.expected: set[str] = set()
+        self._since: dict[str, int | None] = {}  # expected signal -> first tick it binds
         self.tutor_present = False
         self.done = -1
         self._pending: dict[int, _Pending] = {}
+
+    @property
+    def expected(self) -> set[str]:
+        return set(self._since)
+
+    def expect(self, signal_ids) -> None:
+        """Wait for these signals from the tick of their first sample on."""
+        for signal_id in signal_ids:
+            self._since.setdefault(signal_id, None)
+
+    def forget(self, signal_ids) -> None:
+        for signal_id in signal_ids:
+            self._since.pop(signal_id, None)
 
     def _entry(self, tick: int) -> _Pending | None:
         if tick < self.done - RESTART_GAP:
@@ -67,6 +82,8 @@ class TickBarrier:
         return entry
 
     def sample(self, signal_id: str, tick: int, value: float = 0.0) -> None:
+        if signal_id in self._since and self._since[signal_id] is None:
+            self._since[signal_id] = tick
         entry = self._entry(tick)
         if entry is not None:
             entry.values[signal_id] = value
@@ -83,7 +100,8 @@ class TickBarrier:
         tick = min(self._pending)
         entry = self._pending[tick]
         age = time.monotonic() - entry.first_seen
-        signals_missing = not self.expected <= entry.values.keys()
+        signals_missing = any(since is not None and since <= tick and s not in entry.values
+                              for s, since in self._since.items())
         tutor_missing = self.tutor_present and not entry.tutor
         if signals_missing and age < self.deadline_s:
             return None

@@ -113,7 +113,7 @@ class LearnerService:
             gone = self.sensors.pop(device, ())
             for signal_id in gone:
                 self.latest.pop(signal_id, None)
-            self.barrier.expected.difference_update(gone)
+            self.barrier.forget(gone)
             self._cond.notify_all()
         if gone:
             log.info("sensor %s left: %s ignored from now on", device, ", ".join(gone))
@@ -133,7 +133,7 @@ class LearnerService:
             if device not in self.alive:
                 return  # it left while we asked
             self.sensors[device] = ids
-            self.barrier.expected.update(ids)
+            self.barrier.expect(ids)
             self._cond.notify_all()
         log.info("sensor %s joined: %s", device, ", ".join(ids))
 

@@ -7,7 +7,7 @@ from alex_agent.barrier import MAX_PENDING, RESTART_GAP, TickBarrier
 
 def test_ready_when_every_signal_and_the_tutor_arrived():
     barrier = TickBarrier(deadline_s=60)
-    barrier.expected = {"a/x", "b/y"}
+    barrier.expect({"a/x", "b/y"})
     barrier.tutor_present = True
     barrier.sample("a/x", 5)
     barrier.sample("b/y", 5)
@@ -22,15 +22,36 @@ def test_ready_when_every_signal_and_the_tutor_arrived():
 
 def test_late_tick_is_released_by_the_deadline():
     barrier = TickBarrier(deadline_s=0.0)
-    barrier.expected = {"a/x", "b/y"}
-    barrier.sample("a/x", 1, 0.7)
+    barrier.expect({"a/x", "b/y"})
+    barrier.sample("a/x", 0, 0.6)
+    barrier.sample("b/y", 0, 0.1)
+    assert not barrier.next_ready().signals_late
+    barrier.sample("a/x", 1, 0.7)  # b/y's tick-1 sample never comes
     ready = barrier.next_ready()
     assert (ready.tick, ready.values, ready.signals_late) == (1, {"a/x": 0.7}, True)
 
 
+def test_a_sensor_is_waited_for_from_its_first_sample_on():
+    barrier = TickBarrier(deadline_s=60)
+    barrier.expect({"a/x"})
+    barrier.sample("a/x", 1)
+    barrier.expect({"cam/x"})  # described in the middle of tick 1
+    assert barrier.next_ready().tick == 1  # tick 1 does not wait for it
+    barrier.sample("cam/x", 2)
+    barrier.sample("a/x", 3)
+    barrier.sample("cam/x", 3)
+    barrier.sample("a/x", 2)
+    assert barrier.next_ready().tick == 2
+    barrier.sample("a/x", 4)
+    assert barrier.next_ready().tick == 3
+    assert barrier.next_ready() is None  # tick 4 waits for cam/x now
+    barrier.forget({"cam/x"})  # it left
+    assert barrier.next_ready().tick == 4
+
+
 def test_each_tick_keeps_its_own_values():
     barrier = TickBarrier(deadline_s=60)
-    barrier.expected = {"a/x"}
+    barrier.expect({"a/x"})
     barrier.sample("a/x", 1, 1.5)
     barrier.sample("a/x", 2, 0.2)
     assert barrier.next_ready().values == {"a/x": 1.5}
@@ -41,7 +62,8 @@ def test_a_present_tutor_is_waited_for_longer_than_a_sensor(monkeypatch):
     clock = [100.0]
     monkeypatch.setattr("alex_agent.barrier.time.monotonic", lambda: clock[0])
     barrier = TickBarrier(deadline_s=0.5, tutor_deadline_s=1.5)
-    barrier.expected, barrier.tutor_present = {"a/x"}, True
+    barrier.expect({"a/x"})
+    barrier.tutor_present = True
     barrier.sample("a/x", 1, 1.0)
     clock[0] += 1.0  # past the sensor deadline, not the tutor's
     assert barrier.next_ready() is None
@@ -65,7 +87,7 @@ def test_a_restarted_clock_is_followed_not_ignored():
 
 def test_pending_ticks_are_bounded():
     barrier = TickBarrier(deadline_s=60)
-    barrier.expected = {"never/comes"}
+    barrier.expect({"never/comes"})
     for tick in range(1, 10 * MAX_PENDING):
         barrier.sample("a/x", tick)
     assert len(barrier._pending) == MAX_PENDING
