@@ -43,7 +43,12 @@ QueryHandler = Callable[[str, bytes | None], bytes]
 
 class QueryRejected(Exception):
     """A query handler refuses the request; the asker's `get` raises it with the reason
-    (when no other queryable answered), instead of waiting out its timeout."""
+    (when no other queryable answered) instead of finding no reply. Only these error
+    replies raise (Zenoh ends a query that times out with an error reply of its own:
+    `get` returns no replies for that, as before)."""
+
+
+REJECTED_SCHEMA = "alex-rejected"  # the encoding schema that marks our error replies
 
 
 class Bus(ABC):
@@ -86,13 +91,25 @@ class Bus(ABC):
     def __exit__(self, *exc: object) -> None:
         self.close()
 
+    def _answer(self, handler: QueryHandler, key: str, payload: bytes | None) -> object:
+        """A query handler's answer, guarded; its `QueryRejected` passes through (it is an
+        answer, not a failure: the queryable replies with the error)."""
+        try:
+            return handler(key, payload)
+        except QueryRejected:
+            raise
+        except Exception:  # noqa: BLE001 - a handler must never take the bus down
+            self._failed(handler)
+            return None
+
     def _guard(self, callback: Callable[..., object], *args: object) -> object:
         try:
             return callback(*args)
-        except QueryRejected:
-            raise  # an answer, not a failure: the queryable replies with the error
         except Exception:  # noqa: BLE001 - a callback must never take the bus down
-            with self._errors_lock:  # callbacks run on several Zenoh threads
-                self.callback_errors += 1
-            log.exception("callback %s failed", getattr(callback, "__name__", callback))
+            self._failed(callback)
             return None
+
+    def _failed(self, callback: Callable[..., object]) -> None:
+        with self._errors_lock:  # callbacks run on several Zenoh threads
+            self.callback_errors += 1
+        log.exception("callback %s failed", getattr(callback, "__name__", callback))

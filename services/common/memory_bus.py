@@ -134,7 +134,7 @@ class MemoryBus(Bus):
         for expr, handler, bus in targets:
             reply_key = key_expr if "*" not in key_expr else expr
             try:
-                answer = bus._guard(handler, reply_key, payload)
+                answer = bus._answer(handler, reply_key, payload)
             except QueryRejected as err:
                 errors.append(str(err))
                 continue

@@ -8,6 +8,7 @@ import threading
 import zenoh
 
 from services.common.bus import (
+    REJECTED_SCHEMA,
     Bus,
     Handle,
     LivelinessCallback,
@@ -19,6 +20,7 @@ from services.common.bus import (
 from services.common.settings import BusSettings, zenoh_config
 
 log = logging.getLogger(__name__)
+_REJECTED = zenoh.Encoding.TEXT_PLAIN.with_schema(REJECTED_SCHEMA)  # our error replies
 
 
 class _ZenohHandle(Handle):
@@ -90,9 +92,9 @@ class ZenohBus(Bus):
         def on_query(query: zenoh.Query) -> None:
             payload = query.payload.to_bytes() if query.payload is not None else None
             try:
-                answer = self._guard(handler, key_expr, payload)
+                answer = self._answer(handler, key_expr, payload)
             except QueryRejected as err:
-                query.reply_err(str(err), encoding=zenoh.Encoding.TEXT_PLAIN)
+                query.reply_err(str(err), encoding=_REJECTED)
                 return
             if isinstance(answer, bytes):
                 query.reply(key_expr, answer, encoding=zenoh.Encoding.APPLICATION_JSON)
@@ -108,7 +110,7 @@ class ZenohBus(Bus):
                 sample = reply.ok
                 out.append(Message(str(sample.key_expr), sample.payload.to_bytes(),
                                    str(sample.encoding)))
-            elif reply.err is not None:
+            elif reply.err is not None and str(reply.err.encoding) == str(_REJECTED):
                 errors.append(reply.err.payload.to_bytes().decode("utf-8", "replace"))
         if errors and not out:
             raise QueryRejected("; ".join(errors))

@@ -1,0 +1,48 @@
+"""Queries over a real router: a rejected request raises its reason, a slow one times out."""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import pytest
+
+from services.common.bus import QueryRejected
+from services.common.settings import BusSettings
+from services.common.zenoh_bus import ZenohBus
+
+pytestmark = pytest.mark.integration
+
+
+@pytest.fixture
+def server(router, prefix):
+    with ZenohBus(BusSettings(zenoh_connect=router.endpoint, prefix=prefix)) as bus:
+        yield bus
+
+
+def _refuse(_key, payload):
+    raise QueryRejected(f"cannot do {payload!r}")
+
+
+def test_a_rejected_request_raises_its_reason_at_once(server, bus, prefix):
+    server.declare_queryable(f"{prefix}/q/refuse", _refuse)
+    start = time.monotonic()
+    with pytest.raises(QueryRejected, match="cannot do b'x'"):
+        bus.get(f"{prefix}/q/refuse", b"x", timeout=10)
+    assert time.monotonic() - start < 2.0
+    assert server.callback_errors == 0  # a refusal is an answer, not a failure
+
+
+def test_a_query_that_times_out_returns_no_replies(server, bus, prefix):
+    release = threading.Event()
+    server.declare_queryable(f"{prefix}/q/slow", lambda _k, _p: release.wait(3) and b"{}")
+    try:
+        assert bus.get(f"{prefix}/q/slow", timeout=0.3) == []  # Zenoh's own "Timeout"
+    finally:
+        release.set()
+
+
+def test_a_failing_handler_is_counted_and_the_asker_gets_nothing(server, bus, prefix):
+    server.declare_queryable(f"{prefix}/q/broken", lambda _k, _p: 1 / 0)
+    assert bus.get(f"{prefix}/q/broken", timeout=2) == []
+    assert server.callback_errors == 1
