@@ -72,6 +72,7 @@ class TickBarrier:
             # future tick was acted on): follow the new clock instead of ignoring it
             self._pending.clear()
             self.done = tick - 1
+            self._since = dict.fromkeys(self._since)  # bound again by the new clock
         if tick <= self.done:
             return None
         if tick not in self._pending and len(self._pending) >= MAX_PENDING:
@@ -82,9 +83,9 @@ class TickBarrier:
         return entry
 
     def sample(self, signal_id: str, tick: int, value: float = 0.0) -> None:
+        entry = self._entry(tick)  # first: it may restart the clock
         if signal_id in self._since and self._since[signal_id] is None:
             self._since[signal_id] = tick
-        entry = self._entry(tick)
         if entry is not None:
             entry.values[signal_id] = value
 

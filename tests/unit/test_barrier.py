@@ -85,6 +85,19 @@ def test_a_restarted_clock_is_followed_not_ignored():
     assert RESTART_GAP < 10**12
 
 
+def test_after_a_restart_every_sensor_is_waited_for_again():
+    barrier = TickBarrier(deadline_s=60)
+    barrier.expect({"a/x", "b/y"})
+    for signal_id in ("a/x", "b/y"):
+        barrier.sample(signal_id, 5000)
+    assert barrier.next_ready().tick == 5000
+    barrier.sample("a/x", 1)  # the world restarted its clock
+    barrier.sample("b/y", 1)
+    assert barrier.next_ready().tick == 1
+    barrier.sample("a/x", 2)
+    assert barrier.next_ready() is None  # both bound again by the new clock: b/y awaited
+
+
 def test_pending_ticks_are_bounded():
     barrier = TickBarrier(deadline_s=60)
     barrier.expect({"never/comes"})
