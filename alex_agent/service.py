@@ -8,9 +8,9 @@ the tutor is silent. A sensor that joins is used from its first sample; one that
 leaves is ignored. Inspection queryables: `learner/<effector>/{contexts, ambiguities,
 relevance, stats}`. The bus is passed in; this module has no Zenoh in it.
 
-Lock-step: act on tick N once every live sensor and the tutor (when present) have
-delivered tick N (`TickBarrier`), on the values read at tick N. Real time: act at
-`rate_hz` on the latest values.
+Lock-step: act on tick N once every live sensor (from its first sample on) and the
+tutor (when present) have delivered tick N (`TickBarrier`), on the values read at
+tick N. Real time: act at `rate_hz` on the latest values.
 A human tutor's message (no tick) counts for the ticks that follow it for
 `human_hold_s`, so a person can take over at any moment, also in lock-step.
 """

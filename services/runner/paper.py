@@ -162,6 +162,7 @@ def run_episode(system: System, cfg: PaperConfig, seed: int, mode: str, door_mot
             # for the truth of the tick the tutor finished on, or a completed demo
             # would be recorded one tick short of complete
             return bool(e.tutor and e.truths) and e.tutor[-1].finished \
+                and e.tutor[-1].episode == e.truths[-1].episode \
                 and e.truths[-1].tick >= e.tutor[-1].tick
     else:
         ticks = int(cfg.trial_max_s * cfg.control_hz)

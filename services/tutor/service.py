@@ -39,6 +39,7 @@ class TutorService:
         self.planner: VirtualTutor | None = None
         self.seed: int | None = None
         self.episode = -1
+        self.answered = -1  # the last tick answered in this episode
         self.learned: dict[str, float | None] = {}
         self.status = TutorStatus(tick=0, episode=0, mode=mode, phase="idle", finished=False,
                                   demonstrating=False)
@@ -89,8 +90,11 @@ class TutorService:
             self.planner = VirtualTutor(layout_from_message(message))
             self.seed, self.episode = message.seed, message.episode
             self.coach.new_episode()
+            self.answered = -1
             early, self._early_truth = self._early_truth, None
-        if early is not None and (early.seed, early.episode) == (self.seed, self.episode):
+            if early is not None and (early.seed, early.episode) != (self.seed, self.episode):
+                early = None
+        if early is not None:
             self._on_truth("", early)  # its tick was waiting for us: answer it now
 
     def _on_action(self, action_key: str, message: WireModel) -> None:
@@ -106,6 +110,9 @@ class TutorService:
                 # truth can come before its layout; answer it when the layout comes
                 self._early_truth = truth
                 return
+            if truth.tick <= self.answered:
+                return  # a replayed early truth overtaken by its successor: too late
+            self.answered = truth.tick
             try:
                 command = self.planner.act(truth)
             except Exception:  # noqa: BLE001 - the learners must not wait on a broken tutor

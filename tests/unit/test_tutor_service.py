@@ -65,3 +65,11 @@ def test_a_malformed_control_request_gets_an_error_reply(rig):
     with pytest.raises(QueryRejected, match="mode"):
         client.get("alex/run/tutor", b'{"mode": "dance"}')
     assert tutor.rejections.count.value == 1 and tutor.coach.mode == "demonstrate"
+
+
+def test_a_truth_older_than_one_answered_is_not_answered(rig):
+    world, tutor, client, answers = rig
+    _episode(world, client, seed=3, episode=0, tick=5, layout_first=True)
+    stale = world.reset(3)  # the same episode's state, tagged with an older tick
+    tutor._on_truth("", truth_message(stale, 4, 0, 3))  # e.g. a replay that came late
+    assert [a.tick for a in answers] == [5]
