@@ -3,16 +3,16 @@
 Samples arrive one signal at a time, tagged with the world tick; the barrier keeps
 each tick's values apart, so the learner observes exactly what the sensors read at
 tick N, not whatever arrived last. Tick N is ready when every expected signal (those
-of live, described sensors, each from the tick of its first sample on: a sensor that
-joins in the middle of a tick is not waited for on that tick) has delivered tick N
-and, if a tutor is present, the tutor's tick-N message has arrived. A missing signal
-is waited for `deadline_s`, a missing tutor message `tutor_deadline_s` (longer: a
-tutor that is present promises one message per tick, and a demonstration tick acted on
-without it would be an autonomous tick), both counted from tick N's first message.
-Older ticks are dropped once a newer one is acted on, so a learner never goes back in
-time; a tick more than `RESTART_GAP` behind the last one acted on means the clock
-restarted (a new world), and the barrier follows it. At most `MAX_PENDING` ticks wait
-at once.
+of live, described sensors, each from the first tick that starts after it was
+described: a sensor that joins in the middle of a tick is not waited for on that tick)
+has delivered tick N and, if a tutor is present, the tutor's tick-N message has
+arrived. A missing signal is waited for `deadline_s`, a missing tutor message
+`tutor_deadline_s` (longer: a tutor that is present promises one message per tick, and
+a demonstration tick acted on without it would be an autonomous tick), both counted
+from tick N's first message. Older ticks are dropped once a newer one is acted on, so
+a learner never goes back in time; a tick more than `RESTART_GAP` behind the last one
+acted on means the clock restarted (a new world), and the barrier follows it. At most
+`MAX_PENDING` ticks wait at once.
 """
 
 from __future__ import annotations
@@ -48,7 +48,8 @@ class TickBarrier:
     def __init__(self, deadline_s: float = 0.5, tutor_deadline_s: float | None = None) -> None:
         self.deadline_s = deadline_s
         self.tutor_deadline_s = max(deadline_s, tutor_deadline_s or deadline_s)
-        self._since: dict[str, int | None] = {}  # expected signal -> first tick it binds
+        self._since: dict[str, int] = {}  # expected signal -> the first tick it binds
+        self._newest = -1  # the newest tick any message named
         self.tutor_present = False
         self.done = -1
         self._pending: dict[int, _Pending] = {}
@@ -58,9 +59,11 @@ class TickBarrier:
         return set(self._since)
 
     def expect(self, signal_ids) -> None:
-        """Wait for these signals from the tick of their first sample on."""
+        """Wait for these signals from the first tick that starts after this call: a
+        sensor described in the middle of tick N joins at N + 1, one described while the
+        world waits between ticks joins at the next tick."""
         for signal_id in signal_ids:
-            self._since.setdefault(signal_id, None)
+            self._since.setdefault(signal_id, self._newest + 1)
 
     def forget(self, signal_ids) -> None:
         for signal_id in signal_ids:
@@ -71,8 +74,9 @@ class TickBarrier:
             # far behind what we acted on: the world restarted its clock (or a bogus
             # future tick was acted on): follow the new clock instead of ignoring it
             self._pending.clear()
-            self.done = tick - 1
-            self._since = dict.fromkeys(self._since)  # bound again by the new clock
+            self.done = self._newest = tick - 1
+            self._since = dict.fromkeys(self._since, tick)  # bound again by the new clock
+        self._newest = max(self._newest, tick)
         if tick <= self.done:
             return None
         if tick not in self._pending and len(self._pending) >= MAX_PENDING:
@@ -83,9 +87,7 @@ class TickBarrier:
         return entry
 
     def sample(self, signal_id: str, tick: int, value: float = 0.0) -> None:
-        entry = self._entry(tick)  # first: it may restart the clock
-        if signal_id in self._since and self._since[signal_id] is None:
-            self._since[signal_id] = tick
+        entry = self._entry(tick)
         if entry is not None:
             entry.values[signal_id] = value
 
@@ -101,7 +103,7 @@ class TickBarrier:
         tick = min(self._pending)
         entry = self._pending[tick]
         age = time.monotonic() - entry.first_seen
-        signals_missing = any(since is not None and since <= tick and s not in entry.values
+        signals_missing = any(since <= tick and s not in entry.values
                               for s, since in self._since.items())
         tutor_missing = self.tutor_present and not entry.tutor
         if signals_missing and age < self.deadline_s:

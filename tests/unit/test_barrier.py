@@ -31,22 +31,22 @@ def test_late_tick_is_released_by_the_deadline():
     assert (ready.tick, ready.values, ready.signals_late) == (1, {"a/x": 0.7}, True)
 
 
-def test_a_sensor_is_waited_for_from_its_first_sample_on():
+def test_a_sensor_is_waited_for_from_the_tick_after_it_joined():
     barrier = TickBarrier(deadline_s=60)
     barrier.expect({"a/x"})
     barrier.sample("a/x", 1)
     barrier.expect({"cam/x"})  # described in the middle of tick 1
     assert barrier.next_ready().tick == 1  # tick 1 does not wait for it
+    barrier.sample("a/x", 2)
+    assert barrier.next_ready() is None  # tick 2 does
     barrier.sample("cam/x", 2)
+    assert barrier.next_ready().tick == 2
+    barrier.expect({"lux/x"})  # described between ticks (the world waits): tick 3 waits
     barrier.sample("a/x", 3)
     barrier.sample("cam/x", 3)
-    barrier.sample("a/x", 2)
-    assert barrier.next_ready().tick == 2
-    barrier.sample("a/x", 4)
+    assert barrier.next_ready() is None
+    barrier.forget({"lux/x"})  # it left
     assert barrier.next_ready().tick == 3
-    assert barrier.next_ready() is None  # tick 4 waits for cam/x now
-    barrier.forget({"cam/x"})  # it left
-    assert barrier.next_ready().tick == 4
 
 
 def test_each_tick_keeps_its_own_values():

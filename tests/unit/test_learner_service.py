@@ -123,15 +123,10 @@ def test_hot_plugged_sensor_is_used_and_agents_are_kept(rig):
     _wait(lambda: "light" in service.sensors)
     assert service.alex.n_agents == 1
     _signal(client, "distance/range", 1.5, tick=2)
-    assert _act_ready(service).tick == 2  # lux has sent nothing yet: not waited for
-    _signal(client, "light/lux", 3.0, tick=3)
-    _signal(client, "distance/range", 1.5, tick=3)
-    assert _act_ready(service).tick == 3
-    _signal(client, "distance/range", 1.5, tick=4)
-    assert _act_ready(service) is None  # from its first sample on, lux is waited for
-    _signal(client, "light/lux", 3.0, tick=4)
+    assert _act_ready(service) is None  # described before tick 2 began: waited for
+    _signal(client, "light/lux", 3.0, tick=2)
     action = _act_ready(service)
-    assert (action.tick, action.value) == (4, 100.0)  # the old agent, unbounded on lux
+    assert (action.tick, action.value) == (2, 100.0)  # the old agent, unbounded on lux
     [reply] = client.get("alex/learner/left-wheel/contexts")
     contexts = decode(reply.key, reply.payload)
     assert isinstance(contexts, ContextsReply)
