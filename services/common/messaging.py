@@ -12,7 +12,7 @@ from collections.abc import Callable
 
 from schemas.base import MessageError, WireModel
 from schemas.keyspace import DEFAULT_PREFIX, decode, encode
-from services.common.bus import Bus, Handle, Message
+from services.common.bus import Bus, Handle, Message, QueryRejected
 
 
 def encoding_of(message: WireModel) -> str:
@@ -69,6 +69,17 @@ def subscribe_typed(bus: Bus, key_expr: str, on_message: Callable[[str, WireMode
         on_message(message.key, model)
 
     return bus.subscribe(key_expr, on_raw)
+
+
+def decode_request(key: str, payload: bytes, model: type[WireModel], rejections: Rejections,
+                   prefix: str = DEFAULT_PREFIX) -> WireModel:
+    """A queryable's request, decoded; a malformed one is counted, logged and answered
+    with an error reply (`QueryRejected`), and the service goes on."""
+    try:
+        return decode(key, payload, prefix, model=model)
+    except MessageError as err:
+        rejections.reject(key, err)
+        raise QueryRejected(str(err)) from err
 
 
 def query_typed(bus: Bus, selector: str, payload: WireModel | None = None,

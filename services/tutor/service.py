@@ -20,8 +20,8 @@ from schemas.base import MessageError, WireModel
 from schemas.keyspace import decode, encode, key
 from schemas.run import TutorControl, TutorMode, TutorStatus
 from schemas.world import WorldLayout, WorldTruth
-from services.common.bus import Bus, QueryRejected
-from services.common.messaging import Rejections, publish, subscribe_typed
+from services.common.bus import Bus
+from services.common.messaging import Rejections, decode_request, publish, subscribe_typed
 from services.tutor.coach import Coach
 from services.tutor.planner import TutorCommand, VirtualTutor
 from services.world.wire import layout_from_message
@@ -68,12 +68,8 @@ class TutorService:
         return self
 
     def _on_control(self, _key: str, payload: bytes | None) -> bytes | None:
-        try:
-            request = decode(self._key("run/tutor"), payload or b"{}", self.prefix,
-                             model=TutorControl)
-        except MessageError as err:
-            self.rejections.reject(self._key("run/tutor"), err)
-            raise QueryRejected(str(err)) from err
+        request = decode_request(self._key("run/tutor"), payload or b"{}", TutorControl,
+                                 self.rejections, self.prefix)
         assert isinstance(request, TutorControl)
         with self._lock:
             coach = self.coach

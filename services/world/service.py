@@ -23,13 +23,13 @@ import threading
 import time
 from typing import Literal
 
-from schemas.base import MessageError, WireModel
+from schemas.base import WireModel
 from schemas.frames import FrameHeader, encode_frame
-from schemas.keyspace import decode, encode, key
+from schemas.keyspace import encode, key
 from schemas.world import PhysicsCommand, WorldControl, WorldStatus, WorldTick
-from services.common.bus import Bus, QueryRejected
+from services.common.bus import Bus
 from services.common.discovery import describe
-from services.common.messaging import Rejections, publish, subscribe_typed
+from services.common.messaging import Rejections, decode_request, publish, subscribe_typed
 from services.world.core import World, WorldState
 from services.world.wire import layout_message, readings_message, truth_message
 
@@ -114,12 +114,8 @@ class WorldService:
             self._cond.notify_all()
 
     def _on_control(self, _key: str, payload: bytes | None) -> bytes | None:
-        try:
-            request = decode(self._key("world/control"), payload or b"", self.prefix,
-                             model=WorldControl)
-        except MessageError as err:
-            self.rejections.reject(self._key("world/control"), err)
-            raise QueryRejected(str(err)) from err  # the asker hears why; the world goes on
+        request = decode_request(self._key("world/control"), payload or b"", WorldControl,
+                                 self.rejections, self.prefix)
         assert isinstance(request, WorldControl)
         reply: queue.Queue = queue.Queue()
         self._requests.put((request, reply))
