@@ -44,6 +44,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+import services.tutor.planner as planner  # noqa: E402
 from alex_agent.config import AlexConfig  # noqa: E402
 from alex_agent.learner import Alex  # noqa: E402
 from devices.vision import COLOURS, detect_colours  # noqa: E402
@@ -346,16 +347,13 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     global HIDE_OPEN_DOOR
     HIDE_OPEN_DOOR = args.hide_open_door
-    for pair in args.planner_set:
-        import services.tutor.planner as planner_constants
-
+    open_at = [] if args.open_at is None else [f"OPEN_AT={args.open_at}"]
+    for pair in args.planner_set + open_at:
         name, value = pair.split("=", 1)
-        if not isinstance(getattr(planner_constants, name, None), float):
+        if not isinstance(getattr(planner, name, None), float):
             ap.error(f"--planner-set: {name} is not a float constant of the planner")
-        setattr(planner_constants, name, float(value))
+        setattr(planner, name, float(value))
     if args.pursuit:
-        import services.tutor.planner as planner
-
         planner.REACTIVE = False
 
     base = PaperConfig()
@@ -395,10 +393,6 @@ def main(argv=None) -> int:
             coach_kw[name] = v
     stuck = args.stuck_takeover if args.stuck_takeover is not None else getattr(
         base, "stuck_takeover_ticks", 0)
-    if args.open_at is not None:
-        import services.tutor.planner as planner_module
-
-        planner_module.OPEN_AT = args.open_at
     exp = Experiment(cfg, alex_cfg, coach_kw, stuck_after=stuck, door_cfg=door_cfg)
     first = 0
     if args.resume:
