@@ -17,10 +17,10 @@ from pathlib import Path
 
 from schemas.actions import Action
 from schemas.base import WireModel
-from schemas.keyspace import decode, encode, key
+from schemas.keyspace import key
 from schemas.run import TutorControl, TutorMode, TutorStatus
 from schemas.world import WorldControl, WorldStatus, WorldTruth
-from services.common.messaging import Rejections, subscribe_typed
+from services.common.messaging import Rejections, query_typed, subscribe_typed
 from services.common.settings import BusSettings
 from services.common.zenoh_bus import ZenohBus
 from services.launcher.compose import PACKAGE_ROOT, compose_file
@@ -98,11 +98,10 @@ class System:
 
     def query(self, pattern: str, request: WireModel | None = None, timeout: float = 10.0):
         """Ask a queryable below the prefix and decode its first reply."""
-        payload = None if request is None else encode(request)
-        replies = self.bus.get(self._key(pattern), payload, timeout=timeout)
+        replies = query_typed(self.bus, self._key(pattern), request, timeout, self.prefix)
         if not replies:
             raise TimeoutError(f"no reply on {pattern}")
-        return decode(replies[0].key, replies[0].payload, self.prefix)
+        return replies[0]
 
     def wait_world_knows(self, effectors: set[str], sensors: set[str],
                          timeout: float = 30.0) -> WorldStatus:
