@@ -168,13 +168,15 @@ def build_parser() -> argparse.ArgumentParser:
     experiment = sub.add_parser("experiment", help="the paper's experiments").add_subparsers(
         dest="experiment_command", required=True)
     paper = experiment.add_parser("paper", help="stages 1a, 1b, 2, 3 with hot-plugged devices")
+    from services.runner.cli import parse_counts
     from services.runner.paper import PaperConfig
 
     defaults = PaperConfig()
     paper.add_argument("--demos", type=int, default=defaults.demos,
                        help="demonstrations per stage")
-    paper.add_argument("--corrections", type=int, default=defaults.corrections,
-                       help="runs with corrective takeover per stage")
+    paper.add_argument("--corrections", type=parse_counts, default=defaults.corrections,
+                       help="runs with corrective takeover: N for every stage, or "
+                       "N1a,N1b,N2,N3 (default %(default)s)")
     paper.add_argument("--trial-seeds", default="1000-1009",
                        help="hold-out seeds, e.g. 1000-1009 or 1000,1003")
     paper.add_argument("--out", default="results/paper")

@@ -22,6 +22,16 @@ def parse_seeds(text: str) -> tuple[int, ...]:
     return tuple(seeds)
 
 
+def parse_counts(text: str) -> int | tuple[int, ...]:
+    """`--corrections`: one count for every stage, or four (1a, 1b, 2, 3)."""
+    try:
+        counts = tuple(int(p) for p in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a count or a list of counts: {text!r}") from None
+    if len(counts) not in (1, 4) or min(counts) < 0:
+        raise argparse.ArgumentTypeError("give N, or N1a,N1b,N2,N3 (counts >= 0)")
+    return counts[0] if len(counts) == 1 else counts
+
 
 def run_paper_command(args: argparse.Namespace) -> int:
     from services.runner.experiment import run_paper

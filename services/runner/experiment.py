@@ -63,7 +63,7 @@ def summarise(run: StageRun, meta: dict, devices: list[str],
     return Stage(
         stage=meta["name"], devices=devices, added=meta["added"], ticks=run.ticks,
         demonstrations=cfg.demos, demonstrations_complete=run.demos_complete,
-        corrected_runs=cfg.corrections,
+        corrected_runs=cfg.corrections_in(meta["index"]),
         demonstrated_ticks=run.demonstrated_ticks, takeovers=run.takeovers,
         agents={r.effector: r.agents for r in reports}, trials=trials,
         success_rate=_rate([t.complete for t in trials]),

@@ -30,10 +30,17 @@ SENSORS = ("distance", "encoders", "camera")
 EFFECTORS = ("left-wheel", "right-wheel", "door")
 
 
+# Corrected runs per stage (1a, 1b, 2, 3). Measured with benchmarks/paper_offline.py over
+# 8 teaching replicates x 20 trial seeds (3000-3019) never used to choose it: stage 3
+# success 93/160 against 45/160 with 2 everywhere, stage 2 door reached 115/160 against
+# 88/160. More in stage 3 (4-10) did worse: its corrections cut agents the approach needs.
+CORRECTIONS = (2, 4, 6, 2)
+
+
 @dataclass(frozen=True)
 class PaperConfig:
     demos: int = 2
-    corrections: int = 2
+    corrections: int | tuple[int, ...] = CORRECTIONS  # one count for every stage, or per stage
     trial_seeds: tuple[int, ...] = tuple(range(1000, 1010))
     demo_max_s: float = 60.0  # a demonstration ends when the tutor is done (27.5 s at most)
     trial_max_s: float = 40.0
@@ -43,8 +50,21 @@ class PaperConfig:
     def demo_seeds(self, stage: int) -> list[int]:
         return [100 * (stage + 1) + i for i in range(self.demos)]
 
+    def __post_init__(self) -> None:
+        c = self.corrections
+        if isinstance(c, tuple) and len(c) != len(STAGES) or min(self.corrections_per_stage) < 0:
+            raise ValueError(f"corrections: one count, or {len(STAGES)} (1a, 1b, 2, 3), >= 0")
+
+    @property
+    def corrections_per_stage(self) -> tuple[int, ...]:
+        c = self.corrections
+        return (c,) * len(STAGES) if isinstance(c, int) else tuple(c)
+
+    def corrections_in(self, stage: int) -> int:
+        return self.corrections_per_stage[stage]
+
     def correction_seeds(self, stage: int) -> list[int]:
-        return [100 * (stage + 1) + 50 + i for i in range(self.corrections)]
+        return [100 * (stage + 1) + 50 + i for i in range(self.corrections_in(stage))]
 
 
 @dataclass
@@ -189,7 +209,7 @@ def run_stage(system: System, cfg: PaperConfig, index: int, tutor_times: dict[in
         run.demos_complete += episode.final.complete
     for i, seed in enumerate(cfg.correction_seeds(index)):
         episode = run_episode(system, cfg, seed, "corrective", door_motor, progress,
-                              f"correct {i + 1}/{cfg.corrections}")
+                              f"correct {i + 1}/{cfg.corrections_in(index)}")
         run.demonstrated_ticks += sum(s.demonstrating for s in episode.tutor)
         run.takeovers += episode.tutor[-1].takeovers - episode.tutor[0].takeovers \
             if episode.tutor else 0
@@ -205,4 +225,4 @@ def run_stage(system: System, cfg: PaperConfig, index: int, tutor_times: dict[in
             tutor_time=tutor_times.get(seed), valid_rate=valid_rate(episode),
             end=trial_end(episode, cfg, door_motor),
             trajectory=[(t.x, t.y) for t in episode.truths]))
-    return run, {"name": name, "added": list(added), "door_motor": door_motor}
+    return run, {"name": name, "index": index, "added": list(added), "door_motor": door_motor}

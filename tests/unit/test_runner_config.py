@@ -1,0 +1,57 @@
+"""The paper runner's configuration: per-stage corrected runs and their seeds."""
+
+from __future__ import annotations
+
+import argparse
+
+import pytest
+
+from services.cli import build_parser
+from services.runner.cli import parse_counts
+from services.runner.paper import CORRECTIONS, STAGES, PaperConfig
+
+
+def test_one_count_applies_to_every_stage():
+    cfg = PaperConfig(corrections=3)
+    assert cfg.corrections_per_stage == (3, 3, 3, 3)
+    assert [len(cfg.correction_seeds(i)) for i in range(len(STAGES))] == [3, 3, 3, 3]
+
+
+def test_counts_per_stage_give_each_stage_its_own_seeds():
+    cfg = PaperConfig(corrections=(0, 1, 3, 2))
+    assert [cfg.corrections_in(i) for i in range(4)] == [0, 1, 3, 2]
+    assert cfg.correction_seeds(0) == []
+    assert cfg.correction_seeds(2) == [350, 351, 352]
+    seeds = [s for i in range(4) for s in cfg.correction_seeds(i)]
+    assert len(seeds) == len(set(seeds)) == 6
+    assert not set(seeds) & {s for i in range(4) for s in cfg.demo_seeds(i)}
+    assert not set(seeds) & set(cfg.trial_seeds)
+
+
+def test_default_is_the_measured_schedule():
+    assert PaperConfig().corrections_per_stage == CORRECTIONS == (2, 4, 6, 2)
+
+
+@pytest.mark.parametrize("bad", [(1, 2), (1, 2, 3, 4, 5), (2, -1, 2, 2), -1])
+def test_a_wrong_schedule_is_refused(bad):
+    with pytest.raises(ValueError, match="corrections"):
+        PaperConfig(corrections=bad)
+
+
+def test_parse_counts():
+    assert parse_counts("5") == 5
+    assert parse_counts("2,4,6,2") == (2, 4, 6, 2)
+    for bad in ("", "1,2", "a", "1,2,3,-4"):
+        with pytest.raises(argparse.ArgumentTypeError):
+            parse_counts(bad)
+
+
+def test_cli_takes_one_count_or_four():
+    parser = build_parser()
+    args = parser.parse_args(["experiment", "paper"])
+    assert args.corrections == CORRECTIONS
+    args = parser.parse_args(["experiment", "paper", "--corrections", "1,0,2,3"])
+    assert args.corrections == (1, 0, 2, 3)
+    assert parser.parse_args(["experiment", "paper", "--corrections", "4"]).corrections == 4
+    with pytest.raises(SystemExit):
+        parser.parse_args(["experiment", "paper", "--corrections", "1,2"])
