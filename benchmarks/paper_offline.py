@@ -18,7 +18,7 @@ semantics tick by tick:
 
 It prints per stage the figures the real runner reports. Usage:
 
-    .venv/bin/python benchmarks/paper_offline.py --demos 2 --corrections 2 \
+    .venv/bin/python benchmarks/paper_offline.py --demos 2 --corrections 2,4,6,2 \
         --trial-seeds 1000-1009 --extra-seeds 2000-2009 [--takeover-after 5] \
         [--takeover-ticks 20] [--stuck-takeover 0] [--creation-radius 0.25] [--json out.json]
 
@@ -336,7 +336,8 @@ def main(argv=None) -> int:
     ap.add_argument("--resume", default="", help="DIR:STAGE - start at STAGE (1a..3) with the "
                     "learners --save wrote before it")
     ap.add_argument("--planner-set", action="append", default=[], metavar="NAME=VALUE",
-                    help="set a float constant of services/tutor/planner.py, e.g. WAIT_AT=0.3")
+                    help="set a float or bool constant of services/tutor/planner.py, "
+                    "e.g. WAIT_AT=0.3")
     ap.add_argument("--hide-open-door", action="store_true",
                     help="diagnostic: render the door grey once open (is the open panel's "
                     "white blob what misleads the learners?)")
@@ -350,9 +351,13 @@ def main(argv=None) -> int:
     open_at = [] if args.open_at is None else [f"OPEN_AT={args.open_at}"]
     for pair in args.planner_set + open_at:
         name, value = pair.split("=", 1)
-        if not isinstance(getattr(planner, name, None), float):
-            ap.error(f"--planner-set: {name} is not a float constant of the planner")
-        setattr(planner, name, float(value))
+        current = getattr(planner, name, None)
+        if isinstance(current, bool) and value in ("True", "False"):
+            setattr(planner, name, value == "True")
+        elif isinstance(current, float):
+            setattr(planner, name, float(value))
+        else:
+            ap.error(f"--planner-set: {name} is not a float or bool constant of the planner")
     if args.pursuit:
         planner.REACTIVE = False
 
@@ -360,12 +365,12 @@ def main(argv=None) -> int:
 
     def per_stage(text, default):
         if text is None:
-            return [default] * 4
+            return list(default)
         parts = [int(p) for p in text.split(",")]
         return parts * 4 if len(parts) == 1 else parts
 
-    demos = per_stage(args.demos, base.demos)
-    corrections = per_stage(args.corrections, base.corrections)
+    demos = per_stage(args.demos, [base.demos] * 4)
+    corrections = per_stage(args.corrections, base.corrections_per_stage)
     cfg = PaperConfig(trial_seeds=parse_seeds(args.trial_seeds), **{
         k: getattr(base, k) for k in ("demo_max_s", "trial_max_s", "stuck_s", "control_hz")})
     akw = {k: v for k, v in (("creation_radius", args.creation_radius),
