@@ -10,7 +10,6 @@ stage to stage.
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -18,6 +17,7 @@ from dataclasses import dataclass, field
 from schemas.learner import AmbiguitiesReply, ContextsReply, LearnerStats, RelevanceReply
 from services.runner.results import LearnerReport, Trial
 from services.runner.system import Episode, System
+from services.world.ending import EndRule
 
 STAGES: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("1a", ("router", "world", "distance", "left-wheel", "right-wheel", "alex-left-wheel",
@@ -83,35 +83,17 @@ def alive_devices(system: System) -> list[str]:
     return sorted(k.removeprefix(prefix) for k in system.bus.alive(f"{prefix}*"))
 
 
-def _moved(episode: Episode, window: int) -> float:
-    truths = episode.truths
-    if len(truths) < window:
-        return math.inf
-    a, b = truths[-window], truths[-1]
-    return math.hypot(a.x - b.x, a.y - b.y)
-
-
-def trial_stop(cfg: PaperConfig, door_motor: bool) -> Callable[[Episode], bool]:
-    window = int(cfg.stuck_s * cfg.control_hz)
-
-    def stop(episode: Episode) -> bool:
-        last = episode.truths[-1]
-        if not door_motor and last.door_reached:
-            return True
-        return _moved(episode, window) < 0.03
-
-    return stop
+def end_rule(cfg: PaperConfig, door_motor: bool) -> EndRule:
+    """Corrected runs and trials end at the door when there is no motor, or when the
+    rover has moved less than 3 cm in `stuck_s` (the world stops on that very tick)."""
+    return EndRule(at_door=not door_motor, stuck_ticks=int(cfg.stuck_s * cfg.control_hz),
+                   stuck_m=0.03)
 
 
 def trial_end(episode: Episode, cfg: PaperConfig, door_motor: bool) -> str:
-    last = episode.final
-    if last.complete:
+    if episode.final.complete:
         return "complete"
-    if not door_motor and last.door_reached:
-        return "door"
-    if _moved(episode, int(cfg.stuck_s * cfg.control_hz)) < 0.03:
-        return "stuck"
-    return "timeout"
+    return end_rule(cfg, door_motor).reason(episode.truths) or "timeout"
 
 
 def valid_rate(episode: Episode) -> float | None:
@@ -184,10 +166,11 @@ def run_episode(system: System, cfg: PaperConfig, seed: int, mode: str, door_mot
             return bool(e.tutor and e.truths) and e.tutor[-1].finished \
                 and e.tutor[-1].episode == e.truths[-1].episode \
                 and e.truths[-1].tick >= e.tutor[-1].tick
+        end = None
     else:
         ticks = int(cfg.trial_max_s * cfg.control_hz)
-        stop = trial_stop(cfg, door_motor)
-    episode = system.run_episode(seed, ticks, stop_when=stop)
+        stop, end = None, end_rule(cfg, door_motor)
+    episode = system.run_episode(seed, ticks, stop_when=stop, end=end)
     final = episode.final
     rate = len(episode.truths) / max(episode.wall_s, 1e-9)
     progress(f"  {label:<11} seed {seed:<5} {len(episode.truths):>4} ticks {rate:5.0f}/s  "

@@ -25,6 +25,7 @@ from services.common.settings import BusSettings
 from services.common.zenoh_bus import ZenohBus
 from services.launcher.compose import PACKAGE_ROOT, compose_file
 from services.launcher.processes import Launcher
+from services.world.ending import EndRule
 
 ROOT = PACKAGE_ROOT
 
@@ -134,20 +135,24 @@ class System:
 
     def run_episode(self, seed: int, max_ticks: int,
                     stop_when: Callable[[Episode], bool] | None = None,
-                    timeout_s: float = 600.0) -> Episode:
-        """Reset to `seed` and run until the world ends the episode (complete or
-        `max_ticks`) or `stop_when(episode)` says so (then the world is paused)."""
+                    end: EndRule | None = None, timeout_s: float = 600.0) -> Episode:
+        """Reset to `seed` and run until the world ends the episode (complete, at
+        `max_ticks`, or when `end` holds: the world pauses itself on that tick) or
+        `stop_when(episode)` says so (then the world is paused, a tick or two later)."""
         episode = Episode(seed)
         with self._cond:
             self._episode = episode
         start = time.monotonic()
-        self.world(command="reset", seed=seed, max_ticks=max_ticks)
+        end = end or EndRule()
+        self.world(command="reset", seed=seed, max_ticks=max_ticks, end_at_door=end.at_door,
+                   end_stuck_ticks=end.stuck_ticks, end_stuck_m=end.stuck_m)
 
         def over() -> bool:
             if not episode.truths:
                 return False
             last = episode.truths[-1]
             ended = last.complete or last.sim_time * self.control_hz >= max_ticks - 0.5
+            ended = ended or end.reason(episode.truths) is not None
             return ended or (stop_when is not None and stop_when(episode))
 
         with self._cond:

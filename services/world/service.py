@@ -11,8 +11,10 @@ command sequence. Real time: it steps at `control_hz` of wall clock with the lat
 commands. The door motor exists exactly while the `door` device is alive.
 
 `world/control` (query): reset to a seed (with an episode length), pause, resume,
-status. In lock-step an episode pauses itself when complete or at `max_ticks`; in
-real time, with `autostart`, the next episode (seed + 1) begins.
+status. In lock-step an episode pauses itself when complete, at `max_ticks`, or on
+the tick the reset's end rule holds (`end_at_door`, `end_stuck_ticks`: see
+`services.world.ending`), so no tick runs past the end; in real time, with
+`autostart`, the next episode (seed + 1) begins.
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ from services.common.bus import Bus
 from services.common.discovery import describe
 from services.common.messaging import Rejections, decode_request, publish, subscribe_typed
 from services.world.core import World, WorldState
+from services.world.ending import EndRule
 from services.world.wire import layout_message, readings_message, truth_message
 
 log = logging.getLogger(__name__)
@@ -54,6 +57,8 @@ class WorldService:
         self.ended = False
         self.autostart = autostart
         self.state: WorldState | None = None
+        self.end_rule = EndRule()
+        self.truths: list = []  # this episode's ground truths, for the end rule
         self._cond = threading.Condition()
         self._requests: queue.Queue[tuple[WorldControl, queue.Queue]] = queue.Queue()
 
@@ -141,6 +146,8 @@ class WorldService:
             if request.command == "reset":
                 if request.max_ticks is not None:
                     self.episode_ticks = request.max_ticks
+                self.end_rule = EndRule(request.end_at_door, request.end_stuck_ticks,
+                                        request.end_stuck_m)
                 self._reset(self.seed if request.seed is None else request.seed)
                 self.paused = False
             elif request.command in ("pause", "resume"):
@@ -153,6 +160,7 @@ class WorldService:
             self.commands.clear()
         self.world.set_door_motor("door" in self.alive)
         self.state = self.world.reset(seed)
+        self.truths = [self.state.truth]
         if self.tick or self.episode:
             self.episode += 1
         self.tick += 1
@@ -215,14 +223,18 @@ class WorldService:
             commands = {name: c.value for name, c in self.commands.items()}
         self.state = self.world.step(commands)
         self.tick += 1
-        if self.state.truth.complete or self.world.tick >= self.episode_ticks:
-            self._end_episode()
+        self.truths.append(self.state.truth)
+        reason = ("complete" if self.state.truth.complete
+                  else "length" if self.world.tick >= self.episode_ticks
+                  else self.end_rule.reason(self.truths))
+        if reason is not None:
+            self._end_episode(reason)
 
-    def _end_episode(self) -> None:
+    def _end_episode(self, reason: str) -> None:
         assert self.state is not None
         self._publish_tick()
-        log.info("episode %d ends: complete=%s after %.1f s", self.episode,
-                 self.state.truth.complete, self.state.sim_time)
+        log.info("episode %d ends (%s) after %.1f s", self.episode, reason,
+                 self.state.sim_time)
         if self.clock == "realtime" and self.autostart:
             self._reset(self.seed + 1)
         else:

@@ -111,3 +111,24 @@ def test_an_effector_that_leaves_gets_its_safe_default(rig):
     assert service.commands["left-wheel"].value == 100.0
     wheel_bus.close()  # the device dies: its token goes, its watchdog with it
     assert service.commands["left-wheel"].value == 0.0 and "left-wheel" not in service.effectors
+
+
+def test_the_world_ends_an_episode_on_the_very_tick_its_end_rule_holds(rig):
+    hub, service = rig
+    client = hub.attach()
+    truths: list[WorldTruth] = []
+    client.subscribe("alex/world/truth", lambda m: truths.append(decode(m.key, m.payload)))
+    # no effector: lock-step steps at once, and the rover stands still
+    _control(client, command="reset", seed=7, max_ticks=500, end_stuck_ticks=10)
+    with service._cond:
+        assert service._cond.wait_for(lambda: service.ended, 10)
+    status = _control(client, command="status")
+    assert status.paused and status.episode_tick == 9  # 10 truths: the reset's and 9 steps
+    threading.Event().wait(0.2)
+    episode = [t for t in truths if t.episode == status.episode]
+    assert [t.sim_time for t in episode] == sorted({t.sim_time for t in episode})
+    assert len(episode) == 10 and episode[-1].tick == status.tick  # nothing ran past it
+    # the next reset without a rule runs to its length again
+    _control(client, command="reset", seed=7, max_ticks=30)
+    with service._cond:
+        assert service._cond.wait_for(lambda: service.ended and service.world.tick == 30, 10)
