@@ -13,8 +13,10 @@ semantics tick by tick:
 - each learner's returned action is the command applied for the step (None -> the
   effector's safe default 0); the door motor is plugged only in stage 3;
 - demonstrations end when the planner is finished, corrected runs and trials when
-  stuck (moved < 3 cm in `stuck_s`) or, without a motor, at the door; all at the
-  episode length or on completion.
+  stuck (moved < 3 cm in `stuck_s`) or, without a motor, at the door (the runner's
+  `end_rule`); all at the episode length or on completion. As on the bus, where the
+  world publishes the tick it ends on, the learners act on a corrected run's or a
+  trial's final state (taught it in a takeover), and the world steps no further.
 
 It prints per stage the figures the real runner reports. Usage:
 
@@ -49,7 +51,7 @@ from alex_agent.config import AlexConfig  # noqa: E402
 from alex_agent.learner import Alex  # noqa: E402
 from devices.vision import COLOURS, detect_colours  # noqa: E402
 from services.runner.cli import parse_seeds  # noqa: E402
-from services.runner.paper import PaperConfig  # noqa: E402
+from services.runner.paper import PaperConfig, end_rule  # noqa: E402
 from services.tutor.coach import Coach  # noqa: E402
 from services.tutor.offline import run_offline  # noqa: E402
 from services.tutor.planner import VirtualTutor  # noqa: E402
@@ -175,7 +177,7 @@ class Experiment:
         log = EpisodeLog(seed, mode, truths=[state.truth])
         max_ticks = int((cfg.demo_max_s if mode == "demonstrate" else cfg.trial_max_s)
                         * cfg.control_hz)
-        window = int(cfg.stuck_s * cfg.control_hz)
+        end = end_rule(cfg, motor)
         learned: dict[str, float | None] = {}
         while True:
             truth = state.truth
@@ -201,11 +203,21 @@ class Experiment:
             last = state.truth
             if last.complete or world.tick >= max_ticks:
                 break
-            if mode != "demonstrate":
-                if not motor and last.door_reached:
-                    break
-                if moved(log.truths, window) < 0.03:
-                    break
+            if mode != "demonstrate" and end.reason(log.truths) is not None:
+                break
+        if mode != "demonstrate":
+            # on the bus the world publishes the tick it ends on: the learners act on
+            # it and, in a takeover, the tutor teaches it; the world steps no further
+            truth = state.truth
+            coach.observe_truth(truth)
+            command = planner.act(truth)
+            teach = coach.decide(command, planner.finished, truth.in_collision, learned)
+            obs = observe(world, state, stage)
+            wanted = {"left-wheel": command.left, "right-wheel": command.right,
+                      "door": command.door}
+            for e, alex in self.learners.items():
+                alex.step(obs, tutor_action=wanted[e] if teach else None)
+            log.taught += teach
         log.takeovers = coach.takeovers - takeovers0
         log.ticks = len(log.truths) - 1
         return log
@@ -214,9 +226,8 @@ class Experiment:
         log = self.episode(seed, "silent", stage)
         final = log.truths[-1]
         motor = stage == 3
-        window = int(self.cfg.stuck_s * self.cfg.control_hz)
-        end = ("complete" if final.complete else "door" if not motor and final.door_reached
-               else "stuck" if moved(log.truths, window) < 0.03 else "timeout")
+        end = ("complete" if final.complete
+               else end_rule(self.cfg, motor).reason(log.truths) or "timeout")
         flags = log.valid_flags
         return {"seed": seed, "complete": final.complete, "door_reached": final.door_reached,
                 "collisions": final.collisions, "sim_time": log.ticks / self.cfg.control_hz,
