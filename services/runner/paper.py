@@ -32,8 +32,8 @@ EFFECTORS = ("left-wheel", "right-wheel", "door")
 
 # Corrected runs per stage (1a, 1b, 2, 3). Measured with benchmarks/paper_offline.py over
 # 8 teaching replicates x 20 trial seeds (3000-3019) never used to choose it: stage 3
-# success 93/160 against 45/160 with 2 everywhere, stage 2 door reached 115/160 against
-# 88/160. More in stage 3 (4-10) did worse: its corrections cut agents the approach needs.
+# success 77/160 against 55/160 with 2 everywhere, stage 2 door reached 123/160 against
+# 89/160. More in stage 3 (4-10) did worse on the tuning seeds.
 CORRECTIONS = (2, 4, 6, 2)
 
 
@@ -47,13 +47,13 @@ class PaperConfig:
     stuck_s: float = 4.0
     control_hz: int = 20
 
-    def demo_seeds(self, stage: int) -> list[int]:
-        return [100 * (stage + 1) + i for i in range(self.demos)]
-
     def __post_init__(self) -> None:
         c = self.corrections
         if isinstance(c, tuple) and len(c) != len(STAGES) or min(self.corrections_per_stage) < 0:
             raise ValueError(f"corrections: one count, or {len(STAGES)} (1a, 1b, 2, 3), >= 0")
+
+    def demo_seeds(self, stage: int) -> list[int]:
+        return [100 * (stage + 1) + i for i in range(self.demos)]
 
     @property
     def corrections_per_stage(self) -> tuple[int, ...]:
