@@ -176,7 +176,8 @@ def build_parser() -> argparse.ArgumentParser:
                        help="demonstrations per stage")
     paper.add_argument("--corrections", type=parse_counts, default=defaults.corrections,
                        help="runs with corrective takeover: N for every stage, or "
-                       "N1a,N1b,N2,N3 (default %(default)s)")
+                       "N1a,N1b,N2,N3 (default " + ",".join(
+                           map(str, defaults.corrections_per_stage)) + ")")
     paper.add_argument("--trial-seeds", default="1000-1009",
                        help="hold-out seeds, e.g. 1000-1009 or 1000,1003")
     paper.add_argument("--out", default="results/paper")
