@@ -20,6 +20,7 @@ from schemas.base import WireModel
 from schemas.keyspace import key
 from schemas.run import TutorControl, TutorMode, TutorStatus
 from schemas.world import WorldControl, WorldStatus, WorldTruth
+from services.common.bus import Bus
 from services.common.messaging import Rejections, query_typed, subscribe_typed
 from services.common.settings import BusSettings
 from services.common.zenoh_bus import ZenohBus
@@ -28,6 +29,8 @@ from services.launcher.processes import Launcher
 from services.world.ending import EndRule
 
 ROOT = PACKAGE_ROOT
+QUIET_S = 1.0  # s without a new truth before asking the world whether the episode ended
+logger = logging.getLogger(__name__)
 
 
 @dataclass
@@ -58,7 +61,7 @@ class System:
                                  colour=False)
         self.control_hz = int(self.env.get("ALEX_WORLD_CONTROL_HZ", "20"))
         self.bus: ZenohBus | None = None
-        self.rejections = Rejections(logging.getLogger(__name__))
+        self.rejections = Rejections(logger)
         self._episode: Episode | None = None
         self._cond = threading.Condition()
 
@@ -68,14 +71,18 @@ class System:
     def up(self, services: list[str]) -> list[str]:
         started = self.launcher.up(services)
         if self.bus is None:
-            self.bus = ZenohBus(BusSettings(zenoh_connect=self.env["ALEX_ZENOH_CONNECT"],
-                                            prefix=self.prefix))
-            for pattern, callback in (("world/truth", self._on_truth),
-                                      ("run/tutor/status", self._on_tutor),
-                                      ("action/*", self._on_action)):
-                subscribe_typed(self.bus, self._key(pattern), callback, self.rejections,
-                                prefix=self.prefix)
+            self.attach(ZenohBus(BusSettings(zenoh_connect=self.env["ALEX_ZENOH_CONNECT"],
+                                             prefix=self.prefix)))
         return started
+
+    def attach(self, bus: Bus) -> None:
+        """Ask on `bus` and follow the world's truths, the tutor's status and the actions."""
+        self.bus = bus
+        for pattern, callback in (("world/truth", self._on_truth),
+                                  ("run/tutor/status", self._on_tutor),
+                                  ("action/*", self._on_action)):
+            subscribe_typed(bus, self._key(pattern), callback, self.rejections,
+                            prefix=self.prefix)
 
     def pids(self) -> dict[str, int]:
         return self.launcher.running()
@@ -155,13 +162,26 @@ class System:
             ended = ended or end.reason(episode.truths) is not None
             return ended or (stop_when is not None and stop_when(episode))
 
+        finished, seen = False, -1
+        while not finished and time.monotonic() - start < timeout_s:
+            with self._cond:
+                finished = self._cond.wait_for(over, QUIET_S)
+                count = len(episode.truths)
+            if not finished and count == seen and self.world(command="status").ended:
+                # the world ended the episode, but its last truths never reached us (a
+                # dropped sample): it will send no more, so end on what we have
+                logger.warning("seed %d: the world ended the episode, but only %d of its "
+                               "truths arrived; ending on the last of them", seed, count)
+                finished = True
+            seen = count
         with self._cond:
-            finished = self._cond.wait_for(over, timeout_s)
             self._episode = None
         self.world(command="pause")
         episode.wall_s = time.monotonic() - start
         if not finished:
             raise TimeoutError(f"episode {seed} did not end in {timeout_s} s")
+        if not episode.truths:
+            raise RuntimeError(f"episode {seed} ended without one truth reaching the runner")
         return episode
 
     def close(self) -> None:
