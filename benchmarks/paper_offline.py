@@ -50,7 +50,7 @@ import services.tutor.planner as planner  # noqa: E402
 from alex_agent.config import AlexConfig  # noqa: E402
 from alex_agent.learner import Alex  # noqa: E402
 from devices.vision import COLOURS, detect_colours  # noqa: E402
-from services.runner.cli import parse_seeds  # noqa: E402
+from services.runner.cli import parse_counts, parse_seeds  # noqa: E402
 from services.runner.paper import PaperConfig, end_rule  # noqa: E402
 from services.tutor.coach import Coach  # noqa: E402
 from services.tutor.offline import run_offline  # noqa: E402
@@ -377,8 +377,11 @@ def main(argv=None) -> int:
     def per_stage(text, default):
         if text is None:
             return list(default)
-        parts = [int(p) for p in text.split(",")]
-        return parts * 4 if len(parts) == 1 else parts
+        try:
+            counts = parse_counts(text)
+        except argparse.ArgumentTypeError as err:
+            ap.error(str(err))
+        return [counts] * 4 if isinstance(counts, int) else list(counts)
 
     demos = per_stage(args.demos, [base.demos] * 4)
     corrections = per_stage(args.corrections, base.corrections_per_stage)

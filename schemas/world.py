@@ -105,9 +105,10 @@ class WorldControl(WireModel):
     seed: int | None = None
     max_ticks: Tick | None = None
     # reset only: also end the episode at the door, or when the rover moved less than
-    # end_stuck_m over end_stuck_ticks ticks (the world pauses itself on that tick)
+    # end_stuck_m between the first and the last of its last end_stuck_ticks truths (the
+    # world pauses itself on that tick; autostart's next episodes keep the rule)
     end_at_door: bool = False
-    end_stuck_ticks: Tick | None = Field(default=None, ge=1)
+    end_stuck_ticks: Tick | None = Field(default=None, ge=2)
     end_stuck_m: Finite = Field(default=0.03, ge=0.0)
 
 

@@ -49,8 +49,14 @@ class PaperConfig:
 
     def __post_init__(self) -> None:
         c = self.corrections
-        if isinstance(c, tuple) and len(c) != len(STAGES) or min(self.corrections_per_stage) < 0:
-            raise ValueError(f"corrections: one count, or {len(STAGES)} (1a, 1b, 2, 3), >= 0")
+        counts = (c,) * len(STAGES) if isinstance(c, int) else tuple(c) \
+            if isinstance(c, tuple | list) else ()
+        if len(counts) != len(STAGES) or any(
+                isinstance(n, bool) or not isinstance(n, int) or n < 0 for n in counts):
+            raise ValueError(f"corrections: one count, or {len(STAGES)} (1a, 1b, 2, 3), "
+                             f"each an int >= 0; got {c!r}")
+        if not isinstance(c, int):
+            object.__setattr__(self, "corrections", counts)  # a list becomes a tuple
 
     def demo_seeds(self, stage: int) -> list[int]:
         return [100 * (stage + 1) + i for i in range(self.demos)]

@@ -11,10 +11,10 @@ command sequence. Real time: it steps at `control_hz` of wall clock with the lat
 commands. The door motor exists exactly while the `door` device is alive.
 
 `world/control` (query): reset to a seed (with an episode length), pause, resume,
-status. In lock-step an episode pauses itself when complete, at `max_ticks`, or on
-the tick the reset's end rule holds (`end_at_door`, `end_stuck_ticks`: see
-`services.world.ending`), so no tick runs past the end; in real time, with
-`autostart`, the next episode (seed + 1) begins.
+status. An episode ends when complete, at `max_ticks`, or on the tick the reset's end
+rule holds (`end_at_door`, `end_stuck_ticks`: see `services.world.ending`), so no tick
+runs past the end. In lock-step it then pauses; in real time, with `autostart`, the next
+episode (seed + 1) begins, with the same length and end rule.
 """
 
 from __future__ import annotations

@@ -32,7 +32,12 @@ def test_default_is_the_measured_schedule():
     assert PaperConfig().corrections_per_stage == CORRECTIONS == (2, 4, 6, 2)
 
 
-@pytest.mark.parametrize("bad", [(1, 2), (1, 2, 3, 4, 5), (2, -1, 2, 2), -1])
+def test_a_list_is_kept_as_a_tuple():
+    assert PaperConfig(corrections=[1, 2, 3, 4]).corrections == (1, 2, 3, 4)
+
+
+@pytest.mark.parametrize("bad", [(1, 2), (1, 2, 3, 4, 5), (2, -1, 2, 2), -1, [1, 2, 3],
+                                 (1.5, 2, 3, 4), 2.0, "2", True, (True, 1, 1, 1)])
 def test_a_wrong_schedule_is_refused(bad):
     with pytest.raises(ValueError, match="corrections"):
         PaperConfig(corrections=bad)
