@@ -24,8 +24,19 @@ def _refuse(_key, payload):
     raise QueryRejected(f"cannot do {payload!r}")
 
 
+def _serve(server, bus, key_expr, handler) -> None:
+    """Declare a queryable and wait until the router knows it: a token declared after it
+    on the same session arrives after it (a get sent at once may find no queryable)."""
+    server.declare_queryable(key_expr, handler)
+    server.declare_token(f"{key_expr}/ready")
+    deadline = time.monotonic() + 5
+    while not bus.alive(f"{key_expr}/ready"):
+        assert time.monotonic() < deadline, "the queryable never reached the router"
+        time.sleep(0.02)
+
+
 def test_a_rejected_request_raises_its_reason_at_once(server, bus, prefix):
-    server.declare_queryable(f"{prefix}/q/refuse", _refuse)
+    _serve(server, bus, f"{prefix}/q/refuse", _refuse)
     start = time.monotonic()
     with pytest.raises(QueryRejected, match="cannot do b'x'"):
         bus.get(f"{prefix}/q/refuse", b"x", timeout=10)
@@ -35,7 +46,7 @@ def test_a_rejected_request_raises_its_reason_at_once(server, bus, prefix):
 
 def test_a_query_that_times_out_returns_no_replies(server, bus, prefix):
     release = threading.Event()
-    server.declare_queryable(f"{prefix}/q/slow", lambda _k, _p: release.wait(3) and b"{}")
+    _serve(server, bus, f"{prefix}/q/slow", lambda _k, _p: release.wait(3) and b"{}")
     try:
         assert bus.get(f"{prefix}/q/slow", timeout=0.3) == []  # Zenoh's own "Timeout"
     finally:
@@ -43,6 +54,6 @@ def test_a_query_that_times_out_returns_no_replies(server, bus, prefix):
 
 
 def test_a_failing_handler_is_counted_and_the_asker_gets_nothing(server, bus, prefix):
-    server.declare_queryable(f"{prefix}/q/broken", lambda _k, _p: 1 / 0)
+    _serve(server, bus, f"{prefix}/q/broken", lambda _k, _p: 1 / 0)
     assert bus.get(f"{prefix}/q/broken", timeout=2) == []
     assert server.callback_errors == 1
