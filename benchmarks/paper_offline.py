@@ -179,6 +179,7 @@ class Experiment:
                         * cfg.control_hz)
         end = end_rule(cfg, motor)
         learned: dict[str, float | None] = {}
+        ended = False  # past the end: one more tick, acted on (as on the bus), not stepped
         while True:
             truth = state.truth
             coach.observe_truth(truth)
@@ -194,30 +195,22 @@ class Experiment:
                 t = wanted[e] if teach else None
                 value = alex.step(obs, tutor_action=t)
                 learned[e] = value
-                if t is None and e in WHEELS and value is not None:
+                if t is None and e in WHEELS and value is not None and not ended:
                     log.valid_flags.append(alex.last_decision.from_valid_agent)
                 applied[e] = 0.0 if value is None else value
             log.taught += teach
+            if ended:
+                break
             state = world.step(applied)
             log.truths.append(state.truth)
             last = state.truth
-            if last.complete or world.tick >= max_ticks:
-                break
-            if mode != "demonstrate" and end.reason(log.truths) is not None:
-                break
-        if mode != "demonstrate":
-            # on the bus the world publishes the tick it ends on: the learners act on
-            # it and, in a takeover, the tutor teaches it; the world steps no further
-            truth = state.truth
-            coach.observe_truth(truth)
-            command = planner.act(truth)
-            teach = coach.decide(command, planner.finished, truth.in_collision, learned)
-            obs = observe(world, state, stage)
-            wanted = {"left-wheel": command.left, "right-wheel": command.right,
-                      "door": command.door}
-            for e, alex in self.learners.items():
-                alex.step(obs, tutor_action=wanted[e] if teach else None)
-            log.taught += teach
+            if last.complete or world.tick >= max_ticks or (
+                    mode != "demonstrate" and end.reason(log.truths) is not None):
+                if mode == "demonstrate":
+                    break
+                # on the bus the world publishes the tick it ends on: the learners act
+                # on it and, in a takeover, the tutor teaches it
+                ended = True
         log.takeovers = coach.takeovers - takeovers0
         log.ticks = len(log.truths) - 1
         return log
