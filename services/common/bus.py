@@ -51,6 +51,13 @@ class QueryRejected(Exception):
 REJECTED_SCHEMA = "alex-rejected"  # the encoding schema that marks our error replies
 
 
+def answered_or_rejected(replies: list[Message], rejections: list[str]) -> list[Message]:
+    """What `get` returns: the replies, or, when only refusals came, `QueryRejected`."""
+    if rejections and not replies:
+        raise QueryRejected("; ".join(rejections))
+    return replies
+
+
 class Bus(ABC):
     """Publish/subscribe, liveliness and queries on one key space."""
 

@@ -18,6 +18,7 @@ from services.common.bus import (
     MessageCallback,
     QueryHandler,
     QueryRejected,
+    answered_or_rejected,
 )
 
 
@@ -140,9 +141,7 @@ class MemoryBus(Bus):
                 continue
             if isinstance(answer, bytes):
                 replies.append(Message(reply_key, answer))
-        if errors and not replies:
-            raise QueryRejected("; ".join(errors))
-        return replies
+        return answered_or_rejected(replies, errors)
 
     def close(self) -> None:
         for handle in reversed(self._handles):

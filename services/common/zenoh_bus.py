@@ -16,6 +16,7 @@ from services.common.bus import (
     MessageCallback,
     QueryHandler,
     QueryRejected,
+    answered_or_rejected,
 )
 from services.common.settings import BusSettings, zenoh_config
 
@@ -112,9 +113,7 @@ class ZenohBus(Bus):
                                    str(sample.encoding)))
             elif reply.err is not None and str(reply.err.encoding) == str(_REJECTED):
                 errors.append(reply.err.payload.to_bytes().decode("utf-8", "replace"))
-        if errors and not out:
-            raise QueryRejected("; ".join(errors))
-        return out
+        return answered_or_rejected(out, errors)
 
     def close(self) -> None:
         if self._closed:
