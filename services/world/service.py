@@ -170,19 +170,22 @@ class WorldService:
 
     def run(self, stop: threading.Event, control_hz: int = 20) -> None:
         period, next_at = 1.0 / control_hz, time.monotonic()
-        published = -1
+        published, deadline = -1, 0.0
         while not stop.is_set():
             self._serve_requests()
             if self.paused:
                 with self._cond:
                     self._cond.wait(0.1)
                 next_at = time.monotonic()
+                deadline = next_at + self.deadline_s  # a resumed tick waits its effectors anew
                 continue
             if published != self.tick:
                 self._publish_tick()
                 published = self.tick
+                deadline = time.monotonic() + self.deadline_s  # once per tick: a control
+                # query that interrupts the wait must not restart it
             if self.clock == "lockstep":
-                self._await_commands(self.tick, stop)
+                self._await_commands(self.tick, stop, deadline)
             else:
                 next_at += period
                 stop.wait(max(0.0, next_at - time.monotonic()))
@@ -202,8 +205,7 @@ class WorldService:
                                  width=frame.shape[1], channels=frame.shape[2])
             self.bus.put(self._key("world/raw/camera"), encode_frame(header, frame))
 
-    def _await_commands(self, tick: int, stop: threading.Event) -> None:
-        deadline = time.monotonic() + self.deadline_s
+    def _await_commands(self, tick: int, stop: threading.Event, deadline: float) -> None:
         with self._cond:
             while not stop.is_set() and self._requests.empty():
                 missing = [e for e in self.effectors

@@ -132,3 +132,31 @@ def test_the_world_ends_an_episode_on_the_very_tick_its_end_rule_holds(rig):
     _control(client, command="reset", seed=7, max_ticks=30)
     with service._cond:
         assert service._cond.wait_for(lambda: service.ended and service.world.tick == 30, 10)
+
+
+def test_control_queries_do_not_hold_back_a_tick_whose_effector_is_silent():
+    hub = MemoryBus()
+    world = World()
+    service = WorldService(world, hub.attach(), clock="lockstep", autostart=False,
+                           deadline_s=0.5).start()
+    stop = threading.Event()
+    loop = threading.Thread(target=service.run, args=(stop,), daemon=True)
+    loop.start()
+    try:
+        client = hub.attach()
+        # an effector that is alive but never sends a command (no learner drives it)
+        DeviceRunner(LeftWheel(), hub.attach(), stale_after_s=0).start()
+        for _ in range(200):
+            if "left-wheel" in _control(client, command="status").effectors:
+                break
+            threading.Event().wait(0.01)
+        _control(client, command="reset", seed=2, max_ticks=100)
+        for _ in range(15):  # a status query every 0.2 s, shorter than the deadline
+            threading.Event().wait(0.2)
+            status = _control(client, command="status")
+        assert status.episode_tick >= 3  # each tick still stepped after 0.5 s
+    finally:
+        stop.set()
+        loop.join(5)
+        world.close()
+        hub.close()
