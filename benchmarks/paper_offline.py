@@ -52,6 +52,7 @@ from alex_agent.learner import Alex  # noqa: E402
 from devices.vision import COLOURS, detect_colours  # noqa: E402
 from services.runner.cli import parse_counts, parse_seeds  # noqa: E402
 from services.runner.paper import PaperConfig, end_rule  # noqa: E402
+from services.runner.report import DETOUR_S  # noqa: E402
 from services.tutor.coach import Coach  # noqa: E402
 from services.tutor.offline import run_offline  # noqa: E402
 from services.tutor.planner import VirtualTutor  # noqa: E402
@@ -148,12 +149,13 @@ class Experiment:
         self.world = world or World(WorldConfig(control_hz=cfg.control_hz))
         self.learners: dict[str, Alex] = {}
         self.progress = progress
-        self.tutor_times: dict[int, float] = {}
+        self.references: dict[int, dict] = {}
 
-    def tutor_time(self, seed: int) -> float:
-        if seed not in self.tutor_times:
-            self.tutor_times[seed] = run_offline(seed, world=self.world)["sim_time"]
-        return self.tutor_times[seed]
+    def reference(self, seed: int) -> dict:
+        """The tutor alone on `seed` (its time and its A* detour), as the bus runner has it."""
+        if seed not in self.references:
+            self.references[seed] = run_offline(seed, world=self.world)
+        return self.references[seed]
 
     def plug(self, stage: int) -> None:
         specs = sensor_specs(stage)
@@ -224,7 +226,8 @@ class Experiment:
         flags = log.valid_flags
         return {"seed": seed, "complete": final.complete, "door_reached": final.door_reached,
                 "collisions": final.collisions, "sim_time": log.ticks / self.cfg.control_hz,
-                "tutor_time": self.tutor_time(seed), "end": end, "ticks": log.ticks,
+                "tutor_time": self.reference(seed)["sim_time"],
+                "tutor_detour_s": self.reference(seed)["detour_s"], "end": end, "ticks": log.ticks,
                 "valid_rate": round(sum(flags) / len(flags), 3) if flags else None,
                 "final": (round(final.x, 2), round(final.y, 2)),
                 "door_angle": round(final.door_angle, 2),
@@ -238,7 +241,12 @@ class Experiment:
         for t in trials:
             ends[t["end"]] = ends.get(t["end"], 0) + 1
         vr = [t["valid_rate"] for t in trials if t["valid_rate"] is not None]
-        return {"n": n, "success": sum(t["complete"] for t in trials) / n,
+        detour = [t for t in trials if t["tutor_detour_s"] >= DETOUR_S]
+        straight = [t for t in trials if t["tutor_detour_s"] < DETOUR_S]
+        return {"by_detour": {name: f"{sum(t['complete'] for t in g)}/"
+                              f"{sum(t['door_reached'] for t in g)}/{len(g)}"
+                              for name, g in (("straight", straight), ("detour", detour))},
+                "n": n, "success": sum(t["complete"] for t in trials) / n,
                 "door": sum(t["door_reached"] for t in trials) / n,
                 "collision_free": sum(t["collisions"] == 0 for t in trials) / n,
                 "time_vs_tutor": round(statistics.mean(ratios), 2) if ratios else None,
@@ -296,12 +304,15 @@ def fmt_stage(s: dict) -> str:
             f"inconsistent {s['inconsistent']:.2f}, overlaps {s['overlaps']}, "
             f"valid {s['valid_rate']}, ends {s['ends']}, time/tutor {s['time_vs_tutor']}, "
             f"ticks {s['ticks']} (learn {s['learn_ticks']}, taught {s['demonstrated_ticks']}, "
-            f"takeovers {s['takeovers']}, corrected {s['corrected']}), {s['wall_s']} s")
+            f"takeovers {s['takeovers']}, corrected {s['corrected']}), {s['wall_s']} s, "
+            f"complete/door/n straight {s['by_detour']['straight']} "
+            f"detour {s['by_detour']['detour']}")
     if "extra" in s:
         x = s["extra"]
         line += (f"\n          extra seeds: success {x['success']:.0%}, door {x['door']:.0%}, "
                  f"collision-free {x['collision_free']:.0%}, valid {x['valid_rate']}, "
-                 f"ends {x['ends']}")
+                 f"ends {x['ends']}, complete/door/n straight {x['by_detour']['straight']} "
+                 f"detour {x['by_detour']['detour']}")
     return line
 
 

@@ -82,7 +82,7 @@ def run_paper(cfg: PaperConfig, out: Path, port: int, progress=print) -> PaperRe
         shutil.rmtree(out / stale, ignore_errors=True)
     (out / "services.log").unlink(missing_ok=True)
     started = time.monotonic()
-    tutor_times = {s: run_offline(s)["sim_time"] for s in cfg.trial_seeds}
+    reference = {s: run_offline(s) for s in cfg.trial_seeds}  # the tutor alone, per seed
     system = System(out / "run", port, out / "services.log",
                     env={"ALEX_STORE_DIR": str(out / "stores")})
     stages: list[Stage] = []
@@ -103,7 +103,7 @@ def run_paper(cfg: PaperConfig, out: Path, port: int, progress=print) -> PaperRe
             system.wait_world_knows({d for d in devices if d in EFFECTORS},
                                     {d for d in devices if d in SENSORS})
             wait_learners_see(system, learners, {d for d in devices if d in SENSORS})
-            run, meta = run_stage(system, cfg, index, tutor_times, progress)
+            run, meta = run_stage(system, cfg, index, reference, progress)
             # every earlier process survived the hot-plug and the whole stage
             pids_unchanged = all(system.pids().get(n) == p for n, p in before.items())
             inspections[name] = {e: inspect_learner(system, e) for e in learners}

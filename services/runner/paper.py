@@ -185,8 +185,10 @@ def run_episode(system: System, cfg: PaperConfig, seed: int, mode: str, door_mot
     return episode
 
 
-def run_stage(system: System, cfg: PaperConfig, index: int, tutor_times: dict[int, float],
+def run_stage(system: System, cfg: PaperConfig, index: int, reference: dict[int, dict],
               progress: Progress) -> tuple[StageRun, dict]:
+    """Demonstrations, corrected runs and trials of one stage; `reference` holds the tutor's
+    own run per trial seed (`services.tutor.offline.run_offline`)."""
     name, added = STAGES[index]
     door_motor = index == 3
     run = StageRun()
@@ -206,12 +208,13 @@ def run_stage(system: System, cfg: PaperConfig, index: int, tutor_times: dict[in
     for i, seed in enumerate(cfg.trial_seeds):
         episode = run_episode(system, cfg, seed, "silent", door_motor, progress,
                               f"trial {i + 1}/{len(cfg.trial_seeds)}")
-        final = episode.final
+        final, ref = episode.final, reference.get(seed, {})
         run.ticks += len(episode.truths)
         run.trials.append(Trial(
             seed=seed, complete=final.complete, door_reached=final.door_reached,
             collisions=final.collisions, sim_time=final.sim_time,
-            tutor_time=tutor_times.get(seed), valid_rate=valid_rate(episode),
+            tutor_time=ref.get("sim_time"), tutor_detour_s=ref.get("detour_s"),
+            valid_rate=valid_rate(episode),
             end=trial_end(episode, cfg, door_motor),
             trajectory=[(t.x, t.y) for t in episode.truths]))
     return run, {"name": name, "index": index, "added": list(added), "door_motor": door_motor}

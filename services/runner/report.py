@@ -14,7 +14,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 from alex_agent.models import Snapshot  # noqa: E402
 from alex_agent.plots import plot_agent_bounds  # noqa: E402
 from services.runner.paper import Inspection  # noqa: E402
-from services.runner.results import PaperResults, Stage  # noqa: E402
+from services.runner.results import PaperResults, Stage, Trial  # noqa: E402
 from services.world.arena import generate_layout  # noqa: E402
 from services.world.topdown import draw_arena, draw_path  # noqa: E402
 
@@ -24,6 +24,7 @@ PAPER = {
     "2": "reaches the door, cannot open it",
     "3": "success: rover in B, door closed behind it",
 }
+DETOUR_S = 2.0  # s of A* path following by the tutor alone: the seed needs a detour
 WHITE = ("camera/white_x", "camera/white_y")
 OTHERS = ("camera/blue_x", "camera/blue_y", "camera/green_x", "camera/green_y")
 
@@ -135,6 +136,28 @@ def table(results: PaperResults) -> str:
     return head + "\n".join(rows) + "\n"
 
 
+def by_detour(trials: list[Trial], threshold: float = DETOUR_S) -> tuple[list, list]:
+    """Trials whose seed the tutor alone drives straight to the door (less than `threshold`
+    s on its A* path), and those where it must detour; trials without a reference go in
+    neither."""
+    known = [t for t in trials if t.tutor_detour_s is not None]
+    return ([t for t in known if t.tutor_detour_s < threshold],
+            [t for t in known if t.tutor_detour_s >= threshold])
+
+
+def detour_line(stage: Stage) -> str | None:
+    """One report line: the stage's outcome on straight-way seeds against detour seeds."""
+    parts = []
+    for group, label in zip(by_detour(stage.trials), (
+            "the tutor heads straight for the door", f"it needs {DETOUR_S:.0f} s or more "
+            "of A* detour"), strict=True):
+        if group:
+            parts.append(f"{label} on {len(group)} seeds: success "
+                         f"{sum(t.complete for t in group)}/{len(group)}, door reached "
+                         f"{sum(t.door_reached for t in group)}/{len(group)}")
+    return f"- **{stage.stage}**: " + "; ".join(parts) + "." if parts else None
+
+
 def write_outputs(results: PaperResults, inspections: dict[str, dict[str, Inspection]],
                   out: Path) -> None:
     (out / "results.json").write_text(results.model_dump_json(indent=2) + "\n")
@@ -161,6 +184,15 @@ def write_outputs(results: PaperResults, inspections: dict[str, dict[str, Inspec
                      + ", ".join(f"{t.seed} {t.end}" for t in s.trials)
                      + f"; least relevant: {', '.join(n for n, _ in s.least_relevant)}; "
                      f"PIDs of earlier services unchanged: {s.pids_unchanged}.")
+    split = [line for s in results.stages if s.stage in ("2", "3")
+             if (line := detour_line(s)) is not None]
+    if split:
+        lines += ["", "## Where the tutor's way is hidden from the learners", "",
+                  "Where an obstacle blocks the straight way to the door (or the rover would "
+                  "meet the wall far off its centre line), the tutor follows its A* path on "
+                  "the obstacle map, which the learners do not sense: nothing they perceive "
+                  "tells that detour apart from searching for the door. The trials, by what "
+                  "the tutor alone does on the same seed:", "", *split]
     lines += ["", "## Figures", ""] + [f"![{p.stem}]({p.name})" for p in figures]
     (out / "report.md").write_text("\n".join(lines) + "\n")
     json.loads((out / "results.json").read_text())  # what we wrote must read back

@@ -18,6 +18,9 @@ class Trial(_Model):
     collisions: int = Field(ge=0, description="collision onsets during the run")
     sim_time: float = Field(description="simulated seconds until complete or the run ended")
     tutor_time: float | None = Field(description="the tutor's own time on this seed")
+    tutor_detour_s: float | None = Field(
+        default=None, description="seconds the tutor alone follows its A* path on this seed "
+        "instead of heading straight for the door (steering by the hidden obstacle map)")
     valid_rate: float | None = Field(description="fraction of ticks a valid agent decided")
     end: str = Field(description="complete | door | stuck | timeout")
     trajectory: list[tuple[float, float]] = Field(default_factory=list, exclude=True)

@@ -20,8 +20,13 @@ def run_offline(
     """Drive World + VirtualTutor from `seed` until the tutor is finished or time runs out.
 
     Returns {"seed", "complete", "sim_time", "collisions", "path_length",
-    "door_reached", "ticks", "finished"} and, with `trajectory=True`, "trajectory"
-    as a list of (x, y). Pass `world` to reuse one (its config must match `control_hz`).
+    "door_reached", "ticks", "finished", "detour_s"} and, with `trajectory=True`,
+    "trajectory" as a list of (x, y). `detour_s` is the simulated time the tutor spends
+    following its A* path (phase "around") instead of heading straight for the door,
+    because an obstacle blocks the straight line or it would meet the wall too far off
+    the centre line: steering by the hidden map, which nothing the learners sense tells
+    apart from searching for the door. Pass `world` to reuse one (its
+    config must match `control_hz`).
     """
     own = world is None
     w = world or World(WorldConfig(control_hz=control_hz))
@@ -31,10 +36,12 @@ def run_offline(
         tutor = VirtualTutor(w.layout, control_hz=w.cfg.control_hz)
         traj = [(state.truth.x, state.truth.y)]
         length = 0.0
+        detour_ticks = 0
         while state.sim_time < max_time_s:
             cmd = tutor.act(state.truth)
             if tutor.finished:
                 break
+            detour_ticks += cmd.phase == "around"
             commands = {"left-wheel": cmd.left, "right-wheel": cmd.right}
             if cmd.door is not None:
                 commands["door"] = cmd.door
@@ -50,6 +57,7 @@ def run_offline(
             "door_reached": state.truth.door_reached,
             "ticks": state.tick,
             "finished": tutor.finished,
+            "detour_s": detour_ticks / w.cfg.control_hz,
         }
         if trajectory:
             out["trajectory"] = traj

@@ -55,6 +55,10 @@ def test_outputs_are_written(outcome):
     assert loaded.model_dump() == results.model_dump()
     report = (out / "report.md").read_text()
     assert "| 1a |" in report and "| 3 |" in report
+    # every trial carries the tutor's own detour on its seed, and the report splits by it
+    assert all(t.tutor_detour_s is not None for s in results.stages for t in s.trials)
+    assert "## Where the tutor's way is hidden from the learners" in report
+    assert "- **3**: " in report
     for name in ("trajectories-1a.png", "trajectories-3.png", "fig8-overlap-1a.png",
                  "relevance-left-wheel.png"):
         assert (out / name).stat().st_size > 1000, name

@@ -102,7 +102,17 @@ def test_deterministic(world):
         "path_length",
         "door_reached",
         "trajectory",
+        "detour_s",
     }
+
+
+def test_detour_time_is_the_time_spent_off_the_straight_way_to_the_door(world):
+    # 3001: the door is in reach in a straight line from the start; 3015: an obstacle
+    # is in the way, and the tutor follows its A* path for seconds
+    straight, detour = run_offline(3001, world=world), run_offline(3015, world=world)
+    assert straight["complete"] and detour["complete"]
+    assert straight["detour_s"] == 0.0
+    assert 2.0 < detour["detour_s"] < detour["sim_time"]
 
 
 @pytest.mark.parametrize(
