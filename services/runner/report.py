@@ -41,9 +41,12 @@ def plot_trajectories(stage: Stage, path: Path) -> Path:
         colour = "tab:green" if trial.complete else "tab:orange" if trial.door_reached else \
             "tab:red"
         draw_path(ax, trial.trajectory, colour, lw=1.6)
-        ax.set_title(f"seed {trial.seed}: {trial.end}", fontsize=8)
+        detour = trial.tutor_detour_s is not None and trial.tutor_detour_s >= DETOUR_S
+        ax.set_title(f"seed {trial.seed}: {trial.end}" + (" (tutor detours)" if detour else ""),
+                     fontsize=8)
     fig.suptitle(f"stage {stage.stage}: autonomous trials (green complete, orange door "
-                 f"reached, red neither); success {stage.success_rate:.0%}")
+                 f"reached, red neither); success {stage.success_rate:.0%}\n\"tutor "
+                 f"detours\": the tutor alone follows its A* path for {DETOUR_S:.0f} s or more")
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)
