@@ -32,3 +32,7 @@ class TutorStatus(WireModel):
     demonstrating: bool
     takeovers: Tick = 0
     demonstrated_ticks: Tick = 0
+    # corrective checks made on a learner action of another tick than the one the
+    # planner's previous command was for (not arrived yet, or the learner is gone); in
+    # lock-step each tick's actions come before the next truth, so this stays 0
+    stale_action_ticks: Tick = 0

@@ -179,9 +179,12 @@ def run_episode(system: System, cfg: PaperConfig, seed: int, mode: str, door_mot
     episode = system.run_episode(seed, ticks, stop_when=stop, end=end)
     final = episode.final
     rate = len(episode.truths) / max(episode.wall_s, 1e-9)
+    stale = episode.tutor[-1].stale_action_ticks - episode.tutor[0].stale_action_ticks \
+        if episode.tutor else 0
     progress(f"  {label:<11} seed {seed:<5} {len(episode.truths):>4} ticks {rate:5.0f}/s  "
              f"{'complete' if final.complete else 'door' if final.door_reached else '-':<8} "
-             f"collisions {final.collisions}")
+             f"collisions {final.collisions}"
+             + (f"  tutor checked {stale} ticks on late learner actions" if stale else ""))
     return episode
 
 

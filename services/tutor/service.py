@@ -41,6 +41,8 @@ class TutorService:
         self.episode = -1
         self.answered = -1  # the last tick answered in this episode
         self.learned: dict[str, float | None] = {}
+        self.learned_tick: dict[str, int | None] = {}  # the tick each learned value is for
+        self.stale_action_ticks = 0
         self.status = TutorStatus(tick=0, episode=0, mode=mode, phase="idle", finished=False,
                                   demonstrating=False)
         self._early_truth: WorldTruth | None = None
@@ -96,7 +98,12 @@ class TutorService:
     def _on_action(self, action_key: str, message: WireModel) -> None:
         assert isinstance(message, Action)
         with self._lock:
-            self.learned[action_key.rsplit("/", 1)[1]] = message.value
+            effector = action_key.rsplit("/", 1)[1]
+            self.learned[effector], self.learned_tick[effector] = message.value, message.tick
+
+    def _stale(self, tick: int) -> bool:
+        """Whether a learner's latest action is for another tick than `tick`."""
+        return any(t is not None and t != tick for t in self.learned_tick.values())
 
     def _on_truth(self, _key: str, truth: WireModel) -> None:
         assert isinstance(truth, WorldTruth)
@@ -115,6 +122,9 @@ class TutorService:
                 log.exception("planner failed at tick %d; silent this tick", truth.tick)
                 command = TutorCommand(left=None, right=None, door=None, phase="error")
             coach = self.coach
+            if coach.mode == "corrective" and coach.last is not None \
+                    and coach.takeover_left <= 0 and self._stale(truth.tick - 1):
+                self.stale_action_ticks += 1  # the coach compares with what it has
             teach = coach.decide(command, self.planner.finished, truth.in_collision,
                                  self.learned)
             values = {"left-wheel": command.left, "right-wheel": command.right,
@@ -122,7 +132,8 @@ class TutorService:
             self.status = TutorStatus(
                 tick=truth.tick, episode=truth.episode, mode=coach.mode, phase=command.phase,
                 finished=self.planner.finished, demonstrating=teach, takeovers=coach.takeovers,
-                demonstrated_ticks=coach.demonstrated)
+                demonstrated_ticks=coach.demonstrated,
+                stale_action_ticks=self.stale_action_ticks)
             status = self.status
         for effector in EFFECTORS:
             value = values[effector] if teach else None

@@ -73,3 +73,16 @@ def test_a_truth_older_than_one_answered_is_not_answered(rig):
     stale = world.reset(3)  # the same episode's state, tagged with an older tick
     tutor._on_truth("", truth_message(stale, 4, 0, 3))  # e.g. a replay that came late
     assert [a.tick for a in answers] == [5]
+
+
+def test_a_corrective_check_on_a_late_learner_action_is_counted(rig):
+    world, tutor, client, _answers = rig
+    client.get("alex/run/tutor", b'{"mode": "corrective"}')
+    _episode(world, client, seed=3, episode=0, tick=1, layout_first=True)
+    state = world.state()
+    action = b'{"value": 0.0, "origin": "alex", "tick": %d}'
+    client.put("alex/action/left-wheel", action % 1)  # the action for tick 1: in time
+    tutor._on_truth("", truth_message(state, 2, 0, 3))
+    assert tutor.stale_action_ticks == 0
+    tutor._on_truth("", truth_message(state, 3, 0, 3))  # tick 2's action never came
+    assert tutor.stale_action_ticks == 1 and tutor.status.stale_action_ticks == 1
