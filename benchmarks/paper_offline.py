@@ -52,9 +52,8 @@ from alex_agent.learner import Alex  # noqa: E402
 from devices.vision import COLOURS, detect_colours  # noqa: E402
 from services.runner.cli import parse_counts, parse_seeds  # noqa: E402
 from services.runner.paper import PaperConfig, end_rule  # noqa: E402
-from services.runner.report import DETOUR_S  # noqa: E402
 from services.tutor.coach import Coach  # noqa: E402
-from services.tutor.offline import run_offline  # noqa: E402
+from services.tutor.offline import DETOUR_S, run_offline  # noqa: E402
 from services.tutor.planner import VirtualTutor  # noqa: E402
 from services.world.core import World, WorldConfig  # noqa: E402
 

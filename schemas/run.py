@@ -32,7 +32,8 @@ class TutorStatus(WireModel):
     demonstrating: bool
     takeovers: Tick = 0
     demonstrated_ticks: Tick = 0
-    # corrective checks made on a learner action of another tick than the one the
-    # planner's previous command was for (not arrived yet, or the learner is gone); in
-    # lock-step each tick's actions come before the next truth, so this stays 0
+    # corrective checks made on a wheel learner's action of another tick than the one
+    # the planner's previous command was for (not arrived yet, or the learner is gone);
+    # expected 0 in lock-step, where a tick's actions come before the next truth (the
+    # callbacks of two keys are not ordered, hence the count); meaningless in real time
     stale_action_ticks: Tick = 0

@@ -15,6 +15,7 @@ from alex_agent.models import Snapshot  # noqa: E402
 from alex_agent.plots import plot_agent_bounds  # noqa: E402
 from services.runner.paper import Inspection  # noqa: E402
 from services.runner.results import PaperResults, Stage, Trial  # noqa: E402
+from services.tutor.offline import DETOUR_S  # noqa: E402
 from services.world.arena import generate_layout  # noqa: E402
 from services.world.topdown import draw_arena, draw_path  # noqa: E402
 
@@ -24,7 +25,6 @@ PAPER = {
     "2": "reaches the door, cannot open it",
     "3": "success: rover in B, door closed behind it",
 }
-DETOUR_S = 2.0  # s of A* path following by the tutor alone: the seed needs a detour
 WHITE = ("camera/white_x", "camera/white_y")
 OTHERS = ("camera/blue_x", "camera/blue_y", "camera/green_x", "camera/green_y")
 

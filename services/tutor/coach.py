@@ -15,6 +15,7 @@ from schemas.run import TutorMode
 from services.tutor.planner import TutorCommand
 
 TOLERANCE = {"left-wheel": 10.0, "right-wheel": 10.0, "door": 0.05}  # 5 % of each range
+WATCHED = ("left-wheel", "right-wheel")  # the effectors whose disagreement counts
 
 
 @dataclass
@@ -27,6 +28,7 @@ class Coach:
     takeovers: int = 0
     demonstrated: int = 0
     last: TutorCommand | None = None
+    compared: bool = False  # whether the last decision compared the learners' actions
 
     def new_episode(self) -> None:
         self.disagreements = self.takeover_left = 0
@@ -36,6 +38,7 @@ class Coach:
                learned: Mapping[str, float | None]) -> bool:
         """Whether to teach `command` this tick, given the learners' last actions."""
         previous, self.last = self.last, command
+        self.compared = False
         teach = self._decide(previous, finished, in_collision, learned)
         self.demonstrated += teach
         return teach
@@ -49,6 +52,7 @@ class Coach:
         if self.takeover_left > 0:
             self.takeover_left -= 1
             return True
+        self.compared = previous is not None
         self.disagreements = self.disagreements + 1 if disagrees(previous, learned) else 0
         if in_collision or self.disagreements >= self.takeover_after:
             self.takeovers += 1
@@ -61,8 +65,9 @@ def disagrees(previous: TutorCommand | None, learned: Mapping[str, float | None]
     """The learners' last wheel actions against what the planner wanted then."""
     if previous is None:
         return False
-    for effector, wanted in (("left-wheel", previous.left), ("right-wheel", previous.right)):
-        got = learned.get(effector)
+    commanded = {"left-wheel": previous.left, "right-wheel": previous.right}
+    for effector in WATCHED:
+        wanted, got = commanded[effector], learned.get(effector)
         if wanted is not None and (got is None or abs(got - wanted) > TOLERANCE[effector]):
             return True
     return False

@@ -7,6 +7,8 @@ import math
 from services.tutor.planner import VirtualTutor
 from services.world.core import World, WorldConfig
 
+DETOUR_S = 2.0  # s of A* path following by the tutor alone: the seed needs a detour
+
 
 def run_offline(
     seed: int,

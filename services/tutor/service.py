@@ -22,7 +22,7 @@ from schemas.run import TutorControl, TutorMode, TutorStatus
 from schemas.world import WorldLayout, WorldTruth
 from services.common.bus import Bus
 from services.common.messaging import Rejections, decode_request, publish, subscribe_typed
-from services.tutor.coach import Coach
+from services.tutor.coach import WATCHED, Coach
 from services.tutor.planner import TutorCommand, VirtualTutor
 from services.world.wire import layout_from_message
 
@@ -102,8 +102,9 @@ class TutorService:
             self.learned[effector], self.learned_tick[effector] = message.value, message.tick
 
     def _stale(self, tick: int) -> bool:
-        """Whether a learner's latest action is for another tick than `tick`."""
-        return any(t is not None and t != tick for t in self.learned_tick.values())
+        """Whether a watched learner's latest action is for another tick than `tick`
+        (lock-step: the learners tag each action with the tick they acted on)."""
+        return any(self.learned_tick.get(e, tick) not in (None, tick) for e in WATCHED)
 
     def _on_truth(self, _key: str, truth: WireModel) -> None:
         assert isinstance(truth, WorldTruth)
@@ -115,18 +116,17 @@ class TutorService:
                 return
             if truth.tick <= self.answered:
                 return  # a replayed early truth overtaken by its successor: too late
-            self.answered = truth.tick
+            previous, self.answered = self.answered, truth.tick  # coach.last's tick
             try:
                 command = self.planner.act(truth)
             except Exception:  # noqa: BLE001 - the learners must not wait on a broken tutor
                 log.exception("planner failed at tick %d; silent this tick", truth.tick)
                 command = TutorCommand(left=None, right=None, door=None, phase="error")
             coach = self.coach
-            if coach.mode == "corrective" and coach.last is not None \
-                    and coach.takeover_left <= 0 and self._stale(truth.tick - 1):
-                self.stale_action_ticks += 1  # the coach compares with what it has
             teach = coach.decide(command, self.planner.finished, truth.in_collision,
                                  self.learned)
+            if coach.compared and self._stale(previous):
+                self.stale_action_ticks += 1  # it compared with what it had
             values = {"left-wheel": command.left, "right-wheel": command.right,
                       "door": command.door}
             self.status = TutorStatus(

@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
-from services.runner.report import DETOUR_S, by_detour, detour_line
+from services.runner.report import by_detour, detour_line
 from services.runner.results import Stage, Trial
+from services.tutor.offline import DETOUR_S
 
 
 def trial(seed: int, detour_s: float | None, complete: bool, door: bool) -> Trial:

@@ -82,7 +82,11 @@ def test_a_corrective_check_on_a_late_learner_action_is_counted(rig):
     state = world.state()
     action = b'{"value": 0.0, "origin": "alex", "tick": %d}'
     client.put("alex/action/left-wheel", action % 1)  # the action for tick 1: in time
+    client.put("alex/action/door", action % 0)  # the door learner's lag is not compared
     tutor._on_truth("", truth_message(state, 2, 0, 3))
     assert tutor.stale_action_ticks == 0
-    tutor._on_truth("", truth_message(state, 3, 0, 3))  # tick 2's action never came
+    tutor._on_truth("", truth_message(state, 3, 0, 3))  # tick 2's wheel action never came
     assert tutor.stale_action_ticks == 1 and tutor.status.stale_action_ticks == 1
+    # a new episode: its first truth compares nothing, whatever the last actions were
+    _episode(world, client, seed=4, episode=1, tick=4, layout_first=True)
+    assert tutor.stale_action_ticks == 1
