@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import threading
+from contextlib import contextmanager
 
 import pytest
 
@@ -16,20 +17,29 @@ from services.world.core import World
 from services.world.service import WorldService
 
 
-@pytest.fixture
-def rig():
+@contextmanager
+def running_service(deadline_s: float):
+    """A lock-step world service running its loop on an in-memory bus."""
     hub = MemoryBus()
     world = World()
     service = WorldService(world, hub.attach(), clock="lockstep", autostart=False,
-                           deadline_s=5.0).start()
+                           deadline_s=deadline_s).start()
     stop = threading.Event()
     loop = threading.Thread(target=service.run, args=(stop,), daemon=True)
     loop.start()
-    yield hub, service
-    stop.set()
-    loop.join(5)
-    world.close()
-    hub.close()
+    try:
+        yield hub, service
+    finally:
+        stop.set()
+        loop.join(5)
+        world.close()
+        hub.close()
+
+
+@pytest.fixture
+def rig():
+    with running_service(deadline_s=5.0) as running:
+        yield running
 
 
 def _control(client, **request) -> WorldStatus | None:
@@ -135,14 +145,7 @@ def test_the_world_ends_an_episode_on_the_very_tick_its_end_rule_holds(rig):
 
 
 def test_control_queries_do_not_hold_back_a_tick_whose_effector_is_silent():
-    hub = MemoryBus()
-    world = World()
-    service = WorldService(world, hub.attach(), clock="lockstep", autostart=False,
-                           deadline_s=0.5).start()
-    stop = threading.Event()
-    loop = threading.Thread(target=service.run, args=(stop,), daemon=True)
-    loop.start()
-    try:
+    with running_service(deadline_s=0.5) as (hub, _service):
         client = hub.attach()
         # an effector that is alive but never sends a command (no learner drives it)
         DeviceRunner(LeftWheel(), hub.attach(), stale_after_s=0).start()
@@ -155,8 +158,3 @@ def test_control_queries_do_not_hold_back_a_tick_whose_effector_is_silent():
             threading.Event().wait(0.2)
             status = _control(client, command="status")
         assert status.episode_tick >= 3  # each tick still stepped after 0.5 s
-    finally:
-        stop.set()
-        loop.join(5)
-        world.close()
-        hub.close()
