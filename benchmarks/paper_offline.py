@@ -37,7 +37,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import statistics
 import sys
 import time
@@ -56,6 +55,7 @@ from services.tutor.coach import Coach  # noqa: E402
 from services.tutor.offline import DETOUR_S, run_offline  # noqa: E402
 from services.tutor.planner import VirtualTutor  # noqa: E402
 from services.world.core import World, WorldConfig  # noqa: E402
+from services.world.ending import EndRule  # noqa: E402
 
 STAGE_NAMES = ("1a", "1b", "2", "3")
 RANGES = {"left-wheel": (-100.0, 100.0), "right-wheel": (-100.0, 100.0), "door": (0.0, 1.0)}
@@ -105,13 +105,6 @@ class EpisodeLog:
     ticks: int = 0
 
 
-def moved(truths: list, window: int) -> float:
-    if len(truths) < window:
-        return math.inf
-    a, b = truths[-window], truths[-1]
-    return math.hypot(a.x - b.x, a.y - b.y)
-
-
 class StuckCoach(Coach):
     """The Coach, plus (optionally) a takeover when the rover has barely moved for
     `stuck_after` ticks (moved < `stuck_dist` m) while the learners drive."""
@@ -131,7 +124,8 @@ class StuckCoach(Coach):
     def _decide(self, previous, finished, in_collision, learned):
         if (self.mode == "corrective" and not finished and self.stuck_after
                 and self.takeover_left <= 0 and len(self.history) > self.stuck_after
-                and moved(self.history, self.stuck_after + 1) < self.stuck_dist):
+                and EndRule(stuck_ticks=self.stuck_after + 1).moved(self.history)
+                < self.stuck_dist):
             self.takeovers += 1
             self.takeover_left, self.disagreements = self.takeover_ticks - 1, 0
             self.history = self.history[-1:]
@@ -223,10 +217,11 @@ class Experiment:
         end = ("complete" if final.complete
                else end_rule(self.cfg, motor).reason(log.truths) or "timeout")
         flags = log.valid_flags
+        ref = self.reference(seed)
         return {"seed": seed, "complete": final.complete, "door_reached": final.door_reached,
                 "collisions": final.collisions, "sim_time": log.ticks / self.cfg.control_hz,
-                "tutor_time": self.reference(seed)["sim_time"],
-                "tutor_detour_s": self.reference(seed)["detour_s"], "end": end, "ticks": log.ticks,
+                "tutor_time": ref["sim_time"], "tutor_detour_s": ref["detour_s"], "end": end,
+                "ticks": log.ticks,
                 "valid_rate": round(sum(flags) / len(flags), 3) if flags else None,
                 "final": (round(final.x, 2), round(final.y, 2)),
                 "door_angle": round(final.door_angle, 2),
