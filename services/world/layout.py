@@ -26,6 +26,9 @@ DOOR_CLOSED_TOL = 0.05  # rad: the door counts as closed below this angle
 GOAL = (WALL_X + 1.35, DOOR_Y)
 MARKER = (ARENA_X - WALL_T / 2 - 0.03, DOOR_Y, 0.03, 0.2, 0.15)  # x, y, half_x, half_y, half_z
 ROVER_RADIUS = 0.16  # footprint radius used for planning and start sampling
+NEAR_WALL = 0.5  # m before the wall: a run ending here ended at the wall (Layout.place)
+DOOR_AXIS_OFF = 0.15  # m off the door's centre line: still straight before the opening
+JAMB_OFF = 0.5  # m off it: at a jamb (the opening's edges are DOOR_W / 2 = 0.3 m off)
 
 BLUE = (0.1, 0.2, 0.9, 1.0)
 RED = (0.9, 0.1, 0.1, 1.0)
@@ -35,6 +38,7 @@ GREY = (0.45, 0.45, 0.45, 1.0)
 OBSTACLE = (0.35, 0.33, 0.3, 1.0)
 FLOOR = (0.3, 0.3, 0.32, 1.0)
 
+PLACES = ("area A", "along the wall", "at a jamb", "before the door", "in the doorway", "area B")
 Box = tuple[float, float, float, float]  # centre x, y, half_x, half_y
 
 
@@ -72,6 +76,23 @@ class Layout:
         if x > self.wall_x + WALL_T / 2 + ROVER_RADIUS:
             return "B"
         return "door"
+
+    def place(self, x: float, y: float) -> str:
+        """Where the rover's centre is, in the words a report uses for where a run ended:
+        'area B'; 'in the doorway' (straddling the wall, centre within the opening); within
+        NEAR_WALL before the wall 'before the door' (within DOOR_AXIS_OFF of its centre
+        line), 'at a jamb' (off it, within JAMB_OFF) or 'along the wall' (farther off);
+        else 'area A'."""
+        area, off = self.area(x), abs(y - self.door_y)
+        if area == "B":
+            return "area B"
+        if area == "door" and off < self.door_width / 2:
+            return "in the doorway"
+        if area == "A" and self.wall_x - x >= NEAR_WALL:
+            return "area A"
+        if off < DOOR_AXIS_OFF:
+            return "before the door"
+        return "at a jamb" if off < JAMB_OFF else "along the wall"
 
 
 def wall_boxes(layout: Layout) -> list[tuple[str, Box, tuple[float, float, float, float]]]:
