@@ -29,7 +29,8 @@ silent trials, so they do not change what later stages see); `--stage-trials non
 the 1a/1b trials (same reason: the learners end up identical). `--save DIR` writes the
 learners after each stage and `--resume DIR:3` starts at stage 3 from them, to iterate on
 one stage. `--open-at M` moves the planner's door-opening distance (OPEN_AT). Each trial
-in `--json` has its end, final (x, y), valid-agent rate, final and maximum door angle.
+in `--json` has its end, final (x, y) and where that is (`Layout.place`), valid-agent rate,
+final and maximum door angle.
 Deterministic: the same arguments give the same numbers.
 """
 
@@ -224,10 +225,13 @@ class Experiment:
                 "ticks": log.ticks,
                 "valid_rate": round(sum(flags) / len(flags), 3) if flags else None,
                 "final": (round(final.x, 2), round(final.y, 2)),
+                "place": self.world.layout.place(final.x, final.y),
                 "door_angle": round(final.door_angle, 2),
                 "door_max": round(max(t.door_angle for t in log.truths), 2)}
 
-    def summarise_trials(self, trials: list[dict]) -> dict:
+    def summarise_trials(self, trials: list[dict], motor: bool) -> dict:
+        """The stage's figures over `trials`; `failed_at` counts where the trials that missed
+        the stage's goal ended (the task with the door motor, else reaching the door)."""
         n = max(len(trials), 1)
         ratios = [t["sim_time"] / t["tutor_time"] for t in trials
                   if t["complete"] and t["tutor_time"]]
@@ -237,6 +241,10 @@ class Experiment:
         vr = [t["valid_rate"] for t in trials if t["valid_rate"] is not None]
         detour = [t for t in trials if t["tutor_detour_s"] >= DETOUR_S]
         straight = [t for t in trials if t["tutor_detour_s"] < DETOUR_S]
+        places: dict[str, int] = {}
+        for t in trials:
+            if not (t["complete"] if motor else t["door_reached"]):
+                places[t["place"]] = places.get(t["place"], 0) + 1
         return {"by_detour": {name: f"{sum(t['complete'] for t in g)}/"
                               f"{sum(t['door_reached'] for t in g)}/{len(g)}"
                               for name, g in (("straight", straight), ("detour", detour))},
@@ -245,7 +253,7 @@ class Experiment:
                 "collision_free": sum(t["collisions"] == 0 for t in trials) / n,
                 "time_vs_tutor": round(statistics.mean(ratios), 2) if ratios else None,
                 "valid_rate": round(statistics.mean(vr), 3) if vr else None,
-                "ends": ends}
+                "ends": ends, "failed_at": places}
 
     def stage(self, index: int, demo_seeds, corr_seeds, trial_seeds, extra_seeds=()) -> dict:
         t0 = time.monotonic()
@@ -282,12 +290,12 @@ class Experiment:
             "inconsistent": round(statistics.mean(ambs[e].inconsistent_rate for e in WHEELS), 3),
             "overlaps": sum(ambs[e].n_overlaps for e in WHEELS),
             "relevance_top": ranked[:3], "trials": trials,
-            **self.summarise_trials(trials), "wall_s": round(time.monotonic() - t0, 1),
+            **self.summarise_trials(trials, index == 3), "wall_s": round(time.monotonic() - t0, 1),
         }
         if "door" in self.learners:
             out["door_inconsistent"] = round(ambs["door"].inconsistent_rate, 3)
         if extra:
-            out["extra"] = {**self.summarise_trials(extra), "trials": extra}
+            out["extra"] = {**self.summarise_trials(extra, index == 3), "trials": extra}
         del wheels
         return out
 
@@ -300,13 +308,13 @@ def fmt_stage(s: dict) -> str:
             f"ticks {s['ticks']} (learn {s['learn_ticks']}, taught {s['demonstrated_ticks']}, "
             f"takeovers {s['takeovers']}, corrected {s['corrected']}), {s['wall_s']} s, "
             f"complete/door/n straight {s['by_detour']['straight']} "
-            f"detour {s['by_detour']['detour']}")
+            f"detour {s['by_detour']['detour']}, missed the goal at {s['failed_at']}")
     if "extra" in s:
         x = s["extra"]
         line += (f"\n          extra seeds: success {x['success']:.0%}, door {x['door']:.0%}, "
                  f"collision-free {x['collision_free']:.0%}, valid {x['valid_rate']}, "
                  f"ends {x['ends']}, complete/door/n straight {x['by_detour']['straight']} "
-                 f"detour {x['by_detour']['detour']}")
+                 f"detour {x['by_detour']['detour']}, missed the goal at {x['failed_at']}")
     return line
 
 

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 from schemas.learner import AmbiguitiesReply, ContextsReply, LearnerStats, RelevanceReply
 from services.runner.results import LearnerReport, Trial
 from services.runner.system import Episode, System
+from services.world.arena import generate_layout
 from services.world.ending import EndRule
 
 STAGES: tuple[tuple[str, tuple[str, ...]], ...] = (
@@ -219,5 +220,7 @@ def run_stage(system: System, cfg: PaperConfig, index: int, reference: dict[int,
             tutor_time=ref.get("sim_time"), tutor_detour_s=ref.get("detour_s"),
             valid_rate=valid_rate(episode),
             end=trial_end(episode, cfg, door_motor),
+            end_place=generate_layout(seed).place(final.x, final.y),
+            door_max_angle=round(max(t.door_angle for t in episode.truths), 3),
             trajectory=[(t.x, t.y) for t in episode.truths]))
     return run, {"name": name, "index": index, "added": list(added), "door_motor": door_motor}

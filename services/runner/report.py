@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections import Counter
 from pathlib import Path
 
 import matplotlib
@@ -17,6 +18,13 @@ from services.runner.paper import Inspection  # noqa: E402
 from services.runner.results import PaperResults, Stage, Trial  # noqa: E402
 from services.tutor.offline import DETOUR_S  # noqa: E402
 from services.world.arena import generate_layout  # noqa: E402
+from services.world.layout import (  # noqa: E402
+    DOOR_AXIS_OFF,
+    DOOR_OPEN,
+    JAMB_OFF,
+    NEAR_WALL,
+    PLACES,
+)
 from services.world.topdown import draw_arena, draw_path  # noqa: E402
 
 PAPER = {
@@ -161,6 +169,27 @@ def detour_line(stage: Stage) -> str | None:
     return f"- **{stage.stage}**: " + "; ".join(parts) + "." if parts else None
 
 
+def ending_line(stage: Stage) -> str | None:
+    """One report line: where the stage's trials that missed its goal ended (Layout.place).
+    With a door learner the goal is the task (and the line says in how many of those the
+    door had opened at least halfway); without one it is reaching the door, since those
+    trials end there. Trials without a recorded place are left out."""
+    with_door = "door" in stage.agents
+    known = [t for t in stage.trials if t.end_place is not None]
+    missed = [t for t in known if not (t.complete if with_door else t.door_reached)]
+    if not missed:
+        return None
+    counts = Counter(t.end_place for t in missed)
+    where = ", ".join(f"{counts[p]} {p}" for p in (*PLACES, *sorted(set(counts) - set(PLACES)))
+                      if counts[p])
+    what = "failed" if with_door else "did not reach the door"
+    line = f"- **{stage.stage}**: {len(missed)} of {len(known)} trials {what}: {where}"
+    if with_door:
+        opened = sum((t.door_max_angle or 0.0) >= DOOR_OPEN / 2 for t in missed)
+        line += f"; the door had opened at least halfway in {opened} of them"
+    return line + "."
+
+
 def write_outputs(results: PaperResults, inspections: dict[str, dict[str, Inspection]],
                   out: Path) -> None:
     (out / "results.json").write_text(results.model_dump_json(indent=2) + "\n")
@@ -196,6 +225,16 @@ def write_outputs(results: PaperResults, inspections: dict[str, dict[str, Inspec
                   "the obstacle map, which the learners do not sense: nothing they perceive "
                   "tells that detour apart from searching for the door. The trials, by what "
                   "the tutor alone does on the same seed:", "", *split]
+    endings = [line for s in results.stages if s.stage in ("2", "3")
+               if (line := ending_line(s)) is not None]
+    if endings:
+        lines += ["", "## Where the trials that missed the stage's goal end", "",
+                  "Stage 2's goal is the door, stage 3's the task. Where each trial that "
+                  "missed it left the rover (its centre): in area A, within "
+                  f"{NEAR_WALL} m before the dividing wall (before the door, at a jamb: "
+                  f"{DOOR_AXIS_OFF}-{JAMB_OFF} m off the door's centre line, or along the "
+                  "wall), in the doorway, or in area B with the door not closed:", "",
+                  *endings]
     lines += ["", "## Figures", ""] + [f"![{p.stem}]({p.name})" for p in figures]
     (out / "report.md").write_text("\n".join(lines) + "\n")
     json.loads((out / "results.json").read_text())  # what we wrote must read back

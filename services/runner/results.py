@@ -23,6 +23,11 @@ class Trial(_Model):
         "instead of heading straight for the door (steering by the hidden obstacle map)")
     valid_rate: float | None = Field(description="fraction of ticks a valid agent decided")
     end: str = Field(description="complete | door | stuck | timeout")
+    end_place: str | None = Field(
+        default=None, description="where the rover ended (Layout.place): area A, before the "
+        "door, at a jamb, along the wall, in the doorway or area B")
+    door_max_angle: float | None = Field(
+        default=None, description="widest the door opened during the trial, rad (0 shut)")
     trajectory: list[tuple[float, float]] = Field(default_factory=list, exclude=True)
 
 

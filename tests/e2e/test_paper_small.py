@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import math
+
 import pytest
 
 from services.common.settings import free_port
 from services.runner.experiment import run_paper
 from services.runner.paper import PaperConfig
 from services.runner.results import PaperResults
+from services.world.layout import PLACES
 
 pytestmark = pytest.mark.e2e
 
@@ -59,6 +62,14 @@ def test_outputs_are_written(outcome):
     assert all(t.tutor_detour_s is not None for s in results.stages for t in s.trials)
     assert "## Where the tutor's way is hidden from the learners" in report
     assert "- **3**: " in report
+    # and where each trial ended: a complete one in B, the locked door shut before stage 3;
+    # the report lists where the trials that missed stage 3's task ended
+    trials = [t for s in results.stages for t in s.trials]
+    assert all(t.end_place in PLACES for t in trials)
+    assert all(t.end_place == "area B" for t in trials if t.complete)
+    assert all(t.door_max_angle < math.radians(2) for s in results.stages[:3] for t in s.trials)
+    failed = sum(not t.complete for t in results.stages[3].trials)
+    assert (f"- **3**: {failed} of 4 trials failed: " in report) == (failed > 0)
     for name in ("trajectories-1a.png", "trajectories-3.png", "fig8-overlap-1a.png",
                  "relevance-left-wheel.png"):
         assert (out / name).stat().st_size > 1000, name
