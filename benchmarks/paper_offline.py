@@ -30,7 +30,10 @@ the 1a/1b trials (same reason: the learners end up identical). `--save DIR` writ
 learners after each stage and `--resume DIR:3` starts at stage 3 from them, to iterate on
 one stage. `--open-at M` moves the planner's door-opening distance (OPEN_AT). Each trial
 in `--json` has its end, final (x, y) and where that is (`Layout.place`), valid-agent rate,
-final and maximum door angle.
+final and maximum door angle. `--baseline knn:K` applies, whenever the tutor is silent,
+the majority action of the K nearest demonstrations instead of ALEX's proposal
+(`benchmarks/knn_baseline.py`; ALEX still learns, so agents and ambiguities are its own):
+is it the learner, or what is demonstrated and sensed, that limits a stage?
 Deterministic: the same arguments give the same numbers.
 """
 
@@ -49,6 +52,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import services.tutor.planner as planner  # noqa: E402
 from alex_agent.config import AlexConfig  # noqa: E402
 from alex_agent.learner import Alex  # noqa: E402
+from benchmarks.knn_baseline import KnnPolicy  # noqa: E402
 from devices.vision import COLOURS, detect_colours  # noqa: E402
 from services.runner.cli import parse_counts, parse_seeds  # noqa: E402
 from services.runner.paper import PaperConfig, end_rule  # noqa: E402
@@ -137,13 +141,14 @@ class StuckCoach(Coach):
 class Experiment:
     def __init__(self, cfg: PaperConfig, alex_cfg: AlexConfig, coach_kw: dict,
                  stuck_after: int = 0, door_cfg: AlexConfig | None = None,
-                 progress=print, world: World | None = None):
+                 progress=print, world: World | None = None, knn: int = 0):
         self.cfg, self.alex_cfg, self.door_cfg = cfg, alex_cfg, door_cfg or alex_cfg
         self.coach = StuckCoach(**coach_kw, stuck_after=stuck_after)
         self.world = world or World(WorldConfig(control_hz=cfg.control_hz))
         self.learners: dict[str, Alex] = {}
         self.progress = progress
         self.references: dict[int, dict] = {}
+        self.knn = knn  # > 0: every learner acts as a k-nearest-neighbour baseline
 
     def reference(self, seed: int) -> dict:
         """The tutor alone on `seed` (its time and its A* detour), as the bus runner has it."""
@@ -158,6 +163,8 @@ class Experiment:
             if e not in self.learners:
                 self.learners[e] = Alex(RANGES[e], config=self.door_cfg if e == "door"
                                         else self.alex_cfg)
+                if self.knn:
+                    self.learners[e] = KnnPolicy(self.learners[e], k=self.knn)
             for sid, (lo, hi) in specs.items():
                 self.learners[e].declare_signal(sid, lo, hi)
 
@@ -360,6 +367,9 @@ def main(argv=None) -> int:
                     "white blob what misleads the learners?)")
     ap.add_argument("--pursuit", action="store_true",
                     help="the tutor pure-pursues its A* path everywhere (planner.REACTIVE off)")
+    ap.add_argument("--baseline", default="", metavar="knn:K",
+                    help="act by the K nearest demonstrations instead of ALEX's proposal "
+                    "(benchmarks/knn_baseline.py; ALEX still learns, for the figures)")
     ap.add_argument("--json", default="")
     ap.add_argument("--quiet", action="store_true")
     args = ap.parse_args(argv)
@@ -418,7 +428,15 @@ def main(argv=None) -> int:
             coach_kw[name] = v
     stuck = args.stuck_takeover if args.stuck_takeover is not None else getattr(
         base, "stuck_takeover_ticks", 0)
-    exp = Experiment(cfg, alex_cfg, coach_kw, stuck_after=stuck, door_cfg=door_cfg)
+    knn = 0
+    if args.baseline:
+        kind, _, k = args.baseline.partition(":")
+        if kind != "knn" or not k.isdigit() or int(k) < 1:
+            ap.error(f"--baseline takes knn:K with K >= 1, not {args.baseline!r}")
+        knn = int(k)
+        if args.resume:
+            ap.error("--baseline cannot --resume: its demonstrations are not saved")
+    exp = Experiment(cfg, alex_cfg, coach_kw, stuck_after=stuck, door_cfg=door_cfg, knn=knn)
     first = 0
     if args.resume:
         folder, name = args.resume.rsplit(":", 1)
