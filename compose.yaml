@@ -150,6 +150,7 @@ services:
       <<: *env
       ALEX_LEARNER_EFFECTOR: left-wheel
       ALEX_LEARNER_STORE: ${ALEX_STORE_DIR:-.alex/stores}/left-wheel.sqlite
+      ALEX_LEARNER_CONFIG: ${ALEX_LEARNER_CONFIG:-}  # JSON of AlexConfig fields; empty: defaults
       ALEX_WORLD_CLOCK: ${ALEX_WORLD_CLOCK:-realtime}
     volumes:
       - learner-stores:/app/.alex/stores
@@ -170,6 +171,7 @@ services:
       <<: *env
       ALEX_LEARNER_EFFECTOR: right-wheel
       ALEX_LEARNER_STORE: ${ALEX_STORE_DIR:-.alex/stores}/right-wheel.sqlite
+      ALEX_LEARNER_CONFIG: ${ALEX_LEARNER_CONFIG:-}  # JSON of AlexConfig fields; empty: defaults
       ALEX_WORLD_CLOCK: ${ALEX_WORLD_CLOCK:-realtime}
     volumes:
       - learner-stores:/app/.alex/stores
@@ -191,6 +193,7 @@ services:
       <<: *env
       ALEX_LEARNER_EFFECTOR: door
       ALEX_LEARNER_STORE: ${ALEX_STORE_DIR:-.alex/stores}/door.sqlite
+      ALEX_LEARNER_CONFIG: ${ALEX_LEARNER_CONFIG:-}  # JSON of AlexConfig fields; empty: defaults
       ALEX_WORLD_CLOCK: ${ALEX_WORLD_CLOCK:-realtime}
     volumes:
       - learner-stores:/app/.alex/stores

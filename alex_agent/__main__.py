@@ -1,7 +1,9 @@
 """`python -m alex_agent`: one ALEX instance for one effector, on the bus.
 
 Settings (`ALEX_*`): `LEARNER_EFFECTOR` (required), `LEARNER_STORE` (SQLite path; the
-learner carries on from it after a restart), `WORLD_CLOCK` realtime|lockstep,
+learner carries on from it after a restart), `LEARNER_CONFIG` (a JSON object of
+`AlexConfig` fields; empty: the specification's defaults; a store keeps the config it
+was written with and refuses another), `WORLD_CLOCK` realtime|lockstep,
 `LEARNER_DEADLINE_S`. The action range comes from the effector's `describe`.
 """
 
@@ -25,6 +27,20 @@ class LearnerSettings(BusSettings):
     learner_deadline_s: float = 0.5  # lock-step: wait this long for a late sensor
     learner_tutor_deadline_s: float = 1.5  # ... and this long for a present tutor
     learner_rate_hz: float = 20.0
+    learner_config: str = ""  # JSON object of AlexConfig fields; empty: the defaults
+
+
+def learner_config(text: str):
+    """The AlexConfig a `LEARNER_CONFIG` setting names; None when empty (the defaults).
+    Raises ValueError with the setting's name on bad JSON or a bad field."""
+    from alex_agent.config import AlexConfig
+
+    if not text.strip():
+        return None
+    try:
+        return AlexConfig.model_validate_json(text)
+    except ValueError as e:
+        raise ValueError(f"ALEX_LEARNER_CONFIG is not a valid AlexConfig: {e}") from None
 
 
 def effector_range(bus, prefix: str, effector: str, timeout_s: float = 60.0,
@@ -44,6 +60,7 @@ def effector_range(bus, prefix: str, effector: str, timeout_s: float = 60.0,
 def main() -> None:
     settings = LearnerSettings()
     log = setup_logging(f"alex.{settings.learner_effector}")
+    config = learner_config(settings.learner_config)  # fail before touching the bus
     stop = stop_event()
     from alex_agent.learner import Alex
     from alex_agent.service import LearnerService
@@ -59,7 +76,7 @@ def main() -> None:
         store = settings.learner_store
         if store:
             Path(store).parent.mkdir(parents=True, exist_ok=True)
-        alex = Alex(action_range=(lo, hi), store=store)
+        alex = Alex(action_range=(lo, hi), config=config, store=store)
         log.info("learning %s in [%s, %s]; %d agents from %s", settings.learner_effector, lo,
                  hi, alex.n_agents, store or "memory")
         try:

@@ -50,6 +50,11 @@ class AlexConfig(BaseModel):
         "hold the last valid agent's action (nearest before any; not persisted)"
     )
     fallback_k: int = Field(5, ge=1, description="agents that vote when fallback='vote'")
+    deciders: Literal["all", "most-bounded"] = Field(
+        "all", description="agents that may decide (winner and fallback): all (spec), or "
+        "only those bounding the most present signals, so that agents born before a sensor "
+        "joined (insensitive to it) stop deciding once agents that bound it exist (see "
+        "decide.most_bounded); learning still uses every valid agent")
 
     @model_validator(mode="after")
     def _steps_ordered(self) -> AlexConfig:

@@ -59,6 +59,22 @@ def best_valid(agents: AgentTable, rows: np.ndarray, sig: SignalTable,
     return oldest(agents, rows)
 
 
+def most_bounded(agents: AgentTable, sig: SignalTable) -> np.ndarray:
+    """Rows of the agents that bound the most present signals (AlexConfig.deciders).
+
+    Right after a sensor joins no agent bounds it and every agent qualifies as before; once
+    demonstrations have created agents that bound it, the older ones no longer decide
+    (they are kept, learn, and decide again if the sensor leaves). Measured on the paper
+    replica with a small creation radius: this and the nearest of these agents as the
+    fallback act like a nearest-neighbour memory of the demonstrations that saw every
+    signal (README, "What limits it")."""
+    rows = np.arange(agents.n)
+    if rows.size == 0:
+        return rows
+    nb = n_bounded(agents, rows, sig)
+    return rows[nb == nb.max()]
+
+
 def nearest(agents: AgentTable, sig: SignalTable, rows: np.ndarray | None = None) -> int | None:
     """Row of the agent whose box is nearest to x (normalised distance; ties: oldest).
 
@@ -82,22 +98,28 @@ def nearest(agents: AgentTable, sig: SignalTable, rows: np.ndarray | None = None
 
 
 def fallback(agents: AgentTable, sig: SignalTable, mode: str = "nearest", k: int = 5,
-             tol: float = 0.0) -> int | None:
+             tol: float = 0.0, among: np.ndarray | None = None) -> int | None:
     """Row whose action to output when no agent is valid (AlexConfig.fallback).
 
     ``nearest``: :func:`nearest` (extensible agents first; the spec). ``nearest-all``: the
     nearest of every agent. ``vote``: among the ``k`` nearest agents, each action (actions
     within ``tol`` are one) gets the sum of its agents' utilities; the winning action's
-    nearest agent is returned (ties: the nearest agent's action)."""
+    nearest agent is returned (ties: the nearest agent's action). ``among``: only these
+    rows are candidates (AlexConfig.deciders); None: every agent."""
     if agents.n == 0:
         return None
+    if among is not None and among.size == 0:
+        return None
     if mode in ("nearest", "hold"):  # hold: the learner keeps its last winner, else nearest
-        return nearest(agents, sig)
-    rows = np.arange(agents.n)
+        if among is None:
+            return nearest(agents, sig)
+        ext = np.intersect1d(agents.extensible(sig.xa, sig.xb), among)
+        return nearest(agents, sig, ext if ext.size else among)
+    rows = np.arange(agents.n) if among is None else among
     if mode == "nearest-all":
         return nearest(agents, sig, rows)
     d = agents.distance(sig.x0, sig.weight, rows)
-    order = np.lexsort((agents.ids[rows], d))[:k]
+    order = rows[np.lexsort((agents.ids[rows], d))[:k]]
     act, u = agents.action[order], agents.utility[order]
     score = np.array([u[np.abs(act - a) <= tol].sum() for a in act])
     return int(order[int(np.flatnonzero(score == score.max())[0])])

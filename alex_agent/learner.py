@@ -120,12 +120,15 @@ class Alex:
             self._window.add_column()
         valid_rows = agents.valid(sig.xa, sig.xb)
         cfg = self.config
-        row = decide.best_valid(agents, valid_rows, sig, cfg.winner)
+        among = decide.most_bounded(agents, sig) if cfg.deciders == "most-bounded" else None
+        candidates = valid_rows if among is None else np.intersect1d(valid_rows, among)
+        row = decide.best_valid(agents, candidates, sig, cfg.winner)
         from_valid = row is not None
         if row is None and cfg.fallback == "hold" and self._held is not None:
             row = agents.row_of.get(self._held)
         if row is None:
-            row = decide.fallback(agents, sig, cfg.fallback, cfg.fallback_k, self.tolerance)
+            row = decide.fallback(agents, sig, cfg.fallback, cfg.fallback_k, self.tolerance,
+                                  among)
         elif from_valid:
             self._held = int(agents.ids[row])
         proposal = None if row is None else float(agents.action[row])

@@ -1,4 +1,5 @@
-"""The decision-rule variants of AlexConfig (winner, fallback): defaults keep the spec's rules."""
+"""The decision-rule variants of AlexConfig (winner, fallback, deciders): defaults keep the
+spec's rules."""
 
 import pytest
 
@@ -17,7 +18,7 @@ def _two_agents(cfg):
 
 def test_defaults_are_the_spec_rules():
     cfg = AlexConfig()
-    assert (cfg.winner, cfg.fallback) == ("utility", "nearest")
+    assert (cfg.winner, cfg.fallback, cfg.deciders) == ("utility", "nearest", "all")
 
 
 @pytest.mark.parametrize("winner", ["utility", "specific", "experience"])
@@ -72,11 +73,49 @@ def test_vote_follows_the_summed_utility_of_the_k_nearest():
     assert near.step({"a": 5.1}) == -1.0
 
 
+def _born_before_b(deciders: str, fallback: str = "nearest") -> Alex:
+    """Agent 0 (action 1) learnt on a alone; then b joins and agent 1 (action -1) is created
+    elsewhere on a, bounding a and b."""
+    alex = Alex((-1, 1), AlexConfig(deciders=deciders, fallback=fallback))
+    alex.declare_signal("a", 0, 1)
+    alex.step({"a": 0.5}, 1.0)
+    alex.declare_signal("b", 0, 1)
+    assert alex.step({"a": 0.5, "b": 0.9}) == 1.0  # nothing bounds b yet: agent 0 decides
+    alex.step({"a": 0.1, "b": 0.9}, -1.0)
+    assert alex.n_agents == 2
+    return alex
+
+
+@pytest.mark.parametrize("fallback", ["nearest", "nearest-all", "vote"])
+def test_most_bounded_deciders_leave_agents_born_before_a_sensor_out(fallback):
+    spec = _born_before_b("all")
+    assert spec.step({"a": 0.5, "b": 0.9}) == 1.0  # agent 0 is valid whatever b reads
+    alex = _born_before_b("most-bounded", fallback)
+    assert alex.step({"a": 0.5, "b": 0.9}) == -1.0  # only agent 1 bounds b: it decides
+    assert not alex.last_decision.from_valid_agent
+    # learning still reaches every valid agent, agent 0 included
+    before = {a.id: a.times_valid for a in alex.snapshot().agents}
+    alex.step({"a": 0.5, "b": 0.9}, 1.0)
+    after = {a.id: a.times_valid for a in alex.snapshot().agents}
+    assert after[0] == before[0] + 1
+
+
 def test_store_keeps_the_variant_fields(tmp_path):
-    cfg = AlexConfig(winner="specific", fallback="vote", fallback_k=3)
+    cfg = AlexConfig(winner="specific", fallback="vote", fallback_k=3, deciders="most-bounded")
     alex = Alex((-1, 1), cfg, store=tmp_path / "s.db")
     alex.step({"a": 0.1}, 1.0)
     alex.close()
     again = Alex((-1, 1), store=tmp_path / "s.db")
     assert again.config == cfg
     assert Alex.load(tmp_path / "s.db").config == cfg
+
+
+def test_the_learner_config_setting_parses_or_says_what_is_wrong():
+    from alex_agent.__main__ import learner_config
+
+    assert learner_config("") is None and learner_config("  ") is None
+    cfg = learner_config('{"creation_radius": 0.005, "deciders": "most-bounded"}')
+    assert cfg == AlexConfig(creation_radius=0.005, deciders="most-bounded")
+    for bad in ('{"creation_radius": -1}', '{"no_such_field": 1}', "{not json"):
+        with pytest.raises(ValueError, match="ALEX_LEARNER_CONFIG"):
+            learner_config(bad)
