@@ -55,7 +55,7 @@ from alex_agent.learner import Alex  # noqa: E402
 from benchmarks.knn_baseline import KnnPolicy  # noqa: E402
 from devices.vision import COLOURS, detect_colours  # noqa: E402
 from services.runner.cli import parse_counts, parse_seeds  # noqa: E402
-from services.runner.paper import PaperConfig, end_rule  # noqa: E402
+from services.runner.paper import LEARNERS, PaperConfig, end_rule  # noqa: E402
 from services.tutor.coach import Coach  # noqa: E402
 from services.tutor.offline import DETOUR_S, run_offline  # noqa: E402
 from services.tutor.planner import VirtualTutor  # noqa: E402
@@ -367,6 +367,9 @@ def main(argv=None) -> int:
                     "white blob what misleads the learners?)")
     ap.add_argument("--pursuit", action="store_true",
                     help="the tutor pure-pursues its A* path everywhere (planner.REACTIVE off)")
+    ap.add_argument("--learner", choices=tuple(LEARNERS), default="spec",
+                    help="the learners' config, as `alex experiment paper --learner`; "
+                    "--alex-set applies on top")
     ap.add_argument("--baseline", default="", metavar="knn:K",
                     help="act by the K nearest demonstrations instead of ALEX's proposal "
                     "(benchmarks/knn_baseline.py; ALEX still learns, for the figures)")
@@ -416,8 +419,10 @@ def main(argv=None) -> int:
         return out
 
     akw.update(fields(args.alex_set))
-    alex_cfg = AlexConfig(**akw)
-    door_cfg = AlexConfig(**{**akw, **fields(args.door_set)}) if args.door_set else None
+    learner = LEARNERS[args.learner].model_dump()
+    alex_cfg = AlexConfig(**{**learner, **akw})
+    door_cfg = (AlexConfig(**{**learner, **akw, **fields(args.door_set)}) if args.door_set
+                else None)
     coach_kw = {}
     defaults = getattr(base, "coach", None)
     for name in ("takeover_after", "takeover_ticks"):
@@ -449,7 +454,7 @@ def main(argv=None) -> int:
     early = (list(cfg.trial_seeds) if not args.stage_trials else [] if args.stage_trials == "none"
              else list(parse_seeds(args.stage_trials)))
     print(f"demos {demos} corrections {corrections} coach {coach_kw} stuck {stuck} "
-          f"alex {akw} door {args.door_set}", flush=True)
+          f"alex {alex_cfg.model_dump(exclude_defaults=True)} door {args.door_set}", flush=True)
     t0 = time.monotonic()
     stages = []
     total = 0

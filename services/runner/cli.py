@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 
 from services.common.settings import free_port
-from services.runner.paper import PaperConfig
+from services.runner.paper import LEARNERS, PaperConfig
 
 
 def parse_seeds(text: str) -> tuple[int, ...]:
@@ -38,7 +38,8 @@ def run_paper_command(args: argparse.Namespace) -> int:
     from services.runner.report import table
 
     cfg = PaperConfig(demos=args.demos, corrections=args.corrections,
-                      trial_seeds=parse_seeds(args.trial_seeds))
+                      trial_seeds=parse_seeds(args.trial_seeds),
+                      learner=LEARNERS[args.learner])
     out = Path(args.out)
     results = run_paper(cfg, out, args.port or free_port(),
                         progress=lambda line: print(line, flush=True))

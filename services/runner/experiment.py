@@ -84,7 +84,8 @@ def run_paper(cfg: PaperConfig, out: Path, port: int, progress=print) -> PaperRe
     started = time.monotonic()
     reference = {s: run_offline(s) for s in cfg.trial_seeds}  # the tutor alone, per seed
     system = System(out / "run", port, out / "services.log",
-                    env={"ALEX_STORE_DIR": str(out / "stores")})
+                    env={"ALEX_STORE_DIR": str(out / "stores"),
+                         "ALEX_LEARNER_CONFIG": cfg.learner.model_dump_json()})
     stages: list[Stage] = []
     inspections: dict[str, dict[str, Inspection]] = {}
     ticks = 0

@@ -14,6 +14,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+from alex_agent.config import AlexConfig
 from schemas.learner import AmbiguitiesReply, ContextsReply, LearnerStats, RelevanceReply
 from services.runner.results import LearnerReport, Trial
 from services.runner.system import Episode, System
@@ -37,6 +38,18 @@ EFFECTORS = ("left-wheel", "right-wheel", "door")
 # 89/160. More in stage 3 (4-10) did worse on the tuning seeds.
 CORRECTIONS = (2, 4, 6, 2)
 
+# A learner config measured as an alternative to the specification's defaults (which the
+# experiment uses): small boxes grown by small steps, decisions only by the agents that
+# bound every sensor now alive (the older ones stay and learn), and the nearest of those
+# when none is valid, which is nearly always: ALEX then acts as a nearest-neighbour memory
+# of the demonstrations. Replica, validation (8 replicates x 3000-3019): stage 3 108/160
+# against 77/160, stage 2 door 128/160 against 123/160 (tuning 35/80 against 14/80); but
+# in `make demo` stage 1b drove collision-free in 0 of 10 trials against 9 of 10, so it is
+# not the default (README, "What limits it"). `alex experiment paper --learner memory`.
+MEMORY_LEARNER = AlexConfig(creation_radius=0.005, avt_initial_step=0.002,
+                            fallback="nearest-all", deciders="most-bounded")
+LEARNERS = {"spec": AlexConfig(), "memory": MEMORY_LEARNER}
+
 
 @dataclass(frozen=True)
 class PaperConfig:
@@ -47,6 +60,7 @@ class PaperConfig:
     trial_max_s: float = 40.0
     stuck_s: float = 4.0
     control_hz: int = 20
+    learner: AlexConfig = AlexConfig()  # every ALEX instance's (ALEX_LEARNER_CONFIG)
 
     def __post_init__(self) -> None:
         c = self.corrections

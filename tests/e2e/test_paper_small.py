@@ -6,6 +6,8 @@ import math
 
 import pytest
 
+from alex_agent.config import AlexConfig
+from alex_agent.learner import Alex
 from services.common.settings import free_port
 from services.runner.experiment import run_paper
 from services.runner.paper import PaperConfig
@@ -18,7 +20,10 @@ pytestmark = pytest.mark.e2e
 @pytest.fixture(scope="module")
 def outcome(tmp_path_factory):
     out = tmp_path_factory.mktemp("paper")
-    cfg = PaperConfig(demos=3, corrections=2, trial_seeds=(1000, 1001, 1002, 1003))
+    # a learner config other than the default, differing only in preallocation (no
+    # behaviour), so the test can check that it reached the ALEX services
+    cfg = PaperConfig(demos=3, corrections=2, trial_seeds=(1000, 1001, 1002, 1003),
+                      learner=AlexConfig(initial_capacity=96))
     results = run_paper(cfg, out, free_port(), progress=print)
     return results, out
 
@@ -70,6 +75,10 @@ def test_outputs_are_written(outcome):
     assert all(t.door_max_angle < math.radians(2) for s in results.stages[:3] for t in s.trials)
     failed = sum(not t.complete for t in results.stages[3].trials)
     assert (f"- **3**: {failed} of 4 trials failed: " in report) == (failed > 0)
+    # the experiment's learner config reached every ALEX service (their stores keep it)
+    for effector in ("left-wheel", "right-wheel", "door"):
+        config = Alex.load(out / "stores" / f"{effector}.sqlite").config
+        assert config == AlexConfig(initial_capacity=96)
     for name in ("trajectories-1a.png", "trajectories-3.png", "fig8-overlap-1a.png",
                  "relevance-left-wheel.png"):
         assert (out / name).stat().st_size > 1000, name
