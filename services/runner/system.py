@@ -40,6 +40,7 @@ class Episode:
     tutor: list[TutorStatus] = field(default_factory=list)
     actions: dict[str, list[Action]] = field(default_factory=dict)
     wall_s: float = 0.0
+    after_tick: int = -1  # the last bus tick before this episode: older actions are not its
 
     @property
     def final(self) -> WorldTruth:
@@ -63,6 +64,7 @@ class System:
         self.bus: ZenohBus | None = None
         self.rejections = Rejections(logger)
         self._episode: Episode | None = None
+        self._last_tick = -1  # the latest bus tick of any truth seen
         self._cond = threading.Condition()
 
     def _key(self, pattern: str, **parts: str) -> str:
@@ -124,13 +126,16 @@ class System:
 
     def _on_truth(self, _key: str, truth: WireModel) -> None:
         with self._cond:
+            self._last_tick = max(self._last_tick, truth.tick)
             if self._episode is not None and truth.seed == self._episode.seed:
                 self._episode.truths.append(truth)
                 self._cond.notify_all()
 
     def _on_action(self, action_key: str, action: WireModel) -> None:
         with self._cond:
-            if self._episode is not None:
+            # the learners act on an episode's final tick after the runner has moved on:
+            # those late actions belong to the episode before
+            if self._episode is not None and action.tick > self._episode.after_tick:
                 effector = action_key.rsplit("/", 1)[1]
                 self._episode.actions.setdefault(effector, []).append(action)
 
@@ -148,6 +153,7 @@ class System:
         `stop_when(episode)` says so (then the world is paused, a tick or two later)."""
         episode = Episode(seed)
         with self._cond:
+            episode.after_tick = self._last_tick
             self._episode = episode
         start = time.monotonic()
         end = end or EndRule()
