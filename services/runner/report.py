@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 from collections import Counter
+from collections.abc import Callable
 from pathlib import Path
 
 import matplotlib
@@ -190,6 +191,15 @@ def ending_line(stage: Stage) -> str | None:
     return line + "."
 
 
+def limits_section(results: PaperResults, line_of: Callable[[Stage], str | None],
+                   title: str, intro: str) -> list[str]:
+    """A report section of one line per stage 2 and 3 (`line_of`), or nothing when no
+    stage has a line."""
+    found = [line for s in results.stages if s.stage in ("2", "3")
+             if (line := line_of(s)) is not None]
+    return ["", f"## {title}", "", intro, "", *found] if found else []
+
+
 def write_outputs(results: PaperResults, inspections: dict[str, dict[str, Inspection]],
                   out: Path) -> None:
     (out / "results.json").write_text(results.model_dump_json(indent=2) + "\n")
@@ -216,25 +226,20 @@ def write_outputs(results: PaperResults, inspections: dict[str, dict[str, Inspec
                      + ", ".join(f"{t.seed} {t.end}" for t in s.trials)
                      + f"; least relevant: {', '.join(n for n, _ in s.least_relevant)}; "
                      f"PIDs of earlier services unchanged: {s.pids_unchanged}.")
-    split = [line for s in results.stages if s.stage in ("2", "3")
-             if (line := detour_line(s)) is not None]
-    if split:
-        lines += ["", "## Where the tutor's way is hidden from the learners", "",
-                  "Where an obstacle blocks the straight way to the door (or the rover would "
-                  "meet the wall far off its centre line), the tutor follows its A* path on "
-                  "the obstacle map, which the learners do not sense: nothing they perceive "
-                  "tells that detour apart from searching for the door. The trials, by what "
-                  "the tutor alone does on the same seed:", "", *split]
-    endings = [line for s in results.stages if s.stage in ("2", "3")
-               if (line := ending_line(s)) is not None]
-    if endings:
-        lines += ["", "## Where the trials that missed the stage's goal end", "",
-                  "Stage 2's goal is the door, stage 3's the task. Where each trial that "
-                  "missed it left the rover (its centre): in area A, within "
-                  f"{NEAR_WALL} m before the dividing wall (before the door, at a jamb: "
-                  f"{DOOR_AXIS_OFF}-{JAMB_OFF} m off the door's centre line, or along the "
-                  "wall), in the doorway, or in area B with the door not closed:", "",
-                  *endings]
+    lines += limits_section(
+        results, detour_line, "Where the tutor's way is hidden from the learners",
+        "Where an obstacle blocks the straight way to the door (or the rover would meet the "
+        "wall far off its centre line), the tutor follows its A* path on the obstacle map, "
+        "which the learners do not sense: nothing they perceive tells that detour apart "
+        "from searching for the door. The trials, by what the tutor alone does on the same "
+        "seed:")
+    lines += limits_section(
+        results, ending_line, "Where the trials that missed the stage's goal end",
+        "Stage 2's goal is the door, stage 3's the task. Where each trial that missed it "
+        f"left the rover (its centre): in area A, within {NEAR_WALL} m before the dividing "
+        f"wall (before the door, at a jamb: {DOOR_AXIS_OFF}-{JAMB_OFF} m off the door's "
+        "centre line, or along the wall), in the doorway, or in area B with the door not "
+        "closed:")
     lines += ["", "## Figures", ""] + [f"![{p.stem}]({p.name})" for p in figures]
     (out / "report.md").write_text("\n".join(lines) + "\n")
     json.loads((out / "results.json").read_text())  # what we wrote must read back
