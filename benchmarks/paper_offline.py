@@ -56,7 +56,9 @@ from benchmarks.knn_baseline import KnnPolicy  # noqa: E402
 from devices.vision import COLOURS, detect_colours  # noqa: E402
 from services.runner.cli import parse_counts, parse_seeds  # noqa: E402
 from services.runner.paper import LEARNERS, PaperConfig, end_rule  # noqa: E402
+from services.runner.results import DRIVING_M  # noqa: E402
 from services.tutor.coach import Coach  # noqa: E402
+from services.tutor.grid import path_length  # noqa: E402
 from services.tutor.offline import DETOUR_S, run_offline  # noqa: E402
 from services.tutor.planner import VirtualTutor  # noqa: E402
 from services.world.core import World, WorldConfig  # noqa: E402
@@ -234,7 +236,8 @@ class Experiment:
                 "final": (round(final.x, 2), round(final.y, 2)),
                 "place": self.world.layout.place(final.x, final.y),
                 "door_angle": round(final.door_angle, 2),
-                "door_max": round(max(t.door_angle for t in log.truths), 2)}
+                "door_max": round(max(t.door_angle for t in log.truths), 2),
+                "path_length": round(path_length([(t.x, t.y) for t in log.truths]), 3)}
 
     def summarise_trials(self, trials: list[dict], motor: bool) -> dict:
         """The stage's figures over `trials`; `failed_at` counts where the trials that missed
@@ -258,6 +261,8 @@ class Experiment:
                 "n": n, "success": sum(t["complete"] for t in trials) / n,
                 "door": sum(t["door_reached"] for t in trials) / n,
                 "collision_free": sum(t["collisions"] == 0 for t in trials) / n,
+                "driving": sum(t["collisions"] == 0 and t["path_length"] >= DRIVING_M
+                               for t in trials) / n,
                 "time_vs_tutor": round(statistics.mean(ratios), 2) if ratios else None,
                 "valid_rate": round(statistics.mean(vr), 3) if vr else None,
                 "ends": ends, "failed_at": places}
@@ -309,7 +314,8 @@ class Experiment:
 
 def fmt_stage(s: dict) -> str:
     line = (f"stage {s['stage']:<2}: success {s['success']:.0%}, door reached {s['door']:.0%}, "
-            f"collision-free {s['collision_free']:.0%}, agents {s['agents']}, "
+            f"collision-free {s['collision_free']:.0%} (drove {DRIVING_M:g} m "
+            f"{s['driving']:.0%}), agents {s['agents']}, "
             f"inconsistent {s['inconsistent']:.2f}, overlaps {s['overlaps']}, "
             f"valid {s['valid_rate']}, ends {s['ends']}, time/tutor {s['time_vs_tutor']}, "
             f"ticks {s['ticks']} (learn {s['learn_ticks']}, taught {s['demonstrated_ticks']}, "
@@ -319,7 +325,8 @@ def fmt_stage(s: dict) -> str:
     if "extra" in s:
         x = s["extra"]
         line += (f"\n          extra seeds: success {x['success']:.0%}, door {x['door']:.0%}, "
-                 f"collision-free {x['collision_free']:.0%}, valid {x['valid_rate']}, "
+                 f"collision-free {x['collision_free']:.0%} (drove {DRIVING_M:g} m "
+                 f"{x['driving']:.0%}), valid {x['valid_rate']}, "
                  f"ends {x['ends']}, complete/door/n straight {x['by_detour']['straight']} "
                  f"detour {x['by_detour']['detour']}, missed the goal at {x['failed_at']}")
     return line

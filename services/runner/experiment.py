@@ -21,7 +21,7 @@ from services.runner.paper import (
     run_stage,
     wait_learners_see,
 )
-from services.runner.results import PaperResults, Stage
+from services.runner.results import PaperResults, Stage, drove_clean
 from services.runner.system import ROOT, System
 from services.tutor.offline import run_offline
 
@@ -69,6 +69,7 @@ def summarise(run: StageRun, meta: dict, devices: list[str],
         success_rate=_rate([t.complete for t in trials]),
         door_reached_rate=_rate([t.door_reached for t in trials]),
         collision_free_rate=_rate([t.collisions == 0 for t in trials]),
+        collision_free_driving_rate=_rate([drove_clean(t) for t in trials]),
         time_vs_tutor=round(statistics.mean(ratios), 3) if ratios else None,
         inconsistent_rate=round(statistics.mean(r.inconsistent_rate for r in wheels), 4),
         overlapping_pairs=sum(r.overlapping_pairs for r in wheels),

@@ -18,6 +18,7 @@ from alex_agent.config import AlexConfig
 from schemas.learner import AmbiguitiesReply, ContextsReply, LearnerStats, RelevanceReply
 from services.runner.results import LearnerReport, Trial
 from services.runner.system import Episode, System
+from services.tutor.grid import path_length
 from services.world.arena import generate_layout
 from services.world.ending import EndRule
 
@@ -227,6 +228,7 @@ def run_stage(system: System, cfg: PaperConfig, index: int, reference: dict[int,
         episode = run_episode(system, cfg, seed, "silent", door_motor, progress,
                               f"trial {i + 1}/{len(cfg.trial_seeds)}")
         final, ref = episode.final, reference.get(seed, {})
+        points = [(t.x, t.y) for t in episode.truths]
         run.ticks += len(episode.truths)
         run.trials.append(Trial(
             seed=seed, complete=final.complete, door_reached=final.door_reached,
@@ -236,5 +238,5 @@ def run_stage(system: System, cfg: PaperConfig, index: int, reference: dict[int,
             end=trial_end(episode, cfg, door_motor),
             end_place=generate_layout(seed).place(final.x, final.y),
             door_max_angle=round(max(t.door_angle for t in episode.truths), 3),
-            trajectory=[(t.x, t.y) for t in episode.truths]))
+            path_length=round(path_length(points), 3), trajectory=points))
     return run, {"name": name, "index": index, "added": list(added), "door_motor": door_motor}

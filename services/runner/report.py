@@ -133,17 +133,20 @@ def write_figures(results: PaperResults, inspections: dict[str, dict[str, Inspec
 
 def table(results: PaperResults) -> str:
     head = ("| stage | devices added | the paper | success | door reached | collision-free "
-            "| time vs tutor | agents L/R/door | inconsistent | overlaps | most relevant |\n"
-            "|---|---|---|---|---|---|---|---|---|---|---|\n")
+            "| drove 1 m collision-free | time vs tutor | agents L/R/door | inconsistent "
+            "| overlaps | most relevant |\n"
+            "|---|---|---|---|---|---|---|---|---|---|---|---|\n")
     rows = []
     for s in results.stages:
         agents = "/".join(str(s.agents.get(e, "-")) for e in ("left-wheel", "right-wheel",
                                                               "door"))
         ratio = f"{s.time_vs_tutor:.2f}x" if s.time_vs_tutor else "-"
+        driving = "-" if s.collision_free_driving_rate is None \
+            else f"{s.collision_free_driving_rate:.0%}"
         top = ", ".join(f"{n} {v:.2f}" for n, v in s.most_relevant[:2])
         rows.append(f"| {s.stage} | {', '.join(s.added)} | {PAPER[s.stage]} | "
                     f"{s.success_rate:.0%} | {s.door_reached_rate:.0%} | "
-                    f"{s.collision_free_rate:.0%} | {ratio} | {agents} | "
+                    f"{s.collision_free_rate:.0%} | {driving} | {ratio} | {agents} | "
                     f"{s.inconsistent_rate:.2f} | {s.overlapping_pairs} | {top} |")
     return head + "\n".join(rows) + "\n"
 

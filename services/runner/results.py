@@ -4,6 +4,10 @@ from __future__ import annotations
 
 from pydantic import BaseModel, ConfigDict, Field
 
+# m a trial must drive, collision-free, to count as collision-free driving: a rover that
+# spins in place or stands still touches nothing but does not drive
+DRIVING_M = 1.0
+
 
 class _Model(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid")
@@ -28,7 +32,14 @@ class Trial(_Model):
         "door, at a jamb, along the wall, in the doorway or area B")
     door_max_angle: float | None = Field(
         default=None, description="widest the door opened during the trial, rad (0 shut)")
+    path_length: float | None = Field(
+        default=None, description="m the rover centre travelled during the trial")
     trajectory: list[tuple[float, float]] = Field(default_factory=list, exclude=True)
+
+
+def drove_clean(trial: Trial) -> bool:
+    """No collision and at least DRIVING_M driven (False when the length is unknown)."""
+    return trial.collisions == 0 and (trial.path_length or 0.0) >= DRIVING_M
 
 
 class LearnerReport(_Model):
@@ -58,7 +69,11 @@ class Stage(_Model):
     trials: list[Trial]
     success_rate: float = Field(description="trials complete (rover in B and door closed)")
     door_reached_rate: float
-    collision_free_rate: float
+    collision_free_rate: float = Field(
+        description="trials without a collision, a rover that never moves included")
+    collision_free_driving_rate: float | None = Field(
+        default=None, description="trials without a collision that drove at least "
+        "DRIVING_M (1 m): what 'drives without hitting obstacles' means")
     time_vs_tutor: float | None = Field(description="mean trial time / tutor time, successes")
     inconsistent_rate: float = Field(description="mean over the wheel learners")
     overlapping_pairs: int = Field(description="sum over the wheel learners")

@@ -73,6 +73,11 @@ def test_outputs_are_written(outcome):
     assert all(t.end_place in PLACES for t in trials)
     assert all(t.end_place == "area B" for t in trials if t.complete)
     assert all(t.door_max_angle < math.radians(2) for s in results.stages[:3] for t in s.trials)
+    # how far each trial drove: at least the straight line from its start to its end
+    assert all(t.path_length >= math.dist(t.trajectory[0], t.trajectory[-1]) - 1e-3
+               for t in trials)
+    for s in results.stages:
+        assert s.collision_free_driving_rate <= s.collision_free_rate
     failed = sum(not t.complete for t in results.stages[3].trials)
     assert (f"- **3**: {failed} of 4 trials failed: " in report) == (failed > 0)
     # the experiment's learner config reached every ALEX service (their stores keep it)

@@ -3,8 +3,8 @@ does on the same seed, and where the failed trials ended."""
 
 from __future__ import annotations
 
-from services.runner.report import by_detour, detour_line, ending_line
-from services.runner.results import Stage, Trial
+from services.runner.report import by_detour, detour_line, ending_line, table
+from services.runner.results import DRIVING_M, PaperResults, Stage, Trial, drove_clean
 from services.tutor.offline import DETOUR_S
 
 
@@ -61,3 +61,26 @@ def test_without_a_door_learner_the_goal_is_the_door_and_no_line_when_all_reach_
     assert ending_line(Stage.model_construct(stage="2", trials=ENDED[:2], agents={})) is None
     done = Stage.model_construct(stage="3", trials=[ENDED[4]], agents={"door": 1})
     assert ending_line(done) is None
+
+
+def test_collision_free_driving_needs_a_metre_driven_without_touching_anything():
+    still = trial(1, 0.0, False, False).model_copy(update={"path_length": 0.02})
+    drove = still.model_copy(update={"path_length": DRIVING_M})
+    hit = drove.model_copy(update={"collisions": 1})
+    unknown = trial(2, 0.0, False, False)
+    assert [drove_clean(t) for t in (still, drove, hit, unknown)] == [False, True, False, False]
+
+
+def test_the_table_shows_collision_free_driving_beside_collision_free():
+    def stage(driving):
+        return Stage.model_construct(
+            stage="1b", added=["encoders"], agents={"left-wheel": 3, "right-wheel": 2},
+            success_rate=0.0, door_reached_rate=0.0, collision_free_rate=0.9,
+            collision_free_driving_rate=driving, time_vs_tutor=None, inconsistent_rate=0.5,
+            overlapping_pairs=4, most_relevant=[("distance/range", 0.4)])
+    rows = table(PaperResults.model_construct(stages=[stage(0.1), stage(None)])).splitlines()
+    columns = [c.strip() for c in rows[0].split("|")]
+    at = columns.index("drove 1 m collision-free")
+    assert columns[at - 1] == "collision-free"
+    assert [r.split("|")[at].strip() for r in rows[2:]] == ["10%", "-"]
+    assert [r.split("|")[at - 1].strip() for r in rows[2:]] == ["90%", "90%"]
