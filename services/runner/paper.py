@@ -44,9 +44,10 @@ CORRECTIONS = (2, 4, 6, 2)
 # bound every sensor now alive (the older ones stay and learn), and the nearest of those
 # when none is valid, which is nearly always: ALEX then acts as a nearest-neighbour memory
 # of the demonstrations. Replica, validation (8 replicates x 3000-3019): stage 3 108/160
-# against 77/160, stage 2 door 128/160 against 123/160 (tuning 35/80 against 14/80); but
-# in `make demo` stage 1b drove collision-free in 0 of 10 trials against 9 of 10, so it is
-# not the default (README, "What limits it"). `alex experiment paper --learner memory`.
+# against 77/160, stage 2 door 128/160 against 123/160 (tuning 35/80 against 14/80), stage
+# 1b drove 1 m collision-free in 23/80 against 4/80 (3000-3009); but every box is then a
+# point, so the agents no longer tell a designer which signals matter, and it is not the
+# default (README, "What limits it"). `alex experiment paper --learner memory`.
 MEMORY_LEARNER = AlexConfig(creation_radius=0.005, avt_initial_step=0.002,
                             fallback="nearest-all", deciders="most-bounded")
 LEARNERS = {"spec": AlexConfig(), "memory": MEMORY_LEARNER}
