@@ -51,8 +51,10 @@ def plot_trajectories(stage: Stage, path: Path) -> Path:
             "tab:red"
         draw_path(ax, trial.trajectory, colour, lw=1.6)
         detour = trial.tutor_detour_s is not None and trial.tutor_detour_s >= DETOUR_S
-        ax.set_title(f"seed {trial.seed}: {trial.end}" + (" (tutor detours)" if detour else ""),
-                     fontsize=8)
+        drove = "" if trial.path_length is None else \
+            f"\ndrove {trial.path_length:.1f} m, {trial.collisions} collisions"
+        ax.set_title(f"seed {trial.seed}: {trial.end}" + (" (tutor detours)" if detour else "")
+                     + drove, fontsize=8)
     fig.suptitle(f"stage {stage.stage}: autonomous trials (green complete, orange door "
                  f"reached, red neither); success {stage.success_rate:.0%}\n\"tutor "
                  f"detours\": the tutor alone follows its A* path for {DETOUR_S:.0f} s or more")
