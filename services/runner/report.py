@@ -16,7 +16,13 @@ import matplotlib.pyplot as plt  # noqa: E402
 from alex_agent.models import Snapshot  # noqa: E402
 from alex_agent.plots import plot_agent_bounds  # noqa: E402
 from services.runner.paper import Inspection  # noqa: E402
-from services.runner.results import PaperResults, Stage, Trial  # noqa: E402
+from services.runner.results import (  # noqa: E402
+    DRIVING_M,
+    PaperResults,
+    Stage,
+    Trial,
+    drove_clean,
+)
 from services.tutor.offline import DETOUR_S  # noqa: E402
 from services.world.arena import generate_layout  # noqa: E402
 from services.world.layout import (  # noqa: E402
@@ -196,11 +202,28 @@ def ending_line(stage: Stage) -> str | None:
     return line + "."
 
 
+def driving_line(stage: Stage) -> str | None:
+    """One report line: how many trials touched nothing, and how many of those drove at
+    least DRIVING_M (the others turned on the spot or stood). Trials without a recorded
+    length are left out; None when no trial was collision-free."""
+    known = [t for t in stage.trials if t.path_length is not None]
+    clean = [t for t in known if t.collisions == 0]
+    if not clean:
+        return None
+    short = sorted(t.path_length for t in clean if not drove_clean(t))
+    line = (f"- **{stage.stage}**: {len(clean)} of {len(known)} trials touched nothing; "
+            f"{len(clean) - len(short)} of them drove {DRIVING_M:g} m or more")
+    if short:
+        lo, hi = f"{short[0]:.1f}", f"{short[-1]:.1f}"
+        line += f" (the others {lo} m)" if lo == hi else f" (the others {lo}-{hi} m)"
+    return line + "."
+
+
 def limits_section(results: PaperResults, line_of: Callable[[Stage], str | None],
-                   title: str, intro: str) -> list[str]:
-    """A report section of one line per stage 2 and 3 (`line_of`), or nothing when no
+                   title: str, intro: str, stages: tuple[str, ...] = ("2", "3")) -> list[str]:
+    """A report section of one line per stage in `stages` (`line_of`), or nothing when no
     stage has a line."""
-    found = [line for s in results.stages if s.stage in ("2", "3")
+    found = [line for s in results.stages if s.stage in stages
              if (line := line_of(s)) is not None]
     return ["", f"## {title}", "", intro, "", *found] if found else []
 
@@ -231,6 +254,12 @@ def write_outputs(results: PaperResults, inspections: dict[str, dict[str, Inspec
                      + ", ".join(f"{t.seed} {t.end}" for t in s.trials)
                      + f"; least relevant: {', '.join(n for n, _ in s.least_relevant)}; "
                      f"PIDs of earlier services unchanged: {s.pids_unchanged}.")
+    lines += limits_section(
+        results, driving_line, "How far the collision-free trials drove",
+        "A trial that touches nothing counts as collision-free, also when the rover turns on "
+        "the spot or stands until the stuck rule ends it; the paper's stage 1b drives "
+        f"without hitting obstacles. Collision-free driving is at least {DRIVING_M:g} m "
+        "driven without a collision:", stages=("1a", "1b", "2", "3"))
     lines += limits_section(
         results, detour_line, "Where the tutor's way is hidden from the learners",
         "Where an obstacle blocks the straight way to the door (or the rover would meet the "

@@ -78,6 +78,8 @@ def test_outputs_are_written(outcome):
                for t in trials)
     for s in results.stages:
         assert s.collision_free_driving_rate <= s.collision_free_rate
+    assert ("## How far the collision-free trials drove" in report) == any(
+        t.collisions == 0 for t in trials)
     failed = sum(not t.complete for t in results.stages[3].trials)
     assert (f"- **3**: {failed} of 4 trials failed: " in report) == (failed > 0)
     # the experiment's learner config reached every ALEX service (their stores keep it)

@@ -3,7 +3,7 @@ does on the same seed, and where the failed trials ended."""
 
 from __future__ import annotations
 
-from services.runner.report import by_detour, detour_line, ending_line, table
+from services.runner.report import by_detour, detour_line, driving_line, ending_line, table
 from services.runner.results import DRIVING_M, PaperResults, Stage, Trial, drove_clean
 from services.tutor.offline import DETOUR_S
 
@@ -84,3 +84,19 @@ def test_the_table_shows_collision_free_driving_beside_collision_free():
     assert columns[at - 1] == "collision-free"
     assert [r.split("|")[at].strip() for r in rows[2:]] == ["10%", "-"]
     assert [r.split("|")[at - 1].strip() for r in rows[2:]] == ["90%", "90%"]
+
+
+def test_the_driving_line_counts_collision_free_trials_and_how_far_they_drove():
+    def run(seed, path, hits=0):
+        return trial(seed, 0.0, False, False).model_copy(
+            update={"path_length": path, "collisions": hits})
+    trials = [run(1, 0.2), run(2, 0.9), run(3, 2.5), run(4, 3.0, hits=1),
+              trial(5, 0.0, False, False)]  # no recorded length: left out
+    line = driving_line(Stage.model_construct(stage="1b", trials=trials))
+    assert line == ("- **1b**: 3 of 4 trials touched nothing; 1 of them drove 1 m or more "
+                    "(the others 0.2-0.9 m).")
+    every = driving_line(Stage.model_construct(stage="2", trials=[run(1, 1.5)]))
+    assert every == "- **2**: 1 of 1 trials touched nothing; 1 of them drove 1 m or more."
+    alike = driving_line(Stage.model_construct(stage="3", trials=[run(1, 0.22), run(2, 0.24)]))
+    assert alike.endswith("0 of them drove 1 m or more (the others 0.2 m).")
+    assert driving_line(Stage.model_construct(stage="1a", trials=[run(1, 2.0, hits=2)])) is None
