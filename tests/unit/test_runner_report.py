@@ -1,5 +1,6 @@
 """The report's lines on what limits a stage: the split of trials by what the tutor alone
-does on the same seed, and where the failed trials ended."""
+does on the same seed, where the failed trials ended and how far the collision-free ones
+drove; and the table's collision-free driving column."""
 
 from __future__ import annotations
 
