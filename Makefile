@@ -5,7 +5,7 @@ VENV   := .venv
 STAMP  := $(VENV)/.installed
 PY     := $(VENV)/bin/python
 
-.PHONY: demo test test-unit test-integration bench bench-lockstep lint schemas clean
+.PHONY: demo validate test test-unit test-integration bench bench-lockstep lint schemas clean
 
 $(STAMP): pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -14,6 +14,9 @@ $(STAMP): pyproject.toml
 
 demo: $(STAMP)
 	$(VENV)/bin/alex experiment paper --out results/paper
+
+validate: $(STAMP)
+	$(PY) benchmarks/paper_replicates.py --set validation
 
 test: $(STAMP)
 	$(PY) -m pytest -q

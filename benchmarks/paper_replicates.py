@@ -1,0 +1,164 @@
+"""The paper replica over independent teaching replicates: the figures the README cites.
+
+One run of `make demo` is one sample of the teaching phase on 10 seeds. This runs
+`benchmarks/paper_offline.py` once per replicate (its `--demo-offset`: other
+demonstration and correction seeds, the same trial seeds), a few at a time, and adds the
+trials up per stage. Two seed sets:
+
+- `validation` (default): 8 replicates (offsets 0, 7, 13, 21, 31, 43, 57, 71) x trial
+  seeds 3000-3019, never used to choose a setting (stages 1a and 1b on 3000-3009);
+- `tuning`: 4 replicates (0, 7, 13, 21) x seeds 1000-1009 and 2000-2009.
+
+Usage (about 6 minutes for validation on 2 cores with `--jobs 2`):
+
+    .venv/bin/python benchmarks/paper_replicates.py [--set validation|tuning]
+        [--offsets 0,7] [--jobs 2] [--out DIR] [-- any paper_offline.py arguments]
+
+e.g. `-- --learner memory` or `-- --baseline knn:1`. Each replicate's JSON and log go to
+`--out` (default results/replicates/<set>). Deterministic, as the replica is.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from services.runner.results import DRIVING_M  # noqa: E402
+from services.tutor.offline import DETOUR_S  # noqa: E402
+
+SETS = {
+    "validation": {"offsets": (0, 7, 13, 21, 31, 43, 57, 71), "trial_seeds": "3000-3009",
+                   "extra_seeds": "3010-3019"},
+    "tuning": {"offsets": (0, 7, 13, 21), "trial_seeds": "1000-1009",
+               "extra_seeds": "2000-2009"},
+}
+STAGES = ("1a", "1b", "2", "3")
+
+
+def stage_trials(stage: dict) -> list[dict]:
+    """A replica stage's trials, its extra seeds' included."""
+    return stage.get("trials", []) + stage.get("extra", {}).get("trials", [])
+
+
+def tally(trials: list[dict]) -> dict:
+    """Counts over trials: n, complete, door reached, collision-free, drove DRIVING_M m
+    collision-free; and complete / door reached on straight-way and detour seeds."""
+    def count(group, key):
+        return sum(bool(t[key]) for t in group)
+    straight = [t for t in trials if t["tutor_detour_s"] < DETOUR_S]
+    detour = [t for t in trials if t["tutor_detour_s"] >= DETOUR_S]
+    return {
+        "n": len(trials), "complete": count(trials, "complete"),
+        "door": count(trials, "door_reached"),
+        "collision_free": sum(t["collisions"] == 0 for t in trials),
+        "driving": sum(t["collisions"] == 0 and t["path_length"] >= DRIVING_M
+                       for t in trials),
+        "straight": (count(straight, "complete"), count(straight, "door_reached"),
+                     len(straight)),
+        "detour": (count(detour, "complete"), count(detour, "door_reached"), len(detour)),
+    }
+
+
+def aggregate(replicates: dict[int, dict]) -> dict:
+    """Per stage the tally over every replicate's trials, and per replicate (by offset)
+    stage 3's completions and stage 2's doors reached."""
+    stages = {}
+    for name in STAGES:
+        trials = [t for r in replicates.values() for s in r["stages"] if s["stage"] == name
+                  for t in stage_trials(s)]
+        if trials:
+            stages[name] = tally(trials)
+    per = {}
+    for offset, r in sorted(replicates.items()):
+        by = {s["stage"]: tally(stage_trials(s)) for s in r["stages"]}
+        per[offset] = {"stage3_complete": by.get("3", {}).get("complete"),
+                       "stage2_door": by.get("2", {}).get("door"),
+                       "n3": by.get("3", {}).get("n"), "n2": by.get("2", {}).get("n")}
+    return {"stages": stages, "replicates": per}
+
+
+def fmt(summary: dict) -> str:
+    def frac(k, n):
+        return f"{k}/{n} ({k / n:.0%})" if n else "-"
+    rows = ["| stage | trials | success | door reached | collision-free "
+            f"| drove {DRIVING_M:g} m collision-free | straight-way seeds: complete/door "
+            "| detour seeds: complete/door |", "|---|---|---|---|---|---|---|---|"]
+    for name, t in summary["stages"].items():
+        st, dt = t["straight"], t["detour"]
+        rows.append(f"| {name} | {t['n']} | {frac(t['complete'], t['n'])} | "
+                    f"{frac(t['door'], t['n'])} | {frac(t['collision_free'], t['n'])} | "
+                    f"{frac(t['driving'], t['n'])} | {st[0]}/{st[1]} of {st[2]} | "
+                    f"{dt[0]}/{dt[1]} of {dt[2]} |")
+    per = ", ".join(f"{o}: {r['stage3_complete']}/{r['n3']} ({r['stage2_door']}/{r['n2']})"
+                    for o, r in summary["replicates"].items())
+    return "\n".join(rows) + f"\n\nper replicate (offset: stage 3 complete, stage 2 door): {per}"
+
+
+def run_replicate(offset: int, seeds: dict, passthrough: list[str], out: Path) -> dict:
+    path = out / f"replicate-{offset}.json"
+    cmd = [sys.executable, str(ROOT / "benchmarks" / "paper_offline.py"),
+           "--trial-seeds", seeds["trial_seeds"], "--extra-seeds", seeds["extra_seeds"],
+           "--demo-offset", str(offset), "--quiet", "--json", str(path), *passthrough]
+    with open(out / f"replicate-{offset}.log", "w") as log:
+        done = subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT, cwd=ROOT)
+    if done.returncode != 0:
+        raise RuntimeError(f"replicate {offset} failed (exit {done.returncode}); see "
+                           f"{out / f'replicate-{offset}.log'}")
+    return json.loads(path.read_text())
+
+
+def main(argv=None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    passthrough = argv[argv.index("--") + 1:] if "--" in argv else []
+    own = argv[:argv.index("--")] if "--" in argv else argv
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--set", choices=tuple(SETS), default="validation")
+    ap.add_argument("--offsets", default="", help="comma-separated demo offsets (default: "
+                    "the set's)")
+    ap.add_argument("--jobs", type=int, default=2, help="replicates run at once")
+    ap.add_argument("--out", default="", help="folder for each replicate's JSON and log")
+    args = ap.parse_args(own)
+    seeds = SETS[args.set]
+    try:
+        offsets = [int(o) for o in args.offsets.split(",")] if args.offsets \
+            else list(seeds["offsets"])
+    except ValueError:
+        ap.error(f"--offsets: comma-separated integers, got {args.offsets!r}")
+    if args.jobs < 1:
+        ap.error("--jobs must be at least 1")
+    out = Path(args.out or ROOT / "results" / "replicates" / args.set)
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.monotonic()
+    print(f"{len(offsets)} replicates of the {args.set} set, {args.jobs} at a time; "
+          f"paper_offline.py {' '.join(passthrough) or '(defaults)'}; output in {out}",
+          flush=True)
+
+    def one(offset):
+        result = run_replicate(offset, seeds, passthrough, out)
+        t = {s["stage"]: tally(stage_trials(s)) for s in result["stages"]}
+        print(f"  replicate {offset:>3} done at {time.monotonic() - t0:5.0f} s: stage 3 "
+              f"complete {t['3']['complete']}/{t['3']['n']}, stage 2 door "
+              f"{t['2']['door']}/{t['2']['n']}" if "3" in t and "2" in t
+              else f"  replicate {offset} done", flush=True)
+        return offset, result
+
+    with ThreadPoolExecutor(args.jobs) as pool:
+        replicates = dict(pool.map(one, offsets))
+    summary = aggregate(replicates)
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    print()
+    print(fmt(summary))
+    print(f"\n{time.monotonic() - t0:.0f} s; summary in {out / 'summary.json'}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,48 @@
+"""Adding the replica's trials up over teaching replicates (benchmarks/paper_replicates.py)."""
+
+from __future__ import annotations
+
+import pytest
+
+from benchmarks.paper_replicates import aggregate, fmt, main, tally
+from services.tutor.offline import DETOUR_S
+
+
+def run(complete=False, door=False, hits=0, path=2.0, detour=0.0):
+    return {"complete": complete, "door_reached": door, "collisions": hits,
+            "path_length": path, "tutor_detour_s": detour}
+
+
+def test_tally_counts_driving_only_without_collision_and_splits_by_detour():
+    trials = [run(True, True), run(False, True, detour=DETOUR_S), run(hits=2),
+              run(path=0.2), run(True, True, hits=1, detour=5.0)]
+    t = tally(trials)
+    assert (t["n"], t["complete"], t["door"]) == (5, 2, 3)
+    assert (t["collision_free"], t["driving"]) == (3, 2)  # the 0.2 m one is not driving
+    assert t["straight"] == (1, 1, 3) and t["detour"] == (1, 2, 2)
+
+
+def test_aggregate_adds_extra_seeds_and_replicates_up_per_stage():
+    def replicate(s3_complete):
+        return {"stages": [
+            {"stage": "1b", "trials": [run(path=0.1)]},
+            {"stage": "2", "trials": [run(door=True)], "extra": {"trials": [run()]}},
+            {"stage": "3", "trials": [run(s3_complete, True)],
+             "extra": {"trials": [run(True, True)]}}]}
+    summary = aggregate({7: replicate(False), 0: replicate(True)})
+    assert summary["stages"]["3"]["n"] == 4 and summary["stages"]["3"]["complete"] == 3
+    assert summary["stages"]["2"]["door"] == 2 and summary["stages"]["1b"]["driving"] == 0
+    assert "1a" not in summary["stages"]
+    assert list(summary["replicates"]) == [0, 7]
+    assert summary["replicates"][7] == {"stage3_complete": 1, "stage2_door": 1, "n3": 2,
+                                        "n2": 2}
+    text = fmt(summary)
+    assert "| 3 | 4 | 3/4 (75%) | 4/4 (100%) |" in text
+    assert "0: 2/2 (1/2), 7: 1/2 (1/2)" in text
+
+
+@pytest.mark.parametrize("argv", [["--offsets", "0,x"], ["--jobs", "0"]])
+def test_bad_arguments_are_refused(argv, tmp_path):
+    with pytest.raises(SystemExit) as err:
+        main([*argv, "--out", str(tmp_path)])
+    assert err.value.code == 2
