@@ -41,6 +41,7 @@ SETS = {
                "extra_seeds": "2000-2009"},
 }
 STAGES = ("1a", "1b", "2", "3")
+RESERVED = ("--trial-seeds", "--extra-seeds", "--demo-offset", "--json", "--quiet")
 
 
 def stage_trials(stage: dict) -> list[dict]:
@@ -132,8 +133,13 @@ def main(argv=None) -> int:
             else list(seeds["offsets"])
     except ValueError:
         ap.error(f"--offsets: comma-separated integers, got {args.offsets!r}")
+    if len(set(offsets)) != len(offsets):
+        ap.error(f"--offsets: each replicate once, got {args.offsets!r}")
     if args.jobs < 1:
         ap.error("--jobs must be at least 1")
+    taken = sorted({a.split("=")[0] for a in passthrough} & set(RESERVED))
+    if taken:
+        ap.error(f"after --: {', '.join(taken)} are this script's to set (see --set, --out)")
     out = Path(args.out or ROOT / "results" / "replicates" / args.set)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.monotonic()

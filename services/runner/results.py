@@ -73,7 +73,7 @@ class Stage(_Model):
         description="trials without a collision, a rover that never moves included")
     collision_free_driving_rate: float | None = Field(
         default=None, description="trials without a collision that drove at least "
-        "DRIVING_M (1 m): what 'drives without hitting obstacles' means")
+        f"{DRIVING_M:g} m (DRIVING_M): what 'drives without hitting obstacles' means")
     time_vs_tutor: float | None = Field(description="mean trial time / tutor time, successes")
     inconsistent_rate: float = Field(description="mean over the wheel learners")
     overlapping_pairs: int = Field(description="sum over the wheel learners")

@@ -11,7 +11,7 @@ from alex_agent.learner import Alex
 from services.common.settings import free_port
 from services.runner.experiment import run_paper
 from services.runner.paper import PaperConfig
-from services.runner.results import PaperResults
+from services.runner.results import PaperResults, drove_clean
 from services.world.layout import PLACES
 
 pytestmark = pytest.mark.e2e
@@ -76,7 +76,8 @@ def test_outputs_are_written(outcome):
     # how far each trial drove: at least the straight line from its start to its end
     assert all(t.path_length >= math.dist(t.trajectory[0], t.trajectory[-1]) - 1e-3
                for t in trials)
-    for s in results.stages:
+    for s in results.stages:  # the stage's rate is its trials' (4 trials: exact quarters)
+        assert s.collision_free_driving_rate == sum(map(drove_clean, s.trials)) / 4
         assert s.collision_free_driving_rate <= s.collision_free_rate
     assert ("## How far the collision-free trials drove" in report) == any(
         t.collisions == 0 for t in trials)

@@ -41,8 +41,12 @@ def test_aggregate_adds_extra_seeds_and_replicates_up_per_stage():
     assert "0: 2/2 (1/2), 7: 1/2 (1/2)" in text
 
 
-@pytest.mark.parametrize("argv", [["--offsets", "0,x"], ["--jobs", "0"]])
+@pytest.mark.parametrize("argv", [["--offsets", "0,x"], ["--offsets", "0,7,0"],
+                                  ["--jobs", "0"], ["--", "--json", "x.json"],
+                                  ["--", "--learner", "memory", "--demo-offset=3"]])
 def test_bad_arguments_are_refused(argv, tmp_path):
+    own, rest = (argv[:argv.index("--")], argv[argv.index("--"):]) if "--" in argv \
+        else (argv, [])
     with pytest.raises(SystemExit) as err:
-        main([*argv, "--out", str(tmp_path)])
+        main([*own, "--out", str(tmp_path), *rest])
     assert err.value.code == 2

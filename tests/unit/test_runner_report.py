@@ -4,7 +4,8 @@ drove; and the table's collision-free driving column."""
 
 from __future__ import annotations
 
-from services.runner.report import by_detour, detour_line, driving_line, ending_line, table
+from services.runner.limits import by_detour, detour_line, driving_line, ending_line
+from services.runner.report import table
 from services.runner.results import DRIVING_M, PaperResults, Stage, Trial, drove_clean
 from services.tutor.offline import DETOUR_S
 
@@ -95,9 +96,12 @@ def test_the_driving_line_counts_collision_free_trials_and_how_far_they_drove():
               trial(5, 0.0, False, False)]  # no recorded length: left out
     line = driving_line(Stage.model_construct(stage="1b", trials=trials))
     assert line == ("- **1b**: 3 of 4 trials touched nothing; 1 of them drove 1 m or more "
-                    "(the others 0.2-0.9 m).")
+                    "(the others 0.20-0.90 m).")
     every = driving_line(Stage.model_construct(stage="2", trials=[run(1, 1.5)]))
     assert every == "- **2**: 1 of 1 trials touched nothing; 1 of them drove 1 m or more."
-    alike = driving_line(Stage.model_construct(stage="3", trials=[run(1, 0.22), run(2, 0.24)]))
-    assert alike.endswith("0 of them drove 1 m or more (the others 0.2 m).")
+    alike = driving_line(Stage.model_construct(stage="3", trials=[run(1, 0.221), run(2, 0.224)]))
+    assert alike.endswith("0 of them drove 1 m or more (the others 0.22 m).")
+    # just short of the threshold never reads as if it had reached it
+    short = driving_line(Stage.model_construct(stage="1b", trials=[run(1, DRIVING_M - 0.001)]))
+    assert short.endswith("0 of them drove 1 m or more (the others 0.99 m).")
     assert driving_line(Stage.model_construct(stage="1a", trials=[run(1, 2.0, hits=2)])) is None
