@@ -56,7 +56,7 @@ from benchmarks.knn_baseline import KnnPolicy  # noqa: E402
 from devices.vision import COLOURS, detect_colours  # noqa: E402
 from services.runner.cli import parse_counts, parse_seeds  # noqa: E402
 from services.runner.paper import LEARNERS, PaperConfig, end_rule  # noqa: E402
-from services.runner.results import DRIVING_M  # noqa: E402
+from services.runner.results import DRIVING_M, is_clean_drive  # noqa: E402
 from services.tutor.coach import Coach  # noqa: E402
 from services.tutor.grid import path_length  # noqa: E402
 from services.tutor.offline import DETOUR_S, run_offline  # noqa: E402
@@ -261,7 +261,7 @@ class Experiment:
                 "n": n, "success": sum(t["complete"] for t in trials) / n,
                 "door": sum(t["door_reached"] for t in trials) / n,
                 "collision_free": sum(t["collisions"] == 0 for t in trials) / n,
-                "driving": sum(t["collisions"] == 0 and t["path_length"] >= DRIVING_M
+                "driving": sum(is_clean_drive(t["collisions"], t["path_length"])
                                for t in trials) / n,
                 "time_vs_tutor": round(statistics.mean(ratios), 2) if ratios else None,
                 "valid_rate": round(statistics.mean(vr), 3) if vr else None,

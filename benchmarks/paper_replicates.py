@@ -31,7 +31,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from services.runner.results import DRIVING_M  # noqa: E402
+from services.runner.results import DRIVING_M, is_clean_drive  # noqa: E402
 from services.tutor.offline import DETOUR_S  # noqa: E402
 
 SETS = {
@@ -60,8 +60,7 @@ def tally(trials: list[dict]) -> dict:
         "n": len(trials), "complete": count(trials, "complete"),
         "door": count(trials, "door_reached"),
         "collision_free": sum(t["collisions"] == 0 for t in trials),
-        "driving": sum(t["collisions"] == 0 and t["path_length"] >= DRIVING_M
-                       for t in trials),
+        "driving": sum(is_clean_drive(t["collisions"], t["path_length"]) for t in trials),
         "straight": (count(straight, "complete"), count(straight, "door_reached"),
                      len(straight)),
         "detour": (count(detour, "complete"), count(detour, "door_reached"), len(detour)),

@@ -169,7 +169,7 @@ def build_parser() -> argparse.ArgumentParser:
         dest="experiment_command", required=True)
     paper = experiment.add_parser("paper", help="stages 1a, 1b, 2, 3 with hot-plugged devices")
     from services.runner.cli import parse_counts
-    from services.runner.paper import PaperConfig
+    from services.runner.paper import LEARNERS, PaperConfig
 
     defaults = PaperConfig()
     paper.add_argument("--demos", type=int, default=defaults.demos,
@@ -180,7 +180,7 @@ def build_parser() -> argparse.ArgumentParser:
                            map(str, defaults.corrections_per_stage)) + ")")
     paper.add_argument("--trial-seeds", default="1000-1009",
                        help="hold-out seeds, e.g. 1000-1009 or 1000,1003")
-    paper.add_argument("--learner", choices=("spec", "memory"), default="spec",
+    paper.add_argument("--learner", choices=tuple(LEARNERS), default="spec",
                        help="the learners' config: the specification's defaults, or the "
                        "nearest-neighbour-like one measured against them (README)")
     paper.add_argument("--out", default="results/paper")

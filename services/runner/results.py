@@ -37,9 +37,14 @@ class Trial(_Model):
     trajectory: list[tuple[float, float]] = Field(default_factory=list, exclude=True)
 
 
+def is_clean_drive(collisions: int, path_length: float | None) -> bool:
+    """No collision and at least DRIVING_M driven (False when the length is unknown): the
+    one rule of collision-free driving, for `Trial`s and the replica's trial dicts alike."""
+    return collisions == 0 and (path_length or 0.0) >= DRIVING_M
+
+
 def drove_clean(trial: Trial) -> bool:
-    """No collision and at least DRIVING_M driven (False when the length is unknown)."""
-    return trial.collisions == 0 and (trial.path_length or 0.0) >= DRIVING_M
+    return is_clean_drive(trial.collisions, trial.path_length)
 
 
 class LearnerReport(_Model):
