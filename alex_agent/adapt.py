@@ -12,7 +12,7 @@ from .agents import AgentTable
 from .avt import DOWN, NONE, UP, track
 from .config import AlexConfig
 from .signals import SignalTable
-from .window import DemoWindow
+from .window import DemoWindow, inside
 
 
 def _move(agents: AgentTable, cfg: AlexConfig, span: float, s: int, r: int, side: str, fb: int):
@@ -30,7 +30,8 @@ def _move(agents: AgentTable, cfg: AlexConfig, span: float, s: int, r: int, side
 def choose_reduction(agents, sig, window, cfg, r: int, tol: float) -> tuple[int, str]:
     """The ONE bound ``(signal, 'lo'|'hi')`` to move on wrong agent ``r``, by evidence.
 
-    Count the window's demonstrations of the agent's own action inside its box that would
+    Count the window's demonstrations (the last ``demo_window``) of the agent's own action
+    inside its box that would
     stay inside if that bound were set just past x; take the largest count. Ties: smallest
     fraction of width lost (zero width or degenerate span costs 1), then hi before lo, then
     signal order. A signal unbounded on the agent is costed on its full observed span.
@@ -41,11 +42,11 @@ def choose_reduction(agents, sig, window, cfg, r: int, tol: float) -> tuple[int,
     lo, hi = agents.lo[present, r], agents.hi[present, r]
     eps = cfg.avt_min_step * span
     cut = np.concatenate([x - eps, x + eps])  # new hi, new lo
-    wx, wp, wa = window.view()
+    wx, wp, wa = window.recent(cfg.demo_window)
     own = np.flatnonzero(np.abs(wa - agents.action[r]) <= tol)
     count = np.zeros(2 * p, np.intp)
     if own.size:
-        own = own[window.inside(agents.lo[:, r], agents.hi[:, r], own)]
+        own = own[inside(wx[own], wp[own], agents.lo[:, r], agents.hi[:, r])]
         if own.size:
             dx, dp = wx[np.ix_(own, present)], wp[np.ix_(own, present)]
             count[:p] = ((dx <= cut[:p]) | ~dp).sum(axis=0)
@@ -107,3 +108,42 @@ def create(agents: AgentTable, sig: SignalTable, cfg: AlexConfig, action: float)
     hi = np.where(bounded, sig.x + radius, np.inf)
     step = np.where(bounded, cfg.avt_initial_step * sig.span, 0.0)
     return agents.add(action, cfg.initial_utility, lo, hi, step, step)
+
+
+BOUND_ARRAYS = ("lo", "hi", "dlo", "dhi", "flo", "fhi")
+
+
+def covers_other(agents: AgentTable, window: DemoWindow, r: int, tol: float) -> bool:
+    """Whether row ``r``'s box holds a remembered demonstration of another action."""
+    wx, wp, wa = window.view()
+    other = np.abs(wa - agents.action[r]) > tol
+    if not other.any():
+        return False
+    return bool(inside(wx[other], wp[other], agents.lo[:, r], agents.hi[:, r]).any())
+
+
+def consistent_expand(agents, sig, window, cfg, r: int, tol: float) -> bool:
+    """:func:`expand` of row ``r``, undone (returning False) when the grown box would hold a
+    remembered demonstration of another action (AlexConfig.boxes='consistent')."""
+    saved = [getattr(agents, a)[:, r].copy() for a in BOUND_ARRAYS]
+    expand(agents, sig, cfg, r)
+    if not covers_other(agents, window, r, tol):
+        return True
+    for a, v in zip(BOUND_ARRAYS, saved, strict=True):
+        getattr(agents, a)[:, r] = v
+    agents.refresh(r)
+    return False
+
+
+def consistent_create(agents, sig, window, cfg, action: float, tol: float) -> int:
+    """:func:`create`, its radius halved (not below the AVT step floor) until the box holds
+    no remembered demonstration of another action; returns the row."""
+    r = create(agents, sig, cfg, action)
+    radius = cfg.creation_radius
+    bounded = sig.present & ~sig.degenerate()
+    while radius / 2 >= cfg.avt_min_step and covers_other(agents, window, r, tol):
+        radius /= 2
+        agents.lo[:, r] = np.where(bounded, sig.x - radius * sig.span, -np.inf)
+        agents.hi[:, r] = np.where(bounded, sig.x + radius * sig.span, np.inf)
+        agents.refresh(r)
+    return r

@@ -56,6 +56,23 @@ class AlexConfig(BaseModel):
         "joined (insensitive to it) stop deciding once agents that bound it exist (see "
         "decide.most_bounded); learning still uses every valid agent")
 
+    boxes: Literal["spec", "consistent"] = Field(
+        "spec", description="how boxes grow: as the spec says, or never over a remembered "
+        "demonstration of another action (the last consistency_window demonstrations): a "
+        "creation halves its radius until its box holds none, an expansion that would hold "
+        "one is replaced by a creation (see adapt.consistent_create)")
+    consistency_window: int = Field(
+        2000, ge=1, description="demonstrations remembered for boxes='consistent' (the "
+        "window then keeps max(demo_window, this); reduction evidence and the diagnostics "
+        "still use the last demo_window)")
+
+    @property
+    def window_capacity(self) -> int:
+        """Demonstrations the learner's window keeps."""
+        if self.boxes == "consistent":
+            return max(self.demo_window, self.consistency_window)
+        return self.demo_window
+
     @model_validator(mode="after")
     def _steps_ordered(self) -> AlexConfig:
         if not self.avt_min_step <= self.avt_initial_step <= self.avt_max_step:

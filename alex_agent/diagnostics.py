@@ -65,6 +65,12 @@ def snapshot(alex: Alex) -> Snapshot:
     )
 
 
+def _recent(alex: Alex):
+    """The demonstrations the diagnostics use: the last ``demo_window`` (a consistent
+    learner remembers more, for its boxes only)."""
+    return alex._window.recent(alex.config.demo_window)
+
+
 def _membership(ag, wx, wp, rows: slice):
     """``excl[c, k, m]``: demo k lies outside agent c's interval on signal m (and has it)."""
     lo, hi = ag.lo[:, rows].T[:, None, :], ag.hi[:, rows].T[:, None, :]
@@ -74,7 +80,7 @@ def _membership(ag, wx, wp, rows: slice):
 def relevance_array(alex: Alex) -> np.ndarray:
     """Contrast relevance per signal column, in [0, 1] (see :func:`relevance`)."""
     ag, m = alex._agents, alex._sig.m
-    wx, wp, wa = alex._window.view()
+    wx, wp, wa = _recent(alex)
     n = ag.n
     if n == 0 or wa.size == 0 or m == 0:
         return np.zeros(m)
@@ -109,7 +115,7 @@ def relevance(alex: Alex) -> dict[str, float]:
 def inconsistent_rate(alex: Alex, weights: np.ndarray) -> float:
     """Fraction of window demos with a differently-demonstrated neighbour: weighted distance
     ``sqrt(sum_s w_s ((x_s - y_s) / span_s)^2)`` over the signals both have, below radius."""
-    wx, wp, wa = alex._window.view()
+    wx, wp, wa = _recent(alex)
     k = wa.size
     if k == 0:
         return 0.0
@@ -133,7 +139,7 @@ def ambiguities(alex: Alex, max_pairs: int = 100) -> Ambiguities:
     Cost O(n^2 m) for n agents: an on-demand inspection, not a per-tick call."""
     ag, ids = alex._agents, alex._sig.ids
     n = ag.n
-    wx, wp, _ = alex._window.view()
+    wx, wp, _ = _recent(alex)
     inside = np.zeros((n, wx.shape[0]))
     for start in range(0, n, _CHUNK):
         rows = slice(start, min(n, start + _CHUNK))
@@ -163,5 +169,5 @@ def ambiguities(alex: Alex, max_pairs: int = 100) -> Ambiguities:
     return Ambiguities(
         overlaps=overlaps, n_overlaps=len(pairs),
         inconsistent_rate=inconsistent_rate(alex, weights),
-        window=alex._window.count, radius=alex.config.inconsistency_radius,
+        window=min(alex._window.count, alex.config.demo_window), radius=alex.config.inconsistency_radius,
     )

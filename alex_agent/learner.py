@@ -68,7 +68,7 @@ class Alex:
         self.tolerance = self.config.action_tolerance * (hi - lo)
         self._sig = SignalTable(self.config.span_floor)
         self._agents = AgentTable(0, self.config.initial_capacity)
-        self._window = DemoWindow(self.config.demo_window)
+        self._window = DemoWindow(self.config.window_capacity)
         self.counters = Counters()
         self.last_decision: Decision | None = None
         self._held: int | None = None  # fallback='hold': the last valid winner's id
@@ -172,7 +172,13 @@ class Alex:
             rows = agents.extensible(sig.xa, sig.xb)
             rows = rows[np.abs(agents.action[rows] - t) <= tol]
             target = decide.nearest(agents, sig, rows) if rows.size else None
-            if target is not None:
+            if cfg.boxes == "consistent":
+                window = self._window
+                if target is None or not adapt.consistent_expand(agents, sig, window, cfg,
+                                                                 target, tol):
+                    adapt.consistent_create(agents, sig, window, cfg, t, tol)
+                    self.counters.agents_created += 1
+            elif target is not None:
                 adapt.expand(agents, sig, cfg, target)
             else:
                 adapt.create(agents, sig, cfg, t)

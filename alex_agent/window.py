@@ -40,10 +40,15 @@ class DemoWindow:
         k = self.count
         return self.x[:k], self.present[:k], self.action[:k]
 
-    def inside(self, lo: np.ndarray, hi: np.ndarray, rows: np.ndarray | None = None):
-        """Bool per demonstration: inside box ``[lo, hi]`` on every signal it has."""
-        x, present, _ = self.view()
-        if rows is not None:
-            x, present = x[rows], present[rows]
-        ok = ((x >= lo) & (x <= hi)) | ~present
-        return ok.all(axis=1)
+    def recent(self, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(x, present, action)`` of the last ``k`` demonstrations (ring order); the
+        whole :meth:`view` when it holds no more than ``k``."""
+        if self.count <= k:
+            return self.view()
+        slots = np.sort((self.seq - 1 - np.arange(k)) % self.size)
+        return self.x[slots], self.present[slots], self.action[slots]
+
+
+def inside(x: np.ndarray, present: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Bool per demonstration row of ``x``: inside box ``[lo, hi]`` on every signal it has."""
+    return (((x >= lo) & (x <= hi)) | ~present).all(axis=1)

@@ -50,7 +50,11 @@ CORRECTIONS = (2, 4, 6, 2)
 # default (README, "What limits it"). `alex experiment paper --learner memory`.
 MEMORY_LEARNER = AlexConfig(creation_radius=0.005, avt_initial_step=0.002,
                             fallback="nearest-all", deciders="most-bounded")
-LEARNERS = {"spec": AlexConfig(), "memory": MEMORY_LEARNER}
+# The memory's deciders with boxes that never grow over a remembered demonstration of
+# another action (AlexConfig.boxes): measured in README, "What limits it".
+CONSISTENT_LEARNER = AlexConfig(creation_radius=0.005, fallback="nearest-all",
+                                deciders="most-bounded", boxes="consistent")
+LEARNERS = {"spec": AlexConfig(), "memory": MEMORY_LEARNER, "consistent": CONSISTENT_LEARNER}
 
 
 @dataclass(frozen=True)

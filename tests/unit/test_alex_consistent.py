@@ -1,0 +1,94 @@
+"""AlexConfig.boxes='consistent': no box grows over a remembered demonstration of another
+action; the spec's boxes do (the defaults are unchanged)."""
+
+import numpy as np
+import pytest
+
+from alex_agent import Alex, AlexConfig
+from alex_agent.window import DemoWindow
+
+CONSISTENT = AlexConfig(boxes="consistent")
+
+
+def _boxes_on_a(alex: Alex) -> list[tuple[float, float, float]]:
+    return [(ag.action, ag.bounds["a"].lo, ag.bounds["a"].hi) for ag in alex.snapshot().agents]
+
+
+def _teach(cfg: AlexConfig, demos) -> Alex:
+    alex = Alex((-1, 1), cfg)
+    alex.declare_signal("a", 0, 10)
+    for x, t in demos:
+        alex.step({"a": x}, t)
+    return alex
+
+
+def _other_action_inside(alex: Alex, demos) -> int:
+    """Demonstrations lying in a box of another action."""
+    return sum(lo <= x <= hi and abs(action - t) > alex.tolerance
+               for action, lo, hi in _boxes_on_a(alex) for x, t in demos)
+
+
+def test_the_default_is_the_spec():
+    assert AlexConfig().boxes == "spec"
+    assert AlexConfig().window_capacity == AlexConfig().demo_window == 300
+    assert CONSISTENT.window_capacity == 2000
+    assert AlexConfig(boxes="consistent", demo_window=3000).window_capacity == 3000
+
+
+def test_a_new_box_shrinks_until_it_holds_no_demonstration_of_another_action():
+    demos = [(5.0, 1.0), (6.0, -1.0)]  # 1.0 apart: inside a radius-0.25 box (2.5 of 10)
+    spec = _teach(AlexConfig(), demos)
+    assert _other_action_inside(spec, demos) > 0  # the spec's second box covers the first
+    alex = _teach(CONSISTENT, demos)
+    assert _other_action_inside(alex, demos) == 0
+    (_, lo1, hi1) = _boxes_on_a(alex)[1]
+    assert 5.0 < lo1 < 6.0 < hi1 and hi1 - lo1 == pytest.approx(1.25)  # radius halved twice
+
+
+def test_an_expansion_over_a_demonstration_of_another_action_becomes_a_creation():
+    small = {"creation_radius": 0.05, "avt_initial_step": 0.2}  # boxes 1 wide, steps 2
+    demos = [(2.0, 1.0), (3.0, -1.0), (3.8, 1.0)]  # 3.8: past the first box, in its reach
+    spec = _teach(AlexConfig(**small), demos)
+    assert spec.n_agents == 2 and _other_action_inside(spec, demos) == 1  # grew over 3.0
+    alex = _teach(AlexConfig(boxes="consistent", **small), demos)
+    assert alex.n_agents == 3 and _other_action_inside(alex, demos) == 0
+    assert _boxes_on_a(alex)[0] == _boxes_on_a(_teach(AlexConfig(**small), demos[:2]))[0]
+
+
+def test_an_expansion_that_holds_nothing_of_another_action_still_grows_the_box():
+    alex = _teach(CONSISTENT, [(5.0, 1.0), (8.0, 1.0)])  # 8 is just past the first box
+    assert alex.n_agents == 1
+    (_, lo, hi), = _boxes_on_a(alex)
+    assert lo <= 5.0 and hi >= 8.0
+
+
+def test_it_remembers_further_back_than_the_demo_window():
+    cfg = AlexConfig(boxes="consistent", demo_window=5, consistency_window=50)
+    demos = [(1.0, -1.0)] + [(9.0, 1.0)] * 20 + [(1.5, 1.0)]
+    alex = _teach(cfg, demos)
+    assert alex._window.count == 22
+    assert _other_action_inside(alex, demos) == 0  # the first demonstration, 21 back
+    assert alex.ambiguities().window == 5  # the diagnostics still look at the last 5
+
+
+def test_recent_returns_the_last_k_pushes():
+    win = DemoWindow(4, 1)
+    for v in range(6):
+        win.push(np.array([float(v)]), np.array([True]), float(v))
+    x, _, action = win.recent(3)
+    assert sorted(action.tolist()) == [3.0, 4.0, 5.0]
+    assert sorted(x[:, 0].tolist()) == [3.0, 4.0, 5.0]
+    assert win.recent(10)[2].size == 4
+
+
+def test_a_consistent_learner_reopens_with_its_whole_window(tmp_path):
+    cfg = AlexConfig(boxes="consistent", demo_window=3, consistency_window=10)
+    alex = Alex((-1, 1), cfg, store=tmp_path / "s.db")
+    alex.declare_signal("a", 0, 10)
+    for x in range(8):
+        alex.step({"a": float(x)}, 1.0 if x % 2 else -1.0)
+    alex.close()
+    again = Alex((-1, 1), cfg, store=tmp_path / "s.db")
+    assert again._window.count == 8
+    assert again.snapshot() == Alex.load(tmp_path / "s.db").snapshot()
+    assert _boxes_on_a(again) == _boxes_on_a(alex)
