@@ -169,5 +169,6 @@ def ambiguities(alex: Alex, max_pairs: int = 100) -> Ambiguities:
     return Ambiguities(
         overlaps=overlaps, n_overlaps=len(pairs),
         inconsistent_rate=inconsistent_rate(alex, weights),
-        window=min(alex._window.count, alex.config.demo_window), radius=alex.config.inconsistency_radius,
+        window=min(alex._window.count, alex.config.demo_window),
+        radius=alex.config.inconsistency_radius,
     )
