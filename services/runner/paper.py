@@ -50,8 +50,10 @@ CORRECTIONS = (2, 4, 6, 2)
 # default (README, "What limits it"). `alex experiment paper --learner memory`.
 MEMORY_LEARNER = AlexConfig(creation_radius=0.005, avt_initial_step=0.002,
                             fallback="nearest-all", deciders="most-bounded")
-# The memory's deciders with boxes that never grow over a remembered demonstration of
-# another action (AlexConfig.boxes): measured in README, "What limits it".
+# The memory's deciders with boxes that never grow over one of the last 2000
+# demonstrations of another action (AlexConfig.boxes): the best figures measured, stage 3
+# 127/160 and stage 2 door 136/160 on validation; its boxes are points too, so it is not
+# the default either (README, "What limits it"). `--learner consistent`.
 CONSISTENT_LEARNER = AlexConfig(creation_radius=0.005, fallback="nearest-all",
                                 deciders="most-bounded", boxes="consistent")
 LEARNERS = {"spec": AlexConfig(), "memory": MEMORY_LEARNER, "consistent": CONSISTENT_LEARNER}
