@@ -60,3 +60,15 @@ def test_cli_takes_one_count_or_four():
     assert parser.parse_args(["experiment", "paper", "--corrections", "4"]).corrections == 4
     with pytest.raises(SystemExit):
         parser.parse_args(["experiment", "paper", "--corrections", "1,2"])
+
+
+@pytest.mark.parametrize("name", ["spec", "memory", "consistent"])
+def test_every_learner_choice_reaches_the_services_unchanged(name):
+    from alex_agent.config import AlexConfig
+    from services.runner.paper import LEARNERS
+
+    args = build_parser().parse_args(["experiment", "paper", "--learner", name])
+    config = LEARNERS[args.learner]
+    # the runner hands it to every ALEX service as ALEX_LEARNER_CONFIG (JSON)
+    assert AlexConfig.model_validate_json(config.model_dump_json()) == config
+    assert (config.boxes == "consistent") == (name == "consistent")
