@@ -30,11 +30,11 @@ def _move(agents: AgentTable, cfg: AlexConfig, span: float, s: int, r: int, side
 def choose_reduction(agents, sig, window, cfg, r: int, tol: float) -> tuple[int, str]:
     """The ONE bound ``(signal, 'lo'|'hi')`` to move on wrong agent ``r``, by evidence.
 
-    Count the window's demonstrations (the last ``demo_window``) of the agent's own action
-    inside its box that would
-    stay inside if that bound were set just past x; take the largest count. Ties: smallest
-    fraction of width lost (zero width or degenerate span costs 1), then hi before lo, then
-    signal order. A signal unbounded on the agent is costed on its full observed span.
+    Count the window's demonstrations (its last ``demo_window``) of the agent's own action
+    inside its box that would stay inside if that bound were set just past x; take the
+    largest count. Ties: smallest fraction of width lost (zero width or degenerate span
+    costs 1), then hi before lo, then signal order. A signal unbounded on the agent is
+    costed on its full observed span.
     """
     present = np.flatnonzero(sig.present)
     p = present.size
