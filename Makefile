@@ -4,6 +4,8 @@ PYTHON ?= python3
 VENV   := .venv
 STAMP  := $(VENV)/.installed
 PY     := $(VENV)/bin/python
+# the learners' config: make demo LEARNER=consistent (or memory); see README
+LEARNER ?= spec
 
 .PHONY: demo validate test test-unit test-integration bench bench-lockstep lint schemas clean
 
@@ -13,10 +15,10 @@ $(STAMP): pyproject.toml
 	@touch $(STAMP)
 
 demo: $(STAMP)
-	$(VENV)/bin/alex experiment paper --out results/paper
+	$(VENV)/bin/alex experiment paper --learner $(LEARNER) --out results/paper
 
 validate: $(STAMP)
-	$(PY) benchmarks/paper_replicates.py --set validation
+	$(PY) benchmarks/paper_replicates.py --set validation -- --learner $(LEARNER)
 
 test: $(STAMP)
 	$(PY) -m pytest -q
