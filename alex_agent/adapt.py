@@ -99,13 +99,19 @@ def expand(agents: AgentTable, sig: SignalTable, cfg: AlexConfig, r: int) -> Non
     agents.refresh(r)
 
 
+def _box(sig: SignalTable, radius: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(lo, hi, bounded)`` of a creation: x_s +/- radius x span on every present signal
+    whose span is above the floor; the other signals unbounded."""
+    bounded = sig.present & ~sig.degenerate()
+    half = radius * sig.span
+    return np.where(bounded, sig.x - half, -np.inf), np.where(bounded, sig.x + half, np.inf), \
+        bounded
+
+
 def create(agents: AgentTable, sig: SignalTable, cfg: AlexConfig, action: float) -> int:
     """Creation: bounds x_s +/- radius x span on every present signal whose span is above the
     floor (other signals stay unbounded); steps at their initial value; returns the row."""
-    bounded = sig.present & ~sig.degenerate()
-    radius = cfg.creation_radius * sig.span
-    lo = np.where(bounded, sig.x - radius, -np.inf)
-    hi = np.where(bounded, sig.x + radius, np.inf)
+    lo, hi, bounded = _box(sig, cfg.creation_radius)
     step = np.where(bounded, cfg.avt_initial_step * sig.span, 0.0)
     return agents.add(action, cfg.initial_utility, lo, hi, step, step)
 
@@ -113,9 +119,11 @@ def create(agents: AgentTable, sig: SignalTable, cfg: AlexConfig, action: float)
 BOUND_ARRAYS = ("lo", "hi", "dlo", "dhi", "flo", "fhi")
 
 
-def covers_other(agents: AgentTable, window: DemoWindow, r: int, tol: float) -> bool:
-    """Whether row ``r``'s box holds a remembered demonstration of another action."""
-    wx, wp, wa = window.view()
+def covers_other(agents: AgentTable, window: DemoWindow, cfg: AlexConfig, r: int,
+                 tol: float) -> bool:
+    """Whether row ``r``'s box holds one of the last ``consistency_window`` demonstrations
+    of another action."""
+    wx, wp, wa = window.recent(cfg.consistency_window)
     other = np.abs(wa - agents.action[r]) > tol
     if not other.any():
         return False
@@ -127,7 +135,7 @@ def consistent_expand(agents, sig, window, cfg, r: int, tol: float) -> bool:
     remembered demonstration of another action (AlexConfig.boxes='consistent')."""
     saved = [getattr(agents, a)[:, r].copy() for a in BOUND_ARRAYS]
     expand(agents, sig, cfg, r)
-    if not covers_other(agents, window, r, tol):
+    if not covers_other(agents, window, cfg, r, tol):
         return True
     for a, v in zip(BOUND_ARRAYS, saved, strict=True):
         getattr(agents, a)[:, r] = v
@@ -140,10 +148,8 @@ def consistent_create(agents, sig, window, cfg, action: float, tol: float) -> in
     no remembered demonstration of another action; returns the row."""
     r = create(agents, sig, cfg, action)
     radius = cfg.creation_radius
-    bounded = sig.present & ~sig.degenerate()
-    while radius / 2 >= cfg.avt_min_step and covers_other(agents, window, r, tol):
+    while radius / 2 >= cfg.avt_min_step and covers_other(agents, window, cfg, r, tol):
         radius /= 2
-        agents.lo[:, r] = np.where(bounded, sig.x - radius * sig.span, -np.inf)
-        agents.hi[:, r] = np.where(bounded, sig.x + radius * sig.span, np.inf)
+        agents.lo[:, r], agents.hi[:, r], _ = _box(sig, radius)
         agents.refresh(r)
     return r

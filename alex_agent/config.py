@@ -33,7 +33,7 @@ class AlexConfig(BaseModel):
     avt_decrease: float = Field(3.0, gt=1.0, description="step divisor on a reversal or 'good'")
     span_floor: float = Field(1e-6, gt=0.0, description="a span is never below this")
     demo_window: int = Field(
-        300, ge=1, description="recent demonstrations kept for reduction evidence and diagnostics"
+        300, ge=1, description="recent demonstrations used for reduction evidence and diagnostics"
     )
     inconsistency_radius: float = Field(
         0.05, gt=0.0, description="neighbour radius (relevance-weighted, span units)"

@@ -55,7 +55,8 @@ class Alex:
     reduction, suppression, expansion, creation) and return the tutor's action (clipped to
     the range); without, return the proposal (None with no agent). Unknown signal ids are
     added as columns (existing agents stay unbounded on them); a signal missing from the
-    observation is ignored; NaN, inf or non-numeric values raise ValueError and change
+    observation is ignored, and a demonstration with no signal at all is applied but not
+    learnt (it has no context); NaN, inf or non-numeric values raise ValueError and change
     nothing.
     """
 
@@ -66,9 +67,7 @@ class Alex:
         self.action_range = (lo, hi)
         self.config = config or AlexConfig()
         self.tolerance = self.config.action_tolerance * (hi - lo)
-        self._sig = SignalTable(self.config.span_floor)
-        self._agents = AgentTable(0, self.config.initial_capacity)
-        self._window = DemoWindow(self.config.window_capacity)
+        self._new_tables()
         self.counters = Counters()
         self.last_decision: Decision | None = None
         self._held: int | None = None  # fallback='hold': the last valid winner's id
@@ -78,6 +77,13 @@ class Alex:
 
             self._store = SqliteStore(Path(store))
             self._store.attach(self, explicit_config=config)
+
+    def _new_tables(self) -> None:
+        """Empty signal, agent and demonstration tables, sized by ``self.config`` (a store
+        calls it again once it has read the config it was written with)."""
+        self._sig = SignalTable(self.config.span_floor)
+        self._agents = AgentTable(0, self.config.initial_capacity)
+        self._window = DemoWindow(self.config.window_capacity)
 
     # -- signals ---------------------------------------------------------------------------
     def declare_signal(self, signal_id: str, min: float | None = None, max: float | None = None):
@@ -135,7 +141,7 @@ class Alex:
         agent_id = None if row is None else int(agents.ids[row])
         utility = None if row is None else float(agents.utility[row])
         self.counters.ticks += 1
-        if tutor_action is not None:
+        if tutor_action is not None and sig.present.any():
             self._learn(valid_rows, tutor_action)
             if proposal is not None and abs(proposal - tutor_action) <= self.tolerance:
                 self.counters.agreements += 1

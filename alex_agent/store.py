@@ -169,6 +169,7 @@ class SqliteStore:
             raise ValueError(f"store {self.path} was written with another config")
         alex.config = config
         alex.tolerance = config.action_tolerance * (action_range[1] - action_range[0])
+        alex._new_tables()  # the window's size and the span floor are the stored config's
         _restore(self.conn, alex)
 
     def commit(self, alex: Alex) -> None:

@@ -33,13 +33,18 @@ def parse_counts(text: str) -> int | tuple[int, ...]:
     return counts[0] if len(counts) == 1 else counts
 
 
+def paper_config(args: argparse.Namespace) -> PaperConfig:
+    """The experiment `alex experiment paper` arguments describe."""
+    return PaperConfig(demos=args.demos, corrections=args.corrections,
+                       trial_seeds=parse_seeds(args.trial_seeds),
+                       learner=LEARNERS[args.learner])
+
+
 def run_paper_command(args: argparse.Namespace) -> int:
     from services.runner.experiment import run_paper
     from services.runner.report import table
 
-    cfg = PaperConfig(demos=args.demos, corrections=args.corrections,
-                      trial_seeds=parse_seeds(args.trial_seeds),
-                      learner=LEARNERS[args.learner])
+    cfg = paper_config(args)
     out = Path(args.out)
     results = run_paper(cfg, out, args.port or free_port(),
                         progress=lambda line: print(line, flush=True))

@@ -52,7 +52,13 @@ def test_an_expansion_over_a_demonstration_of_another_action_becomes_a_creation(
     assert spec.n_agents == 2 and _other_action_inside(spec, demos) == 1  # grew over 3.0
     alex = _teach(AlexConfig(boxes="consistent", **small), demos)
     assert alex.n_agents == 3 and _other_action_inside(alex, demos) == 0
-    assert _boxes_on_a(alex)[0] == _boxes_on_a(_teach(AlexConfig(**small), demos[:2]))[0]
+    before = _teach(AlexConfig(boxes="consistent", **small), demos[:2])
+    first = alex.snapshot().agents[0]
+    assert first.bounds == before.snapshot().agents[0].bounds  # bounds and steps undone
+    for name in ("flo", "fhi", "elo", "ehi"):  # AVT feedback and extensible box too
+        row = alex._agents.row_of[first.id]
+        assert np.array_equal(getattr(alex._agents, name)[:, row],
+                              getattr(before._agents, name)[:, row])
 
 
 def test_an_expansion_that_holds_nothing_of_another_action_still_grows_the_box():
@@ -71,6 +77,14 @@ def test_it_remembers_further_back_than_the_demo_window():
     assert alex.ambiguities().window == 5  # the diagnostics still look at the last 5
 
 
+def test_it_forgets_past_the_consistency_window_even_with_a_longer_demo_window():
+    cfg = AlexConfig(boxes="consistent", demo_window=50, consistency_window=5)
+    demos = [(1.0, -1.0)] + [(9.0, 1.0)] * 20 + [(1.5, 1.0)]
+    alex = _teach(cfg, demos)
+    assert alex._window.count == 22  # kept for the diagnostics, not for the boxes
+    assert _other_action_inside(alex, demos) > 0  # 21 back: past the consistency window
+
+
 def test_recent_returns_the_last_k_pushes():
     win = DemoWindow(4, 1)
     for v in range(6):
@@ -81,14 +95,24 @@ def test_recent_returns_the_last_k_pushes():
     assert win.recent(10)[2].size == 4
 
 
-def test_a_consistent_learner_reopens_with_its_whole_window(tmp_path):
+@pytest.mark.parametrize("explicit", [True, False])
+def test_a_consistent_learner_reopens_with_its_whole_window(tmp_path, explicit):
+    """Reopened with its config or without one (a service with no ALEX_LEARNER_CONFIG),
+    the window has the stored config's size, wrapped as it was."""
     cfg = AlexConfig(boxes="consistent", demo_window=3, consistency_window=10)
     alex = Alex((-1, 1), cfg, store=tmp_path / "s.db")
     alex.declare_signal("a", 0, 10)
-    for x in range(8):
-        alex.step({"a": float(x)}, 1.0 if x % 2 else -1.0)
-    alex.close()
-    again = Alex((-1, 1), cfg, store=tmp_path / "s.db")
-    assert again._window.count == 8
-    assert again.snapshot() == Alex.load(tmp_path / "s.db").snapshot()
-    assert _boxes_on_a(again) == _boxes_on_a(alex)
+    rng = np.random.default_rng(0)
+    for _ in range(25):  # past the window's 10: it has wrapped
+        alex.step({"a": float(rng.uniform(0, 10))}, float(rng.choice([-1.0, 1.0])))
+    alex.close()  # it goes on in memory
+    again = Alex((-1, 1), cfg if explicit else None, store=tmp_path / "s.db")
+    assert again.config == cfg
+    assert (again._window.size, again._window.seq) == (10, 25)
+    for name in ("x", "present", "action"):
+        assert np.array_equal(getattr(again._window, name), getattr(alex._window, name),
+                              equal_nan=name == "x")
+    assert again.snapshot() == alex.snapshot()
+    for x in (0.5, 3.0, 7.5):  # and they go on alike
+        assert again.step({"a": x}, 1.0) == alex.step({"a": x}, 1.0)
+    assert again.snapshot() == alex.snapshot()

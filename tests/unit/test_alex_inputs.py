@@ -46,6 +46,16 @@ def test_vanished_signal_is_ignored():
     assert alex.step({"distance/range": 0.3}) == -100.0
 
 
+def test_a_demonstration_without_any_signal_is_applied_and_not_learnt():
+    alex = taught()
+    before = alex.snapshot()
+    assert alex.step({}, tutor_action=-100.0) == -100.0
+    after = alex.snapshot()
+    assert after.agents == before.agents
+    assert after.stats.demonstrations == before.stats.demonstrations
+    assert alex.step({"distance/range": 1.5}) == 100.0
+
+
 def test_hot_plugged_signal_keeps_agents_and_behaviour():
     rng = np.random.default_rng(1)
     alex = Alex(action_range=(-1.0, 1.0))

@@ -64,11 +64,13 @@ def test_cli_takes_one_count_or_four():
 
 @pytest.mark.parametrize("name", ["spec", "memory", "consistent"])
 def test_every_learner_choice_reaches_the_services_unchanged(name):
-    from alex_agent.config import AlexConfig
+    from alex_agent.__main__ import learner_config
+    from services.runner.cli import paper_config
     from services.runner.paper import LEARNERS
 
     args = build_parser().parse_args(["experiment", "paper", "--learner", name])
-    config = LEARNERS[args.learner]
-    # the runner hands it to every ALEX service as ALEX_LEARNER_CONFIG (JSON)
-    assert AlexConfig.model_validate_json(config.model_dump_json()) == config
+    config = paper_config(args).learner
+    assert config == LEARNERS[name]
     assert (config.boxes == "consistent") == (name == "consistent")
+    # the runner hands it to every ALEX service as ALEX_LEARNER_CONFIG (JSON)
+    assert learner_config(config.model_dump_json()) == config
