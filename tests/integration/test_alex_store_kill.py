@@ -10,16 +10,18 @@ import textwrap
 from pathlib import Path
 
 import numpy as np
+import pytest
 
-from alex_agent import Alex
+from alex_agent import Alex, AlexConfig
 
 CHILD = textwrap.dedent(
     """
     import sys
     import numpy as np
-    from alex_agent import Alex
+    from alex_agent import Alex, AlexConfig
 
-    alex = Alex(action_range=(-1.0, 1.0), store=sys.argv[1])
+    config = AlexConfig.model_validate_json(sys.argv[3])
+    alex = Alex(action_range=(-1.0, 1.0), config=config, store=sys.argv[1])
     rng = np.random.default_rng(int(sys.argv[2]))
     for i in range(100000):
         x = {"a": float(rng.random()), "b": float(rng.random())}
@@ -30,8 +32,13 @@ CHILD = textwrap.dedent(
 )
 
 
-def replay(seed: int, n: int) -> Alex:
-    alex = Alex(action_range=(-1.0, 1.0))
+# the spec's learner, and one whose window (kept for its boxes) wraps within the run
+CONFIGS = {"spec": AlexConfig(), "consistent": AlexConfig(
+    boxes="consistent", creation_radius=0.05, demo_window=20, consistency_window=60)}
+
+
+def replay(seed: int, n: int, config: AlexConfig) -> Alex:
+    alex = Alex(action_range=(-1.0, 1.0), config=config)
     rng = np.random.default_rng(seed)
     for _ in range(n):
         x = {"a": float(rng.random()), "b": float(rng.random())}
@@ -40,14 +47,16 @@ def replay(seed: int, n: int) -> Alex:
     return alex
 
 
-def test_sigkill_mid_learning_leaves_every_returned_step(tmp_path):
+@pytest.mark.parametrize("name", sorted(CONFIGS))
+def test_sigkill_mid_learning_leaves_every_returned_step(tmp_path, name):
+    config = CONFIGS[name]
     seed = random.randrange(1000)
     target = random.randint(30, 400)
     path = tmp_path / "alex.sqlite"
     root = str(Path(__file__).resolve().parents[2])
     env = {**os.environ, "PYTHONPATH": root + os.pathsep + os.environ.get("PYTHONPATH", "")}
     proc = subprocess.Popen(
-        [sys.executable, "-c", CHILD, str(path), str(seed)],
+        [sys.executable, "-c", CHILD, str(path), str(seed), config.model_dump_json()],
         stdout=subprocess.PIPE, text=True, env=env, start_new_session=True,
     )
     last = -1
@@ -63,7 +72,16 @@ def test_sigkill_mid_learning_leaves_every_returned_step(tmp_path):
             proc.kill()
         proc.stdout.close()
     assert last >= target, "the child stopped early"
-    reopened = Alex(action_range=(-1.0, 1.0), store=path)
+    reopened = Alex(action_range=(-1.0, 1.0), store=path)  # no config: the stored one
+    assert reopened.config == config
     ticks = reopened.stats().ticks
     assert ticks >= last + 1  # every printed step is there (perhaps one more)
-    assert reopened.snapshot() == replay(seed, ticks).snapshot()
+    again = replay(seed, ticks, config)
+    assert reopened.snapshot() == again.snapshot()
+    assert np.array_equal(reopened._window.action, again._window.action)
+    rng = np.random.default_rng(seed + 1)
+    for _ in range(50):  # and both go on alike
+        x = {"a": float(rng.random()), "b": float(rng.random())}
+        t = 1.0 if x["a"] > x["b"] else -1.0
+        assert reopened.step(x, t) == again.step(x, t)
+    assert reopened.snapshot() == again.snapshot()
