@@ -116,9 +116,6 @@ def create(agents: AgentTable, sig: SignalTable, cfg: AlexConfig, action: float)
     return agents.add(action, cfg.initial_utility, lo, hi, step, step)
 
 
-BOUND_ARRAYS = ("lo", "hi", "dlo", "dhi", "flo", "fhi")
-
-
 def covers_other(agents: AgentTable, window: DemoWindow, cfg: AlexConfig, r: int,
                  tol: float) -> bool:
     """Whether row ``r``'s box holds one of the last ``consistency_window`` demonstrations
@@ -133,13 +130,11 @@ def covers_other(agents: AgentTable, window: DemoWindow, cfg: AlexConfig, r: int
 def consistent_expand(agents, sig, window, cfg, r: int, tol: float) -> bool:
     """:func:`expand` of row ``r``, undone (returning False) when the grown box would hold a
     remembered demonstration of another action (AlexConfig.boxes='consistent')."""
-    saved = [getattr(agents, a)[:, r].copy() for a in BOUND_ARRAYS]
+    saved = agents.row_bounds(r)
     expand(agents, sig, cfg, r)
     if not covers_other(agents, window, cfg, r, tol):
         return True
-    for a, v in zip(BOUND_ARRAYS, saved, strict=True):
-        getattr(agents, a)[:, r] = v
-    agents.refresh(r)
+    agents.set_row_bounds(r, saved)
     return False
 
 

@@ -129,6 +129,16 @@ class AgentTable:
         self.changed.discard(aid)
         self.removed.add(aid)
 
+    def row_bounds(self, r: int) -> list[np.ndarray]:
+        """A copy of row ``r``'s bounds, AVT steps and feedback (for :meth:`set_row_bounds`)."""
+        return [getattr(self, f)[:, r].copy() for f in _BOUND_FIELDS]
+
+    def set_row_bounds(self, r: int, saved: list[np.ndarray]) -> None:
+        """Put back what :meth:`row_bounds` copied, float32 mirrors included."""
+        for f, v in zip(_BOUND_FIELDS, saved, strict=True):
+            getattr(self, f)[:, r] = v
+        self.refresh(r)
+
     def refresh(self, r: int) -> None:
         """Recompute row ``r``'s extensible box after its bounds or steps changed."""
         np.subtract(self.lo[:, r], self.dlo[:, r], out=self.elo[:, r])

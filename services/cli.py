@@ -181,8 +181,8 @@ def build_parser() -> argparse.ArgumentParser:
     paper.add_argument("--trial-seeds", default="1000-1009",
                        help="hold-out seeds, e.g. 1000-1009 or 1000,1003")
     paper.add_argument("--learner", choices=tuple(LEARNERS), default="spec",
-                       help="the learners' config: the specification's defaults, or the "
-                       "nearest-neighbour-like one measured against them (README)")
+                       help="the learners' config: the specification's defaults, or one of "
+                       "the two memory-like ones measured against them (README)")
     paper.add_argument("--out", default="results/paper")
     paper.add_argument("--port", type=int, default=None, help="router port (default: free)")
     paper.set_defaults(func=cmd_experiment_paper)
