@@ -13,7 +13,8 @@ from services.common.settings import BusSettings
 class WorldSettings(BusSettings):
     """`ALEX_WORLD_CLOCK` realtime|lockstep, `ALEX_WORLD_SEED`, `ALEX_WORLD_EPISODE_S`,
     `ALEX_WORLD_DEADLINE_S` (lock-step barrier), `ALEX_WORLD_AUTOSTART`,
-    `ALEX_CAMERA_WIDTH` / `ALEX_CAMERA_HEIGHT`."""
+    `ALEX_CAMERA_WIDTH` / `ALEX_CAMERA_HEIGHT`, `ALEX_WORLD_BEAM_DEG` /
+    `ALEX_WORLD_BEAM_RAYS` (the distance sensor's beam; default one thin ray)."""
 
     model_config = SettingsConfigDict(env_prefix="ALEX_", extra="ignore")
     world_clock: Literal["realtime", "lockstep"] = "realtime"
@@ -24,6 +25,8 @@ class WorldSettings(BusSettings):
     world_autostart: bool = True
     camera_width: int = 160
     camera_height: int = 120
+    world_beam_deg: float = 0.0
+    world_beam_rays: int = 1
 
 
 def main() -> None:
@@ -35,7 +38,8 @@ def main() -> None:
     from services.world.service import WorldService
 
     config = WorldConfig(control_hz=settings.world_control_hz,
-                         camera_width=settings.camera_width, camera_height=settings.camera_height)
+                         camera_width=settings.camera_width, camera_height=settings.camera_height,
+                         beam_deg=settings.world_beam_deg, beam_rays=settings.world_beam_rays)
     with World(config) as world, ZenohBus(settings) as bus:
         service = WorldService(
             world, bus, settings.prefix, settings.world_clock, settings.world_seed,

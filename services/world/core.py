@@ -38,11 +38,21 @@ class WorldConfig:
     camera_width: int = 160
     camera_height: int = 120
     door_motor: bool = False  # initial presence of the door motor device
+    beam_deg: float = 0.0  # the distance sensor's half-angle: 0 is one thin ray ...
+    beam_rays: int = 1  # ... else the nearest hit of this many rays over +-beam_deg
+
+    def __post_init__(self) -> None:
+        if self.beam_rays < 1 or not 0.0 <= self.beam_deg < 90.0:
+            raise ValueError(f"beam: rays >= 1 and 0 <= degrees < 90, "
+                             f"got {self.beam_rays} rays over {self.beam_deg} degrees")
+        if (self.beam_rays == 1) != (self.beam_deg == 0.0):
+            raise ValueError("beam: one ray has no width, and a beam of width needs "
+                             f"2 rays or more (got {self.beam_rays} over {self.beam_deg} deg)")
 
 
 @dataclass(frozen=True)
 class Readings:
-    distance: float  # forward ray, metres from the rover's front, 0..2 (2 = nothing in range)
+    distance: float  # forward ray or beam, metres from the rover's front, 0..2 (2 = nothing)
     wheel_left: float  # measured wheel speed, command scale -100..100
     wheel_right: float
 
@@ -97,7 +107,8 @@ class World:
         p.setPhysicsEngineParameter(numSolverIterations=50, deterministicOverlappingPairs=1)
         self._layout = generate_layout(seed)
         self.bodies = build_arena(p, self._layout)
-        self.rover = Rover(p, *self._layout.start)
+        self.rover = Rover(p, *self._layout.start,
+                           beam=(math.radians(self.cfg.beam_deg), self.cfg.beam_rays))
         self._solid = self.bodies.solid
         self.commands = {"left-wheel": 0.0, "right-wheel": 0.0, "door": 0.0}
         self.tick, self.collisions, self.in_collision, self.door_reached = 0, 0, False, False

@@ -23,6 +23,9 @@ WHEEL_ACCEL = 40.0  # rad/s^2 ramp on the target speed (avoids slip)
 RAY_START = 0.08  # the ray starts inside the chassis ...
 SENSOR_X = CHASSIS_HALF[0]  # ... and distances are measured from the front face
 RAY_RANGE = 2.0
+# The forward sensor is one thin ray by default. `beam=(half_angle, rays)` makes it a beam,
+# like an ultrasonic ranger's: the nearest hit of `rays` rays spread evenly over
+# +-half_angle (radians) around the heading (benchmarks/reactive_wander.py measures why).
 CAMERA_POS = (CHASSIS_HALF[0] + 0.005, 0.0, 0.06)  # relative to the chassis centre
 # Bullet puts static bodies in group 2 and dynamic ones in group 1; the rover gets its own
 # group so the distance ray (mask) skips it: a ray starting inside a moving body can hit it.
@@ -34,8 +37,14 @@ LEFT, RIGHT = 0, 1  # joint indices (2 = caster, fixed)
 class Rover:
     """Builds the rover in client `p` and exposes wheels, pose and the distance ray."""
 
-    def __init__(self, p, x: float, y: float, yaw: float) -> None:
+    def __init__(
+        self, p, x: float, y: float, yaw: float, beam: tuple[float, int] = (0.0, 1)
+    ) -> None:
         self.p = p
+        half, rays = beam
+        self.beam_angles = (
+            [0.0] if rays == 1 else [half * (2 * k / (rays - 1) - 1) for k in range(rays)]
+        )
         chassis_col = p.createCollisionShape(p.GEOM_BOX, halfExtents=CHASSIS_HALF)
         chassis_vis = p.createVisualShape(
             p.GEOM_BOX, halfExtents=CHASSIS_HALF, rgbaColor=[0.2, 0.2, 0.2, 1]
@@ -134,7 +143,10 @@ class Rover:
         return tuple(max(-100.0, min(100.0, s[1] / MAX_WHEEL_SPEED * 100.0)) for s in states)  # type: ignore[return-value]
 
     def distance(self) -> float:
-        """Forward ray from inside the chassis; metres from the front face, 0..RAY_RANGE."""
+        """Forward ray (or the beam's nearest hit) from inside the chassis; metres from the
+        front face, 0..RAY_RANGE."""
+        if len(self.beam_angles) > 1:
+            return self._beam_distance()
         p = self.p
         pos, orn = self.frame()
         start, _ = p.multiplyTransforms(pos, orn, [RAY_START, 0, 0], [0, 0, 0, 1])
@@ -144,3 +156,20 @@ class Rover:
             return RAY_RANGE
         length = SENSOR_X + RAY_RANGE - RAY_START
         return max(0.0, min(RAY_RANGE, hit[2] * length - (SENSOR_X - RAY_START)))
+
+    def _beam_distance(self) -> float:
+        p = self.p
+        pos, orn = self.frame()
+        start, _ = p.multiplyTransforms(pos, orn, [RAY_START, 0, 0], [0, 0, 0, 1])
+        length = SENSOR_X + RAY_RANGE - RAY_START  # every ray's, from its start
+        ends = [
+            p.multiplyTransforms(
+                pos, orn, [RAY_START + length * math.cos(a), length * math.sin(a), 0], [0, 0, 0, 1]
+            )[0]
+            for a in self.beam_angles
+        ]
+        hits = p.rayTestBatch([start] * len(ends), ends, collisionFilterMask=RAY_MASK)
+        fractions = [hit[2] for hit in hits if hit[0] >= 0]
+        if not fractions:
+            return RAY_RANGE
+        return max(0.0, min(RAY_RANGE, min(fractions) * length - (SENSOR_X - RAY_START)))

@@ -9,7 +9,7 @@ import pytest
 from services.world.arena import generate_layout
 from services.world.core import World, WorldConfig
 from services.world.layout import WALL_T, wall_boxes
-from services.world.rover import CHASSIS_HALF, RAY_RANGE
+from services.world.rover import CHASSIS_HALF, RAY_RANGE, RAY_START
 
 PUSH = {"left-wheel": 100.0, "right-wheel": 100.0}
 
@@ -133,6 +133,62 @@ def test_distance_ray_while_driving_never_sees_the_rover(world):
     for k in range(15):
         s = world.step({"left-wheel": 60.0, "right-wheel": 60.0})
         assert 0.05 < s.readings.distance < 0.85, k
+
+
+def _beam_reading(x, y, yaw, boxes, half_deg, rays):
+    """What a beam of `rays` rays over +-half_deg from RAY_START should read."""
+    half = math.radians(half_deg)
+    sx, sy = x + RAY_START * math.cos(yaw), y + RAY_START * math.sin(yaw)
+    nearest = min(
+        _ray_box(sx, sy, math.cos(yaw + a), math.sin(yaw + a), b)
+        for a in (half * (2 * k / (rays - 1) - 1) for k in range(rays))
+        for b in boxes
+    )
+    return min(RAY_RANGE, nearest - (CHASSIS_HALF[0] - RAY_START))
+
+
+@pytest.fixture(scope="module")
+def beam_world():
+    w = World(WorldConfig(beam_deg=20.0, beam_rays=5))
+    yield w
+    w.close()
+
+
+def test_beam_reads_the_nearest_hit_of_its_rays(beam_world):
+    beam_world.reset(5)
+    lay = beam_world.layout
+    boxes = [b for _, b, _ in wall_boxes(lay)] + list(lay.obstacles)
+    boxes.append((lay.wall_x, lay.door_y, WALL_T / 2, lay.door_width / 2 - 0.01))
+    checked = 0
+    for k in range(16):
+        x, y, yaw = 0.3 + 0.22 * k, 0.4 + 0.21 * k, 0.9 * k
+        if any(abs(x - cx) < hx + 0.2 and abs(y - cy) < hy + 0.2 for cx, cy, hx, hy in boxes):
+            continue
+        got = beam_world.place_rover(x, y, yaw).readings.distance
+        assert got == pytest.approx(_beam_reading(x, y, yaw, boxes, 20.0, 5), abs=0.01), k
+        checked += 1
+    assert checked >= 8
+
+
+def test_beam_sees_an_obstacle_edge_the_thin_ray_misses(world, beam_world):
+    # seed 5's obstacle at (3.097, 3.228), half 0.202 x 0.112: drive east just south of it
+    world.reset(5)
+    beam_world.reset(5)
+    cx, cy, hx, hy = world.layout.obstacles[4]
+    pose = (cx - hx - 0.6, cy - hy - 0.12, 0.0)
+    ray = world.place_rover(*pose).readings.distance
+    beam = beam_world.place_rover(*pose).readings.distance
+    assert ray == pytest.approx(world.layout.wall_x - WALL_T / 2 - pose[0] - CHASSIS_HALF[0],
+                                abs=0.01)  # past the obstacle, to the dividing wall
+    assert beam == pytest.approx((cx - hx - pose[0] - RAY_START) / math.cos(math.radians(20))
+                                 - (CHASSIS_HALF[0] - RAY_START), abs=0.01)  # the +20 deg ray
+    assert beam < ray - 0.8
+
+
+@pytest.mark.parametrize("deg, rays", [(0.0, 0), (20.0, 1), (0.0, 5), (90.0, 5), (-5.0, 3)])
+def test_world_config_refuses_a_beam_that_cannot_be(deg, rays):
+    with pytest.raises(ValueError, match="beam"):
+        WorldConfig(beam_deg=deg, beam_rays=rays)
 
 
 def test_door_stays_shut_without_motor(world):
