@@ -64,6 +64,8 @@ services:
       ALEX_WORLD_CLOCK: ${ALEX_WORLD_CLOCK:-realtime}
       ALEX_WORLD_SEED: ${ALEX_WORLD_SEED:-0}
       ALEX_WORLD_EPISODE_S: ${ALEX_WORLD_EPISODE_S:-30}
+      ALEX_WORLD_BEAM_DEG: ${ALEX_WORLD_BEAM_DEG:-0}  # the distance sensor's half-angle ...
+      ALEX_WORLD_BEAM_RAYS: ${ALEX_WORLD_BEAM_RAYS:-1}  # ... and rays: one thin ray
       ALEX_CAMERA_WIDTH: ${ALEX_CAMERA_WIDTH:-160}
       ALEX_CAMERA_HEIGHT: ${ALEX_CAMERA_HEIGHT:-120}
     depends_on: *after-router

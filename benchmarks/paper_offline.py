@@ -54,7 +54,7 @@ from alex_agent.config import AlexConfig  # noqa: E402
 from alex_agent.learner import Alex  # noqa: E402
 from benchmarks.knn_baseline import KnnPolicy  # noqa: E402
 from devices.vision import COLOURS, detect_colours  # noqa: E402
-from services.runner.cli import parse_counts, parse_seeds  # noqa: E402
+from services.runner.cli import parse_beam, parse_counts, parse_seeds  # noqa: E402
 from services.runner.paper import LEARNERS, PaperConfig, end_rule  # noqa: E402
 from services.runner.results import DRIVING_M, is_clean_drive  # noqa: E402
 from services.tutor.coach import Coach  # noqa: E402
@@ -380,6 +380,9 @@ def main(argv=None) -> int:
     ap.add_argument("--baseline", default="", metavar="knn:K",
                     help="act by the K nearest demonstrations instead of ALEX's proposal "
                     "(benchmarks/knn_baseline.py; ALEX still learns, for the figures)")
+    ap.add_argument("--beam", type=parse_beam, default=(0.0, 1), metavar="DEG:RAYS",
+                    help="the distance sensor as a beam: the nearest of RAYS rays over +-DEG "
+                    "(WorldConfig.beam_deg/beam_rays; default one thin ray)")
     ap.add_argument("--json", default="")
     ap.add_argument("--quiet", action="store_true")
     args = ap.parse_args(argv)
@@ -411,7 +414,7 @@ def main(argv=None) -> int:
 
     demos = per_stage(args.demos, [base.demos] * 4)
     corrections = per_stage(args.corrections, base.corrections_per_stage)
-    cfg = PaperConfig(trial_seeds=parse_seeds(args.trial_seeds), **{
+    cfg = PaperConfig(trial_seeds=parse_seeds(args.trial_seeds), beam=args.beam, **{
         k: getattr(base, k) for k in ("demo_max_s", "trial_max_s", "stuck_s", "control_hz")})
     akw = {k: v for k, v in (("creation_radius", args.creation_radius),
                              ("action_tolerance", args.action_tolerance),
@@ -448,7 +451,10 @@ def main(argv=None) -> int:
         knn = int(k)
         if args.resume:
             ap.error("--baseline cannot --resume: its demonstrations are not saved")
-    exp = Experiment(cfg, alex_cfg, coach_kw, stuck_after=stuck, door_cfg=door_cfg, knn=knn)
+    deg, rays = cfg.beam
+    world = World(WorldConfig(control_hz=cfg.control_hz, beam_deg=deg, beam_rays=rays))
+    exp = Experiment(cfg, alex_cfg, coach_kw, stuck_after=stuck, door_cfg=door_cfg, knn=knn,
+                     world=world)
     first = 0
     if args.resume:
         folder, name = args.resume.rsplit(":", 1)

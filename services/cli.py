@@ -168,7 +168,7 @@ def build_parser() -> argparse.ArgumentParser:
     experiment = sub.add_parser("experiment", help="the paper's experiments").add_subparsers(
         dest="experiment_command", required=True)
     paper = experiment.add_parser("paper", help="stages 1a, 1b, 2, 3 with hot-plugged devices")
-    from services.runner.cli import parse_counts
+    from services.runner.cli import parse_beam, parse_counts
     from services.runner.paper import LEARNERS, PaperConfig
 
     defaults = PaperConfig()
@@ -183,6 +183,9 @@ def build_parser() -> argparse.ArgumentParser:
     paper.add_argument("--learner", choices=tuple(LEARNERS), default="spec",
                        help="the learners' config: the specification's defaults, or one of "
                        "the two memory-like ones measured against them (README)")
+    paper.add_argument("--beam", type=parse_beam, default=defaults.beam, metavar="DEG:RAYS",
+                       help="the distance sensor as the nearest hit of RAYS rays over +-DEG "
+                       "(default 0:1, one thin ray; README, stage 1b)")
     paper.add_argument("--out", default="results/paper")
     paper.add_argument("--port", type=int, default=None, help="router port (default: free)")
     paper.set_defaults(func=cmd_experiment_paper)

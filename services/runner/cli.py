@@ -33,11 +33,26 @@ def parse_counts(text: str) -> int | tuple[int, ...]:
     return counts[0] if len(counts) == 1 else counts
 
 
+def parse_beam(text: str) -> tuple[float, int]:
+    """`--beam DEG:RAYS`: the distance sensor as the nearest of RAYS rays over +-DEG."""
+    from services.world.core import WorldConfig
+
+    deg, sep, rays = text.partition(":")
+    try:
+        beam = (float(deg), int(rays))
+        WorldConfig(beam_deg=beam[0], beam_rays=beam[1])
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(
+            f"DEG:RAYS, e.g. 20:5 (0:1 is one thin ray), not {text!r}"
+            + (f": {err}" if sep else "")) from None
+    return beam
+
+
 def paper_config(args: argparse.Namespace) -> PaperConfig:
     """The experiment `alex experiment paper` arguments describe."""
     return PaperConfig(demos=args.demos, corrections=args.corrections,
                        trial_seeds=parse_seeds(args.trial_seeds),
-                       learner=LEARNERS[args.learner])
+                       learner=LEARNERS[args.learner], beam=args.beam)
 
 
 def run_paper_command(args: argparse.Namespace) -> int:

@@ -77,6 +77,14 @@ def summarise(run: StageRun, meta: dict, devices: list[str],
         pids_unchanged=pids_unchanged, wall_s=round(wall_s, 1))
 
 
+def service_env(cfg: PaperConfig, out: Path) -> dict[str, str]:
+    """What the experiment sets for its services: stores, the learners' config, the beam."""
+    return {"ALEX_STORE_DIR": str(out / "stores"),
+            "ALEX_LEARNER_CONFIG": cfg.learner.model_dump_json(),
+            "ALEX_WORLD_BEAM_DEG": repr(float(cfg.beam[0])),
+            "ALEX_WORLD_BEAM_RAYS": str(cfg.beam[1])}
+
+
 def run_paper(cfg: PaperConfig, out: Path, port: int, progress=print) -> PaperResults:
     out.mkdir(parents=True, exist_ok=True)
     for stale in ("stores", "run", "inspection"):  # a new experiment starts with no agents
@@ -84,9 +92,7 @@ def run_paper(cfg: PaperConfig, out: Path, port: int, progress=print) -> PaperRe
     (out / "services.log").unlink(missing_ok=True)
     started = time.monotonic()
     reference = {s: run_offline(s) for s in cfg.trial_seeds}  # the tutor alone, per seed
-    system = System(out / "run", port, out / "services.log",
-                    env={"ALEX_STORE_DIR": str(out / "stores"),
-                         "ALEX_LEARNER_CONFIG": cfg.learner.model_dump_json()})
+    system = System(out / "run", port, out / "services.log", env=service_env(cfg, out))
     stages: list[Stage] = []
     inspections: dict[str, dict[str, Inspection]] = {}
     ticks = 0
@@ -125,7 +131,7 @@ def run_paper(cfg: PaperConfig, out: Path, port: int, progress=print) -> PaperRe
             code_version=code_version(), demo_seeds=[s for i in range(4)
                                                      for s in cfg.demo_seeds(i)],
             correction_seeds=[s for i in range(4) for s in cfg.correction_seeds(i)],
-            trial_seeds=list(cfg.trial_seeds), stages=stages,
+            trial_seeds=list(cfg.trial_seeds), distance_beam=cfg.beam, stages=stages,
             ticks_per_s=round(ticks / wall, 1), wall_s=round(wall, 1))
         write_outputs(results, inspections, out)
         return results

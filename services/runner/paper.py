@@ -69,6 +69,7 @@ class PaperConfig:
     stuck_s: float = 4.0
     control_hz: int = 20
     learner: AlexConfig = AlexConfig()  # every ALEX instance's (ALEX_LEARNER_CONFIG)
+    beam: tuple[float, int] = (0.0, 1)  # the distance sensor: degrees each side, rays
 
     def __post_init__(self) -> None:
         c = self.corrections

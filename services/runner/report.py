@@ -146,6 +146,11 @@ def table(results: PaperResults) -> str:
     return head + "\n".join(rows) + "\n"
 
 
+def beam_words(beam: tuple[float, int]) -> str:
+    deg, rays = beam
+    return "one thin ray" if rays == 1 else f"the nearest of {rays} rays over +-{deg:g} degrees"
+
+
 def write_outputs(results: PaperResults, inspections: dict[str, dict[str, Inspection]],
                   out: Path) -> None:
     (out / "results.json").write_text(results.model_dump_json(indent=2) + "\n")
@@ -159,7 +164,7 @@ def write_outputs(results: PaperResults, inspections: dict[str, dict[str, Inspec
         "# The paper's experiment, reproduced", "",
         f"Code {results.code_version}; {len(results.trial_seeds)} hold-out trial seeds "
         f"{results.trial_seeds}; {results.wall_s:.0f} s wall, {results.ticks_per_s:.0f} "
-        "lock-step ticks/s.", "",
+        f"lock-step ticks/s. Distance sensor: {beam_words(results.distance_beam)}.", "",
         table(results),
         "Success: rover in area B and the door closed. Trials run with the tutor silent, on "
         "seeds never used for demonstrations or corrections.", "",

@@ -94,6 +94,9 @@ class PaperResults(_Model):
     demo_seeds: list[int]
     correction_seeds: list[int]
     trial_seeds: list[int]
+    distance_beam: tuple[float, int] = Field(
+        default=(0.0, 1), description="the distance sensor: half-angle in degrees and rays "
+        "(0, 1: one thin ray; WorldConfig.beam_deg / beam_rays)")
     stages: list[Stage]
     ticks_per_s: float = Field(description="lock-step ticks per wall second, whole run")
     wall_s: float
