@@ -6,6 +6,8 @@ STAMP  := $(VENV)/.installed
 PY     := $(VENV)/bin/python
 # the learners' config: make demo LEARNER=consistent (or memory); see README
 LEARNER ?= spec
+# the distance sensor: make demo BEAM=20:5 (5 rays over +-20 degrees); 0:1 is one thin ray
+BEAM ?= 0:1
 
 .PHONY: demo validate test test-unit test-integration bench bench-lockstep lint schemas clean
 
@@ -15,10 +17,10 @@ $(STAMP): pyproject.toml
 	@touch $(STAMP)
 
 demo: $(STAMP)
-	$(VENV)/bin/alex experiment paper --learner $(LEARNER) --out results/paper
+	$(VENV)/bin/alex experiment paper --learner $(LEARNER) --beam $(BEAM) --out results/paper
 
 validate: $(STAMP)
-	$(PY) benchmarks/paper_replicates.py --set validation -- --learner $(LEARNER)
+	$(PY) benchmarks/paper_replicates.py --set validation -- --learner $(LEARNER) --beam $(BEAM)
 
 test: $(STAMP)
 	$(PY) -m pytest -q
