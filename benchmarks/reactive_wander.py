@@ -13,6 +13,10 @@ experiment's own rule) and the mean distance driven before the first contact or 
 
     .venv/bin/python benchmarks/reactive_wander.py [--seeds 3000-3029]
         [--sensors 0:1,15:5,20:5,30:7] [--near 0.3] [--clear 0.2] [--json out.json]
+        [--png wander.png --png-seed 3000]
+
+`--png` draws one seed's run per sensor side by side on the top-down map (a cross where
+the rover first touched something).
 
 About 1 s per run on one core. Deterministic.
 """
@@ -41,6 +45,7 @@ def wander(world: World, seed: int, ticks: int, near: float, clear: float) -> di
     state = world.reset(seed)
     turning, driven = False, 0.0
     last = (state.truth.x, state.truth.y)
+    path = [last]
     for _ in range(ticks):
         d = state.readings.distance
         turning = d < near or (turning and d <= near + clear)
@@ -48,10 +53,11 @@ def wander(world: World, seed: int, ticks: int, near: float, clear: float) -> di
         state = world.step({"left-wheel": left, "right-wheel": right})
         here = (state.truth.x, state.truth.y)
         driven, last = driven + math.dist(last, here), here
+        path.append(here)
         if state.truth.collisions:
             break
     return {"seed": seed, "collisions": state.truth.collisions, "driven_m": round(driven, 3),
-            "sim_time": state.sim_time}
+            "sim_time": state.sim_time, "path": path}
 
 
 def sensor_row(beam: tuple[float, int], seeds: list[int], ticks: int, near: float,
@@ -68,6 +74,36 @@ def sensor_row(beam: tuple[float, int], seeds: list[int], ticks: int, near: floa
     }
 
 
+def draw(rows: list[dict], seed: int, png: str) -> None:
+    """One panel per sensor: the run on `seed`, a cross at its first contact."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from services.world.arena import generate_layout
+    from services.world.topdown import draw_arena, draw_path
+
+    layout = generate_layout(seed)
+    fig, axes = plt.subplots(1, len(rows), figsize=(4.6 * len(rows), 3.6), dpi=100,
+                             squeeze=False)
+    for ax, row in zip(axes[0], rows, strict=True):
+        run = next(r for r in row["runs"] if r["seed"] == seed)
+        draw_arena(ax, layout)
+        draw_path(ax, run["path"], "C0")
+        if run["collisions"]:
+            ax.plot(*run["path"][-1], marker="x", ms=12, mew=3, color="red", zorder=9)
+        end = (f"touched something after {run['sim_time']:.1f} s" if run["collisions"]
+               else f"{run['sim_time']:.0f} s, nothing touched")
+        ax.set_title(f"{beam_words(row['beam'])}\n{run['driven_m']:.1f} m, {end}", fontsize=9)
+        ax.set_xticks([])
+        ax.set_yticks([])
+    fig.suptitle(f"seed {seed}: forward, spin left under the distance threshold", fontsize=10)
+    fig.tight_layout(rect=(0, 0, 1, 0.92))
+    fig.savefig(png)
+    plt.close(fig)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--seeds", default="3000-3029")
@@ -75,9 +111,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--near", type=float, default=0.3)
     ap.add_argument("--clear", type=float, default=0.2)
     ap.add_argument("--json", default="")
+    ap.add_argument("--png", default="", help="draw one seed's run per sensor here")
+    ap.add_argument("--png-seed", type=int, default=None, help="default: the first seed")
     args = ap.parse_args(argv)
     cfg = PaperConfig()
     seeds = list(parse_seeds(args.seeds))
+    png_seed = seeds[0] if args.png_seed is None else args.png_seed
+    if args.png and png_seed not in seeds:
+        ap.error(f"--png-seed {png_seed} is not one of --seeds")
     ticks = int(cfg.trial_max_s * cfg.control_hz)
     print(f"reactive wander on the distance reading alone: forward, spin left under "
           f"{args.near:g} m until over {args.near + args.clear:g} m; {len(seeds)} seeds, "
@@ -98,7 +139,12 @@ def main(argv: list[str] | None = None) -> int:
         print(f"| {beam_words(beam)} | {row['touched']}/{n} | {row['clean_drives']}/{n} | "
               f"{row['mean_driven_m']} m | {contact_s} |", flush=True)
     print(f"{time.monotonic() - t0:.0f} s", flush=True)
+    if args.png:
+        draw(rows, png_seed, args.png)
+        print(f"picture: {args.png}", flush=True)
     if args.json:
+        for row in rows:  # the paths stay out of the JSON: they are for the picture
+            row["runs"] = [{k: v for k, v in r.items() if k != "path"} for r in row["runs"]]
         Path(args.json).write_text(json.dumps({"args": vars(args), "sensors": rows}, indent=1))
     return 0
 
