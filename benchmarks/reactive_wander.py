@@ -1,24 +1,27 @@
-"""Can stage 1b's "drives without hitting obstacles" be done on the distance signal at all?
+"""How far does the distance signal alone get stage 1b's "drives without hitting obstacles"?
 
 Stage 1b's learners see the distance sensor and the encoders. This drives the rover on
 the simplest policy of the distance reading alone, with the hidden map never consulted:
-forward (100, 100) until the reading is under `--near` m, then spin left (-50, 50) until it
-is over `--near` + `--clear` m. If even this policy hits something within a trial's 40 s,
-no learner of these signals can be taught to avoid it: the sensor limits the stage.
+forward (100, 100) until the reading is under NEAR m, then spin left (-50, 50) until it is
+over NEAR + CLEAR m; for every NEAR in `--near` and CLEAR in `--clear`. Such a policy is
+what a tutor could demonstrate and a learner of these signals could copy; one that
+touches something on most seeds behind a sensor and not behind another says how much
+that sensor limits the stage. (It bounds nothing: a cleverer policy may do better.)
 
-It runs the policy on each sensor in `--sensors` (DEG:RAYS, the world's `beam_deg` /
-`beam_rays`; 0:1 is the default single thin ray) over the trial seeds, and prints per
-sensor how many runs touched something, how many drove DRIVING_M m collision-free (the
-experiment's own rule) and the mean distance driven before the first contact or the end.
+Per sensor in `--sensors` (DEG:RAYS, the world's `beam_deg` / `beam_rays`; 0:1 is the
+default single thin ray) and per policy it prints how many runs touched something, how
+many drove DRIVING_M m collision-free (the experiment's own rule), the mean distance
+driven before the first contact or the end, and the mean time to that contact; then,
+per sensor, its best policy.
 
     .venv/bin/python benchmarks/reactive_wander.py [--seeds 3000-3029]
-        [--sensors 0:1,15:5,20:5,30:7] [--near 0.3] [--clear 0.2] [--json out.json]
+        [--sensors 0:1,20:5] [--near 0.3,0.6,1.0] [--clear 0.2,0.5] [--json out.json]
         [--png wander.png --png-seed 3000]
 
-`--png` draws one seed's run per sensor side by side on the top-down map (a cross where
-the rover first touched something).
+`--png` draws one seed's run per sensor side by side on the top-down map, with the first
+policy (a cross where the rover first touched something).
 
-About 1 s per run on one core. Deterministic.
+About 3 minutes with the defaults (360 runs of 40 s, 0.4-1.7 s each). Deterministic.
 """
 
 from __future__ import annotations
@@ -60,13 +63,12 @@ def wander(world: World, seed: int, ticks: int, near: float, clear: float) -> di
             "sim_time": state.sim_time, "path": path}
 
 
-def sensor_row(beam: tuple[float, int], seeds: list[int], ticks: int, near: float,
-               clear: float) -> dict:
-    with World(WorldConfig(beam_deg=beam[0], beam_rays=beam[1])) as world:
-        runs = [wander(world, s, ticks, near, clear) for s in seeds]
+def policy_row(world: World, beam: tuple[float, int], seeds: list[int], ticks: int,
+               near: float, clear: float) -> dict:
+    runs = [wander(world, s, ticks, near, clear) for s in seeds]
     contacts = [r["sim_time"] for r in runs if r["collisions"]]
     return {
-        "beam": beam, "runs": runs, "n": len(runs),
+        "beam": beam, "near": near, "clear": clear, "runs": runs, "n": len(runs),
         "touched": sum(r["collisions"] > 0 for r in runs),
         "clean_drives": sum(is_clean_drive(r["collisions"], r["driven_m"]) for r in runs),
         "mean_driven_m": round(sum(r["driven_m"] for r in runs) / len(runs), 2),
@@ -98,7 +100,9 @@ def draw(rows: list[dict], seed: int, png: str) -> None:
         ax.set_title(f"{beam_words(row['beam'])}\n{run['driven_m']:.1f} m, {end}", fontsize=9)
         ax.set_xticks([])
         ax.set_yticks([])
-    fig.suptitle(f"seed {seed}: forward, spin left under the distance threshold", fontsize=10)
+    near, clear = rows[0]["near"], rows[0]["clear"]
+    fig.suptitle(f"seed {seed}: forward, spin left from under {near:g} m until over "
+                 f"{near + clear:g} m", fontsize=10)
     fig.tight_layout(rect=(0, 0, 1, 0.92))
     fig.savefig(png)
     plt.close(fig)
@@ -107,9 +111,9 @@ def draw(rows: list[dict], seed: int, png: str) -> None:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--seeds", default="3000-3029")
-    ap.add_argument("--sensors", default="0:1,15:5,20:5,30:7")
-    ap.add_argument("--near", type=float, default=0.3)
-    ap.add_argument("--clear", type=float, default=0.2)
+    ap.add_argument("--sensors", default="0:1,20:5")
+    ap.add_argument("--near", default="0.3,0.6,1.0", help="m, comma-separated")
+    ap.add_argument("--clear", default="0.2,0.5", help="m, comma-separated")
     ap.add_argument("--json", default="")
     ap.add_argument("--png", default="", help="draw one seed's run per sensor here")
     ap.add_argument("--png-seed", type=int, default=None, help="default: the first seed")
@@ -119,28 +123,39 @@ def main(argv: list[str] | None = None) -> int:
     png_seed = seeds[0] if args.png_seed is None else args.png_seed
     if args.png and png_seed not in seeds:
         ap.error(f"--png-seed {png_seed} is not one of --seeds")
-    ticks = int(cfg.trial_max_s * cfg.control_hz)
-    print(f"reactive wander on the distance reading alone: forward, spin left under "
-          f"{args.near:g} m until over {args.near + args.clear:g} m; {len(seeds)} seeds, "
-          f"{cfg.trial_max_s:g} s each", flush=True)
-    print("| distance sensor | touched something | drove 1 m collision-free | "
-          "mean driven | mean time to contact |\n|---|---|---|---|---|", flush=True)
-    rows = []
-    t0 = time.monotonic()
     try:
         beams = [parse_beam(spec) for spec in args.sensors.split(",")]
-    except argparse.ArgumentTypeError as err:
-        ap.error(f"--sensors: {err}")
+        policies = [(float(n), float(c)) for n in args.near.split(",")
+                    for c in args.clear.split(",")]
+    except (argparse.ArgumentTypeError, ValueError) as err:
+        ap.error(f"--sensors, --near, --clear: {err}")
+    ticks = int(cfg.trial_max_s * cfg.control_hz)
+    print(f"reactive wander on the distance reading alone: forward, spin left from under "
+          f"NEAR m until over NEAR + CLEAR m; {len(seeds)} seeds, {cfg.trial_max_s:g} s each",
+          flush=True)
+    print("| distance sensor | NEAR, CLEAR | touched something | drove 1 m collision-free | "
+          "mean driven | mean time to contact |\n|---|---|---|---|---|---|", flush=True)
+    rows = []
+    t0 = time.monotonic()
     for beam in beams:
-        row = sensor_row(beam, seeds, ticks, args.near, args.clear)
-        rows.append(row)
-        n, contact = row["n"], row["mean_time_to_contact_s"]
-        contact_s = "-" if contact is None else f"{contact} s"
-        print(f"| {beam_words(beam)} | {row['touched']}/{n} | {row['clean_drives']}/{n} | "
-              f"{row['mean_driven_m']} m | {contact_s} |", flush=True)
+        config = WorldConfig(control_hz=cfg.control_hz, beam_deg=beam[0], beam_rays=beam[1])
+        with World(config) as world:
+            for near, clear in policies:
+                row = policy_row(world, beam, seeds, ticks, near, clear)
+                rows.append(row)
+                n, contact = row["n"], row["mean_time_to_contact_s"]
+                contact_s = "-" if contact is None else f"{contact} s"
+                print(f"| {beam_words(beam)} | {near:g}, {clear:g} | {row['touched']}/{n} | "
+                      f"{row['clean_drives']}/{n} | {row['mean_driven_m']} m | {contact_s} |",
+                      flush=True)
+    for beam in beams:
+        best = min((r for r in rows if r["beam"] == beam), key=lambda r: r["touched"])
+        print(f"{beam_words(beam)}: at best {best['touched']}/{best['n']} touched something "
+              f"(NEAR {best['near']:g}, CLEAR {best['clear']:g})", flush=True)
     print(f"{time.monotonic() - t0:.0f} s", flush=True)
     if args.png:
-        draw(rows, png_seed, args.png)
+        first = policies[0]
+        draw([r for r in rows if (r["near"], r["clear"]) == first], png_seed, args.png)
         print(f"picture: {args.png}", flush=True)
     if args.json:
         for row in rows:  # the paths stay out of the JSON: they are for the picture

@@ -77,6 +77,17 @@ def summarise(run: StageRun, meta: dict, devices: list[str],
         pids_unchanged=pids_unchanged, wall_s=round(wall_s, 1))
 
 
+def paper_results(cfg: PaperConfig, stages: list[Stage], ticks: int,
+                  wall: float) -> PaperResults:
+    """The run's record: code version, seeds, the distance sensor, stages, rate."""
+    return PaperResults(
+        code_version=code_version(),
+        demo_seeds=[s for i in range(4) for s in cfg.demo_seeds(i)],
+        correction_seeds=[s for i in range(4) for s in cfg.correction_seeds(i)],
+        trial_seeds=list(cfg.trial_seeds), distance_beam=cfg.beam, stages=stages,
+        ticks_per_s=round(ticks / max(wall, 1e-9), 1), wall_s=round(wall, 1))
+
+
 def service_env(cfg: PaperConfig, out: Path) -> dict[str, str]:
     """What the experiment sets for its services: stores, the learners' config, the beam."""
     return {"ALEX_STORE_DIR": str(out / "stores"),
@@ -126,13 +137,7 @@ def run_paper(cfg: PaperConfig, out: Path, port: int, progress=print) -> PaperRe
                      f"PIDs kept: {stage.pids_unchanged}")
         from services.runner.report import write_outputs
 
-        wall = time.monotonic() - started
-        results = PaperResults(
-            code_version=code_version(), demo_seeds=[s for i in range(4)
-                                                     for s in cfg.demo_seeds(i)],
-            correction_seeds=[s for i in range(4) for s in cfg.correction_seeds(i)],
-            trial_seeds=list(cfg.trial_seeds), distance_beam=cfg.beam, stages=stages,
-            ticks_per_s=round(ticks / wall, 1), wall_s=round(wall, 1))
+        results = paper_results(cfg, stages, ticks, time.monotonic() - started)
         write_outputs(results, inspections, out)
         return results
     finally:

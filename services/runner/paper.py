@@ -81,6 +81,10 @@ class PaperConfig:
                              f"each an int >= 0; got {c!r}")
         if not isinstance(c, int):
             object.__setattr__(self, "corrections", counts)  # a list becomes a tuple
+        if tuple(self.beam) != (0.0, 1):  # refused here, not when the world service starts
+            from services.world.core import WorldConfig
+
+            WorldConfig(beam_deg=self.beam[0], beam_rays=self.beam[1])
 
     def demo_seeds(self, stage: int) -> list[int]:
         return [100 * (stage + 1) + i for i in range(self.demos)]

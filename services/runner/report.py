@@ -147,8 +147,15 @@ def table(results: PaperResults) -> str:
 
 
 def beam_words(beam: tuple[float, int]) -> str:
+    """The distance sensor in words, as the report and the benchmarks print it."""
     deg, rays = beam
     return "one thin ray" if rays == 1 else f"the nearest of {rays} rays over +-{deg:g} degrees"
+
+
+def header(results: PaperResults) -> str:
+    return (f"Code {results.code_version}; {len(results.trial_seeds)} hold-out trial seeds "
+            f"{results.trial_seeds}; {results.wall_s:.0f} s wall, {results.ticks_per_s:.0f} "
+            f"lock-step ticks/s. Distance sensor: {beam_words(results.distance_beam)}.")
 
 
 def write_outputs(results: PaperResults, inspections: dict[str, dict[str, Inspection]],
@@ -161,10 +168,7 @@ def write_outputs(results: PaperResults, inspections: dict[str, dict[str, Inspec
             path.write_text(inspection.contexts.model_dump_json() + "\n")
     figures = write_figures(results, inspections, out)
     lines = [
-        "# The paper's experiment, reproduced", "",
-        f"Code {results.code_version}; {len(results.trial_seeds)} hold-out trial seeds "
-        f"{results.trial_seeds}; {results.wall_s:.0f} s wall, {results.ticks_per_s:.0f} "
-        f"lock-step ticks/s. Distance sensor: {beam_words(results.distance_beam)}.", "",
+        "# The paper's experiment, reproduced", "", header(results), "",
         table(results),
         "Success: rover in area B and the door closed. Trials run with the tutor silent, on "
         "seeds never used for demonstrations or corrections.", "",

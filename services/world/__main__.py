@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 from pydantic_settings import SettingsConfigDict
 
 from services.common.lifecycle import setup_logging, stop_event
 from services.common.settings import BusSettings
+
+if TYPE_CHECKING:
+    from services.world.core import WorldConfig
 
 
 class WorldSettings(BusSettings):
@@ -29,18 +32,23 @@ class WorldSettings(BusSettings):
     world_beam_rays: int = 1
 
 
+def world_config(settings: WorldSettings) -> WorldConfig:
+    from services.world.core import WorldConfig
+
+    return WorldConfig(control_hz=settings.world_control_hz,
+                       camera_width=settings.camera_width, camera_height=settings.camera_height,
+                       beam_deg=settings.world_beam_deg, beam_rays=settings.world_beam_rays)
+
+
 def main() -> None:
     log = setup_logging("world")
     settings = WorldSettings()
     stop = stop_event()
     from services.common.zenoh_bus import ZenohBus
-    from services.world.core import World, WorldConfig
+    from services.world.core import World
     from services.world.service import WorldService
 
-    config = WorldConfig(control_hz=settings.world_control_hz,
-                         camera_width=settings.camera_width, camera_height=settings.camera_height,
-                         beam_deg=settings.world_beam_deg, beam_rays=settings.world_beam_rays)
-    with World(config) as world, ZenohBus(settings) as bus:
+    with World(world_config(settings)) as world, ZenohBus(settings) as bus:
         service = WorldService(
             world, bus, settings.prefix, settings.world_clock, settings.world_seed,
             episode_ticks=int(settings.world_episode_s * settings.world_control_hz),

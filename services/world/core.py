@@ -39,15 +39,16 @@ class WorldConfig:
     camera_height: int = 120
     door_motor: bool = False  # initial presence of the door motor device
     beam_deg: float = 0.0  # the distance sensor's half-angle: 0 is one thin ray ...
-    beam_rays: int = 1  # ... else the nearest hit of this many rays over +-beam_deg
+    beam_rays: int = 1  # ... else the nearest hit of this many rays (odd) over +-beam_deg
 
     def __post_init__(self) -> None:
         if self.beam_rays < 1 or not 0.0 <= self.beam_deg < 90.0:
             raise ValueError(f"beam: rays >= 1 and 0 <= degrees < 90, "
                              f"got {self.beam_rays} rays over {self.beam_deg} degrees")
-        if (self.beam_rays == 1) != (self.beam_deg == 0.0):
-            raise ValueError("beam: one ray has no width, and a beam of width needs "
-                             f"2 rays or more (got {self.beam_rays} over {self.beam_deg} deg)")
+        if (self.beam_rays == 1) != (self.beam_deg == 0.0) or self.beam_rays % 2 == 0:
+            raise ValueError("beam: one ray has no width, and a beam of width needs an odd "
+                             "number of rays, 3 or more, one of them straight ahead (got "
+                             f"{self.beam_rays} over {self.beam_deg} deg)")
 
 
 @dataclass(frozen=True)

@@ -76,25 +76,32 @@ def test_every_learner_choice_reaches_the_services_unchanged(name):
     assert learner_config(config.model_dump_json()) == config
 
 
-def test_the_beam_reaches_the_world_service(monkeypatch, tmp_path):
+def test_the_beam_reaches_the_world_and_the_results(monkeypatch, tmp_path):
     from services.runner.cli import paper_config
-    from services.runner.experiment import service_env
-    from services.world.__main__ import WorldSettings
+    from services.runner.experiment import paper_results, service_env
+    from services.world.__main__ import WorldSettings, world_config
 
     args = build_parser().parse_args(["experiment", "paper", "--beam", "20:5"])
     cfg = paper_config(args)
     assert cfg.beam == (20.0, 5)
     for key, value in service_env(cfg, tmp_path).items():
         monkeypatch.setenv(key, value)
-    settings = WorldSettings()
-    assert (settings.world_beam_deg, settings.world_beam_rays) == (20.0, 5)
+    world = world_config(WorldSettings())  # what the world service builds its World from
+    assert (world.beam_deg, world.beam_rays) == (20.0, 5)
+    assert paper_results(cfg, [], 0, 1.0).distance_beam == (20.0, 5)
     # and by default one thin ray, as the world's own default
     default = paper_config(build_parser().parse_args(["experiment", "paper"]))
     assert default.beam == (0.0, 1)
     assert service_env(default, tmp_path)["ALEX_WORLD_BEAM_RAYS"] == "1"
 
 
-@pytest.mark.parametrize("bad", ["20", "20:1", "0:5", "95:5", "a:b", "20:0"])
+@pytest.mark.parametrize("bad", ["20", "20:1", "0:5", "95:5", "a:b", "20:0", "20:4"])
 def test_a_beam_that_cannot_be_is_refused(bad):
     with pytest.raises(SystemExit):
         build_parser().parse_args(["experiment", "paper", "--beam", bad])
+
+
+def test_a_config_with_an_impossible_beam_is_refused_before_anything_starts():
+    with pytest.raises(ValueError, match="beam"):
+        PaperConfig(beam=(20.0, 1))
+    assert PaperConfig(beam=(20.0, 5)).beam == (20.0, 5)

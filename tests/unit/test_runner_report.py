@@ -5,7 +5,7 @@ drove; and the table's collision-free driving column."""
 from __future__ import annotations
 
 from services.runner.limits import by_detour, detour_line, driving_line, ending_line
-from services.runner.report import table
+from services.runner.report import header, table
 from services.runner.results import DRIVING_M, PaperResults, Stage, Trial, drove_clean
 from services.tutor.offline import DETOUR_S
 
@@ -105,3 +105,13 @@ def test_the_driving_line_counts_collision_free_trials_and_how_far_they_drove():
     short = driving_line(Stage.model_construct(stage="1b", trials=[run(1, DRIVING_M - 0.001)]))
     assert short.endswith("0 of them drove 1 m or more (the others 0.99 m).")
     assert driving_line(Stage.model_construct(stage="1a", trials=[run(1, 2.0, hits=2)])) is None
+
+
+def test_the_report_names_the_distance_sensor_and_old_results_read_as_the_thin_ray():
+    record = {"code_version": "abc", "demo_seeds": [], "correction_seeds": [],
+              "trial_seeds": [1000], "stages": [], "ticks_per_s": 100.0, "wall_s": 10.0}
+    old = PaperResults.model_validate(record)  # written before the beam existed
+    assert old.distance_beam == (0.0, 1)
+    assert header(old).endswith("Distance sensor: one thin ray.")
+    beam = PaperResults.model_validate({**record, "distance_beam": [20.0, 5]})
+    assert header(beam).endswith("Distance sensor: the nearest of 5 rays over +-20 degrees.")

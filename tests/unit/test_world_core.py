@@ -185,7 +185,8 @@ def test_beam_sees_an_obstacle_edge_the_thin_ray_misses(world, beam_world):
     assert beam < ray - 0.8
 
 
-@pytest.mark.parametrize("deg, rays", [(0.0, 0), (20.0, 1), (0.0, 5), (90.0, 5), (-5.0, 3)])
+@pytest.mark.parametrize("deg, rays", [(0.0, 0), (20.0, 1), (0.0, 5), (90.0, 5), (-5.0, 3),
+                                       (20.0, 4), (float("nan"), 3)])
 def test_world_config_refuses_a_beam_that_cannot_be(deg, rays):
     with pytest.raises(ValueError, match="beam"):
         WorldConfig(beam_deg=deg, beam_rays=rays)
