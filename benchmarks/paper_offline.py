@@ -56,6 +56,7 @@ from benchmarks.knn_baseline import KnnPolicy  # noqa: E402
 from devices.vision import COLOURS, detect_colours  # noqa: E402
 from services.runner.cli import parse_beam, parse_counts, parse_seeds  # noqa: E402
 from services.runner.paper import LEARNERS, PaperConfig, end_rule  # noqa: E402
+from services.runner.report import beam_words  # noqa: E402
 from services.runner.results import DRIVING_M, is_clean_drive  # noqa: E402
 from services.tutor.coach import Coach  # noqa: E402
 from services.tutor.grid import path_length  # noqa: E402
@@ -467,7 +468,8 @@ def main(argv=None) -> int:
     early = (list(cfg.trial_seeds) if not args.stage_trials else [] if args.stage_trials == "none"
              else list(parse_seeds(args.stage_trials)))
     print(f"demos {demos} corrections {corrections} coach {coach_kw} stuck {stuck} "
-          f"alex {alex_cfg.model_dump(exclude_defaults=True)} door {args.door_set}", flush=True)
+          f"alex {alex_cfg.model_dump(exclude_defaults=True)} door {args.door_set} "
+          f"distance {beam_words(cfg.beam)}", flush=True)
     t0 = time.monotonic()
     stages = []
     total = 0

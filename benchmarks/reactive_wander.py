@@ -21,7 +21,7 @@ per sensor, its best policy.
 `--png` draws one seed's run per sensor side by side on the top-down map, with the first
 policy (a cross where the rover first touched something).
 
-About 3 minutes with the defaults (360 runs of 40 s, 0.4-1.7 s each). Deterministic.
+About 4 minutes with the defaults (360 runs of 40 s, 0.4-1.7 s each). Deterministic.
 """
 
 from __future__ import annotations
