@@ -7,6 +7,7 @@ from pathlib import Path
 
 from services.common.settings import free_port
 from services.runner.paper import LEARNERS, PaperConfig
+from services.world.rover import check_beam
 
 
 def parse_seeds(text: str) -> tuple[int, ...]:
@@ -35,12 +36,10 @@ def parse_counts(text: str) -> int | tuple[int, ...]:
 
 def parse_beam(text: str) -> tuple[float, int]:
     """`--beam DEG:RAYS`: the distance sensor as the nearest of RAYS rays over +-DEG."""
-    from services.world.core import WorldConfig
-
     deg, sep, rays = text.partition(":")
     try:
         beam = (float(deg), int(rays))
-        WorldConfig(beam_deg=beam[0], beam_rays=beam[1])
+        check_beam(*beam)
     except ValueError as err:
         raise argparse.ArgumentTypeError(
             f"DEG:RAYS, e.g. 20:5 (0:1 is one thin ray), not {text!r}"

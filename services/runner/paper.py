@@ -21,6 +21,7 @@ from services.runner.system import Episode, System
 from services.tutor.grid import path_length
 from services.world.arena import generate_layout
 from services.world.ending import EndRule
+from services.world.rover import check_beam
 
 STAGES: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("1a", ("router", "world", "distance", "left-wheel", "right-wheel", "alex-left-wheel",
@@ -81,10 +82,7 @@ class PaperConfig:
                              f"each an int >= 0; got {c!r}")
         if not isinstance(c, int):
             object.__setattr__(self, "corrections", counts)  # a list becomes a tuple
-        if tuple(self.beam) != (0.0, 1):  # refused here, not when the world service starts
-            from services.world.core import WorldConfig
-
-            WorldConfig(beam_deg=self.beam[0], beam_rays=self.beam[1])
+        check_beam(*self.beam)  # refused here, not when the world service starts
 
     def demo_seeds(self, stage: int) -> list[int]:
         return [100 * (stage + 1) + i for i in range(self.demos)]

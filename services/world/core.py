@@ -23,7 +23,7 @@ from services.world.arena import ArenaBodies, build_arena, generate_layout
 from services.world.camera import CameraModel
 from services.world.layout import DOOR_CLOSED_TOL, DOOR_OPEN, Layout
 from services.world.quiet import stdout_to_stderr
-from services.world.rover import Rover
+from services.world.rover import Rover, check_beam
 
 DOOR_REACHED_DIST = 0.6  # m: the rover centre came this close to the door centre
 DOOR_LOCK_FORCE = 5000.0  # no motor device: the door is held shut this hard
@@ -42,13 +42,7 @@ class WorldConfig:
     beam_rays: int = 1  # ... else the nearest hit of this many rays (odd) over +-beam_deg
 
     def __post_init__(self) -> None:
-        if self.beam_rays < 1 or not 0.0 <= self.beam_deg < 90.0:
-            raise ValueError(f"beam: rays >= 1 and 0 <= degrees < 90, "
-                             f"got {self.beam_rays} rays over {self.beam_deg} degrees")
-        if (self.beam_rays == 1) != (self.beam_deg == 0.0) or self.beam_rays % 2 == 0:
-            raise ValueError("beam: one ray has no width, and a beam of width needs an odd "
-                             "number of rays, 3 or more, one of them straight ahead (got "
-                             f"{self.beam_rays} over {self.beam_deg} deg)")
+        check_beam(self.beam_deg, self.beam_rays)
 
 
 @dataclass(frozen=True)

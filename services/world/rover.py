@@ -26,6 +26,20 @@ RAY_RANGE = 2.0
 # The forward sensor is one thin ray by default. `beam=(half_angle, rays)` makes it a beam,
 # like an ultrasonic ranger's: the nearest hit of `rays` rays spread evenly over
 # +-half_angle (radians) around the heading (benchmarks/reactive_wander.py measures why).
+
+
+def check_beam(deg: float, rays: int) -> None:
+    """Raise ValueError unless (deg, rays) is a beam the sensor can be: one thin ray (0, 1),
+    or an odd number of rays, 3 or more, over +-deg with 0 < deg < 90."""
+    if rays < 1 or not 0.0 <= deg < 90.0:
+        raise ValueError(f"beam: rays >= 1 and 0 <= degrees < 90, "
+                         f"got {rays} rays over {deg} degrees")
+    if (rays == 1) != (deg == 0.0) or rays % 2 == 0:
+        raise ValueError("beam: one ray has no width, and a beam of width needs an odd "
+                         "number of rays, 3 or more, one of them straight ahead (got "
+                         f"{rays} over {deg} deg)")
+
+
 CAMERA_POS = (CHASSIS_HALF[0] + 0.005, 0.0, 0.06)  # relative to the chassis centre
 # Bullet puts static bodies in group 2 and dynamic ones in group 1; the rover gets its own
 # group so the distance ray (mask) skips it: a ray starting inside a moving body can hit it.
