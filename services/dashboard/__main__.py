@@ -1,0 +1,40 @@
+"""`python -m services.dashboard`: the web dashboard on the bus (`alex dashboard`)."""
+
+from __future__ import annotations
+
+from pydantic_settings import SettingsConfigDict
+
+from services.common.lifecycle import setup_logging, stop_event
+from services.common.settings import BusSettings
+
+
+class DashboardSettings(BusSettings):
+    """`ALEX_DASHBOARD_HOST` (default 127.0.0.1) and `ALEX_DASHBOARD_PORT` (8088)."""
+
+    model_config = SettingsConfigDict(env_prefix="ALEX_", extra="ignore")
+    dashboard_host: str = "127.0.0.1"
+    dashboard_port: int = 8088
+
+
+def main(host: str | None = None, port: int | None = None) -> None:
+    """Serve until SIGINT/SIGTERM; `host` / `port` override the settings."""
+    log = setup_logging("dashboard")
+    settings = DashboardSettings()
+    if host is not None:
+        settings.dashboard_host = host
+    if port is not None:
+        settings.dashboard_port = port
+    stop = stop_event()
+    from services.common.zenoh_bus import ZenohBus
+    from services.dashboard.server import DashboardServer
+
+    with ZenohBus(settings) as bus, DashboardServer(
+            bus, settings.prefix, settings.dashboard_host, settings.dashboard_port) as server:
+        log.info("dashboard on %s", server.url)
+        print(f"dashboard: open {server.url}", flush=True)
+        stop.wait()
+    log.info("stopped")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,150 @@
+"""What the dashboard shows, kept up to date from the bus.
+
+Every payload goes through the key space's models (`subscribe_typed`): a malformed one
+is counted in `rejections` and logged, and never reaches the page. A device that
+leaves takes its signals off the page; a new episode (its layout) clears the trail.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from collections import deque
+
+from schemas.keyspace import key
+from services.common.bus import Bus
+from services.common.messaging import Rejections, query_typed, subscribe_typed
+
+log = logging.getLogger(__name__)
+TRAIL = 600  # rover positions kept for the map (30 s at 20 Hz)
+TUTOR_FRESH_S = 1.0  # a tutor message older than this is no longer shown
+
+
+class LiveView:
+    """Latest signals, actions, tutor messages, ground truth, layout and who is alive."""
+
+    def __init__(self, bus: Bus, prefix: str = "alex") -> None:
+        self.bus, self.prefix = bus, prefix
+        self.rejections = Rejections(log)
+        self._lock = threading.Lock()
+        self._signals: dict[str, dict] = {}  # "device/name" -> value, tick
+        self._actions: dict[str, dict] = {}  # effector -> the learner's last Action
+        self._tutor: dict[str, dict] = {}  # effector -> the last tutor message
+        self._truth: dict | None = None
+        self._layout: dict | None = None
+        self._trail: deque[tuple[float, float]] = deque(maxlen=TRAIL)
+        self._devices: set[str] = set()
+        self._learners: set[str] = set()
+        self._asked = -1e9  # when the layout was last queried
+        p = prefix
+        self._handles = [
+            subscribe_typed(bus, f"{p}/signal/**", self._on_signal, self.rejections, prefix=p),
+            subscribe_typed(bus, f"{p}/action/*", self._on_action, self.rejections, prefix=p),
+            subscribe_typed(bus, f"{p}/tutor/*", self._on_tutor, self.rejections, prefix=p),
+            subscribe_typed(bus, key("world/truth", p), self._on_truth, self.rejections, prefix=p),
+            subscribe_typed(bus, key("world/layout", p), self._on_layout, self.rejections,
+                            prefix=p),
+            bus.subscribe_liveliness(f"{p}/device/*", self._on_device, history=True),
+            bus.subscribe_liveliness(f"{p}/learner/*", self._on_learner, history=True),
+        ]
+
+    # --- bus callbacks -------------------------------------------------------------
+    def _tail(self, key_expr: str, part: str) -> str:
+        return key_expr[len(f"{self.prefix}/{part}/"):]
+
+    def _on_signal(self, key_expr: str, sample) -> None:
+        with self._lock:
+            self._signals[self._tail(key_expr, "signal")] = {"value": sample.value,
+                                                             "tick": sample.tick}
+
+    def _on_action(self, key_expr: str, action) -> None:
+        with self._lock:
+            self._actions[self._tail(key_expr, "action")] = action.model_dump(
+                include={"value", "origin", "agent_id", "utility", "tick"})
+
+    def _on_tutor(self, key_expr: str, message) -> None:
+        with self._lock:
+            self._tutor.setdefault(self._tail(key_expr, "tutor"), {})[message.source] = (
+                message.value, time.monotonic())
+
+    def _on_truth(self, _key: str, truth) -> None:
+        with self._lock:
+            self._truth = truth.model_dump()
+            self._trail.append((round(truth.x, 3), round(truth.y, 3)))
+
+    def _on_layout(self, _key: str, layout) -> None:
+        with self._lock:
+            new = self._layout is None or (layout.seed, layout.episode) != (
+                self._layout["seed"], self._layout["episode"])
+            self._layout = layout.model_dump()
+            if new:
+                self._trail.clear()
+
+    def _on_device(self, key_expr: str, alive: bool) -> None:
+        device = self._tail(key_expr, "device")
+        with self._lock:
+            if alive:
+                self._devices.add(device)
+            else:
+                self._devices.discard(device)
+                for name in [n for n in self._signals if n.split("/")[0] == device]:
+                    del self._signals[name]
+
+    def _on_learner(self, key_expr: str, alive: bool) -> None:
+        effector = self._tail(key_expr, "learner")
+        with self._lock:
+            (self._learners.add if alive else self._learners.discard)(effector)
+
+    # --- queries -------------------------------------------------------------------
+    def fetch_layout(self, timeout: float = 1.0) -> bool:
+        """Ask the world for the current arena (it is put only when an episode starts)."""
+        try:
+            replies = query_typed(self.bus, key("world/layout", self.prefix), timeout=timeout,
+                                  prefix=self.prefix)
+        except Exception as err:  # no world yet, or a malformed reply: the page waits
+            log.info("no layout yet: %s", err)
+            return False
+        if replies:
+            self._on_layout("", replies[0])
+        return bool(replies)
+
+    def learner_stats(self, timeout: float = 0.5) -> list[dict]:
+        """Each live learner's counters (its `stats` queryable), by effector."""
+        try:
+            replies = query_typed(self.bus, f"{self.prefix}/learner/*/stats", timeout=timeout,
+                                  prefix=self.prefix)
+        except Exception as err:
+            log.warning("learner stats: %s", err)
+            return []
+        return sorted((r.model_dump() for r in replies), key=lambda s: s["effector"])
+
+    def snapshot(self) -> dict:
+        """Everything the page draws, as JSON-ready values."""
+        if self._layout is None and time.monotonic() - self._asked > 2.0:
+            self._asked = time.monotonic()
+            self.fetch_layout(0.5)  # joined mid-episode: the layout was put before we came
+        with self._lock:
+            return {
+                "signals": dict(sorted(self._signals.items())),
+                "actions": dict(sorted(self._actions.items())),
+                "tutor": self._tutor_now(),
+                "truth": self._truth,
+                "layout": self._layout,
+                "trail": list(self._trail),
+                "devices": sorted(self._devices),
+                "learners": sorted(self._learners),
+                "rejected": self.rejections.count.value,
+            }
+
+    def _tutor_now(self) -> dict[str, dict]:
+        """Per effector, the last message of each tutor source heard within TUTOR_FRESH_S
+        (a person and the virtual tutor may both speak; the person's command wins)."""
+        now = time.monotonic()
+        return {effector: {source: value for source, (value, at) in sources.items()
+                           if now - at <= TUTOR_FRESH_S}
+                for effector, sources in sorted(self._tutor.items())}
+
+    def close(self) -> None:
+        for handle in self._handles:
+            handle.close()

@@ -1,0 +1,224 @@
+"""The dashboard without Zenoh: the hand tutor's held keys, the live view's bookkeeping
+and the HTTP API's rules, on the in-memory bus and a real HTTP server on loopback."""
+
+from __future__ import annotations
+
+import json
+import time
+import urllib.error
+import urllib.request
+
+import pytest
+
+from schemas.actions import Action, TutorAction
+from schemas.keyspace import decode, encode
+from schemas.run import TutorStatus
+from schemas.signals import SignalSample
+from schemas.world import Obstacle, Pose, WorldLayout
+from services.common.memory_bus import MemoryBus
+from services.dashboard.hand import HOLD_S, HandTutor, UnknownCommand
+from services.dashboard.live import LiveView
+from services.dashboard.server import MAX_BODY, DashboardServer
+
+
+class Clock:
+    def __init__(self) -> None:
+        self.now = 100.0
+
+    def __call__(self) -> float:
+        return self.now
+
+
+def tutor_messages(bus: MemoryBus) -> list[tuple[str, TutorAction]]:
+    got: list = []
+    bus.subscribe("alex/tutor/*", lambda m: got.append((m.key, decode(m.key, m.payload))))
+    return got
+
+
+# --- the hand tutor ------------------------------------------------------------------
+def test_a_held_key_is_sent_to_both_wheels_as_a_human_demonstration():
+    bus = MemoryBus()
+    got = tutor_messages(bus)
+    hand = HandTutor(bus, clock=Clock())
+    hand.press("arc_left")
+    assert hand.publish_once() == 2
+    assert sorted((k, m.value, m.source) for k, m in got) == [
+        ("alex/tutor/left-wheel", 50.0, "human"), ("alex/tutor/right-wheel", 100.0, "human")]
+
+
+def test_nothing_held_sends_nothing_so_the_learners_act():
+    bus = MemoryBus()
+    got = tutor_messages(bus)
+    assert HandTutor(bus, clock=Clock()).publish_once() == 0
+    assert got == []
+
+
+def test_a_key_not_repeated_expires_and_a_repeat_keeps_it():
+    clock = Clock()
+    hand = HandTutor(MemoryBus(), clock=clock)
+    hand.press("forward")
+    clock.now += HOLD_S * 0.8
+    hand.press("forward")  # the page repeats a held key
+    clock.now += HOLD_S * 0.8
+    assert hand.held() == {"left-wheel": 100.0, "right-wheel": 100.0}
+    clock.now += HOLD_S * 0.5  # no repeat: a closed tab, a lost network
+    assert hand.held() == {}
+
+
+def test_wheels_and_door_are_held_and_released_apart():
+    hand = HandTutor(MemoryBus(), clock=Clock())
+    hand.press("spin_right")
+    hand.press("door_open")
+    assert hand.held() == {"left-wheel": 50.0, "right-wheel": -50.0, "door": 1.0}
+    hand.release("wheels")
+    assert hand.held() == {"door": 1.0}
+    hand.press("stop")  # a demonstrated stop is a command, not a release
+    hand.release()
+    assert hand.held() == {}
+
+
+def test_an_unknown_command_is_refused():
+    with pytest.raises(UnknownCommand, match="fly"):
+        HandTutor(MemoryBus()).press("fly")
+
+
+# --- the live view -------------------------------------------------------------------
+def layout(seed: int, episode: int) -> WorldLayout:
+    return WorldLayout(seed=seed, episode=episode, x_min=0.0, x_max=6.0, y_min=0.0, y_max=4.0,
+                       wall_x=4.0, door_y=2.0, door_width=0.6,
+                       obstacles=(Obstacle(x=1.0, y=1.0, half_x=0.1, half_y=0.2),),
+                       start=Pose(x=0.5, y=0.5, yaw=0.0), goal_x=5.35, goal_y=2.0)
+
+
+def sample(value: float, tick: int = 1) -> bytes:
+    return encode(SignalSample(value=value, tick=tick, sim_time=tick / 20, seq=tick))
+
+
+def test_signals_and_actions_show_and_bad_payloads_are_counted_not_shown():
+    bus = MemoryBus()
+    view = LiveView(bus)
+    bus.put("alex/signal/distance/range", sample(0.8, 3))
+    bus.put("alex/signal/distance/range", b'{"value": NaN, "tick": 4, "sim_time": 0, "seq": 4}')
+    bus.put("alex/signal/camera/white_x", b"not json")
+    bus.put("alex/action/left-wheel", encode(Action(value=100.0, origin="alex", agent_id=7,
+                                                    utility=0.5, tick=3)))
+    snap = view.snapshot()
+    assert snap["signals"] == {"distance/range": {"value": 0.8, "tick": 3}}
+    assert snap["actions"]["left-wheel"]["origin"] == "alex"
+    assert snap["actions"]["left-wheel"]["agent_id"] == 7
+    assert snap["rejected"] == 2
+    json.dumps(snap)  # JSON-ready as it is
+
+
+def test_a_device_that_leaves_takes_its_signals_with_it():
+    bus = MemoryBus()
+    view = LiveView(bus)
+    camera = bus.attach()
+    token = camera.declare_token("alex/device/camera")
+    camera.put("alex/signal/camera/white_x", sample(80.0))
+    bus.put("alex/signal/distance/range", sample(1.0))
+    assert view.snapshot()["devices"] == ["camera"]
+    token.close()
+    snap = view.snapshot()
+    assert snap["devices"] == []
+    assert list(snap["signals"]) == ["distance/range"]
+
+
+def test_a_new_episode_clears_the_trail_and_a_late_view_asks_for_the_layout():
+    bus = MemoryBus()
+    bus.declare_queryable("alex/world/layout", lambda _k, _p: encode(layout(5, 0)))
+    view = LiveView(bus)
+    assert view.snapshot()["layout"]["seed"] == 5  # queried: it was put before the view came
+    truth = {"tick": 1, "sim_time": 0.05, "episode": 0, "seed": 5, "x": 1.0, "y": 1.0,
+             "yaw": 0.0, "door_angle": 0.0, "area": "A", "collisions": 0,
+             "in_collision": False, "complete": False, "door_motor": False}
+    bus.put("alex/world/truth", json.dumps(truth).encode())
+    assert view.snapshot()["trail"] == [(1.0, 1.0)]
+    bus.put("alex/world/layout", encode(layout(6, 1)))
+    snap = view.snapshot()
+    assert snap["layout"]["seed"] == 6 and snap["trail"] == []
+
+
+def test_a_person_and_the_virtual_tutor_are_shown_apart_while_they_speak(monkeypatch):
+    import services.dashboard.live as live
+
+    bus = MemoryBus()
+    view = LiveView(bus)
+    bus.put("alex/tutor/left-wheel", encode(TutorAction(value=None, source="virtual")))
+    bus.put("alex/tutor/left-wheel", encode(TutorAction(value=-50.0, source="human")))
+    bus.put("alex/tutor/left-wheel", encode(TutorAction(value=None, source="virtual")))
+    assert view.snapshot()["tutor"] == {"left-wheel": {"virtual": None, "human": -50.0}}
+    monkeypatch.setattr(live, "TUTOR_FRESH_S", 0.05)
+    time.sleep(0.1)
+    bus.put("alex/tutor/left-wheel", encode(TutorAction(value=100.0, source="virtual")))
+    assert view.snapshot()["tutor"] == {"left-wheel": {"virtual": 100.0}}
+
+
+# --- the HTTP API --------------------------------------------------------------------
+@pytest.fixture
+def server():
+    bus = MemoryBus()
+    with DashboardServer(bus, port=0) as srv:
+        yield srv, bus
+
+
+def call(url: str, body: bytes | None = None) -> tuple[int, dict | str]:
+    request = urllib.request.Request(url, data=body, method="POST" if body is not None else "GET")
+    try:
+        with urllib.request.urlopen(request, timeout=5) as reply:
+            status, text, ctype = reply.status, reply.read().decode(), reply.headers["Content-Type"]
+    except urllib.error.HTTPError as err:
+        status, text, ctype = err.code, err.read().decode(), err.headers["Content-Type"]
+    return status, json.loads(text) if ctype == "application/json" else text
+
+
+def test_the_page_and_the_api_are_served_on_loopback(server):
+    srv, _ = server
+    assert srv.url.startswith("http://127.0.0.1:")
+    status, page = call(srv.url + "/")
+    assert status == 200 and "Teach by hand" in page
+    status, config = call(srv.url + "/api/config")
+    assert status == 200 and "forward" in config["commands"]
+    assert call(srv.url + "/nowhere")[0] == 404
+
+
+def test_a_command_posted_is_held_and_reaches_the_bus(server):
+    srv, bus = server
+    got = tutor_messages(bus)
+    status, reply = call(srv.url + "/api/hand", b'{"command": "back"}')
+    assert status == 200 and reply["held"] == {"left-wheel": -50.0, "right-wheel": -50.0}
+    srv.dashboard.hand.publish_once()
+    assert {m.value for _, m in got} == {-50.0}
+    status, reply = call(srv.url + "/api/hand", b'{"release": "all"}')
+    assert status == 200 and reply["held"] == {}
+
+
+@pytest.mark.parametrize("body, status", [
+    (b"{not json", 400), (b"[1, 2]", 400), (b'{"command": "fly"}', 400),
+    (b'{"command": ["forward"]}', 400), (b'{"command": "forward", "speed": 9}', 400),
+    (b'{"release": "everything"}', 400), (b"x" * (MAX_BODY + 1), 413),
+])
+def test_a_bad_request_is_refused_counted_and_sends_nothing(server, body, status):
+    srv, bus = server
+    got = tutor_messages(bus)
+    code, reply = call(srv.url + "/api/hand", body)
+    assert code == status and reply["error"]
+    srv.dashboard.hand.publish_once()
+    assert got == []
+    assert call(srv.url + "/api/state")[1]["bad_requests"] == 1
+
+
+def test_the_virtual_tutor_mode_is_switched_or_its_absence_said(server):
+    srv, bus = server
+    assert call(srv.url + "/api/tutor-mode", b'{"mode": "silent"}')[0] == 503
+    assert call(srv.url + "/api/tutor-mode", b'{"mode": "asleep"}')[0] == 400
+    modes = []
+
+    def tutor(_key, payload):
+        modes.append(json.loads(payload)["mode"])
+        return encode(TutorStatus(tick=0, episode=0, mode=modes[-1], phase="", finished=False,
+                                  demonstrating=False))
+
+    bus.declare_queryable("alex/run/tutor", tutor)
+    status, reply = call(srv.url + "/api/tutor-mode", b'{"mode": "silent"}')
+    assert status == 200 and reply["mode"] == "silent" and modes == ["silent"]
