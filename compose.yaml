@@ -223,6 +223,23 @@ services:
       timeout: 10s
       retries: 15
 
+  # The web dashboard: the live map, signals, actions and learners, and teaching by hand
+  # (hold a key). http://127.0.0.1:8088 (host network; ALEX_DASHBOARD_HOST to listen
+  # elsewhere).
+  dashboard:
+    <<: *service
+    command: ["python", "-m", "services.dashboard"]
+    environment:
+      <<: *env
+      ALEX_DASHBOARD_HOST: ${ALEX_DASHBOARD_HOST:-127.0.0.1}
+      ALEX_DASHBOARD_PORT: ${ALEX_DASHBOARD_PORT:-8088}
+    depends_on: *after-router
+    healthcheck:
+      test: ["CMD", "alex", "health", "dashboard"]
+      interval: 2s
+      timeout: 10s
+      retries: 15
+
   # Toy devices that need no world: they exercise the runtime (`alex up sine lamp`).
   sine:
     <<: *service

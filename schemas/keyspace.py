@@ -81,7 +81,7 @@ KEYSPACE: tuple[KeySpec, ...] = (
     KeySpec("world/truth", WorldTruth, "put", "world", "ground truth, tutor/eval only"),
     KeySpec("world/layout", WorldLayout, "put", "world", "the arena of the episode"),
     KeySpec("world/layout", WorldLayout, "queryable", "world", "the arena of the episode"),
-    KeySpec("service/{service}", None, "liveliness", "router, world, tutor",
+    KeySpec("service/{service}", None, "liveliness", "router, world, tutor, dashboard",
             "a service is alive"),
     KeySpec("run/tutor", TutorStatus, "queryable", "tutor",
             "switch the virtual tutor's mode: demonstrate, silent, corrective",

@@ -114,12 +114,15 @@ choose_port() {
     export COMPOSE_PROJECT_NAME="alex-e2e-$$-$(date +%s)"
     export ALEX_ROUTER_HOST=127.0.0.1 ALEX_ROUTER_PORT="$port"
     export ALEX_ZENOH_CONNECT="tcp/127.0.0.1:$port"
+    ALEX_DASHBOARD_PORT=$("$PY" -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
+    export ALEX_DASHBOARD_PORT
     PREFIX="${ALEX_PREFIX:-alex}"
     log "project $COMPOSE_PROJECT_NAME, router tcp/127.0.0.1:$port, prefix $PREFIX"
 }
 
-DEFAULT_TOKENS=(service/router service/world service/tutor device/distance device/encoders
-                device/left-wheel device/right-wheel learner/left-wheel learner/right-wheel)
+DEFAULT_TOKENS=(service/router service/world service/tutor service/dashboard device/distance
+                device/encoders device/left-wheel device/right-wheel learner/left-wheel
+                learner/right-wheel)
 
 compose_up() {
     UP=1
@@ -228,6 +231,22 @@ cli_tool() {
     ! grep -q "\"$PREFIX/device/encoders\"" <<<"$out" || fail "cli lists the stopped encoders"
 }
 
+dashboard_page() {  # the page is served and its state carries live signals and learners
+    "$PY" - "http://127.0.0.1:$ALEX_DASHBOARD_PORT" <<'PYEOF' || fail "dashboard: no live state"
+import json, sys, time, urllib.request
+url = sys.argv[1]
+assert b"Teach by hand" in urllib.request.urlopen(url + "/", timeout=5).read()
+deadline = time.monotonic() + 30
+while True:
+    state = json.load(urllib.request.urlopen(url + "/api/state", timeout=5))
+    if "distance/range" in state["signals"] and state["layout"] and state["learners"]:
+        break
+    assert time.monotonic() < deadline, state
+    time.sleep(0.5)
+print(f"dashboard: {len(state['signals'])} signals, learners {state['learners']}", file=sys.stderr)
+PYEOF
+}
+
 runner_tool() {
     local help
     help=$(dc run --rm -T runner alex --help)
@@ -248,6 +267,7 @@ step build-image build_image
 step port choose_port
 step up compose_up
 step learners learners_learn
+step dashboard dashboard_page
 step hot-plug hot_plug_camera
 step stop-encoders stop_encoders
 step restart restart_learner

@@ -110,6 +110,13 @@ def cmd_teleop(args: argparse.Namespace) -> int:
         return run(bus, settings.prefix)
 
 
+def cmd_dashboard(args: argparse.Namespace) -> int:
+    from services.dashboard.__main__ import main
+
+    main(args.host, args.port)
+    return 0
+
+
 def cmd_experiment_paper(args: argparse.Namespace) -> int:
     from services.runner.cli import run_paper_command
 
@@ -136,7 +143,8 @@ def build_parser() -> argparse.ArgumentParser:
     sub.add_parser("ps", help="list services started by `alex up`").set_defaults(func=cmd_ps)
 
     health = sub.add_parser("health", help="exit 0 when a service is alive on the bus")
-    health.add_argument("what", choices=["router", "device", "learner", "world", "tutor"])
+    health.add_argument("what", choices=["router", "device", "learner", "world", "tutor",
+                                              "dashboard"])
     health.add_argument("name", nargs="?", default=None)
     health.set_defaults(func=cmd_health)
 
@@ -164,6 +172,14 @@ def build_parser() -> argparse.ArgumentParser:
 
     sub.add_parser("teleop", help="drive the rover by hand with the arrow keys").set_defaults(
         func=cmd_teleop)
+
+    dashboard = sub.add_parser("dashboard", help="the web page: watch the live system and "
+                               "teach it by hand")
+    dashboard.add_argument("--host", default=None,
+                           help="address to listen on (default $ALEX_DASHBOARD_HOST or 127.0.0.1)")
+    dashboard.add_argument("--port", type=int, default=None,
+                           help="port (default $ALEX_DASHBOARD_PORT or 8088)")
+    dashboard.set_defaults(func=cmd_dashboard)
 
     experiment = sub.add_parser("experiment", help="the paper's experiments").add_subparsers(
         dest="experiment_command", required=True)

@@ -10,6 +10,7 @@ TOKENS = {
     "learner": "learner/{name}",
     "world": "service/world",
     "tutor": "service/tutor",
+    "dashboard": "service/dashboard",  # declared once its HTTP server listens
 }
 
 

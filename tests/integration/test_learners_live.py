@@ -122,3 +122,58 @@ def test_human_takeover_during_autonomy_overrides_and_teaches(system):
     assert all(a.value == -50.0 for a in taught)
     after = _ask(system, "left-wheel", "stats").demonstrations
     assert after - before >= len(taught) - 1
+
+
+def test_a_key_held_on_the_dashboard_overrides_alex_and_teaches(system, tmp_path):
+    import json
+    import urllib.request
+
+    from tests.integration.conftest import spawn, stop
+
+    port = free_port()
+    url = f"http://127.0.0.1:{port}"
+    log = tmp_path / "dashboard.log"
+    dashboard = spawn(["-m", "services.dashboard"],
+                      {**system.env, "ALEX_PREFIX": system.prefix,
+                       "ALEX_DASHBOARD_PORT": str(port)}, log)
+
+    def api(path: str, body: dict | None = None) -> dict | list:
+        data = json.dumps(body).encode() if body is not None else None
+        with urllib.request.urlopen(urllib.request.Request(url + path, data=data),
+                                    timeout=5) as reply:
+            return json.loads(reply.read())
+
+    stop_holding = threading.Event()
+
+    def hold_forward():  # what the page does while the up arrow is held
+        while not stop_holding.wait(0.2):
+            api("/api/hand", {"command": "forward"})
+
+    try:
+        system.wait_alive(["service/dashboard"])
+        system.tutor("demonstrate")
+        system.run_episode(seed=31, max_ticks=40)
+        before = _ask(system, "left-wheel", "stats").demonstrations
+        system.tutor("silent")
+        api("/api/hand", {"command": "forward"})
+        hands = threading.Thread(target=hold_forward, daemon=True)
+        hands.start()
+        try:
+            episode = system.run_episode(seed=32, max_ticks=60)
+        finally:
+            stop_holding.set()
+            hands.join(2)
+        taught = [a for a in episode.actions["left-wheel"] if a.origin == "tutor"]
+        assert taught and all(a.value == 100.0 for a in taught)
+        after = _ask(system, "left-wheel", "stats").demonstrations
+        assert after > before
+        learners = {s["effector"]: s for s in api("/api/learners")}
+        assert set(learners) == set(LEARNERS)
+        assert learners["left-wheel"]["demonstrations"] == after
+        state = api("/api/state")
+        assert state["layout"]["seed"] == state["truth"]["seed"] == 32
+        assert {"distance", "encoders"} <= set(state["devices"])
+        assert set(state["learners"]) == set(LEARNERS)
+        assert {"distance/range", "encoders/left"} <= set(state["signals"])
+    finally:
+        assert stop(dashboard) == 0, log.read_text()

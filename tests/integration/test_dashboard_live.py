@@ -1,0 +1,147 @@
+"""The dashboard as a process on a real Zenoh router, and its page in a real browser
+(headless Debian Chromium through Selenium; CI installs both)."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import threading
+import time
+import urllib.request
+
+import pytest
+
+from schemas.keyspace import decode, encode
+from schemas.signals import SignalSample
+from services.common.settings import free_port
+from tests.integration.conftest import poll_until, service_env, spawn, stop, wait_for_token
+
+pytestmark = pytest.mark.integration
+CHROMIUM, CHROMEDRIVER = "/usr/bin/chromium", "/usr/bin/chromedriver"
+
+
+@pytest.fixture
+def dashboard(router, prefix, bus, tmp_path):
+    port = free_port()
+    env = service_env(router, prefix, ALEX_DASHBOARD_PORT=str(port))
+    process = spawn(["-m", "services.dashboard"], env, tmp_path / "dashboard.log")
+    try:
+        wait_for_token(bus, f"{prefix}/service/dashboard")
+        yield f"http://127.0.0.1:{port}"
+    finally:
+        assert stop(process) == 0, (tmp_path / "dashboard.log").read_text()
+
+
+class TutorLog:
+    """Human tutor messages seen on the bus, with their arrival times."""
+
+    def __init__(self, bus, prefix: str) -> None:
+        self.items: list[tuple[float, str, float]] = []
+        self._lock = threading.Lock()
+        self.handle = bus.subscribe(f"{prefix}/tutor/*", self._on)
+        self.prefix = prefix
+
+    def _on(self, message) -> None:
+        action = decode(message.key, message.payload, self.prefix)
+        if action.source == "human":
+            with self._lock:
+                self.items.append((time.monotonic(), message.key.rsplit("/", 1)[1],
+                                   action.value))
+
+    def since(self, t: float) -> list[tuple[str, float]]:
+        with self._lock:
+            return [(e, v) for at, e, v in self.items if at >= t]
+
+
+def get_json(url: str) -> dict:
+    with urllib.request.urlopen(url, timeout=5) as reply:
+        return json.loads(reply.read())
+
+
+def post_json(url: str, body: dict) -> dict:
+    request = urllib.request.Request(url, data=json.dumps(body).encode(), method="POST")
+    with urllib.request.urlopen(request, timeout=5) as reply:
+        return json.loads(reply.read())
+
+
+def publish_range(bus, prefix: str, value: float, tick: int) -> None:
+    bus.put(f"{prefix}/signal/distance/range",
+            encode(SignalSample(value=value, tick=tick, sim_time=tick / 20, seq=tick)))
+
+
+def test_the_live_signals_show_and_a_held_command_drives_until_released(dashboard, bus, prefix):
+    seen = TutorLog(bus, prefix)
+    publish_range(bus, prefix, 0.75, 1)
+    state = poll_until(lambda: get_json(dashboard + "/api/state")["signals"], 10)
+    assert state == {"distance/range": {"value": 0.75, "tick": 1}}
+    bus.put(f"{prefix}/signal/distance/range", b'{"value": "far"}')
+    poll_until(lambda: get_json(dashboard + "/api/state")["rejected"] == 1, 10)
+
+    start = time.monotonic()
+    post_json(dashboard + "/api/hand", {"command": "forward"})
+    poll_until(lambda: {("left-wheel", 100.0), ("right-wheel", 100.0)} <= set(seen.since(start)),
+               5)
+    post_json(dashboard + "/api/hand", {"release": "wheels"})
+    time.sleep(0.3)  # a message already on its way may still land
+    quiet = time.monotonic()
+    time.sleep(0.5)
+    assert seen.since(quiet) == []
+
+
+def test_an_unrepeated_command_stops_by_itself(dashboard, bus, prefix):
+    seen = TutorLog(bus, prefix)
+    post_json(dashboard + "/api/hand", {"command": "spin_left"})
+    time.sleep(1.2)  # HOLD_S is 0.6 s: the page stopped repeating (closed, lost)
+    quiet = time.monotonic()
+    time.sleep(0.5)
+    assert seen.since(0.0) and seen.since(quiet) == []
+
+
+def _browser():
+    webdriver = pytest.importorskip("selenium.webdriver")
+    if not (shutil.which(CHROMIUM) and shutil.which(CHROMEDRIVER)):
+        pytest.skip("needs Debian's chromium and chromium-driver (.ci/run installs them)")
+    from selenium.webdriver.chrome.service import Service
+
+    options = webdriver.ChromeOptions()
+    options.binary_location = CHROMIUM
+    for flag in ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-quic",
+                 "--no-first-run", "--disable-background-networking",
+                 "--disable-component-update", "--disable-sync", "--window-size=1300,900"):
+        options.add_argument(flag)
+    return webdriver.Chrome(service=Service(CHROMEDRIVER), options=options)
+
+
+def test_in_a_browser_the_page_shows_signals_and_a_held_arrow_key_teaches(
+        dashboard, bus, prefix):
+    from selenium.webdriver.common.action_chains import ActionChains
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.common.keys import Keys
+
+    seen = TutorLog(bus, prefix)
+    browser = _browser()
+    try:
+        browser.get(dashboard)
+        for tick in range(1, 100):  # a sensor publishing while the page loads
+            publish_range(bus, prefix, 1.25, tick)
+            cells = browser.find_elements(By.CSS_SELECTOR,
+                                          '#signals tr[data-key="distance/range"] td')
+            if cells:
+                break
+            time.sleep(0.1)
+        assert [c.text for c in cells[:2]] == ["distance/range", "1.25"]
+        assert browser.find_element(By.ID, "status").text == "live"
+
+        start = time.monotonic()
+        ActionChains(browser).key_down(Keys.ARROW_UP).perform()
+        time.sleep(1.0)  # longer than HOLD_S: the page's repeats keep the command held
+        held = [v for e, v in seen.since(start + 0.8) if e == "left-wheel"]
+        assert held and set(held) == {100.0}
+        assert "left-wheel 100" in browser.find_element(By.ID, "held").text
+        ActionChains(browser).key_up(Keys.ARROW_UP).perform()
+        time.sleep(0.3)
+        quiet = time.monotonic()
+        time.sleep(0.5)
+        assert seen.since(quiet) == []
+    finally:
+        browser.quit()
