@@ -12,7 +12,8 @@ import threading
 import time
 from collections import deque
 
-from schemas.keyspace import key
+from schemas.base import MessageError
+from schemas.keyspace import decode, key
 from services.common.bus import Bus
 from services.common.messaging import Rejections, query_typed, subscribe_typed
 
@@ -109,15 +110,37 @@ class LiveView:
             self._on_layout("", replies[0])
         return bool(replies)
 
-    def learner_stats(self, timeout: float = 0.5) -> list[dict]:
-        """Each live learner's counters (its `stats` queryable), by effector."""
+    def _ask_learners(self, topic: str, timeout: float) -> list:
+        """Every learner's reply on `topic`; a malformed one is counted and left out."""
         try:
-            replies = query_typed(self.bus, f"{self.prefix}/learner/*/stats", timeout=timeout,
-                                  prefix=self.prefix)
-        except Exception as err:
-            log.warning("learner stats: %s", err)
+            replies = self.bus.get(f"{self.prefix}/learner/*/{topic}", None, timeout)
+        except Exception as err:  # refused, or the bus is gone: that column stays empty
+            log.warning("learner %s: %s", topic, err)
             return []
-        return sorted((r.model_dump() for r in replies), key=lambda s: s["effector"])
+        out = []
+        for reply in replies:
+            try:
+                out.append(decode(reply.key, reply.payload, self.prefix))
+            except MessageError as err:
+                self.rejections.reject(reply.key, err)
+        return out
+
+    def learners(self, timeout: float = 0.5) -> list[dict]:
+        """What each live learner says of itself, by effector: its `stats` counters, plus
+        `relevance` (signal -> 0..1) and `ambiguity` (overlapping pairs, the
+        inconsistent-demonstration rate and its window) when it answers those."""
+        out = {r.effector: r.model_dump() for r in self._ask_learners("stats", timeout)}
+        for r in self._ask_learners("relevance", timeout):
+            if r.effector in out:
+                out[r.effector]["relevance"] = dict(sorted(r.scores.items(),
+                                                           key=lambda kv: -kv[1]))
+        for r in self._ask_learners("ambiguities", timeout):
+            if r.effector in out:
+                a = r.ambiguities
+                out[r.effector]["ambiguity"] = {"overlaps": a.n_overlaps,
+                                                "inconsistent_rate": a.inconsistent_rate,
+                                                "window": a.window}
+        return [out[e] for e in sorted(out)]
 
     def snapshot(self) -> dict:
         """Everything the page draws, as JSON-ready values."""

@@ -3,7 +3,7 @@
     GET  /                the page (page.html)
     GET  /api/config      commands, key repeat and hold times
     GET  /api/state       LiveView.snapshot() plus what the hand tutor holds
-    GET  /api/learners    every live learner's stats (a query per call)
+    GET  /api/learners    every live learner's stats, relevance and ambiguity (queries)
     POST /api/hand        {"command": "forward"} holds a command (repeat it to keep it),
                           {"release": "wheels" | "door" | "all"} lets go
     POST /api/tutor-mode  {"mode": "silent" | "demonstrate" | "corrective"}: the virtual
@@ -115,7 +115,7 @@ def _handler(dashboard: Dashboard) -> type[BaseHTTPRequestHandler]:
 
         def do_GET(self) -> None:  # noqa: N802 - the http.server API
             routes = {"/api/state": dashboard.state, "/api/config": dashboard.config,
-                      "/api/learners": dashboard.live.learner_stats}
+                      "/api/learners": dashboard.live.learners}
             if self.path in ("/", "/index.html"):
                 self._send(HTTPStatus.OK, PAGE.read_bytes(), "text/html; charset=utf-8")
             elif self.path in routes:

@@ -170,6 +170,8 @@ def test_a_key_held_on_the_dashboard_overrides_alex_and_teaches(system, tmp_path
         learners = {s["effector"]: s for s in api("/api/learners")}
         assert set(learners) == set(LEARNERS)
         assert learners["left-wheel"]["demonstrations"] == after
+        assert {"distance/range", "encoders/left"} <= set(learners["left-wheel"]["relevance"])
+        assert 0.0 <= learners["left-wheel"]["ambiguity"]["inconsistent_rate"] <= 1.0
         state = api("/api/state")
         assert state["layout"]["seed"] == state["truth"]["seed"] == 32
         assert {"distance", "encoders"} <= set(state["devices"])

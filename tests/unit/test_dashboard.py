@@ -154,6 +154,33 @@ def test_a_person_and_the_virtual_tutor_are_shown_apart_while_they_speak(monkeyp
     assert view.snapshot()["tutor"] == {"left-wheel": {"virtual": 100.0}}
 
 
+def test_each_learner_says_what_matters_and_where_it_is_ambiguous():
+    from alex_agent.models import Ambiguities
+    from schemas.learner import AmbiguitiesReply, LearnerStats, RelevanceReply
+
+    bus = MemoryBus()
+    for effector, agents in (("right-wheel", 4), ("left-wheel", 9)):
+        bus.declare_queryable(f"alex/learner/{effector}/stats", lambda _k, _p, e=effector, n=agents:
+                              encode(LearnerStats(effector=e, ticks=50, demonstrations=40,
+                                                  agreements=30, agents=n, created=n,
+                                                  destroyed=0, rejected=0)))
+    bus.declare_queryable("alex/learner/left-wheel/relevance", lambda _k, _p: encode(
+        RelevanceReply(effector="left-wheel", scores={"distance/range": 0.2,
+                                                      "camera/white_x": 0.9})))
+    bus.declare_queryable("alex/learner/right-wheel/relevance", lambda _k, _p: b"garbage")
+    bus.declare_queryable("alex/learner/left-wheel/ambiguities", lambda _k, _p: encode(
+        AmbiguitiesReply(effector="left-wheel", ambiguities=Ambiguities(
+            overlaps=[], n_overlaps=3, inconsistent_rate=0.25, window=40, radius=0.01))))
+    view = LiveView(bus)
+    learners = view.learners()
+    assert view.snapshot()["rejected"] == 1  # the garbage reply
+    assert [(x["effector"], x["agents"]) for x in learners] == [("left-wheel", 9),
+                                                                ("right-wheel", 4)]
+    assert list(learners[0]["relevance"]) == ["camera/white_x", "distance/range"]  # most first
+    assert learners[0]["ambiguity"] == {"overlaps": 3, "inconsistent_rate": 0.25, "window": 40}
+    assert "relevance" not in learners[1] and "ambiguity" not in learners[1]
+
+
 # --- the HTTP API --------------------------------------------------------------------
 @pytest.fixture
 def server():
