@@ -106,15 +106,19 @@ build_image() {
     "$ROOT/scripts/build-image.sh"
 }
 
+free_port() {
+    "$PY" -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])'
+}
+
 choose_port() {
     local port="${ALEX_E2E_PORT:-}"
     if [[ -z "$port" ]]; then
-        port=$("$PY" -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
+        port=$(free_port)
     fi
     export COMPOSE_PROJECT_NAME="alex-e2e-$$-$(date +%s)"
     export ALEX_ROUTER_HOST=127.0.0.1 ALEX_ROUTER_PORT="$port"
     export ALEX_ZENOH_CONNECT="tcp/127.0.0.1:$port"
-    ALEX_DASHBOARD_PORT=$("$PY" -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
+    ALEX_DASHBOARD_PORT=$(free_port)
     export ALEX_DASHBOARD_PORT
     PREFIX="${ALEX_PREFIX:-alex}"
     log "project $COMPOSE_PROJECT_NAME, router tcp/127.0.0.1:$port, prefix $PREFIX"

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from pydantic import Field
 from pydantic_settings import SettingsConfigDict
 
 from services.common.lifecycle import setup_logging, stop_event
@@ -9,11 +10,19 @@ from services.common.settings import BusSettings
 
 
 class DashboardSettings(BusSettings):
-    """`ALEX_DASHBOARD_HOST` (default 127.0.0.1) and `ALEX_DASHBOARD_PORT` (8088)."""
+    """`ALEX_DASHBOARD_HOST` (the address to listen on, default 127.0.0.1),
+    `ALEX_DASHBOARD_PORT` (8088) and `ALEX_DASHBOARD_HOSTS` (comma-separated names the
+    page may be reached by besides the loopback ones and the listening address, e.g.
+    the machine's name when it listens on 0.0.0.0)."""
 
     model_config = SettingsConfigDict(env_prefix="ALEX_", extra="ignore")
     dashboard_host: str = "127.0.0.1"
-    dashboard_port: int = 8088
+    dashboard_port: int = Field(default=8088, ge=0, le=65535)
+    dashboard_hosts: str = ""
+
+    @property
+    def extra_hosts(self) -> tuple[str, ...]:
+        return tuple(h.strip() for h in self.dashboard_hosts.split(",") if h.strip())
 
 
 def main(host: str | None = None, port: int | None = None) -> None:
@@ -29,7 +38,8 @@ def main(host: str | None = None, port: int | None = None) -> None:
     from services.dashboard.server import DashboardServer
 
     with ZenohBus(settings) as bus, DashboardServer(
-            bus, settings.prefix, settings.dashboard_host, settings.dashboard_port) as server:
+            bus, settings.prefix, settings.dashboard_host, settings.dashboard_port,
+            settings.extra_hosts) as server:
         log.info("dashboard on %s", server.url)
         print(f"dashboard: open {server.url}", flush=True)
         stop.wait()

@@ -15,22 +15,11 @@ import threading
 import time
 from collections.abc import Callable
 
-from schemas.actions import TutorAction
-from schemas.keyspace import key
 from services.common.bus import Bus
-from services.common.messaging import publish
-from services.tutor.pursuit import ARC_LEFT, ARC_RIGHT, BACK, FORWARD, SPIN_LEFT, SPIN_RIGHT, STOP
+from services.tutor.human import COMMANDS, effector_values, publish_human
 
 log = logging.getLogger(__name__)
 
-# the page's names for the commands: wheels (left, right), or the door's 1 (open) / 0
-COMMANDS: dict[str, tuple[str, tuple[float, ...]]] = {
-    "forward": ("wheels", FORWARD), "back": ("wheels", BACK),
-    "spin_left": ("wheels", SPIN_LEFT), "spin_right": ("wheels", SPIN_RIGHT),
-    "arc_left": ("wheels", ARC_LEFT), "arc_right": ("wheels", ARC_RIGHT),
-    "stop": ("wheels", STOP),
-    "door_open": ("door", (1.0,)), "door_close": ("door", (0.0,)),
-}
 HOLD_S = 0.6  # a key not repeated for this long is released
 REPEAT_S = 0.2  # how often the page repeats a held key (it reads this from /api/config)
 
@@ -72,18 +61,14 @@ class HandTutor:
             for group in [g for g, (_, seen) in self._held.items() if now - seen > HOLD_S]:
                 del self._held[group]
             out: dict[str, float] = {}
-            if "wheels" in self._held:
-                out["left-wheel"], out["right-wheel"] = self._held["wheels"][0]
-            if "door" in self._held:
-                out["door"] = self._held["door"][0][0]
+            for group, (values, _) in self._held.items():
+                out.update(effector_values(group, values))
             return out
 
     def publish_once(self) -> int:
         """Send what is held now; returns how many messages went out."""
         values = self.held()
-        for effector, value in values.items():
-            publish(self.bus, key("tutor/{effector}", self.prefix, effector=effector),
-                    TutorAction(value=value, source="human"))
+        publish_human(self.bus, self.prefix, values)
         self.sent += len(values)
         return len(values)
 

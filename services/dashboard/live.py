@@ -106,7 +106,7 @@ class LiveView:
         except Exception as err:  # no world yet, or a malformed reply: the page waits
             log.info("no layout yet: %s", err)
             return False
-        if replies:
+        if replies and self._layout is None:  # a put that came meanwhile is newer
             self._on_layout("", replies[0])
         return bool(replies)
 
@@ -164,9 +164,10 @@ class LiveView:
         """Per effector, the last message of each tutor source heard within TUTOR_FRESH_S
         (a person and the virtual tutor may both speak; the person's command wins)."""
         now = time.monotonic()
-        return {effector: {source: value for source, (value, at) in sources.items()
-                           if now - at <= TUTOR_FRESH_S}
-                for effector, sources in sorted(self._tutor.items())}
+        fresh = {effector: {source: value for source, (value, at) in sources.items()
+                            if now - at <= TUTOR_FRESH_S}
+                 for effector, sources in sorted(self._tutor.items())}
+        return {effector: sources for effector, sources in fresh.items() if sources}
 
     def close(self) -> None:
         for handle in self._handles:

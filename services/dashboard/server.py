@@ -10,7 +10,10 @@
                           tutor's mode (silent while a person teaches)
 
 A bad request (not JSON, an unknown command or field, over MAX_BODY bytes) is answered
-400 or 413 with {"error": ...}, counted in `rejected` and logged; nothing is sent.
+400 or 413 with {"error": ...}, counted in `bad_requests` and logged; nothing is sent.
+Commands are accepted only as JSON from this server's own origin (415, 403), and only
+requests addressed to a name the server answers to (403): another site open in the
+same browser cannot drive the rover.
 """
 
 from __future__ import annotations
@@ -29,8 +32,9 @@ from schemas.keyspace import key
 from schemas.run import TutorControl
 from services.common.bus import QueryRejected
 from services.common.messaging import Rejections, query_typed
-from services.dashboard.hand import COMMANDS, HOLD_S, REPEAT_S, HandTutor, UnknownCommand
+from services.dashboard.hand import HOLD_S, REPEAT_S, HandTutor, UnknownCommand
 from services.dashboard.live import LiveView
+from services.tutor.human import COMMANDS
 
 log = logging.getLogger(__name__)
 PAGE = Path(__file__).with_name("page.html")
@@ -91,9 +95,17 @@ class Dashboard:
         self.live.close()
 
 
-def _handler(dashboard: Dashboard) -> type[BaseHTTPRequestHandler]:
+def _hostname(host_header: str) -> str:
+    """'127.0.0.1:8088' -> '127.0.0.1', '[::1]:8088' -> '[::1]', 'localhost' -> 'localhost'."""
+    if host_header.startswith("["):
+        return host_header.split("]", 1)[0] + "]"
+    return host_header.rsplit(":", 1)[0] if ":" in host_header else host_header
+
+
+def _handler(dashboard: Dashboard, allowed_hosts: frozenset[str]) -> type[BaseHTTPRequestHandler]:
     class Handler(BaseHTTPRequestHandler):
         server_version = "alex-dashboard"
+        timeout = 5.0  # a client that stops mid-request frees its thread
 
         def log_message(self, fmt: str, *args) -> None:
             log.debug("%s " + fmt, self.address_string(), *args)
@@ -113,7 +125,49 @@ def _handler(dashboard: Dashboard) -> type[BaseHTTPRequestHandler]:
             dashboard.rejections.reject(self.path, err)
             self._json({"error": str(err)}, err.status)
 
+        def send_error(self, code, message=None, explain=None) -> None:
+            """http.server's own refusals (a malformed request line, an unknown method)
+            answered as ours: JSON, and counted."""
+            dashboard.rejections.reject(getattr(self, "path", "?"), ValueError(message or code))
+            self.close_connection = True
+            try:
+                self._json({"error": message or HTTPStatus(code).phrase}, HTTPStatus(code))
+            except OSError:
+                pass
+
+        def _answer(self, respond) -> None:
+            """Run `respond`; a refusal is a 4xx, anything unexpected a 500 (logged), and a
+            client that went away is nobody's error."""
+            try:
+                self._check_host()
+                respond()
+            except BadRequest as err:
+                self._refuse(err)
+            except (BrokenPipeError, ConnectionResetError):
+                self.close_connection = True
+            except Exception:
+                log.exception("dashboard: %s %s failed", self.command, self.path)
+                self.close_connection = True
+                try:
+                    self._json({"error": "internal error"}, HTTPStatus.INTERNAL_SERVER_ERROR)
+                except OSError:
+                    pass
+
+        def _check_host(self) -> None:
+            """Only requests addressed to this server by a name it answers to (a page
+            elsewhere cannot use DNS rebinding to reach it)."""
+            host = _hostname(self.headers.get("Host", ""))
+            if host not in allowed_hosts:
+                raise BadRequest(f"host {host!r} is not served here (ALEX_DASHBOARD_HOSTS)",
+                                 HTTPStatus.FORBIDDEN)
+
         def do_GET(self) -> None:  # noqa: N802 - the http.server API
+            self._answer(self._get)
+
+        def do_POST(self) -> None:  # noqa: N802
+            self._answer(self._post)
+
+        def _get(self) -> None:
             routes = {"/api/state": dashboard.state, "/api/config": dashboard.config,
                       "/api/learners": dashboard.live.learners}
             if self.path in ("/", "/index.html"):
@@ -123,28 +177,42 @@ def _handler(dashboard: Dashboard) -> type[BaseHTTPRequestHandler]:
             else:
                 self._json({"error": f"no such page: {self.path}"}, HTTPStatus.NOT_FOUND)
 
-        def do_POST(self) -> None:  # noqa: N802
+        def _post(self) -> None:
             routes = {"/api/hand": dashboard.hand_request, "/api/tutor-mode": dashboard.tutor_mode}
             if self.path not in routes:
                 self._json({"error": f"no such endpoint: {self.path}"}, HTTPStatus.NOT_FOUND)
                 return
-            try:
-                self._json(routes[self.path](self._body()))
-            except BadRequest as err:
-                self._refuse(err)
+            self._check_same_origin()
+            self._json(routes[self.path](self._body()))
+
+        def _check_same_origin(self) -> None:
+            """A command comes from this page only: JSON (a form or a plain-text post from
+            another site cannot send that without a preflight, which is never granted) and,
+            when the browser names its origin, this server's."""
+            ctype = self.headers.get("Content-Type", "").split(";")[0].strip().lower()
+            if ctype != "application/json":
+                raise BadRequest("commands are JSON (Content-Type: application/json)",
+                                 HTTPStatus.UNSUPPORTED_MEDIA_TYPE)
+            origin = self.headers.get("Origin")
+            if origin is not None and origin != f"http://{self.headers.get('Host', '')}":
+                raise BadRequest(f"origin {origin!r} may not send commands",
+                                 HTTPStatus.FORBIDDEN)
 
         def _body(self) -> dict:
             try:
                 length = int(self.headers.get("Content-Length") or 0)
             except ValueError:
-                raise BadRequest("bad Content-Length") from None
+                length = -1
+            if length < 0:
+                self.close_connection = True
+                raise BadRequest("bad Content-Length")
             if length > MAX_BODY:
                 self.close_connection = True  # the unread body must not be parsed as a request
                 raise BadRequest(f"body over {MAX_BODY} bytes", HTTPStatus.REQUEST_ENTITY_TOO_LARGE)
             try:
                 body = json.loads(self.rfile.read(length) or b"null")
-            except (json.JSONDecodeError, UnicodeDecodeError) as err:
-                raise BadRequest(f"not JSON: {err}") from None
+            except (json.JSONDecodeError, UnicodeDecodeError, RecursionError) as err:
+                raise BadRequest(f"not JSON: {type(err).__name__}: {err}"[:200]) from None
             if not isinstance(body, dict):
                 raise BadRequest("expected a JSON object")
             return body
@@ -152,13 +220,24 @@ def _handler(dashboard: Dashboard) -> type[BaseHTTPRequestHandler]:
     return Handler
 
 
+LOOPBACK_NAMES = frozenset({"127.0.0.1", "localhost", "[::1]"})
+
+
 class DashboardServer:
-    """`Dashboard` behind a threading HTTP server on (host, port); port 0 picks one."""
+    """`Dashboard` behind a threading HTTP server on (host, port); port 0 picks one.
+    It answers requests addressed to a loopback name, to `host`, or to one of `hosts`
+    (the names it is reached by when it listens beyond loopback)."""
 
     def __init__(self, bus, prefix: str = "alex", host: str = "127.0.0.1",
-                 port: int = 8088) -> None:
-        self.dashboard = Dashboard(bus, prefix)
-        self.httpd = ThreadingHTTPServer((host, port), _handler(self.dashboard))
+                 port: int = 8088, hosts: tuple[str, ...] = ()) -> None:
+        allowed = frozenset({*LOOPBACK_NAMES, host, *hosts})
+        self.httpd = ThreadingHTTPServer((host, port), None)  # bind first: a busy port fails
+        try:                                                   # before anything subscribes
+            self.dashboard = Dashboard(bus, prefix)
+        except BaseException:
+            self.httpd.server_close()
+            raise
+        self.httpd.RequestHandlerClass = _handler(self.dashboard, allowed)
         self.httpd.daemon_threads = True
         self._thread: threading.Thread | None = None
         self._token = None
@@ -182,7 +261,8 @@ class DashboardServer:
     def close(self) -> None:
         if self._token is not None:
             self._token.close()
-        self.httpd.shutdown()
+        if self._thread is not None:
+            self.httpd.shutdown()  # (waits for serve_forever: only when it was started)
         self.httpd.server_close()
         self.dashboard.close()
 

@@ -16,20 +16,15 @@ import sys
 import termios
 import tty
 
-from schemas.actions import TutorAction
-from schemas.keyspace import key
 from services.common.bus import Bus
-from services.common.messaging import publish
+from services.tutor.human import COMMANDS, effector_values, publish_human
 
-KEYS: dict[str, tuple[float, float] | str] = {
-    "\x1b[A": (100.0, 100.0),   # up: forward
-    "\x1b[B": (-50.0, -50.0),   # down: back
-    "\x1b[D": (-50.0, 50.0),    # left: spin left
-    "\x1b[C": (50.0, -50.0),    # right: spin right
-    "w": (100.0, 100.0), "s": (-50.0, -50.0), "a": (-50.0, 50.0), "d": (50.0, -50.0),
-    "e": (100.0, 50.0), "z": (50.0, 100.0),  # arcs: right, left
-    " ": (0.0, 0.0),
-    "o": "open", "c": "close", "q": "quit",
+# terminal keys -> command names (services/tutor/human.py), or what the key does
+KEYS: dict[str, str] = {
+    "\x1b[A": "forward", "\x1b[B": "back", "\x1b[D": "spin_left", "\x1b[C": "spin_right",
+    "w": "forward", "s": "back", "a": "spin_left", "d": "spin_right",
+    "z": "arc_left", "e": "arc_right", " ": "stop",
+    "o": "door_open", "c": "door_close", "q": "quit",
 }
 HELP = ("arrows/wasd: drive   z/e: arc left/right   space: stop   o/c: open/close door   "
         "q: quit")
@@ -45,20 +40,21 @@ class Teleop:
         self.running = True
 
     def press(self, keys: str) -> None:
-        action = KEYS.get(keys)
-        if action == "quit":
+        name = KEYS.get(keys)
+        if name == "quit":
             self.running = False
-        elif action in ("open", "close"):
-            self.door = 1.0 if action == "open" else 0.0
-        elif isinstance(action, tuple):
-            self.wheels = action
+        elif name in COMMANDS:
+            group, values = COMMANDS[name]
+            if group == "door":
+                self.door = values[0]
+            else:
+                self.wheels = (values[0], values[1])
 
     def publish(self) -> None:
-        values = {"left-wheel": self.wheels[0], "right-wheel": self.wheels[1], "door": self.door}
-        for effector, value in values.items():
-            if value is not None:
-                publish(self.bus, key("tutor/{effector}", self.prefix, effector=effector),
-                        TutorAction(value=value, source="human"))
+        values = effector_values("wheels", self.wheels)
+        if self.door is not None:
+            values["door"] = self.door
+        publish_human(self.bus, self.prefix, values)
 
 
 def _read_keys(fd: int, timeout: float) -> str:

@@ -59,7 +59,8 @@ def get_json(url: str) -> dict:
 
 
 def post_json(url: str, body: dict) -> dict:
-    request = urllib.request.Request(url, data=json.dumps(body).encode(), method="POST")
+    request = urllib.request.Request(url, data=json.dumps(body).encode(), method="POST",
+                                     headers={"Content-Type": "application/json"})
     with urllib.request.urlopen(request, timeout=5) as reply:
         return json.loads(reply.read())
 
@@ -71,9 +72,11 @@ def publish_range(bus, prefix: str, value: float, tick: int) -> None:
 
 def test_the_live_signals_show_and_a_held_command_drives_until_released(dashboard, bus, prefix):
     seen = TutorLog(bus, prefix)
-    publish_range(bus, prefix, 0.75, 1)
-    state = poll_until(lambda: get_json(dashboard + "/api/state")["signals"], 10)
-    assert state == {"distance/range": {"value": 0.75, "tick": 1}}
+    def signals():  # published until seen: the dashboard's subscription may still be new
+        publish_range(bus, prefix, 0.75, 1)
+        return get_json(dashboard + "/api/state")["signals"]
+
+    assert poll_until(signals, 10) == {"distance/range": {"value": 0.75, "tick": 1}}
     bus.put(f"{prefix}/signal/distance/range", b'{"value": "far"}')
     poll_until(lambda: get_json(dashboard + "/api/state")["rejected"] == 1, 10)
 
@@ -143,5 +146,22 @@ def test_in_a_browser_the_page_shows_signals_and_a_held_arrow_key_teaches(
         quiet = time.monotonic()
         time.sleep(0.5)
         assert seen.since(quiet) == []
+
+        # a shortcut is not driving: Ctrl+S holds nothing
+        start = time.monotonic()
+        ActionChains(browser).key_down(Keys.CONTROL).key_down("s").perform()
+        time.sleep(0.5)
+        ActionChains(browser).key_up("s").key_up(Keys.CONTROL).perform()
+        assert seen.since(start) == []
+
+        # the window losing focus lets go, even with no key-up ever seen
+        ActionChains(browser).key_down(Keys.ARROW_LEFT).perform()
+        poll_until(lambda: ("left-wheel", -50.0) in seen.since(start), 5)
+        browser.execute_script("window.dispatchEvent(new Event('blur'))")
+        time.sleep(0.3)
+        quiet = time.monotonic()
+        time.sleep(0.8)
+        assert seen.since(quiet) == []
+        ActionChains(browser).key_up(Keys.ARROW_LEFT).perform()
     finally:
         browser.quit()

@@ -139,8 +139,9 @@ def test_a_key_held_on_the_dashboard_overrides_alex_and_teaches(system, tmp_path
 
     def api(path: str, body: dict | None = None) -> dict | list:
         data = json.dumps(body).encode() if body is not None else None
-        with urllib.request.urlopen(urllib.request.Request(url + path, data=data),
-                                    timeout=5) as reply:
+        request = urllib.request.Request(url + path, data=data,
+                                         headers={"Content-Type": "application/json"})
+        with urllib.request.urlopen(request, timeout=5) as reply:
             return json.loads(reply.read())
 
     stop_holding = threading.Event()
@@ -169,7 +170,7 @@ def test_a_key_held_on_the_dashboard_overrides_alex_and_teaches(system, tmp_path
         assert after > before
         learners = {s["effector"]: s for s in api("/api/learners")}
         assert set(learners) == set(LEARNERS)
-        assert learners["left-wheel"]["demonstrations"] == after
+        assert learners["left-wheel"]["demonstrations"] >= after  # (it may still be learning)
         assert {"distance/range", "encoders/left"} <= set(learners["left-wheel"]["relevance"])
         assert 0.0 <= learners["left-wheel"]["ambiguity"]["inconsistent_rate"] <= 1.0
         state = api("/api/state")

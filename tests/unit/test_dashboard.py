@@ -189,8 +189,10 @@ def server():
         yield srv, bus
 
 
-def call(url: str, body: bytes | None = None) -> tuple[int, dict | str]:
-    request = urllib.request.Request(url, data=body, method="POST" if body is not None else "GET")
+def call(url: str, body: bytes | None = None, **headers: str) -> tuple[int, dict | str]:
+    headers = {"Content-Type": "application/json", **headers} if body is not None else headers
+    request = urllib.request.Request(url, data=body, method="POST" if body is not None else "GET",
+                                     headers=headers)
     try:
         with urllib.request.urlopen(request, timeout=5) as reply:
             status, text, ctype = reply.status, reply.read().decode(), reply.headers["Content-Type"]
@@ -233,6 +235,75 @@ def test_a_bad_request_is_refused_counted_and_sends_nothing(server, body, status
     srv.dashboard.hand.publish_once()
     assert got == []
     assert call(srv.url + "/api/state")[1]["bad_requests"] == 1
+
+
+def raw_post(url: str, length: str, body: bytes) -> int:
+    """A POST with a Content-Length of our choosing (urllib would set it right)."""
+    import http.client
+    from urllib.parse import urlsplit
+
+    parts = urlsplit(url)
+    conn = http.client.HTTPConnection(parts.hostname, parts.port, timeout=5)
+    try:
+        conn.putrequest("POST", parts.path)
+        conn.putheader("Content-Type", "application/json")
+        conn.putheader("Content-Length", length)
+        conn.endheaders()
+        conn.send(body)
+        return conn.getresponse().status
+    finally:
+        conn.close()
+
+
+def test_a_negative_or_garbled_length_or_deep_json_is_refused_not_read(server):
+    srv, bus = server
+    got = tutor_messages(bus)
+    assert raw_post(srv.url + "/api/hand", "-1", b'{"command": "forward"}' + b" " * 5000) == 400
+    assert raw_post(srv.url + "/api/hand", "many", b'{"command": "forward"}') == 400
+    deep = b"[" * 1500
+    assert raw_post(srv.url + "/api/hand", str(len(deep)), deep) == 400
+    srv.dashboard.hand.publish_once()
+    assert got == []
+    assert call(srv.url + "/api/state")[1]["bad_requests"] == 3
+
+
+def test_another_site_in_the_browser_cannot_drive_or_read(server):
+    srv, bus = server
+    got = tutor_messages(bus)
+    port = srv.url.rsplit(":", 1)[1]
+    forward = b'{"command": "forward"}'
+    # a cross-site form or text post needs no preflight: refused for its type
+    assert call(srv.url + "/api/hand", forward, **{"Content-Type": "text/plain"})[0] == 415
+    assert call(srv.url + "/api/hand", forward, Origin="http://evil.example")[0] == 403
+    # DNS rebinding: the evil name resolving to 127.0.0.1 still says its own Host
+    assert call(srv.url + "/api/state", Host=f"evil.example:{port}")[0] == 403
+    assert call(srv.url + "/api/hand", forward, Host=f"evil.example:{port}")[0] == 403
+    srv.dashboard.hand.publish_once()
+    assert got == []
+    # the page itself: its own origin, and the loopback names
+    assert call(srv.url + "/api/hand", forward, Origin=srv.url)[0] == 200
+    assert call(srv.url + "/api/state", Host=f"localhost:{port}")[0] == 200
+
+
+def test_nothing_is_sent_once_the_dashboard_has_closed():
+    bus = MemoryBus()
+    got = tutor_messages(bus)
+    srv = DashboardServer(bus, port=0).start()
+    srv.dashboard.hand.press("forward")
+    srv.close()
+    n = len(got)
+    time.sleep(0.3)
+    assert len(got) == n
+    DashboardServer(bus, port=0).close()  # closing one never started does not hang
+
+
+def test_the_dashboard_listens_on_loopback_unless_told(monkeypatch):
+    from services.dashboard.__main__ import DashboardSettings
+
+    monkeypatch.delenv("ALEX_DASHBOARD_HOST", raising=False)
+    assert DashboardSettings().dashboard_host == "127.0.0.1"
+    monkeypatch.setenv("ALEX_DASHBOARD_HOSTS", "rover-lab, rover-lab.local")
+    assert DashboardSettings().extra_hosts == ("rover-lab", "rover-lab.local")
 
 
 def test_the_virtual_tutor_mode_is_switched_or_its_absence_said(server):
