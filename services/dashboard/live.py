@@ -12,7 +12,10 @@ import threading
 import time
 from collections import deque
 
+import numpy as np
+
 from schemas.base import MessageError
+from schemas.frames import decode_frame
 from schemas.keyspace import decode, key
 from services.common.bus import Bus
 from services.common.messaging import Rejections, query_typed, subscribe_typed
@@ -38,6 +41,8 @@ class LiveView:
         self._devices: set[str] = set()
         self._learners: set[str] = set()
         self._asked = -1e9  # when the layout was last queried
+        self._frame: tuple[int, np.ndarray] | None = None  # (tick, RGB pixels), the latest
+        self._png: tuple[int, bytes] | None = None  # the latest frame as PNG, made on demand
         p = prefix
         self._handles = [
             subscribe_typed(bus, f"{p}/signal/**", self._on_signal, self.rejections, prefix=p),
@@ -46,6 +51,7 @@ class LiveView:
             subscribe_typed(bus, key("world/truth", p), self._on_truth, self.rejections, prefix=p),
             subscribe_typed(bus, key("world/layout", p), self._on_layout, self.rejections,
                             prefix=p),
+            bus.subscribe(key("world/raw/camera", p), self._on_frame),
             bus.subscribe_liveliness(f"{p}/device/*", self._on_device, history=True),
             bus.subscribe_liveliness(f"{p}/learner/*", self._on_learner, history=True),
         ]
@@ -82,6 +88,37 @@ class LiveView:
             if new:
                 self._trail.clear()
 
+    def _on_frame(self, message) -> None:
+        """The world's camera frame (put only while a camera device is alive)."""
+        try:
+            header, pixels = decode_frame(message.payload)
+        except MessageError as err:
+            self.rejections.reject(message.key, err)
+            return
+        with self._lock:
+            self._frame = (header.tick, pixels)
+
+    def camera_png(self) -> bytes | None:
+        """The latest camera frame as PNG (encoded once per frame), None before any; the
+        camera device's detections are the page's `camera/*` signals."""
+        with self._lock:
+            frame, png = self._frame, self._png
+        if frame is None:
+            return None
+        if png is None or png[0] != frame[0]:
+            import cv2
+
+            pixels = frame[1]
+            if pixels.shape[2] >= 3:  # RGB(A) from the world; OpenCV writes BGR
+                pixels = cv2.cvtColor(np.ascontiguousarray(pixels[:, :, :3]), cv2.COLOR_RGB2BGR)
+            ok, data = cv2.imencode(".png", pixels)
+            if not ok:
+                return None
+            png = (frame[0], data.tobytes())
+            with self._lock:
+                self._png = png
+        return png[1]
+
     def _on_device(self, key_expr: str, alive: bool) -> None:
         device = self._tail(key_expr, "device")
         with self._lock:
@@ -91,6 +128,8 @@ class LiveView:
                 self._devices.discard(device)
                 for name in [n for n in self._signals if n.split("/")[0] == device]:
                     del self._signals[name]
+                if device == "camera":
+                    self._frame = self._png = None
 
     def _on_learner(self, key_expr: str, alive: bool) -> None:
         effector = self._tail(key_expr, "learner")

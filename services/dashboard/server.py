@@ -4,6 +4,7 @@
     GET  /api/config      commands, key repeat and hold times
     GET  /api/state       LiveView.snapshot() plus what the hand tutor holds
     GET  /api/learners    every live learner's stats, relevance and ambiguity (queries)
+    GET  /api/camera.png  the rover camera's latest frame (404 without a camera)
     POST /api/hand        {"command": "forward"} holds a command (repeat it to keep it),
                           {"release": "wheels" | "door" | "all"} lets go
     POST /api/tutor-mode  {"mode": "silent" | "demonstrate" | "corrective"}: the virtual
@@ -172,6 +173,12 @@ def _handler(dashboard: Dashboard, allowed_hosts: frozenset[str]) -> type[BaseHT
                       "/api/learners": dashboard.live.learners}
             if self.path in ("/", "/index.html"):
                 self._send(HTTPStatus.OK, PAGE.read_bytes(), "text/html; charset=utf-8")
+            elif self.path.split("?")[0] == "/api/camera.png":
+                png = dashboard.live.camera_png()
+                if png is None:
+                    self._json({"error": "no camera frame"}, HTTPStatus.NOT_FOUND)
+                else:
+                    self._send(HTTPStatus.OK, png, "image/png")
             elif self.path in routes:
                 self._json(routes[self.path]())
             else:

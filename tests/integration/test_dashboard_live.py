@@ -70,6 +70,16 @@ def publish_range(bus, prefix: str, value: float, tick: int) -> None:
             encode(SignalSample(value=value, tick=tick, sim_time=tick / 20, seq=tick)))
 
 
+def publish_frame(bus, prefix: str) -> None:
+    import numpy as np
+
+    from schemas.frames import FrameHeader, encode_frame
+
+    pixels = np.full((120, 160, 3), 90, np.uint8)
+    header = FrameHeader(tick=1, sim_time=0.05, height=120, width=160, channels=3)
+    bus.put(f"{prefix}/world/raw/camera", encode_frame(header, pixels))
+
+
 def test_the_live_signals_show_and_a_held_command_drives_until_released(dashboard, bus, prefix):
     seen = TutorLog(bus, prefix)
     def signals():  # published until seen: the dashboard's subscription may still be new
@@ -134,6 +144,10 @@ def test_in_a_browser_the_page_shows_signals_and_a_held_arrow_key_teaches(
             time.sleep(0.1)
         assert [c.text for c in cells[:2]] == ["distance/range", "1.25"]
         assert browser.find_element(By.ID, "status").text == "live"
+        assert browser.find_element(By.ID, "camera").get_attribute("hidden") is not None
+        publish_frame(bus, prefix)
+        poll_until(lambda: browser.find_element(By.ID, "camera").get_attribute("hidden") is None,
+                   5)
 
         start = time.monotonic()
         ActionChains(browser).key_down(Keys.ARROW_UP).perform()

@@ -181,6 +181,31 @@ def test_each_learner_says_what_matters_and_where_it_is_ambiguous():
     assert "relevance" not in learners[1] and "ambiguity" not in learners[1]
 
 
+def test_the_camera_frame_is_served_as_png_with_its_colours_and_bad_frames_counted():
+    import cv2
+    import numpy as np
+
+    from schemas.frames import FrameHeader, encode_frame
+
+    bus = MemoryBus()
+    view = LiveView(bus)
+    assert view.camera_png() is None
+    token = bus.attach().declare_token("alex/device/camera")
+    rgb = np.zeros((12, 16, 3), np.uint8)
+    rgb[:, :8] = (255, 0, 0)  # red on the left, as the world renders RGB
+    header = FrameHeader(tick=4, sim_time=0.2, height=12, width=16, channels=3)
+    bus.put("alex/world/raw/camera", encode_frame(header, rgb))
+    bus.put("alex/world/raw/camera", b"\x00\x00\x00\x09not a header")
+    png = view.camera_png()
+    back = cv2.cvtColor(cv2.imdecode(np.frombuffer(png, np.uint8), cv2.IMREAD_COLOR),
+                        cv2.COLOR_BGR2RGB)
+    assert (back == rgb).all()
+    assert view.camera_png() is png  # encoded once per frame
+    assert view.snapshot()["rejected"] == 1
+    token.close()  # the camera left: its last frame is not shown as live
+    assert view.camera_png() is None
+
+
 # --- the HTTP API --------------------------------------------------------------------
 @pytest.fixture
 def server():
@@ -209,6 +234,7 @@ def test_the_page_and_the_api_are_served_on_loopback(server):
     status, config = call(srv.url + "/api/config")
     assert status == 200 and "forward" in config["commands"]
     assert call(srv.url + "/nowhere")[0] == 404
+    assert call(srv.url + "/api/camera.png?t=1")[0] == 404  # no camera yet
 
 
 def test_a_command_posted_is_held_and_reaches_the_bus(server):
