@@ -23,6 +23,7 @@ from services.common.messaging import Rejections, query_typed, subscribe_typed
 log = logging.getLogger(__name__)
 TRAIL = 600  # rover positions kept for the map (30 s at 20 Hz)
 TUTOR_FRESH_S = 1.0  # a tutor message older than this is no longer shown
+FRAME_FRESH_S = 2.0  # nor a camera frame (the world puts one per tick while a camera lives)
 
 
 class LiveView:
@@ -34,14 +35,14 @@ class LiveView:
         self._lock = threading.Lock()
         self._signals: dict[str, dict] = {}  # "device/name" -> value, tick
         self._actions: dict[str, dict] = {}  # effector -> the learner's last Action
-        self._tutor: dict[str, dict] = {}  # effector -> the last tutor message
+        self._tutor: dict[str, dict] = {}  # effector -> source -> (value, when heard)
         self._truth: dict | None = None
         self._layout: dict | None = None
         self._trail: deque[tuple[float, float]] = deque(maxlen=TRAIL)
         self._devices: set[str] = set()
         self._learners: set[str] = set()
         self._asked = -1e9  # when the layout was last queried
-        self._frame: tuple[int, np.ndarray] | None = None  # (tick, RGB pixels), the latest
+        self._frame: tuple[int, np.ndarray, float] | None = None  # tick, RGB, when heard
         self._png: tuple[int, bytes] | None = None  # the latest frame as PNG, made on demand
         p = prefix
         self._handles = [
@@ -96,14 +97,15 @@ class LiveView:
             self.rejections.reject(message.key, err)
             return
         with self._lock:
-            self._frame = (header.tick, pixels)
+            self._frame = (header.tick, pixels, time.monotonic())
 
     def camera_png(self) -> bytes | None:
-        """The latest camera frame as PNG (encoded once per frame), None before any; the
+        """The latest camera frame as PNG (encoded once per frame); None before any, and
+        once none came for FRAME_FRESH_S (the camera left, or the world stopped). The
         camera device's detections are the page's `camera/*` signals."""
         with self._lock:
             frame, png = self._frame, self._png
-        if frame is None:
+        if frame is None or time.monotonic() - frame[2] > FRAME_FRESH_S:
             return None
         if png is None or png[0] != frame[0]:
             import cv2
@@ -128,8 +130,6 @@ class LiveView:
                 self._devices.discard(device)
                 for name in [n for n in self._signals if n.split("/")[0] == device]:
                     del self._signals[name]
-                if device == "camera":
-                    self._frame = self._png = None
 
     def _on_learner(self, key_expr: str, alive: bool) -> None:
         effector = self._tail(key_expr, "learner")

@@ -181,16 +181,17 @@ def test_each_learner_says_what_matters_and_where_it_is_ambiguous():
     assert "relevance" not in learners[1] and "ambiguity" not in learners[1]
 
 
-def test_the_camera_frame_is_served_as_png_with_its_colours_and_bad_frames_counted():
+def test_the_camera_frame_is_served_as_png_with_its_colours_and_bad_frames_counted(
+        monkeypatch):
     import cv2
     import numpy as np
 
+    import services.dashboard.live as live
     from schemas.frames import FrameHeader, encode_frame
 
     bus = MemoryBus()
     view = LiveView(bus)
     assert view.camera_png() is None
-    token = bus.attach().declare_token("alex/device/camera")
     rgb = np.zeros((12, 16, 3), np.uint8)
     rgb[:, :8] = (255, 0, 0)  # red on the left, as the world renders RGB
     header = FrameHeader(tick=4, sim_time=0.2, height=12, width=16, channels=3)
@@ -202,7 +203,8 @@ def test_the_camera_frame_is_served_as_png_with_its_colours_and_bad_frames_count
     assert (back == rgb).all()
     assert view.camera_png() is png  # encoded once per frame
     assert view.snapshot()["rejected"] == 1
-    token.close()  # the camera left: its last frame is not shown as live
+    monkeypatch.setattr(live, "FRAME_FRESH_S", 0.05)
+    time.sleep(0.1)  # no frame since: the camera left, its last frame is not live
     assert view.camera_png() is None
 
 
