@@ -8,6 +8,7 @@ leaves takes its signals off the page; a new episode (its layout) clears the tra
 from __future__ import annotations
 
 import logging
+import re
 import threading
 import time
 from collections import deque
@@ -23,6 +24,8 @@ from services.common.messaging import Rejections, query_typed, subscribe_typed
 log = logging.getLogger(__name__)
 TRAIL = 600  # rover positions kept for the map (30 s at 20 Hz)
 TUTOR_FRESH_S = 1.0  # a tutor message older than this is no longer shown
+AGENTS_SHOWN = 12  # agents per learner on the page, the most often valid first
+IDENTIFIER = re.compile(r"[a-z][a-z0-9_-]{0,62}")  # an effector name (schemas.base.Identifier)
 FRAME_FRESH_S = 2.0  # nor a camera frame (the world puts one per tick while a camera lives)
 
 
@@ -149,10 +152,10 @@ class LiveView:
             self._on_layout("", replies[0])
         return bool(replies)
 
-    def _ask_learners(self, topic: str, timeout: float) -> list:
+    def _ask_learners(self, topic: str, timeout: float, effector: str = "*") -> list:
         """Every learner's reply on `topic`; a malformed one is counted and left out."""
         try:
-            replies = self.bus.get(f"{self.prefix}/learner/*/{topic}", None, timeout)
+            replies = self.bus.get(f"{self.prefix}/learner/{effector}/{topic}", None, timeout)
         except Exception as err:  # refused, or the bus is gone: that column stays empty
             log.warning("learner %s: %s", topic, err)
             return []
@@ -180,6 +183,40 @@ class LiveView:
                                                 "inconsistent_rate": a.inconsistent_rate,
                                                 "window": a.window}
         return [out[e] for e in sorted(out)]
+
+    def agents(self, effector: str, top: int = AGENTS_SHOWN, timeout: float = 2.0) -> dict | None:
+        """The `top` agents of one learner that were valid most often, each with its
+        action, utility, counts and, per signal, its bounds as fractions of the signal's
+        observed extent (None = unbounded): what the paper's figures 8 and 11 draw.
+        None when that learner does not answer."""
+        replies = self._ask_learners_one(effector, "contexts", timeout)
+        if not replies:
+            return None
+        snap = replies[0].snapshot
+        extent = {s.id: (s.min, s.max) for s in snap.signals}
+
+        def fraction(v: float | None, signal: str) -> float | None:
+            lo, hi = extent.get(signal, (None, None))
+            if v is None or lo is None or hi is None or hi <= lo:
+                return None
+            return round(min(1.0, max(0.0, (v - lo) / (hi - lo))), 4)
+
+        agents = sorted(snap.agents, key=lambda a: (-a.times_valid, a.id))[:top]
+        return {
+            "effector": effector, "n_agents": len(snap.agents),
+            "signals": [s.id for s in snap.signals],
+            "agents": [{"id": a.id, "action": a.action, "utility": a.utility,
+                        "times_valid": a.times_valid,
+                        "bounds": {sig: [fraction(b.lo, sig), fraction(b.hi, sig)]
+                                   for sig, b in a.bounds.items()
+                                   if b.lo is not None or b.hi is not None}}
+                       for a in agents],
+        }
+
+    def _ask_learners_one(self, effector: str, topic: str, timeout: float) -> list:
+        if not IDENTIFIER.fullmatch(effector):
+            raise ValueError(f"not an effector name: {effector!r}")
+        return [r for r in self._ask_learners(topic, timeout, effector) if r.effector == effector]
 
     def snapshot(self) -> dict:
         """Everything the page draws, as JSON-ready values."""

@@ -5,6 +5,7 @@
     GET  /api/state       LiveView.snapshot() plus what the hand tutor holds
     GET  /api/learners    every live learner's stats, relevance and ambiguity (queries)
     GET  /api/camera.png  the rover camera's latest frame (404 without a camera)
+    GET  /api/agents/<effector>  that learner's most often valid agents and their bounds
     POST /api/hand        {"command": "forward"} holds a command (repeat it to keep it),
                           {"release": "wheels" | "door" | "all"} lets go
     POST /api/tutor-mode  {"mode": "silent" | "demonstrate" | "corrective"}: the virtual
@@ -90,6 +91,15 @@ class Dashboard:
         if not replies:
             raise BadRequest("no virtual tutor answered", HTTPStatus.SERVICE_UNAVAILABLE)
         return replies[0].model_dump()
+
+    def agents(self, effector: str) -> dict:
+        try:
+            reply = self.live.agents(effector)
+        except ValueError as err:
+            raise BadRequest(str(err)) from None
+        if reply is None:
+            raise BadRequest(f"no learner {effector!r} answered", HTTPStatus.NOT_FOUND)
+        return reply
 
     def close(self) -> None:
         self.hand.close()
@@ -179,6 +189,8 @@ def _handler(dashboard: Dashboard, allowed_hosts: frozenset[str]) -> type[BaseHT
                     self._json({"error": "no camera frame"}, HTTPStatus.NOT_FOUND)
                 else:
                     self._send(HTTPStatus.OK, png, "image/png")
+            elif self.path.startswith("/api/agents/"):
+                self._json(dashboard.agents(self.path[len("/api/agents/"):]))
             elif self.path in routes:
                 self._json(routes[self.path]())
             else:

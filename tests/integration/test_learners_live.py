@@ -177,6 +177,10 @@ def test_a_key_held_on_the_dashboard_overrides_alex_and_teaches(system, tmp_path
         assert state["layout"]["seed"] == state["truth"]["seed"] == 32
         assert {"distance", "encoders"} <= set(state["devices"])
         assert set(state["learners"]) == set(LEARNERS)
+        agents = api("/api/agents/left-wheel")
+        assert 1 <= len(agents["agents"]) <= min(12, agents["n_agents"])
+        assert all(set(a["bounds"]) <= set(agents["signals"]) for a in agents["agents"])
+        assert any(a["action"] == 100.0 for a in agents["agents"])  # forward, demonstrated
         assert {"distance/range", "encoders/left"} <= set(state["signals"])
     finally:
         assert stop(dashboard) == 0, log.read_text()

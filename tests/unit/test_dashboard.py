@@ -208,6 +208,42 @@ def test_the_camera_frame_is_served_as_png_with_its_colours_and_bad_frames_count
     assert view.camera_png() is None
 
 
+def contexts_reply(effector: str, n_agents: int) -> bytes:
+    from alex_agent.models import AgentView, Bound, SignalView, Snapshot, Stats
+    from schemas.learner import ContextsReply
+
+    signals = [SignalView(id="distance/range", declared_min=0.0, declared_max=2.0, min=0.0,
+                          max=2.0, span=2.0),
+               SignalView(id="camera/white_x", declared_min=-1.0, declared_max=160.0,
+                          min=-1.0, max=159.0, span=160.0)]
+    agents = [AgentView(id=k, action=100.0, utility=0.5, times_valid=k, times_right=k,
+                        times_wrong=0,
+                        bounds={"distance/range": Bound(lo=0.5, hi=1.0 + k / 20),
+                                "camera/white_x": Bound(lo=None, hi=None)})
+              for k in range(n_agents)]
+    stats = Stats(ticks=1, demonstrations=1, agreements=1, agents_created=n_agents,
+                  agents_destroyed=0, n_agents=n_agents, n_signals=2, agreement_rate=1.0,
+                  agents_per_demonstration=1.0)
+    return encode(ContextsReply(effector=effector, snapshot=Snapshot(
+        action_range=(-100.0, 100.0), action_tolerance=1.0, signals=signals, agents=agents,
+        stats=stats)))
+
+
+def test_a_learners_agents_come_most_valid_first_with_bounds_as_fractions(server):
+    srv, bus = server
+    bus.declare_queryable("alex/learner/left-wheel/contexts",
+                          lambda _k, _p: contexts_reply("left-wheel", 20))
+    status, reply = call(srv.url + "/api/agents/left-wheel")
+    assert status == 200 and reply["n_agents"] == 20
+    assert [a["id"] for a in reply["agents"]] == list(range(19, 7, -1))  # 12 shown
+    first = reply["agents"][0]
+    assert first["bounds"] == {"distance/range": [0.25, 0.975]}  # 0.5..1.95 of 0..2
+    assert reply["agents"][-1]["bounds"]["distance/range"] == [0.25, 0.7]  # white_x: any
+    assert call(srv.url + "/api/agents/right-wheel")[0] == 404  # no such learner answers
+    assert call(srv.url + "/api/agents/*")[0] == 400  # a wildcard is not a name
+    assert call(srv.url + "/api/agents/left-wheel%2Fstats")[0] == 400
+
+
 # --- the HTTP API --------------------------------------------------------------------
 @pytest.fixture
 def server():
