@@ -144,7 +144,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     health = sub.add_parser("health", help="exit 0 when a service is alive on the bus")
     health.add_argument("what", choices=["router", "device", "learner", "world", "tutor",
-                                              "dashboard"])
+                                         "dashboard"])
     health.add_argument("name", nargs="?", default=None)
     health.set_defaults(func=cmd_health)
 
