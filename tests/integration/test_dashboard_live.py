@@ -143,6 +143,8 @@ def test_in_a_browser_the_page_shows_signals_and_a_held_arrow_key_teaches(
                 break
             time.sleep(0.1)
         assert [c.text for c in cells[:2]] == ["distance/range", "1.25"]
+        assert browser.find_elements(By.CSS_SELECTOR,
+                                     '#signals tr[data-key="distance/range"] canvas.spark')
         assert browser.find_element(By.ID, "status").text == "live"
         assert browser.find_element(By.ID, "camera").get_attribute("hidden") is not None
         publish_frame(bus, prefix)
