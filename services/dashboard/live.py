@@ -29,6 +29,10 @@ IDENTIFIER = re.compile(r"[a-z][a-z0-9_-]{0,62}")  # an effector name (schemas.b
 FRAME_FRESH_S = 2.0  # nor a camera frame (the world puts one per tick while a camera lives)
 
 
+class UnreadableReply(Exception):
+    """A learner answered, but with a reply that does not decode (counted)."""
+
+
 class LiveView:
     """Latest signals, actions, tutor messages, ground truth, layout and who is alive."""
 
@@ -46,7 +50,7 @@ class LiveView:
         self._learners: set[str] = set()
         self._asked = -1e9  # when the layout was last queried
         self._frame: tuple[int, np.ndarray, float] | None = None  # tick, RGB, when heard
-        self._png: tuple[int, bytes] | None = None  # the latest frame as PNG, made on demand
+        self._png: tuple[tuple, bytes] | None = None  # (the frame, its PNG), made on demand
         p = prefix
         self._handles = [
             subscribe_typed(bus, f"{p}/signal/**", self._on_signal, self.rejections, prefix=p),
@@ -110,16 +114,18 @@ class LiveView:
             frame, png = self._frame, self._png
         if frame is None or time.monotonic() - frame[2] > FRAME_FRESH_S:
             return None
-        if png is None or png[0] != frame[0]:
+        if png is None or png[0] is not frame:  # (ticks restart with the world: not a key)
             import cv2
 
             pixels = frame[1]
             if pixels.shape[2] >= 3:  # RGB(A) from the world; OpenCV writes BGR
                 pixels = cv2.cvtColor(np.ascontiguousarray(pixels[:, :, :3]), cv2.COLOR_RGB2BGR)
+            elif pixels.shape[2] == 2:  # grey + alpha: no PNG layout for it, show the grey
+                pixels = np.ascontiguousarray(pixels[:, :, 0])
             ok, data = cv2.imencode(".png", pixels)
             if not ok:
                 return None
-            png = (frame[0], data.tobytes())
+            png = (frame, data.tobytes())
             with self._lock:
                 self._png = png
         return png[1]
@@ -186,20 +192,30 @@ class LiveView:
 
     def agents(self, effector: str, top: int = AGENTS_SHOWN, timeout: float = 2.0) -> dict | None:
         """The `top` agents of one learner that were valid most often, each with its
-        action, utility, counts and, per signal, its bounds as fractions of the signal's
-        observed extent (None = unbounded): what the paper's figures 8 and 11 draw.
-        None when that learner does not answer."""
-        replies = self._ask_learners_one(effector, "contexts", timeout)
+        action, utility, counts and, per bounded signal, its bounds: `lo`/`hi` as learnt
+        (None = unbounded) and `at` as fractions of the signal's extent (its declared range
+        and the values seen), clipped to 0..1, or None when the signal has no extent yet:
+        what the paper's figures 8 and 11 draw. None when that learner does not answer;
+        `UnreadableReply` when it answered with something that does not decode."""
+        if not IDENTIFIER.fullmatch(effector):
+            raise ValueError(f"not an effector name: {effector!r}")
+        refused = self.rejections.count.value
+        replies = [r for r in self._ask_learners("contexts", timeout, effector)
+                   if r.effector == effector]
         if not replies:
+            if self.rejections.count.value > refused:
+                raise UnreadableReply(f"learner {effector!r} answered with a malformed reply")
             return None
         snap = replies[0].snapshot
         extent = {s.id: (s.min, s.max) for s in snap.signals}
 
-        def fraction(v: float | None, signal: str) -> float | None:
+        def at(b, signal: str) -> list[float] | None:
             lo, hi = extent.get(signal, (None, None))
-            if v is None or lo is None or hi is None or hi <= lo:
+            if lo is None or hi is None or hi <= lo:
                 return None
-            return round(min(1.0, max(0.0, (v - lo) / (hi - lo))), 4)
+            f = [0.0 if b.lo is None else (b.lo - lo) / (hi - lo),
+                 1.0 if b.hi is None else (b.hi - lo) / (hi - lo)]
+            return [round(min(1.0, max(0.0, v)), 4) for v in f]
 
         agents = sorted(snap.agents, key=lambda a: (-a.times_valid, a.id))[:top]
         return {
@@ -207,16 +223,11 @@ class LiveView:
             "signals": [s.id for s in snap.signals],
             "agents": [{"id": a.id, "action": a.action, "utility": a.utility,
                         "times_valid": a.times_valid,
-                        "bounds": {sig: [fraction(b.lo, sig), fraction(b.hi, sig)]
+                        "bounds": {sig: {"lo": b.lo, "hi": b.hi, "at": at(b, sig)}
                                    for sig, b in a.bounds.items()
                                    if b.lo is not None or b.hi is not None}}
                        for a in agents],
         }
-
-    def _ask_learners_one(self, effector: str, topic: str, timeout: float) -> list:
-        if not IDENTIFIER.fullmatch(effector):
-            raise ValueError(f"not an effector name: {effector!r}")
-        return [r for r in self._ask_learners(topic, timeout, effector) if r.effector == effector]
 
     def snapshot(self) -> dict:
         """Everything the page draws, as JSON-ready values."""

@@ -35,7 +35,7 @@ from schemas.run import TutorControl
 from services.common.bus import QueryRejected
 from services.common.messaging import Rejections, query_typed
 from services.dashboard.hand import HOLD_S, REPEAT_S, HandTutor, UnknownCommand
-from services.dashboard.live import LiveView
+from services.dashboard.live import LiveView, UnreadableReply
 from services.tutor.human import COMMANDS
 
 log = logging.getLogger(__name__)
@@ -95,6 +95,8 @@ class Dashboard:
     def agents(self, effector: str) -> dict:
         try:
             reply = self.live.agents(effector)
+        except UnreadableReply as err:
+            raise BadRequest(str(err), HTTPStatus.BAD_GATEWAY) from None
         except ValueError as err:
             raise BadRequest(str(err)) from None
         if reply is None:
@@ -130,10 +132,12 @@ def _handler(dashboard: Dashboard, allowed_hosts: frozenset[str]) -> type[BaseHT
             self.wfile.write(body)
 
         def _json(self, value, status: HTTPStatus = HTTPStatus.OK) -> None:
-            self._send(status, json.dumps(value).encode(), "application/json")
+            # no NaN on the wire (the browser's JSON.parse refuses it): a 500, logged
+            self._send(status, json.dumps(value, allow_nan=False).encode(), "application/json")
 
         def _refuse(self, err: BadRequest) -> None:
-            dashboard.rejections.reject(self.path, err)
+            if err.status < 500:  # the client's fault, not a learner's or a tutor's absence
+                dashboard.rejections.reject(self.path, err)
             self._json({"error": str(err)}, err.status)
 
         def send_error(self, code, message=None, explain=None) -> None:

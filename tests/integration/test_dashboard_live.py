@@ -80,6 +80,29 @@ def publish_frame(bus, prefix: str) -> None:
     bus.put(f"{prefix}/world/raw/camera", encode_frame(header, pixels))
 
 
+def serve_a_learner(bus, prefix: str) -> list:
+    """`stats` and `contexts` queryables of a learner with two agents."""
+    from alex_agent.models import AgentView, Bound, SignalView, Snapshot, Stats
+    from schemas.learner import ContextsReply, LearnerStats
+
+    stats = LearnerStats(effector="left-wheel", ticks=9, demonstrations=9, agreements=8,
+                         agents=2, created=2, destroyed=0, rejected=0)
+    signal = SignalView(id="distance/range", declared_min=0.0, declared_max=2.0, min=0.0,
+                        max=2.0, span=2.0)
+    agents = [AgentView(id=k, action=100.0, utility=1.0, times_valid=10 * k, times_right=k,
+                        times_wrong=0, bounds={"distance/range": Bound(lo=0.2 * k, hi=1.0)})
+              for k in (1, 2)]
+    counters = Stats(ticks=9, demonstrations=9, agreements=8, agents_created=2,
+                     agents_destroyed=0, n_agents=2, n_signals=1, agreement_rate=0.9,
+                     agents_per_demonstration=0.2)
+    contexts = ContextsReply(effector="left-wheel", snapshot=Snapshot(
+        action_range=(-100.0, 100.0), action_tolerance=1.0, signals=[signal], agents=agents,
+        stats=counters))
+    base = f"{prefix}/learner/left-wheel"
+    return [bus.declare_queryable(f"{base}/stats", lambda _k, _p: encode(stats)),
+            bus.declare_queryable(f"{base}/contexts", lambda _k, _p: encode(contexts))]
+
+
 def test_the_live_signals_show_and_a_held_command_drives_until_released(dashboard, bus, prefix):
     seen = TutorLog(bus, prefix)
     def signals():  # published until seen: the dashboard's subscription may still be new
@@ -179,5 +202,17 @@ def test_in_a_browser_the_page_shows_signals_and_a_held_arrow_key_teaches(
         time.sleep(0.8)
         assert seen.since(quiet) == []
         ActionChains(browser).key_up(Keys.ARROW_LEFT).perform()
+
+        # a learner answering on the bus: click it, and its agents are drawn
+        handles = serve_a_learner(bus, prefix)
+        row = poll_until(lambda: browser.find_elements(
+            By.CSS_SELECTOR, '#learners tr[data-key="left-wheel"]'), 10)
+        row[0].click()
+        agents = poll_until(
+            lambda: browser.find_elements(By.CSS_SELECTOR, "#agents tr[data-agent]"), 10)
+        assert [a.get_attribute("data-agent") for a in agents] == ["2", "1"]  # most valid first
+        assert browser.find_elements(By.CSS_SELECTOR, '#agents tr[data-agent="2"] .span i')
+        for handle in handles:
+            handle.close()
     finally:
         browser.quit()

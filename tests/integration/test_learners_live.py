@@ -180,6 +180,8 @@ def test_a_key_held_on_the_dashboard_overrides_alex_and_teaches(system, tmp_path
         agents = api("/api/agents/left-wheel")
         assert 1 <= len(agents["agents"]) <= min(12, agents["n_agents"])
         assert all(set(a["bounds"]) <= set(agents["signals"]) for a in agents["agents"])
+        spans = [b["at"] for a in agents["agents"] for b in a["bounds"].values() if b["at"]]
+        assert spans and all(0.0 <= lo <= hi <= 1.0 for lo, hi in spans)
         assert any(a["action"] == 100.0 for a in agents["agents"])  # forward, demonstrated
         assert {"distance/range", "encoders/left"} <= set(state["signals"])
     finally:

@@ -203,6 +203,13 @@ def test_the_camera_frame_is_served_as_png_with_its_colours_and_bad_frames_count
     assert (back == rgb).all()
     assert view.camera_png() is png  # encoded once per frame
     assert view.snapshot()["rejected"] == 1
+    rgb[:] = (0, 0, 255)  # the next frame, with the same tick (as after a world reset)
+    bus.put("alex/world/raw/camera", encode_frame(header, rgb))
+    back = cv2.imdecode(np.frombuffer(view.camera_png(), np.uint8), cv2.IMREAD_COLOR)
+    assert (back == (255, 0, 0)).all()  # blue, as BGR
+    grey = FrameHeader(tick=5, sim_time=0.25, height=12, width=16, channels=2)
+    bus.put("alex/world/raw/camera", encode_frame(grey, np.full((12, 16, 2), 7, np.uint8)))
+    assert cv2.imdecode(np.frombuffer(view.camera_png(), np.uint8), cv2.IMREAD_GRAYSCALE).max() == 7
     monkeypatch.setattr(live, "FRAME_FRESH_S", 0.05)
     time.sleep(0.1)  # no frame since: the camera left, its last frame is not live
     assert view.camera_png() is None
@@ -215,11 +222,16 @@ def contexts_reply(effector: str, n_agents: int) -> bytes:
     signals = [SignalView(id="distance/range", declared_min=0.0, declared_max=2.0, min=0.0,
                           max=2.0, span=2.0),
                SignalView(id="camera/white_x", declared_min=-1.0, declared_max=160.0,
-                          min=-1.0, max=159.0, span=160.0)]
+                          min=-1.0, max=159.0, span=160.0),
+               SignalView(id="encoders/left", declared_min=None, declared_max=None, min=None,
+                          max=None, span=1.0)]  # no extent yet
     agents = [AgentView(id=k, action=100.0, utility=0.5, times_valid=k, times_right=k,
                         times_wrong=0,
                         bounds={"distance/range": Bound(lo=0.5, hi=1.0 + k / 20),
-                                "camera/white_x": Bound(lo=None, hi=None)})
+                                "camera/white_x": Bound(lo=None, hi=None) if k < 19 else
+                                Bound(lo=200.0, hi=None),  # beyond its extent, one-sided
+                                "encoders/left": Bound(lo=None, hi=None) if k < 19 else
+                                Bound(lo=-5.0, hi=5.0)})
               for k in range(n_agents)]
     stats = Stats(ticks=1, demonstrations=1, agreements=1, agents_created=n_agents,
                   agents_destroyed=0, n_agents=n_agents, n_signals=2, agreement_rate=1.0,
@@ -237,11 +249,18 @@ def test_a_learners_agents_come_most_valid_first_with_bounds_as_fractions(server
     assert status == 200 and reply["n_agents"] == 20
     assert [a["id"] for a in reply["agents"]] == list(range(19, 7, -1))  # 12 shown
     first = reply["agents"][0]
-    assert first["bounds"] == {"distance/range": [0.25, 0.975]}  # 0.5..1.95 of 0..2
-    assert reply["agents"][-1]["bounds"]["distance/range"] == [0.25, 0.7]  # white_x: any
+    assert first["bounds"] == {
+        "distance/range": {"lo": 0.5, "hi": 1.95, "at": [0.25, 0.975]},  # of 0..2
+        "camera/white_x": {"lo": 200.0, "hi": None, "at": [1.0, 1.0]},  # past its extent
+        "encoders/left": {"lo": -5.0, "hi": 5.0, "at": None},  # no extent: no bar
+    }
+    assert reply["agents"][-1]["bounds"] == {  # white_x and encoders unbounded: "any"
+        "distance/range": {"lo": 0.5, "hi": 1.4, "at": [0.25, 0.7]}}
     assert call(srv.url + "/api/agents/right-wheel")[0] == 404  # no such learner answers
-    assert call(srv.url + "/api/agents/*")[0] == 400  # a wildcard is not a name
-    assert call(srv.url + "/api/agents/left-wheel%2Fstats")[0] == 400
+    for bad in ("*", "left-wheel%2Fstats", "left-wheel/", "left-wheel?x=1", ""):
+        assert call(srv.url + "/api/agents/" + bad)[0] == 400, bad
+    bus.declare_queryable("alex/learner/door/contexts", lambda _k, _p: b"{}")
+    assert call(srv.url + "/api/agents/door")[0] == 502  # answered, unreadable
 
 
 # --- the HTTP API --------------------------------------------------------------------
