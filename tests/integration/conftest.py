@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
 import sys
 import threading
 import time
+import urllib.request
 import uuid
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -83,6 +85,15 @@ def poll_until(probe, timeout: float, every: float = 0.05):
             assert result, f"condition not met within {timeout} s"
             return result
         time.sleep(every)
+
+
+def http_json(url: str, body: dict | None = None):
+    """GET `url` (or POST `body` as JSON) on loopback and decode the JSON reply."""
+    data = json.dumps(body).encode() if body is not None else None
+    request = urllib.request.Request(url, data=data,
+                                     headers={"Content-Type": "application/json"})
+    with urllib.request.urlopen(request, timeout=5) as reply:
+        return json.loads(reply.read())
 
 
 @pytest.fixture(scope="module")

@@ -3,18 +3,23 @@
 
 from __future__ import annotations
 
-import json
 import shutil
 import threading
 import time
-import urllib.request
 
 import pytest
 
 from schemas.keyspace import decode, encode
 from schemas.signals import SignalSample
 from services.common.settings import free_port
-from tests.integration.conftest import poll_until, service_env, spawn, stop, wait_for_token
+from tests.integration.conftest import (
+    http_json,
+    poll_until,
+    service_env,
+    spawn,
+    stop,
+    wait_for_token,
+)
 
 pytestmark = pytest.mark.integration
 CHROMIUM, CHROMEDRIVER = "/usr/bin/chromium", "/usr/bin/chromedriver"
@@ -51,18 +56,6 @@ class TutorLog:
     def since(self, t: float) -> list[tuple[str, float]]:
         with self._lock:
             return [(e, v) for at, e, v in self.items if at >= t]
-
-
-def get_json(url: str) -> dict:
-    with urllib.request.urlopen(url, timeout=5) as reply:
-        return json.loads(reply.read())
-
-
-def post_json(url: str, body: dict) -> dict:
-    request = urllib.request.Request(url, data=json.dumps(body).encode(), method="POST",
-                                     headers={"Content-Type": "application/json"})
-    with urllib.request.urlopen(request, timeout=5) as reply:
-        return json.loads(reply.read())
 
 
 def publish_range(bus, prefix: str, value: float, tick: int) -> None:
@@ -107,17 +100,17 @@ def test_the_live_signals_show_and_a_held_command_drives_until_released(dashboar
     seen = TutorLog(bus, prefix)
     def signals():  # published until seen: the dashboard's subscription may still be new
         publish_range(bus, prefix, 0.75, 1)
-        return get_json(dashboard + "/api/state")["signals"]
+        return http_json(dashboard + "/api/state")["signals"]
 
     assert poll_until(signals, 10) == {"distance/range": {"value": 0.75, "tick": 1}}
     bus.put(f"{prefix}/signal/distance/range", b'{"value": "far"}')
-    poll_until(lambda: get_json(dashboard + "/api/state")["rejected"] == 1, 10)
+    poll_until(lambda: http_json(dashboard + "/api/state")["rejected"] == 1, 10)
 
     start = time.monotonic()
-    post_json(dashboard + "/api/hand", {"command": "forward"})
+    http_json(dashboard + "/api/hand", {"command": "forward"})
     poll_until(lambda: {("left-wheel", 100.0), ("right-wheel", 100.0)} <= set(seen.since(start)),
                5)
-    post_json(dashboard + "/api/hand", {"release": "wheels"})
+    http_json(dashboard + "/api/hand", {"release": "wheels"})
     time.sleep(0.3)  # a message already on its way may still land
     quiet = time.monotonic()
     time.sleep(0.5)
@@ -126,7 +119,7 @@ def test_the_live_signals_show_and_a_held_command_drives_until_released(dashboar
 
 def test_an_unrepeated_command_stops_by_itself(dashboard, bus, prefix):
     seen = TutorLog(bus, prefix)
-    post_json(dashboard + "/api/hand", {"command": "spin_left"})
+    http_json(dashboard + "/api/hand", {"command": "spin_left"})
     time.sleep(1.2)  # HOLD_S is 0.6 s: the page stopped repeating (closed, lost)
     quiet = time.monotonic()
     time.sleep(0.5)

@@ -24,6 +24,24 @@ def _ask(system: System, effector: str, topic: str):
     return system.query(f"learner/{effector}/{topic}")
 
 
+def episode_while(system: System, hands, every_s: float, **episode):
+    """Run an episode while `hands()` is called every `every_s` s on another thread: a
+    person teaching during autonomy."""
+    stop = threading.Event()
+
+    def keep_on():
+        while not stop.wait(every_s):
+            hands()
+
+    thread = threading.Thread(target=keep_on, daemon=True)
+    thread.start()
+    try:
+        return system.run_episode(**episode)
+    finally:
+        stop.set()
+        thread.join(2)
+
+
 @pytest.fixture
 def system(tmp_path):
     running = System(tmp_path / "run", free_port(), tmp_path / "services.log",
@@ -102,21 +120,12 @@ def test_human_takeover_during_autonomy_overrides_and_teaches(system):
     system.run_episode(seed=31, max_ticks=60)
     before = _ask(system, "left-wheel", "stats").demonstrations
     system.tutor("silent")
-    stop = threading.Event()
+    def person():  # a human at the keyboard: no tick, source human
+        for effector in LEARNERS:
+            system.bus.put(f"{system.prefix}/tutor/{effector}",
+                           encode(TutorAction(value=-50.0, source="human")))
 
-    def person():  # a human at the keyboard: 10 Hz, no tick, source human
-        while not stop.wait(0.05):
-            for effector in LEARNERS:
-                system.bus.put(f"{system.prefix}/tutor/{effector}",
-                               encode(TutorAction(value=-50.0, source="human")))
-
-    hands = threading.Thread(target=person, daemon=True)
-    hands.start()
-    try:
-        episode = system.run_episode(seed=32, max_ticks=60)
-    finally:
-        stop.set()
-        hands.join(2)
+    episode = episode_while(system, person, 0.05, seed=32, max_ticks=60)
     taught = [a for a in episode.actions["left-wheel"] if a.origin == "tutor"]
     assert len(taught) >= 0.8 * len(episode.actions["left-wheel"])
     assert all(a.value == -50.0 for a in taught)
@@ -125,10 +134,7 @@ def test_human_takeover_during_autonomy_overrides_and_teaches(system):
 
 
 def test_a_key_held_on_the_dashboard_overrides_alex_and_teaches(system, tmp_path):
-    import json
-    import urllib.request
-
-    from tests.integration.conftest import spawn, stop
+    from tests.integration.conftest import http_json, spawn, stop
 
     port = free_port()
     url = f"http://127.0.0.1:{port}"
@@ -138,17 +144,10 @@ def test_a_key_held_on_the_dashboard_overrides_alex_and_teaches(system, tmp_path
                        "ALEX_DASHBOARD_PORT": str(port)}, log)
 
     def api(path: str, body: dict | None = None) -> dict | list:
-        data = json.dumps(body).encode() if body is not None else None
-        request = urllib.request.Request(url + path, data=data,
-                                         headers={"Content-Type": "application/json"})
-        with urllib.request.urlopen(request, timeout=5) as reply:
-            return json.loads(reply.read())
-
-    stop_holding = threading.Event()
+        return http_json(url + path, body)
 
     def hold_forward():  # what the page does while the up arrow is held
-        while not stop_holding.wait(0.2):
-            api("/api/hand", {"command": "forward"})
+        api("/api/hand", {"command": "forward"})
 
     try:
         system.wait_alive(["service/dashboard"])
@@ -156,14 +155,8 @@ def test_a_key_held_on_the_dashboard_overrides_alex_and_teaches(system, tmp_path
         system.run_episode(seed=31, max_ticks=40)
         before = _ask(system, "left-wheel", "stats").demonstrations
         system.tutor("silent")
-        api("/api/hand", {"command": "forward"})
-        hands = threading.Thread(target=hold_forward, daemon=True)
-        hands.start()
-        try:
-            episode = system.run_episode(seed=32, max_ticks=60)
-        finally:
-            stop_holding.set()
-            hands.join(2)
+        hold_forward()
+        episode = episode_while(system, hold_forward, 0.2, seed=32, max_ticks=60)
         taught = [a for a in episode.actions["left-wheel"] if a.origin == "tutor"]
         assert taught and all(a.value == 100.0 for a in taught)
         after = _ask(system, "left-wheel", "stats").demonstrations
