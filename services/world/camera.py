@@ -14,7 +14,7 @@ import numpy as np
 from services.world.rover import CAMERA_POS
 
 FOV_DEG = 50.0  # vertical; about 64 deg horizontal at 4:3
-NEAR, FAR = 0.03, 8.0
+NEAR, FAR = 0.005, 8.0  # metres; NEAR under the camera's 1 cm set-back (rover.CAMERA_POS)
 LIGHT = dict(
     lightDirection=[0.2, 0.1, 1.0],
     lightColor=[1, 1, 1],

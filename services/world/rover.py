@@ -40,7 +40,9 @@ def check_beam(deg: float, rays: int) -> None:
                          f"{rays} over {deg} deg)")
 
 
-CAMERA_POS = (CHASSIS_HALF[0] + 0.005, 0.0, 0.06)  # relative to the chassis centre
+# relative to the chassis centre: 1 cm behind the front face and 2.5 cm above the top, so
+# that with the near plane (camera.NEAR) the view starts behind anything the rover touches
+CAMERA_POS = (CHASSIS_HALF[0] - 0.01, 0.0, 0.06)
 # Bullet puts static bodies in group 2 and dynamic ones in group 1; the rover gets its own
 # group so the distance ray (mask) skips it: a ray starting inside a moving body can hit it.
 ROVER_GROUP = 4

@@ -106,3 +106,15 @@ def test_render_is_deterministic(world):
     a, _ = look(world, 2.0, 2.0, 0.3)
     b, _ = look(world, 2.0, 2.0, 0.3)
     assert np.array_equal(a, b)
+
+
+def test_pressed_against_the_shut_door_the_camera_sees_the_panel(world):
+    # the chassis front face touching the panel: the camera must not be inside it
+    from services.world.rover import CHASSIS_HALF
+
+    lay = world.layout
+    x = lay.wall_x - WALL_T / 2 - CHASSIS_HALF[0] - 0.001
+    frame, det = look(world, x, lay.door_y, 0.0)
+    assert det["green"] == NOT_SEEN
+    assert det["white"] != NOT_SEEN
+    assert (frame.min(axis=2) > 150).mean() > 0.5  # the panel fills most of the frame
