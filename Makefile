@@ -4,8 +4,8 @@ PYTHON ?= python3
 VENV   := .venv
 STAMP  := $(VENV)/.installed
 PY     := $(VENV)/bin/python
-# the learners' config: make demo LEARNER=consistent (or memory); see README
-LEARNER ?= spec
+# the learners' config (alex_agent.presets): make demo LEARNER=spec (or memory); see README
+LEARNER ?= consistent
 # the distance sensor: make demo BEAM=20:5 (5 rays over +-20 degrees); 0:1 is one thin ray
 BEAM ?= 0:1
 

@@ -152,7 +152,8 @@ services:
       <<: *env
       ALEX_LEARNER_EFFECTOR: left-wheel
       ALEX_LEARNER_STORE: ${ALEX_STORE_DIR:-.alex/stores}/left-wheel.sqlite
-      ALEX_LEARNER_CONFIG: ${ALEX_LEARNER_CONFIG:-}  # JSON of AlexConfig fields; empty: defaults
+      ALEX_LEARNER: ${ALEX_LEARNER:-consistent}  # a named config: consistent, memory or spec
+      ALEX_LEARNER_CONFIG: ${ALEX_LEARNER_CONFIG:-}  # JSON of AlexConfig fields on top of it
       ALEX_WORLD_CLOCK: ${ALEX_WORLD_CLOCK:-realtime}
     volumes:
       - learner-stores:/app/.alex/stores
@@ -173,7 +174,8 @@ services:
       <<: *env
       ALEX_LEARNER_EFFECTOR: right-wheel
       ALEX_LEARNER_STORE: ${ALEX_STORE_DIR:-.alex/stores}/right-wheel.sqlite
-      ALEX_LEARNER_CONFIG: ${ALEX_LEARNER_CONFIG:-}  # JSON of AlexConfig fields; empty: defaults
+      ALEX_LEARNER: ${ALEX_LEARNER:-consistent}  # a named config: consistent, memory or spec
+      ALEX_LEARNER_CONFIG: ${ALEX_LEARNER_CONFIG:-}  # JSON of AlexConfig fields on top of it
       ALEX_WORLD_CLOCK: ${ALEX_WORLD_CLOCK:-realtime}
     volumes:
       - learner-stores:/app/.alex/stores
@@ -195,7 +197,8 @@ services:
       <<: *env
       ALEX_LEARNER_EFFECTOR: door
       ALEX_LEARNER_STORE: ${ALEX_STORE_DIR:-.alex/stores}/door.sqlite
-      ALEX_LEARNER_CONFIG: ${ALEX_LEARNER_CONFIG:-}  # JSON of AlexConfig fields; empty: defaults
+      ALEX_LEARNER: ${ALEX_LEARNER:-consistent}  # a named config: consistent, memory or spec
+      ALEX_LEARNER_CONFIG: ${ALEX_LEARNER_CONFIG:-}  # JSON of AlexConfig fields on top of it
       ALEX_WORLD_CLOCK: ${ALEX_WORLD_CLOCK:-realtime}
     volumes:
       - learner-stores:/app/.alex/stores

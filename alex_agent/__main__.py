@@ -1,9 +1,10 @@
 """`python -m alex_agent`: one ALEX instance for one effector, on the bus.
 
 Settings (`ALEX_*`): `LEARNER_EFFECTOR` (required), `LEARNER_STORE` (SQLite path; the
-learner carries on from it after a restart), `LEARNER_CONFIG` (a JSON object of
-`AlexConfig` fields; empty: the specification's defaults; a store keeps the config it
-was written with and refuses another), `WORLD_CLOCK` realtime|lockstep,
+learner carries on from it after a restart), `LEARNER` (a named config of
+`alex_agent.presets`: consistent, the default, memory or spec), `LEARNER_CONFIG` (a JSON
+object of `AlexConfig` fields set on top of it; a store keeps the config it was written
+with and refuses another), `WORLD_CLOCK` realtime|lockstep,
 `LEARNER_DEADLINE_S`. The action range comes from the effector's `describe`.
 """
 
@@ -15,6 +16,7 @@ from typing import Literal
 
 from pydantic_settings import SettingsConfigDict
 
+from alex_agent.presets import DEFAULT_LEARNER
 from services.common.lifecycle import setup_logging, stop_event
 from services.common.settings import BusSettings
 
@@ -27,18 +29,26 @@ class LearnerSettings(BusSettings):
     learner_deadline_s: float = 0.5  # lock-step: wait this long for a late sensor
     learner_tutor_deadline_s: float = 1.5  # ... and this long for a present tutor
     learner_rate_hz: float = 20.0
-    learner_config: str = ""  # JSON object of AlexConfig fields; empty: the defaults
+    learner: str = DEFAULT_LEARNER  # a name of alex_agent.presets.LEARNERS
+    learner_config: str = ""  # JSON object of AlexConfig fields set on top of it
 
 
-def learner_config(text: str):
-    """The AlexConfig a `LEARNER_CONFIG` setting names; None when empty (the defaults).
-    Raises ValueError with the setting's name on bad JSON or a bad field."""
+def learner_config(text: str, preset: str = DEFAULT_LEARNER):
+    """The AlexConfig of the `LEARNER` and `LEARNER_CONFIG` settings: the named preset's
+    fields, with those of the JSON object `text` (may be empty) on top. Raises ValueError
+    with the setting's name on an unknown preset, bad JSON or a bad field."""
+    import json
+
     from alex_agent.config import AlexConfig
+    from alex_agent.presets import LEARNERS
 
-    if not text.strip():
-        return None
+    if preset not in LEARNERS:
+        raise ValueError(f"ALEX_LEARNER must be one of {', '.join(LEARNERS)}, got {preset!r}")
     try:
-        return AlexConfig.model_validate_json(text)
+        fields = json.loads(text) if text.strip() else {}
+        if not isinstance(fields, dict):
+            raise ValueError("not a JSON object")
+        return AlexConfig.model_validate({**LEARNERS[preset].model_dump(), **fields})
     except ValueError as e:
         raise ValueError(f"ALEX_LEARNER_CONFIG is not a valid AlexConfig: {e}") from None
 
@@ -60,7 +70,7 @@ def effector_range(bus, prefix: str, effector: str, timeout_s: float = 60.0,
 def main() -> None:
     settings = LearnerSettings()
     log = setup_logging(f"alex.{settings.learner_effector}")
-    config = learner_config(settings.learner_config)  # fail before touching the bus
+    config = learner_config(settings.learner_config, settings.learner)  # fail before the bus
     stop = stop_event()
     from alex_agent.learner import Alex
     from alex_agent.service import LearnerService

@@ -55,7 +55,12 @@ from alex_agent.learner import Alex  # noqa: E402
 from benchmarks.knn_baseline import KnnPolicy  # noqa: E402
 from devices.vision import COLOURS, detect_colours  # noqa: E402
 from services.runner.cli import parse_beam, parse_counts, parse_seeds  # noqa: E402
-from services.runner.paper import LEARNERS, PaperConfig, end_rule  # noqa: E402
+from services.runner.paper import (  # noqa: E402
+    DEFAULT_LEARNER,
+    LEARNERS,
+    PaperConfig,
+    end_rule,
+)
 from services.runner.report import beam_words  # noqa: E402
 from services.runner.results import DRIVING_M, is_clean_drive  # noqa: E402
 from services.tutor.coach import Coach  # noqa: E402
@@ -375,7 +380,7 @@ def main(argv=None) -> int:
                     "white blob what misleads the learners?)")
     ap.add_argument("--pursuit", action="store_true",
                     help="the tutor pure-pursues its A* path everywhere (planner.REACTIVE off)")
-    ap.add_argument("--learner", choices=tuple(LEARNERS), default="spec",
+    ap.add_argument("--learner", choices=tuple(LEARNERS), default=DEFAULT_LEARNER,
                     help="the learners' config, as `alex experiment paper --learner`; "
                     "--alex-set applies on top")
     ap.add_argument("--baseline", default="", metavar="knn:K",

@@ -185,7 +185,7 @@ def build_parser() -> argparse.ArgumentParser:
         dest="experiment_command", required=True)
     paper = experiment.add_parser("paper", help="stages 1a, 1b, 2, 3 with hot-plugged devices")
     from services.runner.cli import parse_beam, parse_counts
-    from services.runner.paper import LEARNERS, PaperConfig
+    from services.runner.paper import DEFAULT_LEARNER, LEARNERS, PaperConfig
 
     defaults = PaperConfig()
     paper.add_argument("--demos", type=int, default=defaults.demos,
@@ -196,9 +196,9 @@ def build_parser() -> argparse.ArgumentParser:
                            map(str, defaults.corrections_per_stage)) + ")")
     paper.add_argument("--trial-seeds", default="1000-1009",
                        help="hold-out seeds, e.g. 1000-1009 or 1000,1003")
-    paper.add_argument("--learner", choices=tuple(LEARNERS), default="spec",
-                       help="the learners' config: the specification's defaults, or one of "
-                       "the two memory-like ones measured against them (README)")
+    paper.add_argument("--learner", choices=tuple(LEARNERS), default=DEFAULT_LEARNER,
+                       help="the learners' config (alex_agent.presets): consistent (default), "
+                       "memory, or the specification's (spec); README")
     paper.add_argument("--beam", type=parse_beam, default=defaults.beam, metavar="DEG:RAYS",
                        help="the distance sensor as the nearest hit of RAYS rays over +-DEG "
                        "(default 0:1, one thin ray; README, stage 1b)")

@@ -15,6 +15,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from alex_agent.config import AlexConfig
+from alex_agent.presets import DEFAULT_LEARNER, LEARNERS  # noqa: F401 (re-exported)
 from schemas.learner import AmbiguitiesReply, ContextsReply, LearnerStats, RelevanceReply
 from services.runner.results import LearnerReport, Trial
 from services.runner.system import Episode, System
@@ -40,24 +41,7 @@ EFFECTORS = ("left-wheel", "right-wheel", "door")
 # 89/160. More in stage 3 (4-10) did worse on the tuning seeds.
 CORRECTIONS = (2, 4, 6, 2)
 
-# A learner config measured as an alternative to the specification's defaults (which the
-# experiment uses): small boxes grown by small steps, decisions only by the agents that
-# bound every sensor now alive (the older ones stay and learn), and the nearest of those
-# when none is valid, which is nearly always: ALEX then acts as a nearest-neighbour memory
-# of the demonstrations. Replica, validation (8 replicates x 3000-3019): stage 3 108/160
-# against 77/160, stage 2 door 128/160 against 123/160 (tuning 35/80 against 14/80), stage
-# 1b drove 1 m collision-free in 23/80 against 4/80 (3000-3009); but every box is then a
-# point, so the agents no longer tell a designer which signals matter, and it is not the
-# default (README, "What limits it"). `alex experiment paper --learner memory`.
-MEMORY_LEARNER = AlexConfig(creation_radius=0.005, avt_initial_step=0.002,
-                            fallback="nearest-all", deciders="most-bounded")
-# The memory's deciders with boxes that never grow over one of the last 2000
-# demonstrations of another action (AlexConfig.boxes): the best figures measured, stage 3
-# 127/160 and stage 2 door 136/160 on validation; its boxes are points too, so it is not
-# the default either (README, "What limits it"). `--learner consistent`.
-CONSISTENT_LEARNER = AlexConfig(creation_radius=0.005, fallback="nearest-all",
-                                deciders="most-bounded", boxes="consistent")
-LEARNERS = {"spec": AlexConfig(), "memory": MEMORY_LEARNER, "consistent": CONSISTENT_LEARNER}
+# The learners' named configs (alex_agent.presets); the experiment runs the default one.
 
 
 @dataclass(frozen=True)
@@ -69,7 +53,7 @@ class PaperConfig:
     trial_max_s: float = 40.0
     stuck_s: float = 4.0
     control_hz: int = 20
-    learner: AlexConfig = AlexConfig()  # every ALEX instance's (ALEX_LEARNER_CONFIG)
+    learner: AlexConfig = LEARNERS[DEFAULT_LEARNER]  # every ALEX instance's (ALEX_LEARNER_CONFIG)
     beam: tuple[float, int] = (0.0, 1)  # the distance sensor: degrees each side, rays
 
     def __post_init__(self) -> None:

@@ -110,12 +110,23 @@ def test_store_keeps_the_variant_fields(tmp_path):
     assert Alex.load(tmp_path / "s.db").config == cfg
 
 
-def test_the_learner_config_setting_parses_or_says_what_is_wrong():
+def test_the_learner_settings_name_a_preset_and_set_fields_on_top_or_say_what_is_wrong():
     from alex_agent.__main__ import learner_config
+    from alex_agent.presets import CONSISTENT, DEFAULT_LEARNER, LEARNERS
 
-    assert learner_config("") is None and learner_config("  ") is None
-    cfg = learner_config('{"creation_radius": 0.005, "deciders": "most-bounded"}')
-    assert cfg == AlexConfig(creation_radius=0.005, deciders="most-bounded")
-    for bad in ('{"creation_radius": -1}', '{"no_such_field": 1}', "{not json"):
+    assert DEFAULT_LEARNER == "consistent"
+    assert learner_config("") == learner_config("  ") == CONSISTENT
+    assert learner_config("", "spec") == AlexConfig()
+    # fields on top of the preset; the rest stay the preset's
+    cfg = learner_config('{"initial_capacity": 96}')
+    assert cfg == CONSISTENT.model_copy(update={"initial_capacity": 96})
+    assert cfg.boxes == "consistent"
+    # a full config (what the experiment runner passes) is taken whole, whatever the preset
+    for name, preset in LEARNERS.items():
+        assert learner_config(AlexConfig().model_dump_json(), name) == AlexConfig()
+        assert learner_config(preset.model_dump_json(), "spec") == preset
+    for bad in ('{"creation_radius": -1}', '{"no_such_field": 1}', "{not json", "[1, 2]"):
         with pytest.raises(ValueError, match="ALEX_LEARNER_CONFIG"):
             learner_config(bad)
+    with pytest.raises(ValueError, match="ALEX_LEARNER must be one of"):
+        learner_config("", "nearest")

@@ -1,0 +1,28 @@
+"""Named learner configs: the specification's rules and two memory-like ones measured
+against them (README, "The paper's experiment"). Every ALEX service, `alex experiment
+paper` and the replica take one by name (`ALEX_LEARNER`, `--learner`).
+
+Replica, validation (8 teaching replicates x seeds 3000-3019), at commit c5d0398:
+
+- `consistent` (the default): stage 3 122/160, stage 2 door 135/160. Its boxes never
+  grow over one of the last 2000 demonstrations of another action (AlexConfig.boxes),
+  start as small as the memory's, and only the agents that bound every sensor now alive
+  decide, the nearest of them when none is valid. Its boxes are nearly points, so its
+  relevance and bound figures tell a designer less than the specification's.
+- `memory`: small boxes grown by small steps with the same deciders: ALEX as a
+  nearest-neighbour memory of the demonstrations. Stage 3 61/160, stage 2 door 118/160.
+- `spec`: the specification's defaults (AlexConfig()), whose boxes a person can read.
+  Stage 3 37/160, stage 2 door 112/160.
+"""
+
+from __future__ import annotations
+
+from alex_agent.config import AlexConfig
+
+SPEC = AlexConfig()
+MEMORY = AlexConfig(creation_radius=0.005, avt_initial_step=0.002, fallback="nearest-all",
+                    deciders="most-bounded")
+CONSISTENT = AlexConfig(creation_radius=0.005, fallback="nearest-all",
+                        deciders="most-bounded", boxes="consistent")
+LEARNERS: dict[str, AlexConfig] = {"spec": SPEC, "memory": MEMORY, "consistent": CONSISTENT}
+DEFAULT_LEARNER = "consistent"
