@@ -26,3 +26,8 @@ CONSISTENT = AlexConfig(creation_radius=0.005, fallback="nearest-all",
                         deciders="most-bounded", boxes="consistent")
 LEARNERS: dict[str, AlexConfig] = {"spec": SPEC, "memory": MEMORY, "consistent": CONSISTENT}
 DEFAULT_LEARNER = "consistent"
+
+
+def preset_name(config: AlexConfig) -> str:
+    """The name of the preset `config` is, or 'custom'."""
+    return next((name for name, preset in LEARNERS.items() if preset == config), "custom")

@@ -8,6 +8,7 @@ import subprocess
 import time
 from pathlib import Path
 
+from alex_agent.presets import preset_name
 from services.runner.paper import (
     EFFECTORS,
     SENSORS,
@@ -84,7 +85,8 @@ def paper_results(cfg: PaperConfig, stages: list[Stage], ticks: int,
         code_version=code_version(),
         demo_seeds=[s for i in range(4) for s in cfg.demo_seeds(i)],
         correction_seeds=[s for i in range(4) for s in cfg.correction_seeds(i)],
-        trial_seeds=list(cfg.trial_seeds), distance_beam=cfg.beam, stages=stages,
+        trial_seeds=list(cfg.trial_seeds), distance_beam=cfg.beam,
+        learner=preset_name(cfg.learner), learner_config=cfg.learner.model_dump(), stages=stages,
         ticks_per_s=round(ticks / max(wall, 1e-9), 1), wall_s=round(wall, 1))
 
 

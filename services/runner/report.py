@@ -155,7 +155,8 @@ def beam_words(beam: tuple[float, int]) -> str:
 def header(results: PaperResults) -> str:
     return (f"Code {results.code_version}; {len(results.trial_seeds)} hold-out trial seeds "
             f"{results.trial_seeds}; {results.wall_s:.0f} s wall, {results.ticks_per_s:.0f} "
-            f"lock-step ticks/s. Distance sensor: {beam_words(results.distance_beam)}.")
+            f"lock-step ticks/s. Learners: {results.learner}. Distance sensor: "
+            f"{beam_words(results.distance_beam)}.")
 
 
 def write_outputs(results: PaperResults, inspections: dict[str, dict[str, Inspection]],

@@ -8,6 +8,7 @@ import pytest
 
 from alex_agent.config import AlexConfig
 from alex_agent.learner import Alex
+from alex_agent.presets import DEFAULT_LEARNER, LEARNERS
 from services.common.settings import free_port
 from services.runner.experiment import run_paper
 from services.runner.paper import PaperConfig
@@ -15,15 +16,16 @@ from services.runner.results import PaperResults, drove_clean
 from services.world.layout import PLACES
 
 pytestmark = pytest.mark.e2e
+LEARNER = LEARNERS[DEFAULT_LEARNER].model_copy(update={"initial_capacity": 96})
 
 
 @pytest.fixture(scope="module")
 def outcome(tmp_path_factory):
     out = tmp_path_factory.mktemp("paper")
-    # a learner config other than the default, differing only in preallocation (no
-    # behaviour), so the test can check that it reached the ALEX services
+    # the default learner but for its preallocation (no behaviour), so the test can check
+    # that the experiment's config reached the ALEX services
     cfg = PaperConfig(demos=3, corrections=2, trial_seeds=(1000, 1001, 1002, 1003),
-                      learner=AlexConfig(initial_capacity=96))
+                      learner=LEARNER)
     results = run_paper(cfg, out, free_port(), progress=print)
     return results, out
 
@@ -86,7 +88,9 @@ def test_outputs_are_written(outcome):
     # the experiment's learner config reached every ALEX service (their stores keep it)
     for effector in ("left-wheel", "right-wheel", "door"):
         config = Alex.load(out / "stores" / f"{effector}.sqlite").config
-        assert config == AlexConfig(initial_capacity=96)
+        assert config == LEARNER
+    assert loaded.learner == "custom" and AlexConfig(**loaded.learner_config) == LEARNER
+    assert "Learners: custom." in report
     for name in ("trajectories-1a.png", "trajectories-3.png", "fig8-overlap-1a.png",
                  "relevance-left-wheel.png"):
         assert (out / name).stat().st_size > 1000, name

@@ -130,3 +130,11 @@ def test_the_learner_settings_name_a_preset_and_set_fields_on_top_or_say_what_is
             learner_config(bad)
     with pytest.raises(ValueError, match="ALEX_LEARNER must be one of"):
         learner_config("", "nearest")
+
+
+def test_a_config_is_named_by_its_preset_or_custom():
+    from alex_agent.presets import LEARNERS, preset_name
+
+    assert {preset_name(c) for c in LEARNERS.values()} == set(LEARNERS)
+    assert preset_name(LEARNERS["consistent"].model_copy(update={"creation_radius": 0.01})) == (
+        "custom")
