@@ -152,7 +152,7 @@ services:
       <<: *env
       ALEX_LEARNER_EFFECTOR: left-wheel
       ALEX_LEARNER_STORE: ${ALEX_STORE_DIR:-.alex/stores}/left-wheel.sqlite
-      ALEX_LEARNER: ${ALEX_LEARNER:-consistent}  # a named config: consistent, memory or spec
+      ALEX_LEARNER: ${ALEX_LEARNER:-}  # consistent, memory or spec; empty: consistent, or the store's
       ALEX_LEARNER_CONFIG: ${ALEX_LEARNER_CONFIG:-}  # JSON of AlexConfig fields on top of it
       ALEX_WORLD_CLOCK: ${ALEX_WORLD_CLOCK:-realtime}
     volumes:
@@ -174,7 +174,7 @@ services:
       <<: *env
       ALEX_LEARNER_EFFECTOR: right-wheel
       ALEX_LEARNER_STORE: ${ALEX_STORE_DIR:-.alex/stores}/right-wheel.sqlite
-      ALEX_LEARNER: ${ALEX_LEARNER:-consistent}  # a named config: consistent, memory or spec
+      ALEX_LEARNER: ${ALEX_LEARNER:-}  # consistent, memory or spec; empty: consistent, or the store's
       ALEX_LEARNER_CONFIG: ${ALEX_LEARNER_CONFIG:-}  # JSON of AlexConfig fields on top of it
       ALEX_WORLD_CLOCK: ${ALEX_WORLD_CLOCK:-realtime}
     volumes:
@@ -197,7 +197,7 @@ services:
       <<: *env
       ALEX_LEARNER_EFFECTOR: door
       ALEX_LEARNER_STORE: ${ALEX_STORE_DIR:-.alex/stores}/door.sqlite
-      ALEX_LEARNER: ${ALEX_LEARNER:-consistent}  # a named config: consistent, memory or spec
+      ALEX_LEARNER: ${ALEX_LEARNER:-}  # consistent, memory or spec; empty: consistent, or the store's
       ALEX_LEARNER_CONFIG: ${ALEX_LEARNER_CONFIG:-}  # JSON of AlexConfig fields on top of it
       ALEX_WORLD_CLOCK: ${ALEX_WORLD_CLOCK:-realtime}
     volumes:

@@ -2,9 +2,11 @@
 
 Settings (`ALEX_*`): `LEARNER_EFFECTOR` (required), `LEARNER_STORE` (SQLite path; the
 learner carries on from it after a restart), `LEARNER` (a named config of
-`alex_agent.presets`: consistent, the default, memory or spec), `LEARNER_CONFIG` (a JSON
-object of `AlexConfig` fields set on top of it; a store keeps the config it was written
-with and refuses another), `WORLD_CLOCK` realtime|lockstep,
+`alex_agent.presets`: consistent, memory or spec), `LEARNER_CONFIG` (a JSON object of
+`AlexConfig` fields set on top of it). With neither set, a new store gets the default
+preset (consistent) and an existing one carries on with the config it was written with;
+with either set, a store written with another config is refused before the service
+touches the bus. `WORLD_CLOCK` realtime|lockstep,
 `LEARNER_DEADLINE_S`. The action range comes from the effector's `describe`.
 """
 
@@ -29,7 +31,7 @@ class LearnerSettings(BusSettings):
     learner_deadline_s: float = 0.5  # lock-step: wait this long for a late sensor
     learner_tutor_deadline_s: float = 1.5  # ... and this long for a present tutor
     learner_rate_hz: float = 20.0
-    learner: str = DEFAULT_LEARNER  # a name of alex_agent.presets.LEARNERS
+    learner: str = ""  # a name of alex_agent.presets.LEARNERS; empty: see choose_config
     learner_config: str = ""  # JSON object of AlexConfig fields set on top of it
 
 
@@ -53,6 +55,27 @@ def learner_config(text: str, preset: str = DEFAULT_LEARNER):
         raise ValueError(f"ALEX_LEARNER_CONFIG is not a valid AlexConfig: {e}") from None
 
 
+def choose_config(settings: LearnerSettings):
+    """The config to open the learner with, or None to carry on with the store's own.
+    Raises ValueError, naming both, when the settings ask for another config than the
+    store's, and on bad settings."""
+    from alex_agent.presets import preset_name
+    from alex_agent.store import stored_config
+
+    explicit = bool(settings.learner.strip() or settings.learner_config.strip())
+    stored = stored_config(settings.learner_store) if settings.learner_store else None
+    if not explicit:
+        return None if stored is not None else learner_config("")
+    config = learner_config(settings.learner_config, settings.learner.strip() or DEFAULT_LEARNER)
+    if stored is not None and stored != config:
+        raise ValueError(
+            f"store {settings.learner_store} holds a learner of config "
+            f"'{preset_name(stored)}', but ALEX_LEARNER / ALEX_LEARNER_CONFIG ask for "
+            f"'{preset_name(config)}': set them to match it, or unset both to carry on "
+            "with the store's, or remove the store to start a new learner")
+    return config
+
+
 def effector_range(bus, prefix: str, effector: str, timeout_s: float = 60.0,
                    stop=None) -> tuple[float, float]:
     """Ask the effector device for its action range, waiting for it to appear."""
@@ -70,7 +93,7 @@ def effector_range(bus, prefix: str, effector: str, timeout_s: float = 60.0,
 def main() -> None:
     settings = LearnerSettings()
     log = setup_logging(f"alex.{settings.learner_effector}")
-    config = learner_config(settings.learner_config, settings.learner)  # fail before the bus
+    config = choose_config(settings)  # fail before touching the bus
     stop = stop_event()
     from alex_agent.learner import Alex
     from alex_agent.service import LearnerService
@@ -87,8 +110,11 @@ def main() -> None:
         if store:
             Path(store).parent.mkdir(parents=True, exist_ok=True)
         alex = Alex(action_range=(lo, hi), config=config, store=store)
-        log.info("learning %s in [%s, %s]; %d agents from %s", settings.learner_effector, lo,
-                 hi, alex.n_agents, store or "memory")
+        from alex_agent.presets import preset_name
+
+        log.info("learning %s in [%s, %s] as '%s'; %d agents from %s",
+                 settings.learner_effector, lo, hi, preset_name(alex.config), alex.n_agents,
+                 store or "memory")
         try:
             service = LearnerService(alex, bus, settings.learner_effector, settings.prefix,
                                      settings.world_clock, settings.learner_deadline_s,

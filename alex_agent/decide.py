@@ -67,7 +67,7 @@ def most_bounded(agents: AgentTable, sig: SignalTable) -> np.ndarray:
     (they are kept, learn, and decide again if the sensor leaves). Measured on the paper
     replica with a small creation radius: this and the nearest of these agents as the
     fallback act like a nearest-neighbour memory of the demonstrations that saw every
-    signal (README, "What limits it")."""
+    signal (README, the ALEX section's opt-in variants, and docs/experiment-log.md)."""
     rows = np.arange(agents.n)
     if rows.size == 0:
         return rows

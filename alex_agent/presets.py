@@ -28,6 +28,15 @@ LEARNERS: dict[str, AlexConfig] = {"spec": SPEC, "memory": MEMORY, "consistent":
 DEFAULT_LEARNER = "consistent"
 
 
+
 def preset_name(config: AlexConfig) -> str:
-    """The name of the preset `config` is, or 'custom'."""
-    return next((name for name, preset in LEARNERS.items() if preset == config), "custom")
+    """`config` in words: a preset's name, or the nearest preset with the fields that
+    differ from it, e.g. 'consistent with initial_capacity=96'."""
+    mine = config.model_dump()
+
+    def differing(preset: AlexConfig) -> dict:
+        return {k: v for k, v in mine.items() if preset.model_dump()[k] != v}
+
+    name = min(LEARNERS, key=lambda n: len(differing(LEARNERS[n])))
+    diff = differing(LEARNERS[name])
+    return name if not diff else name + " with " + ", ".join(f"{k}={v}" for k, v in diff.items())

@@ -149,6 +149,19 @@ def _read_setup(conn: sqlite3.Connection):
     return tuple(setup["action_range"]), AlexConfig(**setup["config"])
 
 
+def stored_config(path) -> AlexConfig | None:
+    """The config the store at `path` was written with; None when it holds no learner yet."""
+    path = Path(path)
+    if not path.exists():
+        return None
+    conn = _connect(path, wal=True)
+    try:
+        setup = _read_setup(conn)
+    finally:
+        conn.close()
+    return None if setup is None else setup[1]
+
+
 class SqliteStore:
     """The store attached to a live learner (``Alex(..., store=path)``)."""
 

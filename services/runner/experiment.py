@@ -93,6 +93,7 @@ def paper_results(cfg: PaperConfig, stages: list[Stage], ticks: int,
 def service_env(cfg: PaperConfig, out: Path) -> dict[str, str]:
     """What the experiment sets for its services: stores, the learners' config, the beam."""
     return {"ALEX_STORE_DIR": str(out / "stores"),
+            "ALEX_LEARNER": "",  # the whole config is in the JSON: no preset from the shell
             "ALEX_LEARNER_CONFIG": cfg.learner.model_dump_json(),
             "ALEX_WORLD_BEAM_DEG": repr(float(cfg.beam[0])),
             "ALEX_WORLD_BEAM_RAYS": str(cfg.beam[1])}

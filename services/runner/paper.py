@@ -35,13 +35,12 @@ SENSORS = ("distance", "encoders", "camera")
 EFFECTORS = ("left-wheel", "right-wheel", "door")
 
 
-# Corrected runs per stage (1a, 1b, 2, 3). Measured with benchmarks/paper_offline.py over
-# 8 teaching replicates x 20 trial seeds (3000-3019) never used to choose it: stage 3
-# success 77/160 against 55/160 with 2 everywhere, stage 2 door reached 123/160 against
-# 89/160. More in stage 3 (4-10) did worse on the tuning seeds.
+# Corrected runs per stage (1a, 1b, 2, 3). Chosen for the specification's learner before
+# the camera fix (c5d0398), with benchmarks/paper_offline.py over 8 teaching replicates x
+# 20 trial seeds (3000-3019) never used to choose it: stage 3 success 77/160 against
+# 55/160 with 2 everywhere, stage 2 door reached 123/160 against 89/160. For the
+# consistent learner after it, on the tuning seeds: 4 in stage 3 34/80 against 39/80.
 CORRECTIONS = (2, 4, 6, 2)
-
-# The learners' named configs (alex_agent.presets); the experiment runs the default one.
 
 
 @dataclass(frozen=True)

@@ -97,10 +97,11 @@ class PaperResults(_Model):
     distance_beam: tuple[float, int] = Field(
         default=(0.0, 1), description="the distance sensor: half-angle in degrees and rays "
         "(0, 1: one thin ray; WorldConfig.beam_deg / beam_rays)")
-    learner: str = Field(default="spec", description="the learners' named config "
-                         "(alex_agent.presets), or 'custom'")
+    learner: str = Field(default="unknown", description="the learners' config in words: "
+                         "a preset's name (alex_agent.presets), or the nearest preset with "
+                         "the fields that differ ('unknown' in results written before it)")
     learner_config: dict = Field(default_factory=dict, description="every AlexConfig field "
-                                 "the learners ran with")
+                                 "the learners ran with (empty before it was recorded)")
     stages: list[Stage]
     ticks_per_s: float = Field(description="lock-step ticks per wall second, whole run")
     wall_s: float

@@ -89,8 +89,9 @@ def test_outputs_are_written(outcome):
     for effector in ("left-wheel", "right-wheel", "door"):
         config = Alex.load(out / "stores" / f"{effector}.sqlite").config
         assert config == LEARNER
-    assert loaded.learner == "custom" and AlexConfig(**loaded.learner_config) == LEARNER
-    assert "Learners: custom." in report
+    assert loaded.learner == "consistent with initial_capacity=96"
+    assert AlexConfig(**loaded.learner_config) == LEARNER
+    assert "Learners: consistent with initial_capacity=96." in report
     for name in ("trajectories-1a.png", "trajectories-3.png", "fig8-overlap-1a.png",
                  "relevance-left-wheel.png"):
         assert (out / name).stat().st_size > 1000, name

@@ -97,7 +97,7 @@ def test_recent_returns_the_last_k_pushes():
 
 @pytest.mark.parametrize("explicit", [True, False])
 def test_a_consistent_learner_reopens_with_its_whole_window(tmp_path, explicit):
-    """Reopened with its config or without one (a service with no ALEX_LEARNER_CONFIG),
+    """Reopened with its config or without one (a service with no learner setting),
     the window has the stored config's size, wrapped as it was."""
     cfg = AlexConfig(boxes="consistent", demo_window=3, consistency_window=10)
     alex = Alex((-1, 1), cfg, store=tmp_path / "s.db")

@@ -132,9 +132,49 @@ def test_the_learner_settings_name_a_preset_and_set_fields_on_top_or_say_what_is
         learner_config("", "nearest")
 
 
-def test_a_config_is_named_by_its_preset_or_custom():
+def test_a_config_is_named_by_its_preset_or_the_nearest_preset_and_what_differs():
     from alex_agent.presets import LEARNERS, preset_name
 
     assert {preset_name(c) for c in LEARNERS.values()} == set(LEARNERS)
     assert preset_name(LEARNERS["consistent"].model_copy(update={"creation_radius": 0.01})) == (
-        "custom")
+        "consistent with creation_radius=0.01")
+    assert preset_name(AlexConfig(winner="specific")) == "spec with winner=specific"
+
+
+def _settings(store, **env):
+    from alex_agent.__main__ import LearnerSettings
+
+    return LearnerSettings(learner_effector="left-wheel", learner_store=str(store), **env)
+
+
+def _write_store(path, config):
+    alex = Alex((-1, 1), config, store=path)
+    alex.step({"a": 0.5}, 1.0)
+    alex.close()
+
+
+def test_with_no_learner_setting_a_new_store_gets_the_default_and_an_old_one_keeps_its_own(
+        tmp_path):
+    from alex_agent.__main__ import choose_config
+    from alex_agent.presets import CONSISTENT, SPEC
+
+    assert choose_config(_settings(tmp_path / "new.sqlite")) == CONSISTENT
+    assert choose_config(_settings(tmp_path / "new.sqlite", learner_config="  ")) == CONSISTENT
+    _write_store(tmp_path / "old.sqlite", SPEC)  # e.g. written before the default changed
+    assert choose_config(_settings(tmp_path / "old.sqlite")) is None  # the store's own
+    again = Alex((-1, 1), None, store=tmp_path / "old.sqlite")
+    assert again.config == SPEC
+    again.close()
+
+
+def test_a_learner_setting_that_contradicts_the_store_is_refused_naming_both(tmp_path):
+    from alex_agent.__main__ import choose_config
+    from alex_agent.presets import SPEC
+
+    _write_store(tmp_path / "s.sqlite", SPEC)
+    assert choose_config(_settings(tmp_path / "s.sqlite", learner="spec")) == SPEC
+    with pytest.raises(ValueError, match="holds a learner of config 'spec'.*ask for "
+                       "'consistent'.*remove the store"):
+        choose_config(_settings(tmp_path / "s.sqlite", learner="consistent"))
+    with pytest.raises(ValueError, match="ALEX_LEARNER must be one of"):
+        choose_config(_settings(tmp_path / "other.sqlite", learner="nearest"))
