@@ -28,7 +28,6 @@ LEARNERS: dict[str, AlexConfig] = {"spec": SPEC, "memory": MEMORY, "consistent":
 DEFAULT_LEARNER = "consistent"
 
 
-
 def preset_name(config: AlexConfig) -> str:
     """`config` in words: a preset's name, or the nearest preset with the fields that
     differ from it, e.g. 'consistent with initial_capacity=96'."""
