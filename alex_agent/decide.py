@@ -28,6 +28,15 @@ def n_bounded(agents: AgentTable, rows: np.ndarray, sig: SignalTable) -> np.ndar
     return (np.isfinite(lo) | np.isfinite(hi)).sum(axis=0)
 
 
+def restrict(rows: np.ndarray, among: np.ndarray, n: int) -> np.ndarray:
+    """The ``rows`` that are also in ``among`` (both ascending rows of a table of ``n``), as
+    ``np.intersect1d`` gives them, with one mask instead of a sort: the deciders' per-tick
+    cost."""
+    keep = np.zeros(n, bool)
+    keep[among] = True
+    return rows[keep[rows]]
+
+
 def best_valid(agents: AgentTable, rows: np.ndarray, sig: SignalTable,
                winner: str = "utility") -> int | None:
     """Row of the valid agent with the highest utility; ties: smallest normalised volume,
@@ -68,11 +77,14 @@ def most_bounded(agents: AgentTable, sig: SignalTable) -> np.ndarray:
     replica with a small creation radius: this and the nearest of these agents as the
     fallback act like a nearest-neighbour memory of the demonstrations that saw every
     signal (README, the ALEX section's opt-in variants, and docs/experiment-log.md)."""
-    rows = np.arange(agents.n)
-    if rows.size == 0:
-        return rows
-    nb = n_bounded(agents, rows, sig)
-    return rows[nb == nb.max()]
+    n = agents.n
+    if n == 0:
+        return np.arange(0)
+    lo, hi = agents.lo[:, :n], agents.hi[:, :n]  # every agent: views, no fancy indexing
+    if not sig.present.all():
+        lo, hi = lo[sig.present], hi[sig.present]
+    nb = (np.isfinite(lo) | np.isfinite(hi)).sum(axis=0)  # n_bounded of every row
+    return np.flatnonzero(nb == nb.max())
 
 
 def nearest(agents: AgentTable, sig: SignalTable, rows: np.ndarray | None = None) -> int | None:
@@ -113,7 +125,7 @@ def fallback(agents: AgentTable, sig: SignalTable, mode: str = "nearest", k: int
     if mode in ("nearest", "hold"):  # hold: the learner keeps its last winner, else nearest
         if among is None:
             return nearest(agents, sig)
-        ext = np.intersect1d(agents.extensible(sig.xa, sig.xb), among)
+        ext = restrict(agents.extensible(sig.xa, sig.xb), among, agents.n)
         return nearest(agents, sig, ext if ext.size else among)
     rows = np.arange(agents.n) if among is None else among
     if mode == "nearest-all":

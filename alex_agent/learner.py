@@ -127,7 +127,8 @@ class Alex:
         valid_rows = agents.valid(sig.xa, sig.xb)
         cfg = self.config
         among = decide.most_bounded(agents, sig) if cfg.deciders == "most-bounded" else None
-        candidates = valid_rows if among is None else np.intersect1d(valid_rows, among)
+        candidates = valid_rows if among is None else decide.restrict(valid_rows, among,
+                                                                       agents.n)
         row = decide.best_valid(agents, candidates, sig, cfg.winner)
         from_valid = row is not None
         if row is None and cfg.fallback == "hold" and self._held is not None:

@@ -7,7 +7,10 @@ three situations: ``exploit`` (no tutor, x inside some agent's box: the usual ca
 The learner state is built with ``alex_agent.synthetic.populate_random``; the measured call
 is the real ``Alex.step``. In ``tutor`` mode both learners are reset to the populated state
 every 20 steps (outside the timing) so the agent count stays put. ``store`` rows: the same
-steps with ``Alex(..., store=path)`` (one SQLite transaction per step).
+steps with ``Alex(..., store=path)`` (one SQLite transaction per step). ``default`` rows:
+the same three situations for the product's default learner (``alex_agent.presets``,
+``consistent``: every new or grown box is checked against its 2000 remembered
+demonstrations) against the specification's config, on 1,000 agents with a full window.
 
     python benchmarks/bench_alex.py [--quick] [--out benchmarks/results/alex.json]
 """
@@ -32,6 +35,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from reference_alex import RefAlex  # noqa: E402
 
 from alex_agent import Alex  # noqa: E402
+from alex_agent.presets import DEFAULT_LEARNER, LEARNERS  # noqa: E402
 from alex_agent.synthetic import point_inside, populate_random  # noqa: E402
 
 ACTIONS = (-100.0, -50.0, 0.0, 50.0, 100.0)
@@ -69,11 +73,33 @@ def summary(ts: list[float]) -> dict:
             "steps": int(a.size)}
 
 
-def build(n: int, m: int, seed: int):
+def build(n: int, m: int, seed: int, config=None, demos: int | None = None):
     rng = np.random.default_rng(seed)
-    alex = Alex(action_range=(-100.0, 100.0))
-    ids = populate_random(alex, n, m, rng)
+    alex = Alex(action_range=(-100.0, 100.0), config=config)
+    ids = populate_random(alex, n, m, rng, demos=demos)
     return alex, ids, rng
+
+
+def run_default(quick: bool, seed: int) -> list[dict]:
+    """The default learner's step against the specification's, 1,000 agents, full window."""
+    k = {"exploit": 300 if quick else 2000, "exploit-miss": 100 if quick else 600,
+         "tutor": 100 if quick else 600}
+    rows = []
+    for m in (11, 32):  # 11: the paper's stage 3 signals
+        for name in ("spec", DEFAULT_LEARNER):
+            config = LEARNERS[name]
+            alex, ids, rng = build(1000, m, seed, config, demos=config.window_capacity)
+            for mode, n in k.items():
+                obs = observations(alex, ids, rng, n, mode)
+                tutor = rng.choice(ACTIONS, n).tolist() if mode == "tutor" else None
+                t = summary(time_steps(alex if tutor else copy.deepcopy(alex), obs, tutor,
+                                       budget_s=1e9))
+                rows.append({"learner": name, "agents": 1000, "signals": m, "mode": mode,
+                             "window": config.window_capacity, "alex": t})
+                print(f"default {name:<10} 1000 {m:>3} {mode:<13} window "
+                      f"{config.window_capacity:>4}  median {t['median_us']:8.1f} us  "
+                      f"p99 {t['p99_us']:8.1f} us")
+    return rows
 
 
 def run(quick: bool, seed: int) -> list[dict]:
@@ -159,9 +185,10 @@ def main(argv=None) -> int:
           "   (microseconds per step; ref-sc: short-circuit reference)")
     rows = run(args.quick, args.seed)
     store = run_store(args.quick, args.seed)
+    default = run_default(args.quick, args.seed)
     result = {"quick": args.quick, "seed": args.seed, "python": sys.version.split()[0],
               "numpy": np.__version__, "machine": platform.platform(), "steps": rows,
-              "store": store, "targets": targets(rows)}
+              "store": store, "default_learner": default, "targets": targets(rows)}
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(result, indent=2))
     print("targets:", result["targets"])

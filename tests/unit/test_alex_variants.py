@@ -1,6 +1,7 @@
 """The decision-rule variants of AlexConfig (winner, fallback, deciders): defaults keep the
 spec's rules."""
 
+import numpy as np
 import pytest
 
 from alex_agent import Alex, AlexConfig
@@ -178,3 +179,29 @@ def test_a_learner_setting_that_contradicts_the_store_is_refused_naming_both(tmp
         choose_config(_settings(tmp_path / "s.sqlite", learner="consistent"))
     with pytest.raises(ValueError, match="ALEX_LEARNER must be one of"):
         choose_config(_settings(tmp_path / "other.sqlite", learner="nearest"))
+
+
+def test_the_deciders_fast_paths_equal_their_definitions():
+    """most_bounded (sliced, no fancy indexing) is the agents bounding the most present
+    signals by n_bounded, and restrict is np.intersect1d, on tables with unbounded sides,
+    an absent signal and rows of any order of ids."""
+    from alex_agent import decide
+    from alex_agent.synthetic import populate_random
+
+    rng = np.random.default_rng(3)
+    for n in (1, 50, 400):
+        alex = Alex((-100.0, 100.0))
+        ids = populate_random(alex, n, 6, rng)
+        agents = alex._agents
+        agents.lo[:, :n][rng.random((6, n)) < 0.3] = -np.inf  # some sides unbounded
+        agents.hi[:, :n][rng.random((6, n)) < 0.3] = np.inf
+        alex.step({sid: 0.5 for sid in ids[:-1]})  # the last signal absent this tick
+        sig = alex._sig
+        assert not sig.present.all()
+        rows = np.arange(agents.n)
+        nb = decide.n_bounded(agents, rows, sig)
+        assert np.array_equal(decide.most_bounded(agents, sig), rows[nb == nb.max()])
+        for _ in range(20):
+            a = np.flatnonzero(rng.random(agents.n) < 0.5)
+            b = np.flatnonzero(rng.random(agents.n) < 0.5)
+            assert np.array_equal(decide.restrict(a, b, agents.n), np.intersect1d(a, b))
