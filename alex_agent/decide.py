@@ -21,10 +21,17 @@ def oldest(agents: AgentTable, rows: np.ndarray) -> int:
     return int(rows[np.argmin(agents.ids[rows])])
 
 
-def n_bounded(agents: AgentTable, rows: np.ndarray, sig: SignalTable) -> np.ndarray:
-    """Per row, how many of the present signals the agent bounds (its specificity)."""
-    present = np.flatnonzero(sig.present)
-    lo, hi = agents.lo[np.ix_(present, rows)], agents.hi[np.ix_(present, rows)]
+def n_bounded(agents: AgentTable, rows: np.ndarray | None, sig: SignalTable) -> np.ndarray:
+    """Per row, how many of the present signals the agent bounds (its specificity).
+    ``rows=None``: every agent, on slices of the tables (no fancy indexing: the deciders'
+    per-tick cost)."""
+    if rows is None:
+        lo, hi = agents.lo[:, :agents.n], agents.hi[:, :agents.n]
+        if not sig.present.all():
+            lo, hi = lo[sig.present], hi[sig.present]
+    else:
+        present = np.flatnonzero(sig.present)
+        lo, hi = agents.lo[np.ix_(present, rows)], agents.hi[np.ix_(present, rows)]
     return (np.isfinite(lo) | np.isfinite(hi)).sum(axis=0)
 
 
@@ -77,13 +84,9 @@ def most_bounded(agents: AgentTable, sig: SignalTable) -> np.ndarray:
     replica with a small creation radius: this and the nearest of these agents as the
     fallback act like a nearest-neighbour memory of the demonstrations that saw every
     signal (README, the ALEX section's opt-in variants, and docs/experiment-log.md)."""
-    n = agents.n
-    if n == 0:
+    if agents.n == 0:
         return np.arange(0)
-    lo, hi = agents.lo[:, :n], agents.hi[:, :n]  # every agent: views, no fancy indexing
-    if not sig.present.all():
-        lo, hi = lo[sig.present], hi[sig.present]
-    nb = (np.isfinite(lo) | np.isfinite(hi)).sum(axis=0)  # n_bounded of every row
+    nb = n_bounded(agents, None, sig)
     return np.flatnonzero(nb == nb.max())
 
 

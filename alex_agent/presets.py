@@ -34,7 +34,8 @@ def preset_name(config: AlexConfig) -> str:
     mine = config.model_dump()
 
     def differing(preset: AlexConfig) -> dict:
-        return {k: v for k, v in mine.items() if preset.model_dump()[k] != v}
+        theirs = preset.model_dump()
+        return {k: v for k, v in mine.items() if theirs[k] != v}
 
     name = min(LEARNERS, key=lambda n: len(differing(LEARNERS[n])))
     diff = differing(LEARNERS[name])

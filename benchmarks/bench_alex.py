@@ -80,10 +80,14 @@ def build(n: int, m: int, seed: int, config=None, demos: int | None = None):
     return alex, ids, rng
 
 
+def steps_per_mode(quick: bool) -> dict[str, int]:
+    return {"exploit": 300 if quick else 2000, "exploit-miss": 100 if quick else 600,
+            "tutor": 100 if quick else 600}
+
+
 def run_default(quick: bool, seed: int) -> list[dict]:
     """The default learner's step against the specification's, 1,000 agents, full window."""
-    k = {"exploit": 300 if quick else 2000, "exploit-miss": 100 if quick else 600,
-         "tutor": 100 if quick else 600}
+    k = steps_per_mode(quick)
     rows = []
     for m in (11, 32):  # 11: the paper's stage 3 signals
         for name in ("spec", DEFAULT_LEARNER):
@@ -103,8 +107,7 @@ def run_default(quick: bool, seed: int) -> list[dict]:
 
 
 def run(quick: bool, seed: int) -> list[dict]:
-    steps = {"exploit": 300 if quick else 2000, "exploit-miss": 100 if quick else 600,
-             "tutor": 100 if quick else 600}
+    steps = steps_per_mode(quick)
     ref_budget = 0.5 if quick else 3.0
     rows = []
     for n in (10, 100, 1000, 10000):
