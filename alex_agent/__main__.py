@@ -18,7 +18,7 @@ from typing import Literal
 
 from pydantic_settings import SettingsConfigDict
 
-from alex_agent.presets import DEFAULT_LEARNER
+from alex_agent.presets import DEFAULT_LEARNER, LEARNERS, preset_name
 from services.common.lifecycle import setup_logging, stop_event
 from services.common.settings import BusSettings
 
@@ -42,7 +42,6 @@ def learner_config(text: str, preset: str = DEFAULT_LEARNER):
     import json
 
     from alex_agent.config import AlexConfig
-    from alex_agent.presets import LEARNERS
 
     if preset not in LEARNERS:
         raise ValueError(f"ALEX_LEARNER must be one of {', '.join(LEARNERS)}, got {preset!r}")
@@ -59,7 +58,6 @@ def choose_config(settings: LearnerSettings):
     """The config to open the learner with, or None to carry on with the store's own.
     Raises ValueError, naming both, when the settings ask for another config than the
     store's, and on bad settings."""
-    from alex_agent.presets import preset_name
     from alex_agent.store import stored_config
 
     explicit = bool(settings.learner.strip() or settings.learner_config.strip())
@@ -110,8 +108,6 @@ def main() -> None:
         if store:
             Path(store).parent.mkdir(parents=True, exist_ok=True)
         alex = Alex(action_range=(lo, hi), config=config, store=store)
-        from alex_agent.presets import preset_name
-
         log.info("learning %s in [%s, %s] as '%s'; %d agents from %s",
                  settings.learner_effector, lo, hi, preset_name(alex.config), alex.n_agents,
                  store or "memory")
