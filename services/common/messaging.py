@@ -83,7 +83,18 @@ def decode_request(key: str, payload: bytes, model: type[WireModel], rejections:
 
 
 def query_typed(bus: Bus, selector: str, payload: WireModel | None = None,
-                timeout: float = 2.0, prefix: str = DEFAULT_PREFIX) -> list[WireModel]:
-    """Query and decode every reply (a malformed reply raises `MessageError`)."""
+                timeout: float = 2.0, prefix: str = DEFAULT_PREFIX,
+                rejections: Rejections | None = None) -> list[WireModel]:
+    """Query and decode every reply. A malformed reply raises `MessageError`; with
+    `rejections`, it is counted and logged there and left out instead (one bad replier
+    among several costs only its own reply)."""
     raw = bus.get(selector, encode(payload) if payload is not None else None, timeout)
-    return [decode(m.key, m.payload, prefix) for m in raw]
+    if rejections is None:
+        return [decode(m.key, m.payload, prefix) for m in raw]
+    out = []
+    for m in raw:
+        try:
+            out.append(decode(m.key, m.payload, prefix))
+        except MessageError as err:
+            rejections.reject(m.key, err)
+    return out

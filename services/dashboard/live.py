@@ -17,14 +17,22 @@ import numpy as np
 
 from schemas.base import MessageError
 from schemas.frames import decode_frame
-from schemas.keyspace import decode, key
+from schemas.keyspace import key
 from services.common.bus import Bus
 from services.common.messaging import Rejections, query_typed, subscribe_typed
 
 log = logging.getLogger(__name__)
 TRAIL = 600  # rover positions kept for the map (30 s at 20 Hz)
 TUTOR_FRESH_S = 1.0  # a tutor message older than this is no longer shown
-AGENTS_SHOWN = 12  # agents per learner on the page, the most often valid first
+AGENTS_SHOWN = 12  # agents per learner on the page by default ...
+MAX_AGENTS_SHOWN = 500  # ... and at most (the page offers 12, 50 and 500)
+# the orders the page offers for a learner's agents: the most often valid, the highest
+# utility or the newest first (ties: the oldest id first)
+AGENT_ORDERS = {
+    "valid": lambda a: (-a.times_valid, a.id),
+    "utility": lambda a: (-a.utility, a.id),
+    "newest": lambda a: -a.id,
+}
 IDENTIFIER = re.compile(r"[a-z][a-z0-9_-]{0,62}")  # an effector name (schemas.base.Identifier)
 FRAME_FRESH_S = 2.0  # nor a camera frame (the world puts one per tick while a camera lives)
 
@@ -161,17 +169,11 @@ class LiveView:
     def _ask_learners(self, topic: str, timeout: float, effector: str = "*") -> list:
         """Every learner's reply on `topic`; a malformed one is counted and left out."""
         try:
-            replies = self.bus.get(f"{self.prefix}/learner/{effector}/{topic}", None, timeout)
+            return query_typed(self.bus, f"{self.prefix}/learner/{effector}/{topic}",
+                               timeout=timeout, prefix=self.prefix, rejections=self.rejections)
         except Exception as err:  # refused, or the bus is gone: that column stays empty
             log.warning("learner %s: %s", topic, err)
             return []
-        out = []
-        for reply in replies:
-            try:
-                out.append(decode(reply.key, reply.payload, self.prefix))
-            except MessageError as err:
-                self.rejections.reject(reply.key, err)
-        return out
 
     def learners(self, timeout: float = 0.5) -> list[dict]:
         """What each live learner says of itself, by effector: its `stats` counters, plus
@@ -190,15 +192,26 @@ class LiveView:
                                                 "window": a.window}
         return [out[e] for e in sorted(out)]
 
-    def agents(self, effector: str, top: int = AGENTS_SHOWN, timeout: float = 2.0) -> dict | None:
-        """The `top` agents of one learner that were valid most often, each with its
+    def agents(self, effector: str, top: int = AGENTS_SHOWN, order: str = "valid",
+               timeout: float = 2.0) -> dict | None:
+        """The first `top` agents of one learner in `order` (AGENT_ORDERS), each with its
         action, utility, counts and, per bounded signal, its bounds: `lo`/`hi` as learnt
         (None = unbounded) and `at` as fractions of the signal's extent (its declared range
         and the values seen), clipped to 0..1, or None when the signal has no extent yet:
-        what the paper's figures 8 and 11 draw. None when that learner does not answer;
-        `UnreadableReply` when it answered with something that does not decode."""
+        what the paper's figures 8 and 11 draw. The agent behind the learner's last published
+        action (`proposer`: it acted, or proposed while the tutor spoke, as
+        `proposer_origin` says) is listed too, last, when it is not among them: "why did
+        it do that" is the question a designer asks first. None
+        when that learner does not answer; `UnreadableReply` when it answered with
+        something that does not decode; ValueError for a bad name, count or order."""
         if not IDENTIFIER.fullmatch(effector):
             raise ValueError(f"not an effector name: {effector!r}")
+        if not 1 <= top <= MAX_AGENTS_SHOWN:
+            raise ValueError(f"top: 1..{MAX_AGENTS_SHOWN} agents, got {top}")
+        if order not in AGENT_ORDERS:
+            raise ValueError(f"order: one of {', '.join(AGENT_ORDERS)}, got {order!r}")
+        with self._lock:
+            last = dict(self._actions.get(effector) or {})
         refused = self.rejections.count.value
         replies = [r for r in self._ask_learners("contexts", timeout, effector)
                    if r.effector == effector]
@@ -217,12 +230,16 @@ class LiveView:
                  1.0 if b.hi is None else (b.hi - lo) / (hi - lo)]
             return [round(min(1.0, max(0.0, v)), 4) for v in f]
 
-        agents = sorted(snap.agents, key=lambda a: (-a.times_valid, a.id))[:top]
+        agents = sorted(snap.agents, key=AGENT_ORDERS[order])[:top]
+        proposer, listed = last.get("agent_id"), len(agents)
+        if proposer is not None and all(a.id != proposer for a in agents):
+            agents += [a for a in snap.agents if a.id == proposer]  # none if gone since
         return {
-            "effector": effector, "n_agents": len(snap.agents),
+            "effector": effector, "n_agents": len(snap.agents), "order": order, "listed": listed,
+            "proposer": proposer, "proposer_origin": last.get("origin"),
             "signals": [s.id for s in snap.signals],
             "agents": [{"id": a.id, "action": a.action, "utility": a.utility,
-                        "times_valid": a.times_valid,
+                        "times_valid": a.times_valid, "proposer": a.id == proposer,
                         "bounds": {sig: {"lo": b.lo, "hi": b.hi, "at": at(b, sig)}
                                    for sig, b in a.bounds.items()
                                    if b.lo is not None or b.hi is not None}}

@@ -5,7 +5,9 @@
     GET  /api/state       LiveView.snapshot() plus what the hand tutor holds
     GET  /api/learners    every live learner's stats, relevance and ambiguity (queries)
     GET  /api/camera.png  the rover camera's latest frame (404 without a camera)
-    GET  /api/agents/<effector>  that learner's most often valid agents and their bounds
+    GET  /api/agents/<effector>[?top=N&order=valid|utility|newest]  that learner's first N
+                          agents (12) in that order (the most often valid first) with their
+                          bounds, and the agent behind its last action
     POST /api/hand        {"command": "forward"} holds a command (repeat it to keep it),
                           {"release": "wheels" | "door" | "all"} lets go
     POST /api/tutor-mode  {"mode": "silent" | "demonstrate" | "corrective"}: the virtual
@@ -26,6 +28,7 @@ import threading
 from http import HTTPStatus
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from pathlib import Path
+from urllib.parse import parse_qs
 
 from pydantic import ValidationError
 
@@ -35,7 +38,7 @@ from schemas.run import TutorControl
 from services.common.bus import QueryRejected
 from services.common.messaging import Rejections, query_typed
 from services.dashboard.hand import HOLD_S, REPEAT_S, HandTutor, UnknownCommand
-from services.dashboard.live import LiveView, UnreadableReply
+from services.dashboard.live import AGENTS_SHOWN, LiveView, UnreadableReply
 from services.tutor.human import COMMANDS
 
 log = logging.getLogger(__name__)
@@ -92,9 +95,22 @@ class Dashboard:
             raise BadRequest("no virtual tutor answered", HTTPStatus.SERVICE_UNAVAILABLE)
         return replies[0].model_dump()
 
-    def agents(self, effector: str) -> dict:
+    def agents(self, tail: str) -> dict:
+        """`/api/agents/<tail>`: an effector's name, then optionally `?top=N&order=NAME`."""
+        effector, _, query = tail.partition("?")
         try:
-            reply = self.live.agents(effector)
+            params = parse_qs(query, keep_blank_values=True, strict_parsing=bool(query))
+        except ValueError:
+            raise BadRequest(f"not a query: {query!r}") from None
+        unknown = set(params) - {"top", "order"}
+        if unknown or any(len(v) > 1 for v in params.values()):
+            raise BadRequest(f"expected ?top=N&order=NAME once each, got {query!r}")
+        top = params.get("top", [str(AGENTS_SHOWN)])[0]
+        if not top.isdigit():
+            raise BadRequest(f"top: a number of agents, got {top!r}")
+        order = params.get("order", ["valid"])[0]
+        try:
+            reply = self.live.agents(effector, top=int(top), order=order)
         except UnreadableReply as err:
             raise BadRequest(str(err), HTTPStatus.BAD_GATEWAY) from None
         except ValueError as err:

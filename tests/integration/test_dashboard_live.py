@@ -9,6 +9,7 @@ import time
 
 import pytest
 
+from schemas.actions import Action
 from schemas.keyspace import decode, encode
 from schemas.signals import SignalSample
 from services.common.settings import free_port
@@ -74,19 +75,20 @@ def publish_frame(bus, prefix: str) -> None:
 
 
 def serve_a_learner(bus, prefix: str) -> list:
-    """`stats` and `contexts` queryables of a learner with two agents."""
+    """`stats` and `contexts` queryables of a learner with three agents: the most often
+    valid is the newest, the highest utility the oldest."""
     from alex_agent.models import AgentView, Bound, SignalView, Snapshot, Stats
     from schemas.learner import ContextsReply, LearnerStats
 
     stats = LearnerStats(effector="left-wheel", ticks=9, demonstrations=9, agreements=8,
-                         agents=2, created=2, destroyed=0, rejected=0)
+                         agents=3, created=3, destroyed=0, rejected=0)
     signal = SignalView(id="distance/range", declared_min=0.0, declared_max=2.0, min=0.0,
                         max=2.0, span=2.0)
-    agents = [AgentView(id=k, action=100.0, utility=1.0, times_valid=10 * k, times_right=k,
+    agents = [AgentView(id=k, action=100.0, utility=1.0 / k, times_valid=10 * k, times_right=k,
                         times_wrong=0, bounds={"distance/range": Bound(lo=0.2 * k, hi=1.0)})
-              for k in (1, 2)]
-    counters = Stats(ticks=9, demonstrations=9, agreements=8, agents_created=2,
-                     agents_destroyed=0, n_agents=2, n_signals=1, agreement_rate=0.9,
+              for k in (1, 2, 3)]
+    counters = Stats(ticks=9, demonstrations=9, agreements=8, agents_created=3,
+                     agents_destroyed=0, n_agents=3, n_signals=1, agreement_rate=0.9,
                      agents_per_demonstration=0.2)
     contexts = ContextsReply(effector="left-wheel", snapshot=Snapshot(
         action_range=(-100.0, 100.0), action_tolerance=1.0, signals=[signal], agents=agents,
@@ -146,6 +148,7 @@ def test_in_a_browser_the_page_shows_signals_and_a_held_arrow_key_teaches(
     from selenium.webdriver.common.action_chains import ActionChains
     from selenium.webdriver.common.by import By
     from selenium.webdriver.common.keys import Keys
+    from selenium.webdriver.support.ui import Select
 
     seen = TutorLog(bus, prefix)
     browser = _browser()
@@ -203,8 +206,18 @@ def test_in_a_browser_the_page_shows_signals_and_a_held_arrow_key_teaches(
         row[0].click()
         agents = poll_until(
             lambda: browser.find_elements(By.CSS_SELECTOR, "#agents tr[data-agent]"), 10)
-        assert [a.get_attribute("data-agent") for a in agents] == ["2", "1"]  # most valid first
+        assert [a.get_attribute("data-agent") for a in agents] == ["3", "2", "1"]  # most valid
         assert browser.find_elements(By.CSS_SELECTOR, '#agents tr[data-agent="2"] .span i')
+        # the learner acts with agent 2: its row is marked, and the note says so
+        bus.put(f"{prefix}/action/left-wheel", encode(Action(
+            value=100.0, origin="alex", agent_id=2, utility=0.5, tick=1)))
+        poll_until(lambda: browser.find_elements(
+            By.CSS_SELECTOR, '#agents tr.proposer[data-agent="2"]'), 10)
+        assert "agent 2 chose its last action" in browser.find_element(By.ID, "agents").text
+        # another order, chosen on the page
+        Select(browser.find_element(By.ID, "agentsorder")).select_by_value("utility")
+        poll_until(lambda: [a.get_attribute("data-agent") for a in browser.find_elements(
+            By.CSS_SELECTOR, "#agents tr[data-agent]")] == ["1", "2", "3"], 10)
         for handle in handles:
             handle.close()
     finally:

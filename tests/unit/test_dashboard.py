@@ -225,7 +225,8 @@ def contexts_reply(effector: str, n_agents: int) -> bytes:
                           min=-1.0, max=159.0, span=160.0),
                SignalView(id="encoders/left", declared_min=None, declared_max=None, min=None,
                           max=None, span=1.0)]  # no extent yet
-    agents = [AgentView(id=k, action=100.0, utility=0.5, times_valid=k, times_right=k,
+    agents = [AgentView(id=k, action=100.0, utility=k * 7 % 20 / 20, times_valid=k,
+                        times_right=k,
                         times_wrong=0,
                         bounds={"distance/range": Bound(lo=0.5, hi=1.0 + k / 20),
                                 "camera/white_x": Bound(lo=None, hi=None) if k < 19 else
@@ -261,6 +262,37 @@ def test_a_learners_agents_come_most_valid_first_with_bounds_as_fractions(server
         assert call(srv.url + "/api/agents/" + bad)[0] == 400, bad
     bus.declare_queryable("alex/learner/door/contexts", lambda _k, _p: b"{}")
     assert call(srv.url + "/api/agents/door")[0] == 502  # answered, unreadable
+
+
+def test_a_learners_agents_come_in_the_order_asked_with_the_one_behind_its_last_action(
+        server):
+    srv, bus = server
+    bus.declare_queryable("alex/learner/left-wheel/contexts",
+                          lambda _k, _p: contexts_reply("left-wheel", 20))
+    ids = lambda reply: [a["id"] for a in reply["agents"]]  # noqa: E731
+    status, reply = call(srv.url + "/api/agents/left-wheel?top=3&order=utility")
+    assert status == 200 and ids(reply) == [17, 14, 11]  # utilities 0.95, 0.9, 0.85
+    assert reply["proposer"] is None and not any(a["proposer"] for a in reply["agents"])
+    assert ids(call(srv.url + "/api/agents/left-wheel?order=newest&top=2")[1]) == [19, 18]
+    assert len(call(srv.url + "/api/agents/left-wheel?top=500")[1]["agents"]) == 20
+
+    # the learner last acted with agent 2, far down the most-often-valid order: listed last
+    bus.put("alex/action/left-wheel", encode(Action(value=100.0, origin="alex", agent_id=2,
+                                                    utility=0.3, tick=9)))  # (synchronous)
+    reply = call(srv.url + "/api/agents/left-wheel?top=3")[1]
+    assert ids(reply) == [19, 18, 17, 2] and reply["listed"] == 3
+    assert [a["proposer"] for a in reply["agents"]] == [False, False, False, True]
+    assert (reply["proposer"], reply["proposer_origin"]) == (2, "alex")
+    bus.put("alex/action/left-wheel", encode(Action(value=50.0, origin="tutor", agent_id=18,
+                                                    utility=0.3, tick=10)))
+    reply = call(srv.url + "/api/agents/left-wheel?top=3")[1]  # among them: not twice
+    assert ids(reply) == [19, 18, 17] and reply["proposer_origin"] == "tutor"
+    assert [a["proposer"] for a in reply["agents"]] == [False, True, False]
+
+    for bad in ("top=0", "top=501", "top=-1", "top=2.5", "top=", "order=best", "top=3&top=4",
+                "sort=valid", "top=3&x=1", "&&"):
+        status, reply = call(srv.url + "/api/agents/left-wheel?" + bad)
+        assert status == 400 and reply["error"], bad
 
 
 # --- the HTTP API --------------------------------------------------------------------
