@@ -21,6 +21,9 @@ x-service: &service
 
 x-env: &env
   ALEX_ZENOH_CONNECT: ${ALEX_ZENOH_CONNECT:-tcp/127.0.0.1:7447}
+  # the login of every session (the router takes any while ALEX_ROUTER_CREDENTIALS is unset)
+  ALEX_ZENOH_USER: ${ALEX_ZENOH_USER:-}
+  ALEX_ZENOH_PASSWORD: ${ALEX_ZENOH_PASSWORD:-}
   ALEX_PREFIX: ${ALEX_PREFIX:-alex}
   ALEX_LOG_LEVEL: ${ALEX_LOG_LEVEL:-INFO}
 
@@ -48,6 +51,7 @@ services:
       <<: *env
       ALEX_ROUTER_HOST: ${ALEX_ROUTER_HOST:-127.0.0.1}
       ALEX_ROUTER_PORT: ${ALEX_ROUTER_PORT:-7447}
+      ALEX_ROUTER_CREDENTIALS: ${ALEX_ROUTER_CREDENTIALS:-}  # user:password[,...] it takes
     healthcheck:
       test: ["CMD", "alex", "health", "router"]
       interval: 2s

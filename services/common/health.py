@@ -16,9 +16,7 @@ TOKENS = {
 
 def check(what: str, name: str | None = None, timeout_s: float = 2.0) -> tuple[bool, str]:
     """(alive, detail) for the liveliness token of `what` (and `name`) via the router."""
-    import zenoh
-
-    from services.common.zenoh_bus import ZenohBus
+    from services.common.zenoh_bus import BusUnreachable, ZenohBus
 
     settings = BusSettings(connect_timeout_ms=int(timeout_s * 1000))
     if "{name}" in TOKENS[what] and not name:
@@ -27,6 +25,6 @@ def check(what: str, name: str | None = None, timeout_s: float = 2.0) -> tuple[b
     try:
         with ZenohBus(settings) as bus:
             alive = token in bus.alive(token, timeout=timeout_s)
-    except zenoh.ZError as err:
-        return False, f"cannot reach the router at {settings.zenoh_connect}: {err}"
+    except BusUnreachable as err:
+        return False, str(err)
     return alive, f"{token}: {'alive' if alive else 'not alive'}"

@@ -10,10 +10,26 @@ import threading
 
 
 def setup_logging(name: str) -> logging.Logger:
+    """The service's logger. A service that cannot reach its router (`BusUnreachable`:
+    none listening, or credentials refused) logs why in one line and exits with status 2,
+    with no traceback; a supervisor (compose's restart policy) tries it again."""
     level = os.environ.get("ALEX_LOG_LEVEL", "INFO").upper()
     logging.basicConfig(level=level, stream=sys.stderr,
                         format="%(asctime)s %(levelname)s %(name)s: %(message)s")
-    return logging.getLogger(name)
+    log = logging.getLogger(name)
+    default_hook = sys.excepthook
+
+    def unreachable_in_one_line(kind, value, traceback) -> None:
+        from services.common.zenoh_bus import BusUnreachable
+
+        if not issubclass(kind, BusUnreachable):
+            default_hook(kind, value, traceback)
+            return
+        log.error("%s", value)
+        sys.exit(2)
+
+    sys.excepthook = unreachable_in_one_line
+    return log
 
 
 def stop_event() -> threading.Event:

@@ -20,9 +20,10 @@ class BusSettings(BaseSettings):
 
     `ALEX_ZENOH_CONNECT` takes one or more comma-separated endpoints (a router on
     another host makes this a distributed system; nothing else changes).
-    `ALEX_ZENOH_USER` / `ALEX_ZENOH_PASSWORD` are passed to Zenoh's user-password
-    authentication when set; `ALEX_ZENOH_CONFIG` names a JSON5 file merged first,
-    for TLS or access control.
+    `ALEX_ZENOH_USER` / `ALEX_ZENOH_PASSWORD` are the session's login (Zenoh's
+    user-password authentication) when set: a router given `ALEX_ROUTER_CREDENTIALS`
+    takes no session without one, and one without them takes no session with one.
+    `ALEX_ZENOH_CONFIG` names a JSON5 file merged first, for TLS or access control.
     """
 
     model_config = SettingsConfigDict(env_prefix="ALEX_", extra="ignore")

@@ -39,14 +39,27 @@ class _ZenohHandle(Handle):
                 log.debug("undeclare after session close", exc_info=True)
 
 
+class BusUnreachable(ConnectionError):
+    """No router took the session: none listens there, or it refused the credentials."""
+
+
 class ZenohBus(Bus):
     """Use as a context manager, or call `close()`: a process with declared callbacks
-    does not exit until they are undeclared (platform notes)."""
+    does not exit until they are undeclared (platform notes). Raises `BusUnreachable`
+    when no router takes the session within `connect_timeout_ms`."""
 
     def __init__(self, settings: BusSettings | None = None, config: zenoh.Config | None = None):
         super().__init__()
         self.settings = settings or BusSettings()
-        self.session = zenoh.open(config or zenoh_config(self.settings))
+        try:
+            self.session = zenoh.open(config or zenoh_config(self.settings))
+        except zenoh.ZError as err:
+            who = (f" as user {self.settings.zenoh_user!r}" if self.settings.zenoh_user
+                   else " without credentials")
+            raise BusUnreachable(
+                f"no router at {self.settings.zenoh_connect} took the session{who} within "
+                f"{self.settings.connect_timeout_ms} ms: is it running, and does it accept "
+                f"these credentials (ALEX_ZENOH_USER, ALEX_ZENOH_PASSWORD)? ({err})") from None
         self._handles: list[_ZenohHandle] = []
         self._closed = False
 

@@ -57,6 +57,10 @@ class System:
                     "ALEX_ZENOH_CONNECT": f"tcp/127.0.0.1:{port}", "ALEX_PREFIX": prefix,
                     "ALEX_WORLD_CLOCK": "lockstep", "ALEX_WORLD_AUTOSTART": "false",
                     "ALEX_RUN_DIR": str(run_dir), "NO_COLOR": "1", **(env or {})}
+        # its private router takes the login its sessions give (ALEX_ZENOH_USER and
+        # ALEX_ZENOH_PASSWORD from the shell), or any session when they give none
+        user, password = self.env.get("ALEX_ZENOH_USER"), self.env.get("ALEX_ZENOH_PASSWORD")
+        self.env["ALEX_ROUTER_CREDENTIALS"] = f"{user}:{password}" if user and password else ""
         self.log = open(log_path, "a", buffering=1)  # noqa: SIM115 - closed in close()
         self.launcher = Launcher(compose or compose_file(self.env), env=self.env, out=self.log,
                                  colour=False)
@@ -73,8 +77,10 @@ class System:
     def up(self, services: list[str]) -> list[str]:
         started = self.launcher.up(services)
         if self.bus is None:
-            self.attach(ZenohBus(BusSettings(zenoh_connect=self.env["ALEX_ZENOH_CONNECT"],
-                                             prefix=self.prefix)))
+            self.attach(ZenohBus(BusSettings(
+                zenoh_connect=self.env["ALEX_ZENOH_CONNECT"], prefix=self.prefix,
+                zenoh_user=self.env.get("ALEX_ZENOH_USER") or None,
+                zenoh_password=self.env.get("ALEX_ZENOH_PASSWORD") or None)))
         return started
 
     def attach(self, bus: Bus) -> None:

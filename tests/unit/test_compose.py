@@ -65,3 +65,18 @@ def test_image_commands_map_to_this_interpreter():
 
     assert resolve(("python", "-m", "devices", "sine")) == [sys.executable, "-m", "devices", "sine"]
     assert resolve(("alex", "health", "router"))[:3] == [sys.executable, "-m", "services.cli"]
+
+
+def test_every_service_gets_the_login_and_the_router_its_logins():
+    login = {"ALEX_ZENOH_USER": "alice", "ALEX_ZENOH_PASSWORD": "s3cret",
+             "ALEX_ROUTER_CREDENTIALS": "alice:s3cret"}
+    services = load_compose(REPO_COMPOSE, login)
+    for name, service in services.items():
+        if "ALEX_ZENOH_CONNECT" in service.environment:  # every client of the bus
+            assert service.environment["ALEX_ZENOH_USER"] == "alice", name
+            assert service.environment["ALEX_ZENOH_PASSWORD"] == "s3cret", name
+    assert services["router"].environment["ALEX_ROUTER_CREDENTIALS"] == "alice:s3cret"
+    assert "ALEX_ROUTER_CREDENTIALS" not in services["camera"].environment
+    unset = load_compose(REPO_COMPOSE, {})
+    assert unset["router"].environment["ALEX_ROUTER_CREDENTIALS"] == ""  # takes any session
+    assert unset["camera"].environment["ALEX_ZENOH_USER"] == ""

@@ -67,3 +67,19 @@ def test_an_end_whose_last_truths_were_lost_does_not_hang_the_runner(rig):
     episode = system.run_episode(3, 500, end=EndRule(stuck_ticks=10), timeout_s=20)
     assert service.ended and 0 < len(episode.truths) < 10
     assert episode.wall_s < 10  # it asked the world, not waited out its timeout
+
+
+@pytest.mark.parametrize("shell, takes", [
+    ({"ALEX_ZENOH_USER": "alice", "ALEX_ZENOH_PASSWORD": "s3cret"}, "alice:s3cret"),
+    ({"ALEX_ZENOH_USER": "alice"}, ""),  # no password: no login, any session
+    ({"ALEX_ROUTER_CREDENTIALS": "bob:pw"}, ""),  # the shell's router logins are not its own
+])
+def test_the_private_router_takes_the_login_its_sessions_give(tmp_path, monkeypatch, shell,
+                                                              takes):
+    for name in ("ALEX_ZENOH_USER", "ALEX_ZENOH_PASSWORD", "ALEX_ROUTER_CREDENTIALS"):
+        monkeypatch.delenv(name, raising=False)
+    for name, value in shell.items():
+        monkeypatch.setenv(name, value)
+    system = System(tmp_path / "run", 7447, tmp_path / "services.log")
+    system.log.close()
+    assert system.env["ALEX_ROUTER_CREDENTIALS"] == takes

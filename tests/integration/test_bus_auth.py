@@ -1,0 +1,124 @@
+"""A router that takes only the logins it was given (ALEX_ROUTER_CREDENTIALS), on loopback:
+sessions, a device process, the health check and the zenoh CLI, with and without them."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from services.common.settings import BusSettings, free_port
+from services.common.zenoh_bus import BusUnreachable, ZenohBus
+from tests.integration.conftest import ROOT, Router, spawn, stop, wait_for_token
+
+pytestmark = pytest.mark.integration
+LOGINS = {"alice": "s3cret", "bob": "with:colons"}
+NO_LOGIN = ("ALEX_ZENOH_USER", "ALEX_ZENOH_PASSWORD", "ALEX_ROUTER_CREDENTIALS")
+ZENOH_CLI = Path(sys.executable).parent / "zenoh"  # the venv's, as the README runs it
+
+
+def _env(router: Router, prefix: str, user: str | None = None, **extra: str) -> dict[str, str]:
+    env = {k: v for k, v in os.environ.items() if k not in NO_LOGIN}
+    env.update({"ALEX_ZENOH_CONNECT": router.endpoint, "ALEX_ROUTER_PORT": str(router.port),
+                "ALEX_PREFIX": prefix, "PYTHONUNBUFFERED": "1", **extra})
+    if user:
+        env.update({"ALEX_ZENOH_USER": user, "ALEX_ZENOH_PASSWORD": LOGINS[user]})
+    return env
+
+
+def _session(router: Router, user: str | None, password: str | None = None,
+             prefix: str = "alex") -> ZenohBus:
+    return ZenohBus(BusSettings(zenoh_connect=router.endpoint, prefix=prefix, zenoh_user=user,
+                                zenoh_password=password or LOGINS.get(user or ""),
+                                connect_timeout_ms=1500))
+
+
+@pytest.fixture(scope="module")
+def locked_router(tmp_path_factory):
+    port = free_port()
+    log = tmp_path_factory.mktemp("locked") / "router.log"
+    logins = ",".join(f"{u}:{p}" for u, p in LOGINS.items())
+    env = _env(Router(port, process=None), "alex", ALEX_ROUTER_CREDENTIALS=logins)
+    router = Router(port, spawn(["-m", "services.router"], env, log))
+    deadline = time.monotonic() + 20
+    while True:
+        try:
+            with _session(router, "alice"):
+                break
+        except BusUnreachable:
+            if time.monotonic() > deadline or router.process.poll() is not None:
+                raise AssertionError(f"router did not start: {log.read_text()}") from None
+            time.sleep(0.2)
+    yield router
+    stop(router.process)
+
+
+def test_only_sessions_that_log_in_are_taken_and_they_talk(locked_router, prefix):
+    with _session(locked_router, "alice", prefix=prefix) as alice, \
+            _session(locked_router, "bob", prefix=prefix) as bob:
+        got = []
+        handle = bob.subscribe(f"{prefix}/signal/**", lambda m: got.append(m.payload))
+        deadline = time.monotonic() + 5
+        while not got and time.monotonic() < deadline:
+            alice.put(f"{prefix}/signal/probe/value", b"1")
+            time.sleep(0.05)
+        handle.close()
+        assert got and got[0] == b"1"
+        assert "alex/service/router" in alice.alive("alex/service/router")
+    for user, password in (("alice", "wrong"), ("mallory", "s3cret"), ("bob", "with")):
+        with pytest.raises(BusUnreachable, match=f"as user '{user}'"):
+            _session(locked_router, user, password)
+    with pytest.raises(BusUnreachable, match="without credentials.*ALEX_ZENOH_USER"):
+        _session(locked_router, None)
+
+
+def test_a_device_joins_with_a_login_and_is_refused_without(locked_router, prefix, tmp_path):
+    with _session(locked_router, "alice", prefix=prefix) as bus:
+        sine = spawn(["-m", "devices", "sine"], _env(locked_router, prefix, "bob"),
+                     tmp_path / "sine.log")
+        try:
+            wait_for_token(bus, f"{prefix}/device/sine")
+        finally:
+            stop(sine)
+    stranger = spawn(["-m", "devices", "sine"], _env(locked_router, prefix,
+                                                     ALEX_ZENOH_USER="mallory",
+                                                     ALEX_ZENOH_PASSWORD="guess"),
+                     tmp_path / "stranger.log")
+    assert stranger.wait(30) == 2  # said in one line, no traceback: compose restarts it
+    said = (tmp_path / "stranger.log").read_text()
+    assert "took the session as user 'mallory'" in said and "Traceback" not in said
+
+
+def test_the_health_check_and_the_zenoh_cli_log_in_too(locked_router):
+    def health(env):
+        return subprocess.run([sys.executable, "-m", "services.cli", "health", "router"],
+                              cwd=ROOT, env=env, capture_output=True, text=True, timeout=60)
+
+    ok = health(_env(locked_router, "alex", "alice"))
+    assert ok.returncode == 0 and "alive" in ok.stdout, ok.stdout + ok.stderr
+    refused = health(_env(locked_router, "alex"))
+    assert refused.returncode == 1 and "without credentials" in refused.stdout
+
+    cli = [str(ZENOH_CLI), "--mode", "client", "--connect", locked_router.endpoint,
+           "--cfg", "scouting/multicast/enabled:false"]
+    login = ["--cfg", 'transport/auth/usrpwd/user:"alice"',
+             "--cfg", f'transport/auth/usrpwd/password:"{LOGINS["alice"]}"']
+    listing = subprocess.run([*cli, *login, "liveliness", "get", "-k", "alex/service/*"],
+                             capture_output=True, text=True, timeout=30)
+    assert '"key": "alex/service/router"' in listing.stdout, listing.stderr
+    refused = subprocess.run([*cli, "liveliness", "get", "-k", "alex/service/*"],
+                             capture_output=True, text=True, timeout=30)
+    assert "alex/service/router" not in refused.stdout
+
+
+
+def test_a_router_without_logins_takes_no_session_that_gives_one(router):
+    """Zenoh's rule, which the README passes on: set both sides or neither."""
+    with pytest.raises(BusUnreachable, match="as user 'alice'"):
+        _session(router, "alice")
+    with _session(router, None):
+        pass
