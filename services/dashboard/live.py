@@ -198,12 +198,12 @@ class LiveView:
         action, utility, counts and, per bounded signal, its bounds: `lo`/`hi` as learnt
         (None = unbounded) and `at` as fractions of the signal's extent (its declared range
         and the values seen), clipped to 0..1, or None when the signal has no extent yet:
-        what the paper's figures 8 and 11 draw. The agent behind the learner's last published
-        action (`proposer`: it acted, or proposed while the tutor spoke, as
+        what the paper's figures 8 and 11 draw. The agent behind the learner's last
+        published action (`proposer`: it acted, or proposed while the tutor spoke, as
         `proposer_origin` says) is listed too, last, when it is not among them: "why did
-        it do that" is the question a designer asks first. None
-        when that learner does not answer; `UnreadableReply` when it answered with
-        something that does not decode; ValueError for a bad name, count or order."""
+        it do that" is the question a designer asks first. None when that learner does
+        not answer; `UnreadableReply` when it answered with something that does not
+        decode; ValueError for a bad name, count or order."""
         if not IDENTIFIER.fullmatch(effector):
             raise ValueError(f"not an effector name: {effector!r}")
         if not 1 <= top <= MAX_AGENTS_SHOWN:
