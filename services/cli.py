@@ -213,8 +213,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> None:
+    from services.common.zenoh_bus import BusUnreachable
+
     args = build_parser().parse_args(argv)
-    sys.exit(args.func(args))
+    try:
+        sys.exit(args.func(args))
+    except BusUnreachable as err:  # no router, or a login it refused: one line, no traceback
+        print(f"alex: {err}", file=sys.stderr)
+        sys.exit(2)
 
 
 if __name__ == "__main__":

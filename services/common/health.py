@@ -16,6 +16,8 @@ TOKENS = {
 
 def check(what: str, name: str | None = None, timeout_s: float = 2.0) -> tuple[bool, str]:
     """(alive, detail) for the liveliness token of `what` (and `name`) via the router."""
+    import zenoh
+
     from services.common.zenoh_bus import BusUnreachable, ZenohBus
 
     settings = BusSettings(connect_timeout_ms=int(timeout_s * 1000))
@@ -27,4 +29,6 @@ def check(what: str, name: str | None = None, timeout_s: float = 2.0) -> tuple[b
             alive = token in bus.alive(token, timeout=timeout_s)
     except BusUnreachable as err:
         return False, str(err)
+    except zenoh.ZError as err:  # the session opened, the query did not go through
+        return False, f"{token}: no answer from the router at {settings.zenoh_connect}: {err}"
     return alive, f"{token}: {'alive' if alive else 'not alive'}"

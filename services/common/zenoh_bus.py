@@ -50,15 +50,16 @@ class ZenohBus(Bus):
 
     def __init__(self, settings: BusSettings | None = None, config: zenoh.Config | None = None):
         super().__init__()
-        self.settings = settings or BusSettings()
+        self.settings = s = settings or BusSettings()
+        config = config or zenoh_config(s)  # a bad config file fails here, as itself
         try:
-            self.session = zenoh.open(config or zenoh_config(self.settings))
+            self.session = zenoh.open(config)
         except zenoh.ZError as err:
-            who = (f" as user {self.settings.zenoh_user!r}" if self.settings.zenoh_user
+            who = (f" as user {s.zenoh_user!r}" if s.zenoh_user and s.zenoh_password
                    else " without credentials")
             raise BusUnreachable(
-                f"no router at {self.settings.zenoh_connect} took the session{who} within "
-                f"{self.settings.connect_timeout_ms} ms: is it running, and does it accept "
+                f"no router at {s.zenoh_connect} took the session{who} within "
+                f"{s.connect_timeout_ms} ms: is it running, and does it accept "
                 f"these credentials (ALEX_ZENOH_USER, ALEX_ZENOH_PASSWORD)? ({err})") from None
         self._handles: list[_ZenohHandle] = []
         self._closed = False

@@ -60,7 +60,11 @@ class System:
         # its private router takes the login its sessions give (ALEX_ZENOH_USER and
         # ALEX_ZENOH_PASSWORD from the shell), or any session when they give none
         user, password = self.env.get("ALEX_ZENOH_USER"), self.env.get("ALEX_ZENOH_PASSWORD")
-        self.env["ALEX_ROUTER_CREDENTIALS"] = f"{user}:{password}" if user and password else ""
+        login = f"{user}:{password}" if user and password else ""
+        if any(c == "," or c.isspace() for c in login):
+            raise ValueError("ALEX_ZENOH_USER / ALEX_ZENOH_PASSWORD: the experiment's own "
+                             "router takes logins with no comma or space in them")
+        self.env["ALEX_ROUTER_CREDENTIALS"] = login
         self.log = open(log_path, "a", buffering=1)  # noqa: SIM115 - closed in close()
         self.launcher = Launcher(compose or compose_file(self.env), env=self.env, out=self.log,
                                  colour=False)
@@ -77,11 +81,14 @@ class System:
     def up(self, services: list[str]) -> list[str]:
         started = self.launcher.up(services)
         if self.bus is None:
-            self.attach(ZenohBus(BusSettings(
-                zenoh_connect=self.env["ALEX_ZENOH_CONNECT"], prefix=self.prefix,
-                zenoh_user=self.env.get("ALEX_ZENOH_USER") or None,
-                zenoh_password=self.env.get("ALEX_ZENOH_PASSWORD") or None)))
+            self.attach(ZenohBus(self.bus_settings()))
         return started
+
+    def bus_settings(self) -> BusSettings:
+        """The runner's own session: on its private router, with its services' login."""
+        return BusSettings(zenoh_connect=self.env["ALEX_ZENOH_CONNECT"], prefix=self.prefix,
+                           zenoh_user=self.env.get("ALEX_ZENOH_USER") or None,
+                           zenoh_password=self.env.get("ALEX_ZENOH_PASSWORD") or None)
 
     def attach(self, bus: Bus) -> None:
         """Ask on `bus` and follow the world's truths, the tutor's status and the actions."""

@@ -112,7 +112,37 @@ def test_the_health_check_and_the_zenoh_cli_log_in_too(locked_router):
     assert '"key": "alex/service/router"' in listing.stdout, listing.stderr
     refused = subprocess.run([*cli, "liveliness", "get", "-k", "alex/service/*"],
                              capture_output=True, text=True, timeout=30)
+    assert refused.returncode != 0 and "Unable to connect" in refused.stderr
     assert "alex/service/router" not in refused.stdout
+
+
+def test_the_logins_file_is_private_and_gone_once_the_router_is_open(monkeypatch):
+    import json
+    import stat
+
+    import zenoh
+
+    from services.router import __main__ as router_main
+
+    seen = {}
+    real_open = zenoh.open
+
+    def open_and_look(config):
+        path = Path(json.loads(config.get_json("transport/auth/usrpwd/dictionary_file")))
+        seen.update(path=path, mode=stat.S_IMODE(path.stat().st_mode),
+                    folder=stat.S_IMODE(path.parent.stat().st_mode), text=path.read_text())
+        return real_open(config)
+
+    monkeypatch.setattr(router_main.zenoh, "open", open_and_look)
+    port = free_port()
+    settings = router_main.RouterSettings(port=port, credentials="alice:s3cret")
+    session = router_main.open_router(settings)
+    monkeypatch.undo()  # the client below opens as usual
+    with session:
+        assert (seen["mode"], seen["folder"]) == (0o600, 0o700)
+        assert seen["text"] == "alice:s3cret\n" and not seen["path"].parent.exists()
+        with _session(Router(port, process=None), "alice"):  # read once, still taken
+            pass
 
 
 

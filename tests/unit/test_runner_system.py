@@ -83,3 +83,14 @@ def test_the_private_router_takes_the_login_its_sessions_give(tmp_path, monkeypa
     system = System(tmp_path / "run", 7447, tmp_path / "services.log")
     system.log.close()
     assert system.env["ALEX_ROUTER_CREDENTIALS"] == takes
+    own = system.bus_settings()  # the runner's own session logs in as its services do
+    assert (own.zenoh_user, own.zenoh_password) == (shell.get("ALEX_ZENOH_USER"),
+                                                    shell.get("ALEX_ZENOH_PASSWORD"))
+    assert own.zenoh_connect == "tcp/127.0.0.1:7447"
+
+
+def test_a_login_the_private_router_cannot_take_is_refused_up_front(tmp_path, monkeypatch):
+    monkeypatch.setenv("ALEX_ZENOH_USER", "alice")
+    monkeypatch.setenv("ALEX_ZENOH_PASSWORD", "two words")
+    with pytest.raises(ValueError, match="no comma or space"):
+        System(tmp_path / "run", 7447, tmp_path / "services.log")
