@@ -57,10 +57,12 @@ class ZenohBus(Bus):
         except zenoh.ZError as err:
             who = (f" as user {s.zenoh_user!r}" if s.zenoh_user and s.zenoh_password
                    else " without credentials")
+            tls = (", and is its certificate signed by the root_ca_certificate of "
+                   "ALEX_ZENOH_CONFIG" if any(e.startswith("tls/") for e in s.endpoints) else "")
             raise BusUnreachable(
                 f"no router at {s.zenoh_connect} took the session{who} within "
-                f"{s.connect_timeout_ms} ms: is it running, and does it accept "
-                f"these credentials (ALEX_ZENOH_USER, ALEX_ZENOH_PASSWORD)? ({err})") from None
+                f"{s.connect_timeout_ms} ms: is it running, does it accept these "
+                f"credentials (ALEX_ZENOH_USER, ALEX_ZENOH_PASSWORD){tls}? ({err})") from None
         self._handles: list[_ZenohHandle] = []
         self._closed = False
 
