@@ -21,7 +21,7 @@ semantics tick by tick:
 It prints per stage the figures the real runner reports. Usage:
 
     .venv/bin/python benchmarks/paper_offline.py --demos 2 --corrections 2,4,6,2 \
-        --trial-seeds 1000-1009 --extra-seeds 2000-2009 [--takeover-after 5] \
+        [--door-practice 0] --trial-seeds 1000-1009 --extra-seeds 2000-2009 [--takeover-after 5] \
         [--takeover-ticks 20] [--stuck-takeover 0] [--creation-radius 0.25] [--json out.json]
 
 `--extra-seeds` runs more silent trials after stages 2 and 3 (no learning happens in
@@ -61,6 +61,7 @@ from services.runner.paper import (  # noqa: E402
     PaperConfig,
     end_rule,
 )
+from services.runner.practice import practice_start  # noqa: E402
 from services.runner.report import beam_words  # noqa: E402
 from services.runner.results import DRIVING_M, is_clean_drive  # noqa: E402
 from services.tutor.coach import Coach  # noqa: E402
@@ -176,11 +177,11 @@ class Experiment:
             for sid, (lo, hi) in specs.items():
                 self.learners[e].declare_signal(sid, lo, hi)
 
-    def episode(self, seed: int, mode: str, stage: int) -> EpisodeLog:
+    def episode(self, seed: int, mode: str, stage: int, start=None) -> EpisodeLog:
         cfg, world, coach = self.cfg, self.world, self.coach
         motor = stage == 3
         world.set_door_motor(motor)
-        state = world.reset(seed)
+        state = world.reset(seed, start)
         planner = VirtualTutor(world.layout, control_hz=cfg.control_hz)
         coach.mode = mode
         coach.new_episode()
@@ -273,7 +274,8 @@ class Experiment:
                 "valid_rate": round(statistics.mean(vr), 3) if vr else None,
                 "ends": ends, "failed_at": places}
 
-    def stage(self, index: int, demo_seeds, corr_seeds, trial_seeds, extra_seeds=()) -> dict:
+    def stage(self, index: int, demo_seeds, corr_seeds, trial_seeds, extra_seeds=(),
+              practice_seeds=()) -> dict:
         t0 = time.monotonic()
         self.plug(index)
         ticks = taught = takeovers = 0
@@ -282,8 +284,10 @@ class Experiment:
             ticks += log.ticks
             taught += log.taught
         corr = []
-        for seed in corr_seeds:
-            log = self.episode(seed, "corrective", index)
+        runs = [(seed, None) for seed in corr_seeds] + [
+            (seed, practice_start(seed)) for seed in practice_seeds]
+        for seed, start in runs:
+            log = self.episode(seed, "corrective", index, start)
             ticks += log.ticks
             taught += log.taught
             takeovers += log.takeovers
@@ -351,6 +355,9 @@ def main(argv=None) -> int:
     ap.add_argument("--extra-seeds", default="", help="more silent trials after stages 2, 3")
     ap.add_argument("--stage-trials", default="",
                     help="trial seeds for 1a/1b (default: same; 'none' skips them)")
+    ap.add_argument("--door-practice", type=int, default=PaperConfig().door_practice,
+                    metavar="N", help="stage 3's corrected runs from in front of the door "
+                    "(services/runner/practice.py; default 0)")
     ap.add_argument("--takeover-after", type=int, default=None)
     ap.add_argument("--takeover-ticks", type=int, default=None)
     ap.add_argument("--stuck-takeover", type=int, default=None,
@@ -472,7 +479,8 @@ def main(argv=None) -> int:
     extra = list(parse_seeds(args.extra_seeds)) if args.extra_seeds else []
     early = (list(cfg.trial_seeds) if not args.stage_trials else [] if args.stage_trials == "none"
              else list(parse_seeds(args.stage_trials)))
-    print(f"demos {demos} corrections {corrections} coach {coach_kw} stuck {stuck} "
+    print(f"demos {demos} corrections {corrections} door practice {args.door_practice} "
+          f"coach {coach_kw} stuck {stuck} "
           f"alex {alex_cfg.model_dump(exclude_defaults=True)} door {args.door_set} "
           f"distance {beam_words(cfg.beam)}", flush=True)
     t0 = time.monotonic()
@@ -481,8 +489,10 @@ def main(argv=None) -> int:
     for i in range(first, args.stages):
         dseeds = [100 * (i + 1) + args.demo_offset + k for k in range(demos[i])]
         cseeds = [100 * (i + 1) + 50 + args.demo_offset + k for k in range(corrections[i])]
+        pseeds = [100 * (i + 1) + 90 + args.demo_offset + k
+                  for k in range(args.door_practice)] if i == 3 else []
         s = exp.stage(i, dseeds, cseeds, early if i < 2 else list(cfg.trial_seeds),
-                      extra if i >= 2 else ())
+                      extra if i >= 2 else (), pseeds)
         total += s["ticks"]
         stages.append(s)
         if args.save:

@@ -110,6 +110,9 @@ class WorldControl(WireModel):
     end_at_door: bool = False
     end_stuck_ticks: Tick | None = Field(default=None, ge=2)
     end_stuck_m: Finite = Field(default=0.03, ge=0.0)
+    # reset only: start the rover here instead of at the seed's start pose (the seed's
+    # obstacles stay; a tutor practising one part of the task, as the door practice does)
+    start: Pose | None = None
 
 
 class WorldStatus(WireModel):

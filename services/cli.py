@@ -194,6 +194,9 @@ def build_parser() -> argparse.ArgumentParser:
                        help="runs with corrective takeover: N for every stage, or "
                        "N1a,N1b,N2,N3 (default " + ",".join(
                            map(str, defaults.corrections_per_stage)) + ")")
+    paper.add_argument("--door-practice", type=int, default=defaults.door_practice,
+                       metavar="N", help="stage 3's corrected runs that start in front of "
+                       f"the door (default {defaults.door_practice}; README)")
     paper.add_argument("--trial-seeds", default="1000-1009",
                        help="hold-out seeds, e.g. 1000-1009 or 1000,1003")
     paper.add_argument("--learner", choices=tuple(LEARNERS), default=DEFAULT_LEARNER,

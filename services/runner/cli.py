@@ -51,7 +51,8 @@ def paper_config(args: argparse.Namespace) -> PaperConfig:
     """The experiment `alex experiment paper` arguments describe."""
     return PaperConfig(demos=args.demos, corrections=args.corrections,
                        trial_seeds=parse_seeds(args.trial_seeds),
-                       learner=LEARNERS[args.learner], beam=args.beam)
+                       learner=LEARNERS[args.learner], beam=args.beam,
+                       door_practice=args.door_practice)
 
 
 def run_paper_command(args: argparse.Namespace) -> int:

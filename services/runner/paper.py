@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 from alex_agent.config import AlexConfig
 from alex_agent.presets import DEFAULT_LEARNER, LEARNERS  # noqa: F401 (re-exported)
 from schemas.learner import AmbiguitiesReply, ContextsReply, LearnerStats, RelevanceReply
+from services.runner.practice import practice_start
 from services.runner.results import LearnerReport, Trial
 from services.runner.system import Episode, System
 from services.tutor.grid import path_length
@@ -41,6 +42,13 @@ EFFECTORS = ("left-wheel", "right-wheel", "door")
 # 55/160 with 2 everywhere, stage 2 door reached 123/160 against 89/160. For the
 # consistent learner after it, on the tuning seeds: 4 in stage 3 34/80 against 39/80.
 CORRECTIONS = (2, 4, 6, 2)
+# Door practice runs in stage 3 (services/runner/practice.py), off by default. Measured
+# for the consistent learner on validation (8 replicates x 20 seeds): 4 runs, 119/160
+# against 122/160 without (6 replicates gained 1-3 trials, one lost 1, one fell from 15
+# to 4 of 20, 11 of its 16 failures against the open panel); 4 runs demonstrated instead
+# of corrected, 121/160. A first version that did not redraw a start too near an obstacle
+# and used the same practice seeds in every replicate: 129/160.
+DOOR_PRACTICE = 0
 
 
 @dataclass(frozen=True)
@@ -54,6 +62,7 @@ class PaperConfig:
     control_hz: int = 20
     learner: AlexConfig = LEARNERS[DEFAULT_LEARNER]  # every ALEX instance's (ALEX_LEARNER_CONFIG)
     beam: tuple[float, int] = (0.0, 1)  # the distance sensor: degrees each side, rays
+    door_practice: int = DOOR_PRACTICE  # corrected runs from in front of the door, stage 3
 
     def __post_init__(self) -> None:
         c = self.corrections
@@ -66,6 +75,9 @@ class PaperConfig:
         if not isinstance(c, int):
             object.__setattr__(self, "corrections", counts)  # a list becomes a tuple
         check_beam(*self.beam)  # refused here, not when the world service starts
+        if isinstance(self.door_practice, bool) or not isinstance(self.door_practice, int) \
+                or self.door_practice < 0:
+            raise ValueError(f"door_practice: an int >= 0, got {self.door_practice!r}")
 
     def demo_seeds(self, stage: int) -> list[int]:
         return [100 * (stage + 1) + i for i in range(self.demos)]
@@ -80,6 +92,11 @@ class PaperConfig:
 
     def correction_seeds(self, stage: int) -> list[int]:
         return [100 * (stage + 1) + 50 + i for i in range(self.corrections_in(stage))]
+
+    def practice_seeds(self, stage: int) -> list[int]:
+        """Stage 3's door practice runs (none before: the door opens only there)."""
+        return [100 * (stage + 1) + 90 + i for i in range(self.door_practice)] \
+            if stage == len(STAGES) - 1 else []
 
 
 @dataclass
@@ -167,9 +184,11 @@ Progress = Callable[[str], None]
 
 
 def run_episode(system: System, cfg: PaperConfig, seed: int, mode: str, door_motor: bool,
-                progress: Progress, label: str) -> Episode:
-    """One episode in a tutor mode; demonstrations end when the tutor is finished,
-    autonomous and corrected runs when the rover is stuck or (no door motor) at the door."""
+                progress: Progress, label: str,
+                start: tuple[float, float, float] | None = None) -> Episode:
+    """One episode in a tutor mode (from `start` instead of the seed's start pose, when
+    given); demonstrations end when the tutor is finished, autonomous and corrected runs
+    when the rover is stuck or (no door motor) at the door."""
     system.tutor(mode)
     if mode == "demonstrate":
         ticks = int(cfg.demo_max_s * cfg.control_hz)
@@ -185,7 +204,7 @@ def run_episode(system: System, cfg: PaperConfig, seed: int, mode: str, door_mot
     else:
         ticks = int(cfg.trial_max_s * cfg.control_hz)
         stop, end = None, end_rule(cfg, door_motor)
-    episode = system.run_episode(seed, ticks, stop_when=stop, end=end)
+    episode = system.run_episode(seed, ticks, stop_when=stop, end=end, start=start)
     final = episode.final
     rate = len(episode.truths) / max(episode.wall_s, 1e-9)
     stale = episode.tutor[-1].stale_action_ticks - episode.tutor[0].stale_action_ticks \
@@ -210,9 +229,14 @@ def run_stage(system: System, cfg: PaperConfig, index: int, reference: dict[int,
         run.demonstrated_ticks += sum(s.demonstrating for s in episode.tutor)
         run.ticks += len(episode.truths)
         run.demos_complete += episode.final.complete
-    for i, seed in enumerate(cfg.correction_seeds(index)):
-        episode = run_episode(system, cfg, seed, "corrective", door_motor, progress,
-                              f"correct {i + 1}/{cfg.corrections_in(index)}")
+    corrected = [(seed, f"correct {i + 1}/{cfg.corrections_in(index)}", None)
+                 for i, seed in enumerate(cfg.correction_seeds(index))]
+    practice = cfg.practice_seeds(index)
+    corrected += [(seed, f"practice {i + 1}/{len(practice)}", practice_start(seed))
+                  for i, seed in enumerate(practice)]
+    for seed, label, start in corrected:
+        episode = run_episode(system, cfg, seed, "corrective", door_motor, progress, label,
+                              start)
         run.demonstrated_ticks += sum(s.demonstrating for s in episode.tutor)
         run.takeovers += episode.tutor[-1].takeovers - episode.tutor[0].takeovers \
             if episode.tutor else 0

@@ -177,7 +177,10 @@ def write_outputs(results: PaperResults, inspections: dict[str, dict[str, Inspec
     ]
     for s in results.stages:
         lines.append(f"- **{s.stage}** ({', '.join(s.devices)}): {s.demonstrations} "
-                     f"demonstrations, {s.corrected_runs} corrected runs ({s.takeovers} "
+                     f"demonstrations, {s.corrected_runs} corrected runs"
+                     + (f" and {s.practice_runs} from in front of the door"
+                        if s.practice_runs else "")
+                     + f" ({s.takeovers} "
                      f"takeovers), {s.demonstrated_ticks} demonstrated ticks; trial ends: "
                      + ", ".join(f"{t.seed} {t.end}" for t in s.trials)
                      + f"; least relevant: {', '.join(n for n, _ in s.least_relevant)}; "

@@ -68,6 +68,8 @@ class Stage(_Model):
     demonstrations_complete: int = Field(
         description="demonstrations that ended with the task complete (only possible in 3)")
     corrected_runs: int = Field(description="runs with corrective takeover by the tutor")
+    practice_runs: int = Field(default=0, description="corrected runs that start in front "
+                               "of the door (services/runner/practice.py; stage 3 only)")
     demonstrated_ticks: int = Field(description="ticks where the tutor acted (demos + takeovers)")
     takeovers: int
     agents: dict[str, int] = Field(description="context agents per learner at stage end")
@@ -93,6 +95,8 @@ class PaperResults(_Model):
     code_version: str
     demo_seeds: list[int]
     correction_seeds: list[int]
+    practice_seeds: list[int] = Field(default_factory=list, description="stage 3's door "
+                                      "practice runs (their start: practice_start(seed))")
     trial_seeds: list[int]
     distance_beam: tuple[float, int] = Field(
         default=(0.0, 1), description="the distance sensor: half-angle in degrees and rays "

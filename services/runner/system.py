@@ -19,7 +19,7 @@ from schemas.actions import Action
 from schemas.base import WireModel
 from schemas.keyspace import key
 from schemas.run import TutorControl, TutorMode, TutorStatus
-from schemas.world import WorldControl, WorldStatus, WorldTruth
+from schemas.world import Pose, WorldControl, WorldStatus, WorldTruth
 from services.common.bus import Bus
 from services.common.messaging import Rejections, query_typed, subscribe_typed
 from services.common.settings import BusSettings
@@ -160,18 +160,21 @@ class System:
 
     def run_episode(self, seed: int, max_ticks: int,
                     stop_when: Callable[[Episode], bool] | None = None,
-                    end: EndRule | None = None, timeout_s: float = 600.0) -> Episode:
+                    end: EndRule | None = None, timeout_s: float = 600.0,
+                    start: tuple[float, float, float] | None = None) -> Episode:
         """Reset to `seed` and run until the world ends the episode (complete, at
         `max_ticks`, or when `end` holds: the world pauses itself on that tick) or
-        `stop_when(episode)` says so (then the world is paused, a tick or two later)."""
+        `stop_when(episode)` says so (then the world is paused, a tick or two later).
+        `start` (x, y, yaw): the rover starts there instead of at the seed's start pose."""
         episode = Episode(seed)
         with self._cond:
             episode.after_tick = self._last_tick
             self._episode = episode
-        start = time.monotonic()
+        began = time.monotonic()
         end = end or EndRule()
         self.world(command="reset", seed=seed, max_ticks=max_ticks, end_at_door=end.at_door,
-                   end_stuck_ticks=end.stuck_ticks, end_stuck_m=end.stuck_m)
+                   end_stuck_ticks=end.stuck_ticks, end_stuck_m=end.stuck_m,
+                   start=None if start is None else Pose(x=start[0], y=start[1], yaw=start[2]))
 
         def over() -> bool:
             if not episode.truths:
@@ -182,7 +185,7 @@ class System:
             return ended or (stop_when is not None and stop_when(episode))
 
         finished, seen = False, -1
-        while not finished and time.monotonic() - start < timeout_s:
+        while not finished and time.monotonic() - began < timeout_s:
             with self._cond:
                 finished = self._cond.wait_for(over, QUIET_S)
                 count = len(episode.truths)
@@ -196,7 +199,7 @@ class System:
         with self._cond:
             self._episode = None
         self.world(command="pause")
-        episode.wall_s = time.monotonic() - start
+        episode.wall_s = time.monotonic() - began
         if not finished:
             raise TimeoutError(f"episode {seed} did not end in {timeout_s} s")
         if not episode.truths:

@@ -12,6 +12,7 @@ commands give a bit-identical trajectory.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -93,14 +94,17 @@ class World:
         self.rover: Rover | None = None
 
     # --- episode -----------------------------------------------------------------
-    def reset(self, seed: int) -> WorldState:
-        """New layout from `seed`; rover at the start pose, door closed, commands zero."""
+    def reset(self, seed: int, start: tuple[float, float, float] | None = None) -> WorldState:
+        """New layout from `seed`; rover at its start pose (or at `start`, x, y, yaw, which
+        the layout then records), door closed, commands zero."""
         p = self.p
         p.resetSimulation()
         p.setGravity(0, 0, -9.81)
         p.setTimeStep(self.dt)
         p.setPhysicsEngineParameter(numSolverIterations=50, deterministicOverlappingPairs=1)
         self._layout = generate_layout(seed)
+        if start is not None:
+            self._layout = dataclasses.replace(self._layout, start=tuple(map(float, start)))
         self.bodies = build_arena(p, self._layout)
         self.rover = Rover(p, *self._layout.start,
                            beam=(math.radians(self.cfg.beam_deg), self.cfg.beam_rays))

@@ -148,18 +148,20 @@ class WorldService:
                     self.episode_ticks = request.max_ticks
                 self.end_rule = EndRule(request.end_at_door, request.end_stuck_ticks,
                                         request.end_stuck_m)
-                self._reset(self.seed if request.seed is None else request.seed)
+                start = None if request.start is None else (
+                    request.start.x, request.start.y, request.start.yaw)
+                self._reset(self.seed if request.seed is None else request.seed, start)
                 self.paused = False
             elif request.command in ("pause", "resume"):
                 self.paused = request.command == "pause"
             reply.put(self.status())
 
-    def _reset(self, seed: int) -> None:
+    def _reset(self, seed: int, start: tuple[float, float, float] | None = None) -> None:
         self.seed, self.ended = seed, False
         with self._cond:
             self.commands.clear()
         self.world.set_door_motor("door" in self.alive)
-        self.state = self.world.reset(seed)
+        self.state = self.world.reset(seed, start)
         self.truths = [self.state.truth]
         if self.tick or self.episode:
             self.episode += 1

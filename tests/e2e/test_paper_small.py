@@ -25,7 +25,7 @@ def outcome(tmp_path_factory):
     # the default learner but for its preallocation (no behaviour), so the test can check
     # that the experiment's config reached the ALEX services
     cfg = PaperConfig(demos=3, corrections=2, trial_seeds=(1000, 1001, 1002, 1003),
-                      learner=LEARNER)
+                      learner=LEARNER, door_practice=1)
     results = run_paper(cfg, out, free_port(), progress=print)
     return results, out
 
@@ -57,6 +57,9 @@ def test_the_paper_pattern(outcome):
     # complete it alone is what the experiment measures; 4 trials are too few to assert.)
     assert [s.demonstrations_complete for s in results.stages] == [0, 0, 0, three.demonstrations]
     assert three.door_reached_rate >= three.success_rate
+    # the door practice: one corrected run from in front of the door, in stage 3 only
+    assert [s.practice_runs for s in results.stages] == [0, 0, 0, 1]
+    assert results.practice_seeds == [490]
 
 
 def test_outputs_are_written(outcome):

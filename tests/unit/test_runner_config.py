@@ -105,3 +105,19 @@ def test_a_config_with_an_impossible_beam_is_refused_before_anything_starts():
     with pytest.raises(ValueError, match="beam"):
         PaperConfig(beam=(20.0, 1))
     assert PaperConfig(beam=(20.0, 5)).beam == (20.0, 5)
+
+
+def test_door_practice_runs_only_in_stage_3_on_seeds_of_their_own():
+    cfg = PaperConfig(door_practice=4)
+    assert [len(cfg.practice_seeds(i)) for i in range(4)] == [0, 0, 0, 4]
+    assert PaperConfig().practice_seeds(3) == []  # off by default (measured: README)
+    practice = set(cfg.practice_seeds(3))
+    others = {s for i in range(4) for s in cfg.demo_seeds(i) + cfg.correction_seeds(i)}
+    assert practice and not practice & others and not practice & set(cfg.trial_seeds)
+    assert PaperConfig(door_practice=0).practice_seeds(3) == []
+    args = build_parser().parse_args(["experiment", "paper", "--door-practice", "2"])
+    from services.runner.cli import paper_config
+    assert paper_config(args).practice_seeds(3) == [490, 491]
+    for bad in (-1, 1.5, True, "2"):
+        with pytest.raises(ValueError, match="door_practice"):
+            PaperConfig(door_practice=bad)

@@ -10,7 +10,7 @@ import pytest
 from devices.rover import LeftWheel, RightWheel
 from devices.runtime import DeviceRunner
 from schemas import decode, encode
-from schemas.world import PhysicsCommand, WorldControl, WorldStatus, WorldTruth
+from schemas.world import PhysicsCommand, Pose, WorldControl, WorldStatus, WorldTruth
 from services.common.bus import QueryRejected
 from services.common.memory_bus import MemoryBus
 from services.world.core import World
@@ -142,6 +142,24 @@ def test_the_world_ends_an_episode_on_the_very_tick_its_end_rule_holds(rig):
     _control(client, command="reset", seed=7, max_ticks=30)
     with service._cond:
         assert service._cond.wait_for(lambda: service.ended and service.world.tick == 30, 10)
+
+
+def test_a_reset_with_a_start_pose_puts_the_rover_there_and_says_so_in_the_layout(rig):
+    hub, service = rig
+    client = hub.attach()
+    layouts = []
+    client.subscribe("alex/world/layout", lambda m: layouts.append(decode(m.key, m.payload)))
+    _control(client, command="reset", seed=7, max_ticks=5, start=Pose(x=3.2, y=2.1, yaw=0.3))
+    with service._cond:
+        assert service._cond.wait_for(lambda: service.ended, 10)
+    first = service.truths[0]
+    assert (round(first.x, 2), round(first.y, 2), round(first.yaw, 2)) == (3.2, 2.1, 0.3)
+    assert (layouts[-1].seed, layouts[-1].start) == (7, Pose(x=3.2, y=2.1, yaw=0.3))
+    _control(client, command="reset", seed=7, max_ticks=5)  # without: the seed's own start
+    with service._cond:
+        assert service._cond.wait_for(lambda: service.ended, 10)
+    assert layouts[-1].start != Pose(x=3.2, y=2.1, yaw=0.3)
+    assert round(service.truths[0].x, 2) == round(layouts[-1].start.x, 2)
 
 
 def test_control_queries_do_not_hold_back_a_tick_whose_effector_is_silent():
