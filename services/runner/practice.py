@@ -36,4 +36,3 @@ def practice_start(seed: int) -> tuple[float, float, float]:
         if min_gap(layout, x, y) >= CLEARANCE:
             return (x, y, rng.uniform(-PRACTICE_YAW, PRACTICE_YAW))
     return (DOOR_APPROACH[0], DOOR_APPROACH[1], 0.0)
-

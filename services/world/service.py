@@ -29,11 +29,13 @@ from schemas.base import WireModel
 from schemas.frames import FrameHeader, encode_frame
 from schemas.keyspace import encode, key
 from schemas.world import PhysicsCommand, WorldControl, WorldStatus, WorldTick
-from services.common.bus import Bus
+from services.common.bus import Bus, QueryRejected
 from services.common.discovery import describe
 from services.common.messaging import Rejections, decode_request, publish, subscribe_typed
+from services.world.arena import generate_layout, min_gap
 from services.world.core import World, WorldState
 from services.world.ending import EndRule
+from services.world.layout import ROVER_RADIUS
 from services.world.wire import layout_message, readings_message, truth_message
 
 log = logging.getLogger(__name__)
@@ -122,11 +124,28 @@ class WorldService:
         request = decode_request(self._key("world/control"), payload or b"", WorldControl,
                                  self.rejections, self.prefix)
         assert isinstance(request, WorldControl)
+        if request.command == "reset" and request.start is not None:
+            self._check_start(request)
         reply: queue.Queue = queue.Queue()
         self._requests.put((request, reply))
         with self._cond:
             self._cond.notify_all()
         return encode(reply.get(timeout=10.0))
+
+    def _check_start(self, request: WorldControl) -> None:
+        """A reset's start pose must leave the rover room on the seed's arena, or the
+        asker hears why (and the loop never sees it)."""
+        seed = self.seed if request.seed is None else request.seed
+        start = request.start
+        layout = generate_layout(seed)
+        gap = min_gap(layout, start.x, start.y)
+        x0, y0, x1, y1 = layout.bounds
+        if not (x0 < start.x < x1 and y0 < start.y < y1) or gap < ROVER_RADIUS:
+            err = ValueError(f"start ({start.x:g}, {start.y:g}): the rover needs "
+                             f"{ROVER_RADIUS:g} m of room inside the arena of seed {seed}, "
+                             f"it has {gap:.3f}")
+            self.rejections.reject(self._key("world/control"), err)
+            raise QueryRejected(str(err))
 
     # loop side (the main thread owns PyBullet) -------------------------------
 

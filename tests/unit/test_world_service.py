@@ -160,6 +160,13 @@ def test_a_reset_with_a_start_pose_puts_the_rover_there_and_says_so_in_the_layou
         assert service._cond.wait_for(lambda: service.ended, 10)
     assert layouts[-1].start != Pose(x=3.2, y=2.1, yaw=0.3)
     assert round(service.truths[0].x, 2) == round(layouts[-1].start.x, 2)
+    # a start with no room for the rover (in a wall, outside the arena) is refused at once
+    episode, refused = service.episode, service.rejections.count.value
+    for x, y in ((4.0, 1.0), (-1.0, 2.0), (0.02, 2.0)):
+        with pytest.raises(QueryRejected, match="needs 0.16 m of room"):
+            client.get("alex/world/control", encode(WorldControl(
+                command="reset", seed=7, start=Pose(x=x, y=y, yaw=0.0))))
+    assert service.rejections.count.value == refused + 3 and service.episode == episode
 
 
 def test_control_queries_do_not_hold_back_a_tick_whose_effector_is_silent():
