@@ -46,8 +46,8 @@ CORRECTIONS = (2, 4, 6, 2)
 # for the consistent learner on validation (8 replicates x 20 seeds): 4 runs, 119/160
 # against 122/160 without (6 replicates gained 1-3 trials, one lost 1, one fell from 15
 # to 4 of 20, 11 of its 16 failures against the open panel); 10 runs, 121/160; 4 runs
-# demonstrated instead of corrected, 121/160. A first version that did not redraw a start too near an obstacle
-# and used the same practice seeds in every replicate: 129/160.
+# demonstrated instead of corrected, 121/160. A first version that did not redraw a start
+# too near an obstacle and used the same practice seeds in every replicate: 129/160.
 DOOR_PRACTICE = 0
 
 
