@@ -15,6 +15,11 @@ from pydantic_settings import BaseSettings, SettingsConfigDict
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 
 
+def comma_list(text: str) -> list[str]:
+    """`a, b,,c` -> ['a', 'b', 'c']: the form every list-valued ALEX_* setting takes."""
+    return [part.strip() for part in text.split(",") if part.strip()]
+
+
 class BusSettings(BaseSettings):
     """How a service reaches the key space.
 
@@ -37,7 +42,7 @@ class BusSettings(BaseSettings):
 
     @property
     def endpoints(self) -> list[str]:
-        return [e.strip() for e in self.zenoh_connect.split(",") if e.strip()]
+        return comma_list(self.zenoh_connect)
 
 
 def zenoh_config_dict(settings: BusSettings, *, mode: str = "client",

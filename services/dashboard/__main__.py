@@ -6,7 +6,7 @@ from pydantic import Field
 from pydantic_settings import SettingsConfigDict
 
 from services.common.lifecycle import setup_logging, stop_event
-from services.common.settings import BusSettings
+from services.common.settings import BusSettings, comma_list
 
 
 class DashboardSettings(BusSettings):
@@ -22,7 +22,7 @@ class DashboardSettings(BusSettings):
 
     @property
     def extra_hosts(self) -> tuple[str, ...]:
-        return tuple(h.strip() for h in self.dashboard_hosts.split(",") if h.strip())
+        return tuple(comma_list(self.dashboard_hosts))
 
 
 def main(host: str | None = None, port: int | None = None) -> None:

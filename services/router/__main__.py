@@ -23,7 +23,7 @@ from pydantic import field_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 from services.common.lifecycle import setup_logging, stop_event
-from services.common.settings import BusSettings, zenoh_config
+from services.common.settings import BusSettings, comma_list, zenoh_config
 
 
 class RouterSettings(BaseSettings):
@@ -38,7 +38,7 @@ class RouterSettings(BaseSettings):
     @field_validator("credentials")
     @classmethod
     def _user_password_pairs(cls, text: str) -> str:
-        for entry in (e.strip() for e in text.split(",") if e.strip()):
+        for entry in comma_list(text):
             user, sep, password = entry.partition(":")
             if not (sep and user and password) or any(c.isspace() for c in entry):
                 raise ValueError("ALEX_ROUTER_CREDENTIALS: expected user:password[,...] with "
@@ -47,12 +47,11 @@ class RouterSettings(BaseSettings):
 
     @property
     def endpoints(self) -> list[str]:
-        extra = [e.strip() for e in self.listen.split(",") if e.strip()]
-        return [f"tcp/{self.host}:{self.port}", *extra]
+        return [f"tcp/{self.host}:{self.port}", *comma_list(self.listen)]
 
     @property
     def logins(self) -> list[str]:
-        return [e.strip() for e in self.credentials.split(",") if e.strip()]
+        return comma_list(self.credentials)
 
 
 def open_router(settings: RouterSettings, bus: BusSettings | None = None) -> zenoh.Session:
