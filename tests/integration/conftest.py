@@ -96,25 +96,33 @@ def http_json(url: str, body: dict | None = None):
         return json.loads(reply.read())
 
 
+def start_router(env: dict[str, str], log: Path, session) -> subprocess.Popen:
+    """Spawn `python -m services.router` with `env`; return once `session()` (a ZenohBus
+    the caller can open on it) opens, or fail with the router's log."""
+    process = spawn(["-m", "services.router"], env, log)
+    deadline = time.monotonic() + 20
+    while True:
+        try:
+            with session():
+                return process
+        except Exception:
+            if time.monotonic() > deadline or process.poll() is not None:
+                stop(process)
+                raise AssertionError(f"router did not start: {log.read_text()}") from None
+            time.sleep(0.2)
+
+
 @pytest.fixture(scope="module")
 def router(tmp_path_factory) -> Iterator[Router]:
     port = free_port()
     log = tmp_path_factory.mktemp("router") / "router.log"
     env = {**os.environ, "ALEX_ROUTER_PORT": str(port),
            "ALEX_ZENOH_CONNECT": f"tcp/127.0.0.1:{port}"}
-    process = spawn(["-m", "services.router"], env, log)
-    handle = Router(port, process)
-    deadline = time.monotonic() + 20
-    while True:
-        try:
-            with ZenohBus(BusSettings(zenoh_connect=handle.endpoint, connect_timeout_ms=1000)):
-                break
-        except Exception:
-            if time.monotonic() > deadline or process.poll() is not None:
-                raise AssertionError(f"router did not start: {log.read_text()}") from None
-            time.sleep(0.2)
+    handle = Router(port, None)  # type: ignore[arg-type]  # its process, once it answers
+    handle.process = start_router(env, log, lambda: ZenohBus(BusSettings(
+        zenoh_connect=handle.endpoint, connect_timeout_ms=1000)))
     yield handle
-    stop(process)
+    stop(handle.process)
 
 
 @pytest.fixture

@@ -3,7 +3,6 @@ sessions, a device process, the health check and the zenoh CLI, with and without
 
 from __future__ import annotations
 
-import os
 import subprocess
 import sys
 import time
@@ -13,21 +12,26 @@ import pytest
 
 from services.common.settings import BusSettings, free_port
 from services.common.zenoh_bus import BusUnreachable, ZenohBus
-from tests.integration.conftest import ROOT, Router, spawn, stop, wait_for_token
+from tests.integration.conftest import (
+    ROOT,
+    Router,
+    service_env,
+    spawn,
+    start_router,
+    stop,
+    wait_for_token,
+)
 
 pytestmark = pytest.mark.integration
 LOGINS = {"alice": "s3cret", "bob": "with:colons"}
-NO_LOGIN = ("ALEX_ZENOH_USER", "ALEX_ZENOH_PASSWORD", "ALEX_ROUTER_CREDENTIALS")
 ZENOH_CLI = Path(sys.executable).parent / "zenoh"  # the venv's, as the README runs it
 
 
 def _env(router: Router, prefix: str, user: str | None = None, **extra: str) -> dict[str, str]:
-    env = {k: v for k, v in os.environ.items() if k not in NO_LOGIN}
-    env.update({"ALEX_ZENOH_CONNECT": router.endpoint, "ALEX_ROUTER_PORT": str(router.port),
-                "ALEX_PREFIX": prefix, "PYTHONUNBUFFERED": "1", **extra})
-    if user:
-        env.update({"ALEX_ZENOH_USER": user, "ALEX_ZENOH_PASSWORD": LOGINS[user]})
-    return env
+    """A service's environment (the shell's logins are kept out: tests/conftest.py), with
+    `user`'s login."""
+    login = {"ALEX_ZENOH_USER": user, "ALEX_ZENOH_PASSWORD": LOGINS[user]} if user else {}
+    return service_env(router, prefix, **login, **extra)
 
 
 def _session(router: Router, user: str | None, password: str | None = None,
@@ -42,17 +46,9 @@ def locked_router(tmp_path_factory):
     port = free_port()
     log = tmp_path_factory.mktemp("locked") / "router.log"
     logins = ",".join(f"{u}:{p}" for u, p in LOGINS.items())
-    env = _env(Router(port, process=None), "alex", ALEX_ROUTER_CREDENTIALS=logins)
-    router = Router(port, spawn(["-m", "services.router"], env, log))
-    deadline = time.monotonic() + 20
-    while True:
-        try:
-            with _session(router, "alice"):
-                break
-        except BusUnreachable:
-            if time.monotonic() > deadline or router.process.poll() is not None:
-                raise AssertionError(f"router did not start: {log.read_text()}") from None
-            time.sleep(0.2)
+    router = Router(port, None)  # type: ignore[arg-type]  # its process, once it answers
+    env = _env(router, "alex", ALEX_ROUTER_CREDENTIALS=logins)
+    router.process = start_router(env, log, lambda: _session(router, "alice"))
     yield router
     stop(router.process)
 

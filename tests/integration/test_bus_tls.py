@@ -9,13 +9,12 @@ import os
 import shutil
 import subprocess
 import sys
-import time
 
 import pytest
 
 from services.common.settings import BusSettings, free_port
 from services.common.zenoh_bus import BusUnreachable, ZenohBus
-from tests.integration.conftest import ROOT, spawn, stop
+from tests.integration.conftest import ROOT, start_router, stop
 
 pytestmark = pytest.mark.integration
 
@@ -56,17 +55,8 @@ def tls_router(certificates, tmp_path_factory):
            "ALEX_ROUTER_LISTEN": f"tls/127.0.0.1:{tls_port}",
            "ALEX_ZENOH_CONFIG": str(certificates / "router.json5")}
     log = tmp_path_factory.mktemp("tls-router") / "router.log"
-    process = spawn(["-m", "services.router"], env, log)
     endpoint = f"tls/127.0.0.1:{tls_port}"
-    deadline = time.monotonic() + 20
-    while True:
-        try:
-            with _session(endpoint, certificates / "trusts-ca.json5"):
-                break
-        except BusUnreachable:
-            if time.monotonic() > deadline or process.poll() is not None:
-                raise AssertionError(f"router did not start: {log.read_text()}") from None
-            time.sleep(0.2)
+    process = start_router(env, log, lambda: _session(endpoint, certificates / "trusts-ca.json5"))
     yield endpoint, tls_port
     stop(process)
 
