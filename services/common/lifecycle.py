@@ -32,17 +32,42 @@ def setup_logging(name: str) -> logging.Logger:
     return log
 
 
+_STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+_stop: threading.Event | None = None
+
+
 def stop_event() -> threading.Event:
-    """An event set by SIGINT or SIGTERM. The main thread waits on it; Zenoh callbacks
-    keep running on their own threads until the service closes its bus."""
+    """An event set by SIGINT or SIGTERM, the same one however often it is asked for. The
+    main thread waits on it; Zenoh callbacks keep running on their own threads until the
+    service closes its bus.
+
+    The signal never sets the event from a Python handler. Python runs such a handler on
+    the main thread between two bytecodes, which may be while that thread holds the
+    event's own lock on its way into `wait()`; `set()` there would wait for that lock
+    forever. Instead the interpreter's C handler writes the signal's number to a pipe
+    (`signal.set_wakeup_fd`) and a watcher thread sets the event."""
+    global _stop
+    if _stop is not None:
+        return _stop
     event = threading.Event()
+    read_fd, write_fd = os.pipe()
+    os.set_blocking(write_fd, False)
 
-    def on_signal(signum: int, _frame: object) -> None:
-        event.set()
+    def watch() -> None:
+        while True:
+            if any(number in _STOP_SIGNALS for number in os.read(read_fd, 64)):
+                event.set()
 
-    signal.signal(signal.SIGINT, on_signal)
-    signal.signal(signal.SIGTERM, on_signal)
+    threading.Thread(target=watch, daemon=True, name="stop-signal").start()
+    signal.set_wakeup_fd(write_fd, warn_on_full_buffer=False)
+    for number in _STOP_SIGNALS:
+        signal.signal(number, _written_to_the_wakeup_pipe)
+    _stop = event
     return event
+
+
+def _written_to_the_wakeup_pipe(_signum: int, _frame: object) -> None:
+    """Replaces the default action (exit, or KeyboardInterrupt); the watcher acts."""
 
 
 def shutdown_deadline(seconds: float, log: logging.Logger) -> threading.Timer:
