@@ -216,7 +216,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> None:
-    from services.common.zenoh_bus import BusUnreachable
+    from services.common.bus import BusUnreachable
 
     args = build_parser().parse_args(argv)
     try:

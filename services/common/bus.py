@@ -48,6 +48,11 @@ class QueryRejected(Exception):
     `get` returns no replies for that, as before)."""
 
 
+class BusUnreachable(ConnectionError):
+    """No router took the session: none listens there, or it refused the credentials.
+    Here, beside the bus interface, so that catching it does not import Zenoh."""
+
+
 REJECTED_SCHEMA = "alex-rejected"  # the encoding schema that marks our error replies
 
 

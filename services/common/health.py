@@ -18,7 +18,8 @@ def check(what: str, name: str | None = None, timeout_s: float = 2.0) -> tuple[b
     """(alive, detail) for the liveliness token of `what` (and `name`) via the router."""
     import zenoh
 
-    from services.common.zenoh_bus import BusUnreachable, ZenohBus
+    from services.common.bus import BusUnreachable
+    from services.common.zenoh_bus import ZenohBus
 
     settings = BusSettings(connect_timeout_ms=int(timeout_s * 1000))
     if "{name}" in TOKENS[what] and not name:

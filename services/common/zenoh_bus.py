@@ -10,6 +10,7 @@ import zenoh
 from services.common.bus import (
     REJECTED_SCHEMA,
     Bus,
+    BusUnreachable,
     Handle,
     LivelinessCallback,
     Message,
@@ -37,10 +38,6 @@ class _ZenohHandle(Handle):
                 entity.undeclare()
             except zenoh.ZError:
                 log.debug("undeclare after session close", exc_info=True)
-
-
-class BusUnreachable(ConnectionError):
-    """No router took the session: none listens there, or it refused the credentials."""
 
 
 class ZenohBus(Bus):

@@ -12,8 +12,9 @@ import sys
 
 import pytest
 
+from services.common.bus import BusUnreachable
 from services.common.settings import BusSettings, free_port
-from services.common.zenoh_bus import BusUnreachable, ZenohBus
+from services.common.zenoh_bus import ZenohBus
 from tests.integration.conftest import ROOT, start_router, stop
 
 pytestmark = pytest.mark.integration
