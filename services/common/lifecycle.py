@@ -75,10 +75,15 @@ def shutdown_deadline(seconds: float, log: logging.Logger) -> threading.Timer:
     finished in `seconds`, log it and exit at once, as a supervisor's SIGKILL would.
     Only for processes whose state is safe at any instant (devices hold none)."""
     def give_up() -> None:
-        # no logging here: the stuck thread may hold a handler's lock
-        os.write(2, f"{log.name}: shutdown did not finish in {seconds:.1f} s; exiting now\n"
-                 .encode())
-        os._exit(0)
+        # no logging here: the stuck thread may hold a handler's lock; and the exit must
+        # not depend on stderr, whose reader may be gone (a broken pipe)
+        try:
+            os.write(2, f"{log.name}: shutdown did not finish in {seconds:.1f} s; "
+                     "exiting now\n".encode())
+        except OSError:
+            pass
+        finally:
+            os._exit(0)
 
     timer = threading.Timer(seconds, give_up)
     timer.daemon = True

@@ -44,8 +44,11 @@ def test_late_joiner_sees_token_and_gets_description(bus, prefix, lamp):
 def test_sigkill_gives_liveliness_delete_within_a_second(bus, prefix, lamp):
     key = f"{prefix}/device/lamp"
     wait_for_token(bus, key)
-    gone = threading.Event()
-    bus.subscribe_liveliness(key, lambda k, alive: alive or gone.set(), history=False)
+    gone, known = threading.Event(), threading.Event()
+    # with history, the token's PUT proves the router holds this subscriber before the kill
+    bus.subscribe_liveliness(key, lambda k, alive: (known if alive else gone).set(),
+                             history=True)
+    assert known.wait(5.0), "liveliness history did not deliver the token"
     killed_at = time.monotonic()
     lamp.send_signal(signal.SIGKILL)
     assert gone.wait(1.0), "no liveliness DELETE within 1 s of SIGKILL"

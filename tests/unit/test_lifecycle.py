@@ -3,6 +3,7 @@ thread holds when it lands, and a clean-up that hangs still ends the process, pr
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 import time
@@ -62,3 +63,15 @@ def test_sigint_and_sigterm_both_set_the_stop_event():
         done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                               timeout=20)
         assert (done.returncode, done.stdout.strip()) == (0, "True"), (name, done.stderr)
+
+
+def test_a_hanging_cleanup_is_cut_short_with_stderr_gone():
+    """The failsafe's one line to stderr raising (its reader gone) must not stop the exit."""
+    read_end, write_end = os.pipe()
+    os.close(read_end)  # the reader has gone: writing raises BrokenPipeError
+    start = time.monotonic()
+    done = subprocess.run([sys.executable, "-c", HANGING_CLEANUP], stdout=subprocess.DEVNULL,
+                          stderr=write_end, timeout=20)
+    os.close(write_end)
+    assert done.returncode == 0
+    assert time.monotonic() - start < 10
