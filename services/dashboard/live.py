@@ -96,8 +96,12 @@ class LiveView:
             self._truth = truth.model_dump()
             self._trail.append((round(truth.x, 3), round(truth.y, 3)))
 
-    def _on_layout(self, _key: str, layout) -> None:
+    def _on_layout(self, _key: str, layout, only_if_none: bool = False) -> None:
+        """The arena of a new episode. `only_if_none`: a query's reply, which a layout put
+        meanwhile (a newer episode) has overtaken if one has arrived."""
         with self._lock:
+            if only_if_none and self._layout is not None:
+                return
             new = self._layout is None or (layout.seed, layout.episode) != (
                 self._layout["seed"], self._layout["episode"])
             self._layout = layout.model_dump()
@@ -162,8 +166,8 @@ class LiveView:
         except Exception as err:  # no world yet, or a malformed reply: the page waits
             log.info("no layout yet: %s", err)
             return False
-        if replies and self._layout is None:  # a put that came meanwhile is newer
-            self._on_layout("", replies[0])
+        if replies:
+            self._on_layout("", replies[0], only_if_none=True)
         return bool(replies)
 
     def _ask_learners(self, topic: str, timeout: float, effector: str = "*") -> list:

@@ -61,12 +61,13 @@ class TutorService:
         self.bus.declare_queryable(self._key("run/tutor"), self._on_control)
         for effector in EFFECTORS:
             self.bus.declare_token(self._key("tutor/{effector}", effector=effector))
-        self.bus.declare_token(self._key("service/tutor"))
-        for reply in self.bus.get(self._key("world/layout")):
+        for reply in self.bus.get(self._key("world/layout")):  # the world's current layout
             try:
-                self._on_layout(reply.key, decode(reply.key, reply.payload, self.prefix))
+                self._on_layout(reply.key, decode(reply.key, reply.payload, self.prefix),
+                                only_if_none=True)
             except MessageError as err:
                 self.rejections.reject(reply.key, err)
+        self.bus.declare_token(self._key("service/tutor"))  # ready: a runner may reset now
         return self
 
     def _on_control(self, _key: str, payload: bytes | None) -> bytes | None:
@@ -82,9 +83,13 @@ class TutorService:
             self.status = self.status.model_copy(update={"mode": coach.mode})
             return encode(self.status)
 
-    def _on_layout(self, _key: str, message: WireModel) -> None:
+    def _on_layout(self, _key: str, message: WireModel, only_if_none: bool = False) -> None:
+        """A new episode's layout. `only_if_none`: the reply to the start-up query, which a
+        layout published meanwhile (a reset) has overtaken if one has arrived."""
         assert isinstance(message, WorldLayout)
         with self._lock:
+            if only_if_none and self.planner is not None:
+                return
             self.planner = VirtualTutor(layout_from_message(message))
             self.seed, self.episode = message.seed, message.episode
             self.coach.new_episode()

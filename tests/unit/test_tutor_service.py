@@ -90,3 +90,27 @@ def test_a_corrective_check_on_a_late_learner_action_is_counted(rig):
     # a new episode: its first truth compares nothing, whatever the last actions were
     _episode(world, client, seed=4, episode=1, tick=4, layout_first=True)
     assert tutor.stale_action_ticks == 1
+
+
+def test_a_reset_during_the_start_up_query_is_not_overwritten_by_its_stale_reply():
+    """The tutor asks the world for its layout at start; if the world resets meanwhile,
+    the newer layout (published) wins over the older one (the query's late reply)."""
+    world = World(WorldConfig())
+    hub = MemoryBus()
+    server = hub.attach()
+    try:
+        world.reset(3)
+        old = encode(layout_message(world.layout, 0))
+        world.reset(4)
+        new = encode(layout_message(world.layout, 1))
+
+        def answer_after_a_reset(_key, _payload):
+            server.put("alex/world/layout", new)  # the reset's layout arrives first
+            return old
+
+        server.declare_queryable("alex/world/layout", answer_after_a_reset)
+        tutor = TutorService(hub.attach(), mode="demonstrate").start()
+        assert (tutor.seed, tutor.episode) == (4, 1)
+    finally:
+        hub.close()
+        world.close()
