@@ -39,16 +39,28 @@ def resolve(command: tuple[str, ...]) -> list[str]:
     return [head, *rest]
 
 
+def _stat_fields(pid: int) -> list[str] | None:
+    """/proc/<pid>/stat from field 3 (state) on, or None where there is no /proc entry."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except (OSError, IndexError):
+        return None
+
+
 def pid_alive(pid: int) -> bool:
     try:
         os.kill(pid, 0)
     except (ProcessLookupError, PermissionError):
         return False
-    try:
-        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
-    except OSError:
-        return True
-    return state != "Z"
+    fields = _stat_fields(pid)
+    return fields is None or fields[0] != "Z"
+
+
+def start_ticks(pid: int) -> int | None:
+    """When `pid` started (clock ticks since boot, /proc's field 22): with the pid, it
+    tells our service from a process that was given the same pid after it ended."""
+    fields = _stat_fields(pid)
+    return int(fields[19]) if fields is not None and len(fields) > 19 else None
 
 
 class Launcher:
@@ -76,10 +88,16 @@ class Launcher:
     def running_pid(self, name: str) -> int | None:
         """The pid of `name` if a launcher started it and it still runs."""
         try:
-            pid = int(json.loads(self._pid_file(name).read_text())["pid"])
-        except (OSError, ValueError, KeyError):
+            record = json.loads(self._pid_file(name).read_text())
+            pid = int(record["pid"])
+        except (OSError, ValueError, KeyError, TypeError):
             return None
-        return pid if pid_alive(pid) else None
+        if not pid_alive(pid):
+            return None
+        started = record.get("start_ticks")
+        if started is not None and start_ticks(pid) != started:
+            return None  # the pid was reused: ours has ended
+        return pid
 
     def running(self) -> dict[str, int]:
         return {n: pid for n in self.services if (pid := self.running_pid(n)) is not None}
@@ -117,10 +135,12 @@ class Launcher:
         child = subprocess.Popen(command, cwd=self.root, env=self.service_env(service),
                                  stdout=output, stderr=subprocess.STDOUT,
                                  stdin=subprocess.DEVNULL, start_new_session=True,
-                                 text=not self.detach, bufsize=1 if not self.detach else -1)
+                                 text=not self.detach, bufsize=1 if not self.detach else -1,
+                                 errors=None if self.detach else "replace")
         self.children[service.name] = child
         self._pid_file(service.name).write_text(json.dumps(
-            {"pid": child.pid, "command": command, "started": time.time()}))
+            {"pid": child.pid, "command": command, "started": time.time(),
+             "start_ticks": start_ticks(child.pid)}))
         if self.detach:
             output.close()  # the child holds its own descriptor
             self.say(service.name, f"started (pid {child.pid}), logging to {log_path}")
@@ -192,6 +212,10 @@ class Launcher:
             if pid_alive(pids[name]):
                 self.say(name, f"did not stop in {timeout_s:.0f} s; killing")
                 _signal_group(pids[name], signal.SIGKILL)
+                deadline = time.monotonic() + 5.0
+                while pid_alive(pids[name]) and time.monotonic() < deadline:
+                    self._reap(name)
+                    time.sleep(0.02)
             self._reap(name)
             self._pid_file(name).unlink(missing_ok=True)
         for pump in self._pumps:
@@ -210,7 +234,12 @@ class Launcher:
 
 
 def _signal_group(pid: int, signum: int) -> None:
+    """Signal the process group that `pid` leads (each service starts its own session);
+    only `pid` itself if it leads none, never a group that is not ours."""
     try:
-        os.killpg(os.getpgid(pid), signum)
+        if os.getpgid(pid) == pid:
+            os.killpg(pid, signum)
+        else:
+            os.kill(pid, signum)
     except (ProcessLookupError, PermissionError):
         pass

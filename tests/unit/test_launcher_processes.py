@@ -1,0 +1,52 @@
+"""The launcher's pid files and child output, with real child processes (no bus)."""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import subprocess
+import sys
+import time
+
+from services.launcher.processes import Launcher, start_ticks
+
+
+def _launcher(tmp_path, command: str) -> Launcher:
+    compose = tmp_path / "compose.yaml"
+    compose.write_text(f"services:\n  svc: {{command: {json.dumps(command)}}}\n")
+    return Launcher(compose, env=dict(os.environ), run_dir=tmp_path / "run", out=io.StringIO(),
+                    colour=False)
+
+
+def test_a_pid_file_whose_pid_was_reused_names_no_running_service(tmp_path):
+    launcher = _launcher(tmp_path, "true")
+    stranger = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(30)"])
+    try:
+        pid_file = launcher.run_dir / "svc.json"
+        pid_file.parent.mkdir(parents=True)
+        pid_file.write_text(json.dumps({"pid": stranger.pid,
+                                        "start_ticks": start_ticks(stranger.pid)}))
+        assert launcher.running_pid("svc") == stranger.pid  # the process it started
+        pid_file.write_text(json.dumps({"pid": stranger.pid,
+                                        "start_ticks": start_ticks(stranger.pid) - 1}))
+        assert launcher.running_pid("svc") is None  # another process under the same pid
+        launcher.stop(["svc"], timeout_s=0.5)  # so `alex down` leaves it alone
+        assert stranger.poll() is None
+    finally:
+        stranger.kill()
+        stranger.wait()
+
+
+def test_output_that_is_not_utf8_is_shown_and_the_child_still_stops(tmp_path):
+    code = ("import sys, time; sys.stdout.buffer.write(b'bad \\xff byte\\n'); "
+            "sys.stdout.flush(); print('A' * 5, flush=True); time.sleep(30)")
+    launcher = _launcher(tmp_path, f"python -c {json.dumps(code)}")
+    launcher.up(["svc"])
+    deadline = time.monotonic() + 10
+    while "| AAAAA" not in launcher.out.getvalue() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    launcher.stop(timeout_s=2.0)
+    shown = launcher.out.getvalue()
+    assert "| bad \ufffd byte" in shown and "| AAAAA" in shown, shown
+    assert launcher.running_pid("svc") is None
