@@ -111,6 +111,7 @@ def main() -> None:
         log.info("learning %s in [%s, %s] as '%s'; %d agents from %s",
                  settings.learner_effector, lo, hi, preset_name(alex.config), alex.n_agents,
                  store or "memory")
+        service = None
         try:
             service = LearnerService(alex, bus, settings.learner_effector, settings.prefix,
                                      settings.world_clock, settings.learner_deadline_s,
@@ -119,7 +120,11 @@ def main() -> None:
                                      ).start()
             service.run(stop)
         finally:
-            alex.close()
+            bus.close()  # no new callbacks: then the store, after any still running
+            if service is None:
+                alex.close()
+            else:
+                service.close_store()
     log.info("stopped")
 
 

@@ -74,6 +74,12 @@ class LearnerService:
         self.bus.declare_token(base)
         return self
 
+    def close_store(self) -> None:
+        """Close the learner's store once the bus is closed: a callback still running
+        (a device's description) finishes its write first, under the learner's lock."""
+        with self._alex_lock:
+            self.alex.close()
+
     # inspection ----------------------------------------------------------------
 
     def _contexts(self) -> ContextsReply:
