@@ -23,6 +23,7 @@ import logging
 import queue
 import threading
 import time
+from dataclasses import dataclass, field
 from typing import Literal
 
 from schemas.base import WireModel
@@ -40,6 +41,18 @@ from services.world.wire import layout_message, readings_message, truth_message
 
 log = logging.getLogger(__name__)
 Clock = Literal["realtime", "lockstep"]
+
+
+REQUEST_TIMEOUT_S = 10.0  # a control query the loop has not served by then is dropped
+
+
+@dataclass
+class _Pending:
+    """A control request on its way to the loop, and the loop's answer."""
+
+    request: WorldControl
+    reply: queue.Queue = field(default_factory=queue.Queue)
+    abandoned: bool = False  # the asker gave up: the loop skips it
 
 
 class WorldService:
@@ -62,7 +75,8 @@ class WorldService:
         self.end_rule = EndRule()
         self.truths: list = []  # this episode's ground truths, for the end rule
         self._cond = threading.Condition()
-        self._requests: queue.Queue[tuple[WorldControl, queue.Queue]] = queue.Queue()
+        self._requests: queue.Queue[_Pending] = queue.Queue()
+        self._stopped = threading.Event()  # the loop has ended: no request will be served
 
     def _key(self, pattern: str, **parts: str) -> str:
         return key(pattern, self.prefix, **parts)
@@ -126,11 +140,20 @@ class WorldService:
         assert isinstance(request, WorldControl)
         if request.command == "reset" and request.start is not None:
             self._check_start(request)
-        reply: queue.Queue = queue.Queue()
-        self._requests.put((request, reply))
+        pending = _Pending(request)
+        self._requests.put(pending)
         with self._cond:
             self._cond.notify_all()
-        return encode(reply.get(timeout=10.0))
+        give_up_at = time.monotonic() + REQUEST_TIMEOUT_S
+        while time.monotonic() < give_up_at and not self._stopped.is_set():
+            try:  # in slices: a world that stops must not hold its exit on this callback
+                return encode(pending.reply.get(timeout=0.1))
+            except queue.Empty:
+                continue
+        pending.abandoned = True  # the loop must not act on it once the asker has gone
+        raise QueryRejected("the world is stopping" if self._stopped.is_set() else
+                            f"the world did not serve {request.command!r} in "
+                            f"{REQUEST_TIMEOUT_S:g} s")
 
     def _check_start(self, request: WorldControl) -> None:
         """A reset's start pose must leave the rover room on the seed's arena, or the
@@ -159,9 +182,12 @@ class WorldService:
     def _serve_requests(self) -> None:
         while True:
             try:
-                request, reply = self._requests.get_nowait()
+                pending = self._requests.get_nowait()
             except queue.Empty:
                 return
+            if pending.abandoned:
+                continue
+            request = pending.request
             if request.command == "reset":
                 if request.max_ticks is not None:
                     self.episode_ticks = request.max_ticks
@@ -173,7 +199,7 @@ class WorldService:
                 self.paused = False
             elif request.command in ("pause", "resume"):
                 self.paused = request.command == "pause"
-            reply.put(self.status())
+            pending.reply.put(self.status())
 
     def _reset(self, seed: int, start: tuple[float, float, float] | None = None) -> None:
         self.seed, self.ended = seed, False
@@ -190,6 +216,12 @@ class WorldService:
         log.info("episode %d: seed %d", self.episode, seed)
 
     def run(self, stop: threading.Event, control_hz: int = 20) -> None:
+        try:
+            self._run(stop, control_hz)
+        finally:
+            self._stopped.set()  # a control query still waiting is answered at once
+
+    def _run(self, stop: threading.Event, control_hz: int) -> None:
         period, next_at = 1.0 / control_hz, time.monotonic()
         published, deadline = -1, 0.0
         while not stop.is_set():

@@ -183,3 +183,36 @@ def test_control_queries_do_not_hold_back_a_tick_whose_effector_is_silent():
             threading.Event().wait(0.2)
             status = _control(client, command="status")
         assert status.episode_tick >= 3  # each tick still stepped after 0.5 s
+
+
+def test_a_request_the_loop_never_serves_is_refused_and_dropped(monkeypatch):
+    """Asked while the loop is busy for longer than the timeout, the asker hears so, and
+    the loop, once free, does not reset a world nobody is waiting for."""
+    import time
+
+    import services.world.service as world_service
+
+    monkeypatch.setattr(world_service, "REQUEST_TIMEOUT_S", 0.3)
+    hub, world = MemoryBus(), World()
+    try:
+        service = WorldService(world, hub.attach(), clock="lockstep", autostart=False).start()
+        client = hub.attach()
+        with pytest.raises(QueryRejected, match="did not serve 'reset' in 0.3 s"):
+            client.get("alex/world/control", encode(WorldControl(command="reset", seed=7)))
+        stop = threading.Event()
+        loop = threading.Thread(target=service.run, args=(stop,), daemon=True)
+        loop.start()
+        status = _control(client, command="status")
+        assert status is not None and status.seed != 7 and status.episode == 0
+        stop.set()
+        loop.join(5)
+        started = time.monotonic()  # the loop has ended: a new request is refused at once
+        with pytest.raises(QueryRejected, match="the world is stopping"):
+            client.get("alex/world/control", encode(WorldControl(command="status")))
+        assert time.monotonic() - started < REFUSED_AT_ONCE_S
+    finally:
+        world.close()
+        hub.close()
+
+
+REFUSED_AT_ONCE_S = 2.0  # against the 10 s a stopped world used to hold a query
