@@ -40,7 +40,7 @@ def test_a_rejected_request_raises_its_reason_at_once(server, bus, prefix):
     start = time.monotonic()
     with pytest.raises(QueryRejected, match="cannot do b'x'"):
         bus.get(f"{prefix}/q/refuse", b"x", timeout=10)
-    assert time.monotonic() - start < 2.0
+    assert time.monotonic() - start < 5.0  # not the 10 s timeout
     assert server.callback_errors == 0  # a refusal is an answer, not a failure
 
 

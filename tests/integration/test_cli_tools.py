@@ -76,7 +76,9 @@ def test_teleop_keys_become_human_tutor_commands(router, bus, prefix):
         wait_for("left-wheel", -50.0)
         os.write(primary, b"q")
         assert process.wait(timeout=10) == 0
-        assert received["left-wheel"][-1].value == 0.0  # stops the wheels on the way out
+        with seen:  # stops the wheels on the way out (the last message may still be on its way)
+            assert seen.wait_for(lambda: received["left-wheel"][-1].value == 0.0, timeout=5), \
+                received["left-wheel"][-3:]
     finally:
         if process.poll() is None:
             process.kill()

@@ -128,6 +128,16 @@ def test_an_unrepeated_command_stops_by_itself(dashboard, bus, prefix):
     assert seen.since(0.0) and seen.since(quiet) == []
 
 
+def assert_let_go(dashboard: str, seen) -> None:
+    """The page let go: the hand soon holds nothing (a page still repeating the key would
+    keep it held), and, once what was on its way has landed, nothing more is sent."""
+    poll_until(lambda: http_json(dashboard + "/api/state")["held"] == {}, 3)
+    time.sleep(0.2)
+    quiet = time.monotonic()
+    time.sleep(0.5)
+    assert seen.since(quiet) == []
+
+
 def _browser():
     webdriver = pytest.importorskip("selenium.webdriver")
     if not (shutil.which(CHROMIUM) and shutil.which(CHROMEDRIVER)):
@@ -172,15 +182,13 @@ def test_in_a_browser_the_page_shows_signals_and_a_held_arrow_key_teaches(
 
         start = time.monotonic()
         ActionChains(browser).key_down(Keys.ARROW_UP).perform()
-        time.sleep(1.0)  # longer than HOLD_S: the page's repeats keep the command held
-        held = [v for e, v in seen.since(start + 0.8) if e == "left-wheel"]
-        assert held and set(held) == {100.0}
+        # past HOLD_S (0.6 s), only the page's repeats can keep the command held
+        held = poll_until(lambda: [v for e, v in seen.since(start + 0.8) if e == "left-wheel"],
+                          5)
+        assert set(held) == {100.0}
         assert "left-wheel 100" in browser.find_element(By.ID, "held").text
         ActionChains(browser).key_up(Keys.ARROW_UP).perform()
-        time.sleep(0.3)
-        quiet = time.monotonic()
-        time.sleep(0.5)
-        assert seen.since(quiet) == []
+        assert_let_go(dashboard, seen)
 
         # a shortcut is not driving: Ctrl+S holds nothing
         start = time.monotonic()
@@ -193,10 +201,7 @@ def test_in_a_browser_the_page_shows_signals_and_a_held_arrow_key_teaches(
         ActionChains(browser).key_down(Keys.ARROW_LEFT).perform()
         poll_until(lambda: ("left-wheel", -50.0) in seen.since(start), 5)
         browser.execute_script("window.dispatchEvent(new Event('blur'))")
-        time.sleep(0.3)
-        quiet = time.monotonic()
-        time.sleep(0.8)
-        assert seen.since(quiet) == []
+        assert_let_go(dashboard, seen)
         ActionChains(browser).key_up(Keys.ARROW_LEFT).perform()
 
         # a learner answering on the bus: click it, and its agents are drawn

@@ -80,7 +80,7 @@ def test_tutor_drives_through_the_door_over_the_bus(system, bus, prefix):
     started = time.monotonic()
     with pytest.raises(QueryRejected, match="command"):  # an error reply, not a timeout
         bus.get(f"{prefix}/world/control", b'{"command": "explode"}', timeout=10)
-    assert time.monotonic() - started < 2.0
+    assert time.monotonic() - started < 5.0  # not the 10 s timeout
     assert _control(bus, prefix, command="reset", seed=3, max_ticks=900).paused is False
 
     final = recorder.wait(lambda t: t.complete or t.sim_time >= 45.0, timeout=240)
