@@ -3,7 +3,9 @@
 # the default system comes up, learners learn, the camera hot-plugs without
 # restarting anything, the system survives a stopped sensor, a learner keeps
 # its agents across a restart (SQLite store in a named volume), the `cli` and
-# `runner` tools work, and `down -v` leaves nothing behind.
+# `runner` tools work, a router given logins takes only those (services, the
+# health check and the zenoh CLI log in through compose), and `down -v` leaves
+# nothing behind.
 #
 #   bash scripts/compose-e2e.sh          (CI: .ci/run, after the test suite)
 #
@@ -251,6 +253,30 @@ print(f"dashboard: {len(state['signals'])} signals, learners {state['learners']}
 PYEOF
 }
 
+logins() {  # the router takes only its logins; services and the zenoh CLI log in through compose
+    dc down --timeout 5
+    local secret
+    secret="e2e-$(date +%s%N)"
+    export ALEX_ROUTER_CREDENTIALS="e2e:$secret" ALEX_ZENOH_USER=e2e ALEX_ZENOH_PASSWORD="$secret"
+    dc up -d router distance  # distance waits for the router's healthcheck, which logs in
+    "${PROBE[@]}" alive --timeout 60 service/router device/distance \
+        || fail "with logins: router or distance not alive"
+    local out
+    out=$(dc run --rm -T cli --cfg "transport/auth/usrpwd/user:\"e2e\"" \
+          --cfg "transport/auth/usrpwd/password:\"$secret\"" liveliness get -k "$PREFIX/**")
+    grep -q "\"$PREFIX/device/distance\"" <<<"$out" || fail "cli with a login does not list distance"
+    if out=$(env -u ALEX_ZENOH_USER -u ALEX_ZENOH_PASSWORD "${PROBE[@]}" list 2>&1); then
+        fail "a session without a login was taken: $out"
+    fi
+    grep -q "without credentials" <<<"$out" || fail "no one-line reason without a login: $out"
+    if out=$(dc run --rm -T -e ALEX_ZENOH_PASSWORD=wrong runner alex health router 2>&1); then
+        fail "alex health with a wrong password passed: $out"
+    fi
+    grep -q "as user 'e2e'" <<<"$out" || fail "no reason for the refused login: $out"
+    log "logins: the router took e2e and refused no login and a wrong password"
+    unset ALEX_ROUTER_CREDENTIALS ALEX_ZENOH_USER ALEX_ZENOH_PASSWORD
+}
+
 runner_tool() {
     local help
     help=$(dc run --rm -T runner alex --help)
@@ -277,4 +303,5 @@ step stop-encoders stop_encoders
 step restart restart_learner
 step cli cli_tool
 step runner runner_tool
+step logins logins
 log "all checks passed"
