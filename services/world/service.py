@@ -48,11 +48,27 @@ REQUEST_TIMEOUT_S = 10.0  # a control query the loop has not served by then is d
 
 @dataclass
 class _Pending:
-    """A control request on its way to the loop, and the loop's answer."""
+    """A control request on its way to the loop, and the loop's answer. The loop takes
+    it or the asker abandons it, never both (under `lock`): a request the asker was told
+    is refused is never carried out, and one the loop took is always answered."""
 
     request: WorldControl
     reply: queue.Queue = field(default_factory=queue.Queue)
-    abandoned: bool = False  # the asker gave up: the loop skips it
+    lock: threading.Lock = field(default_factory=threading.Lock)
+    taken: bool = False
+    abandoned: bool = False
+
+    def take(self) -> bool:
+        """The loop's side: whether to carry it out (False once abandoned)."""
+        with self.lock:
+            self.taken = not self.abandoned
+            return self.taken
+
+    def abandon(self) -> bool:
+        """The asker's side: whether it gave up in time (False once the loop took it)."""
+        with self.lock:
+            self.abandoned = not self.taken
+            return self.abandoned
 
 
 class WorldService:
@@ -145,12 +161,16 @@ class WorldService:
         with self._cond:
             self._cond.notify_all()
         give_up_at = time.monotonic() + REQUEST_TIMEOUT_S
-        while time.monotonic() < give_up_at and not self._stopped.is_set():
+        while True:
             try:  # in slices: a world that stops must not hold its exit on this callback
                 return encode(pending.reply.get(timeout=0.1))
             except queue.Empty:
-                continue
-        pending.abandoned = True  # the loop must not act on it once the asker has gone
+                pass
+            late = time.monotonic() >= give_up_at or self._stopped.is_set()
+            if late and pending.abandon():
+                break  # else the loop has taken it: its answer is on its way
+            if late and self._stopped.is_set() and pending.reply.empty():
+                raise QueryRejected(f"the world stopped while serving {request.command!r}")
         raise QueryRejected("the world is stopping" if self._stopped.is_set() else
                             f"the world did not serve {request.command!r} in "
                             f"{REQUEST_TIMEOUT_S:g} s")
@@ -185,8 +205,8 @@ class WorldService:
                 pending = self._requests.get_nowait()
             except queue.Empty:
                 return
-            if pending.abandoned:
-                continue
+            if not pending.take():
+                continue  # its asker has been told it was not served
             request = pending.request
             if request.command == "reset":
                 if request.max_ticks is not None:

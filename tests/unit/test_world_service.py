@@ -216,3 +216,34 @@ def test_a_request_the_loop_never_serves_is_refused_and_dropped(monkeypatch):
 
 
 REFUSED_AT_ONCE_S = 2.0  # against the 10 s a stopped world used to hold a query
+
+
+def test_a_request_the_loop_has_taken_is_answered_even_past_the_timeout(monkeypatch):
+    """The loop takes a reset just before the asker's time is up and is slow to carry it
+    out: the asker gets the reset's answer, not a refusal for a reset that happened."""
+    import services.world.service as world_service
+
+    monkeypatch.setattr(world_service, "REQUEST_TIMEOUT_S", 0.3)
+    hub, world = MemoryBus(), World()
+    entered, release = threading.Event(), threading.Event()
+    try:
+        service = WorldService(world, hub.attach(), clock="lockstep", autostart=False).start()
+        reset = service._reset
+
+        def slow_reset(*args):
+            entered.set()
+            release.wait(5)  # past the asker's 0.3 s
+            reset(*args)
+
+        monkeypatch.setattr(service, "_reset", slow_reset)
+        stop = threading.Event()
+        loop = threading.Thread(target=service.run, args=(stop,), daemon=True)
+        loop.start()
+        threading.Timer(0.8, release.set).start()
+        status = _control(hub.attach(), command="reset", seed=7)
+        assert entered.is_set() and status is not None and status.seed == 7
+        stop.set()
+        loop.join(5)
+    finally:
+        world.close()
+        hub.close()
