@@ -120,11 +120,13 @@ def main() -> None:
                                      ).start()
             service.run(stop)
         finally:
-            bus.close()  # no new callbacks: then the store, after any still running
-            if service is None:
-                alex.close()
-            else:
-                service.close_store()
+            try:
+                bus.close()  # no new callbacks: then the store
+            finally:
+                if service is None:
+                    alex.close()
+                else:
+                    service.close_store()
     log.info("stopped")
 
 

@@ -75,8 +75,9 @@ class LearnerService:
         return self
 
     def close_store(self) -> None:
-        """Close the learner's store once the bus is closed: a callback still running
-        (a device's description) finishes its write first, under the learner's lock."""
+        """Close the learner's store once the bus is closed, under the learner's lock: a
+        thread still writing (a device's description) finishes first, and one that comes
+        later finds no store and changes the learner in memory only."""
         with self._alex_lock:
             self.alex.close()
 

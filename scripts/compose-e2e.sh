@@ -254,10 +254,10 @@ PYEOF
 }
 
 logins() {  # the router takes only its logins; services and the zenoh CLI log in through compose
-    dc down --timeout 5
+    dc --profile '*' down --timeout 5  # the hot-plugged camera too: it would log in with none
     local secret
     secret="e2e-$(date +%s%N)"
-    export ALEX_ROUTER_CREDENTIALS="e2e:$secret" ALEX_ZENOH_USER=e2e ALEX_ZENOH_PASSWORD="$secret"
+    local -x ALEX_ROUTER_CREDENTIALS="e2e:$secret" ALEX_ZENOH_USER=e2e ALEX_ZENOH_PASSWORD="$secret"
     dc up -d router distance  # distance waits for the router's healthcheck, which logs in
     "${PROBE[@]}" alive --timeout 60 service/router device/distance \
         || fail "with logins: router or distance not alive"
@@ -268,13 +268,12 @@ logins() {  # the router takes only its logins; services and the zenoh CLI log i
     if out=$(env -u ALEX_ZENOH_USER -u ALEX_ZENOH_PASSWORD "${PROBE[@]}" list 2>&1); then
         fail "a session without a login was taken: $out"
     fi
-    grep -q "without credentials" <<<"$out" || fail "no one-line reason without a login: $out"
+    grep -q "without credentials" <<<"$out" || fail "the refusal does not say it gave no login: $out"
     if out=$(dc run --rm -T -e ALEX_ZENOH_PASSWORD=wrong runner alex health router 2>&1); then
         fail "alex health with a wrong password passed: $out"
     fi
     grep -q "as user 'e2e'" <<<"$out" || fail "no reason for the refused login: $out"
     log "logins: the router took e2e and refused no login and a wrong password"
-    unset ALEX_ROUTER_CREDENTIALS ALEX_ZENOH_USER ALEX_ZENOH_PASSWORD
 }
 
 runner_tool() {

@@ -49,6 +49,8 @@ def stop_event() -> threading.Event:
     global _stop
     if _stop is not None:
         return _stop
+    if threading.current_thread() is not threading.main_thread():
+        raise RuntimeError("stop_event() belongs to the main thread (signals go there)")
     event = threading.Event()
     read_fd, write_fd = os.pipe()
     os.set_blocking(write_fd, False)

@@ -56,6 +56,15 @@ def pid_alive(pid: int) -> bool:
     return fields is None or fields[0] != "Z"
 
 
+def _cmdline(pid: int) -> list[str] | None:
+    """The process's argv, or None where /proc cannot tell."""
+    try:
+        raw = Path(f"/proc/{pid}/cmdline").read_bytes()
+    except OSError:
+        return None
+    return raw.decode(errors="replace").split("\0")[:-1]
+
+
 def start_ticks(pid: int) -> int | None:
     """When `pid` started (clock ticks since boot, /proc's field 22): with the pid, it
     tells our service from a process that was given the same pid after it ended."""
@@ -95,9 +104,10 @@ class Launcher:
         if not pid_alive(pid):
             return None
         started = record.get("start_ticks")
-        if started is not None and start_ticks(pid) != started:
-            return None  # the pid was reused: ours has ended
-        return pid
+        if started is not None:
+            return pid if start_ticks(pid) == started else None  # else reused: ours ended
+        # a pid file of an older launcher, with no start time: the command must match
+        return pid if _cmdline(pid) in (None, record.get("command")) else None
 
     def running(self) -> dict[str, int]:
         return {n: pid for n in self.services if (pid := self.running_pid(n)) is not None}

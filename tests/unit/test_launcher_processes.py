@@ -50,3 +50,19 @@ def test_output_that_is_not_utf8_is_shown_and_the_child_still_stops(tmp_path):
     shown = launcher.out.getvalue()
     assert "| bad \ufffd byte" in shown and "| AAAAA" in shown, shown
     assert launcher.running_pid("svc") is None
+
+
+def test_an_older_pid_file_without_a_start_time_needs_the_same_command(tmp_path):
+    launcher = _launcher(tmp_path, "true")
+    command = [sys.executable, "-c", "import time; time.sleep(30)"]
+    process = subprocess.Popen(command)
+    try:
+        pid_file = launcher.run_dir / "svc.json"
+        pid_file.parent.mkdir(parents=True)
+        pid_file.write_text(json.dumps({"pid": process.pid, "command": command}))
+        assert launcher.running_pid("svc") == process.pid
+        pid_file.write_text(json.dumps({"pid": process.pid, "command": ["python", "other"]}))
+        assert launcher.running_pid("svc") is None
+    finally:
+        process.kill()
+        process.wait()

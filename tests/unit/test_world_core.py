@@ -50,7 +50,7 @@ def test_same_seed_same_trajectory_and_seeds_differ(world):
 def test_layouts_are_seeded_feasible_and_start_in_area_a():
     for seed in range(30):
         lay = generate_layout(seed)
-        assert lay == generate_layout(seed)
+        assert lay == generate_layout.__wrapped__(seed)  # drawn again, not the cached one
         assert 3 <= len(lay.obstacles) <= 5
         assert lay.area(lay.start[0]) == "A"
     assert generate_layout(1) != generate_layout(2)
