@@ -8,6 +8,8 @@ PY     := $(VENV)/bin/python
 LEARNER ?= consistent
 # the distance sensor: make demo BEAM=20:5 (5 rays over +-20 degrees); 0:1 is one thin ray
 BEAM ?= 0:1
+# the obstacles' colour: make demo OBSTACLES=yellow (the camera then reports yellow too)
+OBSTACLES ?= grey
 
 .PHONY: demo validate test test-unit test-integration bench bench-lockstep lint schemas clean
 
@@ -17,10 +19,12 @@ $(STAMP): pyproject.toml
 	@touch $(STAMP)
 
 demo: $(STAMP)
-	$(VENV)/bin/alex experiment paper --learner $(LEARNER) --beam $(BEAM) --out results/paper
+	$(VENV)/bin/alex experiment paper --learner $(LEARNER) --beam $(BEAM) --obstacles $(OBSTACLES) \
+		--out results/paper
 
 validate: $(STAMP)
-	$(PY) benchmarks/paper_replicates.py --set validation -- --learner $(LEARNER) --beam $(BEAM)
+	$(PY) benchmarks/paper_replicates.py --set validation -- --learner $(LEARNER) --beam $(BEAM) \
+		--obstacles $(OBSTACLES)
 
 test: $(STAMP)
 	$(PY) -m pytest -q

@@ -5,7 +5,8 @@ semantics tick by tick:
 
 - the observation of tick N is the sensor readings of state N: `distance/range`
   (0..2), `encoders/left`, `encoders/right` (-100..100, clamped) from stage 1b, and
-  `camera/{blue,white,green,red}_{x,y}` (detect_colours on world.render_camera(), only
+  `camera/{blue,white,green,red}_{x,y}` (and `yellow_*` with `--obstacles yellow`;
+  detect_colours on world.render_camera(), only
   rendered in stages 2-3) from stage 2; each signal is declared with its range when its
   sensor joins (a learner created later, the door's in stage 3, declares all at once);
 - the tutor's command of tick N is `planner.act(truth N)`; the Coach decides from the
@@ -75,6 +76,7 @@ STAGE_NAMES = ("1a", "1b", "2", "3")
 RANGES = {"left-wheel": (-100.0, 100.0), "right-wheel": (-100.0, 100.0), "door": (0.0, 1.0)}
 WHEELS = ("left-wheel", "right-wheel")
 HIDE_OPEN_DOOR = False  # --hide-open-door
+CAMERA_COLOURS: tuple[str, ...] = COLOURS  # --obstacles yellow adds yellow
 
 
 def sensor_specs(stage: int, width: int = 160, height: int = 120) -> dict[str, tuple]:
@@ -82,7 +84,7 @@ def sensor_specs(stage: int, width: int = 160, height: int = 120) -> dict[str, t
     if stage >= 1:
         specs.update({"encoders/left": (-100.0, 100.0), "encoders/right": (-100.0, 100.0)})
     if stage >= 2:
-        for c in COLOURS:
+        for c in CAMERA_COLOURS:
             specs[f"camera/{c}_x"] = (-1.0, float(width))
             specs[f"camera/{c}_y"] = (-1.0, float(height))
     return specs
@@ -103,7 +105,7 @@ def observe(world: World, state, stage: int) -> dict[str, float]:
             from services.world.layout import GREY, WHITE
             open_ = world.p.getJointState(world.bodies.door, 0)[0] > 0.3
             world.p.changeVisualShape(world.bodies.door, 0, rgbaColor=GREY if open_ else WHITE)
-        for c, (x, y) in detect_colours(world.render_camera()).items():
+        for c, (x, y) in detect_colours(world.render_camera(), colours=CAMERA_COLOURS).items():
             obs[f"camera/{c}_x"], obs[f"camera/{c}_y"] = float(x), float(y)
     return obs
 
@@ -396,6 +398,8 @@ def main(argv=None) -> int:
     ap.add_argument("--beam", type=parse_beam, default=(0.0, 1), metavar="DEG:RAYS",
                     help="the distance sensor as a beam: the nearest of RAYS rays over +-DEG "
                     "(WorldConfig.beam_deg/beam_rays; default one thin ray)")
+    ap.add_argument("--obstacles", choices=("grey", "yellow"), default="grey",
+                    help="the obstacles' colour; yellow: the camera reports them too")
     ap.add_argument("--json", default="")
     ap.add_argument("--quiet", action="store_true")
     args = ap.parse_args(argv)
@@ -427,7 +431,8 @@ def main(argv=None) -> int:
 
     demos = per_stage(args.demos, [base.demos] * 4)
     corrections = per_stage(args.corrections, base.corrections_per_stage)
-    cfg = PaperConfig(trial_seeds=parse_seeds(args.trial_seeds), beam=args.beam, **{
+    cfg = PaperConfig(trial_seeds=parse_seeds(args.trial_seeds), beam=args.beam,
+                      obstacles=args.obstacles, **{
         k: getattr(base, k) for k in ("demo_max_s", "trial_max_s", "stuck_s", "control_hz")})
     akw = {k: v for k, v in (("creation_radius", args.creation_radius),
                              ("action_tolerance", args.action_tolerance),
@@ -465,7 +470,10 @@ def main(argv=None) -> int:
         if args.resume:
             ap.error("--baseline cannot --resume: its demonstrations are not saved")
     deg, rays = cfg.beam
-    world = World(WorldConfig(control_hz=cfg.control_hz, beam_deg=deg, beam_rays=rays))
+    global CAMERA_COLOURS
+    CAMERA_COLOURS = cfg.camera_colours
+    world = World(WorldConfig(control_hz=cfg.control_hz, beam_deg=deg, beam_rays=rays,
+                              obstacles=cfg.obstacles))
     exp = Experiment(cfg, alex_cfg, coach_kw, stuck_after=stuck, door_cfg=door_cfg, knn=knn,
                      world=world)
     first = 0

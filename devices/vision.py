@@ -13,7 +13,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-COLOURS = ("blue", "white", "green", "red")
+COLOURS = ("blue", "white", "green", "red")  # what the camera reports by default
 MIN_AREA = 6
 NOT_SEEN = (-1.0, -1.0)
 
@@ -23,12 +23,14 @@ THRESHOLDS: dict[str, list[tuple[tuple[int, int, int], tuple[int, int, int]]]] =
     "green": [((40, 120, 60), (85, 255, 255))],
     "red": [((0, 120, 60), (8, 255, 255)), ((172, 120, 60), (179, 255, 255))],
     "white": [((0, 0, 150), (179, 45, 255))],
+    "yellow": [((15, 120, 60), (35, 255, 255))],  # the obstacles, if painted so
 }
 DRAW_BGR = {
     "blue": (255, 128, 0),
     "white": (200, 200, 200),
     "green": (0, 200, 0),
     "red": (0, 0, 255),
+    "yellow": (0, 220, 255),
 }
 
 
@@ -50,10 +52,12 @@ def largest_blob(mask: np.ndarray, min_area: int = MIN_AREA) -> tuple[float, flo
     return float(centroids[k][0]), float(centroids[k][1])
 
 
-def detect_colours(rgb: np.ndarray, min_area: int = MIN_AREA) -> dict[str, tuple[float, float]]:
-    """Per colour in COLOURS, the (x, y) pixel centre of its largest blob or (-1, -1)."""
+def detect_colours(rgb: np.ndarray, min_area: int = MIN_AREA,
+                   colours: tuple[str, ...] = COLOURS) -> dict[str, tuple[float, float]]:
+    """Per colour in `colours` (names of THRESHOLDS), the (x, y) pixel centre of its
+    largest blob or (-1, -1)."""
     hsv = cv2.cvtColor(np.ascontiguousarray(rgb, dtype=np.uint8), cv2.COLOR_RGB2HSV)
-    return {c: largest_blob(colour_mask(hsv, c), min_area) for c in COLOURS}
+    return {c: largest_blob(colour_mask(hsv, c), min_area) for c in colours}
 
 
 def draw_detections(

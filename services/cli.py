@@ -205,6 +205,9 @@ def build_parser() -> argparse.ArgumentParser:
     paper.add_argument("--beam", type=parse_beam, default=defaults.beam, metavar="DEG:RAYS",
                        help="the distance sensor as the nearest hit of RAYS rays over +-DEG "
                        "(default 0:1, one thin ray; README, stage 1b)")
+    paper.add_argument("--obstacles", choices=("grey", "yellow"), default=defaults.obstacles,
+                       help="the obstacles' colour; yellow ones the camera reports as "
+                       "camera/yellow_x, yellow_y (default grey; README, what limits it)")
     paper.add_argument("--out", default="results/paper")
     paper.add_argument("--port", type=int, default=None, help="router port (default: free)")
     paper.set_defaults(func=cmd_experiment_paper)

@@ -52,7 +52,7 @@ def paper_config(args: argparse.Namespace) -> PaperConfig:
     return PaperConfig(demos=args.demos, corrections=args.corrections,
                        trial_seeds=parse_seeds(args.trial_seeds),
                        learner=LEARNERS[args.learner], beam=args.beam,
-                       door_practice=args.door_practice)
+                       door_practice=args.door_practice, obstacles=args.obstacles)
 
 
 def run_paper_command(args: argparse.Namespace) -> int:

@@ -87,18 +87,21 @@ def paper_results(cfg: PaperConfig, stages: list[Stage], ticks: int,
         demo_seeds=[s for i in range(4) for s in cfg.demo_seeds(i)],
         correction_seeds=[s for i in range(4) for s in cfg.correction_seeds(i)],
         practice_seeds=[s for i in range(4) for s in cfg.practice_seeds(i)],
-        trial_seeds=list(cfg.trial_seeds), distance_beam=cfg.beam,
+        trial_seeds=list(cfg.trial_seeds), distance_beam=cfg.beam, obstacles=cfg.obstacles,
         learner=preset_name(cfg.learner), learner_config=cfg.learner.model_dump(), stages=stages,
         ticks_per_s=round(ticks / max(wall, 1e-9), 1), wall_s=round(wall, 1))
 
 
 def service_env(cfg: PaperConfig, out: Path) -> dict[str, str]:
-    """What the experiment sets for its services: stores, the learners' config, the beam."""
+    """What the experiment sets for its services: stores, the learners' config, the beam,
+    the obstacles' colour and the camera's colours."""
     return {"ALEX_STORE_DIR": str(out / "stores"),
             "ALEX_LEARNER": "",  # the whole config is in the JSON: no preset from the shell
             "ALEX_LEARNER_CONFIG": cfg.learner.model_dump_json(),
             "ALEX_WORLD_BEAM_DEG": repr(float(cfg.beam[0])),
-            "ALEX_WORLD_BEAM_RAYS": str(cfg.beam[1])}
+            "ALEX_WORLD_BEAM_RAYS": str(cfg.beam[1]),
+            "ALEX_WORLD_OBSTACLES": cfg.obstacles,
+            "ALEX_CAMERA_COLOURS": ",".join(cfg.camera_colours)}
 
 
 def run_paper(cfg: PaperConfig, out: Path, port: int, progress=print) -> PaperResults:

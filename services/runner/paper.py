@@ -23,6 +23,7 @@ from services.runner.system import Episode, System
 from services.tutor.grid import path_length
 from services.world.arena import generate_layout
 from services.world.ending import EndRule
+from services.world.layout import OBSTACLE_COLOURS
 from services.world.rover import check_beam
 
 STAGES: tuple[tuple[str, tuple[str, ...]], ...] = (
@@ -63,6 +64,7 @@ class PaperConfig:
     learner: AlexConfig = LEARNERS[DEFAULT_LEARNER]  # every ALEX instance's (ALEX_LEARNER_CONFIG)
     beam: tuple[float, int] = (0.0, 1)  # the distance sensor: degrees each side, rays
     door_practice: int = DOOR_PRACTICE  # corrected runs from in front of the door, stage 3
+    obstacles: str = "grey"  # their colour; "yellow": painted so, and the camera reports it
 
     def __post_init__(self) -> None:
         c = self.corrections
@@ -78,6 +80,16 @@ class PaperConfig:
         if isinstance(self.door_practice, bool) or not isinstance(self.door_practice, int) \
                 or self.door_practice < 0:
             raise ValueError(f"door_practice: an int >= 0, got {self.door_practice!r}")
+        if self.obstacles not in OBSTACLE_COLOURS:
+            raise ValueError(f"obstacles: one of {', '.join(OBSTACLE_COLOURS)}, "
+                             f"not {self.obstacles!r}")
+
+    @property
+    def camera_colours(self) -> tuple[str, ...]:
+        """What the camera reports: the default colours, and yellow for yellow obstacles."""
+        from devices.vision import COLOURS  # OpenCV: not at the CLI's start
+
+        return COLOURS + (("yellow",) if self.obstacles == "yellow" else ())
 
     def demo_seeds(self, stage: int) -> list[int]:
         return [100 * (stage + 1) + i for i in range(self.demos)]

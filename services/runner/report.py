@@ -156,7 +156,9 @@ def header(results: PaperResults) -> str:
     return (f"Code {results.code_version}; {len(results.trial_seeds)} hold-out trial seeds "
             f"{results.trial_seeds}; {results.wall_s:.0f} s wall, {results.ticks_per_s:.0f} "
             f"lock-step ticks/s. Learners: {results.learner}. Distance sensor: "
-            f"{beam_words(results.distance_beam)}.")
+            f"{beam_words(results.distance_beam)}."
+            + (f" Obstacles: {results.obstacles}, seen by the camera."
+               if results.obstacles != "grey" else ""))
 
 
 def write_outputs(results: PaperResults, inspections: dict[str, dict[str, Inspection]],

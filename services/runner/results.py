@@ -101,6 +101,8 @@ class PaperResults(_Model):
     distance_beam: tuple[float, int] = Field(
         default=(0.0, 1), description="the distance sensor: half-angle in degrees and rays "
         "(0, 1: one thin ray; WorldConfig.beam_deg / beam_rays)")
+    obstacles: str = Field(default="grey", description="the obstacles' colour: grey, or "
+                           "yellow, which the camera then reports (camera/yellow_x, _y)")
     learner: str = Field(default="unknown", description="the learners' config in words: "
                          "a preset's name (alex_agent.presets), or the nearest preset with "
                          "the fields that differ ('unknown' in results written before it)")

@@ -17,7 +17,8 @@ class WorldSettings(BusSettings):
     """`ALEX_WORLD_CLOCK` realtime|lockstep, `ALEX_WORLD_SEED`, `ALEX_WORLD_EPISODE_S`,
     `ALEX_WORLD_DEADLINE_S` (lock-step barrier), `ALEX_WORLD_AUTOSTART`,
     `ALEX_CAMERA_WIDTH` / `ALEX_CAMERA_HEIGHT`, `ALEX_WORLD_BEAM_DEG` /
-    `ALEX_WORLD_BEAM_RAYS` (the distance sensor's beam; default one thin ray)."""
+    `ALEX_WORLD_BEAM_RAYS` (the distance sensor's beam; default one thin ray),
+    `ALEX_WORLD_OBSTACLES` (their colour: grey, or yellow for a camera that reports it)."""
 
     model_config = SettingsConfigDict(env_prefix="ALEX_", extra="ignore")
     world_clock: Literal["realtime", "lockstep"] = "realtime"
@@ -30,6 +31,7 @@ class WorldSettings(BusSettings):
     camera_height: int = 120
     world_beam_deg: float = 0.0
     world_beam_rays: int = 1
+    world_obstacles: str = "grey"
 
 
 def world_config(settings: WorldSettings) -> WorldConfig:
@@ -37,7 +39,8 @@ def world_config(settings: WorldSettings) -> WorldConfig:
 
     return WorldConfig(control_hz=settings.world_control_hz,
                        camera_width=settings.camera_width, camera_height=settings.camera_height,
-                       beam_deg=settings.world_beam_deg, beam_rays=settings.world_beam_rays)
+                       beam_deg=settings.world_beam_deg, beam_rays=settings.world_beam_rays,
+                       obstacles=settings.world_obstacles)
 
 
 def main() -> None:

@@ -96,7 +96,7 @@ def _box(p, centre, half, rgba, mass: float = 0.0) -> int:
     return p.createMultiBody(mass, col, vis, basePosition=centre)
 
 
-def build_arena(p, layout: Layout) -> ArenaBodies:
+def build_arena(p, layout: Layout, obstacle_rgba=OBSTACLE) -> ArenaBodies:
     """Create the static bodies and the hinged door in client `p`."""
     x0, y0, x1, y1 = layout.bounds
     floor = _box(
@@ -111,7 +111,7 @@ def build_arena(p, layout: Layout) -> ArenaBodies:
         for name, (cx, cy, hx, hy), rgba in wall_boxes(layout)
     }
     obstacles = [
-        _box(p, [cx, cy, OBSTACLE_H / 2], [hx, hy, OBSTACLE_H / 2], OBSTACLE)
+        _box(p, [cx, cy, OBSTACLE_H / 2], [hx, hy, OBSTACLE_H / 2], obstacle_rgba)
         for cx, cy, hx, hy in layout.obstacles
     ]
     mx, my, mhx, mhy, mhz = MARKER

@@ -22,7 +22,7 @@ from pybullet_utils import bullet_client
 
 from services.world.arena import ArenaBodies, build_arena, generate_layout
 from services.world.camera import CameraModel
-from services.world.layout import DOOR_CLOSED_TOL, DOOR_OPEN, Layout
+from services.world.layout import DOOR_CLOSED_TOL, DOOR_OPEN, OBSTACLE_COLOURS, Layout
 from services.world.quiet import stdout_to_stderr
 from services.world.rover import Rover, check_beam
 
@@ -41,9 +41,13 @@ class WorldConfig:
     door_motor: bool = False  # initial presence of the door motor device
     beam_deg: float = 0.0  # the distance sensor's half-angle: 0 is one thin ray ...
     beam_rays: int = 1  # ... else the nearest hit of this many rays (odd) over +-beam_deg
+    obstacles: str = "grey"  # their colour, a name of layout.OBSTACLE_COLOURS
 
     def __post_init__(self) -> None:
         check_beam(self.beam_deg, self.beam_rays)
+        if self.obstacles not in OBSTACLE_COLOURS:
+            raise ValueError(f"obstacles: one of {', '.join(OBSTACLE_COLOURS)}, "
+                             f"not {self.obstacles!r}")
 
 
 @dataclass(frozen=True)
@@ -105,7 +109,7 @@ class World:
         self._layout = generate_layout(seed)
         if start is not None:
             self._layout = dataclasses.replace(self._layout, start=tuple(map(float, start)))
-        self.bodies = build_arena(p, self._layout)
+        self.bodies = build_arena(p, self._layout, OBSTACLE_COLOURS[self.cfg.obstacles])
         self.rover = Rover(p, *self._layout.start,
                            beam=(math.radians(self.cfg.beam_deg), self.cfg.beam_rays))
         self._solid = self.bodies.solid

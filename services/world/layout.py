@@ -36,6 +36,9 @@ WHITE = (1.0, 1.0, 1.0, 1.0)
 GREEN = (0.1, 0.8, 0.2, 1.0)
 GREY = (0.45, 0.45, 0.45, 1.0)
 OBSTACLE = (0.35, 0.33, 0.3, 1.0)
+# the obstacles' colour by name (WorldConfig.obstacles): grey by default; yellow, which
+# the camera can be asked to report (ALEX_CAMERA_COLOURS), lets the learners see them
+OBSTACLE_COLOURS = {"grey": OBSTACLE, "yellow": (0.9, 0.75, 0.1, 1.0)}
 FLOOR = (0.3, 0.3, 0.32, 1.0)
 
 PLACES = ("area A", "along the wall", "at a jamb", "before the door", "in the doorway", "area B")

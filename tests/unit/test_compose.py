@@ -80,3 +80,13 @@ def test_every_service_gets_the_login_and_the_router_its_logins():
     unset = load_compose(REPO_COMPOSE, {})
     assert unset["router"].environment["ALEX_ROUTER_CREDENTIALS"] == ""  # takes any session
     assert unset["camera"].environment["ALEX_ZENOH_USER"] == ""
+
+
+def test_the_obstacles_colour_reaches_the_world_and_the_camera_its_colours():
+    services = load_compose(REPO_COMPOSE, {"ALEX_WORLD_OBSTACLES": "yellow",
+                                           "ALEX_CAMERA_COLOURS": "blue,white,green,red,yellow"})
+    assert services["world"].environment["ALEX_WORLD_OBSTACLES"] == "yellow"
+    assert services["camera"].environment["ALEX_CAMERA_COLOURS"].endswith(",yellow")
+    default = load_compose(REPO_COMPOSE, {})
+    assert default["world"].environment["ALEX_WORLD_OBSTACLES"] == "grey"
+    assert default["camera"].environment["ALEX_CAMERA_COLOURS"] == "blue,white,green,red"

@@ -118,3 +118,42 @@ def test_pressed_against_the_shut_door_the_camera_sees_the_panel(world):
     assert det["green"] == NOT_SEEN
     assert det["white"] != NOT_SEEN
     assert (frame.min(axis=2) > 150).mean() > 0.5  # the panel fills most of the frame
+
+
+def test_yellow_obstacles_are_seen_only_by_a_camera_asked_for_yellow():
+    """Real frames: painted yellow, the obstacle ahead is a yellow blob for a camera that
+    reports yellow; grey, it is none; the default camera reports no yellow at all."""
+    from devices.camera import Camera, CameraSettings
+    from schemas.frames import FrameHeader
+
+    yellow_camera = Camera(CameraSettings(colours="blue,white,green,red,yellow"))
+    seen = {}
+    for obstacles in ("yellow", "grey"):
+        w = World(WorldConfig(obstacles=obstacles))
+        try:
+            w.reset(1000)  # its start pose faces an obstacle
+            frame = w.render_camera()
+            header = FrameHeader(tick=0, sim_time=0.0, height=frame.shape[0],
+                                 width=frame.shape[1], channels=frame.shape[2])
+            seen[obstacles] = yellow_camera.read((header, frame))
+            if obstacles == "yellow":
+                assert "yellow_x" not in Camera().read((header, frame))
+        finally:
+            w.close()
+    assert seen["yellow"]["yellow_x"] > 100 and seen["yellow"]["yellow_y"] > 0
+    assert (seen["grey"]["yellow_x"], seen["grey"]["yellow_y"]) == NOT_SEEN
+    # the other colours read the same whatever the obstacles' colour
+    assert {k: v for k, v in seen["yellow"].items() if not k.startswith("yellow")} == \
+        {k: v for k, v in seen["grey"].items() if not k.startswith("yellow")}
+
+
+@pytest.mark.parametrize("bad", ["pink", "", "blue,blue", "white,purple"])
+def test_a_camera_colour_it_cannot_detect_is_refused(bad):
+    from pydantic import ValidationError
+
+    from devices.camera import CameraSettings
+
+    with pytest.raises(ValidationError, match="colours"):
+        CameraSettings(colours=bad)
+    with pytest.raises(ValueError, match="obstacles"):
+        WorldConfig(obstacles=bad or "none")
