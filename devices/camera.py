@@ -50,6 +50,9 @@ class Camera(Sensor):
     def __init__(self, settings: CameraSettings | None = None) -> None:
         size = settings or CameraSettings()
         self.colours = size.colour_names
+        if self.colours != COLOURS:
+            self.summary = f"rover camera: blob centres of {', '.join(self.colours)}, or -1 " \
+                "when unseen"
         self.signals = tuple(
             SignalSpec(name=f"{colour}_{axis}", min=-1.0, max=float(extent), unit="px")
             for colour in self.colours

@@ -127,6 +127,7 @@ def test_yellow_obstacles_are_seen_only_by_a_camera_asked_for_yellow():
     from schemas.frames import FrameHeader
 
     yellow_camera = Camera(CameraSettings(colours="blue,white,green,red,yellow"))
+    assert "yellow" in yellow_camera.describe().summary and "yellow" not in Camera().summary
     seen = {}
     for obstacles in ("yellow", "grey"):
         w = World(WorldConfig(obstacles=obstacles))
