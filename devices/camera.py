@@ -10,6 +10,7 @@ from devices.base import Sensor, register
 from devices.vision import COLOURS, THRESHOLDS, detect_colours
 from schemas.devices import SignalSpec
 from schemas.frames import FrameHeader
+from services.common.settings import comma_list
 
 
 class CameraSettings(BaseSettings):
@@ -26,7 +27,7 @@ class CameraSettings(BaseSettings):
     @field_validator("colours")
     @classmethod
     def _known(cls, text: str) -> str:
-        names = [c.strip() for c in text.split(",") if c.strip()]
+        names = comma_list(text)
         unknown = [c for c in names if c not in THRESHOLDS]
         if not names or unknown or len(set(names)) != len(names):
             raise ValueError(f"colours: distinct names among {', '.join(THRESHOLDS)}, "
