@@ -16,12 +16,18 @@ import logging
 import threading
 
 from schemas.actions import Action, TutorAction
-from schemas.base import MessageError, WireModel
-from schemas.keyspace import decode, encode, key
+from schemas.base import WireModel
+from schemas.keyspace import encode, key
 from schemas.run import TutorControl, TutorMode, TutorStatus
 from schemas.world import WorldLayout, WorldTruth
 from services.common.bus import Bus
-from services.common.messaging import Rejections, decode_request, publish, subscribe_typed
+from services.common.messaging import (
+    Rejections,
+    decode_request,
+    publish,
+    query_typed,
+    subscribe_typed,
+)
 from services.tutor.coach import WATCHED, Coach
 from services.tutor.planner import TutorCommand, VirtualTutor
 from services.world.wire import layout_from_message
@@ -61,12 +67,10 @@ class TutorService:
         self.bus.declare_queryable(self._key("run/tutor"), self._on_control)
         for effector in EFFECTORS:
             self.bus.declare_token(self._key("tutor/{effector}", effector=effector))
-        for reply in self.bus.get(self._key("world/layout")):  # the world's current layout
-            try:
-                self._on_layout(reply.key, decode(reply.key, reply.payload, self.prefix),
-                                only_if_none=True)
-            except MessageError as err:
-                self.rejections.reject(reply.key, err)
+        layouts = query_typed(self.bus, self._key("world/layout"), prefix=self.prefix,
+                              rejections=self.rejections)  # the world's current layout
+        for layout in layouts:
+            self._on_layout("", layout, only_if_none=True)
         self.bus.declare_token(self._key("service/tutor"))  # ready: a runner may reset now
         return self
 
