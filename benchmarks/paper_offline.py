@@ -71,6 +71,7 @@ from services.tutor.offline import DETOUR_S, run_offline  # noqa: E402
 from services.tutor.planner import VirtualTutor  # noqa: E402
 from services.world.core import World, WorldConfig  # noqa: E402
 from services.world.ending import EndRule  # noqa: E402
+from services.world.layout import OBSTACLE_COLOURS  # noqa: E402
 
 STAGE_NAMES = ("1a", "1b", "2", "3")
 RANGES = {"left-wheel": (-100.0, 100.0), "right-wheel": (-100.0, 100.0), "door": (0.0, 1.0)}
@@ -398,7 +399,7 @@ def main(argv=None) -> int:
     ap.add_argument("--beam", type=parse_beam, default=(0.0, 1), metavar="DEG:RAYS",
                     help="the distance sensor as a beam: the nearest of RAYS rays over +-DEG "
                     "(WorldConfig.beam_deg/beam_rays; default one thin ray)")
-    ap.add_argument("--obstacles", choices=("grey", "yellow"), default="grey",
+    ap.add_argument("--obstacles", choices=tuple(OBSTACLE_COLOURS), default="grey",
                     help="the obstacles' colour; yellow: the camera reports them too")
     ap.add_argument("--json", default="")
     ap.add_argument("--quiet", action="store_true")

@@ -186,6 +186,7 @@ def build_parser() -> argparse.ArgumentParser:
     paper = experiment.add_parser("paper", help="stages 1a, 1b, 2, 3 with hot-plugged devices")
     from services.runner.cli import parse_beam, parse_counts
     from services.runner.paper import DEFAULT_LEARNER, LEARNERS, PaperConfig
+    from services.world.layout import OBSTACLE_COLOURS
 
     defaults = PaperConfig()
     paper.add_argument("--demos", type=int, default=defaults.demos,
@@ -205,7 +206,7 @@ def build_parser() -> argparse.ArgumentParser:
     paper.add_argument("--beam", type=parse_beam, default=defaults.beam, metavar="DEG:RAYS",
                        help="the distance sensor as the nearest hit of RAYS rays over +-DEG "
                        "(default 0:1, one thin ray; README, stage 1b)")
-    paper.add_argument("--obstacles", choices=("grey", "yellow"), default=defaults.obstacles,
+    paper.add_argument("--obstacles", choices=tuple(OBSTACLE_COLOURS), default=defaults.obstacles,
                        help="the obstacles' colour; yellow ones the camera reports as "
                        "camera/yellow_x, yellow_y (default grey; README, what limits it)")
     paper.add_argument("--out", default="results/paper")

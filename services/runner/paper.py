@@ -23,7 +23,7 @@ from services.runner.system import Episode, System
 from services.tutor.grid import path_length
 from services.world.arena import generate_layout
 from services.world.ending import EndRule
-from services.world.layout import OBSTACLE_COLOURS
+from services.world.layout import check_obstacles
 from services.world.rover import check_beam
 
 STAGES: tuple[tuple[str, tuple[str, ...]], ...] = (
@@ -80,9 +80,7 @@ class PaperConfig:
         if isinstance(self.door_practice, bool) or not isinstance(self.door_practice, int) \
                 or self.door_practice < 0:
             raise ValueError(f"door_practice: an int >= 0, got {self.door_practice!r}")
-        if self.obstacles not in OBSTACLE_COLOURS:
-            raise ValueError(f"obstacles: one of {', '.join(OBSTACLE_COLOURS)}, "
-                             f"not {self.obstacles!r}")
+        check_obstacles(self.obstacles)  # refused here too, as the beam is
 
     @property
     def camera_colours(self) -> tuple[str, ...]:

@@ -22,7 +22,13 @@ from pybullet_utils import bullet_client
 
 from services.world.arena import ArenaBodies, build_arena, generate_layout
 from services.world.camera import CameraModel
-from services.world.layout import DOOR_CLOSED_TOL, DOOR_OPEN, OBSTACLE_COLOURS, Layout
+from services.world.layout import (
+    DOOR_CLOSED_TOL,
+    DOOR_OPEN,
+    OBSTACLE_COLOURS,
+    Layout,
+    check_obstacles,
+)
 from services.world.quiet import stdout_to_stderr
 from services.world.rover import Rover, check_beam
 
@@ -45,9 +51,7 @@ class WorldConfig:
 
     def __post_init__(self) -> None:
         check_beam(self.beam_deg, self.beam_rays)
-        if self.obstacles not in OBSTACLE_COLOURS:
-            raise ValueError(f"obstacles: one of {', '.join(OBSTACLE_COLOURS)}, "
-                             f"not {self.obstacles!r}")
+        check_obstacles(self.obstacles)
 
 
 @dataclass(frozen=True)

@@ -39,6 +39,12 @@ OBSTACLE = (0.35, 0.33, 0.3, 1.0)
 # the obstacles' colour by name (WorldConfig.obstacles): grey by default; yellow, which
 # the camera can be asked to report (ALEX_CAMERA_COLOURS), lets the learners see them
 OBSTACLE_COLOURS = {"grey": OBSTACLE, "yellow": (0.9, 0.75, 0.1, 1.0)}
+
+
+def check_obstacles(name: str) -> None:
+    """Raise ValueError unless `name` is one of OBSTACLE_COLOURS."""
+    if name not in OBSTACLE_COLOURS:
+        raise ValueError(f"obstacles: one of {', '.join(OBSTACLE_COLOURS)}, not {name!r}")
 FLOOR = (0.3, 0.3, 0.32, 1.0)
 
 PLACES = ("area A", "along the wall", "at a jamb", "before the door", "in the doorway", "area B")
