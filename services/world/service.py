@@ -166,14 +166,14 @@ class WorldService:
                 return encode(pending.reply.get(timeout=0.1))
             except queue.Empty:
                 pass
-            late = time.monotonic() >= give_up_at or self._stopped.is_set()
-            if late and pending.abandon():
-                break  # else the loop has taken it: its answer is on its way
-            if late and self._stopped.is_set() and pending.reply.empty():
+            stopped = self._stopped.is_set()
+            if (stopped or time.monotonic() >= give_up_at) and pending.abandon():
+                raise QueryRejected("the world is stopping" if stopped else
+                                    f"the world did not serve {request.command!r} in "
+                                    f"{REQUEST_TIMEOUT_S:g} s")
+            if stopped and pending.reply.empty():  # taken, and the loop ended without answer
                 raise QueryRejected(f"the world stopped while serving {request.command!r}")
-        raise QueryRejected("the world is stopping" if self._stopped.is_set() else
-                            f"the world did not serve {request.command!r} in "
-                            f"{REQUEST_TIMEOUT_S:g} s")
+            # else the loop has taken it: its answer is on its way
 
     def _check_start(self, request: WorldControl) -> None:
         """A reset's start pose must leave the rover room on the seed's arena, or the
