@@ -39,6 +39,13 @@ def service_env(router: Router, prefix: str = "alex", **extra: str) -> dict[str,
             str(router.port), "ALEX_PREFIX": prefix, "PYTHONUNBUFFERED": "1", **extra}
 
 
+def login_session(router: Router, user: str | None, password: str | None,
+                  prefix: str = "alex") -> ZenohBus:
+    """A session on `router` that logs in as `user` (none: no login), quick to give up."""
+    return ZenohBus(BusSettings(zenoh_connect=router.endpoint, prefix=prefix, zenoh_user=user,
+                                zenoh_password=password, connect_timeout_ms=1500))
+
+
 def spawn(args: list[str], env: dict[str, str], log: Path | None = None) -> subprocess.Popen:
     out = open(log, "wb") if log else subprocess.DEVNULL  # noqa: SIM115 - owned by the child
     return subprocess.Popen([sys.executable, *args], cwd=ROOT, env=env, stdout=out,

@@ -9,9 +9,17 @@ import time
 
 import pytest
 
-from services.common.settings import BusSettings, free_port
+from services.common.settings import free_port
 from services.common.zenoh_bus import ZenohBus
-from tests.integration.conftest import ROOT, Router, poll_until, service_env, start_router, stop
+from tests.integration.conftest import (
+    ROOT,
+    Router,
+    login_session,
+    poll_until,
+    service_env,
+    start_router,
+    stop,
+)
 
 pytestmark = pytest.mark.integration
 ACL = ROOT / "docs" / "examples" / "zenoh-acl-tutor.json5"
@@ -19,8 +27,7 @@ LOGINS = {"tutor": "t-pass", "device": "d-pass", "learner": "l-pass"}
 
 
 def _session(router: Router, user: str) -> ZenohBus:
-    return ZenohBus(BusSettings(zenoh_connect=router.endpoint, zenoh_user=user,
-                                zenoh_password=LOGINS[user], connect_timeout_ms=1500))
+    return login_session(router, user, LOGINS[user])
 
 
 @pytest.fixture(scope="module")

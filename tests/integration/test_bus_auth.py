@@ -11,11 +11,12 @@ from pathlib import Path
 import pytest
 
 from services.common.bus import BusUnreachable
-from services.common.settings import BusSettings, free_port
+from services.common.settings import free_port
 from services.common.zenoh_bus import ZenohBus
 from tests.integration.conftest import (
     ROOT,
     Router,
+    login_session,
     service_env,
     spawn,
     start_router,
@@ -37,9 +38,7 @@ def _env(router: Router, prefix: str, user: str | None = None, **extra: str) -> 
 
 def _session(router: Router, user: str | None, password: str | None = None,
              prefix: str = "alex") -> ZenohBus:
-    return ZenohBus(BusSettings(zenoh_connect=router.endpoint, prefix=prefix, zenoh_user=user,
-                                zenoh_password=password or LOGINS.get(user or ""),
-                                connect_timeout_ms=1500))
+    return login_session(router, user, password or LOGINS.get(user or ""), prefix)
 
 
 @pytest.fixture(scope="module")
