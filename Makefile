@@ -10,6 +10,8 @@ LEARNER ?= consistent
 BEAM ?= 0:1
 # the obstacles' colour: make demo OBSTACLES=yellow (the camera then reports yellow too)
 OBSTACLES ?= grey
+# make validate's teaching replicates: validation (8, ~6 min) or validation-16 (~12 min)
+SET ?= validation
 
 .PHONY: demo validate test test-unit test-integration bench bench-lockstep lint schemas clean
 
@@ -23,7 +25,7 @@ demo: $(STAMP)
 		--out results/paper
 
 validate: $(STAMP)
-	$(PY) benchmarks/paper_replicates.py --set validation -- --learner $(LEARNER) --beam $(BEAM) \
+	$(PY) benchmarks/paper_replicates.py --set $(SET) -- --learner $(LEARNER) --beam $(BEAM) \
 		--obstacles $(OBSTACLES)
 
 test: $(STAMP)

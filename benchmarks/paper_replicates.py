@@ -7,21 +7,26 @@ trials up per stage. Two seed sets:
 
 - `validation` (default): 8 replicates (offsets 0, 7, 13, 21, 31, 43, 57, 71) x trial
   seeds 3000-3019, never used to choose a setting (stages 1a and 1b on 3000-3009);
+- `validation-16`: the same seeds, 16 replicates (the 8 above and 83, 97, 101, 113, 127,
+  139, 151, 163): twice the time, an interval about a third narrower;
 - `tuning`: 4 replicates (0, 7, 13, 21) x seeds 1000-1009 and 2000-2009.
 
-Usage (about 6 minutes for validation on 2 cores with `--jobs 2`):
+Usage (about 6 minutes for validation on 2 cores with `--jobs 2`, 12 for validation-16):
 
-    .venv/bin/python benchmarks/paper_replicates.py [--set validation|tuning]
+    .venv/bin/python benchmarks/paper_replicates.py [--set validation|validation-16|tuning]
         [--offsets 0,7] [--jobs 2] [--out DIR] [-- any paper_offline.py arguments]
 
 e.g. `-- --learner memory` or `-- --baseline knn:1`. Each replicate's JSON and log go to
-`--out` (default results/replicates/<set>). Deterministic, as the replica is.
+`--out` (default results/replicates/<set>). Deterministic, as the replica is. The summary
+gives a 95 % interval, over the teaching replicates, for stage 3's completions and stage
+2's doors reached: how far another set of replicates could move them.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import random
 import subprocess
 import sys
 import time
@@ -37,6 +42,9 @@ from services.tutor.offline import DETOUR_S  # noqa: E402
 SETS = {
     "validation": {"offsets": (0, 7, 13, 21, 31, 43, 57, 71), "trial_seeds": "3000-3009",
                    "extra_seeds": "3010-3019"},
+    "validation-16": {"offsets": (0, 7, 13, 21, 31, 43, 57, 71,
+                                  83, 97, 101, 113, 127, 139, 151, 163),
+                      "trial_seeds": "3000-3009", "extra_seeds": "3010-3019"},
     "tuning": {"offsets": (0, 7, 13, 21), "trial_seeds": "1000-1009",
                "extra_seeds": "2000-2009"},
 }
@@ -82,7 +90,45 @@ def aggregate(replicates: dict[int, dict]) -> dict:
         per[offset] = {"stage3_complete": by.get("3", {}).get("complete"),
                        "stage2_door": by.get("2", {}).get("door"),
                        "n3": by.get("3", {}).get("n"), "n2": by.get("2", {}).get("n")}
-    return {"stages": stages, "replicates": per}
+    return {"stages": stages, "replicates": per, "intervals": intervals(per)}
+
+
+BOOTSTRAP_DRAWS = 10_000
+BOOTSTRAP_SEED = 1
+
+
+def replicate_interval(per: list[tuple[int, int]], level: float = 0.95,
+                       draws: int = BOOTSTRAP_DRAWS) -> tuple[float, float] | None:
+    """The share k/n summed over replicates, as an interval that says how far another
+    set of teaching replicates could put it: `per` is each replicate's (k, n); the
+    replicates are drawn with replacement (a cluster bootstrap: trials of one replicate
+    share its teaching, so they are not independent samples) and the interval holds the
+    middle `level` of the resampled shares. Fixed seed, so a summary reads the same on
+    every run. None with fewer than 2 replicates."""
+    per = [(k, n) for k, n in per if n]
+    if len(per) < 2:
+        return None
+    rng = random.Random(BOOTSTRAP_SEED)
+    shares = []
+    for _ in range(draws):
+        pick = rng.choices(per, k=len(per))
+        shares.append(sum(k for k, _ in pick) / sum(n for _, n in pick))
+    shares.sort()
+    tail = (1.0 - level) / 2
+    return shares[int(tail * (draws - 1))], shares[int((1.0 - tail) * (draws - 1))]
+
+
+def intervals(per_replicate: dict) -> dict:
+    """The bootstrap interval (replicate_interval) of the two figures the targets name,
+    stage 3 complete and stage 2 door reached, from aggregate's per-replicate counts."""
+    reps = per_replicate.values()
+    out = {}
+    for name, k, n in (("stage3_complete", "stage3_complete", "n3"),
+                       ("stage2_door", "stage2_door", "n2")):
+        ci = replicate_interval([(r[k], r[n]) for r in reps if r[n]])
+        if ci is not None:
+            out[name] = [round(ci[0], 3), round(ci[1], 3)]
+    return out
 
 
 def fmt(summary: dict) -> str:
@@ -99,7 +145,13 @@ def fmt(summary: dict) -> str:
                     f"{dt[0]}/{dt[1]} of {dt[2]} |")
     per = ", ".join(f"{o}: {r['stage3_complete']}/{r['n3']} ({r['stage2_door']}/{r['n2']})"
                     for o, r in summary["replicates"].items())
-    return "\n".join(rows) + f"\n\nper replicate (offset: stage 3 complete, stage 2 door): {per}"
+    text = "\n".join(rows) + f"\n\nper replicate (offset: stage 3 complete, stage 2 door): {per}"
+    ci = summary.get("intervals", {})
+    if ci:
+        words = {"stage3_complete": "stage 3 complete", "stage2_door": "stage 2 door reached"}
+        text += ("\n95 % interval over the teaching replicates (bootstrap): " + "; ".join(
+            f"{words[k]} {lo:.0%}-{hi:.0%}" for k, (lo, hi) in ci.items()))
+    return text
 
 
 def run_replicate(offset: int, seeds: dict, passthrough: list[str], out: Path) -> dict:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from benchmarks.paper_replicates import aggregate, fmt, main, tally
+from benchmarks.paper_replicates import aggregate, fmt, main, replicate_interval, tally
 from services.tutor.offline import DETOUR_S
 
 
@@ -39,6 +39,28 @@ def test_aggregate_adds_extra_seeds_and_replicates_up_per_stage():
     text = fmt(summary)
     assert "| 3 | 4 | 3/4 (75%) | 4/4 (100%) |" in text
     assert "0: 2/2 (1/2), 7: 1/2 (1/2)" in text
+
+
+def test_replicate_interval_widens_with_the_spread_between_replicates():
+    assert replicate_interval([(15, 20)] * 8) == (0.75, 0.75)  # no spread, no width
+    spread = [(17, 20), (15, 20), (17, 20), (12, 20), (19, 20), (4, 20), (16, 20), (17, 20)]
+    narrow = [(16, 20), (15, 20), (14, 20), (15, 20), (15, 20), (14, 20), (16, 20), (12, 20)]
+    lo, hi = replicate_interval(spread)
+    assert lo < 117 / 160 < hi and hi - lo > 0.2
+    nlo, nhi = replicate_interval(narrow)
+    assert lo < nlo < 117 / 160 < nhi < hi
+    assert replicate_interval(spread) == (lo, hi)  # seeded: the same summary every run
+    assert replicate_interval([(20, 20)]) is None and replicate_interval([(3, 20), (0, 0)]) is None
+
+
+def test_summary_prints_the_target_figures_interval():
+    def replicate(k):
+        return {"stages": [{"stage": "2", "trials": [run(door=True)] * 2},
+                           {"stage": "3", "trials": [run(True, True)] * k + [run()] * (4 - k)}]}
+    summary = aggregate({0: replicate(4), 7: replicate(0), 13: replicate(2)})
+    lo, hi = summary["intervals"]["stage3_complete"]
+    assert lo < 0.5 < hi and summary["intervals"]["stage2_door"] == [1.0, 1.0]
+    assert f"stage 3 complete {lo:.0%}-{hi:.0%}; stage 2 door reached 100%-100%" in fmt(summary)
 
 
 @pytest.mark.parametrize("argv", [["--offsets", "0,x"], ["--offsets", "0,7,0"],
