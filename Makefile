@@ -8,8 +8,8 @@ PY     := $(VENV)/bin/python
 LEARNER ?= consistent
 # the distance sensor: make demo BEAM=20:5 (5 rays over +-20 degrees); 0:1 is one thin ray
 BEAM ?= 0:1
-# the obstacles' colour: make demo OBSTACLES=yellow (the camera then reports yellow too)
-OBSTACLES ?= grey
+# the obstacles' colour: yellow, which the camera reports; make demo OBSTACLES=grey hides them
+OBSTACLES ?= yellow
 # make validate's teaching replicates: validation (8, ~6 min) or validation-16 (~12 min)
 SET ?= validation
 

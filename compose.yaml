@@ -32,7 +32,7 @@ x-device-env: &device-env
   ALEX_DEVICE_STALE_AFTER_S: ${ALEX_DEVICE_STALE_AFTER_S:-1.0}
   ALEX_CAMERA_WIDTH: ${ALEX_CAMERA_WIDTH:-160}
   ALEX_CAMERA_HEIGHT: ${ALEX_CAMERA_HEIGHT:-120}
-  ALEX_CAMERA_COLOURS: ${ALEX_CAMERA_COLOURS:-blue,white,green,red}  # + yellow: see obstacles
+  ALEX_CAMERA_COLOURS: ${ALEX_CAMERA_COLOURS:-blue,white,green,red,yellow}  # yellow: obstacles
 
 x-after-router: &after-router
   router:
@@ -71,7 +71,7 @@ services:
       ALEX_WORLD_EPISODE_S: ${ALEX_WORLD_EPISODE_S:-30}
       ALEX_WORLD_BEAM_DEG: ${ALEX_WORLD_BEAM_DEG:-0}  # the distance sensor's half-angle ...
       ALEX_WORLD_BEAM_RAYS: ${ALEX_WORLD_BEAM_RAYS:-1}  # ... and rays: one thin ray
-      ALEX_WORLD_OBSTACLES: ${ALEX_WORLD_OBSTACLES:-grey}  # or yellow (README)
+      ALEX_WORLD_OBSTACLES: ${ALEX_WORLD_OBSTACLES:-yellow}  # or grey (README)
       ALEX_CAMERA_WIDTH: ${ALEX_CAMERA_WIDTH:-160}
       ALEX_CAMERA_HEIGHT: ${ALEX_CAMERA_HEIGHT:-120}
     depends_on: *after-router

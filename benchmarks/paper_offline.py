@@ -5,7 +5,7 @@ semantics tick by tick:
 
 - the observation of tick N is the sensor readings of state N: `distance/range`
   (0..2), `encoders/left`, `encoders/right` (-100..100, clamped) from stage 1b, and
-  `camera/{blue,white,green,red}_{x,y}` (and `yellow_*` with `--obstacles yellow`;
+  `camera/{blue,white,green,red,yellow}_{x,y}` (no `yellow_*` with `--obstacles grey`;
   detect_colours on world.render_camera(), only
   rendered in stages 2-3) from stage 2; each signal is declared with its range when its
   sensor joins (a learner created later, the door's in stage 3, declares all at once);
@@ -77,7 +77,7 @@ STAGE_NAMES = ("1a", "1b", "2", "3")
 RANGES = {"left-wheel": (-100.0, 100.0), "right-wheel": (-100.0, 100.0), "door": (0.0, 1.0)}
 WHEELS = ("left-wheel", "right-wheel")
 HIDE_OPEN_DOOR = False  # --hide-open-door
-CAMERA_COLOURS: tuple[str, ...] = COLOURS  # --obstacles yellow adds yellow
+CAMERA_COLOURS: tuple[str, ...] = COLOURS  # set from PaperConfig.camera_colours
 
 
 def sensor_specs(stage: int, width: int = 160, height: int = 120) -> dict[str, tuple]:
@@ -245,8 +245,8 @@ class Experiment:
                 "valid_rate": round(sum(flags) / len(flags), 3) if flags else None,
                 "final": (round(final.x, 2), round(final.y, 2)),
                 "place": self.world.layout.place(final.x, final.y),
-                "door_angle": round(final.door_angle, 2),
-                "door_max": round(max(t.door_angle for t in log.truths), 2),
+                "door_opening": round(final.door_opening, 2),
+                "door_max": round(max(t.door_opening for t in log.truths), 2),
                 "path_length": round(path_length([(t.x, t.y) for t in log.truths]), 3)}
 
     def summarise_trials(self, trials: list[dict], motor: bool) -> dict:
@@ -399,8 +399,10 @@ def main(argv=None) -> int:
     ap.add_argument("--beam", type=parse_beam, default=(0.0, 1), metavar="DEG:RAYS",
                     help="the distance sensor as a beam: the nearest of RAYS rays over +-DEG "
                     "(WorldConfig.beam_deg/beam_rays; default one thin ray)")
-    ap.add_argument("--obstacles", choices=tuple(OBSTACLE_COLOURS), default="grey",
-                    help="the obstacles' colour; yellow: the camera reports them too")
+    ap.add_argument("--obstacles", choices=tuple(OBSTACLE_COLOURS),
+                    default=PaperConfig().obstacles,
+                    help="the obstacles' colour (default yellow, which the camera reports; "
+                    "grey: it does not see them)")
     ap.add_argument("--json", default="")
     ap.add_argument("--quiet", action="store_true")
     args = ap.parse_args(argv)

@@ -16,8 +16,9 @@ from services.common.settings import comma_list
 class CameraSettings(BaseSettings):
     """The frame size, shared with the world (`ALEX_CAMERA_WIDTH`, `ALEX_CAMERA_HEIGHT`),
     and the colours reported (`ALEX_CAMERA_COLOURS`, comma-separated names of
-    `devices.vision.THRESHOLDS`; default blue, white, green and red; add yellow for a
-    world whose obstacles are yellow, `ALEX_WORLD_OBSTACLES=yellow`)."""
+    `devices.vision.THRESHOLDS`; default blue, white, green, red and yellow, the
+    obstacles' colour; without yellow for a world whose obstacles are grey,
+    `ALEX_WORLD_OBSTACLES=grey`)."""
 
     model_config = SettingsConfigDict(env_prefix="ALEX_CAMERA_", extra="ignore")
     width: int = 160
@@ -46,7 +47,7 @@ class Camera(Sensor):
 
     id = "camera"
     source = "camera"
-    summary = "rover camera: blob centres of blue, white, green and red, or -1 when unseen"
+    summary = "rover camera: blob centres of blue, white, green, red and yellow, or -1 when unseen"
 
     def __init__(self, settings: CameraSettings | None = None) -> None:
         size = settings or CameraSettings()

@@ -13,7 +13,9 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-COLOURS = ("blue", "white", "green", "red")  # what the camera reports by default
+# what the camera reports by default: the paper's blue, white and green, red, and yellow,
+# the obstacles' colour (services.world.layout.OBSTACLE_COLOURS)
+COLOURS = ("blue", "white", "green", "red", "yellow")
 MIN_AREA = 6
 NOT_SEEN = (-1.0, -1.0)
 
@@ -23,7 +25,7 @@ THRESHOLDS: dict[str, list[tuple[tuple[int, int, int], tuple[int, int, int]]]] =
     "green": [((40, 120, 60), (85, 255, 255))],
     "red": [((0, 120, 60), (8, 255, 255)), ((172, 120, 60), (179, 255, 255))],
     "white": [((0, 0, 150), (179, 45, 255))],
-    "yellow": [((15, 120, 60), (35, 255, 255))],  # the obstacles, if painted so
+    "yellow": [((15, 120, 60), (35, 255, 255))],  # the obstacles
 }
 DRAW_BGR = {
     "blue": (255, 128, 0),

@@ -88,7 +88,7 @@ class WorldTruth(WireModel):
     x: Finite
     y: Finite
     yaw: Finite
-    door_angle: Finite
+    door_opening: Finite  # m the sliding panel has run open: 0 shut
     area: Literal["A", "B", "door"]
     collisions: Tick
     in_collision: bool

@@ -207,8 +207,9 @@ def build_parser() -> argparse.ArgumentParser:
                        help="the distance sensor as the nearest hit of RAYS rays over +-DEG "
                        "(default 0:1, one thin ray; README, stage 1b)")
     paper.add_argument("--obstacles", choices=tuple(OBSTACLE_COLOURS), default=defaults.obstacles,
-                       help="the obstacles' colour; yellow ones the camera reports as "
-                       "camera/yellow_x, yellow_y (default grey; README, what limits it)")
+                       help="the obstacles' colour: yellow, which the camera reports as "
+                       f"camera/yellow_x, yellow_y, or grey, which it does not see (default "
+                       f"{defaults.obstacles}; README, what limits it)")
     paper.add_argument("--out", default="results/paper")
     paper.add_argument("--port", type=int, default=None, help="router port (default: free)")
     paper.set_defaults(func=cmd_experiment_paper)

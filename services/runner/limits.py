@@ -51,7 +51,7 @@ def ending_line(stage: Stage) -> str | None:
     what = "failed" if with_door else "did not reach the door"
     line = f"- **{stage.stage}**: {len(missed)} of {len(known)} trials {what}: {where}"
     if with_door:
-        opened = sum((t.door_max_angle or 0.0) >= DOOR_OPEN / 2 for t in missed)
+        opened = sum((t.door_max_opening or 0.0) >= DOOR_OPEN / 2 for t in missed)
         line += f"; the door had opened at least halfway in {opened} of them"
     return line + "."
 

@@ -23,7 +23,7 @@ from services.runner.system import Episode, System
 from services.tutor.grid import path_length
 from services.world.arena import generate_layout
 from services.world.ending import EndRule
-from services.world.layout import check_obstacles
+from services.world.layout import DEFAULT_OBSTACLES, check_obstacles
 from services.world.rover import check_beam
 
 STAGES: tuple[tuple[str, tuple[str, ...]], ...] = (
@@ -64,7 +64,7 @@ class PaperConfig:
     learner: AlexConfig = LEARNERS[DEFAULT_LEARNER]  # every ALEX instance's (ALEX_LEARNER_CONFIG)
     beam: tuple[float, int] = (0.0, 1)  # the distance sensor: degrees each side, rays
     door_practice: int = DOOR_PRACTICE  # corrected runs from in front of the door, stage 3
-    obstacles: str = "grey"  # their colour; "yellow": painted so, and the camera reports it
+    obstacles: str = DEFAULT_OBSTACLES  # their colour; the camera reports yellow, so sees them
 
     def __post_init__(self) -> None:
         c = self.corrections
@@ -84,10 +84,11 @@ class PaperConfig:
 
     @property
     def camera_colours(self) -> tuple[str, ...]:
-        """What the camera reports: the default colours, and yellow for yellow obstacles."""
+        """What the camera reports: the default colours, without yellow when the obstacles
+        are grey (the measurements before yellow became the default)."""
         from devices.vision import COLOURS  # OpenCV: not at the CLI's start
 
-        return COLOURS + (("yellow",) if self.obstacles == "yellow" else ())
+        return tuple(c for c in COLOURS if self.obstacles == "yellow" or c != "yellow")
 
     def demo_seeds(self, stage: int) -> list[int]:
         return [100 * (stage + 1) + i for i in range(self.demos)]
@@ -264,6 +265,6 @@ def run_stage(system: System, cfg: PaperConfig, index: int, reference: dict[int,
             valid_rate=valid_rate(episode),
             end=trial_end(episode, cfg, door_motor),
             end_place=generate_layout(seed).place(final.x, final.y),
-            door_max_angle=round(max(t.door_angle for t in episode.truths), 3),
+            door_max_opening=round(max(t.door_opening for t in episode.truths), 3),
             path_length=round(path_length(points), 3), trajectory=points))
     return run, {"name": name, "index": index, "added": list(added), "door_motor": door_motor}

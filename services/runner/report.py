@@ -30,7 +30,7 @@ WHITE = ("camera/white_x", "camera/white_y")
 OTHERS = ("camera/blue_x", "camera/blue_y", "camera/green_x", "camera/green_y")
 
 
-def plot_trajectories(stage: Stage, path: Path) -> Path:
+def plot_trajectories(stage: Stage, path: Path, obstacles: str) -> Path:
     n = len(stage.trials)
     cols = min(5, max(n, 1))
     rows = math.ceil(n / cols)
@@ -39,7 +39,7 @@ def plot_trajectories(stage: Stage, path: Path) -> Path:
     for ax in axes.flat:
         ax.set_axis_off()
     for ax, trial in zip(axes.flat, stage.trials, strict=False):
-        draw_arena(ax, generate_layout(trial.seed))
+        draw_arena(ax, generate_layout(trial.seed), obstacles=obstacles)
         colour = "tab:green" if trial.complete else "tab:orange" if trial.door_reached else \
             "tab:red"
         draw_path(ax, trial.trajectory, colour, lw=1.6)
@@ -104,7 +104,8 @@ def tight_white_agent(snapshot: Snapshot) -> int | None:
 
 def write_figures(results: PaperResults, inspections: dict[str, dict[str, Inspection]],
                   out: Path) -> list[Path]:
-    figures = [plot_trajectories(s, out / f"trajectories-{s.stage}.png") for s in results.stages]
+    figures = [plot_trajectories(s, out / f"trajectories-{s.stage}.png", results.obstacles)
+               for s in results.stages]
     for effector in ("left-wheel", "right-wheel"):  # the first wheel learner with an overlap
         first = inspections.get("1a", {}).get(effector)
         pair = overlapping_pair(first) if first else None
@@ -156,9 +157,9 @@ def header(results: PaperResults) -> str:
     return (f"Code {results.code_version}; {len(results.trial_seeds)} hold-out trial seeds "
             f"{results.trial_seeds}; {results.wall_s:.0f} s wall, {results.ticks_per_s:.0f} "
             f"lock-step ticks/s. Learners: {results.learner}. Distance sensor: "
-            f"{beam_words(results.distance_beam)}."
-            + (f" Obstacles: {results.obstacles}, seen by the camera."
-               if results.obstacles != "grey" else ""))
+            f"{beam_words(results.distance_beam)}. Obstacles: {results.obstacles}, "
+            + ("seen by the camera." if results.obstacles == "yellow"
+               else "which the camera does not see."))
 
 
 def write_outputs(results: PaperResults, inspections: dict[str, dict[str, Inspection]],

@@ -30,8 +30,8 @@ class Trial(_Model):
     end_place: str | None = Field(
         default=None, description="where the rover ended (Layout.place): area A, before the "
         "door, at a jamb, along the wall, in the doorway or area B")
-    door_max_angle: float | None = Field(
-        default=None, description="widest the door opened during the trial, rad (0 shut)")
+    door_max_opening: float | None = Field(
+        default=None, description="widest the door opened during the trial, m (0 shut)")
     path_length: float | None = Field(
         default=None, description="m the rover centre travelled during the trial")
     trajectory: list[tuple[float, float]] = Field(default_factory=list, exclude=True)
@@ -101,8 +101,9 @@ class PaperResults(_Model):
     distance_beam: tuple[float, int] = Field(
         default=(0.0, 1), description="the distance sensor: half-angle in degrees and rays "
         "(0, 1: one thin ray; WorldConfig.beam_deg / beam_rays)")
-    obstacles: str = Field(default="grey", description="the obstacles' colour: grey, or "
-                           "yellow, which the camera then reports (camera/yellow_x, _y)")
+    obstacles: str = Field(default="grey", description="the obstacles' colour: yellow, "
+                           "which the camera reports (camera/yellow_x, _y), or grey, which it "
+                           "does not see (the default for results written before the field)")
     learner: str = Field(default="unknown", description="the learners' config in words: "
                          "a preset's name (alex_agent.presets), or the nearest preset with "
                          "the fields that differ ('unknown' in results written before it)")

@@ -7,7 +7,7 @@ the path), drives to just in front of the door along the door's centre line,
 and then, if a door motor is present (`truth.door_motor`), opens the door
 (door = 1 from 0.7 m away; door = 0 is demonstrated while far), waits
 only if it is not open yet, drives into area B towards the goal, closes the
-door (door = 0) once the rover is clear of the door's swing, and stops the
+door (door = 0) once the rover is wholly past the wall, and stops the
 moment the task is complete (`done`; no idling at the goal: the stop trap).
 Without a motor it drives to the door, faces it, stops and is `finished`;
 the door command stays None. Deterministic: a function of the truth sequence.
@@ -21,7 +21,7 @@ in front of the door); only otherwise does it follow the A* path around what
 blocks it. Keys come from fixed thresholds of the bearing error (no hysteresis):
 forward, arc beyond ARC_AT, spin beyond SPIN_AT, and always spin LEFT when the
 target is out of the camera's view (SEARCH_LEFT). Once the door is open it aims
-OPEN_TARGET past the wall (the open panel shifts the white blob north; the green
+OPEN_TARGET past the wall (the open panel takes the white blob north; the green
 marker comes into view). From THROUGH_AT before the wall it heads for the goal.
 The clearance escape is off while heading through the opening (the rover fits).
 2 demos + 2 corrections, stage 3 success on 1000-1009 / 2000-2009: A* pursuit
@@ -29,7 +29,7 @@ The clearance escape is off while heading through the opening (the rover fits).
 
 The door opens late (OPEN_AT 0.7 m, WAIT_AT 0.3 m; were 1.0 and 0.45): the rover
 lines up on the shut door, whose white blob marks the opening's centre (the open
-panel's blob sits at the hinge), and the door is open by the time the rover gets
+panel's blob slides off to the north jamb), and the door is open by the time the rover gets
 there, so the tutor never demonstrates a stop (0 wait ticks over 30 seeds; the stop
 trap). Measured with benchmarks/paper_offline.py, 3 teaching replicates x 20 seeds:
 stage 3 18/60 against 3/60, stage 2 door reached 26/60 against 16/60; the tutor
@@ -56,7 +56,7 @@ from services.tutor.pursuit import (
     smooth,
     wrap,
 )
-from services.world.layout import DOOR_OPEN, ROVER_RADIUS, Layout
+from services.world.layout import DOOR_OPEN, ROVER_RADIUS, WALL_T, Layout
 
 APPROACH_BACK = 0.5  # m in front of the door where the approach line starts
 THROUGH = 0.8  # m past the wall on the centre line before turning to the goal
@@ -122,7 +122,7 @@ class VirtualTutor:
         self.phase = "start"
         self.escaping = False
         self.direct = False
-        self.door_angle = 0.0
+        self.door_opening = 0.0
         self.touching = 0  # consecutive ticks in collision
         self.unstick = 0  # ticks left of a forced move out of a stuck contact
         self.unstick_key = BACK
@@ -167,10 +167,10 @@ class VirtualTutor:
 
     # --- acting ------------------------------------------------------------------
     def act(self, truth) -> TutorCommand:
-        """One tick's command from ground truth (x, y, yaw, door_angle, door_motor, complete)."""
+        """One tick's command from ground truth (x, y, yaw, door_opening, door_motor, complete)."""
         lay, motor = self.layout, bool(truth.door_motor)
         x, y, yaw = truth.x, truth.y, truth.yaw
-        self.door_angle = truth.door_angle
+        self.door_opening = truth.door_opening
         if self.done or truth.complete:
             self.done = self.finished = True
             return self._cmd(STOP, motor, "done")
@@ -190,15 +190,13 @@ class VirtualTutor:
         if motor and not self.closed_after:
             if in_front and door_dist < OPEN_AT:
                 self.door_cmd = 1.0
-            elif (
-                not in_front and math.dist((x, y), lay.hinge) > lay.door_width + ROVER_RADIUS + 0.05
-            ):
+            elif x > lay.wall_x + WALL_T / 2 + ROVER_RADIUS + 0.05:  # wholly past the wall
                 self.door_cmd, self.closed_after = 0.0, True
         escape = self._escape(truth)
         if escape is not None:
             return self._cmd(escape, motor, "escape")
         near_wall = in_front and lay.wall_x - x < WAIT_AT and abs(y - lay.door_y) < lay.door_width
-        if near_wall and truth.door_angle < OPEN_ENOUGH:
+        if near_wall and truth.door_opening < OPEN_ENOUGH:
             if not motor:
                 return self._face_door(yaw)
             self.phase = "wait_door"
@@ -242,7 +240,7 @@ class VirtualTutor:
             if self._direct(x, y):
                 self.direct = True
                 tx, ty = lay.wall_x, lay.door_y
-                if OPEN_TARGET and self.door_angle > 0.5:  # green in view: aim past the door
+                if OPEN_TARGET and self.door_opening > 0.5:  # green in view: aim past the door
                     tx = lay.wall_x + OPEN_TARGET
                 phase = "to_door"
             else:

@@ -8,6 +8,7 @@ from pydantic_settings import SettingsConfigDict
 
 from services.common.lifecycle import setup_logging, stop_event
 from services.common.settings import BusSettings
+from services.world.layout import DEFAULT_OBSTACLES
 
 if TYPE_CHECKING:
     from services.world.core import WorldConfig
@@ -18,7 +19,7 @@ class WorldSettings(BusSettings):
     `ALEX_WORLD_DEADLINE_S` (lock-step barrier), `ALEX_WORLD_AUTOSTART`,
     `ALEX_CAMERA_WIDTH` / `ALEX_CAMERA_HEIGHT`, `ALEX_WORLD_BEAM_DEG` /
     `ALEX_WORLD_BEAM_RAYS` (the distance sensor's beam; default one thin ray),
-    `ALEX_WORLD_OBSTACLES` (their colour: grey, or yellow for a camera that reports it)."""
+    `ALEX_WORLD_OBSTACLES` (their colour: yellow, which the camera reports, or grey)."""
 
     model_config = SettingsConfigDict(env_prefix="ALEX_", extra="ignore")
     world_clock: Literal["realtime", "lockstep"] = "realtime"
@@ -31,7 +32,7 @@ class WorldSettings(BusSettings):
     camera_height: int = 120
     world_beam_deg: float = 0.0
     world_beam_rays: int = 1
-    world_obstacles: str = "grey"
+    world_obstacles: str = DEFAULT_OBSTACLES
 
 
 def world_config(settings: WorldSettings) -> WorldConfig:

@@ -97,7 +97,7 @@ def _box(p, centre, half, rgba, mass: float = 0.0) -> int:
 
 
 def build_arena(p, layout: Layout, obstacle_rgba=OBSTACLE) -> ArenaBodies:
-    """Create the static bodies and the hinged door in client `p`."""
+    """Create the static bodies and the sliding door in client `p`."""
     x0, y0, x1, y1 = layout.bounds
     floor = _box(
         p,
@@ -124,11 +124,13 @@ def build_arena(p, layout: Layout, obstacle_rgba=OBSTACLE) -> ArenaBodies:
 
 
 def _build_door(p, layout: Layout) -> int:
-    """A fixed hinge post (no collision) with one revolute panel link, axis z."""
-    hx, hy = layout.hinge
+    """A fixed base (no collision) at the opening's centre with one prismatic panel link
+    that slides north (+y) along the dividing wall. The panel is 5 mm proud of the wall on
+    either side, so that, open, it is seen in front of the wall it slides along."""
+    cx, cy = layout.door_centre
     w = layout.door_width - 0.02
-    half = [WALL_T / 2, w / 2, WALL_H / 2 - 0.01]
-    offset = [0, -w / 2, WALL_H / 2]
+    half = [WALL_T / 2 + 0.005, w / 2, WALL_H / 2 - 0.01]
+    offset = [0, 0, WALL_H / 2]
     col = p.createCollisionShape(p.GEOM_BOX, halfExtents=half, collisionFramePosition=offset)
     vis = p.createVisualShape(
         p.GEOM_BOX, halfExtents=half, rgbaColor=WHITE, visualFramePosition=offset
@@ -137,7 +139,7 @@ def _build_door(p, layout: Layout) -> int:
         baseMass=0,
         baseCollisionShapeIndex=-1,
         baseVisualShapeIndex=-1,
-        basePosition=[hx, hy - 0.01, 0.0],
+        basePosition=[cx, cy, 0.0],
         linkMasses=[2.0],
         linkCollisionShapeIndices=[col],
         linkVisualShapeIndices=[vis],
@@ -146,7 +148,7 @@ def _build_door(p, layout: Layout) -> int:
         linkInertialFramePositions=[offset],
         linkInertialFrameOrientations=[[0, 0, 0, 1]],
         linkParentIndices=[0],
-        linkJointTypes=[p.JOINT_REVOLUTE],
-        linkJointAxis=[[0, 0, 1]],
+        linkJointTypes=[p.JOINT_PRISMATIC],
+        linkJointAxis=[[0, 1, 0]],
     )
     return door

@@ -23,6 +23,7 @@ from pybullet_utils import bullet_client
 from services.world.arena import ArenaBodies, build_arena, generate_layout
 from services.world.camera import CameraModel
 from services.world.layout import (
+    DEFAULT_OBSTACLES,
     DOOR_CLOSED_TOL,
     DOOR_OPEN,
     OBSTACLE_COLOURS,
@@ -34,8 +35,8 @@ from services.world.rover import Rover, check_beam
 
 DOOR_REACHED_DIST = 0.6  # m: the rover centre came this close to the door centre
 DOOR_LOCK_FORCE = 5000.0  # no motor device: the door is held shut this hard
-DOOR_MOTOR_FORCE = 20.0
-DOOR_MOTOR_SPEED = 1.5
+DOOR_MOTOR_FORCE = 20.0  # N: the panel weighs 2 kg; a rover in its way stops it
+DOOR_MOTOR_SPEED = 0.6  # m/s: open in about a second
 
 
 @dataclass(frozen=True)
@@ -47,7 +48,7 @@ class WorldConfig:
     door_motor: bool = False  # initial presence of the door motor device
     beam_deg: float = 0.0  # the distance sensor's half-angle: 0 is one thin ray ...
     beam_rays: int = 1  # ... else the nearest hit of this many rays (odd) over +-beam_deg
-    obstacles: str = "grey"  # their colour, a name of layout.OBSTACLE_COLOURS
+    obstacles: str = DEFAULT_OBSTACLES  # their colour, a name of layout.OBSTACLE_COLOURS
 
     def __post_init__(self) -> None:
         check_beam(self.beam_deg, self.beam_rays)
@@ -66,7 +67,7 @@ class Truth:
     x: float
     y: float
     yaw: float
-    door_angle: float  # rad, 0 closed, pi/2 open
+    door_opening: float  # m the panel has slid, 0 shut, DOOR_OPEN open
     area: str  # "A" | "B" | "door"
     collisions: int  # collision onsets this episode (walls, obstacles, door, marker)
     in_collision: bool
@@ -153,7 +154,7 @@ class World:
     def state(self) -> WorldState:
         rover, lay = self.rover, self.layout
         x, y, _, yaw = rover.pose()
-        door_angle = self.door_angle()
+        door_opening = self.door_opening()
         if math.hypot(x - lay.wall_x, y - lay.door_y) < DOOR_REACHED_DIST:
             self.door_reached = True
         area = lay.area(x)
@@ -162,11 +163,11 @@ class World:
             x=x,
             y=y,
             yaw=yaw,
-            door_angle=door_angle,
+            door_opening=door_opening,
             area=area,
             collisions=self.collisions,
             in_collision=self.in_collision,
-            complete=area == "B" and door_angle < DOOR_CLOSED_TOL,
+            complete=area == "B" and door_opening < DOOR_CLOSED_TOL,
             door_motor=self.door_motor,
             door_reached=self.door_reached,
         )
@@ -184,7 +185,8 @@ class World:
         if self.bodies is not None:
             self._apply_door()
 
-    def door_angle(self) -> float:
+    def door_opening(self) -> float:
+        """How far (m) the panel has slid open: 0 shut, DOOR_OPEN fully open."""
         return float(self.p.getJointState(self.bodies.door, 0)[0])
 
     def _apply_door(self) -> None:
@@ -208,9 +210,9 @@ class World:
                 maxVelocity=DOOR_MOTOR_SPEED,
             )
 
-    def set_door_angle(self, angle: float) -> None:
-        """Test utility: put the door at `angle` (rad) at rest, ignoring the motor."""
-        self.p.resetJointState(self.bodies.door, 0, float(angle), 0.0)
+    def set_door_opening(self, opening: float) -> None:
+        """Test utility: put the door `opening` m open at rest, ignoring the motor."""
+        self.p.resetJointState(self.bodies.door, 0, float(opening), 0.0)
 
     # --- utilities ---------------------------------------------------------------
     def place_rover(self, x: float, y: float, yaw: float) -> WorldState:

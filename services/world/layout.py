@@ -3,15 +3,15 @@
 Frame: x east, y north, z up, metres, floor at z = 0. The arena is
 `[0, ARENA_X] x [0, ARENA_Y]`; a dividing wall at `x = WALL_X` splits area A
 (west, obstacles, start) from area B (east, goal). The only passage is a door
-centred at `y = DOOR_Y`, hinged at its north end, opening into B (positive
-angle). Area A's walls north of the door line are blue, south of it red; the
-door is white; a green marker sits on B's east wall; everything else is a grey
-too dark to read as white. Pure module: no pybullet here.
+centred at `y = DOOR_Y`, a panel that slides north along the wall to open, so that
+nothing of it stands in the way into B. Area A's walls north of the door line are
+blue, south of it red; the door is white; a green marker sits on B's east wall; the
+obstacles are yellow (or grey); everything else is a grey too dark to read as
+white. Pure module: no pybullet here.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 ARENA_X = 6.0
@@ -21,8 +21,11 @@ WALL_T = 0.05  # wall thickness
 WALL_H = 0.4  # wall height
 DOOR_Y = 2.0
 DOOR_W = 0.6  # opening width
-DOOR_OPEN = math.pi / 2
-DOOR_CLOSED_TOL = 0.05  # rad: the door counts as closed below this angle
+# The door slides: its opening is how far (m) the panel has run north of shut, and open is
+# a little past the opening's width, so that the panel clears the north jamb. A hinged
+# panel, opening into B, was measured first: rovers ended pressed against it (README).
+DOOR_OPEN = DOOR_W + 0.02
+DOOR_CLOSED_TOL = 0.05  # m: the door counts as closed below this opening
 GOAL = (WALL_X + 1.35, DOOR_Y)
 MARKER = (ARENA_X - WALL_T / 2 - 0.03, DOOR_Y, 0.03, 0.2, 0.15)  # x, y, half_x, half_y, half_z
 ROVER_RADIUS = 0.16  # footprint radius used for planning and start sampling
@@ -36,9 +39,11 @@ WHITE = (1.0, 1.0, 1.0, 1.0)
 GREEN = (0.1, 0.8, 0.2, 1.0)
 GREY = (0.45, 0.45, 0.45, 1.0)
 OBSTACLE = (0.35, 0.33, 0.3, 1.0)
-# the obstacles' colour by name (WorldConfig.obstacles): grey by default; yellow, which
-# the camera can be asked to report (ALEX_CAMERA_COLOURS), lets the learners see them
+# the obstacles' colour by name (WorldConfig.obstacles): yellow by default, which the
+# camera reports (devices.vision.COLOURS), so that the learners see what the tutor steers
+# round; grey, which no camera colour matches, as they were first measured (README)
 OBSTACLE_COLOURS = {"grey": OBSTACLE, "yellow": (0.9, 0.75, 0.1, 1.0)}
+DEFAULT_OBSTACLES = "yellow"
 
 
 def check_obstacles(name: str) -> None:
@@ -72,10 +77,6 @@ class Layout:
     @property
     def door_centre(self) -> tuple[float, float]:
         return (self.wall_x, self.door_y)
-
-    @property
-    def hinge(self) -> tuple[float, float]:
-        return (self.wall_x, self.door_y + self.door_width / 2)
 
     def area(self, x: float) -> str:
         """'B' when the whole footprint is past the wall; 'A' when the centre is at least
@@ -122,15 +123,3 @@ def wall_boxes(layout: Layout) -> list[tuple[str, Box, tuple[float, float, float
     ]
     return walls
 
-
-def door_box(layout: Layout, angle: float) -> Box:
-    """Axis-aligned bounds of the door panel at `angle` (for maps and planning)."""
-    hx, hy = layout.hinge
-    w = layout.door_width
-    tx, ty = hx + w * math.sin(angle), hy - w * math.cos(angle)
-    return (
-        (hx + tx) / 2,
-        (hy + ty) / 2,
-        abs(tx - hx) / 2 + WALL_T / 2,
-        abs(ty - hy) / 2 + WALL_T / 2,
-    )

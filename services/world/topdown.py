@@ -11,26 +11,38 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib.patches import Circle, Polygon, Rectangle  # noqa: E402
 
-from services.world.layout import GREEN, MARKER, OBSTACLE, ROVER_RADIUS, WALL_T, Layout, wall_boxes  # noqa: E402
+from services.world.layout import (  # noqa: E402
+    DEFAULT_OBSTACLES,
+    GREEN,
+    MARKER,
+    OBSTACLE_COLOURS,
+    ROVER_RADIUS,
+    WALL_T,
+    Layout,
+    wall_boxes,
+)
 
 
-def draw_arena(ax, layout: Layout, door_angle: float = 0.0, start: bool = True) -> None:
-    """Walls in their colours, the door at `door_angle`, obstacles, marker, start, goal."""
+def draw_arena(ax, layout: Layout, door_opening: float = 0.0, start: bool = True,
+               obstacles: str = DEFAULT_OBSTACLES) -> None:
+    """Walls in their colours, the door `door_opening` m open, obstacles in their colour
+    (a name of OBSTACLE_COLOURS), marker, start, goal."""
     x0, y0, x1, y1 = layout.bounds
     ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, color=(0.85, 0.85, 0.86)))
     for _, (cx, cy, hx, hy), rgba in wall_boxes(layout):
         ax.add_patch(Rectangle((cx - hx, cy - hy), 2 * hx, 2 * hy, color=rgba[:3], ec="k", lw=0.3))
     for cx, cy, hx, hy in layout.obstacles:
         ax.add_patch(
-            Rectangle((cx - hx, cy - hy), 2 * hx, 2 * hy, color=OBSTACLE[:3], ec="k", lw=0.5)
+            Rectangle((cx - hx, cy - hy), 2 * hx, 2 * hy, color=OBSTACLE_COLOURS[obstacles][:3],
+                      ec="k", lw=0.5)
         )
     mx, my, mhx, mhy, _ = MARKER
     ax.add_patch(Rectangle((mx - mhx, my - mhy), 2 * mhx, 2 * mhy, color=GREEN[:3]))
-    hx, hy = layout.hinge
-    w = layout.door_width
-    tip = (hx + w * math.sin(door_angle), hy - w * math.cos(door_angle))
-    ax.plot([hx, tip[0]], [hy, tip[1]], color="white", lw=5, solid_capstyle="butt", zorder=3)
-    ax.plot([hx, tip[0]], [hy, tip[1]], color="k", lw=0.6, zorder=4)
+    cx, cy = layout.door_centre
+    half = layout.door_width / 2
+    ends = ([cx, cx], [cy - half + door_opening, cy + half + door_opening])
+    ax.plot(*ends, color="white", lw=5, solid_capstyle="butt", zorder=3)
+    ax.plot(*ends, color="k", lw=0.6, zorder=4)
     if start:
         sx, sy, syaw = layout.start
         _rover(ax, sx, sy, syaw, face=(0.7, 0.7, 0.7), label="start")
@@ -51,14 +63,14 @@ def render_topdown(
     path_png: str,
     trajectories: Sequence = (),
     rover_pose=None,
-    door_angle: float = 0.0,
+    door_opening: float = 0.0,
     title: str | None = None,
 ) -> str:
     """Draw the arena (see `draw_arena`), optional trajectories (sequences of (x, y), or
     (label, points) pairs) and an optional rover pose (x, y, yaw); save a PNG."""
     x0, y0, x1, y1 = layout.bounds
     fig, ax = plt.subplots(figsize=(7, 7 * (y1 - y0) / (x1 - x0) + 0.4), dpi=100)
-    draw_arena(ax, layout, door_angle)
+    draw_arena(ax, layout, door_opening)
     for k, traj in enumerate(trajectories):
         label, pts = traj if isinstance(traj, tuple) and isinstance(traj[0], str) else (None, traj)
         draw_path(ax, pts, f"C{k % 10}", label)

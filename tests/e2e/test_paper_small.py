@@ -77,7 +77,7 @@ def test_outputs_are_written(outcome):
     trials = [t for s in results.stages for t in s.trials]
     assert all(t.end_place in PLACES for t in trials)
     assert all(t.end_place == "area B" for t in trials if t.complete)
-    assert all(t.door_max_angle < math.radians(2) for s in results.stages[:3] for t in s.trials)
+    assert all(t.door_max_opening < 0.01 for s in results.stages[:3] for t in s.trials)
     # how far each trial drove: at least the straight line from its start to its end
     assert all(t.path_length >= math.dist(t.trajectory[0], t.trajectory[-1]) - 1e-3
                for t in trials)

@@ -85,7 +85,7 @@ def test_tutor_drives_through_the_door_over_the_bus(system, bus, prefix):
 
     final = recorder.wait(lambda t: t.complete or t.sim_time >= 45.0, timeout=240)
     assert final.complete, final
-    assert final.area == "B" and final.door_angle < 0.05
+    assert final.area == "B" and final.door_opening < 0.05
     assert final.door_reached and final.collisions == 0
     assert SIGNALS <= recorder.signal_keys
     assert len(recorder.frames) > 50  # rendered every tick while the camera lives

@@ -83,10 +83,10 @@ def test_every_service_gets_the_login_and_the_router_its_logins():
 
 
 def test_the_obstacles_colour_reaches_the_world_and_the_camera_its_colours():
-    services = load_compose(REPO_COMPOSE, {"ALEX_WORLD_OBSTACLES": "yellow",
-                                           "ALEX_CAMERA_COLOURS": "blue,white,green,red,yellow"})
-    assert services["world"].environment["ALEX_WORLD_OBSTACLES"] == "yellow"
-    assert services["camera"].environment["ALEX_CAMERA_COLOURS"].endswith(",yellow")
+    services = load_compose(REPO_COMPOSE, {"ALEX_WORLD_OBSTACLES": "grey",
+                                           "ALEX_CAMERA_COLOURS": "blue,white,green,red"})
+    assert services["world"].environment["ALEX_WORLD_OBSTACLES"] == "grey"
+    assert services["camera"].environment["ALEX_CAMERA_COLOURS"] == "blue,white,green,red"
     default = load_compose(REPO_COMPOSE, {})
-    assert default["world"].environment["ALEX_WORLD_OBSTACLES"] == "grey"
-    assert default["camera"].environment["ALEX_CAMERA_COLOURS"] == "blue,white,green,red"
+    assert default["world"].environment["ALEX_WORLD_OBSTACLES"] == "yellow"
+    assert default["camera"].environment["ALEX_CAMERA_COLOURS"] == "blue,white,green,red,yellow"

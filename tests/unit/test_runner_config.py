@@ -123,24 +123,27 @@ def test_door_practice_runs_only_in_stage_3_on_seeds_of_their_own():
             PaperConfig(door_practice=bad)
 
 
-def test_yellow_obstacles_reach_the_world_the_camera_and_the_results(monkeypatch, tmp_path):
+@pytest.mark.parametrize("obstacles, colours", [("grey", 8), ("yellow", 10)])
+def test_the_obstacles_colour_reaches_the_world_the_camera_and_the_results(
+        obstacles, colours, monkeypatch, tmp_path):
     from devices.camera import Camera
     from services.runner.cli import paper_config
     from services.runner.experiment import paper_results, service_env
     from services.world.__main__ import WorldSettings, world_config
 
     cfg = paper_config(build_parser().parse_args(["experiment", "paper", "--obstacles",
-                                                  "yellow"]))
+                                                  obstacles]))
     for key, value in service_env(cfg, tmp_path).items():
         monkeypatch.setenv(key, value)
-    assert world_config(WorldSettings()).obstacles == "yellow"
+    assert world_config(WorldSettings()).obstacles == obstacles
     names = [s.name for s in Camera().signals]  # the camera device, from the same env
-    assert names[-2:] == ["yellow_x", "yellow_y"] and len(names) == 10
+    assert len(names) == colours and (names[-2:] == ["yellow_x", "yellow_y"]) == (
+        obstacles == "yellow")
     results = paper_results(cfg, [], 0, 1.0)
-    assert results.obstacles == "yellow"
+    assert results.obstacles == obstacles
     default = paper_config(build_parser().parse_args(["experiment", "paper"]))
     assert (default.obstacles, default.camera_colours) == (
-        "grey", ("blue", "white", "green", "red"))
+        "yellow", ("blue", "white", "green", "red", "yellow"))
     with pytest.raises(ValueError, match="obstacles"):
         PaperConfig(obstacles="pink")
     with pytest.raises(SystemExit):

@@ -40,7 +40,7 @@ def test_no_line_without_a_reference():
 
 def ended(seed: int, place: str | None, door_max: float | None, complete: bool = False) -> Trial:
     return trial(seed, 0.0, complete, True).model_copy(
-        update={"end_place": place, "door_max_angle": door_max})
+        update={"end_place": place, "door_max_opening": door_max})
 
 
 ENDED = [ended(1, "at a jamb", 1.5), ended(2, "in the doorway", 1.57),
@@ -112,6 +112,9 @@ def test_the_report_names_the_distance_sensor_and_old_results_read_as_the_thin_r
               "trial_seeds": [1000], "stages": [], "ticks_per_s": 100.0, "wall_s": 10.0}
     old = PaperResults.model_validate(record)  # written before the beam existed
     assert old.distance_beam == (0.0, 1)
-    assert header(old).endswith("Distance sensor: one thin ray.")
-    beam = PaperResults.model_validate({**record, "distance_beam": [20.0, 5]})
-    assert header(beam).endswith("Distance sensor: the nearest of 5 rays over +-20 degrees.")
+    assert header(old).endswith("Distance sensor: one thin ray. Obstacles: grey, which the "
+                                "camera does not see.")  # and before yellow became the default
+    beam = PaperResults.model_validate({**record, "distance_beam": [20.0, 5],
+                                        "obstacles": "yellow"})
+    assert header(beam).endswith("Distance sensor: the nearest of 5 rays over +-20 degrees. "
+                                 "Obstacles: yellow, seen by the camera.")

@@ -30,7 +30,7 @@ EXAMPLES = [
                                            wheel_left=0.0, wheel_right=-3.5)),
     ("alex/world/command/door", PhysicsCommand(value=1.0, tick=9, origin="tutor")),
     ("alex/world/truth", WorldTruth(tick=1, sim_time=0.05, episode=0, seed=4, x=0.1, y=0.2,
-                                    yaw=0.0, door_angle=0.0, area="A", collisions=0,
+                                    yaw=0.0, door_opening=0.0, area="A", collisions=0,
                                     in_collision=False, complete=False, door_motor=False)),
 ]
 

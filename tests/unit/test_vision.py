@@ -11,6 +11,7 @@ RGB = {
     "white": (185, 185, 185),
     "green": (25, 190, 50),
     "red": (200, 25, 25),
+    "yellow": (230, 190, 25),  # the obstacles (layout.OBSTACLE_COLOURS)
 }
 
 

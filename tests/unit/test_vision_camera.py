@@ -8,7 +8,7 @@ import pytest
 from devices.vision import detect_colours
 from services.world.arena import generate_layout
 from services.world.core import World, WorldConfig
-from services.world.layout import DOOR_Y, MARKER, WALL_H, WALL_T
+from services.world.layout import DOOR_OPEN, DOOR_Y, MARKER, WALL_H, WALL_T
 
 TOL = 3.0  # pixels
 NOT_SEEN = (-1.0, -1.0)
@@ -42,7 +42,7 @@ def pixel(world, point):
 
 
 def look(world, x, y, yaw, door=0.0):
-    world.set_door_angle(door)
+    world.set_door_opening(door)
     world.place_rover(x, y, yaw)
     frame = world.render_camera()
     assert frame.shape == (120, 160, 3) and frame.dtype == np.uint8
@@ -67,7 +67,7 @@ def test_closed_door_is_white_between_blue_and_red(world):
 
 def test_green_marker_through_the_open_door(world):
     lay = world.layout
-    _, det = look(world, lay.wall_x - 1.0, lay.door_y, 0.0, door=math.pi / 2)
+    _, det = look(world, lay.wall_x - 1.0, lay.door_y, 0.0, door=DOOR_OPEN)
     mx, my, mhx, _, mhz = MARKER
     assert det["green"] == pytest.approx(pixel(world, (mx - mhx, my, 0.12 + mhz)), abs=TOL)
     _, det = look(world, lay.wall_x - 1.0, lay.door_y, 0.0, door=0.0)
@@ -96,7 +96,7 @@ def test_blue_and_red_halves_of_the_west_wall(world):
 
 def test_colours_out_of_view_are_absent(world):
     _, det = look(world, 5.0, 3.0, math.pi / 2)  # facing B's grey north wall
-    assert det == {c: NOT_SEEN for c in ("blue", "white", "green", "red")}
+    assert det == {c: NOT_SEEN for c in ("blue", "white", "green", "red", "yellow")}
     _, det = look(world, 2.0, 1.0, -math.pi / 2)  # facing A's red south wall
     assert det["red"] == pytest.approx((79.5, pixel(world, (2.0, WALL_T, WALL_H / 2))[1]), abs=TOL)
     assert det["blue"] == NOT_SEEN and det["white"] == NOT_SEEN and det["green"] == NOT_SEEN
@@ -121,13 +121,14 @@ def test_pressed_against_the_shut_door_the_camera_sees_the_panel(world):
 
 
 def test_yellow_obstacles_are_seen_only_by_a_camera_asked_for_yellow():
-    """Real frames: painted yellow, the obstacle ahead is a yellow blob for a camera that
-    reports yellow; grey, it is none; the default camera reports no yellow at all."""
+    """Real frames: painted yellow (the default), the obstacle ahead is a yellow blob for
+    the default camera; grey, it is none; a camera without yellow reports none at all."""
     from devices.camera import Camera, CameraSettings
     from schemas.frames import FrameHeader
 
-    yellow_camera = Camera(CameraSettings(colours="blue,white,green,red,yellow"))
-    assert "yellow" in yellow_camera.describe().summary and "yellow" not in Camera().summary
+    yellow_camera = Camera()
+    no_yellow = Camera(CameraSettings(colours="blue,white,green,red"))
+    assert "yellow" in yellow_camera.describe().summary and "yellow" not in no_yellow.summary
     seen = {}
     for obstacles in ("yellow", "grey"):
         w = World(WorldConfig(obstacles=obstacles))
@@ -138,7 +139,7 @@ def test_yellow_obstacles_are_seen_only_by_a_camera_asked_for_yellow():
                                  width=frame.shape[1], channels=frame.shape[2])
             seen[obstacles] = yellow_camera.read((header, frame))
             if obstacles == "yellow":
-                assert "yellow_x" not in Camera().read((header, frame))
+                assert "yellow_x" not in no_yellow.read((header, frame))
         finally:
             w.close()
     assert seen["yellow"]["yellow_x"] > 100 and seen["yellow"]["yellow_y"] > 0

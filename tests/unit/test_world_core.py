@@ -8,7 +8,7 @@ import pytest
 
 from services.world.arena import generate_layout
 from services.world.core import World, WorldConfig
-from services.world.layout import WALL_T, wall_boxes
+from services.world.layout import DOOR_OPEN, ROVER_RADIUS, WALL_T, wall_boxes
 from services.world.rover import CHASSIS_HALF, RAY_RANGE, RAY_START
 
 PUSH = {"left-wheel": 100.0, "right-wheel": 100.0}
@@ -32,7 +32,7 @@ def trajectory_hash(w: World, seed: int, ticks: int = 200) -> str:
             else {"left-wheel": -30.0, "right-wheel": 60.0}
         )
         t = w.step(cmd).truth
-        h.update(struct.pack("<4d", t.x, t.y, t.yaw, t.door_angle))
+        h.update(struct.pack("<4d", t.x, t.y, t.yaw, t.door_opening))
     return h.hexdigest()
 
 
@@ -59,7 +59,7 @@ def test_layouts_are_seeded_feasible_and_start_in_area_a():
 def test_reset_state_and_tick_clock(world):
     s = world.reset(3)
     assert (s.tick, s.sim_time) == (0, 0.0)
-    assert s.truth.area == "A" and s.truth.door_angle == pytest.approx(0.0, abs=1e-3)
+    assert s.truth.area == "A" and s.truth.door_opening == pytest.approx(0.0, abs=1e-3)
     assert (s.truth.x, s.truth.y) == pytest.approx(world.layout.start[:2], abs=1e-3)
     assert not s.truth.complete and s.truth.collisions == 0
     s = world.step({})
@@ -200,8 +200,8 @@ def test_door_stays_shut_without_motor(world):
     peak = 0.0
     for _ in range(100):  # 5 s at full power
         s = world.step(PUSH)
-        peak = max(peak, abs(s.truth.door_angle))
-    assert peak < math.radians(2.0)
+        peak = max(peak, abs(s.truth.door_opening))
+    assert peak < 0.01
     assert s.truth.area == "A" and s.truth.x < lay.wall_x
     assert s.truth.in_collision and s.truth.collisions >= 1
     assert s.truth.door_reached and not s.truth.door_motor
@@ -212,21 +212,52 @@ def test_door_opens_and_closes_with_motor(world):
     world.reset(2)
     world.set_door_motor(True)
     ticks = 0
-    while ticks < 40 and world.state().truth.door_angle <= math.radians(85):
+    while ticks < 40 and world.state().truth.door_opening <= 0.95 * DOOR_OPEN:
         s = world.step({"door": 1.0})
         ticks += 1
     assert ticks * 0.05 < 2.0, "door took 2 s or more to open"
     assert s.truth.door_motor
     for _ in range(40):
         s = world.step({"door": 0.0})
-    assert s.truth.door_angle < math.radians(3)
+    assert s.truth.door_opening < 0.01
     world.step({"door": 1.0})
     for _ in range(30):
         world.step({})
     world.set_door_motor(False)  # unplugging the motor shuts the door
     for _ in range(40):
         s = world.step({})
-    assert s.truth.door_angle < math.radians(3)
+    assert s.truth.door_opening < 0.01
+
+
+def open_door(world, seed=2):
+    world.set_door_motor(False)
+    world.reset(seed)
+    world.set_door_motor(True)
+    for _ in range(40):
+        s = world.step({"door": 1.0})
+    assert s.truth.door_opening > 0.95 * DOOR_OPEN
+    return world.layout
+
+
+def test_open_door_leaves_the_way_into_b_free(world):
+    """The panel slides along the wall: a rover crossing the doorway off the centre line,
+    heading north-east as failed learners did (pressed against a hinged panel that lay
+    there), drives on into B touching nothing."""
+    lay = open_door(world)
+    world.place_rover(lay.wall_x + 0.1, lay.door_y + 0.1, math.radians(35))
+    for _ in range(30):  # 1.5 s at full speed: about 0.55 m
+        s = world.step({"door": 1.0, **PUSH})
+    assert s.truth.collisions == 0 and s.truth.area == "B"
+    assert s.truth.x > lay.wall_x + 0.35 and s.truth.y > lay.door_y + lay.door_width / 2
+
+
+def test_door_shuts_once_the_rover_is_wholly_past_the_wall(world):
+    lay = open_door(world)
+    world.place_rover(lay.wall_x + WALL_T / 2 + ROVER_RADIUS + 0.02, lay.door_y, 0.0)
+    for _ in range(30):
+        s = world.step({"door": 0.0})
+    assert s.truth.door_opening < 0.01 and s.truth.complete
+    assert s.truth.collisions == 0
 
 
 def test_drives_forward_at_top_speed(world):

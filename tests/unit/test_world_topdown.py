@@ -15,7 +15,7 @@ def test_topdown_png_with_trajectory_and_pose(tmp_path):
         str(tmp_path / "map.png"),
         trajectories=[("tutor", [(1, 1), (2, 2), (3, 2)]), [(1, 3), (2, 3)]],
         rover_pose=(2.0, 2.0, 0.5),
-        door_angle=1.0,
+        door_opening=0.3,
     )
     img = cv2.imread(path)
     assert img is not None and img.shape[0] > 200 and img.shape[1] > 300
