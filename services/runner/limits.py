@@ -94,11 +94,12 @@ def limit_sections(results: PaperResults) -> list[str]:
             f"without hitting obstacles. Collision-free driving is at least {DRIVING_M:g} m "
             "driven without a collision:", stages=("1a", "1b", "2", "3")),
         *limits_section(
-            results, detour_line, "Where the tutor's way is hidden from the learners",
+            results, detour_line, "Where the tutor detours",
             "Where an obstacle blocks the straight way to the door (or the rover would meet "
             "the wall far off its centre line), the tutor follows its A* path on the obstacle "
-            "map, which the learners do not sense: nothing they perceive tells that detour "
-            "apart from searching for the door. The trials, by what the tutor alone does on "
+            "map. The learners do not have the map: they see the obstacles only as the "
+            "camera's largest yellow blob (grey obstacles not at all), and the tutor's "
+            "detours are where they do worst. The trials, by what the tutor alone does on "
             "the same seed:"),
         *limits_section(
             results, ending_line, "Where the trials that missed the stage's goal end",

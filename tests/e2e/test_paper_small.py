@@ -70,7 +70,7 @@ def test_outputs_are_written(outcome):
     assert "| 1a |" in report and "| 3 |" in report
     # every trial carries the tutor's own detour on its seed, and the report splits by it
     assert all(t.tutor_detour_s is not None for s in results.stages for t in s.trials)
-    assert "## Where the tutor's way is hidden from the learners" in report
+    assert "## Where the tutor detours" in report
     assert "- **3**: " in report
     # and where each trial ended: a complete one in B, the locked door shut before stage 3;
     # the report lists where the trials that missed stage 3's task ended
