@@ -72,6 +72,7 @@ class WorldLayout(WireModel):
     door_y: Finite
     door_width: Finite = Field(gt=0.0)
     obstacles: tuple[Obstacle, ...]
+    obstacle_colour: Literal["grey", "yellow"] = "grey"  # WorldConfig.obstacles
     start: Pose
     goal_x: Finite
     goal_y: Finite

@@ -105,7 +105,7 @@ class WorldService:
                         self.rejections, prefix=self.prefix)
         self.bus.declare_queryable(self._key("world/control"), self._on_control)
         self.bus.declare_queryable(self._key("world/layout"), lambda _k, _p: encode(
-            layout_message(self.world.layout, self.episode)))
+            layout_message(self.world.layout, self.episode, self.world.cfg.obstacles)))
         self._reset(self.seed)
         self.bus.declare_token(self._key("service/world"))
         return self
@@ -232,7 +232,7 @@ class WorldService:
             self.episode += 1
         self.tick += 1
         publish(self.bus, self._key("world/layout"),
-                layout_message(self.world.layout, self.episode))
+                layout_message(self.world.layout, self.episode, self.world.cfg.obstacles))
         log.info("episode %d: seed %d", self.episode, seed)
 
     def run(self, stop: threading.Event, control_hz: int = 20) -> None:

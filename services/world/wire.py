@@ -4,16 +4,18 @@ from __future__ import annotations
 
 from schemas.world import Obstacle, Pose, RoverReadings, WorldLayout, WorldTruth
 from services.world.core import WorldState
-from services.world.layout import Layout
+from services.world.layout import DEFAULT_OBSTACLES, Layout
 
 
-def layout_message(layout: Layout, episode: int = 0) -> WorldLayout:
+def layout_message(layout: Layout, episode: int = 0,
+                   obstacle_colour: str = DEFAULT_OBSTACLES) -> WorldLayout:
     x0, y0, x1, y1 = layout.bounds
     return WorldLayout(
         seed=layout.seed, episode=episode, x_min=x0, x_max=x1, y_min=y0, y_max=y1,
         wall_x=layout.wall_x, door_y=layout.door_y, door_width=layout.door_width,
         obstacles=tuple(Obstacle(x=x, y=y, half_x=hx, half_y=hy)
                         for x, y, hx, hy in layout.obstacles),
+        obstacle_colour=obstacle_colour,
         start=Pose(x=layout.start[0], y=layout.start[1], yaw=layout.start[2]),
         goal_x=layout.goal[0], goal_y=layout.goal[1])
 

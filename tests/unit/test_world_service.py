@@ -13,7 +13,7 @@ from schemas import decode, encode
 from schemas.world import PhysicsCommand, Pose, WorldControl, WorldStatus, WorldTruth
 from services.common.bus import QueryRejected
 from services.common.memory_bus import MemoryBus
-from services.world.core import World
+from services.world.core import World, WorldConfig
 from services.world.service import WorldService
 
 
@@ -40,6 +40,19 @@ def running_service(deadline_s: float):
 def rig():
     with running_service(deadline_s=5.0) as running:
         yield running
+
+
+@pytest.mark.parametrize("colour", ["grey", "yellow"])
+def test_the_layout_says_the_obstacles_colour(colour):
+    hub = MemoryBus()
+    world = World(WorldConfig(obstacles=colour))
+    try:
+        WorldService(world, hub.attach(), clock="lockstep", autostart=False).start()
+        [reply] = hub.attach().get("alex/world/layout")
+        assert decode(reply.key, reply.payload).obstacle_colour == colour
+    finally:
+        world.close()
+        hub.close()
 
 
 def _control(client, **request) -> WorldStatus | None:
@@ -155,6 +168,7 @@ def test_a_reset_with_a_start_pose_puts_the_rover_there_and_says_so_in_the_layou
     first = service.truths[0]
     assert (round(first.x, 2), round(first.y, 2), round(first.yaw, 2)) == (3.2, 2.1, 0.3)
     assert (layouts[-1].seed, layouts[-1].start) == (7, Pose(x=3.2, y=2.1, yaw=0.3))
+    assert layouts[-1].obstacle_colour == "yellow"  # the default world's, for the page
     _control(client, command="reset", seed=7, max_ticks=5)  # without: the seed's own start
     with service._cond:
         assert service._cond.wait_for(lambda: service.ended, 10)
