@@ -31,7 +31,7 @@ the 1a/1b trials (same reason: the learners end up identical). `--save DIR` writ
 learners after each stage and `--resume DIR:3` starts at stage 3 from them, to iterate on
 one stage. `--open-at M` moves the planner's door-opening distance (OPEN_AT). Each trial
 in `--json` has its end, final (x, y) and where that is (`Layout.place`), valid-agent rate,
-final and maximum door angle. `--baseline knn:K` applies, whenever the tutor is silent,
+final and widest door opening (m). `--baseline knn:K` applies, whenever the tutor is silent,
 the majority action of the K nearest demonstrations instead of ALEX's proposal
 (`benchmarks/knn_baseline.py`; ALEX still learns, so agents and ambiguities are its own):
 is it the learner, or what is demonstrated and sensed, that limits a stage?
@@ -103,8 +103,8 @@ def observe(world: World, state, stage: int) -> dict[str, float]:
         obs["encoders/right"] = clamp(r.wheel_right, -100.0, 100.0)
     if stage >= 2:
         if HIDE_OPEN_DOOR:  # diagnostic only: an open door stops reading as white
-            from services.world.layout import GREY, WHITE
-            open_ = world.p.getJointState(world.bodies.door, 0)[0] > 0.3
+            from services.world.layout import DOOR_OPEN, GREY, WHITE
+            open_ = world.p.getJointState(world.bodies.door, 0)[0] > 0.2 * DOOR_OPEN
             world.p.changeVisualShape(world.bodies.door, 0, rgbaColor=GREY if open_ else WHITE)
         for c, (x, y) in detect_colours(world.render_camera(), colours=CAMERA_COLOURS).items():
             obs[f"camera/{c}_x"], obs[f"camera/{c}_y"] = float(x), float(y)

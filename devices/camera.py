@@ -47,14 +47,13 @@ class Camera(Sensor):
 
     id = "camera"
     source = "camera"
-    summary = "rover camera: blob centres of blue, white, green, red and yellow, or -1 when unseen"
+    summary = f"rover camera: blob centres of {', '.join(COLOURS)}, or -1 when unseen"
 
     def __init__(self, settings: CameraSettings | None = None) -> None:
         size = settings or CameraSettings()
         self.colours = size.colour_names
-        if self.colours != COLOURS:
-            self.summary = f"rover camera: blob centres of {', '.join(self.colours)}, or -1 " \
-                "when unseen"
+        self.summary = f"rover camera: blob centres of {', '.join(self.colours)}, or -1 when " \
+            "unseen"
         self.signals = tuple(
             SignalSpec(name=f"{colour}_{axis}", min=-1.0, max=float(extent), unit="px")
             for colour in self.colours

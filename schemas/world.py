@@ -72,7 +72,9 @@ class WorldLayout(WireModel):
     door_y: Finite
     door_width: Finite = Field(gt=0.0)
     obstacles: tuple[Obstacle, ...]
-    obstacle_colour: Literal["grey", "yellow"] = "grey"  # WorldConfig.obstacles
+    # WorldConfig.obstacles (the names of layout.OBSTACLE_COLOURS); grey for a layout from
+    # a world older than the field, whose obstacles were grey
+    obstacle_colour: Literal["grey", "yellow"] = "grey"
     start: Pose
     goal_x: Finite
     goal_y: Finite

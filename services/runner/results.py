@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 # m a trial must drive, collision-free, to count as collision-free driving: a rover that
 # spins in place or stands still touches nothing but does not drive
@@ -32,6 +32,16 @@ class Trial(_Model):
         "door, at a jamb, along the wall, in the doorway or area B")
     door_max_opening: float | None = Field(
         default=None, description="widest the door opened during the trial, m (0 shut)")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _not_hinged(cls, data):
+        if isinstance(data, dict) and "door_max_angle" in data:
+            raise ValueError("door_max_angle: these results were written before the door "
+                             "slid (commit 79c1cdc), when it was a hinged door's angle in "
+                             "radians; they cannot be read as today's, run the experiment "
+                             "again (or read them with that commit's code)")
+        return data
     path_length: float | None = Field(
         default=None, description="m the rover centre travelled during the trial")
     trajectory: list[tuple[float, float]] = Field(default_factory=list, exclude=True)

@@ -79,6 +79,10 @@ SEARCH_LEFT = True  # spin always left when the target is beyond SEARCH_AT
 NEAR_DOOR, NEAR_OFF = 0.6, 0.25  # m: this close to the wall and the line, head for the door
 DOORWAY_OFF = 0.12  # m off the centre line in the doorway: no clearance escape
 OPEN_TARGET = 0.3  # m past the wall to aim at once the door is open (0: the door centre)
+# m open from which the green marker is in view and the tutor aims OPEN_TARGET past the
+# wall: 0.5 was radians of the hinged door's swing (a third open); kept as the measured
+# figures had it, it now means most of the sliding door's 0.62 m
+GREEN_IN_VIEW = 0.5
 SEARCH_AT = 0.56  # rad: about half the camera's horizontal field of view
 
 
@@ -240,7 +244,7 @@ class VirtualTutor:
             if self._direct(x, y):
                 self.direct = True
                 tx, ty = lay.wall_x, lay.door_y
-                if OPEN_TARGET and self.door_opening > 0.5:  # green in view: aim past the door
+                if OPEN_TARGET and self.door_opening > GREEN_IN_VIEW:  # aim past the door
                     tx = lay.wall_x + OPEN_TARGET
                 phase = "to_door"
             else:

@@ -16,7 +16,7 @@ pytestmark = pytest.mark.integration
 
 DEVICES = ("distance", "encoders", "camera", "left-wheel", "right-wheel", "door")
 SIGNALS = {"distance/range", "encoders/left", "encoders/right"} | {
-    f"camera/{c}_{a}" for c in ("blue", "white", "green", "red") for a in "xy"}
+    f"camera/{c}_{a}" for c in ("blue", "white", "green", "red", "yellow") for a in "xy"}
 
 
 class Recorder:

@@ -87,6 +87,9 @@ def test_the_obstacles_colour_reaches_the_world_and_the_camera_its_colours():
                                            "ALEX_CAMERA_COLOURS": "blue,white,green,red"})
     assert services["world"].environment["ALEX_WORLD_OBSTACLES"] == "grey"
     assert services["camera"].environment["ALEX_CAMERA_COLOURS"] == "blue,white,green,red"
-    default = load_compose(REPO_COMPOSE, {})
-    assert default["world"].environment["ALEX_WORLD_OBSTACLES"] == "yellow"
-    assert default["camera"].environment["ALEX_CAMERA_COLOURS"] == "blue,white,green,red,yellow"
+    from devices.vision import COLOURS
+    from services.world.layout import DEFAULT_OBSTACLES
+
+    default = load_compose(REPO_COMPOSE, {})  # compose's defaults are the code's
+    assert default["world"].environment["ALEX_WORLD_OBSTACLES"] == DEFAULT_OBSTACLES
+    assert default["camera"].environment["ALEX_CAMERA_COLOURS"] == ",".join(COLOURS)

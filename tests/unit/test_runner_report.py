@@ -4,6 +4,8 @@ drove; and the table's collision-free driving column."""
 
 from __future__ import annotations
 
+import pytest
+
 from services.runner.limits import by_detour, detour_line, driving_line, ending_line
 from services.runner.report import header, table
 from services.runner.results import DRIVING_M, PaperResults, Stage, Trial, drove_clean
@@ -43,8 +45,8 @@ def ended(seed: int, place: str | None, door_max: float | None, complete: bool =
         update={"end_place": place, "door_max_opening": door_max})
 
 
-ENDED = [ended(1, "at a jamb", 1.5), ended(2, "in the doorway", 1.57),
-         ended(3, "at a jamb", 0.3), ended(4, "area A", 0.0), ended(5, "area B", 1.5, True),
+ENDED = [ended(1, "at a jamb", 0.6), ended(2, "in the doorway", 0.62),
+         ended(3, "at a jamb", 0.1), ended(4, "area A", 0.0), ended(5, "area B", 0.6, True),
          ended(6, None, None)]
 
 
@@ -118,3 +120,13 @@ def test_the_report_names_the_distance_sensor_and_old_results_read_as_the_thin_r
                                         "obstacles": "yellow"})
     assert header(beam).endswith("Distance sensor: the nearest of 5 rays over +-20 degrees. "
                                  "Obstacles: yellow, seen by the camera.")
+
+
+def test_a_trial_of_the_hinged_door_is_refused_saying_why():
+    from pydantic import ValidationError
+
+    record = {"seed": 1, "complete": False, "door_reached": True, "collisions": 0,
+              "sim_time": 4.0, "tutor_time": None, "valid_rate": None, "end": "stuck"}
+    assert Trial.model_validate({**record, "door_max_opening": 0.6}).door_max_opening == 0.6
+    with pytest.raises(ValidationError, match="before the door slid"):
+        Trial.model_validate({**record, "door_max_angle": 1.5})

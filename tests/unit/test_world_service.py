@@ -42,6 +42,16 @@ def rig():
         yield running
 
 
+def test_the_layout_message_knows_every_obstacle_colour():
+    from typing import get_args
+
+    from schemas.world import WorldLayout
+    from services.world.layout import OBSTACLE_COLOURS
+
+    names = get_args(WorldLayout.model_fields["obstacle_colour"].annotation)
+    assert set(names) == set(OBSTACLE_COLOURS)
+
+
 @pytest.mark.parametrize("colour", ["grey", "yellow"])
 def test_the_layout_says_the_obstacles_colour(colour):
     hub = MemoryBus()
