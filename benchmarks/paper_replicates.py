@@ -6,9 +6,13 @@ demonstration and correction seeds, the same trial seeds), a few at a time, and 
 trials up per stage. Two seed sets:
 
 - `validation` (default): 8 replicates (offsets 0, 7, 13, 21, 31, 43, 57, 71) x trial
-  seeds 3000-3019, never used to choose a setting (stages 1a and 1b on 3000-3009);
-- `validation-16`: the same seeds, 16 replicates (the 8 above and 83, 97, 101, 113, 127,
-  139, 151, 163): twice the time, an interval about a third narrower;
+  seeds 3000-3019, never used to choose a setting (stages 1a and 1b on 3000-3009). Two
+  pairs of its replicates share teaching seeds (an offset shifts seeds 100 * (stage + 1)
+  + k for demonstrations and + 50 + k for corrections, so 57's demonstrations are 7's
+  corrections, as 71's are 21's): its 8 are not 8 independent teachings;
+- `validation-16`: the same trial seeds, 16 replicates whose teaching seeds are pairwise
+  disjoint (offsets 0-42 and 500-542 in steps of 6; `teaching_seeds`): twice the time,
+  an interval about 30 % narrower for the same spread between replicates;
 - `tuning`: 4 replicates (0, 7, 13, 21) x seeds 1000-1009 and 2000-2009.
 
 Usage (about 6 minutes for validation on 2 cores with `--jobs 2`, 12 for validation-16):
@@ -19,7 +23,7 @@ Usage (about 6 minutes for validation on 2 cores with `--jobs 2`, 12 for validat
 e.g. `-- --learner memory` or `-- --baseline knn:1`. Each replicate's JSON and log go to
 `--out` (default results/replicates/<set>). Deterministic, as the replica is. The summary
 gives a 95 % interval, over the teaching replicates, for stage 3's completions and stage
-2's doors reached: how far another set of replicates could move them.
+2's doors reached: a bootstrap confidence interval of the share these teachings give.
 """
 
 from __future__ import annotations
@@ -42,8 +46,8 @@ from services.tutor.offline import DETOUR_S  # noqa: E402
 SETS = {
     "validation": {"offsets": (0, 7, 13, 21, 31, 43, 57, 71), "trial_seeds": "3000-3009",
                    "extra_seeds": "3010-3019"},
-    "validation-16": {"offsets": (0, 7, 13, 21, 31, 43, 57, 71,
-                                  83, 97, 101, 113, 127, 139, 151, 163),
+    "validation-16": {"offsets": (0, 6, 12, 18, 24, 30, 36, 42,
+                                  500, 506, 512, 518, 524, 530, 536, 542),
                       "trial_seeds": "3000-3009", "extra_seeds": "3010-3019"},
     "tuning": {"offsets": (0, 7, 13, 21), "trial_seeds": "1000-1009",
                "extra_seeds": "2000-2009"},
@@ -93,14 +97,25 @@ def aggregate(replicates: dict[int, dict]) -> dict:
     return {"stages": stages, "replicates": per, "intervals": intervals(per)}
 
 
+def teaching_seeds(offset: int) -> set[int]:
+    """Every layout seed a replicate at `offset` teaches on with the default schedule
+    (PaperConfig's demonstrations, corrections and door practice, shifted by the offset,
+    as paper_offline.py's --demo-offset does)."""
+    from services.runner.paper import STAGES, PaperConfig
+
+    cfg = PaperConfig()
+    return {offset + s for i in range(len(STAGES))
+            for s in cfg.demo_seeds(i) + cfg.correction_seeds(i) + cfg.practice_seeds(i)}
+
+
 BOOTSTRAP_DRAWS = 10_000
 BOOTSTRAP_SEED = 1
 
 
 def replicate_interval(per: list[tuple[int, int]], level: float = 0.95,
                        draws: int = BOOTSTRAP_DRAWS) -> tuple[float, float] | None:
-    """The share k/n summed over replicates, as an interval that says how far another
-    set of teaching replicates could put it: `per` is each replicate's (k, n); the
+    """The share k/n summed over replicates, as a bootstrap confidence interval over
+    the teaching replicates: `per` is each replicate's (k, n); the
     replicates are drawn with replacement (a cluster bootstrap: trials of one replicate
     share its teaching, so they are not independent samples) and the interval holds the
     middle `level` of the resampled shares. Fixed seed, so a summary reads the same on

@@ -4,7 +4,15 @@ from __future__ import annotations
 
 import pytest
 
-from benchmarks.paper_replicates import aggregate, fmt, main, replicate_interval, tally
+from benchmarks.paper_replicates import (
+    SETS,
+    aggregate,
+    fmt,
+    main,
+    replicate_interval,
+    tally,
+    teaching_seeds,
+)
 from services.tutor.offline import DETOUR_S
 
 
@@ -72,3 +80,19 @@ def test_bad_arguments_are_refused(argv, tmp_path):
     with pytest.raises(SystemExit) as err:
         main([*own, "--out", str(tmp_path), *rest])
     assert err.value.code == 2
+
+
+def overlapping(offsets) -> list[tuple[int, int]]:
+    return [(a, b) for i, a in enumerate(offsets) for b in offsets[i + 1:]
+            if teaching_seeds(a) & teaching_seeds(b)]
+
+
+def test_validation_16_teaches_every_replicate_on_its_own_seeds():
+    offsets = SETS["validation-16"]["offsets"]
+    assert len(offsets) == 16 and overlapping(offsets) == []
+    taught = set().union(*(teaching_seeds(o) for o in offsets))
+    trial_seeds = set(range(1000, 1010)) | set(range(2000, 2010)) | set(range(3000, 3020))
+    assert not taught & trial_seeds
+    # the older 8-replicate set shares seeds between two pairs (README, Results)
+    assert overlapping(SETS["validation"]["offsets"]) == [(7, 57), (21, 71)]
+    assert teaching_seeds(0) >= {100, 101, 150, 355, 400, 451}  # 6 corrections in stage 2
