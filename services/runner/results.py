@@ -40,7 +40,7 @@ class Trial(_Model):
             raise ValueError("door_max_angle: these results were written before the door "
                              "slid (commit 79c1cdc), when it was a hinged door's angle in "
                              "radians; they cannot be read as today's, run the experiment "
-                             "again (or read them with that commit's code)")
+                             "again (or read them with the code before that commit)")
         return data
     path_length: float | None = Field(
         default=None, description="m the rover centre travelled during the trial")
