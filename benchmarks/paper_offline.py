@@ -401,8 +401,8 @@ def main(argv=None) -> int:
                     "(WorldConfig.beam_deg/beam_rays; default one thin ray)")
     ap.add_argument("--obstacles", choices=tuple(OBSTACLE_COLOURS),
                     default=PaperConfig().obstacles,
-                    help="the obstacles' colour (default yellow, which the camera reports; "
-                    "grey: it does not see them)")
+                    help="the obstacles' colour: yellow, which the camera reports, or grey, "
+                    f"which it does not see (default {PaperConfig().obstacles})")
     ap.add_argument("--json", default="")
     ap.add_argument("--quiet", action="store_true")
     args = ap.parse_args(argv)

@@ -40,6 +40,10 @@ class CameraSettings(BaseSettings):
         return tuple(self.colours.split(","))
 
 
+def _summary(colours: tuple[str, ...]) -> str:
+    return f"rover camera: blob centres of {', '.join(colours)}, or -1 when unseen"
+
+
 @register
 class Camera(Sensor):
     """Per colour, the (x, y) pixel centre of its largest blob, or (-1, -1) when unseen.
@@ -47,13 +51,12 @@ class Camera(Sensor):
 
     id = "camera"
     source = "camera"
-    summary = f"rover camera: blob centres of {', '.join(COLOURS)}, or -1 when unseen"
+    summary = _summary(COLOURS)
 
     def __init__(self, settings: CameraSettings | None = None) -> None:
         size = settings or CameraSettings()
         self.colours = size.colour_names
-        self.summary = f"rover camera: blob centres of {', '.join(self.colours)}, or -1 when " \
-            "unseen"
+        self.summary = _summary(self.colours)
         self.signals = tuple(
             SignalSpec(name=f"{colour}_{axis}", min=-1.0, max=float(extent), unit="px")
             for colour in self.colours
