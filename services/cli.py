@@ -81,7 +81,8 @@ def cmd_world_snapshot(args: argparse.Namespace) -> int:
 
         trajectory = run_offline(args.seed, trajectory=True)["trajectory"]
     pose = tuple(float(v) for v in args.pose.split(",")) if args.pose else None
-    for name, value in snapshot(args.seed, Path(args.out), pose, trajectory).items():
+    for name, value in snapshot(args.seed, Path(args.out), pose, trajectory,
+                                args.obstacles).items():
         print(f"{name:<7} {value}")
     return 0
 
@@ -155,10 +156,14 @@ def build_parser() -> argparse.ArgumentParser:
     world = sub.add_parser("world", help="the simulated world").add_subparsers(
         dest="world_command", required=True)
     snap = world.add_parser("snapshot", help="top-down PNG of an arena and the camera view")
+    from services.world.layout import DEFAULT_OBSTACLES, OBSTACLE_COLOURS
     snap.add_argument("--seed", type=int, default=0)
     snap.add_argument("--out", default="results/snapshot")
     snap.add_argument("--pose", help="put the rover at x,y,yaw (m, m, rad) first")
     snap.add_argument("--trajectory", action="store_true", help="draw the tutor's path")
+    snap.add_argument("--obstacles", choices=tuple(OBSTACLE_COLOURS), default=DEFAULT_OBSTACLES,
+                      help=f"the obstacles' colour, on the map and in the camera view "
+                           f"(default {DEFAULT_OBSTACLES})")
     snap.set_defaults(func=cmd_world_snapshot)
 
     tutor = sub.add_parser("tutor", help="the virtual tutor").add_subparsers(
@@ -186,7 +191,6 @@ def build_parser() -> argparse.ArgumentParser:
     paper = experiment.add_parser("paper", help="stages 1a, 1b, 2, 3 with hot-plugged devices")
     from services.runner.cli import parse_beam, parse_counts
     from services.runner.paper import DEFAULT_LEARNER, LEARNERS, PaperConfig
-    from services.world.layout import OBSTACLE_COLOURS
 
     defaults = PaperConfig()
     paper.add_argument("--demos", type=int, default=defaults.demos,

@@ -65,12 +65,14 @@ def render_topdown(
     rover_pose=None,
     door_opening: float = 0.0,
     title: str | None = None,
+    obstacles: str = DEFAULT_OBSTACLES,
 ) -> str:
-    """Draw the arena (see `draw_arena`), optional trajectories (sequences of (x, y), or
-    (label, points) pairs) and an optional rover pose (x, y, yaw); save a PNG."""
+    """Draw the arena (see `draw_arena`; `obstacles` names their colour), optional
+    trajectories (sequences of (x, y), or (label, points) pairs) and an optional rover
+    pose (x, y, yaw); save a PNG."""
     x0, y0, x1, y1 = layout.bounds
     fig, ax = plt.subplots(figsize=(7, 7 * (y1 - y0) / (x1 - x0) + 0.4), dpi=100)
-    draw_arena(ax, layout, door_opening)
+    draw_arena(ax, layout, door_opening, obstacles=obstacles)
     for k, traj in enumerate(trajectories):
         label, pts = traj if isinstance(traj, tuple) and isinstance(traj[0], str) else (None, traj)
         draw_path(ax, pts, f"C{k % 10}", label)

@@ -28,3 +28,23 @@ def test_camera_png(tmp_path):
         frame = w.render_camera()
     path = save_camera_png(frame, detect_colours(frame), str(tmp_path / "cam.png"))
     assert cv2.imread(path).shape == (360, 480, 3)
+
+
+def test_snapshot_paints_the_obstacles_in_the_colour_asked(tmp_path):
+    """`alex world snapshot --obstacles grey` draws and renders grey obstacles, and the
+    default yellow ones: the map shows the yellow of the layout's colour table."""
+    import numpy as np
+
+    from services.world.layout import OBSTACLE_COLOURS
+    from services.world.snapshot import snapshot
+
+    shares = {}
+    for colour in ("grey", "yellow"):
+        paths = snapshot(3, tmp_path / colour, obstacles=colour)
+        img = cv2.imread(paths["arena"])[:, :, ::-1].astype(int)  # RGB
+        shares[colour] = {
+            c: float(np.mean(np.abs(img - np.array(OBSTACLE_COLOURS[c][:3]) * 255).max(axis=2)
+                             < 6))
+            for c in ("grey", "yellow")}
+    assert shares["yellow"]["yellow"] > 0.01 and shares["yellow"]["grey"] < 0.001
+    assert shares["grey"]["grey"] > 0.01 and shares["grey"]["yellow"] < 0.001
