@@ -20,7 +20,9 @@ Usage (about 6 minutes for validation on 2 cores with `--jobs 2`, 12 for validat
     .venv/bin/python benchmarks/paper_replicates.py [--set validation|validation-16|tuning]
         [--offsets 0,7] [--jobs 2] [--out DIR] [-- any paper_offline.py arguments]
 
-e.g. `-- --learner memory` or `-- --baseline knn:1`. Each replicate's JSON and log go to
+e.g. `-- --learner memory` or `-- --baseline knn:1`. `--compare BEFORE AFTER` runs
+nothing and compares two runs of one set (their `--out` folders) replicate by replicate,
+with a paired interval of the change. Each replicate's JSON and log go to
 `--out` (default results/replicates/<set>). Deterministic, as the replica is. The summary
 gives a 95 % interval, over the teaching replicates, for stage 3's completions and stage
 2's doors reached: a bootstrap confidence interval of the share these teachings give.
@@ -146,6 +148,63 @@ def intervals(per_replicate: dict) -> dict:
     return out
 
 
+def paired_interval(pairs: list[tuple[int, int, int]], level: float = 0.95,
+                    draws: int = BOOTSTRAP_DRAWS) -> tuple[float, float] | None:
+    """How much a change moved a share, as a bootstrap interval over the teaching
+    replicates both runs share: `pairs` is each replicate's (k before, k after, n). The
+    replicates are drawn with replacement, the pair of a replicate together (its two runs
+    share its teaching and trial seeds), and the interval holds the middle `level` of the
+    resampled differences (after - before) / n. An interval that holds 0 does not tell the
+    change from the reshuffling a change of teaching brings (README, what limits it).
+    Fixed seed; None with fewer than 2 replicates."""
+    pairs = [(a, b, n) for a, b, n in pairs if n]
+    if len(pairs) < 2:
+        return None
+    rng = random.Random(BOOTSTRAP_SEED)
+    diffs = []
+    for _ in range(draws):
+        pick = rng.choices(pairs, k=len(pairs))
+        diffs.append(sum(b - a for a, b, _ in pick) / sum(n for _, _, n in pick))
+    diffs.sort()
+    tail = (1.0 - level) / 2
+    return diffs[int(tail * (draws - 1))], diffs[int((1.0 - tail) * (draws - 1))]
+
+
+def compare(before: dict, after: dict) -> str:
+    """Two summaries (summary.json) of runs over the same replicates, replicate by
+    replicate: the two target figures before and after, how many replicates gained or
+    lost, and the paired interval (paired_interval) of the change."""
+    sets = {before.get("set"), after.get("set")} - {None}
+    if len(sets) > 1:
+        raise ValueError(f"runs of two sets ({', '.join(sorted(sets))}): their trial seeds "
+                         "differ")
+    shared = sorted(set(before["replicates"]) & set(after["replicates"]), key=int)
+    if len(shared) < 2:
+        raise ValueError(f"the runs share {len(shared)} replicate(s); comparing needs 2 or "
+                         "more of the same set")
+    lines = []
+    for name, k, n in (("stage 3 complete", "stage3_complete", "n3"),
+                       ("stage 2 door reached", "stage2_door", "n2")):
+        pairs = []
+        for o in shared:
+            a, b = before["replicates"][o], after["replicates"][o]
+            if a[n] != b[n]:
+                raise ValueError(f"replicate {o}: {a[n]} trials before, {b[n]} after; "
+                                 "compare runs of the same trial seeds")
+            pairs.append((a[k], b[k], a[n]))
+        total = sum(n for *_, n in pairs)
+        ka, kb = sum(a for a, _, _ in pairs), sum(b for _, b, _ in pairs)
+        up = sum(b > a for a, b, _ in pairs)
+        down = sum(b < a for a, b, _ in pairs)
+        ci = paired_interval(pairs)
+        lines.append(f"{name}: {ka}/{total} -> {kb}/{total} ({(kb - ka) / total:+.1%}); "
+                     f"{up} replicates gained, {down} lost; 95 % paired interval of the "
+                     f"change {ci[0]:+.1%} to {ci[1]:+.1%}")
+        lines.append("  per replicate: " + " ".join(f"{o}:{a}->{b}" for o, (a, b, _)
+                                                    in zip(shared, pairs, strict=True)))
+    return "\n".join(lines)
+
+
 def fmt(summary: dict) -> str:
     def frac(k, n):
         return f"{k}/{n} ({k / n:.0%})" if n else "-"
@@ -192,7 +251,23 @@ def main(argv=None) -> int:
                     "the set's)")
     ap.add_argument("--jobs", type=int, default=2, help="replicates run at once")
     ap.add_argument("--out", default="", help="folder for each replicate's JSON and log")
+    ap.add_argument("--compare", nargs=2, metavar=("BEFORE", "AFTER"), default=None,
+                    help="run nothing: compare two runs' folders (or summary.json files), "
+                    "replicate by replicate")
     args = ap.parse_args(own)
+    if args.compare:
+        runs = []
+        for given in args.compare:
+            path = Path(given)
+            path = path / "summary.json" if path.is_dir() else path
+            if not path.is_file():
+                ap.error(f"--compare: no summary at {path}")
+            runs.append(json.loads(path.read_text()))
+        try:
+            print(compare(*runs))
+        except ValueError as err:
+            ap.error(f"--compare: {err}")
+        return 0
     seeds = SETS[args.set]
     try:
         offsets = [int(o) for o in args.offsets.split(",")] if args.offsets \
@@ -224,7 +299,7 @@ def main(argv=None) -> int:
 
     with ThreadPoolExecutor(args.jobs) as pool:
         replicates = dict(pool.map(one, offsets))
-    summary = aggregate(replicates)
+    summary = {"set": args.set, "args": passthrough, **aggregate(replicates)}
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     print()
     print(fmt(summary))

@@ -7,8 +7,10 @@ import pytest
 from benchmarks.paper_replicates import (
     SETS,
     aggregate,
+    compare,
     fmt,
     main,
+    paired_interval,
     replicate_interval,
     tally,
     teaching_seeds,
@@ -96,3 +98,58 @@ def test_validation_16_teaches_every_replicate_on_its_own_seeds():
     # the older 8-replicate set shares seeds between two pairs (README, Results)
     assert overlapping(SETS["validation"]["offsets"]) == [(7, 57), (21, 71)]
     assert teaching_seeds(0) >= {100, 101, 150, 355, 400, 451}  # 6 corrections in stage 2
+
+
+def test_paired_interval_sees_a_change_the_spread_between_replicates_hides():
+    """Replicates that differ by as much as 4 to 19 of 20 hide a gain of one trial in
+    every one of them from two intervals side by side; the paired interval sees it."""
+    before = [4, 19, 12, 15, 9, 17, 11, 14]
+    gained = [(k, k + 1, 20) for k in before]
+    lo, hi = paired_interval(gained)
+    assert (lo, hi) == (0.05, 0.05)  # every replicate gained 1/20
+    blo, bhi = replicate_interval([(k, 20) for k in before])
+    alo, ahi = replicate_interval([(k + 1, 20) for k in before])
+    assert alo < bhi  # side by side, the two intervals overlap
+    mixed = [(10, 14, 20), (10, 6, 20), (12, 13, 20), (15, 15, 20), (8, 12, 20), (9, 6, 20)]
+    lo, hi = paired_interval(mixed)
+    assert lo < 0 < hi and paired_interval(mixed) == (lo, hi)  # seeded
+    assert paired_interval([(1, 2, 20)]) is None
+
+
+def test_compare_pairs_replicates_and_refuses_runs_of_other_seeds():
+    def replicate(k3, k2=2):
+        return {"stages": [{"stage": "2", "trials": [run(door=True)] * k2 + [run()] * (4 - k2)},
+                           {"stage": "3", "trials": [run(True, True)] * k3 + [run()] * (4 - k3)}]}
+    before = {"set": "tuning", **aggregate({0: replicate(1), 7: replicate(3), 13: replicate(2)})}
+    after = {"set": "tuning", **aggregate({0: replicate(2), 7: replicate(4), 13: replicate(3),
+                                            21: replicate(0)})}
+    text = compare(before, after)
+    assert "stage 3 complete: 6/12 -> 9/12 (+25.0%); 3 replicates gained, 0 lost" in text
+    assert "0:1->2 7:3->4 13:2->3" in text and "21:" not in text  # only the shared ones
+    assert "stage 2 door reached: 6/12 -> 6/12 (+0.0%); 0 replicates gained, 0 lost" in text
+    with pytest.raises(ValueError, match="two sets"):
+        compare(before, {**after, "set": "validation"})
+    with pytest.raises(ValueError, match="share 1 replicate"):
+        compare(before, {"set": "tuning", **aggregate({0: replicate(2)})})
+    fewer = {"set": "tuning", **aggregate({0: replicate(2), 7: {"stages": [
+        {"stage": "2", "trials": [run()] * 4}, {"stage": "3", "trials": [run()] * 3}]}})}
+    with pytest.raises(ValueError, match="same trial seeds"):
+        compare(before, fewer)
+
+
+def test_compare_from_the_command_line_reads_two_runs_folders(tmp_path, capsys):
+    import json
+
+    def summary(k):
+        return {"set": "tuning", **aggregate({o: {"stages": [
+            {"stage": "2", "trials": [run(door=True)] * 2},
+            {"stage": "3", "trials": [run(True, True)] * k + [run()] * (2 - k)}]}
+            for o in (0, 7)})}
+    for name, k in (("a", 1), ("b", 2)):
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "summary.json").write_text(json.dumps(summary(k)))
+    assert main(["--compare", str(tmp_path / "a"), str(tmp_path / "b")]) == 0
+    assert "stage 3 complete: 2/4 -> 4/4 (+50.0%)" in capsys.readouterr().out
+    with pytest.raises(SystemExit) as err:
+        main(["--compare", str(tmp_path / "a"), str(tmp_path / "missing")])
+    assert err.value.code == 2
