@@ -5,14 +5,17 @@ One run of `make demo` is one sample of the teaching phase on 10 seeds. This run
 demonstration and correction seeds, the same trial seeds), a few at a time, and adds the
 trials up per stage. Two seed sets:
 
-- `validation` (default): 8 replicates (offsets 0, 7, 13, 21, 31, 43, 57, 71) x trial
-  seeds 3000-3019, never used to choose a setting (stages 1a and 1b on 3000-3009). Two
-  pairs of its replicates share teaching seeds (an offset shifts seeds 100 * (stage + 1)
-  + k for demonstrations and + 50 + k for corrections, so 57's demonstrations are 7's
-  corrections, as 71's are 21's): its 8 are not 8 independent teachings;
-- `validation-16`: the same trial seeds, 16 replicates whose teaching seeds are pairwise
-  disjoint (offsets 0-42 and 500-542 in steps of 6; `teaching_seeds`): twice the time,
-  an interval about 30 % narrower for the same spread between replicates;
+- `validation` (default): 8 replicates x trial seeds 3000-3019, never used to choose a
+  setting (stages 1a and 1b on 3000-3009), whose teaching seeds are pairwise disjoint
+  (`teaching_seeds`): an offset shifts seeds 100 * (stage + 1) + k for demonstrations
+  and + 50 + k for corrections, and each replicate's offset (0, 500, 4000, 4500, ...,
+  6500) starts a block of 500 seeds of its own, which holds the whole default schedule
+  (its seeds run from the offset + 100 to + 500) and meets no trial seed. (Until the
+  schedule doubled, the set was offsets 0, 7, 13, 21, 31, 43, 57, 71, two pairs of which
+  shared teaching seeds, and `validation-16` 0-42 and 500-542 in steps of 6.);
+- `validation-16`: the same trial seeds, those 8 replicates and 8 more (7000 to 10500 in
+  steps of 500): twice the time, an interval about 30 % narrower for the same spread
+  between replicates;
 - `tuning`: 4 replicates (0, 7, 13, 21) x seeds 1000-1009 and 2000-2009.
 
 Usage (about 6 minutes for validation on 2 cores with `--jobs 2`, 12 for validation-16):
@@ -46,10 +49,9 @@ from services.runner.results import DRIVING_M, is_clean_drive  # noqa: E402
 from services.tutor.offline import DETOUR_S  # noqa: E402
 
 SETS = {
-    "validation": {"offsets": (0, 7, 13, 21, 31, 43, 57, 71), "trial_seeds": "3000-3009",
+    "validation": {"offsets": (0, 500, *range(4000, 7000, 500)), "trial_seeds": "3000-3009",
                    "extra_seeds": "3010-3019"},
-    "validation-16": {"offsets": (0, 6, 12, 18, 24, 30, 36, 42,
-                                  500, 506, 512, 518, 524, 530, 536, 542),
+    "validation-16": {"offsets": (0, 500, *range(4000, 11000, 500)),
                       "trial_seeds": "3000-3009", "extra_seeds": "3010-3019"},
     "tuning": {"offsets": (0, 7, 13, 21), "trial_seeds": "1000-1009",
                "extra_seeds": "2000-2009"},

@@ -37,12 +37,19 @@ SENSORS = ("distance", "encoders", "camera")
 EFFECTORS = ("left-wheel", "right-wheel", "door")
 
 
-# Corrected runs per stage (1a, 1b, 2, 3). Chosen for the specification's learner before
-# the camera fix (c5d0398), with benchmarks/paper_offline.py over 8 teaching replicates x
-# 20 trial seeds (3000-3019) never used to choose it: stage 3 success 77/160 against
-# 55/160 with 2 everywhere, stage 2 door reached 123/160 against 89/160. For the
-# consistent learner after it, on the tuning seeds: 4 in stage 3 34/80 against 39/80.
-CORRECTIONS = (2, 4, 6, 2)
+# Demonstrations per stage, and corrected runs per stage (1a, 1b, 2, 3). The schedule's
+# shape (more corrections in 1b and 2) was chosen for the specification's learner before
+# the camera fix (c5d0398): 2,4,6,2 against 2 everywhere, stage 3 77/160 against 55/160
+# over 8 teaching replicates x 20 trial seeds (3000-3019). Doubled, with 4
+# demonstrations instead of 2 (the consistent learner, the sliding door and yellow
+# obstacles, benchmarks/paper_replicates.py): tuning stage 3 50/80 against 42/80, stage 2
+# door 54/80 against 45/80; validation-16 as it was then (offsets 0-42 and 500-542 in
+# steps of 6, whose neighbours share stage 2's corrections under this schedule) stage 3
+# 255/320 against 237/320, 9 replicates gained and 7 lost, the worst 12/20 against 10/20.
+# Doubling stage 3's teaching alone did not help (tuning: 4 corrected runs 41/80, 3
+# demonstrations 36/80). Today's validation-16 figures: README, Results.
+DEMOS = 4
+CORRECTIONS = (4, 8, 12, 4)
 # Door practice runs in stage 3 (services/runner/practice.py), off by default. Measured
 # for the consistent learner on validation (8 replicates x 20 seeds): 4 runs, 119/160
 # against 122/160 without (6 replicates gained 1-3 trials, one lost 1, one fell from 15
@@ -54,7 +61,7 @@ DOOR_PRACTICE = 0
 
 @dataclass(frozen=True)
 class PaperConfig:
-    demos: int = 2
+    demos: int = DEMOS
     corrections: int | tuple[int, ...] = CORRECTIONS  # one count for every stage, or per stage
     trial_seeds: tuple[int, ...] = tuple(range(1000, 1010))
     demo_max_s: float = 60.0  # a demonstration ends when the tutor is done (27.5 s at most)

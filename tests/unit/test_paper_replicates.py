@@ -95,9 +95,12 @@ def test_validation_16_teaches_every_replicate_on_its_own_seeds():
     taught = set().union(*(teaching_seeds(o) for o in offsets))
     trial_seeds = set(range(1000, 1010)) | set(range(2000, 2010)) | set(range(3000, 3020))
     assert not taught & trial_seeds
-    # the older 8-replicate set shares seeds between two pairs (README, Results)
-    assert overlapping(SETS["validation"]["offsets"]) == [(7, 57), (21, 71)]
-    assert teaching_seeds(0) >= {100, 101, 150, 355, 400, 451}  # 6 corrections in stage 2
+    eight = SETS["validation"]["offsets"]
+    assert len(eight) == 8 and set(eight) < set(offsets)  # the quick set is half of it
+    # the sets of before the doubled schedule would share seeds under it
+    assert (7, 57) in overlapping((0, 7, 13, 21, 31, 43, 57, 71))
+    assert (0, 6) in overlapping((0, 6, 12, 18))
+    assert teaching_seeds(0) >= {100, 103, 150, 361, 400, 453}  # 12 corrections in stage 2
 
 
 def test_paired_interval_sees_a_change_the_spread_between_replicates_hides():

@@ -29,7 +29,7 @@ def test_counts_per_stage_give_each_stage_its_own_seeds():
 
 
 def test_default_is_the_measured_schedule():
-    assert PaperConfig().corrections_per_stage == CORRECTIONS == (2, 4, 6, 2)
+    assert PaperConfig().corrections_per_stage == CORRECTIONS == (4, 8, 12, 4)
 
 
 def test_a_list_is_kept_as_a_tuple():
