@@ -2,7 +2,8 @@
 against them (README, "The paper's experiment"). Every ALEX service, `alex experiment
 paper` and the replica take one by name (`ALEX_LEARNER`, `--learner`).
 
-Replica, validation (8 teaching replicates x seeds 3000-3019), at commit 79c1cdc:
+Replica, validation (8 teaching replicates x seeds 3000-3019), at commit 79c1cdc, with
+the teaching schedule and the validation set of then (README, Results):
 
 - `consistent` (the default): stage 3 134/160, stage 2 door 137/160. Its boxes never
   grow over one of the last 2000 demonstrations of another action (AlexConfig.boxes),

@@ -18,7 +18,7 @@ trials up per stage. Two seed sets:
   between replicates;
 - `tuning`: 4 replicates (0, 7, 13, 21) x seeds 1000-1009 and 2000-2009.
 
-Usage (about 6 minutes for validation on 2 cores with `--jobs 2`, 12 for validation-16):
+Usage (about 7 minutes for validation on 2 cores with `--jobs 2`, 14 for validation-16):
 
     .venv/bin/python benchmarks/paper_replicates.py [--set validation|validation-16|tuning]
         [--offsets 0,7] [--jobs 2] [--out DIR] [-- any paper_offline.py arguments]
