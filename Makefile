@@ -10,7 +10,7 @@ LEARNER ?= consistent
 BEAM ?= 0:1
 # the obstacles' colour: yellow, which the camera reports; make demo OBSTACLES=grey hides them
 OBSTACLES ?= yellow
-# make validate's teaching replicates: validation (8, ~6 min) or validation-16 (~12 min)
+# make validate's teaching replicates: validation (8, ~7 min) or validation-16 (~14 min)
 SET ?= validation
 
 .PHONY: demo validate test test-unit test-integration bench bench-lockstep lint schemas clean

@@ -21,7 +21,7 @@ semantics tick by tick:
 
 It prints per stage the figures the real runner reports. Usage:
 
-    .venv/bin/python benchmarks/paper_offline.py --demos 2 --corrections 2,4,6,2 \
+    .venv/bin/python benchmarks/paper_offline.py [--demos 4] [--corrections 4,8,12,4] \
         [--door-practice 0] --trial-seeds 1000-1009 --extra-seeds 2000-2009 [--takeover-after 5] \
         [--takeover-ticks 20] [--stuck-takeover 0] [--creation-radius 0.25] [--json out.json]
 

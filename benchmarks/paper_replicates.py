@@ -5,8 +5,9 @@ One run of `make demo` is one sample of the teaching phase on 10 seeds. This run
 demonstration and correction seeds, the same trial seeds), a few at a time, and adds the
 trials up per stage. Two seed sets:
 
-- `validation` (default): 8 replicates x trial seeds 3000-3019, never used to choose a
-  setting (stages 1a and 1b on 3000-3009), whose teaching seeds are pairwise disjoint
+- `validation` (default): 8 replicates x trial seeds 3000-3019, kept out of choosing
+  settings (the teaching schedule excepted: README, Results; stages 1a and 1b on
+  3000-3009), whose teaching seeds are pairwise disjoint
   (`teaching_seeds`): an offset shifts seeds 100 * (stage + 1) + k for demonstrations
   and + 50 + k for corrections, and each replicate's offset (0, 500, 4000, 4500, ...,
   6500) starts a block of 500 seeds of its own, which holds the whole default schedule
@@ -16,7 +17,8 @@ trials up per stage. Two seed sets:
 - `validation-16`: the same trial seeds, those 8 replicates and 8 more (7000 to 10500 in
   steps of 500): twice the time, an interval about 30 % narrower for the same spread
   between replicates;
-- `tuning`: 4 replicates (0, 7, 13, 21) x seeds 1000-1009 and 2000-2009.
+- `tuning`: 4 replicates (0, 7, 13, 21) x seeds 1000-1009 and 2000-2009; under today's
+  schedule neighbouring replicates share a few teaching seeds (0 and 7 share 6).
 
 Usage (about 7 minutes for validation on 2 cores with `--jobs 2`, 14 for validation-16):
 
@@ -175,35 +177,51 @@ def paired_interval(pairs: list[tuple[int, int, int]], level: float = 0.95,
 def compare(before: dict, after: dict) -> str:
     """Two summaries (summary.json) of runs over the same replicates, replicate by
     replicate: the two target figures before and after, how many replicates gained or
-    lost, and the paired interval (paired_interval) of the change."""
+    lost, and the paired interval (paired_interval) of the change. Replicates only one
+    run has are named and left out; a figure neither run has (a run of fewer stages) is
+    said so. ValueError for runs that cannot be compared."""
+    if not all(isinstance(r, dict) and isinstance(r.get("replicates"), dict)
+               for r in (before, after)):
+        raise ValueError("not a summary of paper_replicates.py (no 'replicates')")
     sets = {before.get("set"), after.get("set")} - {None}
     if len(sets) > 1:
         raise ValueError(f"runs of two sets ({', '.join(sorted(sets))}): their trial seeds "
                          "differ")
-    shared = sorted(set(before["replicates"]) & set(after["replicates"]), key=int)
+    reps = [{int(o): r for o, r in run["replicates"].items()} for run in (before, after)]
+    shared = sorted(set(reps[0]) & set(reps[1]))
     if len(shared) < 2:
         raise ValueError(f"the runs share {len(shared)} replicate(s); comparing needs 2 or "
                          "more of the same set")
     lines = []
+    if len(sets) < 2 and None in (before.get("set"), after.get("set")):
+        lines.append("(a summary without its set's name, written before the set was "
+                     "recorded: check that both runs are of one set)")
+    only = sorted(set(reps[0]) ^ set(reps[1]))
+    if only:
+        lines.append("replicates in one run only, left out: " + ", ".join(map(str, only)))
     for name, k, n in (("stage 3 complete", "stage3_complete", "n3"),
                        ("stage 2 door reached", "stage2_door", "n2")):
         pairs = []
         for o in shared:
-            a, b = before["replicates"][o], after["replicates"][o]
-            if a[n] != b[n]:
-                raise ValueError(f"replicate {o}: {a[n]} trials before, {b[n]} after; "
-                                 "compare runs of the same trial seeds")
-            pairs.append((a[k], b[k], a[n]))
+            a, b = reps[0][o], reps[1][o]
+            if a.get(n) != b.get(n):
+                raise ValueError(f"replicate {o}: {a.get(n)} trials before, {b.get(n)} "
+                                 "after; compare runs of the same trial seeds and stages")
+            if a.get(n):
+                pairs.append((o, a[k], b[k], a[n]))
+        if not pairs:
+            lines.append(f"{name}: not in these runs")
+            continue
         total = sum(n for *_, n in pairs)
-        ka, kb = sum(a for a, _, _ in pairs), sum(b for _, b, _ in pairs)
-        up = sum(b > a for a, b, _ in pairs)
-        down = sum(b < a for a, b, _ in pairs)
-        ci = paired_interval(pairs)
+        ka, kb = sum(a for _, a, _, _ in pairs), sum(b for _, _, b, _ in pairs)
+        up = sum(b > a for _, a, b, _ in pairs)
+        down = sum(b < a for _, a, b, _ in pairs)
+        ci = paired_interval([(a, b, m) for _, a, b, m in pairs])
+        span = "" if ci is None else (f"; 95 % paired interval of the change "
+                                      f"{ci[0]:+.1%} to {ci[1]:+.1%}")
         lines.append(f"{name}: {ka}/{total} -> {kb}/{total} ({(kb - ka) / total:+.1%}); "
-                     f"{up} replicates gained, {down} lost; 95 % paired interval of the "
-                     f"change {ci[0]:+.1%} to {ci[1]:+.1%}")
-        lines.append("  per replicate: " + " ".join(f"{o}:{a}->{b}" for o, (a, b, _)
-                                                    in zip(shared, pairs, strict=True)))
+                     f"{up} replicates gained, {down} lost{span}")
+        lines.append("  per replicate: " + " ".join(f"{o}:{a}->{b}" for o, a, b, _ in pairs))
     return "\n".join(lines)
 
 
@@ -264,7 +282,10 @@ def main(argv=None) -> int:
             path = path / "summary.json" if path.is_dir() else path
             if not path.is_file():
                 ap.error(f"--compare: no summary at {path}")
-            runs.append(json.loads(path.read_text()))
+            try:
+                runs.append(json.loads(path.read_text()))
+            except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+                ap.error(f"--compare: {path} is not a readable summary: {err}")
         try:
             print(compare(*runs))
         except ValueError as err:

@@ -44,10 +44,10 @@ EFFECTORS = ("left-wheel", "right-wheel", "door")
 # demonstrations instead of 2 (the consistent learner, the sliding door and yellow
 # obstacles, benchmarks/paper_replicates.py): tuning stage 3 50/80 against 42/80, stage 2
 # door 54/80 against 45/80; validation-16 as it was then (offsets 0-42 and 500-542 in
-# steps of 6, whose neighbours share stage 2's corrections under this schedule) stage 3
-# 255/320 against 237/320, 9 replicates gained and 7 lost, the worst 12/20 against 10/20.
-# Doubling stage 3's teaching alone did not help (tuning: 4 corrected runs 41/80, 3
-# demonstrations 36/80). Today's validation-16 figures: README, Results.
+# steps of 6, whose neighbours share corrections of stages 1b and 2 under this schedule)
+# stage 3 255/320 against 237/320, 9 replicates gained and 7 lost, the worst 12/20
+# against 10/20. More teaching in stage 3 alone did not help (tuning: 4 corrected runs
+# 41/80, 3 demonstrations 36/80). Today's validation-16 figures: README, Results.
 DEMOS = 4
 CORRECTIONS = (4, 8, 12, 4)
 # Door practice runs in stage 3 (services/runner/practice.py), off by default. Measured

@@ -156,3 +156,27 @@ def test_compare_from_the_command_line_reads_two_runs_folders(tmp_path, capsys):
     with pytest.raises(SystemExit) as err:
         main(["--compare", str(tmp_path / "a"), str(tmp_path / "missing")])
     assert err.value.code == 2
+
+
+def test_compare_says_what_it_leaves_out_and_takes_runs_of_fewer_stages():
+    def only_stage_3(k):
+        return {"stages": [{"stage": "3", "trials": [run(True, True)] * k + [run()] * (4 - k)}]}
+    before = aggregate({0: only_stage_3(1), 7: only_stage_3(2)})  # written before 'set'
+    after = {"set": "tuning", **aggregate({0: only_stage_3(3), 7: only_stage_3(2),
+                                           13: only_stage_3(4)})}
+    text = compare(before, after)
+    assert "without its set's name" in text and "left out: 13" in text
+    assert "stage 3 complete: 3/8 -> 5/8" in text and "stage 2 door reached: not in" in text
+    with pytest.raises(ValueError, match="not a summary"):
+        compare({"stages": []}, after)
+
+
+def test_compare_from_the_command_line_refuses_what_it_cannot_compare(tmp_path):
+    import json
+
+    (tmp_path / "a.json").write_text(json.dumps({"set": "tuning", "replicates": {}}))
+    (tmp_path / "b.json").write_text("{not json")
+    for other in ("a.json", "b.json"):
+        with pytest.raises(SystemExit) as err:
+            main(["--compare", str(tmp_path / "a.json"), str(tmp_path / other)])
+        assert err.value.code == 2

@@ -8,7 +8,7 @@ import pytest
 
 from services.cli import build_parser
 from services.runner.cli import parse_counts
-from services.runner.paper import CORRECTIONS, STAGES, PaperConfig
+from services.runner.paper import CORRECTIONS, DEMOS, STAGES, PaperConfig
 
 
 def test_one_count_applies_to_every_stage():
@@ -30,6 +30,7 @@ def test_counts_per_stage_give_each_stage_its_own_seeds():
 
 def test_default_is_the_measured_schedule():
     assert PaperConfig().corrections_per_stage == CORRECTIONS == (4, 8, 12, 4)
+    assert PaperConfig().demos == DEMOS == 4  # twice the teaching of before (README)
 
 
 def test_a_list_is_kept_as_a_tuple():

@@ -35,12 +35,16 @@ def test_snapshot_paints_the_obstacles_in_the_colour_asked(tmp_path):
     default yellow ones: the map shows the yellow of the layout's colour table."""
     import numpy as np
 
+    from services.world.arena import generate_layout
     from services.world.layout import OBSTACLE_COLOURS
     from services.world.snapshot import snapshot
 
-    shares = {}
+    cx, cy, hx, _ = generate_layout(3).obstacles[0]
+    facing = (cx - hx - 0.6, cy, 0.0)  # the rover 0.6 m before an obstacle, facing it
+    shares, seen = {}, {}
     for colour in ("grey", "yellow"):
-        paths = snapshot(3, tmp_path / colour, obstacles=colour)
+        paths = snapshot(3, tmp_path / colour, pose=facing, obstacles=colour)
+        seen[colour] = paths["yellow"]  # what the camera's yellow detector found
         img = cv2.imread(paths["arena"])[:, :, ::-1].astype(int)  # RGB
         shares[colour] = {
             c: float(np.mean(np.abs(img - np.array(OBSTACLE_COLOURS[c][:3]) * 255).max(axis=2)
@@ -48,3 +52,4 @@ def test_snapshot_paints_the_obstacles_in_the_colour_asked(tmp_path):
             for c in ("grey", "yellow")}
     assert shares["yellow"]["yellow"] > 0.01 and shares["yellow"]["grey"] < 0.001
     assert shares["grey"]["grey"] > 0.01 and shares["grey"]["yellow"] < 0.001
+    assert seen["grey"] == "-1.0,-1.0" and seen["yellow"] != "-1.0,-1.0"  # the camera too
