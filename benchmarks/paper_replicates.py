@@ -116,6 +116,18 @@ def teaching_seeds(offset: int) -> set[int]:
 
 BOOTSTRAP_DRAWS = 10_000
 BOOTSTRAP_SEED = 1
+# the two figures the targets name: aggregate's per-replicate key, its trial count, words
+TARGETS = (("stage3_complete", "n3", "stage 3 complete"),
+           ("stage2_door", "n2", "stage 2 door reached"))
+
+
+def _bootstrap(items: list, statistic, level: float, draws: int) -> tuple[float, float]:
+    """The middle `level` of `statistic` over `draws` resamplings of `items` with
+    replacement (whole replicates), with the fixed BOOTSTRAP_SEED."""
+    rng = random.Random(BOOTSTRAP_SEED)
+    values = sorted(statistic(rng.choices(items, k=len(items))) for _ in range(draws))
+    tail = (1.0 - level) / 2
+    return values[int(tail * (draws - 1))], values[int((1.0 - tail) * (draws - 1))]
 
 
 def replicate_interval(per: list[tuple[int, int]], level: float = 0.95,
@@ -129,14 +141,8 @@ def replicate_interval(per: list[tuple[int, int]], level: float = 0.95,
     per = [(k, n) for k, n in per if n]
     if len(per) < 2:
         return None
-    rng = random.Random(BOOTSTRAP_SEED)
-    shares = []
-    for _ in range(draws):
-        pick = rng.choices(per, k=len(per))
-        shares.append(sum(k for k, _ in pick) / sum(n for _, n in pick))
-    shares.sort()
-    tail = (1.0 - level) / 2
-    return shares[int(tail * (draws - 1))], shares[int((1.0 - tail) * (draws - 1))]
+    return _bootstrap(per, lambda pick: sum(k for k, _ in pick) / sum(n for _, n in pick),
+                      level, draws)
 
 
 def intervals(per_replicate: dict) -> dict:
@@ -144,11 +150,10 @@ def intervals(per_replicate: dict) -> dict:
     stage 3 complete and stage 2 door reached, from aggregate's per-replicate counts."""
     reps = per_replicate.values()
     out = {}
-    for name, k, n in (("stage3_complete", "stage3_complete", "n3"),
-                       ("stage2_door", "stage2_door", "n2")):
+    for k, n, _ in TARGETS:
         ci = replicate_interval([(r[k], r[n]) for r in reps if r[n]])
         if ci is not None:
-            out[name] = [round(ci[0], 3), round(ci[1], 3)]
+            out[k] = [round(ci[0], 3), round(ci[1], 3)]
     return out
 
 
@@ -164,14 +169,9 @@ def paired_interval(pairs: list[tuple[int, int, int]], level: float = 0.95,
     pairs = [(a, b, n) for a, b, n in pairs if n]
     if len(pairs) < 2:
         return None
-    rng = random.Random(BOOTSTRAP_SEED)
-    diffs = []
-    for _ in range(draws):
-        pick = rng.choices(pairs, k=len(pairs))
-        diffs.append(sum(b - a for a, b, _ in pick) / sum(n for _, _, n in pick))
-    diffs.sort()
-    tail = (1.0 - level) / 2
-    return diffs[int(tail * (draws - 1))], diffs[int((1.0 - tail) * (draws - 1))]
+    return _bootstrap(
+        pairs, lambda pick: sum(b - a for a, b, _ in pick) / sum(n for _, _, n in pick),
+        level, draws)
 
 
 def compare(before: dict, after: dict) -> str:
@@ -199,8 +199,7 @@ def compare(before: dict, after: dict) -> str:
     only = sorted(set(reps[0]) ^ set(reps[1]))
     if only:
         lines.append("replicates in one run only, left out: " + ", ".join(map(str, only)))
-    for name, k, n in (("stage 3 complete", "stage3_complete", "n3"),
-                       ("stage 2 door reached", "stage2_door", "n2")):
+    for k, n, name in TARGETS:
         pairs = []
         for o in shared:
             a, b = reps[0][o], reps[1][o]
@@ -242,7 +241,7 @@ def fmt(summary: dict) -> str:
     text = "\n".join(rows) + f"\n\nper replicate (offset: stage 3 complete, stage 2 door): {per}"
     ci = summary.get("intervals", {})
     if ci:
-        words = {"stage3_complete": "stage 3 complete", "stage2_door": "stage 2 door reached"}
+        words = {k: name for k, _, name in TARGETS}
         text += ("\n95 % interval over the teaching replicates (bootstrap): " + "; ".join(
             f"{words[k]} {lo:.0%}-{hi:.0%}" for k, (lo, hi) in ci.items()))
     return text
