@@ -4,12 +4,14 @@ PYTHON ?= python3
 VENV   := .venv
 STAMP  := $(VENV)/.installed
 PY     := $(VENV)/bin/python
-# the learners' config (alex_agent.presets): make demo LEARNER=spec (or memory); see README
-LEARNER ?= consistent
-# the distance sensor: make demo BEAM=20:5 (5 rays over +-20 degrees); 0:1 is one thin ray
-BEAM ?= 0:1
-# the obstacles' colour: yellow, which the camera reports; make demo OBSTACLES=grey hides them
-OBSTACLES ?= yellow
+# Options left empty take the experiment's own defaults (alex experiment paper --help):
+# make demo LEARNER=spec (or memory: alex_agent.presets; see README), BEAM=20:5 (5 rays
+# over +-20 degrees; 0:1 is one thin ray), OBSTACLES=grey (hidden from the camera)
+LEARNER ?=
+BEAM ?=
+OBSTACLES ?=
+EXPERIMENT_ARGS = $(if $(LEARNER),--learner $(LEARNER)) $(if $(BEAM),--beam $(BEAM)) \
+	$(if $(OBSTACLES),--obstacles $(OBSTACLES))
 # make validate's teaching replicates: validation (8, ~7 min) or validation-16 (~14 min)
 SET ?= validation
 
@@ -21,12 +23,10 @@ $(STAMP): pyproject.toml
 	@touch $(STAMP)
 
 demo: $(STAMP)
-	$(VENV)/bin/alex experiment paper --learner $(LEARNER) --beam $(BEAM) --obstacles $(OBSTACLES) \
-		--out results/paper
+	$(VENV)/bin/alex experiment paper $(EXPERIMENT_ARGS) --out results/paper
 
 validate: $(STAMP)
-	$(PY) benchmarks/paper_replicates.py --set $(SET) -- --learner $(LEARNER) --beam $(BEAM) \
-		--obstacles $(OBSTACLES)
+	$(PY) benchmarks/paper_replicates.py --set $(SET) -- $(EXPERIMENT_ARGS)
 
 test: $(STAMP)
 	$(PY) -m pytest -q

@@ -1,0 +1,34 @@
+"""The Makefile hands the experiment only the options a user gives, so that the
+experiment's own defaults (`alex experiment paper --help`) are the only ones."""
+
+import shutil
+import subprocess
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+
+pytestmark = pytest.mark.skipif(shutil.which("make") is None, reason="needs make")
+
+
+def dry_run(*words: str) -> str:
+    """The command `make -n` would run for a target (the venv stamp made up to date)."""
+    out = subprocess.run(["make", "-n", "-o", ".venv/.installed", *words], cwd=ROOT,
+                         capture_output=True, text=True, check=True).stdout
+    return " ".join(out.split())
+
+
+def test_demo_without_options_leaves_the_defaults_to_the_experiment():
+    assert dry_run("demo") == ".venv/bin/alex experiment paper --out results/paper"
+
+
+def test_demo_passes_each_option_given_and_no_other():
+    cmd = dry_run("demo", "LEARNER=spec", "BEAM=20:5")
+    assert cmd == ".venv/bin/alex experiment paper --learner spec --beam 20:5 --out results/paper"
+
+
+def test_validate_passes_the_options_to_the_replica():
+    cmd = dry_run("validate", "SET=validation-16", "OBSTACLES=grey")
+    assert cmd.endswith("benchmarks/paper_replicates.py --set validation-16 -- --obstacles grey")
+    assert "--learner" not in cmd
