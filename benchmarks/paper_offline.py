@@ -76,16 +76,15 @@ from services.world.layout import OBSTACLE_COLOURS  # noqa: E402
 STAGE_NAMES = ("1a", "1b", "2", "3")
 RANGES = {"left-wheel": (-100.0, 100.0), "right-wheel": (-100.0, 100.0), "door": (0.0, 1.0)}
 WHEELS = ("left-wheel", "right-wheel")
-HIDE_OPEN_DOOR = False  # --hide-open-door
-CAMERA_COLOURS: tuple[str, ...] = COLOURS  # set from PaperConfig.camera_colours
 
 
-def sensor_specs(stage: int, width: int = 160, height: int = 120) -> dict[str, tuple]:
+def sensor_specs(stage: int, colours: tuple[str, ...] = COLOURS, width: int = 160,
+                 height: int = 120) -> dict[str, tuple]:
     specs = {"distance/range": (0.0, 2.0)}
     if stage >= 1:
         specs.update({"encoders/left": (-100.0, 100.0), "encoders/right": (-100.0, 100.0)})
     if stage >= 2:
-        for c in CAMERA_COLOURS:
+        for c in colours:
             specs[f"camera/{c}_x"] = (-1.0, float(width))
             specs[f"camera/{c}_y"] = (-1.0, float(height))
     return specs
@@ -95,18 +94,19 @@ def clamp(v: float, lo: float, hi: float) -> float:
     return float(min(max(v, lo), hi))
 
 
-def observe(world: World, state, stage: int) -> dict[str, float]:
+def observe(world: World, state, stage: int, colours: tuple[str, ...] = COLOURS,
+            hide_open_door: bool = False) -> dict[str, float]:
     r = state.readings
     obs = {"distance/range": clamp(r.distance, 0.0, 2.0)}
     if stage >= 1:
         obs["encoders/left"] = clamp(r.wheel_left, -100.0, 100.0)
         obs["encoders/right"] = clamp(r.wheel_right, -100.0, 100.0)
     if stage >= 2:
-        if HIDE_OPEN_DOOR:  # diagnostic only: an open door stops reading as white
+        if hide_open_door:  # diagnostic only: an open door stops reading as white
             from services.world.layout import DOOR_OPEN, GREY, WHITE
             open_ = world.p.getJointState(world.bodies.door, 0)[0] > 0.2 * DOOR_OPEN
             world.p.changeVisualShape(world.bodies.door, 0, rgbaColor=GREY if open_ else WHITE)
-        for c, (x, y) in detect_colours(world.render_camera(), colours=CAMERA_COLOURS).items():
+        for c, (x, y) in detect_colours(world.render_camera(), colours=colours).items():
             obs[f"camera/{c}_x"], obs[f"camera/{c}_y"] = float(x), float(y)
     return obs
 
@@ -153,7 +153,8 @@ class StuckCoach(Coach):
 class Experiment:
     def __init__(self, cfg: PaperConfig, alex_cfg: AlexConfig, coach_kw: dict,
                  stuck_after: int = 0, door_cfg: AlexConfig | None = None,
-                 progress=print, world: World | None = None, knn: int = 0):
+                 progress=print, world: World | None = None, knn: int = 0,
+                 hide_open_door: bool = False):
         self.cfg, self.alex_cfg, self.door_cfg = cfg, alex_cfg, door_cfg or alex_cfg
         self.coach = StuckCoach(**coach_kw, stuck_after=stuck_after)
         self.world = world or World(WorldConfig(control_hz=cfg.control_hz))
@@ -161,6 +162,7 @@ class Experiment:
         self.progress = progress
         self.references: dict[int, dict] = {}
         self.knn = knn  # > 0: every learner acts as a k-nearest-neighbour baseline
+        self.hide_open_door = hide_open_door  # diagnostic (--hide-open-door)
 
     def reference(self, seed: int) -> dict:
         """The tutor alone on `seed` (its time and its A* detour), as the bus runner has it."""
@@ -169,7 +171,7 @@ class Experiment:
         return self.references[seed]
 
     def plug(self, stage: int) -> None:
-        specs = sensor_specs(stage)
+        specs = sensor_specs(stage, self.cfg.camera_colours)
         effectors = ["left-wheel", "right-wheel"] + (["door"] if stage == 3 else [])
         for e in effectors:
             if e not in self.learners:
@@ -202,7 +204,7 @@ class Experiment:
             teach = coach.decide(command, planner.finished, truth.in_collision, learned)
             if mode == "demonstrate" and planner.finished:
                 break  # the runner stops a demonstration when the tutor is finished
-            obs = observe(world, state, stage)
+            obs = observe(world, state, stage, cfg.camera_colours, self.hide_open_door)
             wanted = {"left-wheel": command.left, "right-wheel": command.right,
                       "door": command.door}
             applied: dict[str, float] = {}
@@ -406,8 +408,6 @@ def main(argv=None) -> int:
     ap.add_argument("--json", default="")
     ap.add_argument("--quiet", action="store_true")
     args = ap.parse_args(argv)
-    global HIDE_OPEN_DOOR
-    HIDE_OPEN_DOOR = args.hide_open_door
     open_at = [] if args.open_at is None else [f"OPEN_AT={args.open_at}"]
     for pair in args.planner_set + open_at:
         name, value = pair.split("=", 1)
@@ -473,12 +473,10 @@ def main(argv=None) -> int:
         if args.resume:
             ap.error("--baseline cannot --resume: its demonstrations are not saved")
     deg, rays = cfg.beam
-    global CAMERA_COLOURS
-    CAMERA_COLOURS = cfg.camera_colours
     world = World(WorldConfig(control_hz=cfg.control_hz, beam_deg=deg, beam_rays=rays,
                               obstacles=cfg.obstacles))
     exp = Experiment(cfg, alex_cfg, coach_kw, stuck_after=stuck, door_cfg=door_cfg, knn=knn,
-                     world=world)
+                     world=world, hide_open_door=args.hide_open_door)
     first = 0
     if args.resume:
         folder, name = args.resume.rsplit(":", 1)
