@@ -2,18 +2,19 @@
 against them (README, "The paper's experiment"). Every ALEX service, `alex experiment
 paper` and the replica take one by name (`ALEX_LEARNER`, `--learner`).
 
-Replica, validation (8 teaching replicates x seeds 3000-3019), at commit 79c1cdc, with
-the teaching schedule and the validation set of then (README, Results):
+Replica, validation (8 teaching replicates x seeds 3000-3019), at commit 202c1fa, with
+today's teaching schedule (README, Results):
 
-- `consistent` (the default): stage 3 134/160, stage 2 door 137/160. Its boxes never
+- `consistent` (the default): stage 3 128/160, stage 2 door 149/160. Its boxes never
   grow over one of the last 2000 demonstrations of another action (AlexConfig.boxes),
   start as small as the memory's, and only the agents that bound every sensor now alive
   decide, the nearest of them when none is valid. Its boxes are nearly points, so its
   relevance and bound figures tell a designer less than the specification's.
 - `memory`: small boxes grown by small steps with the same deciders: ALEX as a
-  nearest-neighbour memory of the demonstrations. Stage 3 78/160, stage 2 door 113/160.
+  nearest-neighbour memory of the demonstrations. Stage 3 82/160, stage 2 door 109/160,
+  but stage 1b drove 1 m collision-free in 38/80 (the default 6/80).
 - `spec`: the specification's defaults (AlexConfig()), whose boxes a person can read.
-  Stage 3 70/160, stage 2 door 125/160.
+  Stage 3 87/160, stage 2 door 117/160.
 """
 
 from __future__ import annotations
