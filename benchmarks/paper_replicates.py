@@ -57,6 +57,9 @@ SETS = {
                       "trial_seeds": "3000-3009", "extra_seeds": "3010-3019"},
     "tuning": {"offsets": (0, 7, 13, 21), "trial_seeds": "1000-1009",
                "extra_seeds": "2000-2009"},
+    # to confirm a setting chosen on the sets above: teaching and trial seeds of its own
+    "confirmation": {"offsets": tuple(range(20000, 28000, 500)), "trial_seeds": "3500-3509",
+                     "extra_seeds": "3510-3519"},
 }
 STAGES = ("1a", "1b", "2", "3")
 RESERVED = ("--trial-seeds", "--extra-seeds", "--demo-offset", "--json", "--quiet")

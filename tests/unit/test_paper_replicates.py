@@ -103,6 +103,20 @@ def test_validation_16_teaches_every_replicate_on_its_own_seeds():
     assert teaching_seeds(0) >= {100, 103, 150, 361, 400, 453}  # 12 corrections in stage 2
 
 
+def test_confirmation_shares_no_seed_with_the_other_sets():
+    offsets = SETS["confirmation"]["offsets"]
+    assert len(offsets) == 16 and overlapping(offsets) == []
+    taught = set().union(*(teaching_seeds(o) for o in offsets))
+    others = {o for name in ("validation-16", "tuning") for o in SETS[name]["offsets"]}
+    assert not taught & set().union(*(teaching_seeds(o) for o in others))
+    trials = set(range(3500, 3520))
+    assert not trials & (taught | set().union(*(teaching_seeds(o) for o in others)))
+    seeds = {name: (SETS[name]["trial_seeds"], SETS[name]["extra_seeds"]) for name in SETS}
+    assert seeds["confirmation"] == ("3500-3509", "3510-3519")
+    assert all(not set(seeds["confirmation"]) & set(v) for k, v in seeds.items()
+               if k != "confirmation")
+
+
 def test_paired_interval_sees_a_change_the_spread_between_replicates_hides():
     """Replicates that differ by as much as 4 to 19 of 20 hide a gain of one trial in
     every one of them from two intervals side by side; the paired interval sees it."""
