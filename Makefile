@@ -12,7 +12,8 @@ BEAM ?=
 OBSTACLES ?=
 EXPERIMENT_ARGS = $(if $(LEARNER),--learner $(LEARNER)) $(if $(BEAM),--beam $(BEAM)) \
 	$(if $(OBSTACLES),--obstacles $(OBSTACLES))
-# make validate's teaching replicates: validation (8, ~7 min) or validation-16 (~14 min)
+# make validate's teaching replicates: validation (8, ~7 min), validation-16 (~14 min), or
+# confirmation (16 others, on trial seeds of their own: to check a choice made on these)
 SET ?= validation
 
 .PHONY: demo validate test test-unit test-integration bench bench-lockstep lint schemas clean

@@ -3,11 +3,11 @@
 One run of `make demo` is one sample of the teaching phase on 10 seeds. This runs
 `benchmarks/paper_offline.py` once per replicate (its `--demo-offset`: other
 demonstration and correction seeds, the same trial seeds), a few at a time, and adds the
-trials up per stage. Two seed sets:
+trials up per stage. Four seed sets:
 
 - `validation` (default): 8 replicates x trial seeds 3000-3019, kept out of choosing
-  settings (the teaching schedule excepted: README, Results; stages 1a and 1b on
-  3000-3009), whose teaching seeds are pairwise disjoint
+  settings (the teaching schedule and the AVT step excepted: README, Results; stages 1a
+  and 1b on 3000-3009), whose teaching seeds are pairwise disjoint
   (`teaching_seeds`): an offset shifts seeds 100 * (stage + 1) + k for demonstrations
   and + 50 + k for corrections, and each replicate's offset (0, 500, 4000, 4500, ...,
   6500) starts a block of 500 seeds of its own, which holds the whole default schedule
@@ -18,11 +18,15 @@ trials up per stage. Two seed sets:
   steps of 500): twice the time, an interval about 30 % narrower for the same spread
   between replicates;
 - `tuning`: 4 replicates (0, 7, 13, 21) x seeds 1000-1009 and 2000-2009; under today's
-  schedule neighbouring replicates share a few teaching seeds (0 and 7 share 6).
+  schedule neighbouring replicates share a few teaching seeds (0 and 7 share 6);
+- `confirmation`: 16 replicates (20000 to 27500 in steps of 500) x trial seeds
+  3500-3519, none of which any other set uses: to check, once, a setting chosen on the
+  sets above (9 of its 20 trial seeds need a detour, against 6 of validation's).
 
 Usage (about 7 minutes for validation on 2 cores with `--jobs 2`, 14 for validation-16):
 
-    .venv/bin/python benchmarks/paper_replicates.py [--set validation|validation-16|tuning]
+    .venv/bin/python benchmarks/paper_replicates.py
+        [--set validation|validation-16|tuning|confirmation]
         [--offsets 0,7] [--jobs 2] [--out DIR] [-- any paper_offline.py arguments]
 
 e.g. `-- --learner memory` or `-- --baseline knn:1`. `--compare BEFORE AFTER` runs
