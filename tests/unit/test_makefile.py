@@ -1,6 +1,7 @@
 """The Makefile hands the experiment only the options a user gives, so that the
 experiment's own defaults (`alex experiment paper --help`) are the only ones."""
 
+import os
 import shutil
 import subprocess
 from pathlib import Path
@@ -14,8 +15,12 @@ pytestmark = pytest.mark.skipif(shutil.which("make") is None, reason="needs make
 
 def dry_run(*words: str) -> str:
     """The command `make -n` would run for a target (the venv stamp made up to date)."""
-    out = subprocess.run(["make", "-n", "-o", ".venv/.installed", *words], cwd=ROOT,
-                         capture_output=True, text=True, check=True).stdout
+    env = {k: v for k, v in os.environ.items() if k not in ("MAKEFLAGS", "MAKELEVEL", "MFLAGS")}
+    for name in ("LEARNER", "BEAM", "OBSTACLES", "SET"):  # as a user's shell might have them
+        env.pop(name, None)
+    out = subprocess.run(["make", "--no-print-directory", "-n", "-o", ".venv/.installed",
+                          *words], cwd=ROOT, env=env, capture_output=True, text=True,
+                         check=True).stdout
     return " ".join(out.split())
 
 
