@@ -7,7 +7,7 @@ today's teaching schedule (README, Results):
 
 - `consistent` (the default): stage 3 127/160, stage 2 door 147/160, stage 1b drove 1 m
   collision-free in 19/80 (with AVT steps from 0.2 of a span, the specification's, as
-  before COMMIT: 128/160, 149/160, 6/80; over validation-16 257/320 against 251/320,
+  before 2bc01cc: 128/160, 149/160, 6/80; over validation-16 257/320 against 251/320,
   over the confirmation set 228/320 against 213/320). Its boxes start as small as the
   memory's and grow by AVT steps from 0.02 of a span, but never over one of the last
   2000 demonstrations of another action (AlexConfig.boxes); only the agents that bound
