@@ -103,18 +103,26 @@ def test_validation_16_teaches_every_replicate_on_its_own_seeds():
     assert teaching_seeds(0) >= {100, 103, 150, 361, 400, 453}  # 12 corrections in stage 2
 
 
+def seed_range(text: str) -> set[int]:
+    lo, hi = map(int, text.split("-"))
+    return set(range(lo, hi + 1))
+
+
 def test_confirmation_shares_no_seed_with_the_other_sets():
+    def taught(name):
+        return set().union(*(teaching_seeds(o) for o in SETS[name]["offsets"]))
+
+    def trials(name):
+        return seed_range(SETS[name]["trial_seeds"]) | seed_range(SETS[name]["extra_seeds"])
+
     offsets = SETS["confirmation"]["offsets"]
     assert len(offsets) == 16 and overlapping(offsets) == []
-    taught = set().union(*(teaching_seeds(o) for o in offsets))
-    others = {o for name in ("validation-16", "tuning") for o in SETS[name]["offsets"]}
-    assert not taught & set().union(*(teaching_seeds(o) for o in others))
-    trials = set(range(3500, 3520))
-    assert not trials & (taught | set().union(*(teaching_seeds(o) for o in others)))
-    seeds = {name: (SETS[name]["trial_seeds"], SETS[name]["extra_seeds"]) for name in SETS}
-    assert seeds["confirmation"] == ("3500-3509", "3510-3519")
-    assert all(not set(seeds["confirmation"]) & set(v) for k, v in seeds.items()
-               if k != "confirmation")
+    mine, theirs = taught("confirmation") | trials("confirmation"), set()
+    for name in ("validation-16", "validation", "tuning"):
+        theirs |= taught(name) | trials(name)
+    assert not mine & theirs
+    assert trials("confirmation") == set(range(3500, 3520))
+    assert not trials("confirmation") & taught("confirmation")
 
 
 def test_paired_interval_sees_a_change_the_spread_between_replicates_hides():
