@@ -6,14 +6,14 @@ Replica, validation (8 teaching replicates x seeds 3000-3019), at commit 202c1fa
 today's teaching schedule (README, Results):
 
 - `consistent` (the default): stage 3 127/160, stage 2 door 147/160, stage 1b drove 1 m
-  collision-free in 19/80 (with AVT steps from 0.2 of a span, the specification's, as
-  before 2bc01cc: 128/160, 149/160, 6/80; over validation-16 257/320 against 251/320,
-  over the confirmation set 228/320 against 213/320). Its boxes start as small as the
-  memory's and grow by AVT steps from 0.02 of a span, but never over one of the last
-  2000 demonstrations of another action (AlexConfig.boxes); only the agents that bound
-  every sensor now alive decide, the nearest of them when none is valid. Its boxes are
-  nearly points, so its relevance and bound figures tell a designer less than the
-  specification's.
+  collision-free in 19/80. Before 2bc01cc, with AVT steps from 0.2 of a span (the
+  specification's): 128/160, 149/160, 6/80. Over validation-16 257/320 against 251/320;
+  over the confirmation set (at 1d75f93) 228/320 against 213/320. Its boxes start as
+  small as the memory's and grow by AVT steps from 0.02 of a span, but never over one of
+  the last 2000 demonstrations of another action (AlexConfig.boxes); only the agents
+  that bound every sensor now alive decide, the nearest of them when none is valid. Its
+  boxes are nearly points, so its relevance and bound figures tell a designer less than
+  the specification's.
 - `memory`: small boxes grown by small steps with the same deciders: ALEX as a
   nearest-neighbour memory of the demonstrations. Stage 3 82/160, stage 2 door 109/160,
   but stage 1b drove 1 m collision-free in 38/80.

@@ -163,6 +163,7 @@ class Experiment:
         self.references: dict[int, dict] = {}
         self.knn = knn  # > 0: every learner acts as a k-nearest-neighbour baseline
         self.hide_open_door = hide_open_door  # diagnostic (--hide-open-door)
+        self.colours = cfg.camera_colours  # what the camera reports, once
 
     def reference(self, seed: int) -> dict:
         """The tutor alone on `seed` (its time and its A* detour), as the bus runner has it."""
@@ -171,7 +172,7 @@ class Experiment:
         return self.references[seed]
 
     def plug(self, stage: int) -> None:
-        specs = sensor_specs(stage, self.cfg.camera_colours)
+        specs = sensor_specs(stage, self.colours)
         effectors = ["left-wheel", "right-wheel"] + (["door"] if stage == 3 else [])
         for e in effectors:
             if e not in self.learners:
@@ -204,7 +205,7 @@ class Experiment:
             teach = coach.decide(command, planner.finished, truth.in_collision, learned)
             if mode == "demonstrate" and planner.finished:
                 break  # the runner stops a demonstration when the tutor is finished
-            obs = observe(world, state, stage, cfg.camera_colours, self.hide_open_door)
+            obs = observe(world, state, stage, self.colours, self.hide_open_door)
             wanted = {"left-wheel": command.left, "right-wheel": command.right,
                       "door": command.door}
             applied: dict[str, float] = {}

@@ -15,13 +15,14 @@ pytestmark = pytest.mark.skipif(shutil.which("make") is None, reason="needs make
 
 def dry_run(*words: str) -> str:
     """The command `make -n` would run for a target (the venv stamp made up to date)."""
-    env = {k: v for k, v in os.environ.items() if k not in ("MAKEFLAGS", "MAKELEVEL", "MFLAGS")}
-    for name in ("LEARNER", "BEAM", "OBSTACLES", "SET"):  # as a user's shell might have them
-        env.pop(name, None)
-    out = subprocess.run(["make", "--no-print-directory", "-n", "-o", ".venv/.installed",
-                          *words], cwd=ROOT, env=env, capture_output=True, text=True,
-                         check=True).stdout
-    return " ".join(out.split())
+    # not make test's own make, and none of the options from a user's shell
+    unset = {"MAKEFLAGS", "GNUMAKEFLAGS", "MAKELEVEL", "MFLAGS", "LEARNER", "BEAM",
+             "OBSTACLES", "SET"}
+    env = {k: v for k, v in os.environ.items() if k not in unset}
+    run = subprocess.run(["make", "--no-print-directory", "-n", "-o", ".venv/.installed",
+                          *words], cwd=ROOT, env=env, capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+    return " ".join(run.stdout.split())
 
 
 def test_demo_without_options_leaves_the_defaults_to_the_experiment():
