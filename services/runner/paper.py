@@ -177,7 +177,8 @@ def learner_report(inspection: Inspection) -> LearnerReport:
         if stats.demonstrations else None,
         overlapping_pairs=amb.n_overlaps, inconsistent_rate=round(amb.inconsistent_rate, 4),
         most_relevant=[(k, round(v, 4)) for k, v in ranked[:3]],
-        least_relevant=[(k, round(v, 4)) for k, v in ranked[-3:]])
+        least_relevant=[(k, round(v, 4)) for k, v in ranked[-3:]],
+        late_ticks=stats.late_signal_ticks + stats.late_tutor_ticks)
 
 
 def wait_learners_see(system: System, learners: list[str], sensors: set[str],

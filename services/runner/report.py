@@ -162,6 +162,21 @@ def header(results: PaperResults) -> str:
                else "which the camera does not see."))
 
 
+def deadline_line(results: PaperResults) -> str:
+    """Whether any learner acted on a tick at its deadline, without every input: then the
+    bus ran behind, and the run may not repeat figure for figure (the learners persist
+    through the stages, so the last stage's counts are the whole run's)."""
+    late = {r.effector: r.late_ticks for r in results.stages[-1].learners if r.late_ticks} \
+        if results.stages else {}
+    if not late:
+        return ("Every learner acted on every tick with all its inputs (none at a deadline), "
+                "as a run that repeats figure for figure must.")
+    return ("Ticks a learner acted on at its deadline, without every input: "
+            + ", ".join(f"{e} {n}" for e, n in sorted(late.items()))
+            + ". The bus ran behind (a loaded machine?), so this run may not repeat figure "
+            "for figure.")
+
+
 def write_outputs(results: PaperResults, inspections: dict[str, dict[str, Inspection]],
                   out: Path) -> None:
     (out / "results.json").write_text(results.model_dump_json(indent=2) + "\n")
@@ -188,6 +203,7 @@ def write_outputs(results: PaperResults, inspections: dict[str, dict[str, Inspec
                      + ", ".join(f"{t.seed} {t.end}" for t in s.trials)
                      + f"; least relevant: {', '.join(n for n, _ in s.least_relevant)}; "
                      f"PIDs of earlier services unchanged: {s.pids_unchanged}.")
+    lines += ["", deadline_line(results)]
     lines += limit_sections(results)
     lines += ["", "## Figures", ""] + [f"![{p.stem}]({p.name})" for p in figures]
     (out / "report.md").write_text("\n".join(lines) + "\n")

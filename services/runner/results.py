@@ -67,6 +67,9 @@ class LearnerReport(_Model):
     inconsistent_rate: float
     most_relevant: list[tuple[str, float]]
     least_relevant: list[tuple[str, float]]
+    late_ticks: int = Field(0, description="ticks this learner has acted on at a deadline "
+                            "since it started (a sensor's or the tutor's message late): "
+                            "above 0, the run may not repeat figure for figure")
 
 
 class Stage(_Model):

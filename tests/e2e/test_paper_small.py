@@ -12,6 +12,7 @@ from alex_agent.presets import DEFAULT_LEARNER, LEARNERS
 from services.common.settings import free_port
 from services.runner.experiment import run_paper
 from services.runner.paper import PaperConfig
+from services.runner.report import deadline_line
 from services.runner.results import PaperResults, drove_clean
 from services.world.layout import PLACES
 
@@ -68,6 +69,10 @@ def test_outputs_are_written(outcome):
     assert loaded.model_dump() == results.model_dump()
     report = (out / "report.md").read_text()
     assert "| 1a |" in report and "| 3 |" in report
+    # whether any learner acted at a deadline, from the learners' own stats
+    assert {r.effector for r in results.stages[-1].learners} == {"left-wheel", "right-wheel",
+                                                                 "door"}
+    assert deadline_line(results) in report
     # every trial carries the tutor's own detour on its seed, and the report splits by it
     assert all(t.tutor_detour_s is not None for s in results.stages for t in s.trials)
     assert "## Where the tutor detours" in report

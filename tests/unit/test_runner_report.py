@@ -7,8 +7,15 @@ from __future__ import annotations
 import pytest
 
 from services.runner.limits import by_detour, detour_line, driving_line, ending_line
-from services.runner.report import header, table
-from services.runner.results import DRIVING_M, PaperResults, Stage, Trial, drove_clean
+from services.runner.report import deadline_line, header, table
+from services.runner.results import (
+    DRIVING_M,
+    LearnerReport,
+    PaperResults,
+    Stage,
+    Trial,
+    drove_clean,
+)
 from services.tutor.offline import DETOUR_S
 
 
@@ -130,3 +137,30 @@ def test_a_trial_of_the_hinged_door_is_refused_saying_why():
     assert Trial.model_validate({**record, "door_max_opening": 0.6}).door_max_opening == 0.6
     with pytest.raises(ValidationError, match="before the door slid"):
         Trial.model_validate({**record, "door_max_angle": 1.5})
+
+
+def learner(effector: str, late: int) -> LearnerReport:
+    return LearnerReport(effector=effector, agents=3, demonstrations=9, agreements=4,
+                         agents_per_demonstration=0.33, overlapping_pairs=0,
+                         inconsistent_rate=0.5, most_relevant=[], least_relevant=[],
+                         late_ticks=late)
+
+
+def test_the_report_says_when_a_learner_acted_at_its_deadline():
+    on_time = [learner("left-wheel", 0), learner("right-wheel", 0)]
+    late = [learner("door", 2), learner("left-wheel", 0), learner("right-wheel", 5)]
+    first = Stage.model_construct(stage="1a", learners=on_time)
+    line = deadline_line(PaperResults.model_construct(
+        stages=[first, Stage.model_construct(stage="3", learners=late)]))
+    assert line.startswith("Ticks a learner acted on at its deadline, without every input: "
+                           "door 2, right-wheel 5.")
+    assert "may not repeat figure for figure" in line
+    # the last stage's counts are the run's (the learners persist from stage to stage)
+    assert deadline_line(PaperResults.model_construct(stages=[first])).startswith(
+        "Every learner acted on every tick with all its inputs")
+
+
+def test_results_written_before_late_ticks_were_recorded_read_as_none():
+    old = learner("left-wheel", 0).model_dump()
+    del old["late_ticks"]
+    assert LearnerReport.model_validate(old).late_ticks == 0
