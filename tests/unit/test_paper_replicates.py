@@ -15,6 +15,7 @@ from benchmarks.paper_replicates import (
     tally,
     teaching_seeds,
 )
+from services.runner.cli import parse_seeds
 from services.tutor.offline import DETOUR_S
 
 
@@ -103,17 +104,12 @@ def test_validation_16_teaches_every_replicate_on_its_own_seeds():
     assert teaching_seeds(0) >= {100, 103, 150, 361, 400, 453}  # 12 corrections in stage 2
 
 
-def seed_range(text: str) -> set[int]:
-    lo, hi = map(int, text.split("-"))
-    return set(range(lo, hi + 1))
-
-
 def test_confirmation_shares_no_seed_with_the_other_sets():
     def taught(name):
         return set().union(*(teaching_seeds(o) for o in SETS[name]["offsets"]))
 
     def trials(name):
-        return seed_range(SETS[name]["trial_seeds"]) | seed_range(SETS[name]["extra_seeds"])
+        return set(parse_seeds(SETS[name]["trial_seeds"]) + parse_seeds(SETS[name]["extra_seeds"]))
 
     offsets = SETS["confirmation"]["offsets"]
     assert len(offsets) == 16 and overlapping(offsets) == []
