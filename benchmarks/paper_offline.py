@@ -55,7 +55,7 @@ from alex_agent.config import AlexConfig  # noqa: E402
 from alex_agent.learner import Alex  # noqa: E402
 from benchmarks.knn_baseline import KnnPolicy  # noqa: E402
 from devices.vision import COLOURS, detect_colours  # noqa: E402
-from services.runner.cli import parse_beam, parse_counts, parse_seeds  # noqa: E402
+from services.runner.cli import parse_beam, parse_counts, parse_rate, parse_seeds  # noqa: E402
 from services.runner.paper import (  # noqa: E402
     DEFAULT_LEARNER,
     LEARNERS,
@@ -187,7 +187,7 @@ class Experiment:
         cfg, world, coach = self.cfg, self.world, self.coach
         motor = stage == 3
         world.set_door_motor(motor)
-        state = world.reset(seed, start)
+        state = world.reset(seed, start, cfg.nudges if mode == "demonstrate" else 0.0)
         planner = VirtualTutor(world.layout, control_hz=cfg.control_hz)
         coach.mode = mode
         coach.new_episode()
@@ -364,6 +364,9 @@ def main(argv=None) -> int:
     ap.add_argument("--door-practice", type=int, default=PaperConfig().door_practice,
                     metavar="N", help="stage 3's corrected runs from in front of the door "
                     "(services/runner/practice.py; default 0)")
+    ap.add_argument("--nudges", type=parse_rate, default=PaperConfig().nudges, metavar="RATE",
+                    help="in the demonstrations, the chance per tick of a nudge "
+                    "(services/world/nudge.py)")
     ap.add_argument("--takeover-after", type=int, default=None)
     ap.add_argument("--takeover-ticks", type=int, default=None)
     ap.add_argument("--stuck-takeover", type=int, default=None,
@@ -436,7 +439,7 @@ def main(argv=None) -> int:
     demos = per_stage(args.demos, [base.demos] * 4)
     corrections = per_stage(args.corrections, base.corrections_per_stage)
     cfg = PaperConfig(trial_seeds=parse_seeds(args.trial_seeds), beam=args.beam,
-                      obstacles=args.obstacles, **{
+                      obstacles=args.obstacles, nudges=args.nudges, **{
         k: getattr(base, k) for k in ("demo_max_s", "trial_max_s", "stuck_s", "control_hz")})
     akw = {k: v for k, v in (("creation_radius", args.creation_radius),
                              ("action_tolerance", args.action_tolerance),
@@ -492,7 +495,7 @@ def main(argv=None) -> int:
     print(f"demos {demos} corrections {corrections} door practice {args.door_practice} "
           f"coach {coach_kw} stuck {stuck} "
           f"alex {alex_cfg.model_dump(exclude_defaults=True)} door {args.door_set} "
-          f"distance {beam_words(cfg.beam)}", flush=True)
+          f"distance {beam_words(cfg.beam)} nudges {cfg.nudges:g}", flush=True)
     t0 = time.monotonic()
     stages = []
     total = 0

@@ -98,6 +98,7 @@ class WorldTruth(WireModel):
     complete: bool
     door_motor: bool
     door_reached: bool = False
+    nudging: bool = False  # the wheels were driven by a nudge this tick, not by their commands
 
 
 class WorldControl(WireModel):
@@ -116,6 +117,9 @@ class WorldControl(WireModel):
     # reset only: start the rover here instead of at the seed's start pose (the seed's
     # obstacles stay; a tutor practising one part of the task, as the door practice does)
     start: Pose | None = None
+    # reset only: the chance per control tick that a nudge drives the wheels for 4 to 12
+    # ticks instead of their commands (services/world/nudge.py; the runner's demonstrations)
+    nudges: Finite = Field(default=0.0, ge=0.0, lt=1.0)
 
 
 class WorldStatus(WireModel):

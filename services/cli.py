@@ -189,7 +189,7 @@ def build_parser() -> argparse.ArgumentParser:
     experiment = sub.add_parser("experiment", help="the paper's experiments").add_subparsers(
         dest="experiment_command", required=True)
     paper = experiment.add_parser("paper", help="stages 1a, 1b, 2, 3 with hot-plugged devices")
-    from services.runner.cli import parse_beam, parse_counts
+    from services.runner.cli import parse_beam, parse_counts, parse_rate
     from services.runner.paper import DEFAULT_LEARNER, LEARNERS, PaperConfig
 
     defaults = PaperConfig()
@@ -202,6 +202,10 @@ def build_parser() -> argparse.ArgumentParser:
     paper.add_argument("--door-practice", type=int, default=defaults.door_practice,
                        metavar="N", help="stage 3's corrected runs that start in front of "
                        f"the door (default {defaults.door_practice}; README)")
+    paper.add_argument("--nudges", type=parse_rate, default=defaults.nudges, metavar="RATE",
+                       help="in the demonstrations, the chance per tick that the world "
+                       "drives the wheels with a random key for a moment while the tutor "
+                       f"teaches on (default {defaults.nudges:g}; README)")
     paper.add_argument("--trial-seeds", default="1000-1009",
                        help="hold-out seeds, e.g. 1000-1009 or 1000,1003")
     paper.add_argument("--learner", choices=tuple(LEARNERS), default=DEFAULT_LEARNER,

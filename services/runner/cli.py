@@ -7,6 +7,7 @@ from pathlib import Path
 
 from services.common.settings import free_port
 from services.runner.paper import LEARNERS, PaperConfig
+from services.world.nudge import check_rate
 from services.world.rover import check_beam
 
 
@@ -47,12 +48,21 @@ def parse_beam(text: str) -> tuple[float, int]:
     return beam
 
 
+def parse_rate(text: str) -> float:
+    """`--nudges RATE`: a chance per tick, 0 <= RATE < 1."""
+    try:
+        return check_rate(float(text))
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(f"a chance per tick in [0, 1), not {text!r}") from err
+
+
 def paper_config(args: argparse.Namespace) -> PaperConfig:
     """The experiment `alex experiment paper` arguments describe."""
     return PaperConfig(demos=args.demos, corrections=args.corrections,
                        trial_seeds=parse_seeds(args.trial_seeds),
                        learner=LEARNERS[args.learner], beam=args.beam,
-                       door_practice=args.door_practice, obstacles=args.obstacles)
+                       door_practice=args.door_practice, obstacles=args.obstacles,
+                       nudges=args.nudges)
 
 
 def run_paper_command(args: argparse.Namespace) -> int:

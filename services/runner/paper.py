@@ -24,6 +24,7 @@ from services.tutor.grid import path_length
 from services.world.arena import generate_layout
 from services.world.ending import EndRule
 from services.world.layout import DEFAULT_OBSTACLES, check_obstacles
+from services.world.nudge import check_rate
 from services.world.rover import check_beam
 
 STAGES: tuple[tuple[str, tuple[str, ...]], ...] = (
@@ -57,6 +58,10 @@ CORRECTIONS = (4, 8, 12, 4)
 # demonstrated instead of corrected, 121/160. A first version that did not redraw a start
 # too near an obstacle and used the same practice seeds in every replicate: 129/160.
 DOOR_PRACTICE = 0
+# Nudges in the demonstrations (services/world/nudge.py): the chance per control tick that
+# the world drives the wheels with a random key for 4 to 12 ticks while the tutor goes on
+# teaching its own. Off until measured.
+NUDGES = 0.0
 
 
 @dataclass(frozen=True)
@@ -72,6 +77,7 @@ class PaperConfig:
     beam: tuple[float, int] = (0.0, 1)  # the distance sensor: degrees each side, rays
     door_practice: int = DOOR_PRACTICE  # corrected runs from in front of the door, stage 3
     obstacles: str = DEFAULT_OBSTACLES  # their colour; the camera reports yellow, so sees them
+    nudges: float = NUDGES  # in the demonstrations: the chance per tick that a nudge starts
 
     def __post_init__(self) -> None:
         c = self.corrections
@@ -88,6 +94,7 @@ class PaperConfig:
                 or self.door_practice < 0:
             raise ValueError(f"door_practice: an int >= 0, got {self.door_practice!r}")
         check_obstacles(self.obstacles)  # refused here too, as the beam is
+        object.__setattr__(self, "nudges", check_rate(self.nudges))
 
     @property
     def camera_colours(self) -> tuple[str, ...]:
@@ -223,7 +230,8 @@ def run_episode(system: System, cfg: PaperConfig, seed: int, mode: str, door_mot
     else:
         ticks = int(cfg.trial_max_s * cfg.control_hz)
         stop, end = None, end_rule(cfg, door_motor)
-    episode = system.run_episode(seed, ticks, stop_when=stop, end=end, start=start)
+    episode = system.run_episode(seed, ticks, stop_when=stop, end=end, start=start,
+                                 nudges=cfg.nudges if mode == "demonstrate" else 0.0)
     final = episode.final
     rate = len(episode.truths) / max(episode.wall_s, 1e-9)
     stale = episode.tutor[-1].stale_action_ticks - episode.tutor[0].stale_action_ticks \

@@ -158,8 +158,14 @@ def header(results: PaperResults) -> str:
             f"{results.trial_seeds}; {results.wall_s:.0f} s wall, {results.ticks_per_s:.0f} "
             f"lock-step ticks/s. Learners: {results.learner}. Distance sensor: "
             f"{beam_words(results.distance_beam)}. Obstacles: {results.obstacles}, "
-            + ("seen by the camera." if results.obstacles == "yellow"
-               else "which the camera does not see."))
+            + ("seen by the camera. " if results.obstacles == "yellow"
+               else "which the camera does not see. ") + nudge_words(results.nudges) + ".")
+
+
+def nudge_words(rate: float) -> str:
+    """The demonstrations' nudges in words (services/world/nudge.py)."""
+    return ("Demonstrations without nudges" if rate == 0 else
+            f"Demonstrations nudged: a nudge starts at a chance of {rate:g} per tick")
 
 
 def deadline_line(results: PaperResults) -> str:

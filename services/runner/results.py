@@ -117,6 +117,9 @@ class PaperResults(_Model):
     obstacles: str = Field(default="grey", description="the obstacles' colour: yellow, "
                            "which the camera reports (camera/yellow_x, _y), or grey, which it "
                            "does not see (the default for results written before the field)")
+    nudges: float = Field(default=0.0, description="the chance per control tick that the "
+                          "world nudged the wheels in a demonstration (services/world/nudge.py;"
+                          " 0, none, for results written before the field)")
     learner: str = Field(default="unknown", description="the learners' config in words: "
                          "a preset's name (alex_agent.presets), or the nearest preset with "
                          "the fields that differ ('unknown' in results written before it)")

@@ -161,11 +161,13 @@ class System:
     def run_episode(self, seed: int, max_ticks: int,
                     stop_when: Callable[[Episode], bool] | None = None,
                     end: EndRule | None = None, timeout_s: float = 600.0,
-                    start: tuple[float, float, float] | None = None) -> Episode:
+                    start: tuple[float, float, float] | None = None,
+                    nudges: float = 0.0) -> Episode:
         """Reset to `seed` and run until the world ends the episode (complete, at
         `max_ticks`, or when `end` holds: the world pauses itself on that tick) or
         `stop_when(episode)` says so (then the world is paused, a tick or two later).
-        `start` (x, y, yaw): the rover starts there instead of at the seed's start pose."""
+        `start` (x, y, yaw): the rover starts there instead of at the seed's start pose;
+        `nudges`: the world nudges the wheels at that chance per tick (world/nudge.py)."""
         episode = Episode(seed)
         with self._cond:
             episode.after_tick = self._last_tick
@@ -174,7 +176,8 @@ class System:
         end = end or EndRule()
         self.world(command="reset", seed=seed, max_ticks=max_ticks, end_at_door=end.at_door,
                    end_stuck_ticks=end.stuck_ticks, end_stuck_m=end.stuck_m,
-                   start=None if start is None else Pose(x=start[0], y=start[1], yaw=start[2]))
+                   start=None if start is None else Pose(x=start[0], y=start[1], yaw=start[2]),
+                   nudges=nudges)
 
         def over() -> bool:
             if not episode.truths:

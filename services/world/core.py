@@ -30,6 +30,7 @@ from services.world.layout import (
     Layout,
     check_obstacles,
 )
+from services.world.nudge import Nudger
 from services.world.quiet import stdout_to_stderr
 from services.world.rover import Rover, check_beam
 
@@ -74,6 +75,7 @@ class Truth:
     complete: bool  # rover in B and door closed
     door_motor: bool
     door_reached: bool  # latched: the rover came within DOOR_REACHED_DIST of the door
+    nudging: bool = False  # this tick's wheels were driven by a nudge (services/world/nudge.py)
 
 
 @dataclass(frozen=True)
@@ -101,11 +103,15 @@ class World:
         self._layout: Layout | None = None
         self.bodies: ArenaBodies | None = None
         self.rover: Rover | None = None
+        self.nudger = Nudger(0.0, 0)
 
     # --- episode -----------------------------------------------------------------
-    def reset(self, seed: int, start: tuple[float, float, float] | None = None) -> WorldState:
+    def reset(self, seed: int, start: tuple[float, float, float] | None = None,
+              nudges: float = 0.0) -> WorldState:
         """New layout from `seed`; rover at its start pose (or at `start`, x, y, yaw, which
-        the layout then records), door closed, commands zero."""
+        the layout then records), door closed, commands zero; `nudges`, the chance per
+        control tick that a nudge takes the wheels for a moment (services/world/nudge.py)."""
+        nudger = Nudger(nudges, seed)
         p = self.p
         p.resetSimulation()
         p.setGravity(0, 0, -9.81)
@@ -120,6 +126,7 @@ class World:
         self._solid = self.bodies.solid
         self.commands = {"left-wheel": 0.0, "right-wheel": 0.0, "door": 0.0}
         self.tick, self.collisions, self.in_collision, self.door_reached = 0, 0, False, False
+        self.nudger = nudger
         self._apply_door()
         for _ in range(24):  # settle onto the floor
             p.stepSimulation()
@@ -141,8 +148,9 @@ class World:
                 self.commands[key] = lo if math.isnan(v) else min(hi, max(lo, v))
         self._apply_door()
         touching = False
+        left, right = self.nudger.wheels(self.commands["left-wheel"], self.commands["right-wheel"])
         for _ in range(self.substeps):
-            self.rover.drive(self.commands["left-wheel"], self.commands["right-wheel"], self.dt)
+            self.rover.drive(left, right, self.dt)
             self.p.stepSimulation()
             touching = touching or self._touching()
         if touching and not self.in_collision:
@@ -170,6 +178,7 @@ class World:
             complete=area == "B" and door_opening < DOOR_CLOSED_TOL,
             door_motor=self.door_motor,
             door_reached=self.door_reached,
+            nudging=self.nudger.nudging,
         )
         return WorldState(
             tick=self.tick,

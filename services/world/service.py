@@ -14,7 +14,8 @@ commands. The door motor exists exactly while the `door` device is alive.
 status. An episode ends when complete, at `max_ticks`, or on the tick the reset's end
 rule holds (`end_at_door`, `end_stuck_ticks`: see `services.world.ending`), so no tick
 runs past the end. In lock-step it then pauses; in real time, with `autostart`, the next
-episode (seed + 1) begins, with the same length and end rule.
+episode (seed + 1) begins, with the same length, end rule and nudge rate (a reset's
+`nudges`: services/world/nudge.py).
 """
 
 from __future__ import annotations
@@ -89,6 +90,7 @@ class WorldService:
         self.autostart = autostart
         self.state: WorldState | None = None
         self.end_rule = EndRule()
+        self.nudges = 0.0  # a reset's nudge rate (services/world/nudge.py)
         self.truths: list = []  # this episode's ground truths, for the end rule
         self._cond = threading.Condition()
         self._requests: queue.Queue[_Pending] = queue.Queue()
@@ -213,6 +215,7 @@ class WorldService:
                     self.episode_ticks = request.max_ticks
                 self.end_rule = EndRule(request.end_at_door, request.end_stuck_ticks,
                                         request.end_stuck_m)
+                self.nudges = request.nudges
                 start = None if request.start is None else (
                     request.start.x, request.start.y, request.start.yaw)
                 self._reset(self.seed if request.seed is None else request.seed, start)
@@ -226,7 +229,7 @@ class WorldService:
         with self._cond:
             self.commands.clear()
         self.world.set_door_motor("door" in self.alive)
-        self.state = self.world.reset(seed, start)
+        self.state = self.world.reset(seed, start, self.nudges)
         self.truths = [self.state.truth]
         if self.tick or self.episode:
             self.episode += 1

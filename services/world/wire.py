@@ -42,4 +42,4 @@ def truth_message(state: WorldState, tick: int, episode: int, seed: int) -> Worl
     return WorldTruth(tick=tick, sim_time=state.sim_time, episode=episode, seed=seed, x=t.x, y=t.y,
                       yaw=t.yaw, door_opening=t.door_opening, area=t.area, collisions=t.collisions,
                       in_collision=t.in_collision, complete=t.complete, door_motor=t.door_motor,
-                      door_reached=t.door_reached)
+                      door_reached=t.door_reached, nudging=t.nudging)

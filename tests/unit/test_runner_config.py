@@ -149,3 +149,38 @@ def test_the_obstacles_colour_reaches_the_world_the_camera_and_the_results(
         PaperConfig(obstacles="pink")
     with pytest.raises(SystemExit):
         build_parser().parse_args(["experiment", "paper", "--obstacles", "pink"])
+
+
+def test_nudges_reach_the_demonstrations_resets_and_no_other_episode():
+    from schemas.world import WorldTruth
+    from services.runner.cli import paper_config
+    from services.runner.experiment import paper_results
+    from services.runner.paper import run_episode
+    from services.runner.system import Episode
+
+    class Resets:  # a System that records what each episode's reset was asked
+        def __init__(self):
+            self.nudges: dict[str, float] = {}
+            self.mode = ""
+
+        def tutor(self, mode):
+            self.mode = mode
+
+        def run_episode(self, seed, ticks, *, stop_when, end, start, nudges):
+            self.nudges[self.mode] = nudges
+            truth = WorldTruth(tick=1, sim_time=0.05, episode=0, seed=seed, x=0.0, y=0.0,
+                               yaw=0.0, door_opening=0.0, area="A", collisions=0,
+                               in_collision=False, complete=False, door_motor=False)
+            return Episode(seed, truths=[truth], wall_s=1.0)
+
+    cfg = paper_config(build_parser().parse_args(["experiment", "paper", "--nudges", "0.04"]))
+    system = Resets()
+    for mode in ("demonstrate", "corrective", "silent"):
+        run_episode(system, cfg, 7, mode, False, lambda _: None, mode)
+    assert system.nudges == {"demonstrate": 0.04, "corrective": 0.0, "silent": 0.0}
+    assert paper_results(cfg, [], 0, 1.0).nudges == 0.04
+    for bad in ("1", "-0.1", "x", "nan"):
+        with pytest.raises(SystemExit):
+            build_parser().parse_args(["experiment", "paper", "--nudges", bad])
+    with pytest.raises(ValueError, match="chance per tick"):
+        PaperConfig(nudges=1.5)

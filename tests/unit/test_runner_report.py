@@ -116,17 +116,19 @@ def test_the_driving_line_counts_collision_free_trials_and_how_far_they_drove():
     assert driving_line(Stage.model_construct(stage="1a", trials=[run(1, 2.0, hits=2)])) is None
 
 
-def test_the_report_names_the_distance_sensor_and_old_results_read_as_the_thin_ray():
+def test_the_report_names_the_sensor_and_the_nudges_and_old_results_read_as_before_them():
     record = {"code_version": "abc", "demo_seeds": [], "correction_seeds": [],
               "trial_seeds": [1000], "stages": [], "ticks_per_s": 100.0, "wall_s": 10.0}
     old = PaperResults.model_validate(record)  # written before the beam existed
     assert old.distance_beam == (0.0, 1)
     assert header(old).endswith("Distance sensor: one thin ray. Obstacles: grey, which the "
-                                "camera does not see.")  # and before yellow became the default
+                                "camera does not see. Demonstrations without nudges.")
+    # (grey: before yellow became the default; no nudges: before they existed)
     beam = PaperResults.model_validate({**record, "distance_beam": [20.0, 5],
-                                        "obstacles": "yellow"})
+                                        "obstacles": "yellow", "nudges": 0.05})
     assert header(beam).endswith("Distance sensor: the nearest of 5 rays over +-20 degrees. "
-                                 "Obstacles: yellow, seen by the camera.")
+                                 "Obstacles: yellow, seen by the camera. Demonstrations "
+                                 "nudged: a nudge starts at a chance of 0.05 per tick.")
 
 
 def test_a_trial_of_the_hinged_door_is_refused_saying_why():

@@ -193,6 +193,31 @@ def test_a_reset_with_a_start_pose_puts_the_rover_there_and_says_so_in_the_layou
     assert service.rejections.count.value == refused + 3 and service.episode == episode
 
 
+def test_a_reset_with_nudges_nudges_that_episode_and_says_so_in_the_truth(rig):
+    hub, service = rig
+    client = hub.attach()
+    truths: list[WorldTruth] = []
+    client.subscribe("alex/world/truth", lambda m: truths.append(decode(m.key, m.payload)))
+    _control(client, command="reset", seed=7, max_ticks=60, nudges=0.2)
+    with service._cond:
+        assert service._cond.wait_for(lambda: service.ended, 10)
+    threading.Event().wait(0.2)
+    nudged = {t.episode for t in truths if t.nudging}
+    assert nudged == {service.episode}  # no effector commands: only nudges move it
+    _control(client, command="reset", seed=7, max_ticks=60)  # the next reset, none
+    with service._cond:
+        assert service._cond.wait_for(lambda: service.ended, 10)
+    threading.Event().wait(0.2)
+    assert not any(t.nudging for t in truths if t.episode == service.episode)
+    # a rate that is no chance per tick is refused at the door
+    refused = service.rejections.count.value
+    for rate in (1.0, -0.5):
+        with pytest.raises(QueryRejected):
+            client.get("alex/world/control", encode(WorldControl.model_construct(
+                command="reset", seed=7, nudges=rate)))
+    assert service.rejections.count.value == refused + 2
+
+
 def test_control_queries_do_not_hold_back_a_tick_whose_effector_is_silent():
     with running_service(deadline_s=0.5) as (hub, _service):
         client = hub.attach()
