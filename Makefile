@@ -6,12 +6,14 @@ STAMP  := $(VENV)/.installed
 PY     := $(VENV)/bin/python
 # Options left empty take the experiment's own defaults (alex experiment paper --help):
 # make demo LEARNER=spec (or memory: alex_agent.presets; see README), BEAM=20:5 (5 rays
-# over +-20 degrees; 0:1 is one thin ray), OBSTACLES=grey (hidden from the camera)
+# over +-20 degrees; 0:1 is one thin ray), OBSTACLES=grey (hidden from the camera),
+# NUDGES=0 (the demonstrations' nudges: a chance per tick, services/world/nudge.py)
 LEARNER ?=
 BEAM ?=
 OBSTACLES ?=
+NUDGES ?=
 EXPERIMENT_ARGS = $(if $(LEARNER),--learner $(LEARNER)) $(if $(BEAM),--beam $(BEAM)) \
-	$(if $(OBSTACLES),--obstacles $(OBSTACLES))
+	$(if $(OBSTACLES),--obstacles $(OBSTACLES)) $(if $(NUDGES),--nudges $(NUDGES))
 # make validate's teaching replicates: validation (8, ~7 min), validation-16 (~14 min), or
 # confirmation (16 others, on trial seeds of their own: to check a choice made on these)
 SET ?= validation
