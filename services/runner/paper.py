@@ -60,8 +60,14 @@ CORRECTIONS = (4, 8, 12, 4)
 DOOR_PRACTICE = 0
 # Nudges in the demonstrations (services/world/nudge.py): the chance per control tick that
 # the world drives the wheels with a random key for 4 to 12 ticks while the tutor goes on
-# teaching its own. Off until measured.
-NUDGES = 0.0
+# teaching its own. Measured against none (benchmarks/paper_replicates.py --compare):
+# validation-16 stage 3 275/320 against 257/320 (+5.6 points, paired interval -0.9 to
+# +12.2), its failures at a jamb 9 against 23; confirmation, checked once with the rule
+# fixed before (keep unless stage 3 comes out lower there), 231/320 against 228/320
+# (+0.9, -5.9 to +8.1). It costs stage 1b: drove 1 m clean 26/160 and 10/160 against
+# 34/160 and 24/160. At 0.1 the first 9 replicates of validation-16 completed 131/180
+# against 153/180 at 0.05 (stopped there); a first version at 0.02, 266/320.
+NUDGES = 0.05
 
 
 @dataclass(frozen=True)
@@ -69,7 +75,7 @@ class PaperConfig:
     demos: int = DEMOS
     corrections: int | tuple[int, ...] = CORRECTIONS  # one count for every stage, or per stage
     trial_seeds: tuple[int, ...] = tuple(range(1000, 1010))
-    demo_max_s: float = 60.0  # a demonstration ends when the tutor is done (27.5 s at most)
+    demo_max_s: float = 60.0  # a demonstration ends when the tutor is done (36 s at most, nudged)
     trial_max_s: float = 40.0
     stuck_s: float = 4.0
     control_hz: int = 20

@@ -8,7 +8,7 @@ import pytest
 
 from services.cli import build_parser
 from services.runner.cli import parse_counts
-from services.runner.paper import CORRECTIONS, DEMOS, STAGES, PaperConfig
+from services.runner.paper import CORRECTIONS, DEMOS, NUDGES, STAGES, PaperConfig
 
 
 def test_one_count_applies_to_every_stage():
@@ -184,3 +184,4 @@ def test_nudges_reach_the_demonstrations_resets_and_no_other_episode():
             build_parser().parse_args(["experiment", "paper", "--nudges", bad])
     with pytest.raises(ValueError, match="chance per tick"):
         PaperConfig(nudges=1.5)
+    assert PaperConfig().nudges == NUDGES == 0.05  # the measured default (README, Results)
