@@ -14,7 +14,7 @@ OBSTACLES ?=
 NUDGES ?=
 EXPERIMENT_ARGS = $(if $(LEARNER),--learner $(LEARNER)) $(if $(BEAM),--beam $(BEAM)) \
 	$(if $(OBSTACLES),--obstacles $(OBSTACLES)) $(if $(NUDGES),--nudges $(NUDGES))
-# make validate's teaching replicates: validation (8, ~7 min), validation-16 (~14 min), or
+# make validate's teaching replicates: validation (8, ~8 min), validation-16 (~16 min), or
 # confirmation (16 others, on trial seeds of their own: to check a choice made on these)
 SET ?= validation
 

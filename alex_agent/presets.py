@@ -3,7 +3,7 @@ against them (README, "The paper's experiment"). Every ALEX service, `alex exper
 paper` and the replica take one by name (`ALEX_LEARNER`, `--learner`).
 
 Replica, validation (8 teaching replicates x seeds 3000-3019), at commit 202c1fa, with
-today's teaching schedule (README, Results):
+today's teaching schedule, its demonstrations not yet nudged (README, Results):
 
 - `consistent` (the default): stage 3 127/160, stage 2 door 147/160, stage 1b drove 1 m
   collision-free in 19/80. Before 2bc01cc, with AVT steps from 0.2 of a span (the

@@ -23,7 +23,8 @@ trials up per stage. Four seed sets:
   3500-3519, none of which any other set uses: to check, once, a setting chosen on the
   sets above (9 of its 20 trial seeds need a detour, against 6 of validation's).
 
-Usage (about 7 minutes for validation on 2 cores with `--jobs 2`, 14 for validation-16):
+Usage (about 8 minutes for validation on 2 cores with `--jobs 2`, 16 for validation-16
+and confirmation):
 
     .venv/bin/python benchmarks/paper_replicates.py
         [--set validation|validation-16|tuning|confirmation]
