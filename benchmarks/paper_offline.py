@@ -187,7 +187,7 @@ class Experiment:
         cfg, world, coach = self.cfg, self.world, self.coach
         motor = stage == 3
         world.set_door_motor(motor)
-        state = world.reset(seed, start, cfg.nudges if mode == "demonstrate" else 0.0)
+        state = world.reset(seed, start, cfg.nudges_in(mode))
         planner = VirtualTutor(world.layout, control_hz=cfg.control_hz)
         coach.mode = mode
         coach.new_episode()

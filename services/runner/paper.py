@@ -110,6 +110,11 @@ class PaperConfig:
 
         return tuple(c for c in COLOURS if self.obstacles == "yellow" or c != "yellow")
 
+    def nudges_in(self, mode: str) -> float:
+        """The nudge rate of an episode in a tutor mode: the demonstrations' only (the
+        runner's and the replica's rule)."""
+        return self.nudges if mode == "demonstrate" else 0.0
+
     def demo_seeds(self, stage: int) -> list[int]:
         return [100 * (stage + 1) + i for i in range(self.demos)]
 
@@ -237,14 +242,16 @@ def run_episode(system: System, cfg: PaperConfig, seed: int, mode: str, door_mot
         ticks = int(cfg.trial_max_s * cfg.control_hz)
         stop, end = None, end_rule(cfg, door_motor)
     episode = system.run_episode(seed, ticks, stop_when=stop, end=end, start=start,
-                                 nudges=cfg.nudges if mode == "demonstrate" else 0.0)
+                                 nudges=cfg.nudges_in(mode))
     final = episode.final
     rate = len(episode.truths) / max(episode.wall_s, 1e-9)
     stale = episode.tutor[-1].stale_action_ticks - episode.tutor[0].stale_action_ticks \
         if episode.tutor else 0
+    nudged = sum(t.nudging for t in episode.truths)
     progress(f"  {label:<11} seed {seed:<5} {len(episode.truths):>4} ticks {rate:5.0f}/s  "
              f"{'complete' if final.complete else 'door' if final.door_reached else '-':<8} "
              f"collisions {final.collisions}"
+             + (f"  nudged {nudged} ticks" if nudged else "")
              + (f"  tutor checked {stale} ticks on late learner actions" if stale else ""))
     return episode
 

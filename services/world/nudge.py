@@ -7,9 +7,9 @@ demonstrator's actions while it keeps teaching its own is the remedy of DART (La
 al., "DART: Noise Injection for Robust Imitation Learning", CoRL 2017). Here the world
 does it: with nudges on (a reset's `nudges`, the chance per control tick that one
 starts), it drives the wheels with one random key for 4 to 12 ticks instead of their
-commands, while the tutor goes on teaching what it would do. The learners see the rover
-off its course and the tutor's way back, and the encoders read the nudge, not the
-tutor's key. The world draws the nudges from the episode's seed: the same seed and
+commands (at 0.05 about 30 % of the ticks: a mean of 8 nudged per 19 free), while the
+tutor goes on teaching what it would do. The learners see the rover off its course and
+the tutor's way back, and the encoders read the nudge, not the tutor's key. The world draws the nudges from the episode's seed: the same seed and
 commands give the same trajectory.
 """
 
@@ -18,13 +18,14 @@ from __future__ import annotations
 import random
 
 NUDGE_TICKS = (4, 12)  # control ticks a nudge lasts, drawn uniformly (both included)
-# the tutor's moving keys (left, right), in the wheels' command scale
+# the tutor's forward, arc and spin keys (left, right), in the wheels' command scale; not
+# its BACK, which it drives only to get clear of something too close
 NUDGE_KEYS = ((100.0, 100.0), (50.0, 100.0), (100.0, 50.0), (-50.0, 50.0), (50.0, -50.0))
 
 
 def check_rate(rate: float) -> float:
-    """A nudge rate is a chance per tick, in [0, 1)."""
-    if not 0.0 <= rate < 1.0:
+    """A nudge rate is a chance per tick, a number in [0, 1)."""
+    if isinstance(rate, bool) or not isinstance(rate, int | float) or not 0.0 <= rate < 1.0:
         raise ValueError(f"nudges: a chance per tick in [0, 1), got {rate!r}")
     return float(rate)
 

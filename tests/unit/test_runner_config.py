@@ -171,17 +171,21 @@ def test_nudges_reach_the_demonstrations_resets_and_no_other_episode():
             truth = WorldTruth(tick=1, sim_time=0.05, episode=0, seed=seed, x=0.0, y=0.0,
                                yaw=0.0, door_opening=0.0, area="A", collisions=0,
                                in_collision=False, complete=False, door_motor=False)
-            return Episode(seed, truths=[truth], wall_s=1.0)
+            nudged = truth.model_copy(update={"nudging": nudges > 0})
+            return Episode(seed, truths=[truth, nudged], wall_s=1.0)
 
     cfg = paper_config(build_parser().parse_args(["experiment", "paper", "--nudges", "0.04"]))
-    system = Resets()
+    system, lines = Resets(), []
     for mode in ("demonstrate", "corrective", "silent"):
-        run_episode(system, cfg, 7, mode, False, lambda _: None, mode)
+        run_episode(system, cfg, 7, mode, False, lines.append, mode)
+        assert cfg.nudges_in(mode) == system.nudges[mode]  # the replica's rule, the same
     assert system.nudges == {"demonstrate": 0.04, "corrective": 0.0, "silent": 0.0}
+    assert "nudged 1 ticks" in lines[0] and not any("nudged" in line for line in lines[1:])
     assert paper_results(cfg, [], 0, 1.0).nudges == 0.04
     for bad in ("1", "-0.1", "x", "nan"):
         with pytest.raises(SystemExit):
             build_parser().parse_args(["experiment", "paper", "--nudges", bad])
-    with pytest.raises(ValueError, match="chance per tick"):
-        PaperConfig(nudges=1.5)
+    for bad in (1.5, "0.1", None, True):
+        with pytest.raises(ValueError, match="chance per tick"):
+            PaperConfig(nudges=bad)
     assert PaperConfig().nudges == NUDGES == 0.05  # the measured default (README, Results)

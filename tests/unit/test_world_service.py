@@ -208,7 +208,8 @@ def test_a_reset_with_nudges_nudges_that_episode_and_says_so_in_the_truth(rig):
     with service._cond:
         assert service._cond.wait_for(lambda: service.ended, 10)
     threading.Event().wait(0.2)
-    assert not any(t.nudging for t in truths if t.episode == service.episode)
+    second = [t for t in truths if t.episode == service.episode]
+    assert len(second) > 50 and not any(t.nudging for t in second)
     # a rate that is no chance per tick is refused at the door
     refused = service.rejections.count.value
     for rate in (1.0, -0.5):
