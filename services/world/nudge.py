@@ -9,8 +9,9 @@ does it: with nudges on (a reset's `nudges`, the chance per control tick that on
 starts), it drives the wheels with one random key for 4 to 12 ticks instead of their
 commands (at 0.05 about 30 % of the ticks: a mean of 8 nudged per 19 free), while the
 tutor goes on teaching what it would do. The learners see the rover off its course and
-the tutor's way back, and the encoders read the nudge, not the tutor's key. The world draws the nudges from the episode's seed: the same seed and
-commands give the same trajectory.
+the tutor's way back, and the encoders read the nudge, not the tutor's key. The world
+draws the nudges from the episode's seed: the same seed and commands give the same
+trajectory.
 """
 
 from __future__ import annotations
