@@ -13,6 +13,8 @@ semantics tick by tick:
   learners' actions of tick N-1 whether it is given (`tutor_action`) or None;
 - each learner's returned action is the command applied for the step (None -> the
   effector's safe default 0); the door motor is plugged only in stage 3;
+- demonstrations are nudged (`cfg.nudges_in(mode)`: the world drives the wheels for a
+  moment at that chance per tick, services/world/nudge.py), nothing else is;
 - demonstrations end when the planner is finished, corrected runs and trials when
   stuck (moved < 3 cm in `stuck_s`) or, without a motor, at the door (the runner's
   `end_rule`); all at the episode length or on completion. As on the bus, where the

@@ -6,7 +6,7 @@ demonstration and correction seeds, the same trial seeds), a few at a time, and 
 trials up per stage. Four seed sets:
 
 - `validation` (default): 8 replicates x trial seeds 3000-3019, kept out of choosing
-  settings (the teaching schedule and the AVT step excepted: README, Results; stages 1a
+  settings (the teaching schedule, the AVT step and the nudges excepted: README, Results; stages 1a
   and 1b on 3000-3009), whose teaching seeds are pairwise disjoint
   (`teaching_seeds`): an offset shifts seeds 100 * (stage + 1) + k for demonstrations
   and + 50 + k for corrections, and each replicate's offset (0, 500, 4000, 4500, ...,

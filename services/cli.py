@@ -204,8 +204,9 @@ def build_parser() -> argparse.ArgumentParser:
                        f"the door (default {defaults.door_practice}; README)")
     paper.add_argument("--nudges", type=parse_rate, default=defaults.nudges, metavar="RATE",
                        help="in the demonstrations, the chance per tick that the world "
-                       "drives the wheels with a random key for a moment while the tutor "
-                       f"teaches on (default {defaults.nudges:g}; README)")
+                       "drives the wheels with a random key for 4-12 ticks while the tutor "
+                       f"teaches on (default {defaults.nudges:g}, about 30 %% of the ticks "
+                       "nudged; 0 for none; README)")
     paper.add_argument("--trial-seeds", default="1000-1009",
                        help="hold-out seeds, e.g. 1000-1009 or 1000,1003")
     paper.add_argument("--learner", choices=tuple(LEARNERS), default=DEFAULT_LEARNER,

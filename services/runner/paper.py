@@ -66,7 +66,8 @@ DOOR_PRACTICE = 0
 # fixed before (keep unless stage 3 comes out lower there), 231/320 against 228/320
 # (+0.9, -5.9 to +8.1). It costs stage 1b: drove 1 m clean 26/160 and 10/160 against
 # 34/160 and 24/160. At 0.1 the first 9 replicates of validation-16 completed 131/180
-# against 153/180 at 0.05 (stopped there); a first version at 0.02, 266/320.
+# against 153/180 at 0.05 (stopped there). Scratch runs whose nudges the replica alone drew
+# (from the seed and the stage): 0.02, 266/320; 0.05, 281/320.
 NUDGES = 0.05
 
 
