@@ -7,16 +7,8 @@ import pytest
 from services.tutor.offline import run_offline
 from services.tutor.planner import TutorCommand, VirtualTutor
 from services.tutor.pursuit import KEYS, MIN_HOLD
-from services.world.core import World, WorldConfig
 
 SEEDS = range(1000, 1020)
-
-
-@pytest.fixture(scope="module")
-def world():
-    w = World(WorldConfig())
-    yield w
-    w.close()
 
 
 def drive(w, seed, *, door_motor=True, max_ticks=1200, start=None):

@@ -14,13 +14,6 @@ from services.world.rover import CHASSIS_HALF, RAY_RANGE, RAY_START
 PUSH = {"left-wheel": 100.0, "right-wheel": 100.0}
 
 
-@pytest.fixture(scope="module")
-def world():
-    w = World(WorldConfig())
-    yield w
-    w.close()
-
-
 def trajectory_hash(w: World, seed: int, ticks: int = 200) -> str:
     w.set_door_motor(False)
     w.reset(seed)

@@ -5,17 +5,9 @@ import math
 import pytest
 
 from services.tutor.pursuit import BACK, KEYS
-from services.world.core import World, WorldConfig
 from services.world.nudge import NUDGE_KEYS, NUDGE_TICKS, Nudger, check_rate
 
 STILL = {"left-wheel": 0.0, "right-wheel": 0.0}
-
-
-@pytest.fixture(scope="module")
-def world():
-    w = World(WorldConfig())
-    yield w
-    w.close()
 
 
 def nudges(rate: float, seed: int, ticks: int) -> list[tuple[float, float] | None]:
