@@ -70,6 +70,16 @@ def _control(client, **request) -> WorldStatus | None:
     return decode(replies[0].key, replies[0].payload) if replies else None
 
 
+def _episode(client, service, truths: list[WorldTruth], **reset) -> list[WorldTruth]:
+    """Reset with `reset`, wait for the lock-step world to end the episode, and return
+    the truths of it that `truths` (a subscriber's list) received."""
+    _control(client, command="reset", **reset)
+    with service._cond:
+        assert service._cond.wait_for(lambda: service.ended, 10)
+    threading.Event().wait(0.2)
+    return [t for t in truths if t.episode == service.episode]
+
+
 def test_malformed_control_is_rejected_and_counted(rig):
     hub, service = rig
     client = hub.attach()
@@ -198,17 +208,10 @@ def test_a_reset_with_nudges_nudges_that_episode_and_says_so_in_the_truth(rig):
     client = hub.attach()
     truths: list[WorldTruth] = []
     client.subscribe("alex/world/truth", lambda m: truths.append(decode(m.key, m.payload)))
-    _control(client, command="reset", seed=7, max_ticks=60, nudges=0.2)
-    with service._cond:
-        assert service._cond.wait_for(lambda: service.ended, 10)
-    threading.Event().wait(0.2)
-    nudged = {t.episode for t in truths if t.nudging}
-    assert nudged == {service.episode}  # no effector commands: only nudges move it
-    _control(client, command="reset", seed=7, max_ticks=60)  # the next reset, none
-    with service._cond:
-        assert service._cond.wait_for(lambda: service.ended, 10)
-    threading.Event().wait(0.2)
-    second = [t for t in truths if t.episode == service.episode]
+    first = _episode(client, service, truths, seed=7, max_ticks=60, nudges=0.2)
+    # no effector commands: only nudges move it
+    assert {t.episode for t in truths if t.nudging} == {first[0].episode}
+    second = _episode(client, service, truths, seed=7, max_ticks=60)  # the next reset, none
     assert len(second) > 50 and not any(t.nudging for t in second)
     # a rate that is no chance per tick is refused at the door
     refused = service.rejections.count.value
