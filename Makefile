@@ -7,13 +7,16 @@ PY     := $(VENV)/bin/python
 # Options left empty take the experiment's own defaults (alex experiment paper --help):
 # make demo LEARNER=spec (or memory: alex_agent.presets; see README), BEAM=20:5 (5 rays
 # over +-20 degrees; 0:1 is one thin ray), OBSTACLES=grey (hidden from the camera),
-# NUDGES=0 (the demonstrations' nudges: a chance per tick, services/world/nudge.py)
+# NUDGES=0 (the demonstrations' nudges: a chance per tick, services/world/nudge.py),
+# CORRECTION_NUDGES=0 (the corrected runs' nudges: one rate, or one per stage 1a,1b,2,3)
 LEARNER ?=
 BEAM ?=
 OBSTACLES ?=
 NUDGES ?=
+CORRECTION_NUDGES ?=
 EXPERIMENT_ARGS = $(if $(LEARNER),--learner $(LEARNER)) $(if $(BEAM),--beam $(BEAM)) \
-	$(if $(OBSTACLES),--obstacles $(OBSTACLES)) $(if $(NUDGES),--nudges $(NUDGES))
+	$(if $(OBSTACLES),--obstacles $(OBSTACLES)) $(if $(NUDGES),--nudges $(NUDGES)) \
+	$(if $(CORRECTION_NUDGES),--correction-nudges $(CORRECTION_NUDGES))
 # make validate's teaching replicates: validation (8, ~8 min), validation-16 (~16 min), or
 # confirmation (16 others, on trial seeds of their own: to check a choice made on these)
 SET ?= validation

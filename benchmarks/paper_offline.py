@@ -13,8 +13,9 @@ semantics tick by tick:
   learners' actions of tick N-1 whether it is given (`tutor_action`) or None;
 - each learner's returned action is the command applied for the step (None -> the
   effector's safe default 0); the door motor is plugged only in stage 3;
-- demonstrations are nudged (`cfg.nudges_in(mode)`: the world drives the wheels for a
-  moment at that chance per tick, services/world/nudge.py), nothing else is;
+- demonstrations are nudged, and so are the corrected runs of the stages the config says
+  (`cfg.nudges_in(mode, stage)`: the world drives the wheels for a moment at that chance
+  per tick, services/world/nudge.py); trials are not;
 - demonstrations end when the planner is finished, corrected runs and trials when
   stuck (moved < 3 cm in `stuck_s`) or, without a motor, at the door (the runner's
   `end_rule`); all at the episode length or on completion. As on the bus, where the
@@ -57,7 +58,7 @@ from alex_agent.config import AlexConfig  # noqa: E402
 from alex_agent.learner import Alex  # noqa: E402
 from benchmarks.knn_baseline import KnnPolicy  # noqa: E402
 from devices.vision import COLOURS, detect_colours  # noqa: E402
-from services.runner.cli import parse_beam, parse_counts, parse_rate, parse_seeds  # noqa: E402
+from services.runner.cli import parse_beam, parse_counts, parse_rate, parse_rates, parse_seeds  # noqa: E402
 from services.runner.paper import (  # noqa: E402
     DEFAULT_LEARNER,
     LEARNERS,
@@ -189,7 +190,7 @@ class Experiment:
         cfg, world, coach = self.cfg, self.world, self.coach
         motor = stage == 3
         world.set_door_motor(motor)
-        state = world.reset(seed, start, cfg.nudges_in(mode))
+        state = world.reset(seed, start, cfg.nudges_in(mode, stage))
         planner = VirtualTutor(world.layout, control_hz=cfg.control_hz)
         coach.mode = mode
         coach.new_episode()
@@ -369,6 +370,9 @@ def main(argv=None) -> int:
     ap.add_argument("--nudges", type=parse_rate, default=PaperConfig().nudges, metavar="RATE",
                     help="in the demonstrations, the chance per tick of a nudge "
                     "(services/world/nudge.py)")
+    ap.add_argument("--correction-nudges", type=parse_rates,
+                    default=PaperConfig().correction_nudges, metavar="RATES",
+                    help="in the corrected runs: one rate, or R1a,R1b,R2,R3")
     ap.add_argument("--takeover-after", type=int, default=None)
     ap.add_argument("--takeover-ticks", type=int, default=None)
     ap.add_argument("--stuck-takeover", type=int, default=None,
@@ -441,7 +445,8 @@ def main(argv=None) -> int:
     demos = per_stage(args.demos, [base.demos] * 4)
     corrections = per_stage(args.corrections, base.corrections_per_stage)
     cfg = PaperConfig(trial_seeds=parse_seeds(args.trial_seeds), beam=args.beam,
-                      obstacles=args.obstacles, nudges=args.nudges, **{
+                      obstacles=args.obstacles, nudges=args.nudges,
+                      correction_nudges=args.correction_nudges, **{
         k: getattr(base, k) for k in ("demo_max_s", "trial_max_s", "stuck_s", "control_hz")})
     akw = {k: v for k, v in (("creation_radius", args.creation_radius),
                              ("action_tolerance", args.action_tolerance),
@@ -497,7 +502,8 @@ def main(argv=None) -> int:
     print(f"demos {demos} corrections {corrections} door practice {args.door_practice} "
           f"coach {coach_kw} stuck {stuck} "
           f"alex {alex_cfg.model_dump(exclude_defaults=True)} door {args.door_set} "
-          f"distance {beam_words(cfg.beam)} nudges {cfg.nudges:g}", flush=True)
+          f"distance {beam_words(cfg.beam)} nudges {cfg.nudges:g} corrections nudged "
+          f"{','.join(f'{r:g}' for r in cfg.correction_nudges)}", flush=True)
     t0 = time.monotonic()
     stages = []
     total = 0

@@ -189,7 +189,7 @@ def build_parser() -> argparse.ArgumentParser:
     experiment = sub.add_parser("experiment", help="the paper's experiments").add_subparsers(
         dest="experiment_command", required=True)
     paper = experiment.add_parser("paper", help="stages 1a, 1b, 2, 3 with hot-plugged devices")
-    from services.runner.cli import parse_beam, parse_counts, parse_rate
+    from services.runner.cli import parse_beam, parse_counts, parse_rate, parse_rates
     from services.runner.paper import DEFAULT_LEARNER, LEARNERS, PaperConfig
 
     defaults = PaperConfig()
@@ -207,6 +207,11 @@ def build_parser() -> argparse.ArgumentParser:
                        "drives the wheels with a random key for 4-12 ticks while the tutor "
                        f"teaches on (default {defaults.nudges:g}, about 30 %% of the ticks "
                        "nudged; 0 for none; README)")
+    paper.add_argument("--correction-nudges", type=parse_rates,
+                       default=defaults.correction_nudges, metavar="RATES",
+                       help="the same in the corrected runs: one rate for every stage, or "
+                       "R1a,R1b,R2,R3 (default " + ",".join(
+                           f"{r:g}" for r in defaults.correction_nudges) + "; README)")
     paper.add_argument("--trial-seeds", default="1000-1009",
                        help="hold-out seeds, e.g. 1000-1009 or 1000,1003")
     paper.add_argument("--learner", choices=tuple(LEARNERS), default=DEFAULT_LEARNER,

@@ -56,13 +56,25 @@ def parse_rate(text: str) -> float:
         raise argparse.ArgumentTypeError(f"a chance per tick in [0, 1), not {text!r}") from err
 
 
+def parse_rates(text: str) -> float | tuple[float, ...]:
+    """`--correction-nudges`: one rate for every stage, or four (1a, 1b, 2, 3)."""
+    try:
+        rates = tuple(check_rate(float(p)) for p in text.split(","))
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(f"a chance per tick in [0, 1), or four of them "
+                                         f"(1a, 1b, 2, 3), not {text!r}") from err
+    if len(rates) not in (1, 4):
+        raise argparse.ArgumentTypeError("give RATE, or R1a,R1b,R2,R3 (each in [0, 1))")
+    return rates[0] if len(rates) == 1 else rates
+
+
 def paper_config(args: argparse.Namespace) -> PaperConfig:
     """The experiment `alex experiment paper` arguments describe."""
     return PaperConfig(demos=args.demos, corrections=args.corrections,
                        trial_seeds=parse_seeds(args.trial_seeds),
                        learner=LEARNERS[args.learner], beam=args.beam,
                        door_practice=args.door_practice, obstacles=args.obstacles,
-                       nudges=args.nudges)
+                       nudges=args.nudges, correction_nudges=args.correction_nudges)
 
 
 def run_paper_command(args: argparse.Namespace) -> int:

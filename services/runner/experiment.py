@@ -88,7 +88,7 @@ def paper_results(cfg: PaperConfig, stages: list[Stage], ticks: int,
         correction_seeds=[s for i in range(4) for s in cfg.correction_seeds(i)],
         practice_seeds=[s for i in range(4) for s in cfg.practice_seeds(i)],
         trial_seeds=list(cfg.trial_seeds), distance_beam=cfg.beam, obstacles=cfg.obstacles,
-        nudges=cfg.nudges,
+        nudges=cfg.nudges, correction_nudges=cfg.correction_nudges,
         learner=preset_name(cfg.learner), learner_config=cfg.learner.model_dump(), stages=stages,
         ticks_per_s=round(ticks / max(wall, 1e-9), 1), wall_s=round(wall, 1))
 

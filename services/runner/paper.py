@@ -69,6 +69,13 @@ DOOR_PRACTICE = 0
 # against 153/180 at 0.05 (stopped there). Scratch runs whose nudges the replica alone drew
 # (from the seed and the stage): 0.02, 266/320; 0.05, 281/320.
 NUDGES = 0.05
+# Nudges in the corrected runs, per stage (1a, 1b, 2, 3), none by default. In the stages
+# before the camera a nudge puts the rover near things while the tutor watches, to take
+# over: on validation-16, 0.1 in stages 1a and 1b drove stage 1b 1 m collision-free in
+# 73/160 trials (46 %; none: 26/160; 0.2: 68/160; 0.05 in every stage: 50/160), but stage 3
+# completed 264/320 against 275/320 (paired -3.4 points, -8.1 to +1.2) and stage 2 reached
+# the door in 299/320 against 289/320. With 0.05 in every stage, 268/320 and 294/320.
+CORRECTION_NUDGES = (0.0, 0.0, 0.0, 0.0)
 
 
 @dataclass(frozen=True)
@@ -85,6 +92,8 @@ class PaperConfig:
     door_practice: int = DOOR_PRACTICE  # corrected runs from in front of the door, stage 3
     obstacles: str = DEFAULT_OBSTACLES  # their colour; the camera reports yellow, so sees them
     nudges: float = NUDGES  # in the demonstrations: the chance per tick that a nudge starts
+    # in the corrected runs: one rate for every stage, or one per stage
+    correction_nudges: float | tuple[float, ...] = CORRECTION_NUDGES
 
     def __post_init__(self) -> None:
         c = self.corrections
@@ -102,6 +111,12 @@ class PaperConfig:
             raise ValueError(f"door_practice: an int >= 0, got {self.door_practice!r}")
         check_obstacles(self.obstacles)  # refused here too, as the beam is
         object.__setattr__(self, "nudges", check_rate(self.nudges))
+        r = self.correction_nudges
+        rates = (r,) * len(STAGES) if not isinstance(r, tuple | list) else tuple(r)
+        if len(rates) != len(STAGES):
+            raise ValueError(f"correction_nudges: one rate, or {len(STAGES)} (1a, 1b, 2, 3); "
+                             f"got {r!r}")
+        object.__setattr__(self, "correction_nudges", tuple(check_rate(x) for x in rates))
 
     @property
     def camera_colours(self) -> tuple[str, ...]:
@@ -111,10 +126,13 @@ class PaperConfig:
 
         return tuple(c for c in COLOURS if self.obstacles == "yellow" or c != "yellow")
 
-    def nudges_in(self, mode: str) -> float:
-        """The nudge rate of an episode in a tutor mode: the demonstrations' only (the
-        runner's and the replica's rule)."""
-        return self.nudges if mode == "demonstrate" else 0.0
+    def nudges_in(self, mode: str, stage: int) -> float:
+        """The nudge rate of an episode in a tutor mode and a stage (0 for 1a .. 3 for 3):
+        demonstrations at `nudges`, corrected runs at the stage's `correction_nudges`,
+        trials never (the runner's and the replica's rule)."""
+        if mode == "demonstrate":
+            return self.nudges
+        return self.correction_nudges[stage] if mode == "corrective" else 0.0
 
     def demo_seeds(self, stage: int) -> list[int]:
         return [100 * (stage + 1) + i for i in range(self.demos)]
@@ -221,12 +239,13 @@ def wait_learners_see(system: System, learners: list[str], sensors: set[str],
 Progress = Callable[[str], None]
 
 
-def run_episode(system: System, cfg: PaperConfig, seed: int, mode: str, door_motor: bool,
+def run_episode(system: System, cfg: PaperConfig, seed: int, mode: str, stage: int,
                 progress: Progress, label: str,
                 start: tuple[float, float, float] | None = None) -> Episode:
-    """One episode in a tutor mode (from `start` instead of the seed's start pose, when
-    given); demonstrations end when the tutor is finished, autonomous and corrected runs
-    when the rover is stuck or (no door motor) at the door."""
+    """One episode of a stage (0 for 1a .. 3 for 3) in a tutor mode (from `start` instead
+    of the seed's start pose, when given); demonstrations end when the tutor is finished,
+    autonomous and corrected runs when the rover is stuck or (no door motor) at the door."""
+    door_motor = stage == len(STAGES) - 1
     system.tutor(mode)
     if mode == "demonstrate":
         ticks = int(cfg.demo_max_s * cfg.control_hz)
@@ -243,7 +262,7 @@ def run_episode(system: System, cfg: PaperConfig, seed: int, mode: str, door_mot
         ticks = int(cfg.trial_max_s * cfg.control_hz)
         stop, end = None, end_rule(cfg, door_motor)
     episode = system.run_episode(seed, ticks, stop_when=stop, end=end, start=start,
-                                 nudges=cfg.nudges_in(mode))
+                                 nudges=cfg.nudges_in(mode, stage))
     final = episode.final
     rate = len(episode.truths) / max(episode.wall_s, 1e-9)
     stale = episode.tutor[-1].stale_action_ticks - episode.tutor[0].stale_action_ticks \
@@ -265,7 +284,7 @@ def run_stage(system: System, cfg: PaperConfig, index: int, reference: dict[int,
     door_motor = index == 3
     run = StageRun()
     for i, seed in enumerate(cfg.demo_seeds(index)):
-        episode = run_episode(system, cfg, seed, "demonstrate", door_motor, progress,
+        episode = run_episode(system, cfg, seed, "demonstrate", index, progress,
                               f"demo {i + 1}/{cfg.demos}")
         run.demonstrated_ticks += sum(s.demonstrating for s in episode.tutor)
         run.ticks += len(episode.truths)
@@ -276,14 +295,13 @@ def run_stage(system: System, cfg: PaperConfig, index: int, reference: dict[int,
     corrected += [(seed, f"practice {i + 1}/{len(practice)}", practice_start(seed))
                   for i, seed in enumerate(practice)]
     for seed, label, start in corrected:
-        episode = run_episode(system, cfg, seed, "corrective", door_motor, progress, label,
-                              start)
+        episode = run_episode(system, cfg, seed, "corrective", index, progress, label, start)
         run.demonstrated_ticks += sum(s.demonstrating for s in episode.tutor)
         run.takeovers += episode.tutor[-1].takeovers - episode.tutor[0].takeovers \
             if episode.tutor else 0
         run.ticks += len(episode.truths)
     for i, seed in enumerate(cfg.trial_seeds):
-        episode = run_episode(system, cfg, seed, "silent", door_motor, progress,
+        episode = run_episode(system, cfg, seed, "silent", index, progress,
                               f"trial {i + 1}/{len(cfg.trial_seeds)}")
         final, ref = episode.final, reference.get(seed, {})
         points = [(t.x, t.y) for t in episode.truths]

@@ -14,7 +14,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 from alex_agent.models import Snapshot  # noqa: E402
 from alex_agent.plots import plot_agent_bounds  # noqa: E402
 from services.runner.limits import limit_sections  # noqa: E402
-from services.runner.paper import Inspection  # noqa: E402
+from services.runner.paper import STAGES, Inspection  # noqa: E402
 from services.runner.results import DRIVING_M, PaperResults, Stage  # noqa: E402
 from services.tutor.offline import DETOUR_S  # noqa: E402
 from services.world.arena import generate_layout  # noqa: E402
@@ -159,13 +159,22 @@ def header(results: PaperResults) -> str:
             f"lock-step ticks/s. Learners: {results.learner}. Distance sensor: "
             f"{beam_words(results.distance_beam)}. Obstacles: {results.obstacles}, "
             + ("seen by the camera. " if results.obstacles == "yellow"
-               else "which the camera does not see. ") + nudge_words(results.nudges) + ".")
+               else "which the camera does not see. ") + nudge_words(results.nudges) + ". "
+            + correction_nudge_words(results.correction_nudges) + ".")
 
 
 def nudge_words(rate: float) -> str:
     """The demonstrations' nudges in words (services/world/nudge.py)."""
     return ("Demonstrations without nudges" if rate == 0 else
             f"Demonstrations nudged: a nudge starts at a chance of {rate:g} per tick")
+
+
+def correction_nudge_words(rates: tuple[float, ...]) -> str:
+    """The corrected runs' nudges per stage in words."""
+    nudged = [(name, r) for (name, _), r in zip(STAGES, rates, strict=True) if r > 0]
+    if not nudged:
+        return "Corrected runs without nudges"
+    return "Corrected runs nudged in stage " + " and ".join(f"{n} at {r:g}" for n, r in nudged)
 
 
 def deadline_line(results: PaperResults) -> str:

@@ -120,6 +120,9 @@ class PaperResults(_Model):
     nudges: float = Field(default=0.0, description="the chance per control tick that the "
                           "world nudged the wheels in a demonstration (services/world/nudge.py;"
                           " 0, none, for results written before the field)")
+    correction_nudges: tuple[float, float, float, float] = Field(
+        default=(0.0, 0.0, 0.0, 0.0), description="the same in the corrected runs, per stage "
+        "(1a, 1b, 2, 3; none in results written before the field)")
     learner: str = Field(default="unknown", description="the learners' config in words: "
                          "a preset's name (alex_agent.presets), or the nearest preset with "
                          "the fields that differ ('unknown' in results written before it)")

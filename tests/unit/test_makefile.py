@@ -17,7 +17,7 @@ def dry_run(*words: str) -> str:
     """The command `make -n` would run for a target (the venv stamp made up to date)."""
     # not make test's own make, and none of the options from a user's shell
     unset = {"MAKEFLAGS", "GNUMAKEFLAGS", "MAKELEVEL", "MFLAGS", "LEARNER", "BEAM",
-             "OBSTACLES", "NUDGES", "SET"}
+             "OBSTACLES", "NUDGES", "CORRECTION_NUDGES", "SET"}
     env = {k: v for k, v in os.environ.items() if k not in unset}
     run = subprocess.run(["make", "--no-print-directory", "-n", "-o", ".venv/.installed",
                           *words], cwd=ROOT, env=env, capture_output=True, text=True)
@@ -35,7 +35,8 @@ def test_demo_passes_each_option_given_and_no_other():
 
 
 def test_validate_passes_the_options_to_the_replica():
-    cmd = dry_run("validate", "SET=validation-16", "OBSTACLES=grey", "NUDGES=0")
+    cmd = dry_run("validate", "SET=validation-16", "OBSTACLES=grey", "NUDGES=0",
+                  "CORRECTION_NUDGES=0")
     assert cmd.endswith("benchmarks/paper_replicates.py --set validation-16 -- --obstacles grey "
-                        "--nudges 0")
+                        "--nudges 0 --correction-nudges 0")
     assert "--learner" not in cmd

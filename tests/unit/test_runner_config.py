@@ -8,7 +8,7 @@ import pytest
 
 from services.cli import build_parser
 from services.runner.cli import parse_counts
-from services.runner.paper import CORRECTIONS, DEMOS, NUDGES, STAGES, PaperConfig
+from services.runner.paper import CORRECTION_NUDGES, CORRECTIONS, DEMOS, NUDGES, STAGES, PaperConfig
 
 
 def test_one_count_applies_to_every_stage():
@@ -151,7 +151,7 @@ def test_the_obstacles_colour_reaches_the_world_the_camera_and_the_results(
         build_parser().parse_args(["experiment", "paper", "--obstacles", "pink"])
 
 
-def test_nudges_reach_the_demonstrations_resets_and_no_other_episode():
+def test_nudges_reach_the_demonstrations_and_the_corrected_runs_of_their_stages_only():
     from schemas.world import WorldTruth
     from services.runner.cli import paper_config
     from services.runner.experiment import paper_results
@@ -160,32 +160,51 @@ def test_nudges_reach_the_demonstrations_resets_and_no_other_episode():
 
     class Resets:  # a System that records what each episode's reset was asked
         def __init__(self):
-            self.nudges: dict[str, float] = {}
-            self.mode = ""
+            self.nudges: dict[tuple[str, int], float] = {}
+            self.mode, self.stage = "", 0
 
         def tutor(self, mode):
             self.mode = mode
 
         def run_episode(self, seed, ticks, *, stop_when, end, start, nudges):
-            self.nudges[self.mode] = nudges
+            self.nudges[self.mode, self.stage] = nudges
             truth = WorldTruth(tick=1, sim_time=0.05, episode=0, seed=seed, x=0.0, y=0.0,
                                yaw=0.0, door_opening=0.0, area="A", collisions=0,
                                in_collision=False, complete=False, door_motor=False)
             nudged = truth.model_copy(update={"nudging": nudges > 0})
             return Episode(seed, truths=[truth, nudged], wall_s=1.0)
 
-    cfg = paper_config(build_parser().parse_args(["experiment", "paper", "--nudges", "0.04"]))
+    cfg = paper_config(build_parser().parse_args(
+        ["experiment", "paper", "--nudges", "0.04", "--correction-nudges", "0.1,0.2,0,0.3"]))
     system, lines = Resets(), []
-    for mode in ("demonstrate", "corrective", "silent"):
-        run_episode(system, cfg, 7, mode, False, lines.append, mode)
-        assert cfg.nudges_in(mode) == system.nudges[mode]  # the replica's rule, the same
-    assert system.nudges == {"demonstrate": 0.04, "corrective": 0.0, "silent": 0.0}
-    assert "nudged 1 ticks" in lines[0] and not any("nudged" in line for line in lines[1:])
-    assert paper_results(cfg, [], 0, 1.0).nudges == 0.04
-    for bad in ("1", "-0.1", "x", "nan"):
+    for stage in range(4):
+        system.stage = stage
+        for mode in ("demonstrate", "corrective", "silent"):
+            run_episode(system, cfg, 7, mode, stage, lines.append, mode)
+            assert cfg.nudges_in(mode, stage) == system.nudges[mode, stage]  # the replica's
+    assert system.nudges == {
+        **{("demonstrate", s): 0.04 for s in range(4)}, **{("silent", s): 0.0 for s in range(4)},
+        ("corrective", 0): 0.1, ("corrective", 1): 0.2, ("corrective", 2): 0.0,
+        ("corrective", 3): 0.3}
+    nudged = [line.split()[0] for line in lines if "nudged 1 ticks" in line]
+    assert nudged == ["demonstrate", "corrective", "demonstrate", "corrective", "demonstrate",
+                      "demonstrate", "corrective"]
+    results = paper_results(cfg, [], 0, 1.0)
+    assert (results.nudges, results.correction_nudges) == (0.04, (0.1, 0.2, 0.0, 0.3))
+    one = paper_config(build_parser().parse_args(
+        ["experiment", "paper", "--correction-nudges", "0.05"]))
+    assert one.correction_nudges == (0.05,) * 4
+    for flag, bad in (("--nudges", "1"), ("--nudges", "-0.1"), ("--nudges", "x"),
+                      ("--nudges", "nan"), ("--correction-nudges", "0.1,0.1"),
+                      ("--correction-nudges", "0.1,0.1,0,1"), ("--correction-nudges", "a")):
         with pytest.raises(SystemExit):
-            build_parser().parse_args(["experiment", "paper", "--nudges", bad])
+            build_parser().parse_args(["experiment", "paper", flag, bad])
     for bad in (1.5, "0.1", None, True):
         with pytest.raises(ValueError, match="chance per tick"):
             PaperConfig(nudges=bad)
-    assert PaperConfig().nudges == NUDGES == 0.05  # the measured default (README, Results)
+        with pytest.raises(ValueError, match="chance per tick"):
+            PaperConfig(correction_nudges=(0.1, bad, 0.0, 0.0))
+    with pytest.raises(ValueError, match="one rate, or 4"):
+        PaperConfig(correction_nudges=(0.1, 0.1))
+    assert PaperConfig().nudges == NUDGES == 0.05  # the measured defaults (README, Results)
+    assert PaperConfig().correction_nudges == CORRECTION_NUDGES == (0.0, 0.0, 0.0, 0.0)

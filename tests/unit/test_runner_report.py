@@ -122,13 +122,16 @@ def test_the_report_names_the_sensor_and_the_nudges_and_old_results_read_as_befo
     old = PaperResults.model_validate(record)  # written before the beam existed
     assert old.distance_beam == (0.0, 1)
     assert header(old).endswith("Distance sensor: one thin ray. Obstacles: grey, which the "
-                                "camera does not see. Demonstrations without nudges.")
+                                "camera does not see. Demonstrations without nudges. "
+                                "Corrected runs without nudges.")
     # (grey: before yellow became the default; no nudges: before they existed)
     beam = PaperResults.model_validate({**record, "distance_beam": [20.0, 5],
-                                        "obstacles": "yellow", "nudges": 0.05})
+                                        "obstacles": "yellow", "nudges": 0.05,
+                                        "correction_nudges": [0.1, 0.2, 0.0, 0.0]})
     assert header(beam).endswith("Distance sensor: the nearest of 5 rays over +-20 degrees. "
                                  "Obstacles: yellow, seen by the camera. Demonstrations "
-                                 "nudged: a nudge starts at a chance of 0.05 per tick.")
+                                 "nudged: a nudge starts at a chance of 0.05 per tick. "
+                                 "Corrected runs nudged in stage 1a at 0.1 and 1b at 0.2.")
 
 
 def test_a_trial_of_the_hinged_door_is_refused_saying_why():
