@@ -64,6 +64,7 @@ from services.runner.paper import (  # noqa: E402
     LEARNERS,
     PaperConfig,
     end_rule,
+    has_door_motor,
 )
 from services.runner.practice import practice_start  # noqa: E402
 from services.runner.report import beam_words  # noqa: E402
@@ -176,7 +177,7 @@ class Experiment:
 
     def plug(self, stage: int) -> None:
         specs = sensor_specs(stage, self.colours)
-        effectors = ["left-wheel", "right-wheel"] + (["door"] if stage == 3 else [])
+        effectors = ["left-wheel", "right-wheel"] + (["door"] if has_door_motor(stage) else [])
         for e in effectors:
             if e not in self.learners:
                 self.learners[e] = Alex(RANGES[e], config=self.door_cfg if e == "door"
@@ -188,7 +189,7 @@ class Experiment:
 
     def episode(self, seed: int, mode: str, stage: int, start=None) -> EpisodeLog:
         cfg, world, coach = self.cfg, self.world, self.coach
-        motor = stage == 3
+        motor = has_door_motor(stage)
         world.set_door_motor(motor)
         state = world.reset(seed, start, cfg.nudges_in(mode, stage))
         planner = VirtualTutor(world.layout, control_hz=cfg.control_hz)
@@ -239,7 +240,7 @@ class Experiment:
     def trial(self, seed: int, stage: int) -> dict:
         log = self.episode(seed, "silent", stage)
         final = log.truths[-1]
-        motor = stage == 3
+        motor = has_door_motor(stage)
         end = ("complete" if final.complete
                else end_rule(self.cfg, motor).reason(log.truths) or "timeout")
         flags = log.valid_flags

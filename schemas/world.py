@@ -118,7 +118,8 @@ class WorldControl(WireModel):
     # obstacles stay; a tutor practising one part of the task, as the door practice does)
     start: Pose | None = None
     # reset only: the chance per control tick that a nudge drives the wheels for 4 to 12
-    # ticks instead of their commands (services/world/nudge.py; the runner's demonstrations)
+    # ticks instead of their commands (services/world/nudge.py; the runner's demonstrations,
+    # and its corrected runs when asked)
     nudges: Finite = Field(default=0.0, ge=0.0, lt=1.0)
 
 

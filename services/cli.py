@@ -209,7 +209,8 @@ def build_parser() -> argparse.ArgumentParser:
                        "nudged; 0 for none; README)")
     paper.add_argument("--correction-nudges", type=parse_rates,
                        default=defaults.correction_nudges, metavar="RATES",
-                       help="the same in the corrected runs: one rate for every stage, or "
+                       help="nudges in the corrected runs too (the learners drive, the "
+                       "tutor takes over when they go wrong): one rate for every stage, or "
                        "R1a,R1b,R2,R3 (default " + ",".join(
                            f"{r:g}" for r in defaults.correction_nudges) + "; README)")
     paper.add_argument("--trial-seeds", default="1000-1009",

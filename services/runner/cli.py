@@ -64,7 +64,8 @@ def parse_rates(text: str) -> float | tuple[float, ...]:
         raise argparse.ArgumentTypeError(f"a chance per tick in [0, 1), or four of them "
                                          f"(1a, 1b, 2, 3), not {text!r}") from err
     if len(rates) not in (1, 4):
-        raise argparse.ArgumentTypeError("give RATE, or R1a,R1b,R2,R3 (each in [0, 1))")
+        raise argparse.ArgumentTypeError(f"give RATE, or R1a,R1b,R2,R3 (each in [0, 1)), "
+                                         f"not {len(rates)} rates: {text!r}")
     return rates[0] if len(rates) == 1 else rates
 
 

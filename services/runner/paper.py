@@ -69,9 +69,8 @@ DOOR_PRACTICE = 0
 # against 153/180 at 0.05 (stopped there). Scratch runs whose nudges the replica alone drew
 # (from the seed and the stage): 0.02, 266/320; 0.05, 281/320.
 NUDGES = 0.05
-# Nudges in the corrected runs, per stage (1a, 1b, 2, 3), none by default. In the stages
-# before the camera a nudge puts the rover near things while the tutor watches, to take
-# over: on validation-16, 0.1 in stages 1a and 1b drove stage 1b 1 m collision-free in
+# Nudges in the corrected runs, per stage (1a, 1b, 2, 3), none by default. On
+# validation-16, 0.1 in stages 1a and 1b drove stage 1b 1 m collision-free in
 # 73/160 trials (46 %; none: 26/160; 0.2: 68/160; 0.05 in every stage: 50/160), but stage 3
 # completed 264/320 against 275/320 (paired -3.4 points, -8.1 to +1.2) and stage 2 reached
 # the door in 299/320 against 289/320. With 0.05 in every stage, 268/320 and 294/320.
@@ -116,7 +115,14 @@ class PaperConfig:
         if len(rates) != len(STAGES):
             raise ValueError(f"correction_nudges: one rate, or {len(STAGES)} (1a, 1b, 2, 3); "
                              f"got {r!r}")
-        object.__setattr__(self, "correction_nudges", tuple(check_rate(x) for x in rates))
+        checked = []
+        for (name, _), rate in zip(STAGES, rates, strict=True):
+            try:
+                checked.append(check_rate(rate))
+            except ValueError:
+                raise ValueError(f"correction_nudges: stage {name}'s rate is a chance per "
+                                 f"tick in [0, 1), got {rate!r}") from None
+        object.__setattr__(self, "correction_nudges", tuple(checked))
 
     @property
     def camera_colours(self) -> tuple[str, ...]:
@@ -130,6 +136,8 @@ class PaperConfig:
         """The nudge rate of an episode in a tutor mode and a stage (0 for 1a .. 3 for 3):
         demonstrations at `nudges`, corrected runs at the stage's `correction_nudges`,
         trials never (the runner's and the replica's rule)."""
+        if not 0 <= stage < len(STAGES):
+            raise ValueError(f"stage: 0 to {len(STAGES) - 1} (1a to 3), got {stage!r}")
         if mode == "demonstrate":
             return self.nudges
         return self.correction_nudges[stage] if mode == "corrective" else 0.0
@@ -168,6 +176,11 @@ class StageRun:
 def alive_devices(system: System) -> list[str]:
     prefix = f"{system.prefix}/device/"
     return sorted(k.removeprefix(prefix) for k in system.bus.alive(f"{prefix}*"))
+
+
+def has_door_motor(stage: int) -> bool:
+    """The door motor (and its learner) is plugged in the last stage only."""
+    return stage == len(STAGES) - 1
 
 
 def end_rule(cfg: PaperConfig, door_motor: bool) -> EndRule:
@@ -245,7 +258,7 @@ def run_episode(system: System, cfg: PaperConfig, seed: int, mode: str, stage: i
     """One episode of a stage (0 for 1a .. 3 for 3) in a tutor mode (from `start` instead
     of the seed's start pose, when given); demonstrations end when the tutor is finished,
     autonomous and corrected runs when the rover is stuck or (no door motor) at the door."""
-    door_motor = stage == len(STAGES) - 1
+    door_motor = has_door_motor(stage)
     system.tutor(mode)
     if mode == "demonstrate":
         ticks = int(cfg.demo_max_s * cfg.control_hz)
@@ -281,7 +294,7 @@ def run_stage(system: System, cfg: PaperConfig, index: int, reference: dict[int,
     """Demonstrations, corrected runs and trials of one stage; `reference` holds the tutor's
     own run per trial seed (`services.tutor.offline.run_offline`)."""
     name, added = STAGES[index]
-    door_motor = index == 3
+    door_motor = has_door_motor(index)
     run = StageRun()
     for i, seed in enumerate(cfg.demo_seeds(index)):
         episode = run_episode(system, cfg, seed, "demonstrate", index, progress,

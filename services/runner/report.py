@@ -174,7 +174,9 @@ def correction_nudge_words(rates: tuple[float, ...]) -> str:
     nudged = [(name, r) for (name, _), r in zip(STAGES, rates, strict=True) if r > 0]
     if not nudged:
         return "Corrected runs without nudges"
-    return "Corrected runs nudged in stage " + " and ".join(f"{n} at {r:g}" for n, r in nudged)
+    if len(nudged) == len(STAGES) and len(set(rates)) == 1:
+        return f"Corrected runs nudged in every stage at {rates[0]:g}"
+    return "Corrected runs nudged: " + ", ".join(f"stage {n} at {r:g}" for n, r in nudged)
 
 
 def deadline_line(results: PaperResults) -> str:

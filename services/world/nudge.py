@@ -1,4 +1,5 @@
-"""Nudges: short pushes off the tutor's course while it demonstrates.
+"""Nudges: short pushes off the tutor's course while it demonstrates (or watches, in a
+corrected run, ready to take over).
 
 A tutor that only ever shows the clean run shows the learners none of the states their
 own small errors lead to, and with the wheel encoders among their signals they learn
@@ -8,7 +9,8 @@ al., "DART: Noise Injection for Robust Imitation Learning", CoRL 2017). Here the
 does it: with nudges on (a reset's `nudges`, the chance per control tick that one
 starts), it drives the wheels with one random key for 4 to 12 ticks instead of their
 commands (at 0.05 about 30 % of the ticks: a mean of 8 nudged per 19 free), while the
-tutor goes on teaching what it would do. The learners see the rover off its course and
+tutor goes on teaching what it would do (in a corrected run: the learners go on driving,
+and the tutor takes over when they go wrong). The learners see the rover off its course and
 the tutor's way back, and the encoders read the nudge, not the tutor's key. The world
 draws the nudges from the episode's seed: the same seed and commands give the same
 trajectory.

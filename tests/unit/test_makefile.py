@@ -32,6 +32,9 @@ def test_demo_without_options_leaves_the_defaults_to_the_experiment():
 def test_demo_passes_each_option_given_and_no_other():
     cmd = dry_run("demo", "LEARNER=spec", "BEAM=20:5")
     assert cmd == ".venv/bin/alex experiment paper --learner spec --beam 20:5 --out results/paper"
+    cmd = dry_run("demo", "CORRECTION_NUDGES=0.1,0.1,0,0")
+    assert cmd == (".venv/bin/alex experiment paper --correction-nudges 0.1,0.1,0,0 "
+                   "--out results/paper")
 
 
 def test_validate_passes_the_options_to_the_replica():

@@ -151,7 +151,7 @@ def test_the_obstacles_colour_reaches_the_world_the_camera_and_the_results(
         build_parser().parse_args(["experiment", "paper", "--obstacles", "pink"])
 
 
-def test_nudges_reach_the_demonstrations_and_the_corrected_runs_of_their_stages_only():
+def test_nudges_reach_the_demonstrations_and_the_corrected_runs_of_their_stages_only(capsys):
     from schemas.world import WorldTruth
     from services.runner.cli import paper_config
     from services.runner.experiment import paper_results
@@ -161,6 +161,7 @@ def test_nudges_reach_the_demonstrations_and_the_corrected_runs_of_their_stages_
     class Resets:  # a System that records what each episode's reset was asked
         def __init__(self):
             self.nudges: dict[tuple[str, int], float] = {}
+            self.at_door: dict[tuple[str, int], bool | None] = {}
             self.mode, self.stage = "", 0
 
         def tutor(self, mode):
@@ -168,6 +169,7 @@ def test_nudges_reach_the_demonstrations_and_the_corrected_runs_of_their_stages_
 
         def run_episode(self, seed, ticks, *, stop_when, end, start, nudges):
             self.nudges[self.mode, self.stage] = nudges
+            self.at_door[self.mode, self.stage] = None if end is None else end.at_door
             truth = WorldTruth(tick=1, sim_time=0.05, episode=0, seed=seed, x=0.0, y=0.0,
                                yaw=0.0, door_opening=0.0, area="A", collisions=0,
                                in_collision=False, complete=False, door_motor=False)
@@ -182,6 +184,8 @@ def test_nudges_reach_the_demonstrations_and_the_corrected_runs_of_their_stages_
         for mode in ("demonstrate", "corrective", "silent"):
             run_episode(system, cfg, 7, mode, stage, lines.append, mode)
             assert cfg.nudges_in(mode, stage) == system.nudges[mode, stage]  # the replica's
+            # the stage says whether there is a door motor: without one, at the door ends it
+            assert system.at_door[mode, stage] == (None if mode == "demonstrate" else stage < 3)
     assert system.nudges == {
         **{("demonstrate", s): 0.04 for s in range(4)}, **{("silent", s): 0.0 for s in range(4)},
         ("corrective", 0): 0.1, ("corrective", 1): 0.2, ("corrective", 2): 0.0,
@@ -194,17 +198,30 @@ def test_nudges_reach_the_demonstrations_and_the_corrected_runs_of_their_stages_
     one = paper_config(build_parser().parse_args(
         ["experiment", "paper", "--correction-nudges", "0.05"]))
     assert one.correction_nudges == (0.05,) * 4
-    for flag, bad in (("--nudges", "1"), ("--nudges", "-0.1"), ("--nudges", "x"),
-                      ("--nudges", "nan"), ("--correction-nudges", "0.1,0.1"),
-                      ("--correction-nudges", "0.1,0.1,0,1"), ("--correction-nudges", "a")):
+    for flag, bad, why in (
+            ("--nudges", "1", "a chance per tick"), ("--nudges", "=-0.1", "a chance per tick"),
+            ("--nudges", "x", "a chance per tick"), ("--nudges", "nan", "a chance per tick"),
+            ("--correction-nudges", "0.1,0.1", "not 2 rates"),
+            ("--correction-nudges", "0.1,0.1,0,0,0", "not 5 rates"),
+            ("--correction-nudges", "0.1,0.1,0,1", "a chance per tick"),
+            ("--correction-nudges", "0.1,inf,0,0", "a chance per tick"),
+            ("--correction-nudges", "=-0.1", "a chance per tick"),
+            ("--correction-nudges", "a", "a chance per tick")):
         with pytest.raises(SystemExit):
-            build_parser().parse_args(["experiment", "paper", flag, bad])
-    for bad in (1.5, "0.1", None, True):
+            build_parser().parse_args(["experiment", "paper", flag + bad if bad[0] == "="
+                                       else flag, *([] if bad[0] == "=" else [bad])])
+        assert why in capsys.readouterr().err, (flag, bad)
+    for bad in (1.5, "0.1", None, True, float("nan")):
         with pytest.raises(ValueError, match="chance per tick"):
             PaperConfig(nudges=bad)
-        with pytest.raises(ValueError, match="chance per tick"):
+        with pytest.raises(ValueError, match="correction_nudges: stage 1b's rate is a chance"):
             PaperConfig(correction_nudges=(0.1, bad, 0.0, 0.0))
+        with pytest.raises(ValueError, match="correction_nudges: stage 1a's rate"):
+            PaperConfig(correction_nudges=bad)  # one bad rate, for every stage
     with pytest.raises(ValueError, match="one rate, or 4"):
         PaperConfig(correction_nudges=(0.1, 0.1))
+    for stage in (-1, 4):
+        with pytest.raises(ValueError, match="stage: 0 to 3"):
+            cfg.nudges_in("corrective", stage)
     assert PaperConfig().nudges == NUDGES == 0.05  # the measured defaults (README, Results)
     assert PaperConfig().correction_nudges == CORRECTION_NUDGES == (0.0, 0.0, 0.0, 0.0)

@@ -131,7 +131,11 @@ def test_the_report_names_the_sensor_and_the_nudges_and_old_results_read_as_befo
     assert header(beam).endswith("Distance sensor: the nearest of 5 rays over +-20 degrees. "
                                  "Obstacles: yellow, seen by the camera. Demonstrations "
                                  "nudged: a nudge starts at a chance of 0.05 per tick. "
-                                 "Corrected runs nudged in stage 1a at 0.1 and 1b at 0.2.")
+                                 "Corrected runs nudged: stage 1a at 0.1, stage 1b at 0.2.")
+    every = PaperResults.model_validate({**record, "correction_nudges": [0.05] * 4})
+    assert header(every).endswith("Corrected runs nudged in every stage at 0.05.")
+    late = PaperResults.model_validate({**record, "correction_nudges": [0.0, 0.0, 0.0, 0.1]})
+    assert header(late).endswith("Corrected runs nudged: stage 3 at 0.1.")
 
 
 def test_a_trial_of_the_hinged_door_is_refused_saying_why():
