@@ -74,6 +74,8 @@ NUDGES = 0.05
 # 73/160 trials (46 %; none: 26/160; 0.2: 68/160; 0.05 in every stage: 50/160), but stage 3
 # completed 264/320 against 275/320 (paired -3.4 points, -8.1 to +1.2) and stage 2 reached
 # the door in 299/320 against 289/320. With 0.05 in every stage, 268/320 and 294/320.
+# On confirmation, 0.1 in 1a and 1b: stage 1b 52/160 against 10/160, stage 3 225/320
+# against 231/320 (one replicate 18 to 1 of 20: the door learner's deadlock).
 CORRECTION_NUDGES = (0.0, 0.0, 0.0, 0.0)
 
 
