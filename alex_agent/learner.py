@@ -115,6 +115,12 @@ class Alex:
     def n_agents(self) -> int:
         return self._agents.n
 
+    @property
+    def next_agent_id(self) -> int:
+        """The id the next new agent gets. Ids are never reused, so the agents a step
+        created are those from this value before it up to this value after it."""
+        return self._agents.next_id
+
     # -- the tick ---------------------------------------------------------------------------
     def step(self, observation: Mapping[str, float], tutor_action: float | None = None):
         """One tick; see the class docstring. Returns the applied action or None."""

@@ -126,6 +126,34 @@ class EpisodeLog:
     ticks: int = 0
 
 
+@dataclass(frozen=True)
+class LearnerStep:
+    """One learner's part of a tick: the action it returned, the tutor's action it was given
+    (None when silent), its decision, and the ids of the agents the step created."""
+
+    value: float | None
+    tutor_action: float | None
+    decision: object  # alex_agent.learner.Decision
+    born: range
+
+
+@dataclass(frozen=True)
+class TickRecord:
+    """What an observer of `Experiment` sees each tick (benchmarks/trace_trial.py): the
+    episode, the state the learners acted on, the tutor's command and whether it was
+    taught, and each learner's step."""
+
+    stage: int
+    mode: str
+    seed: int
+    tick: int
+    truth: object  # services.world.core.Truth
+    obs: dict
+    command: object  # services.tutor.planner.TutorCommand
+    taught: bool
+    steps: dict
+
+
 class StuckCoach(Coach):
     """The Coach, plus (optionally) a takeover when the rover has barely moved for
     `stuck_after` ticks (moved < `stuck_dist` m) while the learners drive."""
@@ -158,7 +186,7 @@ class Experiment:
     def __init__(self, cfg: PaperConfig, alex_cfg: AlexConfig, coach_kw: dict,
                  stuck_after: int = 0, door_cfg: AlexConfig | None = None,
                  progress=print, world: World | None = None, knn: int = 0,
-                 hide_open_door: bool = False):
+                 hide_open_door: bool = False, observers=()):
         self.cfg, self.alex_cfg, self.door_cfg = cfg, alex_cfg, door_cfg or alex_cfg
         self.coach = StuckCoach(**coach_kw, stuck_after=stuck_after)
         self.world = world or World(WorldConfig(control_hz=cfg.control_hz))
@@ -168,6 +196,9 @@ class Experiment:
         self.knn = knn  # > 0: every learner acts as a k-nearest-neighbour baseline
         self.hide_open_door = hide_open_door  # diagnostic (--hide-open-door)
         self.colours = cfg.camera_colours  # what the camera reports, once
+        self.observers = list(observers)  # each called with a TickRecord every tick
+        if self.observers and knn:
+            raise ValueError("observers trace ALEX's decisions: not with a k-NN baseline")
 
     def reference(self, seed: int) -> dict:
         """The tutor alone on `seed` (its time and its A* detour), as the bus runner has it."""
@@ -213,14 +244,24 @@ class Experiment:
             wanted = {"left-wheel": command.left, "right-wheel": command.right,
                       "door": command.door}
             applied: dict[str, float] = {}
+            steps: dict[str, LearnerStep] = {}
             for e, alex in self.learners.items():
                 t = wanted[e] if teach else None
+                first = alex.next_agent_id if self.observers else 0
                 value = alex.step(obs, tutor_action=t)
                 learned[e] = value
                 if t is None and e in WHEELS and value is not None and not ended:
                     log.valid_flags.append(alex.last_decision.from_valid_agent)
                 applied[e] = 0.0 if value is None else value
+                if self.observers:
+                    steps[e] = LearnerStep(value, t, alex.last_decision,
+                                           range(first, alex.next_agent_id))
             log.taught += teach
+            if self.observers:
+                record = TickRecord(stage, mode, seed, world.tick, truth, obs, command,
+                                    bool(teach), steps)
+                for observe_tick in self.observers:
+                    observe_tick(record)
             if ended:
                 break
             state = world.step(applied)
@@ -356,7 +397,8 @@ def seeds_for(spec: str | None, default: list[int]) -> list[int]:
     return list(parse_seeds(spec)) if spec else default
 
 
-def main(argv=None) -> int:
+def main(argv=None, observers=()) -> int:
+    """The command line; `observers` are called with every tick's `TickRecord`."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--demos", type=str, default=None,
                     help="demos per stage: N or N1a,N1b,N2,N3 (default: PaperConfig's)")
@@ -488,7 +530,7 @@ def main(argv=None) -> int:
     world = World(WorldConfig(control_hz=cfg.control_hz, beam_deg=deg, beam_rays=rays,
                               obstacles=cfg.obstacles))
     exp = Experiment(cfg, alex_cfg, coach_kw, stuck_after=stuck, door_cfg=door_cfg, knn=knn,
-                     world=world, hide_open_door=args.hide_open_door)
+                     world=world, hide_open_door=args.hide_open_door, observers=observers)
     first = 0
     if args.resume:
         folder, name = args.resume.rsplit(":", 1)

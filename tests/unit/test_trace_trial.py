@@ -1,0 +1,109 @@
+"""benchmarks/trace_trial.py: a traced trial is the trial of the full replicate, and every
+decision in it is traced to the taught tick that made its agent (real PyBullet, stage 1a)."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from alex_agent.presets import DEFAULT_LEARNER, LEARNERS
+from services.runner.paper import PaperConfig
+
+TEACHING = ["--stages", "1", "--demos", "1", "--corrections", "1"]
+
+
+@pytest.fixture(scope="module")
+def traced():
+    from benchmarks import trace_trial
+
+    # seed 1001 alone: no trial on 1000 before it, as the full run below has
+    return trace_trial.run_trace(list(TEACHING), (1001,), stage=0)
+
+
+@pytest.fixture(scope="module")
+def full_run(tmp_path_factory):
+    from benchmarks import paper_offline
+
+    path = tmp_path_factory.mktemp("replica") / "run.json"
+    paper_offline.main([*TEACHING, "--trial-seeds", "1000,1001", "--quiet", "--json",
+                        str(path)])
+    return json.loads(path.read_text())
+
+
+def test_the_traced_trial_is_the_full_replicates_trial_on_its_seed(traced, full_run):
+    trial = next(t for t in full_run["stages"][0]["trials"] if t["seed"] == 1001)
+    (ticks,) = traced.trials[1001]
+    final = ticks[-1].truth
+    assert len(ticks) == trial["ticks"] + 1  # the learners also act on the final state
+    assert [round(final.x, 2), round(final.y, 2)] == trial["final"]
+    assert final.collisions == trial["collisions"]
+    assert final.complete == trial["complete"]
+
+
+def test_agents_are_born_only_on_taught_ticks_and_every_decision_has_a_birth(traced):
+    births = traced.births
+    assert births, "one demonstration and one corrected run make agents"
+    assert all(b.mode in ("demonstrate", "corrective") and b.action is not None
+               for b in births.values())
+    assert {b.mode for b in births.values()} == {"demonstrate", "corrective"}
+    (ticks,) = traced.trials[1001]
+    for r in ticks:
+        assert r.mode == "silent" and not r.taught
+        for effector in ("left-wheel", "right-wheel"):
+            step = r.steps[effector]
+            assert step.born == range(step.born.start, step.born.start)  # none in a trial
+            assert step.decision.agent_id is not None
+            birth = traced.birth(effector, r)
+            assert birth is not None and birth.stage == 0
+            assert step.value == birth.action  # an agent keeps the action it was taught
+
+
+def test_the_report_writes_one_line_per_tick_and_the_map(traced, tmp_path):
+    from benchmarks import trace_trial
+
+    summary = trace_trial.report_trial(traced, 1001, tmp_path)
+    (ticks,) = traced.trials[1001]
+    lines = (tmp_path / "trace-1a-1001.txt").read_text().splitlines()
+    assert len(lines) == len(ticks)
+    first = traced.birth("left-wheel", ticks[0])
+    assert first.words() in lines[0]
+    png = (tmp_path / "trace-1a-1001.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
+    assert "deciding agents over the trial, made in:" in summary
+    assert f"{first.origin}" in summary
+    assert trace_trial.report_trial(traced, 4242, tmp_path) == \
+        "seed 4242: no stage-1a trial ran on it"
+
+
+def test_contact_onsets_are_the_first_tick_of_each_contact(traced):
+    from benchmarks import trace_trial
+
+    (ticks,) = traced.trials[1001]
+    onsets = trace_trial.contact_onsets(ticks)
+    touching = [r.truth.in_collision for r in ticks]
+    assert onsets == [i for i, c in enumerate(touching) if c and (i == 0 or not touching[i - 1])]
+    assert len(onsets) == ticks[-1].truth.collisions  # the world counts the same onsets
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["--seeds", "1000", "--", "--baseline", "knn:1"], "no agents to trace"),
+    (["--seeds", "1000", "--stage", "3", "--", "--stages", "2"], "runs only 2 stages"),
+    (["--seeds", "1000", "--before", "-1"], "--before: ticks >= 0"),
+    (["--seeds", "1000", "--", "--obstacles", "pink"], "--obstacles: one of"),
+])
+def test_the_command_line_refuses_what_it_cannot_trace(argv, words, capsys):
+    from benchmarks import trace_trial
+
+    with pytest.raises(SystemExit) as exit_:
+        trace_trial.main(argv)
+    assert exit_.value.code == 2
+    assert words in capsys.readouterr().err
+
+
+def test_observers_are_refused_with_a_knn_baseline(world):
+    from benchmarks import paper_offline
+
+    with pytest.raises(ValueError, match="not with a k-NN baseline"):
+        paper_offline.Experiment(PaperConfig(), LEARNERS[DEFAULT_LEARNER], {}, world=world,
+                                 knn=1, observers=[print])
