@@ -38,7 +38,10 @@ final and widest door opening (m). `--baseline knn:K` applies, whenever the tuto
 the majority action of the K nearest demonstrations instead of ALEX's proposal
 (`benchmarks/knn_baseline.py`; ALEX still learns, so agents and ambiguities are its own):
 is it the learner, or what is demonstrated and sensed, that limits a stage?
-Deterministic: the same arguments give the same numbers.
+Deterministic: the same arguments give the same numbers. `main(argv, observers=[f])` calls
+each `f` with every tick's `TickRecord` (the state the learners acted on, the tutor's
+command, each learner's decision and the agents its step made): benchmarks/trace_trial.py
+traces trials with it.
 """
 
 from __future__ import annotations
