@@ -30,13 +30,15 @@ It prints per stage the figures the real runner reports. Usage:
 
 `--extra-seeds` runs more silent trials after stages 2 and 3 (no learning happens in
 silent trials, so they do not change what later stages see); `--stage-trials none` skips
-the 1a/1b trials (same reason: the learners end up identical). `--save DIR` writes the
-learners after each stage and `--resume DIR:3` starts at stage 3 from them, to iterate on
-one stage. `--open-at M` moves the planner's door-opening distance (OPEN_AT). Each trial
-in `--json` has its end, final (x, y) and where that is (`Layout.place`), valid-agent rate,
-final and widest door opening (m). `--baseline knn:K` applies, whenever the tutor is silent,
-the majority action of the K nearest demonstrations instead of ALEX's proposal
-(`benchmarks/knn_baseline.py`; ALEX still learns, so agents and ambiguities are its own):
+the 1a/1b trials (same reason: the learners end up identical). Not so with
+`fallback=hold`, whose last valid winner carries over from one episode to the next.
+`--save DIR` writes the learners after each stage and `--resume DIR:3` starts at stage 3
+from them, to iterate on one stage. `--open-at M` moves the planner's door-opening
+distance (OPEN_AT). Each trial in `--json` has its end, final (x, y) and where that is
+(`Layout.place`), valid-agent rate, final and widest door opening (m). `--baseline knn:K`
+applies, whenever the tutor is silent, the majority action of the K nearest demonstrations
+instead of ALEX's proposal (`benchmarks/knn_baseline.py`; ALEX still learns, so agents and
+ambiguities are its own):
 is it the learner, or what is demonstrated and sensed, that limits a stage?
 Deterministic: the same arguments give the same numbers. `main(argv, observers=[f])` calls
 each `f` with every tick's `TickRecord` (the state the learners acted on, the tutor's
@@ -155,6 +157,7 @@ class TickRecord:
     command: object  # services.tutor.planner.TutorCommand
     taught: bool
     steps: dict
+    applied: bool = True  # False on the tick an episode ends on: acted on, never stepped
 
 
 class StuckCoach(Coach):
@@ -262,7 +265,7 @@ class Experiment:
             log.taught += teach
             if self.observers:
                 record = TickRecord(stage, mode, seed, world.tick, truth, obs, command,
-                                    bool(teach), steps)
+                                    bool(teach), steps, applied=not ended)
                 for observe_tick in self.observers:
                     observe_tick(record)
             if ended:
@@ -402,7 +405,8 @@ def seeds_for(spec: str | None, default: list[int]) -> list[int]:
 
 def main(argv=None, observers=()) -> int:
     """The command line; `observers` are called with every tick's `TickRecord`."""
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    # no abbreviations: benchmarks/trace_trial.py adds options the user did not give
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0], allow_abbrev=False)
     ap.add_argument("--demos", type=str, default=None,
                     help="demos per stage: N or N1a,N1b,N2,N3 (default: PaperConfig's)")
     ap.add_argument("--corrections", type=str, default=None, help="as --demos")

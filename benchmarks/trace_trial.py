@@ -34,6 +34,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from alex_agent.presets import DEFAULT_LEARNER, LEARNERS  # noqa: E402
 from benchmarks import paper_offline  # noqa: E402
 from benchmarks.paper_offline import STAGE_NAMES, WHEELS, TickRecord  # noqa: E402
 from services.runner.cli import parse_seeds  # noqa: E402
@@ -64,7 +65,7 @@ class Birth:
     def words(self) -> str:
         d = "-" if self.distance is None else f"{self.distance:.2f}"
         a = "-" if self.action is None else f"{self.action:g}"
-        return (f"{STAGE_NAMES[self.stage]}{KINDS.get(self.mode, self.mode)[0]} s{self.seed} "
+        return (f"{STAGE_NAMES[self.stage]} {KINDS.get(self.mode, self.mode)} s{self.seed} "
                 f"t{self.tick} ({self.x:.2f},{self.y:.2f},{math.degrees(self.yaw):.0f}) "
                 f"d={d} {self.phase or '-'} a={a}")
 
@@ -102,9 +103,10 @@ def contact_onsets(ticks: list[TickRecord]) -> list[int]:
 
 
 def origins(tracer: Tracer, ticks: list[TickRecord]) -> Counter:
-    """Where the wheels' deciding agents of `ticks` were made (one count per wheel)."""
-    return Counter(b.origin if b else "no agent" for r in ticks for e in WHEELS
-                   for b in (tracer.birth(e, r),))
+    """Where the wheels' deciding agents of `ticks` were made (one count per wheel), but
+    for the tick an episode ends on, whose actions the world never applies."""
+    return Counter(b.origin if b else "no agent" for r in ticks if r.applied
+                   for e in WHEELS for b in (tracer.birth(e, r),))
 
 
 def line(tracer: Tracer, k: int, r: TickRecord) -> str:
@@ -120,8 +122,9 @@ def line(tracer: Tracer, k: int, r: TickRecord) -> str:
         star = "*" if d.from_valid_agent else ""
         agents.append(f"#{d.agent_id}{star} " + (b.words() if b else "-"))
     contact = "c" if t.in_collision else " "
+    end = "" if r.applied else " | the end: acted on, not applied"
     return (f"{k:4} ({t.x:.2f},{t.y:.2f},{math.degrees(t.yaw):4.0f}) {contact} {readings} | "
-            f"wheels {actions} tutor {tutor} | " + " | ".join(agents))
+            f"wheels {actions} tutor {tutor} | " + " | ".join(agents) + end)
 
 
 def draw(path_png: Path, seed: int, ticks: list[TickRecord], title: str, obstacles: str) -> None:
@@ -154,8 +157,9 @@ def draw(path_png: Path, seed: int, ticks: list[TickRecord], title: str, obstacl
 
 
 def replica_args(rest: list[str], seeds: tuple[int, ...], stage: int) -> list[str]:
-    """The replica's arguments: `rest`, with the traced seeds as the trial seeds of `stage`
-    and no trials in stages 1a and 1b unless traced there, where `rest` does not say."""
+    """The replica's arguments: `rest`, and where it does not say, the traced seeds as the
+    trial seeds of `stage`, no trials in stages 1a and 1b unless traced there, and no stage
+    after `stage`."""
     given = {a.split("=", 1)[0] for a in rest if a.startswith("--")}
     listed = ",".join(map(str, seeds))
     out = list(rest)
@@ -163,6 +167,8 @@ def replica_args(rest: list[str], seeds: tuple[int, ...], stage: int) -> list[st
         out += ["--trial-seeds", listed]
     if "--stage-trials" not in given:
         out += ["--stage-trials", listed if stage < 2 else "none"]
+    if "--stages" not in given:
+        out += ["--stages", str(stage + 1)]
     return out + ["--quiet"] * ("--quiet" not in given)
 
 
@@ -182,6 +188,8 @@ def report_trial(tracer: Tracer, seed: int, out: Path, before: int = 8,
     if not runs:
         return f"seed {seed}: no stage-{stage} trial ran on it"
     ticks = runs[0]
+    again = (f" (it ran {len(runs)} times in the stage, as a trial seed and an extra seed; "
+             "the first is traced)") if len(runs) > 1 else ""
     out.mkdir(parents=True, exist_ok=True)
     name = f"trace-{stage}-{seed}"
     (out / f"{name}.txt").write_text(
@@ -191,14 +199,14 @@ def report_trial(tracer: Tracer, seed: int, out: Path, before: int = 8,
                f"not complete, ended at ({final.x:.2f}, {final.y:.2f})")
     title = f"stage {stage}, seed {seed}: {outcome}, {final.collisions} contact(s)"
     draw(out / f"{name}.png", seed, ticks, title, obstacles)
-    lines = [f"\n{title} in {len(ticks) - 1} ticks; {out / name}.txt and .png",
-             "  deciding agents over the trial, made in:"]
+    lines = [f"\n{title} in {len(ticks) - 1} ticks; {out / name}.txt and .png{again}",
+             "  deciding agents over the trial, made in (the 6 most frequent):"]
     lines += [f"    {n:4}  {origin}" for origin, n in origins(tracer, ticks).most_common(6)]
     onsets = contact_onsets(ticks)
     if onsets:
         near = [r for i in onsets for r in ticks[max(0, i - before):i]]
         lines.append(f"  over the {before} ticks before each of the {len(onsets)} contact "
-                     f"onsets (ticks {', '.join(map(str, onsets))}):")
+                     f"onsets (ticks {', '.join(map(str, onsets))}), made in:")
         lines += [f"    {n:4}  {origin}" for origin, n in origins(tracer, near).most_common(6)]
     return "\n".join(lines)
 
@@ -216,21 +224,34 @@ def main(argv=None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     split = argv.index("--") if "--" in argv else len(argv)
     args, rest = ap.parse_args(argv[:split]), argv[split + 1:]
-    if any(a.split("=", 1)[0] == "--baseline" for a in rest):
+    options = {a.split("=", 1)[0] for a in rest if a.startswith("--")}
+    if "--baseline" in options:
         ap.error("--baseline: a k-NN baseline has no agents to trace")
+    if "--resume" in options:
+        ap.error("--resume: the agents of saved learners have no birth to trace")
     if args.before < 0:
         ap.error(f"--before: ticks >= 0, got {args.before}")
     stage = STAGE_NAMES.index(args.stage)
-    known = argparse.ArgumentParser(add_help=False)
+    known = argparse.ArgumentParser(add_help=False, allow_abbrev=False)
     known.add_argument("--obstacles", default=DEFAULT_OBSTACLES)
-    known.add_argument("--stages", type=int, default=4)
+    known.add_argument("--stages", type=int, default=stage + 1)
+    known.add_argument("--learner", default=DEFAULT_LEARNER)
+    known.add_argument("--alex-set", action="append", default=[])
+    known.add_argument("--door-set", action="append", default=[])
     extra, _ = known.parse_known_args(rest)
+    fallbacks = [LEARNERS[extra.learner].fallback] if extra.learner in LEARNERS else []
+    fallbacks += [v.split("=", 1)[1] for v in extra.alex_set + extra.door_set
+                  if v.startswith("fallback=")]
+    if "hold" in fallbacks:
+        ap.error("fallback=hold carries its last valid winner from one trial to the next: "
+                 "a trial traced alone may differ from the full replicate's")
     if extra.obstacles not in OBSTACLE_COLOURS:
         ap.error(f"--obstacles: one of {', '.join(OBSTACLE_COLOURS)}")
     if stage >= extra.stages:
         ap.error(f"--stage {args.stage}: the replica runs only {extra.stages} stages")
-    tracer = run_trace(rest, args.seeds, stage)
-    for seed in args.seeds:
+    seeds = tuple(dict.fromkeys(args.seeds))  # each once, in the order given
+    tracer = run_trace(rest, seeds, stage)
+    for seed in seeds:
         print(report_trial(tracer, seed, Path(args.out), args.before, extra.obstacles))
     return 0
 

@@ -21,24 +21,57 @@ def traced():
     return trace_trial.run_trace(list(TEACHING), (1001,), stage=0)
 
 
-@pytest.fixture(scope="module")
-def full_run(tmp_path_factory):
+def replica_run(path, observers=()) -> dict:
     from benchmarks import paper_offline
 
-    path = tmp_path_factory.mktemp("replica") / "run.json"
     paper_offline.main([*TEACHING, "--trial-seeds", "1000,1001", "--quiet", "--json",
-                        str(path)])
-    return json.loads(path.read_text())
+                        str(path)], observers=observers)
+    run = json.loads(path.read_text())
+    for stage in run["stages"]:
+        stage.pop("wall_s")
+    run["args"].pop("json")
+    return run
+
+
+@pytest.fixture(scope="module")
+def full_run(tmp_path_factory):
+    return replica_run(tmp_path_factory.mktemp("replica") / "run.json")
 
 
 def test_the_traced_trial_is_the_full_replicates_trial_on_its_seed(traced, full_run):
+    from services.tutor.grid import path_length
+
     trial = next(t for t in full_run["stages"][0]["trials"] if t["seed"] == 1001)
     (ticks,) = traced.trials[1001]
     final = ticks[-1].truth
     assert len(ticks) == trial["ticks"] + 1  # the learners also act on the final state
+    assert [r.applied for r in ticks] == [True] * trial["ticks"] + [False]
     assert [round(final.x, 2), round(final.y, 2)] == trial["final"]
-    assert final.collisions == trial["collisions"]
-    assert final.complete == trial["complete"]
+    assert (final.collisions, final.complete, final.door_reached) == \
+        (trial["collisions"], trial["complete"], trial["door_reached"])
+    assert round(path_length([(r.truth.x, r.truth.y) for r in ticks]), 3) == \
+        trial["path_length"]
+    valid = [r.steps[e].decision.from_valid_agent for r in ticks if r.applied
+             for e in ("left-wheel", "right-wheel") if r.steps[e].value is not None]
+    assert round(sum(valid) / len(valid), 3) == trial["valid_rate"]
+
+
+def test_observers_change_nothing_in_the_run(full_run, tmp_path):
+    ticks = []
+    assert replica_run(tmp_path / "observed.json", observers=[ticks.append]) == full_run
+    assert len(ticks) > sum(t["ticks"] for t in full_run["stages"][0]["trials"])
+
+
+def test_the_replicas_arguments_keep_what_the_user_gave():
+    from benchmarks.trace_trial import replica_args
+
+    assert replica_args(["--demo-offset", "7"], (3504, 3509), stage=3) == [
+        "--demo-offset", "7", "--trial-seeds", "3504,3509", "--stage-trials", "none",
+        "--stages", "4", "--quiet"]
+    assert replica_args([], (5,), stage=1) == [
+        "--trial-seeds", "5", "--stage-trials", "5", "--stages", "2", "--quiet"]
+    given = ["--trial-seeds=1,2", "--stage-trials", "3", "--stages=4", "--quiet"]
+    assert replica_args(given, (5,), stage=2) == given
 
 
 def test_agents_are_born_only_on_taught_ticks_and_every_decision_has_a_birth(traced):
@@ -52,7 +85,7 @@ def test_agents_are_born_only_on_taught_ticks_and_every_decision_has_a_birth(tra
         assert r.mode == "silent" and not r.taught
         for effector in ("left-wheel", "right-wheel"):
             step = r.steps[effector]
-            assert step.born == range(step.born.start, step.born.start)  # none in a trial
+            assert not step.born  # no agent is made in a trial
             assert step.decision.agent_id is not None
             birth = traced.birth(effector, r)
             assert birth is not None and birth.stage == 0
@@ -70,8 +103,12 @@ def test_the_report_writes_one_line_per_tick_and_the_map(traced, tmp_path):
     assert first.words() in lines[0]
     png = (tmp_path / "trace-1a-1001.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
-    assert "deciding agents over the trial, made in:" in summary
-    assert f"{first.origin}" in summary
+    assert lines[-1].endswith("| the end: acted on, not applied")
+    assert not any("the end" in text for text in lines[:-1])
+    head = "deciding agents over the trial, made in (the 6 most frequent):"
+    assert head in summary and first.origin in summary
+    counts = trace_trial.origins(traced, ticks)
+    assert sum(counts.values()) == 2 * (len(ticks) - 1)  # both wheels, every applied tick
     assert trace_trial.report_trial(traced, 4242, tmp_path) == \
         "seed 4242: no stage-1a trial ran on it"
 
@@ -91,6 +128,9 @@ def test_contact_onsets_are_the_first_tick_of_each_contact(traced):
     (["--seeds", "1000", "--stage", "3", "--", "--stages", "2"], "runs only 2 stages"),
     (["--seeds", "1000", "--before", "-1"], "--before: ticks >= 0"),
     (["--seeds", "1000", "--", "--obstacles", "pink"], "--obstacles: one of"),
+    (["--seeds", "1000", "--", "--resume", "dir:3"], "saved learners have no birth"),
+    (["--seeds", "1000", "--", "--alex-set", "fallback=hold"], "fallback=hold carries"),
+    (["--seeds", "1000", "--", "--door-set=fallback=hold"], "fallback=hold carries"),
 ])
 def test_the_command_line_refuses_what_it_cannot_trace(argv, words, capsys):
     from benchmarks import trace_trial
