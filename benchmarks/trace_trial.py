@@ -4,11 +4,13 @@ chosen trials traced back to the teaching that made the deciding agent.
     .venv/bin/python benchmarks/trace_trial.py --seeds 3504,3509 [--stage 3] \\
         [--out results/trace] [--before 8] -- --demo-offset 20000 [paper_offline.py arguments]
 
-The replica (benchmarks/paper_offline.py) runs as the arguments after `--` say. Its trial
-seeds are `--seeds` and the trials of stages 1a and 1b are skipped (`--stage-trials none`)
-unless those arguments say otherwise: no learning happens in silent trials, so a trial
-traced here is the trial of the same seed in the full replicate. For each traced trial it
-writes, in `--out`:
+The replica (benchmarks/paper_offline.py) runs as the arguments after `--` say. Where they
+do not say: its trial seeds are `--seeds`, the trials of stages 1a and 1b are skipped
+unless the traced stage is one of them, and it stops after the traced stage. No learning
+happens in silent trials, so a trial traced here is the trial of the same seed in the full
+replicate (`fallback=hold`, whose last winner carries over from one trial to the next, and
+`--resume`, whose saved agents have no birth to trace, are refused). For each traced trial
+it writes, in `--out`:
 
 - `trace-<stage>-<seed>.txt`, one line per tick: the pose, `c` while touching something,
   the distance and encoder readings, each wheel's action and the key the tutor would have
