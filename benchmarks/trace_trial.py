@@ -214,13 +214,15 @@ def report_trial(tracer: Tracer, seed: int, out: Path, before: int = 8,
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0],
+    ap = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()),
                                  usage="%(prog)s --seeds LIST [options] -- [paper_offline.py "
                                  "arguments]")
     ap.add_argument("--seeds", type=parse_seeds, required=True,
                     help="the trial seeds to trace, e.g. 3504,3509 or 3500-3503")
-    ap.add_argument("--stage", choices=STAGE_NAMES, default="3")
-    ap.add_argument("--out", default="results/trace")
+    ap.add_argument("--stage", choices=STAGE_NAMES, default="3",
+                    help="the stage whose trials are traced (default 3)")
+    ap.add_argument("--out", default="results/trace",
+                    help="where the .txt and .png of each trial go (default results/trace)")
     ap.add_argument("--before", type=int, default=8, metavar="TICKS",
                     help="count the deciding agents of this many ticks before each contact")
     argv = list(sys.argv[1:] if argv is None else argv)
