@@ -130,39 +130,27 @@ def line(tracer: Tracer, k: int, r: TickRecord) -> str:
 
 
 def draw(path_png: Path, seed: int, ticks: list[TickRecord], title: str, obstacles: str) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     from services.tutor.offline import run_offline
     from services.world.arena import generate_layout
-    from services.world.topdown import draw_arena, draw_path
+    from services.world.topdown import render_topdown
 
-    layout = generate_layout(seed)
-    x0, y0, x1, y1 = layout.bounds
-    fig, ax = plt.subplots(figsize=(7, 7 * (y1 - y0) / (x1 - x0) + 0.4), dpi=100)
-    draw_arena(ax, layout, obstacles=obstacles)
-    draw_path(ax, run_offline(seed, trajectory=True)["trajectory"], "C0", "the tutor alone")
-    draw_path(ax, [(r.truth.x, r.truth.y) for r in ticks], "C1", "the learners")
-    hits = [ticks[i].truth for i in contact_onsets(ticks)]
-    if hits:
-        ax.plot([t.x for t in hits], [t.y for t in hits], "x", color="red", ms=9, mew=2,
-                zorder=9, label="contact")
-    ax.set_title(title)
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-    ax.legend(loc="lower right", fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path_png)
-    plt.close(fig)
+    hits = [(ticks[i].truth.x, ticks[i].truth.y) for i in contact_onsets(ticks)]
+    render_topdown(generate_layout(seed), str(path_png),
+                   [("the tutor alone", run_offline(seed, trajectory=True)["trajectory"]),
+                    ("the learners", [(r.truth.x, r.truth.y) for r in ticks])],
+                   title=title, obstacles=obstacles, marks=[("contact", hits)])
+
+
+def given_options(argv: list[str]) -> set[str]:
+    """The long options `argv` names, `--opt value` and `--opt=value` alike."""
+    return {a.split("=", 1)[0] for a in argv if a.startswith("--")}
 
 
 def replica_args(rest: list[str], seeds: tuple[int, ...], stage: int) -> list[str]:
     """The replica's arguments: `rest`, and where it does not say, the traced seeds as the
     trial seeds of `stage`, no trials in stages 1a and 1b unless traced there, and no stage
     after `stage`."""
-    given = {a.split("=", 1)[0] for a in rest if a.startswith("--")}
+    given = given_options(rest)
     listed = ",".join(map(str, seeds))
     out = list(rest)
     if "--trial-seeds" not in given:
@@ -228,7 +216,7 @@ def main(argv=None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     split = argv.index("--") if "--" in argv else len(argv)
     args, rest = ap.parse_args(argv[:split]), argv[split + 1:]
-    options = {a.split("=", 1)[0] for a in rest if a.startswith("--")}
+    options = given_options(rest)
     if "--baseline" in options:
         ap.error("--baseline: a k-NN baseline has no agents to trace")
     if "--resume" in options:

@@ -66,10 +66,11 @@ def render_topdown(
     door_opening: float = 0.0,
     title: str | None = None,
     obstacles: str = DEFAULT_OBSTACLES,
+    marks: Sequence = (),
 ) -> str:
     """Draw the arena (see `draw_arena`; `obstacles` names their colour), optional
-    trajectories (sequences of (x, y), or (label, points) pairs) and an optional rover
-    pose (x, y, yaw); save a PNG."""
+    trajectories (sequences of (x, y), or (label, points) pairs), an optional rover
+    pose (x, y, yaw) and optional marks ((label, points) pairs, red crosses); save a PNG."""
     x0, y0, x1, y1 = layout.bounds
     fig, ax = plt.subplots(figsize=(7, 7 * (y1 - y0) / (x1 - x0) + 0.4), dpi=100)
     draw_arena(ax, layout, door_opening, obstacles=obstacles)
@@ -78,6 +79,10 @@ def render_topdown(
         draw_path(ax, pts, f"C{k % 10}", label)
     if rover_pose is not None:
         _rover(ax, *rover_pose, face=(0.15, 0.15, 0.15))
+    for label, points in marks:
+        if len(points):
+            ax.plot([p[0] for p in points], [p[1] for p in points], "x", color="red", ms=9,
+                    mew=2, zorder=9, label=label)
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.set_title(title or f"seed {layout.seed}: area A | door | area B")

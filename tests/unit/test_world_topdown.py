@@ -21,6 +21,18 @@ def test_topdown_png_with_trajectory_and_pose(tmp_path):
     assert img is not None and img.shape[0] > 200 and img.shape[1] > 300
 
 
+def test_topdown_marks_are_red_crosses_where_given(tmp_path):
+    lay = generate_layout(3)
+    plain = cv2.imread(render_topdown(lay, str(tmp_path / "plain.png")))
+    marked = cv2.imread(render_topdown(lay, str(tmp_path / "marked.png"),
+                                       marks=[("contact", [(2.5, 3.5)]), ("none", [])]))
+
+    def red(img) -> int:  # pure red pixels (BGR); the walls of area A are red too
+        return int(((img[..., 2] > 200) & (img[..., 1] < 60) & (img[..., 0] < 60)).sum())
+
+    assert red(marked) > red(plain) + 50
+
+
 def test_camera_png(tmp_path):
     with World(WorldConfig()) as w:
         w.reset(3)
