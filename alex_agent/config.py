@@ -55,6 +55,12 @@ class AlexConfig(BaseModel):
         "only those bounding the most present signals, so that agents born before a sensor "
         "joined (insensitive to it) stop deciding once agents that bound it exist (see "
         "decide.most_bounded); learning still uses every valid agent")
+    covers: Literal["valid", "deciders"] = Field(
+        "valid", description="which valid agents that agree with the tutor make a "
+        "demonstration already known (no expansion, no creation): every one (spec), or only "
+        "the deciders, so that a demonstration which only an agent that may not decide agrees "
+        "with still gives a deciding agent, and only deciders are expanded (the same as "
+        "'valid' with deciders='all')")
 
     boxes: Literal["spec", "consistent"] = Field(
         "spec", description="how boxes grow: as the spec says, or never over a remembered "

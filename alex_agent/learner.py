@@ -149,7 +149,7 @@ class Alex:
         utility = None if row is None else float(agents.utility[row])
         self.counters.ticks += 1
         if tutor_action is not None and sig.present.any():
-            self._learn(valid_rows, tutor_action)
+            self._learn(valid_rows, tutor_action, among)
             if proposal is not None and abs(proposal - tutor_action) <= self.tolerance:
                 self.counters.agreements += 1
         applied = tutor_action if tutor_action is not None else proposal
@@ -168,8 +168,10 @@ class Alex:
             raise ValueError(f"tutor action {value!r} is not finite")
         return min(max(value, self.action_range[0]), self.action_range[1])
 
-    def _learn(self, valid_rows: np.ndarray, t: float) -> None:
-        """Feedback, reduction + suppression, expansion, creation; then remember the demo."""
+    def _learn(self, valid_rows: np.ndarray, t: float, among: np.ndarray | None) -> None:
+        """Feedback, reduction + suppression, expansion, creation; then remember the demo.
+        ``among``: the deciders' rows (None: every agent); with ``covers='deciders'`` only a
+        decider that agrees makes the demonstration known, and only deciders expand."""
         agents, sig, cfg, tol = self._agents, self._sig, self.config, self.tolerance
         same = np.abs(agents.action[valid_rows] - t) <= tol
         rate = cfg.utility_rate
@@ -178,12 +180,20 @@ class Alex:
         agents.n_right[valid_rows[same]] += 1
         agents.n_wrong[valid_rows[~same]] += 1
         agents.changed.update(agents.ids[valid_rows].tolist())
+        deciders = None  # ids: rows shift when reduction removes an agent
+        if cfg.covers == "deciders" and among is not None:
+            deciders = agents.ids[among].copy()
+            known = bool(np.isin(agents.ids[valid_rows[same]], deciders).any())
+        else:
+            known = bool(same.any())
         for aid in agents.ids[valid_rows[~same]].tolist():
             if adapt.reduce(agents, sig, self._window, cfg, agents.row_of[aid], tol):
                 self.counters.agents_destroyed += 1
-        if not same.any():
+        if not known:
             rows = agents.extensible(sig.xa, sig.xb)
             rows = rows[np.abs(agents.action[rows] - t) <= tol]
+            if deciders is not None:
+                rows = rows[np.isin(agents.ids[rows], deciders)]
             target = decide.nearest(agents, sig, rows) if rows.size else None
             if cfg.boxes == "consistent":
                 window = self._window

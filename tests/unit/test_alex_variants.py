@@ -101,8 +101,59 @@ def test_most_bounded_deciders_leave_agents_born_before_a_sensor_out(fallback):
     assert after[0] == before[0] + 1
 
 
+def _known_only_to_an_old_agent(covers: str) -> Alex:
+    """Agent 0 (action 1) learnt on a alone; b joins and agent 1 (action -1) is made
+    elsewhere, bounding a and b; then a demonstration of 1 where agent 0 is valid (it
+    ignores b) but agent 1 is not."""
+    alex = Alex((-1, 1), AlexConfig(deciders="most-bounded", covers=covers))
+    alex.declare_signal("a", 0, 1)
+    alex.step({"a": 0.5}, 1.0)
+    alex.declare_signal("b", 0, 1)
+    alex.step({"a": 0.1, "b": 0.9}, -1.0)
+    alex.step({"a": 0.5, "b": 0.2}, 1.0)
+    return alex
+
+
+def test_covers_deciders_makes_a_deciding_agent_where_only_an_old_one_agreed():
+    old = _known_only_to_an_old_agent("valid")
+    assert old.n_agents == 2  # agent 0 agreed: nothing made, though it may not decide
+    assert old.step({"a": 0.5, "b": 0.2}) == -1.0  # so agent 1, the nearest decider, acts
+    assert not old.last_decision.from_valid_agent
+    new = _known_only_to_an_old_agent("deciders")
+    assert new.n_agents == 3
+    assert new.step({"a": 0.5, "b": 0.2}) == 1.0  # as taught, by the agent made there
+    assert new.last_decision.from_valid_agent
+    assert new.last_decision.agent_id == 2
+
+
+def test_covers_deciders_expands_only_deciders():
+    """An old agent (unbounded on b) within a step of x is not grown: a decider is made."""
+    for covers, made in (("valid", 0), ("deciders", 1)):
+        alex = Alex((-1, 1), AlexConfig(deciders="most-bounded", covers=covers))
+        alex.declare_signal("a", 0, 1)
+        alex.step({"a": 0.5}, 1.0)
+        alex.declare_signal("b", 0, 1)
+        alex.step({"a": 0.1, "b": 0.9}, -1.0)
+        n = alex.n_agents
+        alex.step({"a": 0.8, "b": 0.2}, 1.0)  # outside agent 0's box, within its step
+        assert alex.n_agents == n + made, covers
+
+
+def test_covers_deciders_changes_nothing_when_every_agent_decides():
+    def run(covers):
+        alex = Alex((-1, 1), AlexConfig(covers=covers))
+        alex.declare_signal("a", 0, 1)
+        alex.step({"a": 0.5}, 1.0)
+        alex.declare_signal("b", 0, 1)
+        for a, b, t in ((0.1, 0.9, -1.0), (0.5, 0.2, 1.0), (0.3, 0.3, -1.0)):
+            alex.step({"a": a, "b": b}, t)
+        return alex.snapshot()
+    assert run("deciders") == run("valid")
+
+
 def test_store_keeps_the_variant_fields(tmp_path):
-    cfg = AlexConfig(winner="specific", fallback="vote", fallback_k=3, deciders="most-bounded")
+    cfg = AlexConfig(winner="specific", fallback="vote", fallback_k=3, deciders="most-bounded",
+                     covers="deciders")
     alex = Alex((-1, 1), cfg, store=tmp_path / "s.db")
     alex.step({"a": 0.1}, 1.0)
     alex.close()
