@@ -13,7 +13,11 @@ today's teaching schedule, its demonstrations not yet nudged (README, Results):
   the last 2000 demonstrations of another action (AlexConfig.boxes); only the agents
   that bound every sensor now alive decide, the nearest of them when none is valid. Its
   boxes are nearly points, so its relevance and bound figures tell a designer less than
-  the specification's.
+  the specification's. Since covers='deciders' (a demonstration is known only when a
+  deciding agent agrees; README, Results), with nudged demonstrations: validation-16
+  stage 3 269/320 against 275/320 and stage 2 door 305/320 against 289/320; confirmation
+  246/320 against 231/320 and 269/320 against 254/320; stage 1b drove 1 m clean in
+  20/160 and 3/160 against 26/160 and 10/160.
 - `memory`: small boxes grown by small steps with the same deciders: ALEX as a
   nearest-neighbour memory of the demonstrations. Stage 3 82/160, stage 2 door 109/160,
   but stage 1b drove 1 m collision-free in 38/80.
@@ -29,7 +33,7 @@ SPEC = AlexConfig()
 MEMORY = AlexConfig(creation_radius=0.005, avt_initial_step=0.002, fallback="nearest-all",
                     deciders="most-bounded")
 CONSISTENT = AlexConfig(creation_radius=0.005, avt_initial_step=0.02, fallback="nearest-all",
-                        deciders="most-bounded", boxes="consistent")
+                        deciders="most-bounded", covers="deciders", boxes="consistent")
 LEARNERS: dict[str, AlexConfig] = {"spec": SPEC, "memory": MEMORY, "consistent": CONSISTENT}
 DEFAULT_LEARNER = "consistent"
 
