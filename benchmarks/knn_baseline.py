@@ -61,7 +61,7 @@ class KnnPolicy:
 
     def step(self, observation: Mapping[str, float], tutor_action: float | None = None):
         self.alex.step(observation, tutor_action=tutor_action)
-        x = np.array([observation.get(k, np.nan) / self.span[k] for k in self.keys])
+        x = self._vector(observation)
         if tutor_action is not None:
             self._rows.append(x)
             self._actions.append(float(tutor_action))
@@ -69,9 +69,11 @@ class KnnPolicy:
             return float(tutor_action)
         return self.propose(x)
 
-    def propose(self, x: np.ndarray) -> float | None:
-        if not self._rows:
-            return None
+    def _vector(self, observation: Mapping[str, float]) -> np.ndarray:
+        return np.array([observation.get(k, np.nan) / self.span[k] for k in self.keys])
+
+    def _nearest_rows(self, x: np.ndarray) -> np.ndarray:
+        """The k demonstrations nearest to x, nearest first (ties: the earlier)."""
         if self._table is None or self._table.shape[1] != x.size:
             self._table = np.full((len(self._rows), x.size), np.nan)
             for i, row in enumerate(self._rows):
@@ -80,7 +82,23 @@ class KnnPolicy:
         full = ~np.isnan(table).any(axis=1)
         rows = np.flatnonzero(full) if full.any() else np.arange(len(table))
         d = np.nansum((table[rows] - x) ** 2, axis=1)
-        nearest = rows[np.argsort(d, kind="stable")[: self.k]]
-        acts = np.asarray(self._actions)[nearest]
+        return rows[np.argsort(d, kind="stable")[: self.k]]
+
+    def propose(self, x: np.ndarray) -> float | None:
+        if not self._rows:
+            return None
+        acts = np.asarray(self._actions)[self._nearest_rows(x)]
         votes = np.array([np.sum(np.abs(acts - a) <= self.tolerance) for a in acts])
         return float(acts[int(np.flatnonzero(votes == votes.max())[0])])
+
+    def nearest_demonstration(self, observation: Mapping[str, float]):
+        """``(values, action)`` of the demonstration nearest to ``observation`` as this
+        baseline sees it (``values``: the signals it has, in their units); None before any.
+        Learns nothing."""
+        if not self._rows:
+            return None
+        i = int(self._nearest_rows(self._vector(observation))[0])
+        row = self._table[i]
+        values = {k: float(v * self.span[k]) for k, v in zip(self.keys, row, strict=True)
+                  if not np.isnan(v)}
+        return values, self._actions[i]

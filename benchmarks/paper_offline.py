@@ -146,7 +146,8 @@ class LearnerStep:
 class TickRecord:
     """What an observer of `Experiment` sees each tick (benchmarks/trace_trial.py): the
     episode, the state the learners acted on, the tutor's command and whether it was
-    taught, and each learner's step."""
+    taught, and each learner's step; `learners` are the Experiment's learners themselves
+    (to read, not to change)."""
 
     stage: int
     mode: str
@@ -158,6 +159,7 @@ class TickRecord:
     taught: bool
     steps: dict
     applied: bool = True  # False on the tick an episode ends on: acted on, never stepped
+    learners: dict = field(default_factory=dict)
 
 
 class StuckCoach(Coach):
@@ -265,7 +267,8 @@ class Experiment:
             log.taught += teach
             if self.observers:
                 record = TickRecord(stage, mode, seed, world.tick, truth, obs, command,
-                                    bool(teach), steps, applied=not ended)
+                                    bool(teach), steps, applied=not ended,
+                                    learners=self.learners)
                 for observe_tick in self.observers:
                     observe_tick(record)
             if ended:
