@@ -28,6 +28,7 @@ class KnnPolicy:
         self.span: dict[str, float] = {}
         self._rows: list[np.ndarray] = []
         self._actions: list[float] = []
+        self._observations: list[dict[str, float]] = []  # as given, for nearest_demonstration
         self._table: np.ndarray | None = None  # the rows as one array, rebuilt when stale
 
     # what the replica reads from a learner
@@ -65,6 +66,8 @@ class KnnPolicy:
         if tutor_action is not None:
             self._rows.append(x)
             self._actions.append(float(tutor_action))
+            self._observations.append({k: float(observation[k]) for k in self.keys
+                                       if k in observation})
             self._table = None
             return float(tutor_action)
         return self.propose(x)
@@ -93,12 +96,9 @@ class KnnPolicy:
 
     def nearest_demonstration(self, observation: Mapping[str, float]):
         """``(values, action)`` of the demonstration nearest to ``observation`` as this
-        baseline sees it (``values``: the signals it has, in their units); None before any.
-        Learns nothing."""
+        baseline sees it (``values``: the declared signals it had, as they were read);
+        None before any. Learns nothing."""
         if not self._rows:
             return None
         i = int(self._nearest_rows(self._vector(observation))[0])
-        row = self._table[i]
-        values = {k: float(v * self.span[k]) for k, v in zip(self.keys, row, strict=True)
-                  if not np.isnan(v)}
-        return values, self._actions[i]
+        return dict(self._observations[i]), self._actions[i]

@@ -22,7 +22,8 @@ With a default before `covers="deciders"` (`-- --alex-set covers=valid`), over
 3010-3019 --stage-trials none`), stage 3's fallback kept 21 of the 504 (README,
 `AlexConfig.covers`).
 
-Silent trials change no learner, so the shadow changes nothing in the run.
+The shadow only reads: the run is the replica's, figure for figure (`--resume`, whose
+agents were taught before the shadow could see it, is refused).
 """
 
 from __future__ import annotations
@@ -153,6 +154,9 @@ def run_shadow(rest: list[str]) -> Shadow:
     if any(a == "--baseline" or a.startswith("--baseline=") for a in rest):
         raise SystemExit("shadow_knn.py: the shadow is the 1-NN; run the agents, "
                          "not --baseline")
+    if any(a == "--resume" or a.startswith("--resume=") for a in rest):
+        raise SystemExit("shadow_knn.py: --resume loads agents taught before the run, "
+                         "which the shadow never saw")
     shadow = Shadow()
     paper_offline.main(rest + ["--quiet"] * ("--quiet" not in rest), observers=[shadow])
     return shadow

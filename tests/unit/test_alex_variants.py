@@ -256,3 +256,32 @@ def test_the_deciders_fast_paths_equal_their_definitions():
             a = np.flatnonzero(rng.random(agents.n) < 0.5)
             b = np.flatnonzero(rng.random(agents.n) < 0.5)
             assert np.array_equal(decide.restrict(a, b, agents.n), np.intersect1d(a, b))
+
+
+@pytest.mark.parametrize("boxes", ["spec", "consistent"])
+def test_with_covers_deciders_every_demonstration_is_then_acted_on_as_taught(boxes):
+    """After each taught tick, the same observation silently gets the taught action from a
+    valid agent, also while reductions destroy agents and after a sensor joins; with
+    covers='valid' it does not (an old agent that agreed may not decide)."""
+    def misses(covers: str) -> tuple[int, int]:
+        rng = np.random.default_rng(3)
+        alex = Alex((-1, 1), AlexConfig(deciders="most-bounded", covers=covers, boxes=boxes,
+                                        creation_radius=0.1, avt_initial_step=0.05))
+        alex.declare_signal("a", 0, 1)
+        alex.declare_signal("b", 0, 1)
+        missed = 0
+        for i in range(400):
+            obs = {"a": float(rng.random())}
+            if i >= 40:  # b joins
+                obs["b"] = float(rng.random())
+            t = 1.0 if (obs["a"] > 0.5) != (obs.get("b", 0.0) > 0.7) else -1.0
+            if rng.random() < 0.1:
+                t = -t
+            alex.step(obs, t)
+            out = alex.step(obs)
+            missed += not (alex.last_decision.from_valid_agent and abs(out - t) <= 1e-9)
+        return missed, alex.counters.agents_destroyed
+
+    missed, destroyed = misses("deciders")
+    assert destroyed > 0 and missed == 0
+    assert misses("valid")[0] > 0

@@ -1,54 +1,117 @@
-"""benchmarks/shadow_knn.py: the 1-NN shadow is the replica's 1-NN baseline, it changes
-nothing in the run, and its counts add up (real PyBullet, stages 1a and 1b)."""
+"""benchmarks/shadow_knn.py: the 1-NN shadow is the replica's 1-NN baseline, its counts are
+those of the run's own ticks, and it changes nothing in the run (real PyBullet, stages 1a
+and 1b)."""
 
 from __future__ import annotations
+
+import json
+from collections import Counter
 
 import pytest
 
 from alex_agent import Alex, AlexConfig
 
 TEACHING = ["--stages", "2", "--demos", "1", "--corrections", "1", "--trial-seeds", "1000"]
+WHEELS = ("left-wheel", "right-wheel")
+
+
+def replica(path=None, observers=()) -> dict | None:
+    from benchmarks import paper_offline
+
+    json_args = ["--json", str(path)] if path else []
+    paper_offline.main([*TEACHING, "--quiet", *json_args], observers=observers)
+    if path is None:
+        return None
+    run = json.loads(path.read_text())
+    for stage in run["stages"]:
+        stage.pop("wall_s")
+    run["args"].pop("json")
+    return run
 
 
 @pytest.fixture(scope="module")
 def shadowed():
-    from benchmarks import paper_offline, shadow_knn
+    from benchmarks import shadow_knn
 
-    records, actions = [], []
+    records = []
     shadow = shadow_knn.Shadow()
 
     def observe(record):
         shadow(record)
-        records.append(record)
+        actions = {}
         if record.mode == "silent" and record.applied:
-            nearest = shadow.knn["left-wheel"].nearest_demonstration(record.obs)
-            actions.append(None if nearest is None else nearest[1])
+            for wheel in WHEELS:
+                nearest = shadow.knn[wheel].nearest_demonstration(record.obs)
+                actions[wheel] = None if nearest is None else nearest[1]
+        records.append((record, actions))
 
-    paper_offline.main([*TEACHING, "--quiet"], observers=[observe])
-    return shadow, records, actions
+    replica(observers=[observe])
+    return shadow, records
 
 
-def test_the_shadow_acts_as_the_replicas_baseline_on_every_silent_tick(shadowed):
-    """The same taught ticks replayed into the 1-NN baseline, declared as the replica
-    declares it stage by stage, propose the shadow's action on every silent tick."""
+def replayed_baseline_actions(records, wheel):
+    """The replica's 1-NN baseline, declared stage by stage as the replica declares it and
+    taught the run's taught ticks: its action on each silent tick."""
     from benchmarks.knn_baseline import KnnPolicy
     from benchmarks.paper_offline import RANGES, sensor_specs
 
-    shadow, records, actions = shadowed
-    baseline = KnnPolicy(Alex(RANGES["left-wheel"], AlexConfig()), k=1)
-    stage, expected = None, []
-    for r in records:
+    baseline = KnnPolicy(Alex(RANGES[wheel], AlexConfig()), k=1)
+    stage, actions = None, []
+    for r, _ in records:
         if r.stage != stage:
             stage = r.stage
             for sid, (lo, hi) in sensor_specs(stage).items():
                 baseline.declare_signal(sid, lo, hi)
         if r.taught:
-            baseline.step(r.obs, r.steps["left-wheel"].tutor_action)
+            baseline.step(r.obs, r.steps[wheel].tutor_action)
         elif r.mode == "silent" and r.applied:
-            expected.append(baseline.step(r.obs))
+            actions.append(baseline.step(r.obs))
+    return actions
+
+
+@pytest.mark.parametrize("wheel", WHEELS)
+def test_the_shadow_acts_as_the_replicas_baseline_on_every_silent_tick(shadowed, wheel):
+    _, records = shadowed
+    expected = replayed_baseline_actions(records, wheel)
+    shadow_actions = [a[wheel] for r, a in records if a]
     assert len(expected) > 50 and None not in expected
-    assert actions == expected
+    assert shadow_actions == expected
     assert len(set(expected)) > 1  # not one action throughout
+
+
+def test_the_counts_are_the_runs_own_ticks(shadowed):
+    """Recounted from the records: the agents' proposals and the tutor's commands, and the
+    replayed baseline's actions; per stage and decision path."""
+    from benchmarks.paper_offline import STAGE_NAMES
+
+    shadow, records = shadowed
+    knn = {w: iter(replayed_baseline_actions(records, w)) for w in WHEELS}
+    expected: dict[tuple[str, str], Counter] = {}
+    for r, actions in records:
+        if not actions:
+            continue
+        tutor = {"left-wheel": r.command.left, "right-wheel": r.command.right}
+        for wheel in WHEELS:
+            d, k = r.steps[wheel].decision, next(knn[wheel])
+            path = "valid agent" if d.from_valid_agent else "fallback"
+            c = expected.setdefault((STAGE_NAMES[r.stage], path), Counter())
+            ok_a, ok_k = abs(d.proposal - tutor[wheel]) <= 10, abs(k - tutor[wheel]) <= 10
+            c.update(ticks=1, agents_right=ok_a, knn_right=ok_k,
+                     differ=abs(d.proposal - k) > 10, only_agents_right=ok_a and not ok_k,
+                     only_knn_right=ok_k and not ok_a)
+    got = {key: Counter({n: v for n, v in c.items() if n != "only_knn_right_kept" and v})
+           for key, c in shadow.counts.items()}
+    assert got == {key: +c for key, c in expected.items()}
+    assert {s for s, _ in got} == {"1a", "1b"}
+    assert all(c["only_knn_right_kept"] <= c["only_knn_right"]
+               for c in shadow.counts.values())
+
+
+def test_the_shadow_changes_nothing_in_the_run(tmp_path):
+    from benchmarks import shadow_knn
+
+    assert replica(tmp_path / "with.json", observers=[shadow_knn.Shadow()]) == \
+        replica(tmp_path / "without.json")
 
 
 def test_a_demonstration_is_kept_when_a_deciding_agent_of_its_action_holds_it():
@@ -67,22 +130,9 @@ def test_a_demonstration_is_kept_when_a_deciding_agent_of_its_action_holds_it():
     assert kept_by_a_decider(alex, {"a": 0.1, "b": 0.5}, -1.0)
 
 
-def test_counts_add_up_over_the_silent_ticks(shadowed):
-    from benchmarks.paper_offline import STAGE_NAMES
+def test_the_command_line_refuses_what_the_shadow_cannot_follow():
+    from benchmarks import shadow_knn
 
-    shadow, records, _ = shadowed
-    silent = [r for r in records if r.mode == "silent" and r.applied and not r.taught]
-    per_stage = {}
-    for r in silent:
-        per_stage[STAGE_NAMES[r.stage]] = per_stage.get(STAGE_NAMES[r.stage], 0) + 2
-    counted = {}
-    for (stage, _path), c in shadow.counts.items():
-        counted[stage] = counted.get(stage, 0) + c["ticks"]
-        assert c["only_knn_right"] <= c["knn_right"] and c["only_agents_right"] <= \
-            c["agents_right"]
-        assert c["only_knn_right"] + c["only_agents_right"] <= c["differ"]
-        assert c["only_knn_right_kept"] <= c["only_knn_right"]
-    assert counted == per_stage and set(counted) == {"1a", "1b"}
-    valid = sum(r.steps[w].decision.from_valid_agent for r in silent
-                for w in ("left-wheel", "right-wheel"))
-    assert sum(c["ticks"] for (s, p), c in shadow.counts.items() if p == "valid agent") == valid
+    for rest in (["--baseline", "knn:1"], ["--resume", "/tmp/x:3"]):
+        with pytest.raises(SystemExit, match="shadow_knn.py"):
+            shadow_knn.run_shadow(rest)
