@@ -75,7 +75,9 @@ NUDGES = 0.05
 # completed 264/320 against 275/320 (paired -3.4 points, -8.1 to +1.2) and stage 2 reached
 # the door in 299/320 against 289/320. With 0.05 in every stage, 268/320 and 294/320.
 # On confirmation, 0.1 in 1a and 1b: stage 1b 52/160 against 10/160, stage 3 225/320
-# against 231/320 (one replicate 18 to 1 of 20: the door learner's deadlock).
+# against 231/320 (one replicate 18 to 1 of 20: the door learner's deadlock). Again with
+# covers='deciders' (5f2e6e3): validation-16 1b 66/160, stage 3 277/320 against 269/320;
+# confirmation 1b 59/160, stage 3 236/320 against 246/320 (the rule asked for 240).
 CORRECTION_NUDGES = (0.0, 0.0, 0.0, 0.0)
 
 
