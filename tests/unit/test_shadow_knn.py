@@ -4,29 +4,15 @@ and 1b)."""
 
 from __future__ import annotations
 
-import json
 from collections import Counter
 
 import pytest
 
 from alex_agent import Alex, AlexConfig
+from tests.unit.replica_runs import replica_json
 
 TEACHING = ["--stages", "2", "--demos", "1", "--corrections", "1", "--trial-seeds", "1000"]
 WHEELS = ("left-wheel", "right-wheel")
-
-
-def replica(path=None, observers=()) -> dict | None:
-    from benchmarks import paper_offline
-
-    json_args = ["--json", str(path)] if path else []
-    paper_offline.main([*TEACHING, "--quiet", *json_args], observers=observers)
-    if path is None:
-        return None
-    run = json.loads(path.read_text())
-    for stage in run["stages"]:
-        stage.pop("wall_s")
-    run["args"].pop("json")
-    return run
 
 
 @pytest.fixture(scope="module")
@@ -45,7 +31,9 @@ def shadowed():
                 actions[wheel] = None if nearest is None else nearest[1]
         records.append((record, actions))
 
-    replica(observers=[observe])
+    from benchmarks import paper_offline
+
+    paper_offline.main([*TEACHING, "--quiet"], observers=[observe])
     return shadow, records
 
 
@@ -110,8 +98,8 @@ def test_the_counts_are_the_runs_own_ticks(shadowed):
 def test_the_shadow_changes_nothing_in_the_run(tmp_path):
     from benchmarks import shadow_knn
 
-    assert replica(tmp_path / "with.json", observers=[shadow_knn.Shadow()]) == \
-        replica(tmp_path / "without.json")
+    assert replica_json(TEACHING, tmp_path / "with.json", [shadow_knn.Shadow()]) == \
+        replica_json(TEACHING, tmp_path / "without.json")
 
 
 def test_a_demonstration_is_kept_when_a_deciding_agent_of_its_action_holds_it():

@@ -3,12 +3,11 @@ decision in it is traced to the taught tick that made its agent (real PyBullet, 
 
 from __future__ import annotations
 
-import json
-
 import pytest
 
 from alex_agent.presets import DEFAULT_LEARNER, LEARNERS
 from services.runner.paper import PaperConfig
+from tests.unit.replica_runs import replica_json
 
 TEACHING = ["--stages", "1", "--demos", "1", "--corrections", "1"]
 
@@ -22,15 +21,7 @@ def traced():
 
 
 def replica_run(path, observers=()) -> dict:
-    from benchmarks import paper_offline
-
-    paper_offline.main([*TEACHING, "--trial-seeds", "1000,1001", "--quiet", "--json",
-                        str(path)], observers=observers)
-    run = json.loads(path.read_text())
-    for stage in run["stages"]:
-        stage.pop("wall_s")
-    run["args"].pop("json")
-    return run
+    return replica_json([*TEACHING, "--trial-seeds", "1000,1001"], path, observers)
 
 
 @pytest.fixture(scope="module")
