@@ -90,6 +90,12 @@ def most_bounded(agents: AgentTable, sig: SignalTable) -> np.ndarray:
     return np.flatnonzero(nb == nb.max())
 
 
+def deciders(agents: AgentTable, sig: SignalTable, mode: str) -> np.ndarray | None:
+    """Rows of the agents that may decide under ``AlexConfig.deciders`` = ``mode``; None when
+    every agent may ('all')."""
+    return most_bounded(agents, sig) if mode == "most-bounded" else None
+
+
 def nearest(agents: AgentTable, sig: SignalTable, rows: np.ndarray | None = None) -> int | None:
     """Row of the agent whose box is nearest to x (normalised distance; ties: oldest).
 

@@ -132,7 +132,7 @@ class Alex:
             self._window.add_column()
         valid_rows = agents.valid(sig.xa, sig.xb)
         cfg = self.config
-        among = decide.most_bounded(agents, sig) if cfg.deciders == "most-bounded" else None
+        among = decide.deciders(agents, sig, cfg.deciders)
         candidates = valid_rows if among is None else decide.restrict(valid_rows, among,
                                                                        agents.n)
         row = decide.best_valid(agents, candidates, sig, cfg.winner)

@@ -41,7 +41,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from alex_agent import decide  # noqa: E402
 from benchmarks import paper_offline  # noqa: E402
 from benchmarks.knn_baseline import KnnPolicy  # noqa: E402
-from benchmarks.paper_offline import STAGE_NAMES, WHEELS, TickRecord  # noqa: E402
+from benchmarks.paper_offline import STAGE_NAMES, WHEELS, TickRecord, given_options  # noqa: E402
 
 COUNTS = ("ticks", "agents_right", "knn_right", "differ", "only_agents_right",
           "only_knn_right", "only_knn_right_kept")
@@ -66,9 +66,8 @@ def kept_by_a_decider(alex, values: dict[str, float], action: float) -> bool:
     agents, sig = alex._agents, alex._sig
     if agents.n == 0:
         return False
-    if alex.config.deciders == "most-bounded":
-        rows = decide.most_bounded(agents, sig)
-    else:
+    rows = decide.deciders(agents, sig, alex.config.deciders)
+    if rows is None:
         rows = np.arange(agents.n)
     rows = rows[np.abs(agents.action[rows] - action) <= alex.tolerance]
     cols = [sig.index[k] for k in values if k in sig.index]
@@ -151,14 +150,15 @@ def report(shadow: Shadow) -> str:
 
 def run_shadow(rest: list[str]) -> Shadow:
     """Run the replica with `rest` (and `--quiet` unless given), the shadow observing."""
-    if any(a == "--baseline" or a.startswith("--baseline=") for a in rest):
+    given = given_options(rest)
+    if "--baseline" in given:
         raise SystemExit("shadow_knn.py: the shadow is the 1-NN; run the agents, "
                          "not --baseline")
-    if any(a == "--resume" or a.startswith("--resume=") for a in rest):
+    if "--resume" in given:
         raise SystemExit("shadow_knn.py: --resume loads agents taught before the run, "
                          "which the shadow never saw")
     shadow = Shadow()
-    paper_offline.main(rest + ["--quiet"] * ("--quiet" not in rest), observers=[shadow])
+    paper_offline.main(rest + ["--quiet"] * ("--quiet" not in given), observers=[shadow])
     return shadow
 
 

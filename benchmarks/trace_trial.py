@@ -38,7 +38,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from alex_agent.presets import DEFAULT_LEARNER, LEARNERS  # noqa: E402
 from benchmarks import paper_offline  # noqa: E402
-from benchmarks.paper_offline import STAGE_NAMES, WHEELS, TickRecord  # noqa: E402
+from benchmarks.paper_offline import STAGE_NAMES, WHEELS, TickRecord, given_options  # noqa: E402
 from services.runner.cli import parse_seeds  # noqa: E402
 from services.world.layout import DEFAULT_OBSTACLES, OBSTACLE_COLOURS  # noqa: E402
 
@@ -139,11 +139,6 @@ def draw(path_png: Path, seed: int, ticks: list[TickRecord], title: str, obstacl
                    [("the tutor alone", run_offline(seed, trajectory=True)["trajectory"]),
                     ("the learners", [(r.truth.x, r.truth.y) for r in ticks])],
                    title=title, obstacles=obstacles, marks=[("contact", hits)])
-
-
-def given_options(argv: list[str]) -> set[str]:
-    """The long options `argv` names, `--opt value` and `--opt=value` alike."""
-    return {a.split("=", 1)[0] for a in argv if a.startswith("--")}
 
 
 def replica_args(rest: list[str], seeds: tuple[int, ...], stage: int) -> list[str]:
