@@ -122,6 +122,9 @@ def covers_other(agents: AgentTable, window: DemoWindow, cfg: AlexConfig, r: int
     of another action."""
     wx, wp, wa = window.recent(cfg.consistency_window)
     other = np.abs(wa - agents.action[r]) > tol
+    if cfg.consistency_demos == "seen":
+        bounded = np.isfinite(agents.lo[:, r]) | np.isfinite(agents.hi[:, r])
+        other &= wp[:, bounded].all(axis=1)
     if not other.any():
         return False
     return bool(inside(wx[other], wp[other], agents.lo[:, r], agents.hi[:, r]).any())

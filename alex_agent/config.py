@@ -71,6 +71,11 @@ class AlexConfig(BaseModel):
         2000, ge=1, description="demonstrations remembered for boxes='consistent' (the "
         "window then keeps max(demo_window, this); reduction evidence and the diagnostics "
         "still use the last demo_window)")
+    consistency_demos: Literal["all", "seen"] = Field(
+        "all", description="which remembered demonstrations a box may not hold under "
+        "boxes='consistent': every one, a demonstration counting as inside on a signal it "
+        "did not see; or only those that saw every signal the box bounds, so that teaching "
+        "given before a sensor joined does not shrink the boxes that bound it")
 
     @property
     def window_capacity(self) -> int:

@@ -116,3 +116,56 @@ def test_a_consistent_learner_reopens_with_its_whole_window(tmp_path, explicit):
     for x in (0.5, 3.0, 7.5):  # and they go on alike
         assert again.step({"a": x}, 1.0) == alex.step({"a": x}, 1.0)
     assert again.snapshot() == alex.snapshot()
+
+
+def _taught_before_and_after_b_joins(consistency_demos: str) -> Alex:
+    """A demonstration of -1 at a=5 before signal b exists, then one of 1 at a=5.5 with b."""
+    alex = Alex((-1, 1), AlexConfig(boxes="consistent", consistency_demos=consistency_demos))
+    alex.declare_signal("a", 0, 10)
+    alex.step({"a": 5.0}, -1.0)
+    alex.declare_signal("b", 0, 10)
+    alex.step({"a": 5.5, "b": 5.0}, 1.0)
+    return alex
+
+
+def test_by_default_a_demonstration_counts_as_inside_on_a_signal_it_did_not_see():
+    assert AlexConfig().consistency_demos == "all"
+    alex = _taught_before_and_after_b_joins("all")
+    new = alex.snapshot().agents[-1]
+    assert (new.action, new.bounds["a"].lo) == (1.0, pytest.approx(5.1875))  # halved 3 times, 5.0 outside
+
+
+def test_seen_counts_only_demonstrations_that_saw_every_signal_the_box_bounds():
+    alex = _taught_before_and_after_b_joins("seen")
+    new = alex.snapshot().agents[-1]
+    assert new.action == 1.0  # its full radius: the first demonstration never saw b
+    assert (new.bounds["a"].lo, new.bounds["a"].hi) == (pytest.approx(3.0), pytest.approx(8.0))
+    assert (new.bounds["b"].lo, new.bounds["b"].hi) == (pytest.approx(2.5), pytest.approx(7.5))
+
+
+def test_with_seen_no_box_holds_a_demonstration_of_another_action_that_saw_its_signals():
+    """A random teaching with b joining half-way: every box, checked against every
+    remembered demonstration of another action that saw each signal it bounds."""
+    alex = Alex((-1, 1), AlexConfig(boxes="consistent", consistency_demos="seen",
+                                    creation_radius=0.1, avt_initial_step=0.05))
+    alex.declare_signal("a", 0, 1)
+    rng = np.random.default_rng(5)
+    demos = []
+    for i in range(300):
+        if i == 100:
+            alex.declare_signal("b", 0, 1)
+        obs = {"a": float(rng.random())} | ({"b": float(rng.random())} if i >= 100 else {})
+        t = 1.0 if (obs["a"] > 0.5) != (obs.get("b", 0.0) > 0.6) else -1.0
+        alex.step(obs, t)
+        demos.append((obs, t))
+    checked = 0
+    for agent in alex.snapshot().agents:
+        bounded = [s for s, b in agent.bounds.items()
+                   if np.isfinite(b.lo) or np.isfinite(b.hi)]
+        for obs, t in demos:
+            if abs(t - agent.action) <= alex.tolerance or not set(bounded) <= set(obs):
+                continue
+            checked += 1
+            assert not all(agent.bounds[s].lo <= obs[s] <= agent.bounds[s].hi
+                           for s in bounded), (agent.id, obs)
+    assert checked > 1000

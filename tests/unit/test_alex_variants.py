@@ -153,7 +153,7 @@ def test_covers_deciders_changes_nothing_when_every_agent_decides():
 
 def test_store_keeps_the_variant_fields(tmp_path):
     cfg = AlexConfig(winner="specific", fallback="vote", fallback_k=3, deciders="most-bounded",
-                     covers="deciders")
+                     covers="deciders", boxes="consistent", consistency_demos="seen")
     alex = Alex((-1, 1), cfg, store=tmp_path / "s.db")
     alex.step({"a": 0.1}, 1.0)
     alex.close()
@@ -285,3 +285,23 @@ def test_with_covers_deciders_every_demonstration_is_then_acted_on_as_taught(box
     missed, destroyed = misses("deciders")
     assert destroyed > 0 and missed == 0
     assert misses("valid")[0] > 0
+
+
+def test_a_store_written_before_a_field_existed_loads_with_its_old_behaviour(tmp_path):
+    """A store written before `covers` and `consistency_demos` existed has no such keys in
+    its config: it loads with the behaviour it was written with ('valid', 'all')."""
+    import json
+    import sqlite3
+
+    cfg = AlexConfig(deciders="most-bounded", boxes="consistent")
+    alex = Alex((-1, 1), cfg, store=tmp_path / "s.db")
+    alex.step({"a": 0.1}, 1.0)
+    alex.close()
+    with sqlite3.connect(tmp_path / "s.db") as conn:
+        setup = json.loads(conn.execute("SELECT value FROM meta WHERE key='setup'").fetchone()[0])
+        for field in ("covers", "consistency_demos"):
+            del setup["config"][field]
+        conn.execute("UPDATE meta SET value=? WHERE key='setup'", (json.dumps(setup),))
+    again = Alex.load(tmp_path / "s.db").config
+    assert (again.covers, again.consistency_demos) == ("valid", "all")
+    assert again == cfg
