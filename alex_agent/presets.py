@@ -17,7 +17,11 @@ today's teaching schedule, its demonstrations not yet nudged (README, Results):
   deciding agent agrees; README, Results), with nudged demonstrations: validation-16
   stage 3 269/320 against 275/320 and stage 2 door 305/320 against 289/320; confirmation
   246/320 against 231/320 and 269/320 against 254/320; stage 1b drove 1 m clean in
-  20/160 and 3/160 against 26/160 and 10/160.
+  20/160 and 3/160 against 26/160 and 10/160. Since consistency_demos='seen' (a box may
+  hold a demonstration of another action that did not see a signal it bounds; README,
+  Results): validation-16 stage 3 276/320 against 269/320, confirmation 241/320 against
+  246/320; stage 2 door 298/320 against 305/320 and 260/320 against 269/320; stage 1b
+  drove 1 m clean in 27/160 and 9/160 against 20/160 and 3/160.
 - `memory`: small boxes grown by small steps with the same deciders: ALEX as a
   nearest-neighbour memory of the demonstrations. Stage 3 82/160, stage 2 door 109/160,
   but stage 1b drove 1 m collision-free in 38/80.
@@ -33,7 +37,8 @@ SPEC = AlexConfig()
 MEMORY = AlexConfig(creation_radius=0.005, avt_initial_step=0.002, fallback="nearest-all",
                     deciders="most-bounded")
 CONSISTENT = AlexConfig(creation_radius=0.005, avt_initial_step=0.02, fallback="nearest-all",
-                        deciders="most-bounded", covers="deciders", boxes="consistent")
+                        deciders="most-bounded", covers="deciders", boxes="consistent",
+                        consistency_demos="seen")
 LEARNERS: dict[str, AlexConfig] = {"spec": SPEC, "memory": MEMORY, "consistent": CONSISTENT}
 DEFAULT_LEARNER = "consistent"
 
