@@ -69,16 +69,19 @@ DOOR_PRACTICE = 0
 # against 153/180 at 0.05 (stopped there). Scratch runs whose nudges the replica alone drew
 # (from the seed and the stage): 0.02, 266/320; 0.05, 281/320.
 NUDGES = 0.05
-# Nudges in the corrected runs, per stage (1a, 1b, 2, 3), none by default. On
-# validation-16, 0.1 in stages 1a and 1b drove stage 1b 1 m collision-free in
-# 73/160 trials (46 %; none: 26/160; 0.2: 68/160; 0.05 in every stage: 50/160), but stage 3
-# completed 264/320 against 275/320 (paired -3.4 points, -8.1 to +1.2) and stage 2 reached
-# the door in 299/320 against 289/320. With 0.05 in every stage, 268/320 and 294/320.
-# On confirmation, 0.1 in 1a and 1b: stage 1b 52/160 against 10/160, stage 3 225/320
-# against 231/320 (one replicate 18 to 1 of 20: the door learner's deadlock). Again with
-# covers='deciders' (5f2e6e3): validation-16 1b 66/160, stage 3 277/320 against 269/320;
-# confirmation 1b 59/160, stage 3 236/320 against 246/320 (the rule asked for 240).
-CORRECTION_NUDGES = (0.0, 0.0, 0.0, 0.0)
+# Nudges in the corrected runs, per stage (1a, 1b, 2, 3): 0.1 in stages 1a and 1b since
+# the learners' consistency_demos='seen' (b929d72), which keeps stage 1's teaching from
+# bounding the boxes of stages 2 and 3. Measured against none on top of it
+# (benchmarks/paper_replicates.py --compare, the rule fixed before the runs): stage 1b drove
+# 1 m collision-free in 67/160 trials of validation-16 against 27/160 and 56/160 of
+# confirmation against 9/160 (touched nothing 123/160 and 118/160), while stage 3 completed
+# 274/320 against 276/320 and 242/320 against 241/320, the same in 15 of the 16 replicates
+# of each set, and stage 2's doors were the same in every replicate. Before 'seen' the same
+# nudges changed stage 3 (validation-16 264/320 against 275/320, confirmation 225/320
+# against 231/320; with covers='deciders' 277/320 against 269/320 and 236/320 against
+# 246/320), so they were not the default. 0.2 in 1a and 1b drove 68/160 clean, 0.05 in
+# every stage 50/160 (before covers).
+CORRECTION_NUDGES = (0.1, 0.1, 0.0, 0.0)
 
 
 @dataclass(frozen=True)
