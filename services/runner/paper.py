@@ -69,19 +69,21 @@ DOOR_PRACTICE = 0
 # against 153/180 at 0.05 (stopped there). Scratch runs whose nudges the replica alone drew
 # (from the seed and the stage): 0.02, 266/320; 0.05, 281/320.
 NUDGES = 0.05
-# Nudges in the corrected runs, per stage (1a, 1b, 2, 3): 0.1 in stages 1a and 1b since
-# the learners' consistency_demos='seen' (b929d72), which keeps stage 1's teaching from
+# Nudges in the corrected runs, per stage (1a, 1b, 2, 3): 0.1 in stage 1b since the
+# learners' consistency_demos='seen' (b929d72), which keeps stage 1's teaching from
 # bounding the boxes of stages 2 and 3. Measured against none on top of it
 # (benchmarks/paper_replicates.py --compare, the rule fixed before the runs): stage 1b drove
-# 1 m collision-free in 67/160 trials of validation-16 against 27/160 and 56/160 of
-# confirmation against 9/160 (touched nothing 123/160 and 118/160), while stage 3 completed
-# 274/320 against 276/320 and 242/320 against 241/320, the same in 15 of the 16 replicates
-# of each set, and stage 2's doors were the same in every replicate. Before 'seen' the same
-# nudges changed stage 3 (validation-16 264/320 against 275/320, confirmation 225/320
-# against 231/320; with covers='deciders' 277/320 against 269/320 and 236/320 against
-# 246/320), so they were not the default. 0.2 in 1a and 1b drove 68/160 clean, 0.05 in
-# every stage 50/160 (before covers).
-CORRECTION_NUDGES = (0.1, 0.1, 0.0, 0.0)
+# 1 m collision-free in 74/160 trials of validation-16 against 27/160 and 63/160 of
+# confirmation against 9/160 (touched nothing 83/160 and 84/160), while stage 3 completed
+# 276/320 against 276/320 and 242/320 against 241/320, the same in 16 and 15 of the 16
+# replicates, and stage 2's doors were the same in every replicate. 0.1 in stages 1a and
+# 1b too (adopted first, by its own rule) touched nothing in 123/160 and 118/160 of stage
+# 1b's trials, but drove 1 m clean in 67/160 and 56/160, and it blurred stage 1a's
+# ambiguity: its inconsistent rate 0.89 and 0.87 on average against 0.93 and 0.95, below
+# stage 1b's in make demo. Before 'seen' nudged corrections in 1a and 1b changed stage 3
+# (validation-16 264/320 against 275/320, confirmation 225/320 against 231/320; with
+# covers='deciders' 277/320 against 269/320 and 236/320 against 246/320).
+CORRECTION_NUDGES = (0.0, 0.1, 0.0, 0.0)
 
 
 @dataclass(frozen=True)

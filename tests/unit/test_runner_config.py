@@ -224,4 +224,4 @@ def test_nudges_reach_the_demonstrations_and_the_corrected_runs_of_their_stages_
         with pytest.raises(ValueError, match="stage: 0 to 3"):
             cfg.nudges_in("corrective", stage)
     assert PaperConfig().nudges == NUDGES == 0.05  # the measured defaults (README, Results)
-    assert PaperConfig().correction_nudges == CORRECTION_NUDGES == (0.1, 0.1, 0.0, 0.0)
+    assert PaperConfig().correction_nudges == CORRECTION_NUDGES == (0.0, 0.1, 0.0, 0.0)
