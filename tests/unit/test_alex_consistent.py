@@ -132,7 +132,8 @@ def test_by_default_a_demonstration_counts_as_inside_on_a_signal_it_did_not_see(
     assert AlexConfig().consistency_demos == "all"
     alex = _taught_before_and_after_b_joins("all")
     new = alex.snapshot().agents[-1]
-    assert (new.action, new.bounds["a"].lo) == (1.0, pytest.approx(5.1875))  # halved 3 times, 5.0 outside
+    # its radius halved 3 times, until the first demonstration (5.0) lies outside
+    assert (new.action, new.bounds["a"].lo) == (1.0, pytest.approx(5.1875))
 
 
 def test_seen_counts_only_demonstrations_that_saw_every_signal_the_box_bounds():
