@@ -406,12 +406,6 @@ def seeds_for(spec: str | None, default: list[int]) -> list[int]:
     return list(parse_seeds(spec)) if spec else default
 
 
-def given_options(argv: list[str]) -> set[str]:
-    """The long options `argv` names, `--opt value` and `--opt=value` alike (what a tool
-    that runs the replica checks before adding or refusing options)."""
-    return {a.split("=", 1)[0] for a in argv if a.startswith("--")}
-
-
 def main(argv=None, observers=()) -> int:
     """The command line; `observers` are called with every tick's `TickRecord`."""
     # no abbreviations: benchmarks/trace_trial.py adds options the user did not give

@@ -52,6 +52,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from benchmarks.passthrough import given_options, split_at_dashes  # noqa: E402
 from services.runner.results import DRIVING_M, is_clean_drive  # noqa: E402
 from services.tutor.offline import DETOUR_S  # noqa: E402
 
@@ -270,8 +271,7 @@ def run_replicate(offset: int, seeds: dict, passthrough: list[str], out: Path) -
 
 def main(argv=None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    passthrough = argv[argv.index("--") + 1:] if "--" in argv else []
-    own = argv[:argv.index("--")] if "--" in argv else argv
+    own, passthrough = split_at_dashes(argv)
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--set", choices=tuple(SETS), default="validation")
     ap.add_argument("--offsets", default="", help="comma-separated demo offsets (default: "
@@ -308,7 +308,7 @@ def main(argv=None) -> int:
         ap.error(f"--offsets: each replicate once, got {args.offsets!r}")
     if args.jobs < 1:
         ap.error("--jobs must be at least 1")
-    taken = sorted({a.split("=")[0] for a in passthrough} & set(RESERVED))
+    taken = sorted(given_options(passthrough) & set(RESERVED))
     if taken:
         ap.error(f"after --: {', '.join(taken)} are this script's to set (see --set, --out)")
     out = Path(args.out or ROOT / "results" / "replicates" / args.set)

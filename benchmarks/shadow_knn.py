@@ -41,7 +41,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from alex_agent import decide  # noqa: E402
 from benchmarks import paper_offline  # noqa: E402
 from benchmarks.knn_baseline import KnnPolicy  # noqa: E402
-from benchmarks.paper_offline import STAGE_NAMES, WHEELS, TickRecord, given_options  # noqa: E402
+from benchmarks.paper_offline import STAGE_NAMES, WHEELS, TickRecord  # noqa: E402
+from benchmarks.passthrough import given_options, split_at_dashes  # noqa: E402
 
 COUNTS = ("ticks", "agents_right", "knn_right", "differ", "only_agents_right",
           "only_knn_right", "only_knn_right_kept")
@@ -164,8 +165,7 @@ def run_shadow(rest: list[str]) -> Shadow:
 
 def main(argv=None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    rest = argv[argv.index("--") + 1:] if "--" in argv else []
-    own = argv[:argv.index("--")] if "--" in argv else argv
+    own, rest = split_at_dashes(argv)
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--json", default="", help="write the counts here too")
     args = ap.parse_args(own)

@@ -38,7 +38,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from alex_agent.presets import DEFAULT_LEARNER, LEARNERS  # noqa: E402
 from benchmarks import paper_offline  # noqa: E402
-from benchmarks.paper_offline import STAGE_NAMES, WHEELS, TickRecord, given_options  # noqa: E402
+from benchmarks.paper_offline import STAGE_NAMES, WHEELS, TickRecord  # noqa: E402
+from benchmarks.passthrough import given_options, split_at_dashes  # noqa: E402
 from services.runner.cli import parse_seeds  # noqa: E402
 from services.world.layout import DEFAULT_OBSTACLES, OBSTACLE_COLOURS  # noqa: E402
 
@@ -209,8 +210,8 @@ def main(argv=None) -> int:
     ap.add_argument("--before", type=int, default=8, metavar="TICKS",
                     help="count the deciding agents of this many ticks before each contact")
     argv = list(sys.argv[1:] if argv is None else argv)
-    split = argv.index("--") if "--" in argv else len(argv)
-    args, rest = ap.parse_args(argv[:split]), argv[split + 1:]
+    own, rest = split_at_dashes(argv)
+    args = ap.parse_args(own)
     options = given_options(rest)
     if "--baseline" in options:
         ap.error("--baseline: a k-NN baseline has no agents to trace")
