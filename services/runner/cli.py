@@ -81,6 +81,7 @@ def paper_config(args: argparse.Namespace) -> PaperConfig:
 def run_paper_command(args: argparse.Namespace) -> int:
     from services.runner.experiment import run_paper
     from services.runner.report import table
+    from services.runner.targets import pattern_summary
 
     cfg = paper_config(args)
     out = Path(args.out)
@@ -88,5 +89,6 @@ def run_paper_command(args: argparse.Namespace) -> int:
                         progress=lambda line: print(line, flush=True))
     print()
     print(table(results))
+    print(pattern_summary(results))
     print(f"report: {out / 'report.md'}   results: {out / 'results.json'}")
     return 0

@@ -16,6 +16,7 @@ from alex_agent.plots import plot_agent_bounds  # noqa: E402
 from services.runner.limits import limit_sections  # noqa: E402
 from services.runner.paper import STAGES, Inspection  # noqa: E402
 from services.runner.results import DRIVING_M, PaperResults, Stage  # noqa: E402
+from services.runner.targets import pattern_section  # noqa: E402
 from services.tutor.offline import DETOUR_S  # noqa: E402
 from services.world.arena import generate_layout  # noqa: E402
 from services.world.topdown import draw_arena, draw_path  # noqa: E402
@@ -221,6 +222,7 @@ def write_outputs(results: PaperResults, inspections: dict[str, dict[str, Inspec
                      + f"; least relevant: {', '.join(n for n, _ in s.least_relevant)}; "
                      f"PIDs of earlier services unchanged: {s.pids_unchanged}.")
     lines += ["", deadline_line(results)]
+    lines += pattern_section(results)
     lines += limit_sections(results)
     lines += ["", "## Figures", ""] + [f"![{p.stem}]({p.name})" for p in figures]
     (out / "report.md").write_text("\n".join(lines) + "\n")

@@ -1,0 +1,104 @@
+"""What the issue expects each stage to show (the paper's outcome, with its figures), and
+whether a run shows it: the report's "Against the expected pattern" and the last lines
+`alex experiment paper` prints.
+
+One run is one teaching and its trial seeds; a check it misses says what this run
+measured, not what the learner does on average (`make validate`, README, Results)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from services.runner.results import DRIVING_M, PaperResults, Stage
+
+AT_LEAST = 0.8  # stages 2 (the door reached) and 3 (the task): the share of trials
+MIN_TRIALS = 10  # stage 3's share counts over at least this many trial seeds
+RARELY = 0.2  # stage 1b: the door reached in at most this share of trials
+WELL_ABOVE = 0.1  # stage 1a's inconsistent rate at least this much above stage 1b's
+
+
+@dataclass(frozen=True)
+class Check:
+    stage: str
+    expected: str
+    measured: str
+    met: bool
+
+
+def _count(stage: Stage, rate: float | None) -> str:
+    if rate is None:
+        return "not recorded"
+    n = len(stage.trials)
+    return f"{round(rate * n)}/{n} ({rate:.0%})"
+
+
+def pattern_checks(results: PaperResults) -> list[Check]:
+    """One check per expectation of a stage the run has (a stage it lacks is left out;
+    stage 1a's is checked only with stage 1b to compare against)."""
+    by = {s.stage: s for s in results.stages}
+    checks = []
+    if "1a" in by and "1b" in by:
+        a, b = by["1a"], by["1b"]
+        checks.append(Check(
+            "1a", f"a clear ambiguity: inconsistent-demonstration rate at least {WELL_ABOVE:g} "
+            "above stage 1b's, and agents of different actions that overlap",
+            f"{a.inconsistent_rate:.2f} against {b.inconsistent_rate:.2f}; "
+            f"{a.overlapping_pairs} overlapping pairs",
+            a.inconsistent_rate >= b.inconsistent_rate + WELL_ABOVE - 1e-9
+            and a.overlapping_pairs > 0))
+    if "1b" in by:
+        b = by["1b"]
+        checks.append(Check(
+            "1b", f"collision-free driving (at least {DRIVING_M:g} m touching nothing) in "
+            "most trials", f"{_count(b, b.collision_free_driving_rate)}; touched nothing in "
+            f"{_count(b, b.collision_free_rate)}",
+            len(b.trials) > 0 and (b.collision_free_driving_rate or 0.0) > 0.5))
+        checks.append(Check(
+            "1b", f"the door rarely reached (in at most {RARELY:.0%} of trials)",
+            _count(b, b.door_reached_rate), b.door_reached_rate <= RARELY))
+    if "2" in by:
+        two = by["2"]
+        checks.append(Check(
+            "2", f"the door reached in at least {AT_LEAST:.0%} of trials",
+            _count(two, two.door_reached_rate), two.door_reached_rate >= AT_LEAST))
+        checks.append(Check("2", "the door does not open (no task completed)",
+                            _count(two, two.success_rate), two.success_rate == 0.0))
+    if "3" in by:
+        three = by["3"]
+        checks.append(Check(
+            "3", f"the task completed (rover in B, door closed) in at least {AT_LEAST:.0%} "
+            f"of at least {MIN_TRIALS} trial seeds", _count(three, three.success_rate),
+            three.success_rate >= AT_LEAST and len(three.trials) >= MIN_TRIALS))
+    return checks
+
+
+def pattern_section(results: PaperResults) -> list[str]:
+    """The report's section: a table of the checks, and what a missed one means."""
+    checks = pattern_checks(results)
+    if not checks:
+        return []
+    lines = ["", "## Against the expected pattern", "",
+             "What the paper's stages should show, with the figures the issue asks for, "
+             "against this run:", "",
+             "| stage | expected | measured | shown |", "|---|---|---|---|"]
+    lines += [f"| {c.stage} | {c.expected} | {c.measured} | {'yes' if c.met else 'no'} |"
+              for c in checks]
+    missed = [c for c in checks if not c.met]
+    if missed:
+        lines += ["", f"Not shown by this run: {', '.join(_names(missed))}. One run is one "
+                  "teaching and its trial seeds; `make validate` runs 8 or 16 teachings "
+                  "(README, Results), and the sections below say where the trials fell short."]
+    return lines
+
+
+def pattern_summary(results: PaperResults) -> str:
+    """One line for the end of a run's printout: which expectations it showed."""
+    checks = pattern_checks(results)
+    missed = [c for c in checks if not c.met]
+    shown = len(checks) - len(missed)
+    line = f"expected pattern: {shown} of {len(checks)} shown"
+    return line + (f"; not shown: {', '.join(_names(missed))}" if missed else "")
+
+
+def _names(checks: list[Check]) -> list[str]:
+    return [f"stage {c.stage} at {c.measured.split(';')[0]}" for c in checks]
