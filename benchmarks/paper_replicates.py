@@ -35,7 +35,9 @@ nothing and compares two runs of one set (their `--out` folders) replicate by re
 with a paired interval of the change. Each replicate's JSON and log go to
 `--out` (default results/replicates/<set>). Deterministic, as the replica is. The summary
 gives a 95 % interval, over the teaching replicates, for stage 3's completions and stage
-2's doors reached: a bootstrap confidence interval of the share these teachings give.
+2's doors reached: a bootstrap confidence interval of the share these teachings give;
+and, per expectation of the paper's pattern (`services/runner/targets.py`, what `make
+demo`'s report checks its one run against), in how many replicates it is shown.
 """
 
 from __future__ import annotations
@@ -53,7 +55,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from benchmarks.passthrough import given_options, split_at_dashes  # noqa: E402
-from services.runner.results import DRIVING_M, is_clean_drive  # noqa: E402
+from services.runner.results import DRIVING_M, PaperResults, Stage, is_clean_drive  # noqa: E402
+from services.runner.targets import pattern_checks  # noqa: E402
 from services.tutor.offline import DETOUR_S  # noqa: E402
 
 SETS = {
@@ -109,7 +112,39 @@ def aggregate(replicates: dict[int, dict]) -> dict:
         per[offset] = {"stage3_complete": by.get("3", {}).get("complete"),
                        "stage2_door": by.get("2", {}).get("door"),
                        "n3": by.get("3", {}).get("n"), "n2": by.get("2", {}).get("n")}
-    return {"stages": stages, "replicates": per, "intervals": intervals(per)}
+    return {"stages": stages, "replicates": per, "intervals": intervals(per),
+            "pattern": pattern_shown(replicates)}
+
+
+def as_results(replicate: dict) -> PaperResults:
+    """A replica's record as the runner's results, as far as targets.pattern_checks reads
+    them (the rates over each stage's trials, its extra seeds' included; the wheel
+    learners' mean inconsistent rate and overlapping pairs, 0 in a record without them)."""
+    stages = []
+    for s in replicate["stages"]:
+        trials = stage_trials(s)
+        t, n = tally(trials), max(len(trials), 1)
+        stages.append(Stage.model_construct(
+            stage=s["stage"], trials=trials, success_rate=t["complete"] / n,
+            door_reached_rate=t["door"] / n, collision_free_rate=t["collision_free"] / n,
+            collision_free_driving_rate=t["driving"] / n,
+            inconsistent_rate=s.get("inconsistent", 0.0),
+            overlapping_pairs=s.get("overlaps", 0)))
+    return PaperResults.model_construct(stages=stages)
+
+
+def pattern_shown(replicates: dict[int, dict]) -> list[dict]:
+    """Per expectation of the paper's pattern (services/runner/targets.py), in how many
+    replicates one teaching shows it: a replicate's stage 3, for one, shows it when it
+    completes at least 80 % of its trial seeds."""
+    rows: dict[tuple[str, str], list[int]] = {}
+    for r in replicates.values():
+        for c in pattern_checks(as_results(r)):
+            row = rows.setdefault((c.stage, c.expected), [0, 0])
+            row[0] += c.met
+            row[1] += 1
+    return [{"stage": st, "expected": ex, "shown": k, "replicates": n}
+            for (st, ex), (k, n) in rows.items()]
 
 
 def teaching_seeds(offset: int) -> set[int]:
@@ -253,6 +288,12 @@ def fmt(summary: dict) -> str:
         words = {k: name for k, _, name in TARGETS}
         text += ("\n95 % interval over the teaching replicates (bootstrap): " + "; ".join(
             f"{words[k]} {lo:.0%}-{hi:.0%}" for k, (lo, hi) in ci.items()))
+    pattern = summary.get("pattern", [])  # not in summaries written before it
+    if pattern:
+        text += ("\n\n| stage | expected (services/runner/targets.py) | replicates showing it |"
+                 "\n|---|---|---|\n" + "\n".join(
+                     f"| {p['stage']} | {p['expected']} | {p['shown']}/{p['replicates']} |"
+                     for p in pattern))
     return text
 
 

@@ -74,6 +74,27 @@ def test_summary_prints_the_target_figures_interval():
     assert f"stage 3 complete {lo:.0%}-{hi:.0%}; stage 2 door reached 100%-100%" in fmt(summary)
 
 
+def test_summary_counts_the_replicates_that_show_each_expectation():
+    def replicate(k3, gap):
+        return {"stages": [
+            {"stage": "1a", "trials": [run()] * 10, "inconsistent": 0.8 + gap, "overlaps": 5},
+            {"stage": "1b", "trials": [run(path=1.5)] * 6 + [run(hits=1)] * 4,
+             "inconsistent": 0.8},
+            {"stage": "2", "trials": [run(door=True)] * 8 + [run()] * 2},
+            {"stage": "3", "trials": [run(True, True)] * k3 + [run()] * (10 - k3),
+             "extra": {"trials": [run(True, True)] * 10}}]}
+    # stage 3 over its 20 seeds: 16/20 and 20/20 show it, 14/20 does not (at least 80 %)
+    summary = aggregate({0: replicate(6, 0.1), 7: replicate(10, 0.05), 13: replicate(4, 0.3)})
+    shown = {(p["stage"], p["expected"][:12]): (p["shown"], p["replicates"])
+             for p in summary["pattern"]}
+    assert shown[("1a", "a clear ambi")] == (2, 3)  # the 0.05 gap is not well above
+    assert shown[("1b", "collision-fr")] == (3, 3) and shown[("2", "the door rea")] == (3, 3)
+    assert shown[("3", "the task com")] == (2, 3)
+    assert "| 3 | the task completed" in fmt(summary) and "| 2/3 |" in fmt(summary)
+    # a summary written before the pattern was counted prints without it
+    assert "replicates showing it" not in fmt({**summary, "pattern": []})
+
+
 @pytest.mark.parametrize("argv", [["--offsets", "0,x"], ["--offsets", "0,7,0"],
                                   ["--jobs", "0"], ["--", "--json", "x.json"],
                                   ["--", "--learner", "memory", "--demo-offset=3"]])
