@@ -79,12 +79,12 @@ def test_outputs_are_written(outcome):
     # every trial carries the tutor's own detour on its seed, and the report splits by it
     assert all(t.tutor_detour_s is not None for s in results.stages for t in s.trials)
     assert "## Where the tutor detours" in report
+    assert "- **3**: " in report
     # and the run against the pattern the paper's stages should show (4 trials: stage 3's
     # check of at least 10 trial seeds is never shown)
     assert "## Against the expected pattern" in report
     assert "| 3 | the task completed (rover in B, door closed) in at least 80% of at least 10 " \
         "trial seeds |" in report and "stage 3 at " in report
-    assert "- **3**: " in report
     # and where each trial ended: a complete one in B, the locked door shut before stage 3;
     # the report lists where the trials that missed stage 3's task ended
     trials = [t for s in results.stages for t in s.trials]
