@@ -55,7 +55,13 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from benchmarks.passthrough import given_options, split_at_dashes  # noqa: E402
-from services.runner.results import DRIVING_M, PaperResults, Stage, is_clean_drive  # noqa: E402
+from services.runner.results import (  # noqa: E402
+    DRIVING_M,
+    PaperResults,
+    Stage,
+    Trial,
+    is_clean_drive,
+)
 from services.runner.targets import pattern_checks  # noqa: E402
 from services.tutor.offline import DETOUR_S  # noqa: E402
 
@@ -118,18 +124,19 @@ def aggregate(replicates: dict[int, dict]) -> dict:
 
 def as_results(replicate: dict) -> PaperResults:
     """A replica's record as the runner's results, as far as targets.pattern_checks reads
-    them (the rates over each stage's trials, its extra seeds' included; the wheel
-    learners' mean inconsistent rate and overlapping pairs, 0 in a record without them)."""
+    them: the rates over each stage's trials, its extra seeds' included, and how far each
+    trial opened the door; the wheel learners' mean inconsistent rate and overlapping
+    pairs. What a record lacks reads as not recorded, so not shown."""
     stages = []
     for s in replicate["stages"]:
         trials = stage_trials(s)
         t, n = tally(trials), max(len(trials), 1)
         stages.append(Stage.model_construct(
-            stage=s["stage"], trials=trials, success_rate=t["complete"] / n,
+            stage=s["stage"], success_rate=t["complete"] / n,
+            trials=[Trial.model_construct(door_max_opening=r.get("door_max")) for r in trials],
             door_reached_rate=t["door"] / n, collision_free_rate=t["collision_free"] / n,
             collision_free_driving_rate=t["driving"] / n,
-            inconsistent_rate=s.get("inconsistent", 0.0),
-            overlapping_pairs=s.get("overlaps", 0)))
+            inconsistent_rate=s.get("inconsistent"), overlapping_pairs=s.get("overlaps", 0)))
     return PaperResults.model_construct(stages=stages)
 
 

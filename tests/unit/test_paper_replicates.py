@@ -19,9 +19,9 @@ from services.runner.cli import parse_seeds
 from services.tutor.offline import DETOUR_S
 
 
-def run(complete=False, door=False, hits=0, path=2.0, detour=0.0):
+def run(complete=False, door=False, hits=0, path=2.0, detour=0.0, door_max=0.0):
     return {"complete": complete, "door_reached": door, "collisions": hits,
-            "path_length": path, "tutor_detour_s": detour}
+            "path_length": path, "tutor_detour_s": detour, "door_max": door_max}
 
 
 def test_tally_counts_driving_only_without_collision_and_splits_by_detour():
@@ -75,21 +75,24 @@ def test_summary_prints_the_target_figures_interval():
 
 
 def test_summary_counts_the_replicates_that_show_each_expectation():
-    def replicate(k3, gap):
+    def replicate(k3, gap, opened=0.0):
         return {"stages": [
             {"stage": "1a", "trials": [run()] * 10, "inconsistent": 0.8 + gap, "overlaps": 5},
             {"stage": "1b", "trials": [run(path=1.5)] * 6 + [run(hits=1)] * 4,
              "inconsistent": 0.8},
-            {"stage": "2", "trials": [run(door=True)] * 8 + [run()] * 2},
+            {"stage": "2", "trials": [run(door=True, door_max=opened)] * 8 + [run()] * 2},
             {"stage": "3", "trials": [run(True, True)] * k3 + [run()] * (10 - k3),
              "extra": {"trials": [run(True, True)] * 10}}]}
     # stage 3 over its 20 seeds: 16/20 and 20/20 show it, 14/20 does not (at least 80 %)
-    summary = aggregate({0: replicate(6, 0.1), 7: replicate(10, 0.05), 13: replicate(4, 0.3)})
+    summary = aggregate({0: replicate(6, 0.1), 7: replicate(10, 0.05, opened=0.2),
+                         13: replicate(4, 0.3)})
     shown = {(p["stage"], p["expected"][:12]): (p["shown"], p["replicates"])
              for p in summary["pattern"]}
     assert shown[("1a", "a clear ambi")] == (2, 3)  # the 0.05 gap is not well above
     assert shown[("1b", "collision-fr")] == (3, 3) and shown[("2", "the door rea")] == (3, 3)
     assert shown[("3", "the task com")] == (2, 3)
+    assert shown[("1b", "the door rar")] == (3, 3)
+    assert shown[("2", "the door doe")] == (2, 3)  # replicate 7's doors opened 0.2 m
     assert "| 3 | the task completed" in fmt(summary) and "| 2/3 |" in fmt(summary)
     # a summary written before the pattern was counted prints without it
     assert "replicates showing it" not in fmt({**summary, "pattern": []})
