@@ -45,6 +45,8 @@ def colour_mask(hsv: np.ndarray, colour: str) -> np.ndarray:
 
 def largest_blob(mask: np.ndarray, min_area: int = MIN_AREA) -> tuple[float, float]:
     """Centroid of the largest connected component of `mask`, or NOT_SEEN."""
+    if cv2.countNonZero(mask) < min_area:
+        return NOT_SEEN  # no blob can be large enough: skip the labelling
     n, _, stats, centroids = cv2.connectedComponentsWithStats(mask, connectivity=8)
     if n <= 1:
         return NOT_SEEN
