@@ -71,6 +71,8 @@ class Alex:
         self.counters = Counters()
         self.last_decision: Decision | None = None
         self._held: int | None = None  # fallback='hold': the last valid winner's id
+        self._proposed = False  # a tick proposed and not yet settled (learnt, committed)
+        self._demo: tuple | None = None  # that tick's demonstration: rows, action, deciders
         self._store = None
         if store is not None:
             from .store import SqliteStore
@@ -88,6 +90,7 @@ class Alex:
     # -- signals ---------------------------------------------------------------------------
     def declare_signal(self, signal_id: str, min: float | None = None, max: float | None = None):
         """Declare a signal (optionally its range, metadata used only to normalise)."""
+        self.settle()
         bounds = [v for v in (min, max) if v is not None]
         if any(not math.isfinite(float(v)) for v in bounds) or (len(bounds) == 1):
             raise ValueError("declare both min and max, finite, or neither")
@@ -124,6 +127,15 @@ class Alex:
     # -- the tick ---------------------------------------------------------------------------
     def step(self, observation: Mapping[str, float], tutor_action: float | None = None):
         """One tick; see the class docstring. Returns the applied action or None."""
+        applied = self.propose(observation, tutor_action)
+        self.settle()
+        return applied
+
+    def propose(self, observation: Mapping[str, float], tutor_action: float | None = None):
+        """The first half of `step`: decide and return the applied action, as `step` does.
+        Learning the demonstration and committing the step wait for `settle()` (or for the
+        next call that changes the learner), so a caller can act before paying for them."""
+        self.settle()
         if tutor_action is not None:
             tutor_action = self._check_action(tutor_action)
         sig, agents = self._sig, self._agents
@@ -149,7 +161,7 @@ class Alex:
         utility = None if row is None else float(agents.utility[row])
         self.counters.ticks += 1
         if tutor_action is not None and sig.present.any():
-            self._learn(valid_rows, tutor_action, among)
+            self._demo = (valid_rows, tutor_action, among)
             if proposal is not None and abs(proposal - tutor_action) <= self.tolerance:
                 self.counters.agreements += 1
         applied = tutor_action if tutor_action is not None else proposal
@@ -157,8 +169,18 @@ class Alex:
             self.counters.ticks, tutor_action is not None, applied, proposal, agent_id,
             utility, from_valid, int(valid_rows.size),
         )
-        self._flush()
+        self._proposed = True
         return applied
+
+    def settle(self) -> None:
+        """The second half of `step`: learn the proposed tick's demonstration, if it had
+        one, and commit the tick to the store. Does nothing when nothing is proposed."""
+        if not self._proposed:
+            return
+        demo, self._demo, self._proposed = self._demo, None, False
+        if demo is not None:
+            self._learn(*demo)
+        self._flush()
 
     def _check_action(self, value) -> float:
         if isinstance(value, bool) or not isinstance(value, int | float | np.number):
@@ -240,6 +262,7 @@ class Alex:
         """Write the full learner state to a fresh SQLite file at ``path`` (atomic replace)."""
         from .store import save_to
 
+        self.settle()
         save_to(self, Path(path))
 
     @classmethod
@@ -251,6 +274,7 @@ class Alex:
 
     def close(self) -> None:
         """Close the attached store, if any (the learner stays usable in memory)."""
+        self.settle()
         if self._store is not None:
             self._store.close()
             self._store = None

@@ -153,7 +153,8 @@ class LearnerService:
             self.latest[signal_id] = sample.value
             self.latest_tick = max(self.latest_tick, sample.tick)
             self.barrier.sample(signal_id, sample.tick, sample.value)
-            self._cond.notify_all()
+            if self.clock != "lockstep" or self.barrier.due():
+                self._cond.notify_all()  # only then: a wake-up per sample costs CPU
 
     def _on_tutor(self, _key: str, message: WireModel) -> None:
         assert isinstance(message, TutorAction)
@@ -164,7 +165,8 @@ class LearnerService:
             elif message.tick is not None:
                 self.barrier.tutor(message.tick, message.value)
             self.realtime_tutor = (message.value, now)
-            self._cond.notify_all()
+            if self.clock != "lockstep" or message.tick is None or self.barrier.due():
+                self._cond.notify_all()
 
     def _on_tutor_presence(self, _key: str, alive: bool) -> None:
         with self._cond:
@@ -212,17 +214,21 @@ class LearnerService:
             return None
         with self._alex_lock:
             try:
-                value = self.alex.step(observation, tutor_action=tutor_value)
+                value = self.alex.propose(observation, tutor_action=tutor_value)
             except ValueError as err:  # cannot happen for decoded samples; never crash
                 self.rejections.reject(f"tick {tick}", err)
                 return None
             decision = self.alex.last_decision
-        origin = "tutor" if tutor_value is not None else ("alex" if value is not None else "none")
-        action = Action(value=value, origin=origin, tick=max(tick, 0),
-                        agent_id=decision.agent_id if decision else None,
-                        utility=decision.utility if decision else None,
-                        proposal=decision.proposal if decision else None,
-                        from_valid=decision.from_valid_agent if decision else None)
-        publish(self.bus, self._key("action/{effector}", effector=self.effector), action)
-        self.published += 1
+            origin = ("tutor" if tutor_value is not None
+                      else "alex" if value is not None else "none")
+            action = Action(value=value, origin=origin, tick=max(tick, 0),
+                            agent_id=decision.agent_id if decision else None,
+                            utility=decision.utility if decision else None,
+                            proposal=decision.proposal if decision else None,
+                            from_valid=decision.from_valid_agent if decision else None)
+            publish(self.bus, self._key("action/{effector}", effector=self.effector), action)
+            self.published += 1
+            # learnt and committed once the action is out: the world steps meanwhile. A
+            # crash in between loses only this tick's demonstration, never a committed one
+            self.alex.settle()
         return action

@@ -50,6 +50,39 @@ def test_each_step_is_committed_before_step_returns(tmp_path):
         assert Alex.load(path).stats().ticks == i + 1
 
 
+def test_propose_then_settle_is_step_and_commits_only_once_settled(tmp_path):
+    path = tmp_path / "alex.sqlite"
+    split = Alex(action_range=(-1.0, 1.0), store=path)
+    whole = Alex(action_range=(-1.0, 1.0))
+    for i, (x, t) in enumerate(stream(2, 120)):
+        assert split.propose(x, t) == whole.step(x, t)
+        assert split.last_decision == whole.last_decision
+        assert Alex.load(path).stats().ticks == i  # the store still holds the tick before
+        split.settle()
+        split.settle()  # nothing proposed: nothing more to do
+        assert Alex.load(path).stats().ticks == i + 1
+        assert split.snapshot() == whole.snapshot()
+
+
+def test_an_unsettled_demonstration_is_learnt_before_anything_that_follows(tmp_path):
+    ticks = list(stream(3, 60))
+    whole = Alex(action_range=(-1.0, 1.0))
+    for x, t in ticks:
+        whole.step(x, t)
+    lazy = Alex(action_range=(-1.0, 1.0), store=tmp_path / "alex.sqlite")
+    for x, t in ticks:
+        lazy.propose(x, t)  # the next propose settles the one before
+    lazy.close()  # and closing settles the last
+    assert Alex.load(tmp_path / "alex.sqlite").snapshot() == whole.snapshot()
+    before = Alex(action_range=(-1.0, 1.0))
+    before.propose({"a": 0.2}, 1.0)
+    before.declare_signal("c", 0.0, 10.0)  # learnt before the new column
+    after = Alex(action_range=(-1.0, 1.0))
+    after.step({"a": 0.2}, 1.0)
+    after.declare_signal("c", 0.0, 10.0)
+    assert before.snapshot() == after.snapshot() and before.n_agents == 1
+
+
 def test_store_refuses_another_action_range_or_config(tmp_path):
     path = tmp_path / "alex.sqlite"
     Alex(action_range=(0.0, 1.0), store=path).close()
