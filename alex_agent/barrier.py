@@ -96,6 +96,17 @@ class TickBarrier:
         if entry is not None:
             entry.tutor, entry.tutor_value = True, value
 
+    def due(self) -> bool:
+        """Whether `next_ready` would release the oldest pending tick now, before any
+        deadline: it holds every expected signal and the present tutor's message."""
+        if not self._pending:
+            return False
+        tick = min(self._pending)
+        entry = self._pending[tick]
+        if self.tutor_present and not entry.tutor:
+            return False
+        return all(s in entry.values for s, since in self._since.items() if since <= tick)
+
     def next_ready(self) -> Ready | None:
         """The oldest tick that may be acted on now, else None."""
         if not self._pending:

@@ -113,6 +113,7 @@ def _matchers(prefix: str) -> tuple[tuple[re.Pattern[str], KeySpec], ...]:
     return tuple(out)
 
 
+@lru_cache(maxsize=1024)  # a live system uses a few dozen keys; each message asks again
 def spec_for(key_expr: str, prefix: str = DEFAULT_PREFIX) -> KeySpec:
     """The table row whose model governs payloads on this concrete key."""
     for regex, spec in _matchers(prefix):

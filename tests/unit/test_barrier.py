@@ -20,6 +20,25 @@ def test_ready_when_every_signal_and_the_tutor_arrived():
     assert barrier.next_ready() is None
 
 
+def test_due_says_whether_the_oldest_tick_would_be_released_now():
+    barrier = TickBarrier(deadline_s=60)
+    assert not barrier.due()
+    barrier.expect({"a/x", "b/y"})
+    barrier.tutor_present = True
+    barrier.sample("a/x", 5)
+    barrier.sample("a/x", 6)
+    barrier.sample("b/y", 6)
+    barrier.tutor(6, 1.0)
+    assert not barrier.due()  # tick 6 is complete, but tick 5 comes first
+    barrier.sample("b/y", 5)
+    assert not barrier.due()  # still the tutor's tick-5 message
+    barrier.tutor(5, 2.0)
+    assert barrier.due()
+    assert barrier.next_ready().tick == 5
+    assert barrier.due() and barrier.next_ready().tick == 6
+    assert not barrier.due()
+
+
 def test_late_tick_is_released_by_the_deadline():
     barrier = TickBarrier(deadline_s=0.0)
     barrier.expect({"a/x", "b/y"})
