@@ -1,8 +1,11 @@
 # Two commands on a fresh machine: `make demo` and `make test`.
-# Each creates .venv when it is missing or older than pyproject.toml.
+# Each creates .venv when it is missing or older than pyproject.toml: `make demo` with
+# what runs only, not byte-compiled (half the install time; Python compiles what it
+# imports), everything else with the dev tools too.
 PYTHON ?= python3
 VENV   := .venv
 STAMP  := $(VENV)/.installed
+RUN_STAMP := $(VENV)/.installed-run
 PY     := $(VENV)/bin/python
 # Options left empty take the experiment's own defaults (alex experiment paper --help):
 # make demo LEARNER=spec (or memory: alex_agent.presets; see README), BEAM=20:5 (5 rays
@@ -26,9 +29,14 @@ SET ?= validation
 $(STAMP): pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q -e '.[dev]'
-	@touch $(STAMP)
+	@touch $(STAMP) $(RUN_STAMP)
 
-demo: $(STAMP)
+$(RUN_STAMP): pyproject.toml
+	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install -q --no-compile -e .
+	@touch $(RUN_STAMP)
+
+demo: $(RUN_STAMP)
 	$(VENV)/bin/alex experiment paper $(EXPERIMENT_ARGS) --out results/paper
 
 validate: $(STAMP)

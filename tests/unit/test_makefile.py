@@ -20,7 +20,8 @@ def dry_run(*words: str) -> str:
              "OBSTACLES", "NUDGES", "CORRECTION_NUDGES", "SET"}
     env = {k: v for k, v in os.environ.items() if k not in unset}
     run = subprocess.run(["make", "--no-print-directory", "-n", "-o", ".venv/.installed",
-                          *words], cwd=ROOT, env=env, capture_output=True, text=True)
+                          "-o", ".venv/.installed-run", *words], cwd=ROOT, env=env,
+                         capture_output=True, text=True)
     assert run.returncode == 0, run.stderr
     return " ".join(run.stdout.split())
 
@@ -43,3 +44,16 @@ def test_validate_passes_the_options_to_the_replica():
     assert cmd.endswith("benchmarks/paper_replicates.py --set validation-16 -- --obstacles grey "
                         "--nudges 0 --correction-nudges 0")
     assert "--learner" not in cmd
+
+
+def test_demo_installs_what_runs_only_and_test_the_dev_tools_too():
+    env = {k: v for k, v in os.environ.items() if k not in {"MAKEFLAGS", "MAKELEVEL"}}
+
+    def install(target: str) -> str:  # as if pyproject.toml had just changed
+        run = subprocess.run(["make", "--no-print-directory", "-n", "-W", "pyproject.toml",
+                              target], cwd=ROOT, env=env, capture_output=True, text=True)
+        assert run.returncode == 0, run.stderr
+        return next(line for line in run.stdout.splitlines() if "pip install" in line)
+
+    assert install("demo").endswith("pip install -q --no-compile -e .")
+    assert install("test").endswith("pip install -q -e '.[dev]'")
