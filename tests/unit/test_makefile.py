@@ -55,5 +55,5 @@ def test_demo_installs_what_runs_only_and_test_the_dev_tools_too():
         assert run.returncode == 0, run.stderr
         return next(line for line in run.stdout.splitlines() if "pip install" in line)
 
-    assert install("demo").endswith("pip install -q --no-compile -e .")
+    assert install("demo").endswith("pip install -q -e .")
     assert install("test").endswith("pip install -q -e '.[dev]'")
