@@ -23,6 +23,8 @@ EXPERIMENT_ARGS = $(if $(LEARNER),--learner $(LEARNER)) $(if $(BEAM),--beam $(BE
 # confirmation (16 others, on trial seeds of their own: to check a choice made on these)
 SET ?= validation
 
+.NOTPARALLEL:  # one install at a time into .venv, even under make -j
+
 .PHONY: demo validate test test-unit test-integration bench bench-lockstep lint schemas clean
 
 $(STAMP): pyproject.toml

@@ -241,20 +241,25 @@ class Alex:
         self._window.changed.clear()
 
     # -- inspection -------------------------------------------------------------------------
+    # each settles a proposed tick first, so it never shows a tick half done
     def stats(self) -> Stats:
         """Counters, agent and signal counts, agreement rate, agents per demonstration."""
+        self.settle()
         return diagnostics.stats(self)
 
     def snapshot(self) -> Snapshot:
         """Every context agent (ids in creation order) with bounds and AVT steps."""
+        self.settle()
         return diagnostics.snapshot(self)
 
     def relevance(self) -> dict[str, float]:
         """Per signal, how much the agents' bounds discriminate (contrast, see the spec)."""
+        self.settle()
         return diagnostics.relevance(self)
 
     def ambiguities(self, max_pairs: int = 100) -> Ambiguities:
         """Overlapping agents of different actions and the inconsistent-demonstration rate."""
+        self.settle()
         return diagnostics.ambiguities(self, max_pairs)
 
     # -- persistence ------------------------------------------------------------------------
@@ -274,7 +279,9 @@ class Alex:
 
     def close(self) -> None:
         """Close the attached store, if any (the learner stays usable in memory)."""
-        self.settle()
-        if self._store is not None:
-            self._store.close()
-            self._store = None
+        try:
+            self.settle()
+        finally:
+            if self._store is not None:
+                self._store.close()
+                self._store = None

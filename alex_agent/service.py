@@ -226,9 +226,14 @@ class LearnerService:
                             utility=decision.utility if decision else None,
                             proposal=decision.proposal if decision else None,
                             from_valid=decision.from_valid_agent if decision else None)
+            # published under the learner's lock (a put does not block on Zenoh; a
+            # same-process subscriber must not query this learner from its callback)
             publish(self.bus, self._key("action/{effector}", effector=self.effector), action)
             self.published += 1
             # learnt and committed once the action is out: the world steps meanwhile. A
-            # crash in between loses only this tick's demonstration, never a committed one
-            self.alex.settle()
+            # crash in between loses only this tick, never a committed one
+            try:
+                self.alex.settle()
+            except ValueError as err:  # as for propose: counted, and the service goes on
+                self.rejections.reject(f"tick {tick}", err)
         return action

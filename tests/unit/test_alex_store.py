@@ -81,6 +81,10 @@ def test_an_unsettled_demonstration_is_learnt_before_anything_that_follows(tmp_p
     after.step({"a": 0.2}, 1.0)
     after.declare_signal("c", 0.0, 10.0)
     assert before.snapshot() == after.snapshot() and before.n_agents == 1
+    looked = Alex(action_range=(-1.0, 1.0))
+    looked.propose({"a": 0.2}, 1.0)
+    assert looked.stats().demonstrations == 1  # inspection shows no tick half done
+    assert looked.n_agents == 1
 
 
 def test_store_refuses_another_action_range_or_config(tmp_path):

@@ -13,12 +13,14 @@ ROOT = Path(__file__).resolve().parents[2]
 pytestmark = pytest.mark.skipif(shutil.which("make") is None, reason="needs make")
 
 
+# not make test's own make, and none of the options from a user's shell
+UNSET = {"MAKEFLAGS", "GNUMAKEFLAGS", "MAKELEVEL", "MFLAGS", "LEARNER", "BEAM",
+         "OBSTACLES", "NUDGES", "CORRECTION_NUDGES", "SET"}
+
+
 def dry_run(*words: str) -> str:
     """The command `make -n` would run for a target (the venv stamp made up to date)."""
-    # not make test's own make, and none of the options from a user's shell
-    unset = {"MAKEFLAGS", "GNUMAKEFLAGS", "MAKELEVEL", "MFLAGS", "LEARNER", "BEAM",
-             "OBSTACLES", "NUDGES", "CORRECTION_NUDGES", "SET"}
-    env = {k: v for k, v in os.environ.items() if k not in unset}
+    env = {k: v for k, v in os.environ.items() if k not in UNSET}
     run = subprocess.run(["make", "--no-print-directory", "-n", "-o", ".venv/.installed",
                           "-o", ".venv/.installed-run", *words], cwd=ROOT, env=env,
                          capture_output=True, text=True)
@@ -47,7 +49,7 @@ def test_validate_passes_the_options_to_the_replica():
 
 
 def test_demo_installs_what_runs_only_and_test_the_dev_tools_too():
-    env = {k: v for k, v in os.environ.items() if k not in {"MAKEFLAGS", "MAKELEVEL"}}
+    env = {k: v for k, v in os.environ.items() if k not in UNSET}
 
     def install(target: str) -> str:  # as if pyproject.toml had just changed
         run = subprocess.run(["make", "--no-print-directory", "-n", "-W", "pyproject.toml",
@@ -57,3 +59,19 @@ def test_demo_installs_what_runs_only_and_test_the_dev_tools_too():
 
     assert install("demo").endswith("pip install -q -e .")
     assert install("test").endswith("pip install -q -e '.[dev]'")
+
+
+def test_after_make_test_make_demo_installs_nothing_more(tmp_path):
+    env = {k: v for k, v in os.environ.items() if k not in UNSET}
+    venv = tmp_path / "venv"
+    venv.mkdir()
+
+    def make(*words: str) -> int:  # `true` stands in for python, pip and pytest
+        return subprocess.run(["make", "--no-print-directory", f"VENV={venv}", "PY=true",
+                               "PYTHON=true", *words], cwd=ROOT, env=env,
+                              capture_output=True, text=True).returncode
+
+    run_stamp = str(venv / ".installed-run")
+    assert make("-q", run_stamp) != 0  # nothing installed yet
+    assert make("test") == 0
+    assert make("-q", run_stamp) == 0  # the full install counts for make demo too
