@@ -96,16 +96,18 @@ class TickBarrier:
         if entry is not None:
             entry.tutor, entry.tutor_value = True, value
 
+    def _missing(self, tick: int, entry: _Pending) -> tuple[bool, bool]:
+        """Whether tick `tick` still lacks an expected signal, and the present tutor."""
+        signals = any(since <= tick and s not in entry.values for s, since in self._since.items())
+        return signals, self.tutor_present and not entry.tutor
+
     def due(self) -> bool:
         """Whether `next_ready` would release the oldest pending tick now, before any
         deadline: it holds every expected signal and the present tutor's message."""
         if not self._pending:
             return False
         tick = min(self._pending)
-        entry = self._pending[tick]
-        if self.tutor_present and not entry.tutor:
-            return False
-        return all(s in entry.values for s, since in self._since.items() if since <= tick)
+        return not any(self._missing(tick, self._pending[tick]))
 
     def next_ready(self) -> Ready | None:
         """The oldest tick that may be acted on now, else None."""
@@ -114,9 +116,7 @@ class TickBarrier:
         tick = min(self._pending)
         entry = self._pending[tick]
         age = time.monotonic() - entry.first_seen
-        signals_missing = any(since <= tick and s not in entry.values
-                              for s, since in self._since.items())
-        tutor_missing = self.tutor_present and not entry.tutor
+        signals_missing, tutor_missing = self._missing(tick, entry)
         if signals_missing and age < self.deadline_s:
             return None
         if tutor_missing and age < self.tutor_deadline_s:
