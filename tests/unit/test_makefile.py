@@ -18,11 +18,15 @@ UNSET = {"MAKEFLAGS", "GNUMAKEFLAGS", "MAKELEVEL", "MFLAGS", "LEARNER", "BEAM",
          "OBSTACLES", "NUDGES", "CORRECTION_NUDGES", "SET"}
 
 
+def make_env() -> dict[str, str]:
+    """This process's environment without `UNSET`, for a make of the tests' own."""
+    return {k: v for k, v in os.environ.items() if k not in UNSET}
+
+
 def dry_run(*words: str) -> str:
     """The command `make -n` would run for a target (the venv stamp made up to date)."""
-    env = {k: v for k, v in os.environ.items() if k not in UNSET}
     run = subprocess.run(["make", "--no-print-directory", "-n", "-o", ".venv/.installed",
-                          "-o", ".venv/.installed-run", *words], cwd=ROOT, env=env,
+                          "-o", ".venv/.installed-run", *words], cwd=ROOT, env=make_env(),
                          capture_output=True, text=True)
     assert run.returncode == 0, run.stderr
     return " ".join(run.stdout.split())
@@ -49,11 +53,10 @@ def test_validate_passes_the_options_to_the_replica():
 
 
 def test_demo_installs_what_runs_only_and_test_the_dev_tools_too():
-    env = {k: v for k, v in os.environ.items() if k not in UNSET}
 
     def install(target: str) -> str:  # as if pyproject.toml had just changed
         run = subprocess.run(["make", "--no-print-directory", "-n", "-W", "pyproject.toml",
-                              target], cwd=ROOT, env=env, capture_output=True, text=True)
+                              target], cwd=ROOT, env=make_env(), capture_output=True, text=True)
         assert run.returncode == 0, run.stderr
         return next(line for line in run.stdout.splitlines() if "pip install" in line)
 
@@ -62,13 +65,12 @@ def test_demo_installs_what_runs_only_and_test_the_dev_tools_too():
 
 
 def test_after_make_test_make_demo_installs_nothing_more(tmp_path):
-    env = {k: v for k, v in os.environ.items() if k not in UNSET}
     venv = tmp_path / "venv"
     venv.mkdir()
 
     def make(*words: str) -> int:  # `true` stands in for python, pip and pytest
         return subprocess.run(["make", "--no-print-directory", f"VENV={venv}", "PY=true",
-                               "PYTHON=true", *words], cwd=ROOT, env=env,
+                               "PYTHON=true", *words], cwd=ROOT, env=make_env(),
                               capture_output=True, text=True).returncode
 
     run_stamp = str(venv / ".installed-run")
