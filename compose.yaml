@@ -153,7 +153,7 @@ services:
   # One ALEX learner per effector; each keeps its agents in a volume.
   alex-left-wheel:
     <<: *service
-    command: ["python", "-m", "alex_agent"]
+    command: ["python", "-m", "services.learner"]
     environment:
       <<: *env
       ALEX_LEARNER_EFFECTOR: left-wheel
@@ -175,7 +175,7 @@ services:
 
   alex-right-wheel:
     <<: *service
-    command: ["python", "-m", "alex_agent"]
+    command: ["python", "-m", "services.learner"]
     environment:
       <<: *env
       ALEX_LEARNER_EFFECTOR: right-wheel
@@ -198,7 +198,7 @@ services:
   alex-door:
     <<: *service
     profiles: ["door"]
-    command: ["python", "-m", "alex_agent"]
+    command: ["python", "-m", "services.learner"]
     environment:
       <<: *env
       ALEX_LEARNER_EFFECTOR: door

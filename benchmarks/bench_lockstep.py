@@ -20,7 +20,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from services.common.settings import free_port  # noqa: E402
+from alex_platform.settings import free_port  # noqa: E402
 from services.runner.system import System  # noqa: E402
 
 SERVICES = ["router", "world", "distance", "encoders", "camera", "left-wheel", "right-wheel",

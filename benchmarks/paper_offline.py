@@ -75,7 +75,7 @@ from services.runner.practice import practice_start  # noqa: E402
 from services.runner.report import beam_words  # noqa: E402
 from services.runner.results import DRIVING_M, is_clean_drive  # noqa: E402
 from services.tutor.coach import Coach  # noqa: E402
-from services.tutor.grid import path_length  # noqa: E402
+from services.world.grid import path_length  # noqa: E402
 from services.tutor.offline import DETOUR_S, run_offline  # noqa: E402
 from services.tutor.planner import VirtualTutor  # noqa: E402
 from services.world.core import World, WorldConfig  # noqa: E402

@@ -9,8 +9,8 @@ from pydantic_settings import SettingsConfigDict
 
 from devices.catalog import load_all
 from devices.runtime import DeviceRunner
-from services.common.lifecycle import setup_logging, shutdown_deadline, stop_event
-from services.common.settings import BusSettings
+from alex_platform.lifecycle import setup_logging, shutdown_deadline, stop_event
+from alex_platform.settings import BusSettings
 
 
 class DeviceSettings(BusSettings):
@@ -26,7 +26,7 @@ def main(argv: list[str] | None = None) -> None:
     log = setup_logging(f"device.{args.device}")
     settings = DeviceSettings()
     stop = stop_event()
-    from services.common.zenoh_bus import ZenohBus
+    from alex_platform.zenoh_bus import ZenohBus
 
     with ZenohBus(settings) as bus:
         runner = DeviceRunner(registry.create(args.device), bus, settings.prefix,

@@ -10,7 +10,7 @@ from devices.base import Sensor, register
 from devices.vision import COLOURS, THRESHOLDS, detect_colours
 from schemas.devices import SignalSpec
 from schemas.frames import FrameHeader
-from services.common.settings import comma_list
+from alex_platform.settings import comma_list
 
 
 class CameraSettings(BaseSettings):

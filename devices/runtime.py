@@ -24,8 +24,8 @@ from schemas.frames import decode_frame
 from schemas.keyspace import decode, encode, key
 from schemas.signals import SignalSample
 from schemas.world import PhysicsCommand
-from services.common.bus import Bus, Message
-from services.common.messaging import Counter, Rejections, publish, subscribe_typed
+from alex_platform.bus import Bus, Message
+from alex_platform.messaging import Counter, Rejections, publish, subscribe_typed
 
 log = logging.getLogger(__name__)
 

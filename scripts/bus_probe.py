@@ -2,7 +2,7 @@
 """Small bus probe for scripts/compose-e2e.sh: waits and checks from the host.
 
 Connects like every service (`ALEX_ZENOH_CONNECT`, `ALEX_PREFIX`), through
-services.common.zenoh_bus.ZenohBus. Every wait polls with a bounded timeout and,
+alex_platform.zenoh_bus.ZenohBus. Every wait polls with a bounded timeout and,
 on failure, prints what it did see. Exit 0 on success, 1 on a failed check.
 
     bus_probe.py alive [--timeout S] TOKEN...        e.g. device/camera service/world
@@ -22,8 +22,8 @@ import json
 import sys
 import time
 
-from services.common.settings import BusSettings
-from services.common.zenoh_bus import ZenohBus
+from alex_platform.settings import BusSettings
+from alex_platform.zenoh_bus import ZenohBus
 
 
 def _stats(bus: ZenohBus, prefix: str, effector: str) -> dict | None:

@@ -14,7 +14,7 @@ def _compose_path(args: argparse.Namespace) -> Path:
 
 
 def cmd_up(args: argparse.Namespace) -> int:
-    from services.common.lifecycle import stop_event
+    from alex_platform.lifecycle import stop_event
     from services.launcher.processes import Launcher
 
     launcher = Launcher(_compose_path(args), detach=args.detach)
@@ -53,7 +53,7 @@ def cmd_ps(args: argparse.Namespace) -> int:
 
 
 def cmd_health(args: argparse.Namespace) -> int:
-    from services.common.health import check
+    from alex_platform.health import check
 
     ok, detail = check(args.what, args.name)
     print(detail)
@@ -61,13 +61,13 @@ def cmd_health(args: argparse.Namespace) -> int:
 
 
 def cmd_watch(args: argparse.Namespace) -> int:
-    from services.common.watch import watch
+    from services.watch import watch
 
     return watch(duration_s=args.duration)
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
-    from services.common.watch import demo
+    from services.watch import demo
 
     return demo(_compose_path(args), duration_s=args.duration)
 
@@ -102,8 +102,8 @@ def cmd_tutor_run(args: argparse.Namespace) -> int:
 
 
 def cmd_teleop(args: argparse.Namespace) -> int:
-    from services.common.settings import BusSettings
-    from services.common.zenoh_bus import ZenohBus
+    from alex_platform.settings import BusSettings
+    from alex_platform.zenoh_bus import ZenohBus
     from services.tutor.teleop import run
 
     settings = BusSettings()
@@ -236,7 +236,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> None:
-    from services.common.bus import BusUnreachable
+    from alex_platform.bus import BusUnreachable
 
     args = build_parser().parse_args(argv)
     try:

@@ -5,8 +5,8 @@ from __future__ import annotations
 from pydantic import Field
 from pydantic_settings import SettingsConfigDict
 
-from services.common.lifecycle import setup_logging, stop_event
-from services.common.settings import BusSettings, comma_list
+from alex_platform.lifecycle import setup_logging, stop_event
+from alex_platform.settings import BusSettings, comma_list
 
 
 class DashboardSettings(BusSettings):
@@ -34,7 +34,7 @@ def main(host: str | None = None, port: int | None = None) -> None:
     if port is not None:
         settings.dashboard_port = port
     stop = stop_event()
-    from services.common.zenoh_bus import ZenohBus
+    from alex_platform.zenoh_bus import ZenohBus
     from services.dashboard.server import DashboardServer
 
     with ZenohBus(settings) as bus, DashboardServer(

@@ -15,7 +15,7 @@ import threading
 import time
 from collections.abc import Callable
 
-from services.common.bus import Bus
+from alex_platform.bus import Bus
 from services.tutor.human import COMMANDS, effector_values, publish_human
 
 log = logging.getLogger(__name__)

@@ -22,8 +22,8 @@ import zenoh
 from pydantic import field_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
-from services.common.lifecycle import setup_logging, stop_event
-from services.common.settings import BusSettings, comma_list, zenoh_config
+from alex_platform.lifecycle import setup_logging, stop_event
+from alex_platform.settings import BusSettings, comma_list, zenoh_config
 
 
 class RouterSettings(BaseSettings):

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from services.common.settings import free_port
+from alex_platform.settings import free_port
 from services.runner.paper import LEARNERS, PaperConfig
 from services.world.nudge import check_rate
 from services.world.rover import check_beam

@@ -20,7 +20,7 @@ from schemas.learner import AmbiguitiesReply, ContextsReply, LearnerStats, Relev
 from services.runner.practice import practice_start
 from services.runner.results import LearnerReport, Trial
 from services.runner.system import Episode, System
-from services.tutor.grid import path_length
+from services.world.grid import path_length
 from services.world.arena import generate_layout
 from services.world.ending import EndRule
 from services.world.layout import DEFAULT_OBSTACLES, check_obstacles

@@ -20,10 +20,10 @@ from schemas.base import WireModel
 from schemas.keyspace import key
 from schemas.run import TutorControl, TutorMode, TutorStatus
 from schemas.world import Pose, WorldControl, WorldStatus, WorldTruth
-from services.common.bus import Bus
-from services.common.messaging import Rejections, query_typed, subscribe_typed
-from services.common.settings import BusSettings
-from services.common.zenoh_bus import ZenohBus
+from alex_platform.bus import Bus
+from alex_platform.messaging import Rejections, query_typed, subscribe_typed
+from alex_platform.settings import BusSettings
+from alex_platform.zenoh_bus import ZenohBus
 from services.launcher.compose import PACKAGE_ROOT, compose_file
 from services.launcher.processes import Launcher
 from services.world.ending import EndRule

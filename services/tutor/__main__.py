@@ -5,8 +5,8 @@ from __future__ import annotations
 from pydantic_settings import SettingsConfigDict
 
 from schemas.run import TutorMode
-from services.common.lifecycle import setup_logging, stop_event
-from services.common.settings import BusSettings
+from alex_platform.lifecycle import setup_logging, stop_event
+from alex_platform.settings import BusSettings
 
 
 class TutorSettings(BusSettings):
@@ -23,7 +23,7 @@ def main() -> None:
     log = setup_logging("tutor")
     settings = TutorSettings()
     stop = stop_event()
-    from services.common.zenoh_bus import ZenohBus
+    from alex_platform.zenoh_bus import ZenohBus
     from services.tutor.service import TutorService
 
     with ZenohBus(settings) as bus:

@@ -9,8 +9,8 @@ from __future__ import annotations
 
 from schemas.actions import TutorAction
 from schemas.keyspace import key
-from services.common.bus import Bus
-from services.common.messaging import publish
+from alex_platform.bus import Bus
+from alex_platform.messaging import publish
 from services.tutor.pursuit import ARC_LEFT, ARC_RIGHT, BACK, FORWARD, SPIN_LEFT, SPIN_RIGHT, STOP
 
 # name -> (what it holds: "wheels" or "door", its values: (left, right) or (door,))

@@ -41,7 +41,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from services.tutor.grid import Grid
+from services.world.grid import Grid
 from services.tutor.pursuit import (
     ARC_LEFT,
     ARC_RIGHT,

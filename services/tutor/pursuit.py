@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 
-from services.tutor.grid import Grid
+from services.world.grid import Grid
 
 FORWARD, BACK, STOP = (100.0, 100.0), (-50.0, -50.0), (0.0, 0.0)
 ARC_LEFT, ARC_RIGHT = (50.0, 100.0), (100.0, 50.0)

@@ -20,8 +20,8 @@ from schemas.base import WireModel
 from schemas.keyspace import encode, key
 from schemas.run import TutorControl, TutorMode, TutorStatus
 from schemas.world import WorldLayout, WorldTruth
-from services.common.bus import Bus
-from services.common.messaging import (
+from alex_platform.bus import Bus
+from alex_platform.messaging import (
     Rejections,
     decode_request,
     publish,

@@ -16,7 +16,7 @@ import sys
 import termios
 import tty
 
-from services.common.bus import Bus
+from alex_platform.bus import Bus
 from services.tutor.human import COMMANDS, effector_values, publish_human
 
 # terminal keys -> command names (services/tutor/human.py), or what the key does

@@ -6,8 +6,8 @@ from typing import TYPE_CHECKING, Literal
 
 from pydantic_settings import SettingsConfigDict
 
-from services.common.lifecycle import setup_logging, stop_event
-from services.common.settings import BusSettings
+from alex_platform.lifecycle import setup_logging, stop_event
+from alex_platform.settings import BusSettings
 from services.world.layout import DEFAULT_OBSTACLES
 
 if TYPE_CHECKING:
@@ -48,7 +48,7 @@ def main() -> None:
     log = setup_logging("world")
     settings = WorldSettings()
     stop = stop_event()
-    from services.common.zenoh_bus import ZenohBus
+    from alex_platform.zenoh_bus import ZenohBus
     from services.world.core import World
     from services.world.service import WorldService
 

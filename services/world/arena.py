@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from services.tutor.grid import Grid
+from services.world.grid import Grid
 from services.world.layout import (
     ARENA_Y,
     DOOR_Y,

@@ -9,7 +9,7 @@ import pytest
 from alex_agent.config import AlexConfig
 from alex_agent.learner import Alex
 from alex_agent.presets import DEFAULT_LEARNER, LEARNERS
-from services.common.settings import free_port
+from alex_platform.settings import free_port
 from services.runner.experiment import run_paper
 from services.runner.paper import PaperConfig
 from services.runner.report import deadline_line

@@ -17,8 +17,8 @@ from pathlib import Path
 
 import pytest
 
-from services.common.settings import BusSettings, free_port
-from services.common.zenoh_bus import ZenohBus
+from alex_platform.settings import BusSettings, free_port
+from alex_platform.zenoh_bus import ZenohBus
 
 ROOT = Path(__file__).resolve().parents[2]
 

@@ -9,8 +9,8 @@ import time
 
 import pytest
 
-from services.common.settings import free_port
-from services.common.zenoh_bus import ZenohBus
+from alex_platform.settings import free_port
+from alex_platform.zenoh_bus import ZenohBus
 from tests.integration.conftest import (
     ROOT,
     Router,

@@ -10,9 +10,9 @@ from pathlib import Path
 
 import pytest
 
-from services.common.bus import BusUnreachable
-from services.common.settings import free_port
-from services.common.zenoh_bus import ZenohBus
+from alex_platform.bus import BusUnreachable
+from alex_platform.settings import free_port
+from alex_platform.zenoh_bus import ZenohBus
 from tests.integration.conftest import (
     ROOT,
     Router,

@@ -7,9 +7,9 @@ import time
 
 import pytest
 
-from services.common.bus import QueryRejected
-from services.common.settings import BusSettings
-from services.common.zenoh_bus import ZenohBus
+from alex_platform.bus import QueryRejected
+from alex_platform.settings import BusSettings
+from alex_platform.zenoh_bus import ZenohBus
 
 pytestmark = pytest.mark.integration
 

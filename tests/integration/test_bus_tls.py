@@ -12,9 +12,9 @@ import sys
 
 import pytest
 
-from services.common.bus import BusUnreachable
-from services.common.settings import BusSettings, free_port
-from services.common.zenoh_bus import ZenohBus
+from alex_platform.bus import BusUnreachable
+from alex_platform.settings import BusSettings, free_port
+from alex_platform.zenoh_bus import ZenohBus
 from tests.integration.conftest import ROOT, start_router, stop
 
 pytestmark = pytest.mark.integration

@@ -12,7 +12,7 @@ import pytest
 from schemas.actions import Action
 from schemas.keyspace import decode, encode
 from schemas.signals import SignalSample
-from services.common.settings import free_port
+from alex_platform.settings import free_port
 from tests.integration.conftest import (
     http_json,
     poll_until,

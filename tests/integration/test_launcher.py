@@ -13,8 +13,8 @@ import time
 
 import pytest
 
-from services.common.settings import BusSettings
-from services.common.zenoh_bus import ZenohBus
+from alex_platform.settings import BusSettings
+from alex_platform.zenoh_bus import ZenohBus
 from services.launcher.processes import pid_alive
 from tests.integration.conftest import free_port, spawn, stop, wait_for_token
 

@@ -9,7 +9,7 @@ import pytest
 
 from schemas import decode, encode
 from schemas.world import WorldControl, WorldStatus, WorldTruth
-from services.common.bus import Message, QueryRejected
+from alex_platform.bus import Message, QueryRejected
 from tests.integration.conftest import poll_until, service_env, spawn, stop, wait_for_token
 
 pytestmark = pytest.mark.integration

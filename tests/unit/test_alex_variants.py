@@ -163,7 +163,7 @@ def test_store_keeps_the_variant_fields(tmp_path):
 
 
 def test_the_learner_settings_name_a_preset_and_set_fields_on_top_or_say_what_is_wrong():
-    from alex_agent.__main__ import learner_config
+    from services.learner.__main__ import learner_config
     from alex_agent.presets import CONSISTENT, DEFAULT_LEARNER, LEARNERS
 
     assert DEFAULT_LEARNER == "consistent"
@@ -194,7 +194,7 @@ def test_a_config_is_named_by_its_preset_or_the_nearest_preset_and_what_differs(
 
 
 def _settings(store, **env):
-    from alex_agent.__main__ import LearnerSettings
+    from services.learner.__main__ import LearnerSettings
 
     return LearnerSettings(learner_effector="left-wheel", learner_store=str(store), **env)
 
@@ -207,7 +207,7 @@ def _write_store(path, config):
 
 def test_with_no_learner_setting_a_new_store_gets_the_default_and_an_old_one_keeps_its_own(
         tmp_path):
-    from alex_agent.__main__ import choose_config
+    from services.learner.__main__ import choose_config
     from alex_agent.presets import CONSISTENT, SPEC
 
     assert choose_config(_settings(tmp_path / "new.sqlite")) == CONSISTENT
@@ -220,7 +220,7 @@ def test_with_no_learner_setting_a_new_store_gets_the_default_and_an_old_one_kee
 
 
 def test_a_learner_setting_that_contradicts_the_store_is_refused_naming_both(tmp_path):
-    from alex_agent.__main__ import choose_config
+    from services.learner.__main__ import choose_config
     from alex_agent.presets import SPEC
 
     _write_store(tmp_path / "s.sqlite", SPEC)

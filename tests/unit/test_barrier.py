@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from alex_agent.barrier import MAX_PENDING, RESTART_GAP, TickBarrier
+from services.learner.tick_barrier import MAX_PENDING, RESTART_GAP, TickBarrier
 
 
 def test_ready_when_every_signal_and_the_tutor_arrived():
@@ -79,7 +79,7 @@ def test_each_tick_keeps_its_own_values():
 
 def test_a_present_tutor_is_waited_for_longer_than_a_sensor(monkeypatch):
     clock = [100.0]
-    monkeypatch.setattr("alex_agent.barrier.time.monotonic", lambda: clock[0])
+    monkeypatch.setattr("services.learner.tick_barrier.time.monotonic", lambda: clock[0])
     barrier = TickBarrier(deadline_s=0.5, tutor_deadline_s=1.5)
     barrier.expect({"a/x"})
     barrier.tutor_present = True

@@ -13,7 +13,7 @@ from schemas.actions import Action, TutorAction
 from schemas.devices import DeviceDescription, DeviceStats, SignalSpec
 from schemas.signals import SignalSample
 from schemas.world import PhysicsCommand, RoverReadings
-from services.common.memory_bus import MemoryBus
+from alex_platform.memory_bus import MemoryBus
 
 
 class RangeSensor(Sensor):

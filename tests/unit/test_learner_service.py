@@ -7,7 +7,7 @@ import threading
 import pytest
 
 from alex_agent import Alex
-from alex_agent.service import LearnerService
+from services.learner.service import LearnerService
 from devices.base import Sensor
 from devices.runtime import DeviceRunner
 from schemas import decode, encode
@@ -15,7 +15,7 @@ from schemas.actions import Action, TutorAction
 from schemas.devices import SignalSpec
 from schemas.learner import ContextsReply, LearnerStats
 from schemas.signals import SignalSample
-from services.common.memory_bus import MemoryBus
+from alex_platform.memory_bus import MemoryBus
 
 
 class Range(Sensor):

@@ -10,7 +10,7 @@ import time
 
 HANGING_CLEANUP = """
 import logging, time
-from services.common.lifecycle import shutdown_deadline
+from alex_platform.lifecycle import shutdown_deadline
 shutdown_deadline(0.3, logging.getLogger("t"))
 time.sleep(30)  # a close() that never returns
 """
@@ -26,7 +26,7 @@ def test_a_hanging_cleanup_is_cut_short():
 
 
 def test_a_cancelled_deadline_lets_the_process_finish_normally():
-    code = ("import logging\nfrom services.common.lifecycle import shutdown_deadline\n"
+    code = ("import logging\nfrom alex_platform.lifecycle import shutdown_deadline\n"
             "shutdown_deadline(0.3, logging.getLogger('t')).cancel()\n"
             "import time; time.sleep(0.6); print('finished')")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
@@ -39,7 +39,7 @@ def test_a_cancelled_deadline_lets_the_process_finish_normally():
 # would wait for that lock forever (CI saw a device hang like this, 2026-12-14).
 SIGNAL_INSIDE_WAIT = """
 import os, signal
-from services.common.lifecycle import stop_event
+from alex_platform.lifecycle import stop_event
 stop = stop_event()
 with stop._cond:
     os.kill(os.getpid(), signal.SIGTERM)
@@ -57,7 +57,7 @@ def test_a_sigterm_landing_inside_wait_still_stops_the_process():
 
 def test_sigint_and_sigterm_both_set_the_stop_event():
     for name in ("SIGINT", "SIGTERM"):
-        code = ("import os, signal\nfrom services.common.lifecycle import stop_event\n"
+        code = ("import os, signal\nfrom alex_platform.lifecycle import stop_event\n"
                 f"stop = stop_event()\nos.kill(os.getpid(), signal.{name})\n"
                 "print(stop.wait(5.0))")
         done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from services.common.bus import Message
-from services.common.memory_bus import MemoryBus, intersects
+from alex_platform.bus import Message
+from alex_platform.memory_bus import MemoryBus, intersects
 
 
 def test_key_expression_wildcards():

@@ -65,7 +65,7 @@ def test_cli_takes_one_count_or_four():
 
 @pytest.mark.parametrize("name", ["spec", "memory", "consistent"])
 def test_every_learner_choice_reaches_the_services_unchanged(name):
-    from alex_agent.__main__ import learner_config
+    from services.learner.__main__ import learner_config
     from services.runner.cli import paper_config
     from services.runner.paper import LEARNERS
 

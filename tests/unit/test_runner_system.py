@@ -6,7 +6,7 @@ import threading
 
 import pytest
 
-from services.common.memory_bus import MemoryBus
+from alex_platform.memory_bus import MemoryBus
 from services.runner.system import System
 from services.world.core import World
 from services.world.ending import EndRule

@@ -30,7 +30,7 @@ def full_run(tmp_path_factory):
 
 
 def test_the_traced_trial_is_the_full_replicates_trial_on_its_seed(traced, full_run):
-    from services.tutor.grid import path_length
+    from services.world.grid import path_length
 
     trial = next(t for t in full_run["stages"][0]["trials"] if t["seed"] == 1001)
     (ticks,) = traced.trials[1001]

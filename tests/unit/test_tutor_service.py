@@ -7,8 +7,8 @@ import pytest
 
 from schemas import decode, encode
 from schemas.actions import TutorAction
-from services.common.bus import QueryRejected
-from services.common.memory_bus import MemoryBus
+from alex_platform.bus import QueryRejected
+from alex_platform.memory_bus import MemoryBus
 from services.tutor.service import TutorService
 from services.world.core import World, WorldConfig
 from services.world.wire import layout_message, truth_message

@@ -11,8 +11,8 @@ from devices.rover import LeftWheel, RightWheel
 from devices.runtime import DeviceRunner
 from schemas import decode, encode
 from schemas.world import PhysicsCommand, Pose, WorldControl, WorldStatus, WorldTruth
-from services.common.bus import QueryRejected
-from services.common.memory_bus import MemoryBus
+from alex_platform.bus import QueryRejected
+from alex_platform.memory_bus import MemoryBus
 from services.world.core import World, WorldConfig
 from services.world.service import WorldService
 

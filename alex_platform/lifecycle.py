@@ -20,7 +20,7 @@ def setup_logging(name: str) -> logging.Logger:
     default_hook = sys.excepthook
 
     def unreachable_in_one_line(kind, value, traceback) -> None:
-        from services.common.bus import BusUnreachable
+        from alex_platform.bus import BusUnreachable
 
         if not issubclass(kind, BusUnreachable):
             default_hook(kind, value, traceback)

@@ -12,7 +12,7 @@ from collections.abc import Callable
 
 from schemas.base import MessageError, WireModel
 from schemas.keyspace import DEFAULT_PREFIX, decode, encode
-from services.common.bus import Bus, Handle, Message, QueryRejected
+from alex_platform.bus import Bus, Handle, Message, QueryRejected
 
 
 def encoding_of(message: WireModel) -> str:

@@ -8,9 +8,9 @@ from collections import Counter as Tally
 from pathlib import Path
 
 from schemas.devices import DeviceDescription
-from services.common.bus import Bus, Message
-from services.common.discovery import describe
-from services.common.settings import BusSettings
+from alex_platform.bus import Bus, Message
+from alex_platform.discovery import describe
+from alex_platform.settings import BusSettings
 
 
 def _summary(description: DeviceDescription | None) -> str:
@@ -54,8 +54,8 @@ def watch_bus(bus: Bus, prefix: str, stop: threading.Event, print_every_s: float
 
 
 def watch(duration_s: float | None = None) -> int:
-    from services.common.lifecycle import stop_event
-    from services.common.zenoh_bus import ZenohBus
+    from alex_platform.lifecycle import stop_event
+    from alex_platform.zenoh_bus import ZenohBus
 
     settings = BusSettings()
     stop = stop_event()
@@ -69,8 +69,8 @@ def watch(duration_s: float | None = None) -> int:
 def demo(compose_path: Path, duration_s: float = 20.0) -> int:
     """Start the default services, then hot-plug the camera a few seconds later, while
     printing what appears on the bus."""
-    from services.common.lifecycle import stop_event
-    from services.common.zenoh_bus import ZenohBus
+    from alex_platform.lifecycle import stop_event
+    from alex_platform.zenoh_bus import ZenohBus
     from services.launcher.processes import Launcher
 
     launcher = Launcher(compose_path)

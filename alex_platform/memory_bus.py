@@ -10,7 +10,7 @@ import re
 import threading
 from functools import lru_cache
 
-from services.common.bus import (
+from alex_platform.bus import (
     Bus,
     Handle,
     LivelinessCallback,

@@ -22,16 +22,16 @@ import threading
 import time
 from typing import Literal
 
-from alex_agent.barrier import TickBarrier
+from services.learner.tick_barrier import TickBarrier
 from alex_agent.learner import Alex
 from schemas.actions import Action, TutorAction
 from schemas.base import WireModel
 from schemas.keyspace import encode, key
 from schemas.learner import AmbiguitiesReply, ContextsReply, LearnerStats, RelevanceReply
 from schemas.signals import SignalSample
-from services.common.bus import Bus
-from services.common.discovery import describe
-from services.common.messaging import Rejections, publish, subscribe_typed
+from alex_platform.bus import Bus
+from alex_platform.discovery import describe
+from alex_platform.messaging import Rejections, publish, subscribe_typed
 
 log = logging.getLogger(__name__)
 

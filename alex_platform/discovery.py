@@ -7,8 +7,8 @@ from collections.abc import Callable
 from schemas.base import MessageError
 from schemas.devices import DeviceDescription
 from schemas.keyspace import decode, key
-from services.common.bus import Bus
-from services.common.messaging import Rejections
+from alex_platform.bus import Bus
+from alex_platform.messaging import Rejections
 
 
 def describe(bus: Bus, prefix: str, device: str, rejections: Rejections | None = None,

@@ -7,7 +7,7 @@ import threading
 
 import zenoh
 
-from services.common.bus import (
+from alex_platform.bus import (
     REJECTED_SCHEMA,
     Bus,
     BusUnreachable,
@@ -19,7 +19,7 @@ from services.common.bus import (
     QueryRejected,
     answered_or_rejected,
 )
-from services.common.settings import BusSettings, zenoh_config
+from alex_platform.settings import BusSettings, zenoh_config
 
 log = logging.getLogger(__name__)
 _REJECTED = zenoh.Encoding.TEXT_PLAIN.with_schema(REJECTED_SCHEMA)  # our error replies

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from services.common.settings import BusSettings
+from alex_platform.settings import BusSettings
 
 TOKENS = {
     "router": "service/router",
@@ -18,8 +18,8 @@ def check(what: str, name: str | None = None, timeout_s: float = 2.0) -> tuple[b
     """(alive, detail) for the liveliness token of `what` (and `name`) via the router."""
     import zenoh
 
-    from services.common.bus import BusUnreachable
-    from services.common.zenoh_bus import ZenohBus
+    from alex_platform.bus import BusUnreachable
+    from alex_platform.zenoh_bus import ZenohBus
 
     settings = BusSettings(connect_timeout_ms=int(timeout_s * 1000))
     if "{name}" in TOKENS[what] and not name:

@@ -1,4 +1,4 @@
-"""`python -m alex_agent`: one ALEX instance for one effector, on the bus.
+"""`python -m services.learner`: one ALEX instance for one effector, on the bus.
 
 Settings (`ALEX_*`): `LEARNER_EFFECTOR` (required), `LEARNER_STORE` (SQLite path; the
 learner carries on from it after a restart), `LEARNER` (a named config of
@@ -19,8 +19,8 @@ from typing import Literal
 from pydantic_settings import SettingsConfigDict
 
 from alex_agent.presets import DEFAULT_LEARNER, LEARNERS, preset_name
-from services.common.lifecycle import setup_logging, stop_event
-from services.common.settings import BusSettings
+from alex_platform.lifecycle import setup_logging, stop_event
+from alex_platform.settings import BusSettings
 
 
 class LearnerSettings(BusSettings):
@@ -77,7 +77,7 @@ def choose_config(settings: LearnerSettings):
 def effector_range(bus, prefix: str, effector: str, timeout_s: float = 60.0,
                    stop=None) -> tuple[float, float]:
     """Ask the effector device for its action range, waiting for it to appear."""
-    from services.common.discovery import describe
+    from alex_platform.discovery import describe
 
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline and not (stop and stop.is_set()):
@@ -94,8 +94,8 @@ def main() -> None:
     config = choose_config(settings)  # fail before touching the bus
     stop = stop_event()
     from alex_agent.learner import Alex
-    from alex_agent.service import LearnerService
-    from services.common.zenoh_bus import ZenohBus
+    from services.learner.service import LearnerService
+    from alex_platform.zenoh_bus import ZenohBus
 
     with ZenohBus(settings) as bus:
         try:
