@@ -25,7 +25,11 @@ SET ?= validation
 
 .NOTPARALLEL:  # one install at a time into .venv, even under make -j
 
-.PHONY: demo validate test test-unit test-integration bench bench-lockstep lint schemas clean
+.DEFAULT_GOAL := help
+.PHONY: help demo validate test test-unit test-integration bench lint format schemas clean
+
+help:  ## this list
+	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | sed -E 's/:.*## /\t/' | expand -t 18
 
 $(STAMP): pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -37,30 +41,36 @@ $(RUN_STAMP): pyproject.toml
 	$(PY) -m pip install -q -e .
 	@touch $(RUN_STAMP)
 
-demo: $(RUN_STAMP)
+demo: $(RUN_STAMP)  ## the paper's four-stage experiment over the bus; prints its table
 	$(VENV)/bin/alex experiment paper $(EXPERIMENT_ARGS) --out results/paper
 
-validate: $(STAMP)
+validate: $(STAMP)  ## the experiment over a replicate set in one process (SET=...)
 	$(PY) benchmarks/paper_replicates.py --set $(SET) -- $(EXPERIMENT_ARGS)
 
-test: $(STAMP)
+test: $(STAMP)  ## every test: unit, integration, end to end
 	$(PY) -m pytest -q
 
-test-unit: $(STAMP)
+test-unit: $(STAMP)  ## unit tests only
 	$(PY) -m pytest -q tests/unit
 
-test-integration: $(STAMP)
+test-integration: $(STAMP)  ## integration tests only (a real router on loopback)
 	$(PY) -m pytest -q tests/integration
 
-bench: $(STAMP)
+bench: $(STAMP)  ## the learner's and the bus's benchmarks
 	$(PY) benchmarks/bench_alex.py
 	$(PY) benchmarks/bench_lockstep.py
 
-lint: $(STAMP)
+lint: $(STAMP)  ## ruff check, ruff format --check, mypy on the contract, platform and learner
 	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
+	$(VENV)/bin/mypy
 
-schemas: $(STAMP)
+format: $(STAMP)  ## rewrite the sources in ruff's format
+	$(VENV)/bin/ruff check --fix --select I .
+	$(VENV)/bin/ruff format .
+
+schemas: $(STAMP)  ## export the wire models' JSON Schemas to schemas/json
 	$(PY) -m schemas.export
 
-clean:
+clean:  ## remove the venv and the local state
 	rm -rf $(VENV) .alex .pytest_cache .hypothesis

@@ -7,6 +7,7 @@ import os
 import signal
 import sys
 import threading
+from types import TracebackType
 
 
 def setup_logging(name: str) -> logging.Logger:
@@ -19,7 +20,8 @@ def setup_logging(name: str) -> logging.Logger:
     log = logging.getLogger(name)
     default_hook = sys.excepthook
 
-    def unreachable_in_one_line(kind, value, traceback) -> None:
+    def unreachable_in_one_line(kind: type[BaseException], value: BaseException,
+                                traceback: TracebackType | None) -> None:
         from alex_platform.bus import BusUnreachable
 
         if not issubclass(kind, BusUnreachable):

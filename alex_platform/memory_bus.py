@@ -8,7 +8,9 @@ from __future__ import annotations
 
 import re
 import threading
+from collections.abc import Callable
 from functools import lru_cache
+from typing import Any
 
 from alex_platform.bus import (
     Bus,
@@ -45,7 +47,7 @@ class _Hub:
 
 
 class _MemoryHandle(Handle):
-    def __init__(self, on_close) -> None:
+    def __init__(self, on_close: Callable[[], None]) -> None:
         self._on_close = on_close
         self._closed = False
 
@@ -66,14 +68,14 @@ class MemoryBus(Bus):
         """Another client on the same hub."""
         return MemoryBus(self.hub)
 
-    def _register(self, table: list, entry: tuple) -> Handle:
+    def _register(self, table: list[Any], entry: tuple[Any, ...]) -> Handle:
         with self.hub.lock:
             table.append(entry)
         handle = _MemoryHandle(lambda: self._remove(table, entry))
         self._handles.append(handle)
         return handle
 
-    def _remove(self, table: list, entry: tuple) -> None:
+    def _remove(self, table: list[Any], entry: tuple[Any, ...]) -> None:
         with self.hub.lock:
             if entry in table:
                 table.remove(entry)

@@ -8,9 +8,14 @@ from __future__ import annotations
 
 import json
 import socket
+from collections.abc import Iterator
+from typing import TYPE_CHECKING, Any
 
 from pydantic import Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
+
+if TYPE_CHECKING:
+    import zenoh
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 
@@ -46,9 +51,9 @@ class BusSettings(BaseSettings):
 
 
 def zenoh_config_dict(settings: BusSettings, *, mode: str = "client",
-                      listen: list[str] | None = None) -> dict:
+                      listen: list[str] | None = None) -> dict[str, Any]:
     """The config as a dict: multicast and gossip scouting off, explicit endpoints."""
-    conf: dict = {
+    conf: dict[str, Any] = {
         "mode": mode,
         "scouting": {"multicast": {"enabled": False}, "gossip": {"enabled": False}},
         "listen": {"endpoints": list(listen or [])},
@@ -65,7 +70,7 @@ def zenoh_config_dict(settings: BusSettings, *, mode: str = "client",
 
 
 def zenoh_config(settings: BusSettings, *, mode: str = "client",
-                 listen: list[str] | None = None):
+                 listen: list[str] | None = None) -> zenoh.Config:
     """Build the `zenoh.Config` of a service (imported lazily: unit tests need no zenoh)."""
     import zenoh
 
@@ -76,7 +81,7 @@ def zenoh_config(settings: BusSettings, *, mode: str = "client",
     return conf
 
 
-def _flatten(tree: dict, prefix: str = ""):
+def _flatten(tree: dict[str, Any], prefix: str = "") -> Iterator[tuple[str, Any]]:
     for name, value in tree.items():
         path = f"{prefix}/{name}" if prefix else name
         if isinstance(value, dict) and value:
@@ -89,4 +94,4 @@ def free_port(host: str = "127.0.0.1") -> int:
     """A TCP port free on `host` right now (for a private router in tests and runs)."""
     with socket.socket() as sock:
         sock.bind((host, 0))
-        return sock.getsockname()[1]
+        return int(sock.getsockname()[1])

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import logging
 import threading
+from typing import Any
 
 import zenoh
 
@@ -26,7 +27,7 @@ _REJECTED = zenoh.Encoding.TEXT_PLAIN.with_schema(REJECTED_SCHEMA)  # our error 
 
 
 class _ZenohHandle(Handle):
-    def __init__(self, entity) -> None:
+    def __init__(self, entity: Any) -> None:
         self._entity = entity
         self._lock = threading.Lock()
 
@@ -63,7 +64,7 @@ class ZenohBus(Bus):
         self._handles: list[_ZenohHandle] = []
         self._closed = False
 
-    def _track(self, entity) -> Handle:
+    def _track(self, entity: Any) -> Handle:
         handle = _ZenohHandle(entity)
         self._handles.append(handle)
         return handle
@@ -135,4 +136,4 @@ class ZenohBus(Bus):
         for handle in reversed(self._handles):
             handle.close()
         self._handles.clear()
-        self.session.close()
+        self.session.close()  # type: ignore[no-untyped-call]

@@ -26,7 +26,7 @@ def rendered() -> dict[str, str]:
 
 
 def main(argv: list[str] | None = None) -> None:
-    target = Path((argv or sys.argv[1:] or [DEFAULT_DIR])[0])
+    target = Path((argv or sys.argv[1:] or [str(DEFAULT_DIR)])[0])
     target.mkdir(parents=True, exist_ok=True)
     files = rendered()
     for stale in target.glob("*.json"):
