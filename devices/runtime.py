@@ -15,7 +15,10 @@ import logging
 import math
 import threading
 import time
+from collections.abc import Callable
 
+from alex_platform.bus import Bus, Message
+from alex_platform.messaging import Counter, Rejections, publish, subscribe_typed
 from devices.base import Device, Effector, Sensor
 from schemas.actions import Action, TutorAction
 from schemas.base import MessageError, WireModel
@@ -24,8 +27,6 @@ from schemas.frames import decode_frame
 from schemas.keyspace import decode, encode, key
 from schemas.signals import SignalSample
 from schemas.world import PhysicsCommand
-from alex_platform.bus import Bus, Message
-from alex_platform.messaging import Counter, Rejections, publish, subscribe_typed
 
 log = logging.getLogger(__name__)
 
@@ -33,12 +34,15 @@ RAW_DECODERS = {"camera": decode_frame}
 
 
 class DeviceRunner:
-    """Runs one device on a bus until `close()`. `stale_after_s` arms the watchdog."""
+    """Runs one device on a bus until `close()`. `stale_after_s` arms the watchdog;
+    `clock` (monotonic seconds) is what the watchdog measures silence with."""
 
     def __init__(self, device: Device, bus: Bus, prefix: str = "alex",
-                 stale_after_s: float = 1.0) -> None:
+                 stale_after_s: float = 1.0,
+                 clock: Callable[[], float] = time.monotonic) -> None:
         self.device, self.bus, self.prefix = device, bus, prefix
         self.stale_after_s = stale_after_s
+        self.clock = clock
         self.description = device.describe()
         self.received, self.published, self.applied = Counter(), Counter(), Counter()
         self.watchdog_trips = Counter()
@@ -46,6 +50,7 @@ class DeviceRunner:
         self.learner_attached = False
         self.last_applied: float | None = None
         self._last_command: float | None = None  # of the last command from outside
+        self._tripped = False  # the watchdog has acted on the current silence
         self._seq = 0
         self._lock = threading.Lock()
         self._stop = threading.Event()
@@ -155,7 +160,7 @@ class DeviceRunner:
         applied = self.device.apply(value)
         with self._lock:
             if external:
-                self._last_command = time.monotonic()
+                self._last_command = self.clock()
             self.last_applied = applied
         command = PhysicsCommand(value=applied, tick=tick, origin=origin)
         publish(self.bus, self._key("world/command/{effector}", effector=self.device.id),
@@ -164,18 +169,23 @@ class DeviceRunner:
         return applied
 
     def _watchdog(self) -> None:
-        """Once per silence: after `stale_after_s` without an outside command, apply the
-        safe default; re-armed by the next outside command."""
-        tripped = False
         while not self._stop.wait(min(0.05, self.stale_after_s / 4)):
+            self.check_watchdog()
+
+    def check_watchdog(self) -> bool:
+        """Once per silence: after `stale_after_s` without an outside command, apply the
+        safe default; re-armed by the next outside command. True when it acted now."""
+        with self._lock:
             last = self._last_command
-            stale = last is not None and time.monotonic() - last > self.stale_after_s
-            if stale and not tripped:
-                self.watchdog_trips.add()
-                log.warning("%s: no command for %.2f s, applying safe default %s",
-                            self.device.id, self.stale_after_s, self.device.safe_default)
-                self.apply(self.device.safe_default, None, "watchdog")
-            tripped = stale
+            stale = last is not None and self.clock() - last > self.stale_after_s
+            act = stale and not self._tripped
+            self._tripped = stale
+        if act:
+            self.watchdog_trips.add()
+            log.warning("%s: no command for %.2f s, applying safe default %s",
+                        self.device.id, self.stale_after_s, self.device.safe_default)
+            self.apply(self.device.safe_default, None, "watchdog")
+        return act
 
     # lifecycle -------------------------------------------------------------
 

@@ -12,14 +12,15 @@ import re
 import threading
 import time
 from collections import deque
+from collections.abc import Callable
 
 import numpy as np
 
+from alex_platform.bus import Bus
+from alex_platform.messaging import Rejections, query_typed, subscribe_typed
 from schemas.base import MessageError
 from schemas.frames import decode_frame
 from schemas.keyspace import key
-from alex_platform.bus import Bus
-from alex_platform.messaging import Rejections, query_typed, subscribe_typed
 
 log = logging.getLogger(__name__)
 TRAIL = 600  # rover positions kept for the map (30 s at 20 Hz)
@@ -44,7 +45,9 @@ class UnreadableReply(Exception):
 class LiveView:
     """Latest signals, actions, tutor messages, ground truth, layout and who is alive."""
 
-    def __init__(self, bus: Bus, prefix: str = "alex") -> None:
+    def __init__(self, bus: Bus, prefix: str = "alex",
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        self.clock = clock  # monotonic seconds: what freshness is measured with
         self.bus, self.prefix = bus, prefix
         self.rejections = Rejections(log)
         self._lock = threading.Lock()
@@ -89,7 +92,7 @@ class LiveView:
     def _on_tutor(self, key_expr: str, message) -> None:
         with self._lock:
             self._tutor.setdefault(self._tail(key_expr, "tutor"), {})[message.source] = (
-                message.value, time.monotonic())
+                message.value, self.clock())
 
     def _on_truth(self, _key: str, truth) -> None:
         with self._lock:
@@ -116,7 +119,7 @@ class LiveView:
             self.rejections.reject(message.key, err)
             return
         with self._lock:
-            self._frame = (header.tick, pixels, time.monotonic())
+            self._frame = (header.tick, pixels, self.clock())
 
     def camera_png(self) -> bytes | None:
         """The latest camera frame as PNG (encoded once per frame); None before any, and
@@ -124,7 +127,7 @@ class LiveView:
         camera device's detections are the page's `camera/*` signals."""
         with self._lock:
             frame, png = self._frame, self._png
-        if frame is None or time.monotonic() - frame[2] > FRAME_FRESH_S:
+        if frame is None or self.clock() - frame[2] > FRAME_FRESH_S:
             return None
         if png is None or png[0] is not frame:  # (ticks restart with the world: not a key)
             import cv2
@@ -252,8 +255,8 @@ class LiveView:
 
     def snapshot(self) -> dict:
         """Everything the page draws, as JSON-ready values."""
-        if self._layout is None and time.monotonic() - self._asked > 2.0:
-            self._asked = time.monotonic()
+        if self._layout is None and self.clock() - self._asked > 2.0:
+            self._asked = self.clock()
             self.fetch_layout(0.5)  # joined mid-episode: the layout was put before we came
         with self._lock:
             return {
@@ -271,7 +274,7 @@ class LiveView:
     def _tutor_now(self) -> dict[str, dict]:
         """Per effector, the last message of each tutor source heard within TUTOR_FRESH_S
         (a person and the virtual tutor may both speak; the person's command wins)."""
-        now = time.monotonic()
+        now = self.clock()
         fresh = {effector: {source: value for source, (value, at) in sources.items()
                             if now - at <= TUTOR_FRESH_S}
                  for effector, sources in sorted(self._tutor.items())}

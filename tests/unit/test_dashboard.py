@@ -10,12 +10,12 @@ import urllib.request
 
 import pytest
 
+from alex_platform.memory_bus import MemoryBus
 from schemas.actions import Action, TutorAction
 from schemas.keyspace import decode, encode
 from schemas.run import TutorStatus
 from schemas.signals import SignalSample
 from schemas.world import Obstacle, Pose, WorldLayout
-from alex_platform.memory_bus import MemoryBus
 from services.dashboard.hand import HOLD_S, HandTutor, UnknownCommand
 from services.dashboard.live import LiveView
 from services.dashboard.server import MAX_BODY, DashboardServer
@@ -143,13 +143,13 @@ def test_a_person_and_the_virtual_tutor_are_shown_apart_while_they_speak(monkeyp
     import services.dashboard.live as live
 
     bus = MemoryBus()
-    view = LiveView(bus)
+    now = [10.0]
+    view = LiveView(bus, clock=lambda: now[0])
     bus.put("alex/tutor/left-wheel", encode(TutorAction(value=None, source="virtual")))
     bus.put("alex/tutor/left-wheel", encode(TutorAction(value=-50.0, source="human")))
     bus.put("alex/tutor/left-wheel", encode(TutorAction(value=None, source="virtual")))
     assert view.snapshot()["tutor"] == {"left-wheel": {"virtual": None, "human": -50.0}}
-    monkeypatch.setattr(live, "TUTOR_FRESH_S", 0.05)
-    time.sleep(0.1)
+    now[0] += live.TUTOR_FRESH_S + 0.01
     bus.put("alex/tutor/left-wheel", encode(TutorAction(value=100.0, source="virtual")))
     assert view.snapshot()["tutor"] == {"left-wheel": {"virtual": 100.0}}
 
@@ -190,7 +190,8 @@ def test_the_camera_frame_is_served_as_png_with_its_colours_and_bad_frames_count
     from schemas.frames import FrameHeader, encode_frame
 
     bus = MemoryBus()
-    view = LiveView(bus)
+    now = [10.0]
+    view = LiveView(bus, clock=lambda: now[0])
     assert view.camera_png() is None
     rgb = np.zeros((12, 16, 3), np.uint8)
     rgb[:, :8] = (255, 0, 0)  # red on the left, as the world renders RGB
@@ -210,8 +211,7 @@ def test_the_camera_frame_is_served_as_png_with_its_colours_and_bad_frames_count
     grey = FrameHeader(tick=5, sim_time=0.25, height=12, width=16, channels=2)
     bus.put("alex/world/raw/camera", encode_frame(grey, np.full((12, 16, 2), 7, np.uint8)))
     assert cv2.imdecode(np.frombuffer(view.camera_png(), np.uint8), cv2.IMREAD_GRAYSCALE).max() == 7
-    monkeypatch.setattr(live, "FRAME_FRESH_S", 0.05)
-    time.sleep(0.1)  # no frame since: the camera left, its last frame is not live
+    now[0] += live.FRAME_FRESH_S + 0.01  # no frame since: the camera left, its last is stale
     assert view.camera_png() is None
 
 

@@ -2,10 +2,9 @@
 
 from __future__ import annotations
 
-import time
-
 import pytest
 
+from alex_platform.memory_bus import MemoryBus
 from devices.base import Effector, Sensor
 from devices.runtime import DeviceRunner
 from schemas import decode, encode
@@ -13,7 +12,6 @@ from schemas.actions import Action, TutorAction
 from schemas.devices import DeviceDescription, DeviceStats, SignalSpec
 from schemas.signals import SignalSample
 from schemas.world import PhysicsCommand, RoverReadings
-from alex_platform.memory_bus import MemoryBus
 
 
 class RangeSensor(Sensor):
@@ -111,18 +109,24 @@ def test_effector_counts_rejections(hub):
 
 
 def test_watchdog_applies_safe_default_once_per_silence(hub):
-    runner = DeviceRunner(Wheel(), hub.attach(), stale_after_s=0.1).start()
+    now = [100.0]
+    runner = DeviceRunner(Wheel(), hub.attach(), stale_after_s=0.1,
+                          clock=lambda: now[0]).start()
     client = hub.attach()
     commands = _collect(client, "alex/world/command/wheel")
     client.put("alex/tutor/wheel", encode(TutorAction(value=80.0)))
-    deadline = time.monotonic() + 2.0
-    while runner.watchdog_trips.value == 0 and time.monotonic() < deadline:
-        time.sleep(0.02)
-    time.sleep(0.3)
+    now[0] += 0.09
+    assert not runner.check_watchdog()  # not silent long enough yet
+    now[0] += 0.02
+    runner.check_watchdog()
+    now[0] += 5.0
+    assert not runner.check_watchdog()  # once per silence, however long
     assert runner.watchdog_trips.value == 1
     assert commands[-1] == PhysicsCommand(value=0.0, origin="watchdog")
-    client.put("alex/tutor/wheel", encode(TutorAction(value=60.0)))
-    time.sleep(0.4)
+    client.put("alex/tutor/wheel", encode(TutorAction(value=60.0)))  # re-armed
+    assert not runner.check_watchdog()
+    now[0] += 0.2
+    runner.check_watchdog()
     assert runner.watchdog_trips.value == 2
     runner.close()
 
