@@ -1,4 +1,5 @@
-"""Process lifecycle shared by every service: logging, and a clean stop on SIGINT/SIGTERM."""
+"""Process lifecycle shared by every service: logging, and a clean stop on SIGINT, SIGTERM
+or SIGHUP, or when the launcher that started it in the foreground is gone."""
 
 from __future__ import annotations
 
@@ -34,14 +35,19 @@ def setup_logging(name: str) -> logging.Logger:
     return log
 
 
-_STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+_STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+# Set by a launcher for the children it supervises in the foreground: the pid they must
+# not outlive. A child re-parented (its launcher was SIGKILLed) stops as on SIGTERM.
+PARENT_PID_ENV = "ALEX_PARENT_PID"
+PARENT_POLL_S = 0.25
 _stop: threading.Event | None = None
 
 
 def stop_event() -> threading.Event:
-    """An event set by SIGINT or SIGTERM, the same one however often it is asked for. The
-    main thread waits on it; Zenoh callbacks keep running on their own threads until the
-    service closes its bus.
+    """An event set by SIGINT, SIGTERM or SIGHUP, the same one however often it is asked
+    for; also set once the pid in `ALEX_PARENT_PID` is no longer this process's parent.
+    The main thread waits on it; Zenoh callbacks keep running on their own threads until
+    the service closes its bus.
 
     The signal never sets the event from a Python handler. Python runs such a handler on
     the main thread between two bytecodes, which may be while that thread holds the
@@ -66,8 +72,29 @@ def stop_event() -> threading.Event:
     signal.set_wakeup_fd(write_fd, warn_on_full_buffer=False)
     for number in _STOP_SIGNALS:
         signal.signal(number, _written_to_the_wakeup_pipe)
+    parent = supervising_parent()
+    if parent is not None:
+        threading.Thread(target=watch_parent, args=(parent, event), daemon=True,
+                         name="parent-watch").start()
     _stop = event
     return event
+
+
+def supervising_parent() -> int | None:
+    """The launcher's pid from `ALEX_PARENT_PID`, or None when unset or not a pid."""
+    raw = os.environ.get(PARENT_PID_ENV, "")
+    return int(raw) if raw.isdigit() and int(raw) > 1 else None
+
+
+def watch_parent(parent: int, event: threading.Event,
+                 poll_s: float = PARENT_POLL_S) -> None:
+    """Set `event` once `parent` is no longer this process's parent (it ended, and the
+    kernel gave this process to another)."""
+    while not event.wait(poll_s):
+        if os.getppid() != parent:
+            logging.getLogger(__name__).warning(
+                "launcher (pid %d) is gone; stopping", parent)
+            event.set()
 
 
 def _written_to_the_wakeup_pipe(_signum: int, _frame: object) -> None:

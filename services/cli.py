@@ -235,10 +235,20 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _stop_like_ctrl_c(_signum: int, _frame: object) -> None:
+    raise KeyboardInterrupt
+
+
 def main(argv: list[str] | None = None) -> None:
+    import signal
+
     from alex_platform.bus import BusUnreachable
 
     args = build_parser().parse_args(argv)
+    # SIGTERM and SIGHUP end a command the way Ctrl-C does, so whatever it started is
+    # stopped on the way out (a command that waits on stop_event() takes them over)
+    for number in (signal.SIGTERM, signal.SIGHUP):
+        signal.signal(number, _stop_like_ctrl_c)
     try:
         sys.exit(args.func(args))
     except BusUnreachable as err:  # no router, or a login it refused: one line, no traceback

@@ -20,6 +20,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import TextIO
 
+from alex_platform.lifecycle import PARENT_PID_ENV
 from services.launcher.compose import ServiceDef, default_set, load_compose, start_order
 
 COLOURS = ("36", "33", "35", "32", "34", "31", "96", "93", "95", "92", "94", "91")
@@ -115,7 +116,11 @@ class Launcher:
     # starting ----------------------------------------------------------------
 
     def service_env(self, service: ServiceDef) -> dict[str, str]:
-        return {**self.env, **service.environment, "PYTHONUNBUFFERED": "1"}
+        env = {**self.env, **service.environment, "PYTHONUNBUFFERED": "1"}
+        env.pop(PARENT_PID_ENV, None)
+        if not self.detach:  # supervised: a child stops by itself once this process is gone
+            env[PARENT_PID_ENV] = str(os.getpid())
+        return env
 
     def up(self, names: list[str] | None = None, with_deps: bool = True,
            profiles: tuple[str, ...] = (), health_timeout_s: float = 60.0,

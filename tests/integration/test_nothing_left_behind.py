@@ -1,0 +1,82 @@
+"""A command that starts services stops them all however it is ended: SIGTERM, SIGHUP and
+SIGINT take the Ctrl-C path, and after a SIGKILL of the launcher its children notice
+they have lost their parent and stop by themselves."""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import signal
+import time
+
+import pytest
+
+from alex_platform.lifecycle import PARENT_POLL_S
+from services.launcher.processes import pid_alive
+from tests.integration.conftest import free_port, spawn, stop
+
+pytestmark = pytest.mark.integration
+
+# a running child's own clean stop after it noticed (router and device: 1.5 s at most); a
+# child still starting when its launcher dies gives up with its router connect timeout
+ORPHAN_BOUND_S = PARENT_POLL_S + 3.0
+
+
+def _pids(run_dir) -> dict[str, int]:
+    return {p.stem: json.loads(p.read_text())["pid"] for p in run_dir.glob("*.json")}
+
+
+def _start_toy_system(tmp_path):
+    port, run_dir = free_port(), tmp_path / "run"
+    env = {**os.environ, "ALEX_ROUTER_PORT": str(port), "ALEX_ZENOH_CONNECT":
+           f"tcp/127.0.0.1:{port}", "ALEX_RUN_DIR": str(run_dir), "NO_COLOR": "1"}
+    log = tmp_path / "up.log"
+    up = spawn(["-m", "services.cli", "up", "sine"], env, log)
+    deadline = time.monotonic() + 40
+    while time.monotonic() < deadline:
+        pids = _pids(run_dir)
+        if set(pids) == {"router", "sine"} and "sensor sine is up" in log.read_text():
+            return up, pids, log
+        assert up.poll() is None, log.read_text()
+        time.sleep(0.1)
+    raise AssertionError(log.read_text())
+
+
+def _gone_within(pids: dict[str, int], seconds: float) -> list[str]:
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        if not any(pid_alive(p) for p in pids.values()):
+            return []
+        time.sleep(0.05)
+    return [name for name, pid in pids.items() if pid_alive(pid)]
+
+
+def _kill_groups(pids: dict[str, int]) -> None:
+    for pid in pids.values():
+        with contextlib.suppress(ProcessLookupError, PermissionError):
+            os.killpg(pid, signal.SIGKILL)
+
+
+@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGHUP, signal.SIGINT],
+                         ids=lambda s: signal.Signals(s).name)
+def test_a_signal_to_alex_up_stops_every_service_it_started(tmp_path, signum):
+    up, pids, log = _start_toy_system(tmp_path)
+    try:
+        os.kill(up.pid, signum)
+        up.wait(timeout=20)
+        assert _gone_within(pids, 1.0) == [], log.read_text()
+        assert _pids(tmp_path / "run") == {}  # and forgotten: no stale pid files
+    finally:
+        stop(up, signal.SIGKILL)
+        _kill_groups(pids)
+
+
+def test_services_outlive_a_killed_launcher_only_briefly(tmp_path):
+    up, pids, log = _start_toy_system(tmp_path)
+    try:
+        os.kill(up.pid, signal.SIGKILL)
+        up.wait(timeout=5)
+        assert _gone_within(pids, ORPHAN_BOUND_S) == [], log.read_text()
+    finally:
+        _kill_groups(pids)
