@@ -16,13 +16,13 @@
 #   DOCKER_HOST       defaults to the socket of scripts/docker-env.sh
 set -euo pipefail
 
-ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+# shellcheck source=scripts/lib/docker-common.sh
+. "$(dirname "${BASH_SOURCE[0]}")/lib/docker-common.sh" build-image
 cd "$ROOT"
 BASE_IMAGE="${BASE_IMAGE:-alex-base:bookworm}"
 ALEX_IMAGE="${ALEX_IMAGE:-alex-ambient:latest}"
 DEPS_TAG="${ALEX_IMAGE%:*}-deps:cache"
 ALEX_WHEELS="${ALEX_WHEELS:-1}"
-ALEX_CACHE_DIR="${ALEX_CACHE_DIR:-/var/cache/alex-ci}"
 WHEEL_DIR="$ROOT/wheels"
 BUILD_LOG="${TMPDIR:-/tmp}/alex-build-image.log"
 if [[ -z "${PYTHON:-}" ]]; then
@@ -33,18 +33,7 @@ if [[ -z "${DOCKER_HOST:-}" ]]; then
 fi
 export DOCKER_BUILDKIT="${DOCKER_BUILDKIT:-0}" COMPOSE_BAKE="${COMPOSE_BAKE:-false}"
 
-log() { echo "build-image: $*" >&2; }
-die() { log "ERROR: $*"; exit 1; }
-step() {
-    local name="$1"; shift
-    local t0 t1
-    t0=$(date +%s.%N)
-    "$@"
-    t1=$(date +%s.%N)
-    printf 'build-image: [%-12s] %6.1f s\n' "$name" "$(awk -v a="$t0" -v b="$t1" 'BEGIN { print b - a }')" >&2
-}
-
-docker info >/dev/null 2>&1 || die "no Docker engine at DOCKER_HOST=$DOCKER_HOST; run scripts/docker-env.sh first"
+docker_ok || die "no Docker engine at DOCKER_HOST=$DOCKER_HOST; run scripts/docker-env.sh first"
 
 # Target: CPython 3.11 on Debian bookworm, x86_64, glibc 2.36. Every
 # manylinux tag up to 2_36 is listed: pip (23.x at least) does NOT expand

@@ -18,18 +18,18 @@
 # (use the existing image), ALEX_E2E_KEEP_DOCKERD=1 (never stop dockerd).
 set -euo pipefail
 
-ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+# shellcheck source=scripts/lib/docker-common.sh
+. "$(dirname "${BASH_SOURCE[0]}")/lib/docker-common.sh" compose-e2e
 cd "$ROOT"
 PY="$ROOT/.venv/bin/python"
-[[ -x "$PY" ]] || { echo "compose-e2e: ERROR: $PY missing; run 'make test' first" >&2; exit 1; }
+[[ -x "$PY" ]] || die "$PY missing; run 'make test' first"
 PROBE=("$PY" "$ROOT/scripts/bus_probe.py")
 
 T_ALL=$(date +%s.%N)
 TIMINGS=()
-log() { echo "compose-e2e: $*" >&2; }
 fail() { log "FAILED: $*"; exit 1; }
-elapsed() { awk -v a="$1" -v b="$(date +%s.%N)" 'BEGIN { printf "%.1f", b - a }'; }
-# step NAME FUNCTION: run a step, print and remember its duration
+# step NAME FUNCTION: run a step, print and remember its duration (unlike the
+# shared step, it also marks where each step begins: the checks log a lot)
 step() {
     local name="$1"; shift
     local t0
@@ -95,7 +95,7 @@ setup_engine() {
     if "$ROOT/scripts/docker-env.sh" status >/dev/null 2>&1; then STARTED_DOCKERD=0; else STARTED_DOCKERD=1; fi
     # shellcheck source=scripts/docker-env.sh
     . "$ROOT/scripts/docker-env.sh"
-    DOCKERD_PID=$(cat "${ALEX_DOCKER_RUN:-/tmp/alex-docker}/docker.pid")
+    DOCKERD_PID=$(cat "$ALEX_DOCKER_PIDFILE")
     log "dockerd pid $DOCKERD_PID ($([[ $STARTED_DOCKERD == 1 ]] && echo "started here" || echo "already running"))"
 }
 

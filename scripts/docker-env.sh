@@ -21,25 +21,11 @@
 #   ALEX_STORAGE_DRIVER force a driver (overlay2|vfs)   (overlay2, vfs fallback)
 #   DEBIAN_MIRROR       override the mirror found in /etc/apt/sources.list*
 
-_alex_docker_defaults() {
-    ALEX_DOCKER_DIR="${ALEX_DOCKER_DIR:-/var/lib/alex-docker}"
-    ALEX_DOCKER_RUN="${ALEX_DOCKER_RUN:-/tmp/alex-docker}"
-    ALEX_CACHE_DIR="${ALEX_CACHE_DIR:-/var/cache/alex-ci}"
-    ALEX_BASE_IMAGE="${ALEX_BASE_IMAGE:-alex-base:bookworm}"
-    ALEX_COMPOSE_VERSION="${ALEX_COMPOSE_VERSION:-v2.40.3}"
-    ALEX_DOCKER_SOCK="$ALEX_DOCKER_RUN/docker.sock"
-    ALEX_DOCKER_PIDFILE="$ALEX_DOCKER_RUN/docker.pid"
-    ALEX_DOCKER_LOG="$ALEX_DOCKER_RUN/dockerd.log"
-}
-
-# --- sourced: do the work in a child bash (so set -e never leaks into the
-# caller's shell), then export the environment in the caller. ---------------
+# --- sourced: do the work in a child bash (so set -e and the helpers never
+# leak into the caller's shell), then export its environment in the caller. --
 if [[ "${BASH_SOURCE[0]}" != "$0" ]]; then
-    _alex_docker_defaults
     if bash "${BASH_SOURCE[0]}" up; then
-        export DOCKER_HOST="unix://$ALEX_DOCKER_SOCK"
-        export COMPOSE_BAKE=false
-        export DOCKER_BUILDKIT=0
+        eval "$(bash "${BASH_SOURCE[0]}" env)"
         echo "docker-env: exported DOCKER_HOST=$DOCKER_HOST COMPOSE_BAKE=false DOCKER_BUILDKIT=0" >&2
     else
         echo "docker-env: setup failed" >&2
@@ -49,7 +35,8 @@ if [[ "${BASH_SOURCE[0]}" != "$0" ]]; then
 fi
 
 set -euo pipefail
-_alex_docker_defaults
+# shellcheck source=scripts/lib/docker-common.sh
+. "$(dirname "${BASH_SOURCE[0]}")/lib/docker-common.sh" docker-env
 export DOCKER_HOST="unix://$ALEX_DOCKER_SOCK"
 export COMPOSE_BAKE=false
 # The Debian engine is 20.10 and there is no buildx plugin: use the classic
@@ -57,19 +44,6 @@ export COMPOSE_BAKE=false
 export DOCKER_BUILDKIT=0
 # Go from the official tarball lives here on this kind of machine.
 case ":$PATH:" in *:/usr/local/go/bin:*) ;; *) PATH="$PATH:/usr/local/go/bin" ;; esac
-
-log() { echo "docker-env: $*" >&2; }
-die() { log "ERROR: $*"; exit 1; }
-
-# step NAME CMD... : run a step and print how long it took
-step() {
-    local name="$1"; shift
-    local t0 t1
-    t0=$(date +%s.%N)
-    "$@"
-    t1=$(date +%s.%N)
-    printf 'docker-env: [%-14s] %6.1f s\n' "$name" "$(awk -v a="$t0" -v b="$t1" 'BEGIN { print b - a }')" >&2
-}
 
 # ---------------------------------------------------------------- packages --
 install_packages() {
@@ -110,8 +84,6 @@ daemon_pid() {
     [[ "$(awk '{print $3}' "/proc/$pid/stat" 2>/dev/null)" != Z ]] || return 1
     echo "$pid"
 }
-
-docker_ok() { docker info >/dev/null 2>&1; }
 
 wait_ready() {
     local pid="$1" i
