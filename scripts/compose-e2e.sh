@@ -28,6 +28,8 @@ PROBE=("$PY" "$ROOT/scripts/bus_probe.py")
 T_ALL=$(date +%s.%N)
 TIMINGS=()
 fail() { log "FAILED: $*"; exit 1; }
+# remember NAME SECONDS: keep a duration for the timings printed at the end
+remember() { TIMINGS+=("$(printf '%-14s %6s s' "$1" "$2")"); }
 # step NAME FUNCTION: run a step, print and remember its duration (unlike the
 # shared step, it also marks where each step begins: the checks log a lot)
 step() {
@@ -38,7 +40,7 @@ step() {
     "$@"
     local d
     d=$(elapsed "$t0")
-    TIMINGS+=("$(printf '%-14s %6s s' "$name" "$d")")
+    remember "$name" "$d"
     log "[$name] $d s"
 }
 # docker compose, bounded: no single compose command may hang the script
@@ -61,7 +63,7 @@ cleanup() {
         local t0
         t0=$(date +%s.%N)
         timeout 120 docker compose --profile '*' down -v --remove-orphans --timeout 10 >&2
-        TIMINGS+=("$(printf '%-14s %6s s' "down -v" "$(elapsed "$t0")")")
+        remember "down -v" "$(elapsed "$t0")"
         log "[down -v] $(elapsed "$t0") s"
         left=$(docker ps -aq --filter "label=com.docker.compose.project=$COMPOSE_PROJECT_NAME"; \
                docker volume ls -q --filter "label=com.docker.compose.project=$COMPOSE_PROJECT_NAME")
@@ -75,7 +77,7 @@ cleanup() {
         local t1
         t1=$(date +%s.%N)
         "$ROOT/scripts/docker-env.sh" stop
-        TIMINGS+=("$(printf '%-14s %6s s' "dockerd stop" "$(elapsed "$t1")")")
+        remember "dockerd stop" "$(elapsed "$t1")"
     elif [[ -n "$DOCKERD_PID" ]]; then
         log "dockerd pid $DOCKERD_PID was running before this script: left running"
     fi

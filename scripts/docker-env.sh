@@ -85,15 +85,22 @@ daemon_pid() {
     echo "$pid"
 }
 
-wait_ready() {
-    local pid="$1" i
-    for i in $(seq 1 300); do   # up to 30 s
-        docker_ok && return 0
-        kill -0 "$pid" 2>/dev/null || return 1
+# poll TENTHS CMD...: run CMD every 0.1 s until it succeeds (0), at most TENTHS times (1)
+poll() {
+    local n="$1" _; shift
+    for _ in $(seq 1 "$n"); do
+        "$@" && return 0
         sleep 0.1
     done
     return 1
 }
+
+gone() { ! kill -0 "$1" 2>/dev/null; }
+
+# The engine answers, or the dockerd that should answer has died: stop waiting.
+ready_or_gone() { docker_ok || gone "$1"; }
+
+wait_ready() { poll 300 ready_or_gone "$1" && docker_ok; }   # up to 30 s
 
 start_daemon_with() {
     local driver="$1" pid
@@ -118,7 +125,7 @@ start_daemon_with() {
     log "daemon: dockerd with $driver did not come up; last log lines:"
     tail -n 15 "$ALEX_DOCKER_LOG" >&2 || true
     kill "$pid" 2>/dev/null || true
-    for _ in $(seq 1 50); do kill -0 "$pid" 2>/dev/null || break; sleep 0.1; done
+    poll 50 gone "$pid" || true
     kill -9 "$pid" 2>/dev/null || true
     return 1
 }
@@ -162,13 +169,13 @@ stop_daemon() {
     fi
     log "stop: stopping dockerd pid $pid"
     kill -TERM "$pid"
-    for _ in $(seq 1 300); do   # dockerd stops its containers first (up to ~15 s)
-        kill -0 "$pid" 2>/dev/null || { log "stop: dockerd stopped"; rm -f "$ALEX_DOCKER_PIDFILE"; unmount_leftovers; return 0; }
-        sleep 0.1
-    done
-    log "stop: dockerd pid $pid still alive after 30 s, SIGKILL"
-    kill -KILL "$pid" 2>/dev/null || true
-    sleep 0.5
+    if poll 300 gone "$pid"; then   # dockerd stops its containers first (up to ~15 s)
+        log "stop: dockerd stopped"
+    else
+        log "stop: dockerd pid $pid still alive after 30 s, SIGKILL"
+        kill -KILL "$pid" 2>/dev/null || true
+        sleep 0.5
+    fi
     rm -f "$ALEX_DOCKER_PIDFILE"
     unmount_leftovers
 }
