@@ -181,13 +181,16 @@ stop_daemon() {
 }
 
 # -------------------------------------------------------------- base image --
-# The bookworm (not -security / -updates) mirror from the machine's own apt
-# sources, deb822 (*.sources) or one-line (*.list) format.
+# The bookworm (not -security / -updates) mirror: DEBIAN_MIRROR if set, else
+# the first enabled `deb` entry for bookworm in the machine's own apt sources,
+# deb822 (*.sources) or one-line (sources.list, *.list) format. No mirror
+# address is written here: with none found, say where we looked and stop.
 find_mirror() {
     if [[ -n "${DEBIAN_MIRROR:-}" ]]; then echo "$DEBIAN_MIRROR"; return; fi
-    local f uri
+    local f uri read_files=()
     shopt -s nullglob
     for f in /etc/apt/sources.list.d/*.sources; do
+        read_files+=("$f")
         uri=$(awk '
             BEGIN { RS=""; FS="\n" }   # one deb822 stanza per record
             {
@@ -208,12 +211,13 @@ find_mirror() {
     done
     for f in /etc/apt/sources.list /etc/apt/sources.list.d/*.list; do
         [[ -f "$f" ]] || continue
+        read_files+=("$f")
         uri=$(awk '$1 == "deb" {
                   i = 2; if ($2 ~ /^\[/) { while ($i !~ /\]$/) i++; i++ }
                   if ($(i+1) == "bookworm") { print $i; exit } }' "$f")
         [[ -n "$uri" ]] && { echo "$uri"; return; }
     done
-    echo "http://deb.debian.org/debian"
+    die "no bookworm 'deb' mirror in the apt sources (read: ${read_files[*]:-no /etc/apt/sources.list, no /etc/apt/sources.list.d/*.list or *.sources}); set DEBIAN_MIRROR to a Debian mirror URL"
 }
 
 build_base_image() {
