@@ -21,25 +21,11 @@
 #   ALEX_STORAGE_DRIVER force a driver (overlay2|vfs)   (overlay2, vfs fallback)
 #   DEBIAN_MIRROR       override the mirror found in /etc/apt/sources.list*
 
-_alex_docker_defaults() {
-    ALEX_DOCKER_DIR="${ALEX_DOCKER_DIR:-/var/lib/alex-docker}"
-    ALEX_DOCKER_RUN="${ALEX_DOCKER_RUN:-/tmp/alex-docker}"
-    ALEX_CACHE_DIR="${ALEX_CACHE_DIR:-/var/cache/alex-ci}"
-    ALEX_BASE_IMAGE="${ALEX_BASE_IMAGE:-alex-base:bookworm}"
-    ALEX_COMPOSE_VERSION="${ALEX_COMPOSE_VERSION:-v2.40.3}"
-    ALEX_DOCKER_SOCK="$ALEX_DOCKER_RUN/docker.sock"
-    ALEX_DOCKER_PIDFILE="$ALEX_DOCKER_RUN/docker.pid"
-    ALEX_DOCKER_LOG="$ALEX_DOCKER_RUN/dockerd.log"
-}
-
-# --- sourced: do the work in a child bash (so set -e never leaks into the
-# caller's shell), then export the environment in the caller. ---------------
+# --- sourced: do the work in a child bash (so set -e and the helpers never
+# leak into the caller's shell), then export its environment in the caller. --
 if [[ "${BASH_SOURCE[0]}" != "$0" ]]; then
-    _alex_docker_defaults
     if bash "${BASH_SOURCE[0]}" up; then
-        export DOCKER_HOST="unix://$ALEX_DOCKER_SOCK"
-        export COMPOSE_BAKE=false
-        export DOCKER_BUILDKIT=0
+        eval "$(bash "${BASH_SOURCE[0]}" env)"
         echo "docker-env: exported DOCKER_HOST=$DOCKER_HOST COMPOSE_BAKE=false DOCKER_BUILDKIT=0" >&2
     else
         echo "docker-env: setup failed" >&2
@@ -49,7 +35,8 @@ if [[ "${BASH_SOURCE[0]}" != "$0" ]]; then
 fi
 
 set -euo pipefail
-_alex_docker_defaults
+# shellcheck source=scripts/lib/docker-common.sh
+. "$(dirname "${BASH_SOURCE[0]}")/lib/docker-common.sh" docker-env
 export DOCKER_HOST="unix://$ALEX_DOCKER_SOCK"
 export COMPOSE_BAKE=false
 # The Debian engine is 20.10 and there is no buildx plugin: use the classic
@@ -57,19 +44,6 @@ export COMPOSE_BAKE=false
 export DOCKER_BUILDKIT=0
 # Go from the official tarball lives here on this kind of machine.
 case ":$PATH:" in *:/usr/local/go/bin:*) ;; *) PATH="$PATH:/usr/local/go/bin" ;; esac
-
-log() { echo "docker-env: $*" >&2; }
-die() { log "ERROR: $*"; exit 1; }
-
-# step NAME CMD... : run a step and print how long it took
-step() {
-    local name="$1"; shift
-    local t0 t1
-    t0=$(date +%s.%N)
-    "$@"
-    t1=$(date +%s.%N)
-    printf 'docker-env: [%-14s] %6.1f s\n' "$name" "$(awk -v a="$t0" -v b="$t1" 'BEGIN { print b - a }')" >&2
-}
 
 # ---------------------------------------------------------------- packages --
 install_packages() {
@@ -111,17 +85,22 @@ daemon_pid() {
     echo "$pid"
 }
 
-docker_ok() { docker info >/dev/null 2>&1; }
-
-wait_ready() {
-    local pid="$1" i
-    for i in $(seq 1 300); do   # up to 30 s
-        docker_ok && return 0
-        kill -0 "$pid" 2>/dev/null || return 1
+# poll TENTHS CMD...: run CMD every 0.1 s until it succeeds (0), at most TENTHS times (1)
+poll() {
+    local n="$1" _; shift
+    for _ in $(seq 1 "$n"); do
+        "$@" && return 0
         sleep 0.1
     done
     return 1
 }
+
+gone() { ! kill -0 "$1" 2>/dev/null; }
+
+# The engine answers, or the dockerd that should answer has died: stop waiting.
+ready_or_gone() { docker_ok || gone "$1"; }
+
+wait_ready() { poll 300 ready_or_gone "$1" && docker_ok; }   # up to 30 s
 
 start_daemon_with() {
     local driver="$1" pid
@@ -146,7 +125,7 @@ start_daemon_with() {
     log "daemon: dockerd with $driver did not come up; last log lines:"
     tail -n 15 "$ALEX_DOCKER_LOG" >&2 || true
     kill "$pid" 2>/dev/null || true
-    for _ in $(seq 1 50); do kill -0 "$pid" 2>/dev/null || break; sleep 0.1; done
+    poll 50 gone "$pid" || true
     kill -9 "$pid" 2>/dev/null || true
     return 1
 }
@@ -190,25 +169,28 @@ stop_daemon() {
     fi
     log "stop: stopping dockerd pid $pid"
     kill -TERM "$pid"
-    for _ in $(seq 1 300); do   # dockerd stops its containers first (up to ~15 s)
-        kill -0 "$pid" 2>/dev/null || { log "stop: dockerd stopped"; rm -f "$ALEX_DOCKER_PIDFILE"; unmount_leftovers; return 0; }
-        sleep 0.1
-    done
-    log "stop: dockerd pid $pid still alive after 30 s, SIGKILL"
-    kill -KILL "$pid" 2>/dev/null || true
-    sleep 0.5
+    if poll 300 gone "$pid"; then   # dockerd stops its containers first (up to ~15 s)
+        log "stop: dockerd stopped"
+    else
+        log "stop: dockerd pid $pid still alive after 30 s, SIGKILL"
+        kill -KILL "$pid" 2>/dev/null || true
+        sleep 0.5
+    fi
     rm -f "$ALEX_DOCKER_PIDFILE"
     unmount_leftovers
 }
 
 # -------------------------------------------------------------- base image --
-# The bookworm (not -security / -updates) mirror from the machine's own apt
-# sources, deb822 (*.sources) or one-line (*.list) format.
+# The bookworm (not -security / -updates) mirror: DEBIAN_MIRROR if set, else
+# the first enabled `deb` entry for bookworm in the machine's own apt sources,
+# deb822 (*.sources) or one-line (sources.list, *.list) format. No mirror
+# address is written here: with none found, say where we looked and stop.
 find_mirror() {
     if [[ -n "${DEBIAN_MIRROR:-}" ]]; then echo "$DEBIAN_MIRROR"; return; fi
-    local f uri
+    local f uri read_files=()
     shopt -s nullglob
     for f in /etc/apt/sources.list.d/*.sources; do
+        read_files+=("$f")
         uri=$(awk '
             BEGIN { RS=""; FS="\n" }   # one deb822 stanza per record
             {
@@ -229,12 +211,13 @@ find_mirror() {
     done
     for f in /etc/apt/sources.list /etc/apt/sources.list.d/*.list; do
         [[ -f "$f" ]] || continue
+        read_files+=("$f")
         uri=$(awk '$1 == "deb" {
                   i = 2; if ($2 ~ /^\[/) { while ($i !~ /\]$/) i++; i++ }
                   if ($(i+1) == "bookworm") { print $i; exit } }' "$f")
         [[ -n "$uri" ]] && { echo "$uri"; return; }
     done
-    echo "http://deb.debian.org/debian"
+    die "no bookworm 'deb' mirror in the apt sources (read: ${read_files[*]:-no /etc/apt/sources.list, no /etc/apt/sources.list.d/*.list or *.sources}); set DEBIAN_MIRROR to a Debian mirror URL"
 }
 
 build_base_image() {
