@@ -1,14 +1,16 @@
-"""ALEX (Adaptive Learner by EXperiments): a pure, Zenoh-free context-agent learner.
+"""ALEX (Adaptive Learner by EXperiments): a pure context-agent learner (numpy and the
+standard library only).
 
 ``Alex`` learns one effector's behaviour from a tutor; ``AlexConfig`` holds every default of
-alex-algorithm.md. See ``ALGORITHM.md`` for the rules, choices and deviations.
+docs/algorithm.md, which states the rules, choices and deviations.
 """
 
 from .config import AlexConfig
 from .learner import Alex, Decision
-from .models import AgentView, Ambiguities, Bound, Overlap, SignalView, Snapshot, Stats
+from .state import AgentTableView, DemoWindowView, SignalTableView
+from .views import AgentView, Ambiguities, Bound, Overlap, SignalView, Snapshot, Stats
 
 __all__ = [
-    "Alex", "AlexConfig", "Decision", "Ambiguities", "AgentView", "Bound", "Overlap",
-    "SignalView", "Snapshot", "Stats",
+    "Alex", "AlexConfig", "Decision", "Ambiguities", "AgentView", "AgentTableView", "Bound",
+    "DemoWindowView", "Overlap", "SignalTableView", "SignalView", "Snapshot", "Stats",
 ]

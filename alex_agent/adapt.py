@@ -119,12 +119,12 @@ def create(agents: AgentTable, sig: SignalTable, cfg: AlexConfig, action: float)
 def covers_other(agents: AgentTable, window: DemoWindow, cfg: AlexConfig, r: int,
                  tol: float) -> bool:
     """Whether row ``r``'s box holds one of the last ``consistency_window`` demonstrations
-    of another action."""
+    of another action that saw every signal the box bounds (teaching given before a sensor
+    joined does not shrink the boxes that bound it)."""
     wx, wp, wa = window.recent(cfg.consistency_window)
     other = np.abs(wa - agents.action[r]) > tol
-    if cfg.consistency_demos == "seen":
-        bounded = np.isfinite(agents.lo[:, r]) | np.isfinite(agents.hi[:, r])
-        other &= wp[:, bounded].all(axis=1)
+    bounded = np.isfinite(agents.lo[:, r]) | np.isfinite(agents.hi[:, r])
+    other &= wp[:, bounded].all(axis=1)
     if not other.any():
         return False
     return bool(inside(wx[other], wp[other], agents.lo[:, r], agents.hi[:, r]).any())

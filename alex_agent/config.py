@@ -1,81 +1,94 @@
-"""Every tunable of the ALEX specification (alex-algorithm.md), with its default."""
+"""Every tunable of the ALEX specification (docs/algorithm.md), with its default."""
 
 from __future__ import annotations
 
-from typing import Literal
+import dataclasses
+import json
+import math
+from dataclasses import dataclass, field
+from typing import Any
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+def _number(lo: float | None = None, hi: float | None = None, *, lo_open: bool = True,
+            hi_open: bool = False, integer: bool = False) -> dict[str, Any]:
+    """Field metadata: the allowed interval (``lo_open``: lo excluded, ``hi_open``: hi
+    excluded) and whether the value is an integer."""
+    return {"lo": lo, "hi": hi, "lo_open": lo_open, "hi_open": hi_open, "integer": integer}
 
 
-class AlexConfig(BaseModel):
+def _choice(*values: str) -> dict[str, Any]:
+    return {"choices": values}
+
+
+@dataclass(frozen=True, slots=True)
+class AlexConfig:
     """Learner parameters. Fractions are of the effector's action range or of a signal's span.
 
-    The defaults are the specification's; each field's description names the rule it
-    drives. Frozen: a learner's config never changes (a store refuses another one).
+    The defaults are the specification's; each field's comment names the rule it drives.
+    Frozen: a learner's config never changes (a store refuses another one); derive one with
+    ``dataclasses.replace(config, field=value)``. Every value is checked on construction
+    (ValueError naming the field); ``from_dict`` and ``from_json`` also refuse unknown keys.
+    ``to_dict`` / ``to_json`` give every field in declaration order.
     """
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    # two actions are the same when |a-b| <= this x range
+    action_tolerance: float = field(default=0.05, metadata=_number(0.0, 1.0, hi_open=True))
+    # u <- u (1 - rate) + F rate (the paper's 0.8)
+    utility_rate: float = field(default=0.8, metadata=_number(0.0, 1.0))
+    # utility of a new agent
+    initial_utility: float = field(default=0.5, metadata=_number(0.0, 1.0, lo_open=False))
+    # new agent bounds x_s +/- radius x span (AMOEBA's span/4)
+    creation_radius: float = field(default=0.25, metadata=_number(0.0))
+    # initial AVT step, x span
+    avt_initial_step: float = field(default=0.2, metadata=_number(0.0))
+    # AVT step floor, x span
+    avt_min_step: float = field(default=0.001, metadata=_number(0.0))
+    # AVT step ceiling, x span
+    avt_max_step: float = field(default=0.5, metadata=_number(0.0))
+    # step factor on same-direction feedback
+    avt_increase: float = field(default=2.0, metadata=_number(1.0))
+    # step divisor on a reversal or 'good'
+    avt_decrease: float = field(default=3.0, metadata=_number(1.0))
+    # a span is never below this
+    span_floor: float = field(default=1e-6, metadata=_number(0.0))
+    # recent demonstrations used for reduction evidence and diagnostics
+    demo_window: int = field(default=300, metadata=_number(1, lo_open=False, integer=True))
+    # neighbour radius of the inconsistency rate (relevance-weighted, span units)
+    inconsistency_radius: float = field(default=0.05, metadata=_number(0.0))
+    # agent rows preallocated at start
+    initial_capacity: int = field(default=64, metadata=_number(1, lo_open=False, integer=True))
+    # no valid agent: the nearest agent, extensible ones first (spec); or the nearest of all
+    # (see decide.fallback)
+    fallback: str = field(default="nearest", metadata=_choice("nearest", "nearest-all"))
+    # agents that may decide (winner and fallback): all (spec), or only those bounding the
+    # most present signals, so that agents born before a sensor joined (insensitive to it)
+    # stop deciding once agents that bound it exist (see decide.most_bounded); learning still
+    # uses every valid agent
+    deciders: str = field(default="all", metadata=_choice("all", "most-bounded"))
+    # which valid agents that agree with the tutor make a demonstration already known (no
+    # expansion, no creation): every one (spec), or only the deciders, so that a
+    # demonstration which only an agent that may not decide agrees with still gives a
+    # deciding agent, and only deciders are expanded (the same as 'valid' with
+    # deciders='all')
+    covers: str = field(default="valid", metadata=_choice("valid", "deciders"))
+    # how boxes grow: as the spec says, or never over a remembered demonstration of another
+    # action that saw every signal the box bounds (the last consistency_window
+    # demonstrations): a creation halves its radius until its box holds none, an expansion
+    # that would hold one is replaced by a creation (see adapt.consistent_create)
+    boxes: str = field(default="spec", metadata=_choice("spec", "consistent"))
+    # demonstrations remembered for boxes='consistent' (the window then keeps
+    # max(demo_window, this); reduction evidence and the diagnostics still use the last
+    # demo_window)
+    consistency_window: int = field(default=2000,
+                                    metadata=_number(1, lo_open=False, integer=True))
 
-    action_tolerance: float = Field(
-        0.05, gt=0.0, lt=1.0, description="two actions are the same when |a-b| <= this x range"
-    )
-    utility_rate: float = Field(
-        0.8, gt=0.0, le=1.0, description="u <- u (1 - rate) + F rate (the paper's 0.8)"
-    )
-    initial_utility: float = Field(0.5, ge=0.0, le=1.0, description="utility of a new agent")
-    creation_radius: float = Field(
-        0.25, gt=0.0, description="new agent bounds x_s +/- radius x span (AMOEBA's span/4)"
-    )
-    avt_initial_step: float = Field(0.2, gt=0.0, description="initial AVT step, x span")
-    avt_min_step: float = Field(0.001, gt=0.0, description="AVT step floor, x span")
-    avt_max_step: float = Field(0.5, gt=0.0, description="AVT step ceiling, x span")
-    avt_increase: float = Field(2.0, gt=1.0, description="step factor on same-direction feedback")
-    avt_decrease: float = Field(3.0, gt=1.0, description="step divisor on a reversal or 'good'")
-    span_floor: float = Field(1e-6, gt=0.0, description="a span is never below this")
-    demo_window: int = Field(
-        300, ge=1, description="recent demonstrations used for reduction evidence and diagnostics"
-    )
-    inconsistency_radius: float = Field(
-        0.05, gt=0.0, description="neighbour radius (relevance-weighted, span units)"
-    )
-    initial_capacity: int = Field(64, ge=1, description="agent rows preallocated at start")
-    winner: Literal["utility", "specific", "experience"] = Field(
-        "utility", description="valid-agent choice: highest utility (spec); first the agent "
-        "bounded on the most present signals, then utility; or the highest Laplace accuracy "
-        "(n_right + 1) / (n_valid + 2), then utility (see decide.best_valid)"
-    )
-    fallback: Literal["nearest", "nearest-all", "vote", "hold"] = Field(
-        "nearest", description="no valid agent: nearest, extensible first (spec); nearest of "
-        "all; a utility-weighted vote among the fallback_k nearest (see decide.fallback); or "
-        "hold the last valid agent's action (nearest before any; not persisted)"
-    )
-    fallback_k: int = Field(5, ge=1, description="agents that vote when fallback='vote'")
-    deciders: Literal["all", "most-bounded"] = Field(
-        "all", description="agents that may decide (winner and fallback): all (spec), or "
-        "only those bounding the most present signals, so that agents born before a sensor "
-        "joined (insensitive to it) stop deciding once agents that bound it exist (see "
-        "decide.most_bounded); learning still uses every valid agent")
-    covers: Literal["valid", "deciders"] = Field(
-        "valid", description="which valid agents that agree with the tutor make a "
-        "demonstration already known (no expansion, no creation): every one (spec), or only "
-        "the deciders, so that a demonstration which only an agent that may not decide agrees "
-        "with still gives a deciding agent, and only deciders are expanded (the same as "
-        "'valid' with deciders='all')")
-
-    boxes: Literal["spec", "consistent"] = Field(
-        "spec", description="how boxes grow: as the spec says, or never over a remembered "
-        "demonstration of another action (the last consistency_window demonstrations): a "
-        "creation halves its radius until its box holds none, an expansion that would hold "
-        "one is replaced by a creation (see adapt.consistent_create)")
-    consistency_window: int = Field(
-        2000, ge=1, description="demonstrations remembered for boxes='consistent' (the "
-        "window then keeps max(demo_window, this); reduction evidence and the diagnostics "
-        "still use the last demo_window)")
-    consistency_demos: Literal["all", "seen"] = Field(
-        "all", description="which remembered demonstrations a box may not hold under "
-        "boxes='consistent': every one, a demonstration counting as inside on a signal it "
-        "did not see; or only those that saw every signal the box bounds, so that teaching "
-        "given before a sensor joined does not shrink the boxes that bound it")
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            object.__setattr__(self, f.name, _checked(f, getattr(self, f.name)))
+        if not self.avt_min_step <= self.avt_initial_step <= self.avt_max_step:
+            raise ValueError("AlexConfig: need avt_min_step <= avt_initial_step <= avt_max_step,"
+                             f" got {self.avt_min_step}, {self.avt_initial_step}, "
+                             f"{self.avt_max_step}")
 
     @property
     def window_capacity(self) -> int:
@@ -84,8 +97,61 @@ class AlexConfig(BaseModel):
             return max(self.demo_window, self.consistency_window)
         return self.demo_window
 
-    @model_validator(mode="after")
-    def _steps_ordered(self) -> AlexConfig:
-        if not self.avt_min_step <= self.avt_initial_step <= self.avt_max_step:
-            raise ValueError("need avt_min_step <= avt_initial_step <= avt_max_step")
-        return self
+    def to_dict(self) -> dict[str, Any]:
+        """Every field by name, in declaration order (JSON-safe values)."""
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+
+    @classmethod
+    def from_dict(cls, d: Any) -> AlexConfig:
+        """The config of a mapping of field names; missing fields take their default.
+        ValueError on an unknown key or a bad value."""
+        if not isinstance(d, dict):
+            raise ValueError(f"AlexConfig: expected an object of fields, got {d!r}")
+        names = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(k for k in d if k not in names)
+        if unknown:
+            raise ValueError(f"AlexConfig: unknown field(s) {', '.join(map(repr, unknown))}; "
+                             f"the fields are {', '.join(sorted(names))}")
+        return cls(**d)
+
+    def to_json(self) -> str:
+        """:meth:`to_dict` as compact JSON."""
+        return json.dumps(self.to_dict(), separators=(",", ":"))
+
+    @classmethod
+    def from_json(cls, s: str | bytes) -> AlexConfig:
+        """The config of a JSON object (:meth:`from_dict`); ValueError on bad JSON."""
+        try:
+            d = json.loads(s)
+        except json.JSONDecodeError as e:
+            raise ValueError(f"AlexConfig: invalid JSON: {e}") from None
+        return cls.from_dict(d)
+
+
+def _checked(f: dataclasses.Field, v: Any) -> Any:
+    """``v`` as field ``f``'s type (an int given for a float becomes a float), or ValueError
+    naming the field."""
+    meta = f.metadata
+    if "choices" in meta:
+        if v not in meta["choices"]:
+            raise ValueError(f"AlexConfig.{f.name}: {v!r} is not one of "
+                             f"{', '.join(map(repr, meta['choices']))}")
+        return v
+    if isinstance(v, bool) or not isinstance(v, int | float):
+        raise ValueError(f"AlexConfig.{f.name}: {v!r} is not a number")
+    if meta["integer"]:
+        if isinstance(v, float) and not v.is_integer():
+            raise ValueError(f"AlexConfig.{f.name}: {v!r} is not an integer")
+        v = int(v)
+    else:
+        v = float(v)
+        if not math.isfinite(v):
+            raise ValueError(f"AlexConfig.{f.name}: {v!r} is not finite")
+    lo, hi = meta["lo"], meta["hi"]
+    if lo is not None and (v <= lo if meta["lo_open"] else v < lo):
+        raise ValueError(f"AlexConfig.{f.name}: {v!r} must be {'>' if meta['lo_open'] else '>='}"
+                         f" {lo}")
+    if hi is not None and (v >= hi if meta["hi_open"] else v > hi):
+        raise ValueError(f"AlexConfig.{f.name}: {v!r} must be {'<' if meta['hi_open'] else '<='}"
+                         f" {hi}")
+    return v

@@ -44,29 +44,13 @@ def restrict(rows: np.ndarray, among: np.ndarray, n: int) -> np.ndarray:
     return rows[keep[rows]]
 
 
-def best_valid(agents: AgentTable, rows: np.ndarray, sig: SignalTable,
-               winner: str = "utility") -> int | None:
+def best_valid(agents: AgentTable, rows: np.ndarray, sig: SignalTable) -> int | None:
     """Row of the valid agent with the highest utility; ties: smallest normalised volume,
-    then the oldest. ``rows`` are the valid rows; None when empty.
-
-    ``winner='specific'`` (choice, AlexConfig.winner): first keep the agents bounded on the
-    most present signals (an agent born before a sensor joined ignores it, and would
-    otherwise outvote the agents that use it), then the rule above. ``winner='experience'``:
-    first the highest (n_right + 1) / (n_valid + 2), then the rule above."""
+    then the oldest. ``rows`` are the valid rows; None when empty."""
     if rows.size == 0:
         return None
     if rows.size == 1:
         return int(rows[0])
-    if winner == "specific":
-        nb = n_bounded(agents, rows, sig)
-        rows = rows[nb == nb.max()]
-        if rows.size == 1:
-            return int(rows[0])
-    elif winner == "experience":
-        acc = (agents.n_right[rows] + 1.0) / (agents.n_valid[rows] + 2.0)
-        rows = rows[acc == acc.max()]
-        if rows.size == 1:
-            return int(rows[0])
     u = agents.utility[rows]
     rows = rows[u == u.max()]
     if rows.size > 1:
@@ -80,10 +64,9 @@ def most_bounded(agents: AgentTable, sig: SignalTable) -> np.ndarray:
 
     Right after a sensor joins no agent bounds it and every agent qualifies as before; once
     demonstrations have created agents that bound it, the older ones no longer decide
-    (they are kept, learn, and decide again if the sensor leaves). Measured on the paper
-    replica with a small creation radius: this and the nearest of these agents as the
-    fallback act like a nearest-neighbour memory of the demonstrations that saw every
-    signal (README, the ALEX section's opt-in variants, and docs/experiment-log.md)."""
+    (they are kept, learn, and decide again if the sensor leaves). With a small creation
+    radius, this and the nearest of these agents as the fallback act like a
+    nearest-neighbour memory of the demonstrations that saw every signal."""
     if agents.n == 0:
         return np.arange(0)
     nb = n_bounded(agents, None, sig)
@@ -118,29 +101,20 @@ def nearest(agents: AgentTable, sig: SignalTable, rows: np.ndarray | None = None
     return oldest(agents, best)
 
 
-def fallback(agents: AgentTable, sig: SignalTable, mode: str = "nearest", k: int = 5,
-             tol: float = 0.0, among: np.ndarray | None = None) -> int | None:
+def fallback(agents: AgentTable, sig: SignalTable, mode: str = "nearest",
+             among: np.ndarray | None = None) -> int | None:
     """Row whose action to output when no agent is valid (AlexConfig.fallback).
 
     ``nearest``: :func:`nearest` (extensible agents first; the spec). ``nearest-all``: the
-    nearest of every agent. ``vote``: among the ``k`` nearest agents, each action (actions
-    within ``tol`` are one) gets the sum of its agents' utilities; the winning action's
-    nearest agent is returned (ties: the nearest agent's action). ``among``: only these
-    rows are candidates (AlexConfig.deciders); None: every agent."""
+    nearest of every agent. ``among``: only these rows are candidates
+    (AlexConfig.deciders); None: every agent."""
     if agents.n == 0:
         return None
     if among is not None and among.size == 0:
         return None
-    if mode in ("nearest", "hold"):  # hold: the learner keeps its last winner, else nearest
+    if mode == "nearest":
         if among is None:
             return nearest(agents, sig)
         ext = restrict(agents.extensible(sig.xa, sig.xb), among, agents.n)
         return nearest(agents, sig, ext if ext.size else among)
-    rows = np.arange(agents.n) if among is None else among
-    if mode == "nearest-all":
-        return nearest(agents, sig, rows)
-    d = agents.distance(sig.x0, sig.weight, rows)
-    order = rows[np.lexsort((agents.ids[rows], d))[:k]]
-    act, u = agents.action[order], agents.utility[order]
-    score = np.array([u[np.abs(act - a) <= tol].sum() for a in act])
-    return int(order[int(np.flatnonzero(score == score.max())[0])])
+    return nearest(agents, sig, np.arange(agents.n) if among is None else among)

@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .models import AgentView, Ambiguities, Bound, Overlap, SignalView, Snapshot, Stats
+from .views import AgentView, Ambiguities, Bound, Overlap, SignalView, Snapshot, Stats
 
 if TYPE_CHECKING:
     from .learner import Alex
@@ -34,15 +34,15 @@ def stats(alex: Alex) -> Stats:
     return Stats(
         ticks=c.ticks, demonstrations=c.demonstrations, agreements=c.agreements,
         agents_created=c.agents_created, agents_destroyed=c.agents_destroyed,
-        n_agents=n, n_signals=alex._sig.m,
+        n_agents=n, n_signals=alex.signal_table.m,
         agreement_rate=c.agreements / c.demonstrations if c.demonstrations else None,
         agents_per_demonstration=n / c.demonstrations if c.demonstrations else None,
     )
 
 
 def snapshot(alex: Alex) -> Snapshot:
-    ag, ids = alex._agents, alex._sig.ids
-    n = ag.n
+    ag, sig = alex.agent_table, alex.signal_table
+    ids, n = sig.ids, ag.n
     lo, hi, dlo, dhi = (a[:, :n].T.tolist() for a in (ag.lo, ag.hi, ag.dlo, ag.dhi))
     views = []
     for r in np.argsort(ag.ids[:n], kind="stable").tolist():
@@ -61,14 +61,14 @@ def snapshot(alex: Alex) -> Snapshot:
         ))
     return Snapshot(
         action_range=alex.action_range, action_tolerance=alex.tolerance,
-        signals=signal_views(alex._sig), agents=views, stats=stats(alex),
+        signals=signal_views(sig), agents=views, stats=stats(alex),
     )
 
 
 def _recent(alex: Alex):
     """The demonstrations the diagnostics use: the last ``demo_window`` (a consistent
     learner remembers more, for its boxes only)."""
-    return alex._window.recent(alex.config.demo_window)
+    return alex.demo_window.recent(alex.config.demo_window)
 
 
 def _membership(ag, wx, wp, rows: slice):
@@ -79,7 +79,7 @@ def _membership(ag, wx, wp, rows: slice):
 
 def relevance_array(alex: Alex) -> np.ndarray:
     """Contrast relevance per signal column, in [0, 1] (see :func:`relevance`)."""
-    ag, m = alex._agents, alex._sig.m
+    ag, m = alex.agent_table, alex.signal_table.m
     wx, wp, wa = _recent(alex)
     n = ag.n
     if n == 0 or wa.size == 0 or m == 0:
@@ -109,7 +109,7 @@ def relevance(alex: Alex) -> dict[str, float]:
     is the fraction of the window's other-action demonstrations that a's interval on s
     excludes minus that fraction among a's own-action ones (an empty group counts 0, an
     unbounded signal gives 0) and ``w_a = utility (1 + times valid)``."""
-    return dict(zip(alex._sig.ids, relevance_array(alex).tolist(), strict=True))
+    return dict(zip(alex.signal_table.ids, relevance_array(alex).tolist(), strict=True))
 
 
 def inconsistent_rate(alex: Alex, weights: np.ndarray) -> float:
@@ -119,7 +119,7 @@ def inconsistent_rate(alex: Alex, weights: np.ndarray) -> float:
     k = wa.size
     if k == 0:
         return 0.0
-    z = np.where(wp, wx, 0.0) / alex._sig.span
+    z = np.where(wp, wx, 0.0) / alex.signal_table.span
     d2 = np.zeros((k, k))
     shared = np.zeros((k, k), bool)
     for s in np.flatnonzero(weights > 0):
@@ -137,7 +137,7 @@ def ambiguities(alex: Alex, max_pairs: int = 100) -> Ambiguities:
     intersection, which is inside both boxes) and the relevance-weighted inconsistency rate
     (weights = relevance / max relevance; all 1 while nothing is relevant yet).
     Cost O(n^2 m) for n agents: an on-demand inspection, not a per-tick call."""
-    ag, ids = alex._agents, alex._sig.ids
+    ag, ids = alex.agent_table, alex.signal_table.ids
     n = ag.n
     wx, wp, _ = _recent(alex)
     inside = np.zeros((n, wx.shape[0]))
@@ -169,6 +169,6 @@ def ambiguities(alex: Alex, max_pairs: int = 100) -> Ambiguities:
     return Ambiguities(
         overlaps=overlaps, n_overlaps=len(pairs),
         inconsistent_rate=inconsistent_rate(alex, weights),
-        window=min(alex._window.count, alex.config.demo_window),
+        window=min(alex.demo_window.count, alex.config.demo_window),
         radius=alex.config.inconsistency_radius,
     )

@@ -1,4 +1,4 @@
-"""``Alex``: one ALEX learner for one effector (alex-algorithm.md, rule by rule)."""
+"""``Alex``: one ALEX learner for one effector (docs/algorithm.md, rule by rule)."""
 
 from __future__ import annotations
 
@@ -12,8 +12,9 @@ import numpy as np
 from . import adapt, decide, diagnostics
 from .agents import AgentTable
 from .config import AlexConfig
-from .models import Ambiguities, SignalView, Snapshot, Stats
 from .signals import SignalTable
+from .state import AgentTableView, DemoWindowView, SignalTableView
+from .views import Ambiguities, SignalView, Snapshot, Stats
 from .window import DemoWindow
 
 
@@ -58,6 +59,15 @@ class Alex:
     observation is ignored, and a demonstration with no signal at all is applied but not
     learnt (it has no context); NaN, inf or non-numeric values raise ValueError and change
     nothing.
+
+    Read-only state (each settles a proposed tick first; see ``alex_agent.state``):
+    ``signal_table`` (signal ids, declared ranges, observed extent, spans, the last
+    observation), ``agent_table`` (every living agent's action, utility, counters, bounds,
+    AVT steps and feedback, ``next_id``), ``demo_window`` (the remembered demonstrations);
+    their arrays are non-writeable views, valid until the learner next changes. Also
+    ``signals`` (``SignalView`` per signal), ``n_agents``, ``next_agent_id``, ``counters``,
+    ``last_decision`` and the inspections ``stats()``, ``snapshot()``, ``relevance()``,
+    ``ambiguities()``.
     """
 
     def __init__(self, action_range=(-1.0, 1.0), config: AlexConfig | None = None, store=None):
@@ -70,7 +80,6 @@ class Alex:
         self._new_tables()
         self.counters = Counters()
         self.last_decision: Decision | None = None
-        self._held: int | None = None  # fallback='hold': the last valid winner's id
         self._proposed = False  # a tick proposed and not yet settled (learnt, committed)
         self._demo: tuple | None = None  # that tick's demonstration: rows, action, deciders
         self._store = None
@@ -110,6 +119,29 @@ class Alex:
         self._window.add_column()
 
     @property
+    def signal_table(self) -> SignalTableView:
+        """The signals, read-only (see ``alex_agent.state.SignalTableView``)."""
+        self.settle()
+        return SignalTableView.of(self._sig)
+
+    @property
+    def agent_table(self) -> AgentTableView:
+        """The living agents, read-only (see ``alex_agent.state.AgentTableView``)."""
+        self.settle()
+        return AgentTableView.of(self._agents)
+
+    @property
+    def demo_window(self) -> DemoWindowView:
+        """The remembered demonstrations, read-only (``alex_agent.state.DemoWindowView``)."""
+        self.settle()
+        return DemoWindowView.of(self._window)
+
+    @property
+    def store_path(self) -> Path | None:
+        """The path of the attached store, None when the learner lives in memory only."""
+        return None if self._store is None else self._store.path
+
+    @property
     def signals(self) -> list[SignalView]:
         """Known signals in column order, with declared range, observed extent and span."""
         return diagnostics.signal_views(self._sig)
@@ -147,15 +179,10 @@ class Alex:
         among = decide.deciders(agents, sig, cfg.deciders)
         candidates = valid_rows if among is None else decide.restrict(valid_rows, among,
                                                                        agents.n)
-        row = decide.best_valid(agents, candidates, sig, cfg.winner)
+        row = decide.best_valid(agents, candidates, sig)
         from_valid = row is not None
-        if row is None and cfg.fallback == "hold" and self._held is not None:
-            row = agents.row_of.get(self._held)
         if row is None:
-            row = decide.fallback(agents, sig, cfg.fallback, cfg.fallback_k, self.tolerance,
-                                  among)
-        elif from_valid:
-            self._held = int(agents.ids[row])
+            row = decide.fallback(agents, sig, cfg.fallback, among)
         proposal = None if row is None else float(agents.action[row])
         agent_id = None if row is None else int(agents.ids[row])
         utility = None if row is None else float(agents.utility[row])
@@ -234,11 +261,75 @@ class Alex:
     def _flush(self) -> None:
         """Commit this step's changes to the store (if any), then forget the change sets."""
         if self._store is not None:
-            self._store.commit(self)
+            self._store.commit(self, self._sig.changed, self._agents.changed,
+                               self._agents.removed, self._window.changed)
         self._agents.changed.clear()
         self._agents.removed.clear()
         self._sig.changed.clear()
         self._window.changed.clear()
+
+    # -- state writers: the store's restore and alex_agent.synthetic only -----------------
+    def _restore(self, config: AlexConfig, signals, agents, demos, state: dict) -> None:
+        """Replace the whole state by a stored one: ``signals`` rows ``(col, id,
+        declared_min, declared_max, lo, hi)`` in column order, ``agents`` rows ``(id, row,
+        action, utility, n_valid, n_right, n_wrong, bounds)`` in row order (``bounds``:
+        ``[6, k]`` lo, hi, step_lo, step_hi, feedback_lo, feedback_hi over the first k
+        signals; later ones unbounded), ``demos`` rows ``(slot, action, x, present)`` and
+        ``state`` (counters, next_id, window_seq, last_decision as dicts)."""
+        self.config = config
+        lo, hi = self.action_range
+        self.tolerance = config.action_tolerance * (hi - lo)
+        self._new_tables()
+        sig, ag, win = self._sig, self._agents, self._window
+        for col, sid, dmin, dmax, slo, shi in signals:
+            if col != sig.m:
+                raise ValueError("stored signal columns are not contiguous")
+            self._add_signal(sid)
+            sig.declared_min[col], sig.declared_max[col] = dmin, dmax
+            sig.lo[col] = math.inf if slo is None else slo
+            sig.hi[col] = -math.inf if shi is None else shi
+            sig._refresh_span(col)
+        m = sig.m
+        for aid, row, action, utility, nv, nr, nw, b in agents:
+            k = b.shape[1]
+            full = np.zeros((6, m))
+            full[0], full[1] = -np.inf, np.inf
+            full[:, :k] = b
+            r = ag.add(action, utility, full[0], full[1], full[2], full[3], agent_id=aid)
+            if r != row:
+                raise ValueError("stored agent rows are not contiguous")
+            ag.flo[:, r], ag.fhi[:, r] = full[4], full[5]
+            ag.n_valid[r], ag.n_right[r], ag.n_wrong[r] = nv, nr, nw
+        for slot, action, x, present in demos:
+            win.x[slot, : x.size] = x
+            win.present[slot, : x.size] = present
+            win.action[slot] = action
+        for k, v in state["counters"].items():
+            setattr(self.counters, k, v)
+        ag.next_id, win.seq = state["next_id"], state["window_seq"]
+        d = state["last_decision"]
+        self.last_decision = None if d is None else Decision(**d)
+        for changes in (ag.changed, ag.removed, sig.changed, win.changed):
+            changes.clear()
+
+    def _insert_agent(self, action: float, utility: float, lo, hi, dlo, dhi,
+                      n_valid: int = 0) -> int:
+        """Add an agent with these bounds and AVT steps (length-m vectors); returns its id.
+        Not a learning step: for building exact states (``alex_agent.synthetic``)."""
+        self.settle()
+        ag = self._agents
+        r = ag.add(float(action), float(utility), lo, hi, dlo, dhi)
+        ag.n_valid[r] = n_valid
+        return int(ag.ids[r])
+
+    def _remember(self, x, present, action: float) -> None:
+        """Push a demonstration into the window without learning it (``synthetic``)."""
+        self.settle()
+        self._window.push(np.asarray(x, float), np.asarray(present, bool), float(action))
+
+    def _reserve(self, n_agents: int) -> None:
+        """Preallocate agent rows for ``n_agents`` (``synthetic``)."""
+        self._agents.reserve(n_agents)
 
     # -- inspection -------------------------------------------------------------------------
     # each settles a proposed tick first, so it never shows a tick half done

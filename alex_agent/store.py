@@ -9,6 +9,18 @@ transaction, only what the step changed: the touched agent rows, deleted agents,
 signal rows, the window slot and the state row. ``synchronous=NORMAL`` in WAL mode: a
 committed step survives the process being killed (SIGKILL); an OS crash or power loss may
 lose the last steps (FULL would add an fsync per step).
+
+The store reads the learner through its read-only views (``Alex.signal_table``,
+``agent_table``, ``demo_window``) and restores it through ``Alex._restore``.
+
+The setup records ``config_version`` (2: the fields of today's AlexConfig). A config
+written before (no ``config_version``) is read with :func:`legacy_config`: a field since
+removed is accepted when its stored value is the behaviour that remains (``winner``:
+'utility'; ``consistency_demos``: 'seen', or any value when ``boxes`` is not 'consistent',
+where it had no effect; ``fallback_k``: any value, as it only sized the removed 'vote'
+fallback), and refused otherwise with a ValueError naming the field. A stored config
+written before ``consistency_demos`` existed meant 'all', so one with
+``boxes='consistent'`` is refused.
 """
 
 from __future__ import annotations
@@ -29,6 +41,7 @@ if TYPE_CHECKING:
     from .learner import Alex
 
 FORMAT = "alex-store/1"
+CONFIG_VERSION = 2  # 1 (unrecorded): with winner, fallback_k, consistency_demos
 _SCHEMA = """
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
 CREATE TABLE IF NOT EXISTS signals (col INTEGER PRIMARY KEY, id TEXT NOT NULL UNIQUE,
@@ -56,19 +69,19 @@ def _connect(path: Path, wal: bool) -> sqlite3.Connection:
 
 def _setup_json(alex: Alex) -> str:
     return json.dumps({"format": FORMAT, "action_range": list(alex.action_range),
-                       "config": alex.config.model_dump()})
+                       "config_version": CONFIG_VERSION, "config": alex.config.to_dict()})
 
 
 def _state_json(alex: Alex) -> str:
     d = alex.last_decision
     return json.dumps({
-        "counters": asdict(alex.counters), "next_id": alex._agents.next_id,
-        "window_seq": alex._window.seq, "last_decision": None if d is None else asdict(d),
+        "counters": asdict(alex.counters), "next_id": alex.agent_table.next_id,
+        "window_seq": alex.demo_window.seq, "last_decision": None if d is None else asdict(d),
     })
 
 
 def _write(conn: sqlite3.Connection, alex: Alex, signals, agent_ids, removed, slots) -> None:
-    sig, ag, win = alex._sig, alex._agents, alex._window
+    sig, ag, win = alex.signal_table, alex.agent_table, alex.demo_window
     conn.executemany("INSERT OR REPLACE INTO signals VALUES (?,?,?,?,?,?)", [
         (i, sig.ids[i], sig.declared_min[i], sig.declared_max[i], _opt(sig.lo[i]),
          _opt(sig.hi[i])) for i in sorted(signals)])
@@ -92,51 +105,43 @@ def _write_all(conn: sqlite3.Connection, alex: Alex) -> None:
     conn.execute("DELETE FROM agents")
     conn.execute("DELETE FROM demos")
     conn.execute("INSERT OR REPLACE INTO meta VALUES ('setup', ?)", (_setup_json(alex),))
-    ag = alex._agents
-    _write(conn, alex, range(alex._sig.m), ag.ids[: ag.n].tolist(), (),
-           range(alex._window.count))
+    ag = alex.agent_table
+    _write(conn, alex, range(alex.signal_table.m), ag.ids.tolist(), (),
+           range(alex.demo_window.count))
     conn.execute("COMMIT")
 
 
-def _restore(conn: sqlite3.Connection, alex: Alex) -> None:
-    """Load every table of ``conn`` into a fresh ``alex``."""
-    sig, ag, win = alex._sig, alex._agents, alex._window
-    for col, sid, dmin, dmax, lo, hi in conn.execute("SELECT * FROM signals ORDER BY col"):
-        assert col == sig.m, "signal columns must be contiguous"
-        alex._add_signal(sid)
-        sig.declared_min[col], sig.declared_max[col] = dmin, dmax
-        sig.lo[col] = math.inf if lo is None else lo
-        sig.hi[col] = -math.inf if hi is None else hi
-        sig._refresh_span(col)
-    m = sig.m
-    for aid, row, action, utility, nv, nr, nw, blob in conn.execute(
-            "SELECT * FROM agents ORDER BY row"):
-        b = np.frombuffer(blob, dtype=np.float64).reshape(6, -1)
-        k = b.shape[1]
-        full = np.zeros((6, m))
-        full[0], full[1] = -np.inf, np.inf
-        full[:, :k] = b
-        r = ag.add(action, utility, full[0], full[1], full[2], full[3], agent_id=aid)
-        assert r == row, "agent rows must be contiguous"
-        ag.flo[:, r], ag.fhi[:, r] = full[4], full[5]
-        ag.n_valid[r], ag.n_right[r], ag.n_wrong[r] = nv, nr, nw
-    for slot, action, x, present in conn.execute("SELECT * FROM demos"):
-        xs = np.frombuffer(x, dtype=np.float64)
-        win.x[slot, : xs.size] = xs
-        win.present[slot, : xs.size] = np.frombuffer(present, dtype=bool)
-        win.action[slot] = action
+def _restore(conn: sqlite3.Connection, alex: Alex, config: AlexConfig) -> None:
+    """Load every table of ``conn`` into ``alex`` (its state is replaced)."""
+    signals = conn.execute("SELECT * FROM signals ORDER BY col").fetchall()
+    agents = [(aid, row, action, utility, nv, nr, nw,
+               np.frombuffer(blob, dtype=np.float64).reshape(6, -1))
+              for aid, row, action, utility, nv, nr, nw, blob in conn.execute(
+                  "SELECT * FROM agents ORDER BY row")]
+    demos = [(slot, action, np.frombuffer(x, dtype=np.float64),
+              np.frombuffer(present, dtype=bool))
+             for slot, action, x, present in conn.execute("SELECT * FROM demos")]
     state = json.loads(conn.execute("SELECT value FROM meta WHERE key='state'").fetchone()[0])
-    for k, v in state["counters"].items():
-        setattr(alex.counters, k, v)
-    ag.next_id, win.seq = state["next_id"], state["window_seq"]
-    if state["last_decision"] is not None:
-        from .learner import Decision
+    alex._restore(config, signals, agents, demos, state)
 
-        alex.last_decision = Decision(**state["last_decision"])
-    ag.changed.clear()
-    ag.removed.clear()
-    sig.changed.clear()
-    win.changed.clear()
+
+def legacy_config(d: dict) -> AlexConfig:
+    """The AlexConfig of a config dict stored before ``config_version`` 2, fields removed
+    since accepted or refused as the module docstring says."""
+    d = dict(d)
+    winner = d.pop("winner", "utility")
+    if winner != "utility":
+        raise ValueError(f"the stored config has winner={winner!r}, a removed variant "
+                         "(only the highest-utility winner remains)")
+    d.pop("fallback_k", None)
+    demos = d.pop("consistency_demos", "all")
+    if demos != "seen" and d.get("boxes") == "consistent":
+        raise ValueError(f"the stored config has consistency_demos={demos!r} with "
+                         "boxes='consistent', a removed variant (only 'seen' remains)")
+    if d.get("fallback") in ("vote", "hold"):
+        raise ValueError(f"the stored config has fallback={d['fallback']!r}, a removed "
+                         "variant (only 'nearest' and 'nearest-all' remain)")
+    return AlexConfig.from_dict(d)
 
 
 def _read_setup(conn: sqlite3.Connection):
@@ -146,7 +151,14 @@ def _read_setup(conn: sqlite3.Connection):
     setup = json.loads(row[0])
     if setup.get("format") != FORMAT:
         raise ValueError(f"unknown store format {setup.get('format')!r}")
-    return tuple(setup["action_range"]), AlexConfig(**setup["config"])
+    version = setup.get("config_version", 1)
+    if version == CONFIG_VERSION:
+        config = AlexConfig.from_dict(setup["config"])
+    elif version == 1:
+        config = legacy_config(setup["config"])
+    else:
+        raise ValueError(f"unknown stored config version {version!r}")
+    return tuple(setup["action_range"]), config
 
 
 def stored_config(path) -> AlexConfig | None:
@@ -180,18 +192,14 @@ class SqliteStore:
             raise ValueError(f"store {self.path} has action range {action_range}")
         if explicit_config is not None and explicit_config != config:
             raise ValueError(f"store {self.path} was written with another config")
-        alex.config = config
-        alex.tolerance = config.action_tolerance * (action_range[1] - action_range[0])
-        alex._new_tables()  # the window's size and the span floor are the stored config's
-        _restore(self.conn, alex)
+        _restore(self.conn, alex, config)  # the window's size, span floor: the stored ones
 
-    def commit(self, alex: Alex) -> None:
-        """Write this step's changes in one transaction (returns once committed)."""
-        ag = alex._agents
+    def commit(self, alex: Alex, signals, agents, removed, slots) -> None:
+        """Write one step's changes in one transaction (returns once committed): the
+        changed signal columns, changed and removed agent ids, written window slots."""
         self.conn.execute("BEGIN")
         try:
-            _write(self.conn, alex, alex._sig.changed, ag.changed, ag.removed,
-                   alex._window.changed)
+            _write(self.conn, alex, signals, agents, removed, slots)
             self.conn.execute("COMMIT")
         except BaseException:
             self.conn.execute("ROLLBACK")
@@ -203,7 +211,7 @@ class SqliteStore:
 
 def save_to(alex: Alex, path: Path) -> None:
     """Write ``alex`` whole to ``path`` (a temporary file, then an atomic rename)."""
-    if alex._store is not None and alex._store.path.resolve() == path.resolve():
+    if alex.store_path is not None and alex.store_path.resolve() == path.resolve():
         return  # the live store already holds every returned step
     tmp = path.with_name(path.name + ".tmp")
     for p in (tmp, Path(str(path) + "-wal"), Path(str(path) + "-shm")):
@@ -226,7 +234,7 @@ def load_from(cls, path: Path) -> Alex:
         if setup is None:
             raise ValueError(f"{path} holds no learner")
         alex = cls(action_range=setup[0], config=setup[1])
-        _restore(conn, alex)
+        _restore(conn, alex, setup[1])
     finally:
         conn.close()
     return alex

@@ -1,12 +1,25 @@
 """Internal helpers that build learner state directly (benchmarks, tests); not the learning
 path. ``populate_random`` fills an empty learner with random boxes so that a benchmark can
-measure the real ``Alex.step`` at a chosen agent count."""
+measure the real ``Alex.step`` at a chosen agent count; ``place_agent`` puts one agent of an
+exact box (rule tests)."""
 
 from __future__ import annotations
 
 import numpy as np
 
 from .learner import Alex
+
+
+def place_agent(alex: Alex, action: float, utility: float, box: dict[str, tuple[float, float]],
+                step: float = 0.2) -> int:
+    """Add an agent bounded on the signals of ``box`` (id -> (lo, hi); the others unbounded),
+    AVT steps ``step`` on its bounds, without a learning step. Returns its id."""
+    sig = alex.signal_table
+    lo, hi = np.full(sig.m, -np.inf), np.full(sig.m, np.inf)
+    for s, (a, b) in box.items():
+        lo[sig.index[s]], hi[sig.index[s]] = a, b
+    d = np.where(np.isfinite(lo), step, 0.0)
+    return alex._insert_agent(action, utility, lo, hi, d, d)
 
 
 def signal_ids(m: int) -> list[str]:
@@ -29,27 +42,27 @@ def populate_random(
     ids = signal_ids(n_signals)
     for sid in ids:
         alex.declare_signal(sid, min=0.0, max=1.0)
-    ag, cfg = alex._agents, alex.config
-    ag.reserve(2 * (ag.n + n_agents))
+    cfg = alex.config
+    alex._reserve(2 * (alex.n_agents + n_agents))
     centre = rng.random((n_agents, n_signals))
     half = rng.uniform(*half_width, size=(n_agents, n_signals))
     step = np.full(n_signals, cfg.avt_initial_step)
     for a in range(n_agents):
-        r = ag.add(float(rng.choice(actions)), float(rng.uniform(0.2, 1.0)),
-                   centre[a] - half[a], centre[a] + half[a], step, step)
-        ag.n_valid[r] = int(rng.integers(0, 50))
+        action, utility = float(rng.choice(actions)), float(rng.uniform(0.2, 1.0))
+        alex._insert_agent(action, utility, centre[a] - half[a], centre[a] + half[a], step,
+                           step, n_valid=int(rng.integers(0, 50)))
     alex.counters.agents_created += n_agents
     present = np.ones(n_signals, bool)
     for _ in range(cfg.demo_window if demos is None else demos):
         x, action = point_inside(alex, rng)
-        alex._window.push(x, present, action)
+        alex._remember(x, present, action)
     alex._flush()
     return ids
 
 
 def point_inside(alex: Alex, rng: np.random.Generator) -> tuple[np.ndarray, float]:
     """A point inside a random agent's box (clipped to [0, 1]) and that agent's action."""
-    ag = alex._agents
+    ag = alex.agent_table
     r = int(rng.integers(ag.n))
     lo, hi = np.clip(ag.lo[:, r], 0, 1), np.clip(ag.hi[:, r], 0, 1)
     return lo + rng.random(lo.size) * (hi - lo), float(ag.action[r])

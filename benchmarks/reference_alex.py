@@ -1,7 +1,7 @@
 """A straightforward reference ALEX: one Python object per context agent and Python loops,
 organised the way the original Java code is (an agent owns its bounds and its trackers).
 
-Same rules and choices as ``alex_agent`` (alex-algorithm.md), written for clarity, not
+Same rules and choices as ``alex_agent`` (docs/algorithm.md), written for clarity, not
 speed. Validity follows AMOEBA's organisation (AMOEBA3 ``Percept.computeContextProjection
 Validity``): each percept (signal) checks the projection of every context agent on it and
 notifies the agents it validates; an agent is valid when every bounded, present signal
@@ -73,7 +73,7 @@ class RefAlex:
     def from_alex(cls, alex, short_circuit: bool = False) -> RefAlex:
         """A reference learner holding the same state as ``alex`` (for benchmarks, tests)."""
         ref = cls(alex.action_range, alex.config, short_circuit)
-        sig, ag, win = alex._sig, alex._agents, alex._window
+        sig, ag, win = alex.signal_table, alex.agent_table, alex.demo_window
         for i, sid in enumerate(sig.ids):
             ref.signals[sid] = [float(sig.lo[i]), float(sig.hi[i])]
         for r in range(ag.n):

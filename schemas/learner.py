@@ -2,10 +2,93 @@
 
 from __future__ import annotations
 
-from pydantic import Field
+from pydantic import BaseModel, ConfigDict, Field
 
-from alex_agent.models import Ambiguities, Snapshot
 from schemas.base import Finite, Identifier, Tick, WireModel
+
+
+class _Frozen(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+
+class Bound(_Frozen):
+    """One signal's interval on one agent: values and AVT steps; None = unbounded."""
+
+    lo: float | None
+    hi: float | None
+    step_lo: float | None = None
+    step_hi: float | None = None
+
+
+class AgentView(_Frozen):
+    """One context agent. ``bounds`` has every known signal (unbounded ones as nulls)."""
+
+    id: int = Field(ge=0)
+    action: float
+    utility: float = Field(ge=0.0, le=1.0)
+    times_valid: int = Field(ge=0)
+    times_right: int = Field(ge=0)
+    times_wrong: int = Field(ge=0)
+    bounds: dict[str, Bound]
+
+
+class SignalView(_Frozen):
+    """A known signal: declared range (metadata), observed-and-declared extent, span."""
+
+    id: str
+    declared_min: float | None
+    declared_max: float | None
+    min: float | None
+    max: float | None
+    span: float = Field(gt=0.0)
+
+
+class Stats(_Frozen):
+    """Counters since the learner was born (they survive save/load and the store)."""
+
+    ticks: int = Field(ge=0)
+    demonstrations: int = Field(ge=0)
+    agreements: int = Field(ge=0, description="demonstrations whose proposal equalled T")
+    agents_created: int = Field(ge=0)
+    agents_destroyed: int = Field(ge=0)
+    n_agents: int = Field(ge=0)
+    n_signals: int = Field(ge=0)
+    agreement_rate: float | None = Field(description="agreements / demonstrations")
+    agents_per_demonstration: float | None
+
+
+class Snapshot(_Frozen):
+    """Every context agent of one learner (the paper's figures 5 and 8): the wire form of
+    ``alex_agent.views.Snapshot``."""
+
+    action_range: tuple[float, float]
+    action_tolerance: float
+    signals: list[SignalView]
+    agents: list[AgentView]
+    stats: Stats
+
+
+class Overlap(_Frozen):
+    """Two agents of different actions whose valid boxes intersect on every signal both
+    bound; ``box`` is the intersection on the signals at least one of them bounds."""
+
+    agent_a: int
+    agent_b: int
+    action_a: float
+    action_b: float
+    box: dict[str, Bound]
+    demonstrations_inside: int = Field(ge=0)
+
+
+class Ambiguities(_Frozen):
+    """Overlapping agents (most populated first) and the inconsistent-demonstration rate
+    over the demonstration window: the wire form of ``alex_agent.views.Ambiguities``."""
+
+    overlaps: list[Overlap]
+    n_overlaps: int = Field(ge=0, description="all overlapping pairs, listed or not")
+    inconsistent_rate: float = Field(ge=0.0, le=1.0)
+    window: int = Field(ge=0, description="demonstrations the rate was measured on")
+    radius: float
 
 
 class LearnerStats(WireModel):

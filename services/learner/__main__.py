@@ -49,7 +49,7 @@ def learner_config(text: str, preset: str = DEFAULT_LEARNER):
         fields = json.loads(text) if text.strip() else {}
         if not isinstance(fields, dict):
             raise ValueError("not a JSON object")
-        return AlexConfig.model_validate({**LEARNERS[preset].model_dump(), **fields})
+        return AlexConfig.from_dict({**LEARNERS[preset].to_dict(), **fields})
     except ValueError as e:
         raise ValueError(f"ALEX_LEARNER_CONFIG is not a valid AlexConfig: {e}") from None
 
@@ -94,8 +94,8 @@ def main() -> None:
     config = choose_config(settings)  # fail before touching the bus
     stop = stop_event()
     from alex_agent.learner import Alex
-    from services.learner.service import LearnerService
     from alex_platform.zenoh_bus import ZenohBus
+    from services.learner.service import LearnerService
 
     with ZenohBus(settings) as bus:
         try:

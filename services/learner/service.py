@@ -17,21 +17,29 @@ A human tutor's message (no tick) counts for the ticks that follow it for
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import threading
 import time
 from typing import Literal
 
-from services.learner.tick_barrier import TickBarrier
 from alex_agent.learner import Alex
-from schemas.actions import Action, TutorAction
-from schemas.base import WireModel
-from schemas.keyspace import encode, key
-from schemas.learner import AmbiguitiesReply, ContextsReply, LearnerStats, RelevanceReply
-from schemas.signals import SignalSample
 from alex_platform.bus import Bus
 from alex_platform.discovery import describe
 from alex_platform.messaging import Rejections, publish, subscribe_typed
+from schemas.actions import Action, TutorAction
+from schemas.base import WireModel
+from schemas.keyspace import encode, key
+from schemas.learner import (
+    Ambiguities,
+    AmbiguitiesReply,
+    ContextsReply,
+    LearnerStats,
+    RelevanceReply,
+    Snapshot,
+)
+from schemas.signals import SignalSample
+from services.learner.tick_barrier import TickBarrier
 
 log = logging.getLogger(__name__)
 
@@ -85,11 +93,13 @@ class LearnerService:
 
     def _contexts(self) -> ContextsReply:
         with self._alex_lock:
-            return ContextsReply(effector=self.effector, snapshot=self.alex.snapshot())
+            snapshot = Snapshot.model_validate(dataclasses.asdict(self.alex.snapshot()))
+            return ContextsReply(effector=self.effector, snapshot=snapshot)
 
     def _ambiguities(self) -> AmbiguitiesReply:
         with self._alex_lock:
-            return AmbiguitiesReply(effector=self.effector, ambiguities=self.alex.ambiguities())
+            ambiguities = Ambiguities.model_validate(dataclasses.asdict(self.alex.ambiguities()))
+            return AmbiguitiesReply(effector=self.effector, ambiguities=ambiguities)
 
     def _relevance(self) -> RelevanceReply:
         with self._alex_lock:

@@ -89,7 +89,7 @@ def paper_results(cfg: PaperConfig, stages: list[Stage], ticks: int,
         practice_seeds=[s for i in range(4) for s in cfg.practice_seeds(i)],
         trial_seeds=list(cfg.trial_seeds), distance_beam=cfg.beam, obstacles=cfg.obstacles,
         nudges=cfg.nudges, correction_nudges=cfg.correction_nudges,
-        learner=preset_name(cfg.learner), learner_config=cfg.learner.model_dump(), stages=stages,
+        learner=preset_name(cfg.learner), learner_config=cfg.learner.to_dict(), stages=stages,
         ticks_per_s=round(ticks / max(wall, 1e-9), 1), wall_s=round(wall, 1))
 
 
@@ -98,7 +98,7 @@ def service_env(cfg: PaperConfig, out: Path) -> dict[str, str]:
     the obstacles' colour and the camera's colours."""
     return {"ALEX_STORE_DIR": str(out / "stores"),
             "ALEX_LEARNER": "",  # the whole config is in the JSON: no preset from the shell
-            "ALEX_LEARNER_CONFIG": cfg.learner.model_dump_json(),
+            "ALEX_LEARNER_CONFIG": cfg.learner.to_json(),
             "ALEX_WORLD_BEAM_DEG": repr(float(cfg.beam[0])),
             "ALEX_WORLD_BEAM_RAYS": str(cfg.beam[1]),
             "ALEX_WORLD_OBSTACLES": cfg.obstacles,

@@ -11,8 +11,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from alex_agent.models import Snapshot  # noqa: E402
-from alex_agent.plots import plot_agent_bounds  # noqa: E402
+from schemas.learner import Snapshot  # noqa: E402
+from services.runner.agent_plots import plot_agent_bounds  # noqa: E402
 from services.runner.limits import limit_sections  # noqa: E402
 from services.runner.paper import STAGES, Inspection  # noqa: E402
 from services.runner.results import DRIVING_M, PaperResults, Stage  # noqa: E402

@@ -20,7 +20,7 @@ CHILD = textwrap.dedent(
     import numpy as np
     from alex_agent import Alex, AlexConfig
 
-    config = AlexConfig.model_validate_json(sys.argv[3])
+    config = AlexConfig.from_json(sys.argv[3])
     alex = Alex(action_range=(-1.0, 1.0), config=config, store=sys.argv[1])
     rng = np.random.default_rng(int(sys.argv[2]))
     for i in range(100000):
@@ -56,7 +56,7 @@ def test_sigkill_mid_learning_leaves_every_returned_step(tmp_path, name):
     root = str(Path(__file__).resolve().parents[2])
     env = {**os.environ, "PYTHONPATH": root + os.pathsep + os.environ.get("PYTHONPATH", "")}
     proc = subprocess.Popen(
-        [sys.executable, "-c", CHILD, str(path), str(seed), config.model_dump_json()],
+        [sys.executable, "-c", CHILD, str(path), str(seed), config.to_json()],
         stdout=subprocess.PIPE, text=True, env=env, start_new_session=True,
     )
     last = -1
@@ -78,7 +78,7 @@ def test_sigkill_mid_learning_leaves_every_returned_step(tmp_path, name):
     assert ticks >= last + 1  # every printed step is there (perhaps one more)
     again = replay(seed, ticks, config)
     assert reopened.snapshot() == again.snapshot()
-    assert np.array_equal(reopened._window.action, again._window.action)
+    assert np.array_equal(reopened.demo_window.action, again.demo_window.action)
     rng = np.random.default_rng(seed + 1)
     for _ in range(50):  # and both go on alike
         x = {"a": float(rng.random()), "b": float(rng.random())}

@@ -9,10 +9,10 @@ import time
 
 import pytest
 
+from alex_platform.settings import free_port
 from schemas.actions import Action
 from schemas.keyspace import decode, encode
 from schemas.signals import SignalSample
-from alex_platform.settings import free_port
 from tests.integration.conftest import (
     http_json,
     poll_until,
@@ -77,8 +77,15 @@ def publish_frame(bus, prefix: str) -> None:
 def serve_a_learner(bus, prefix: str) -> list:
     """`stats` and `contexts` queryables of a learner with three agents: the most often
     valid is the newest, the highest utility the oldest."""
-    from alex_agent.models import AgentView, Bound, SignalView, Snapshot, Stats
-    from schemas.learner import ContextsReply, LearnerStats
+    from schemas.learner import (
+        AgentView,
+        Bound,
+        ContextsReply,
+        LearnerStats,
+        SignalView,
+        Snapshot,
+        Stats,
+    )
 
     stats = LearnerStats(effector="left-wheel", ticks=9, demonstrations=9, agreements=8,
                          agents=3, created=3, destroyed=0, rejected=0)

@@ -10,12 +10,12 @@ import urllib.request
 
 import pytest
 
+from alex_platform.memory_bus import MemoryBus
 from schemas.actions import Action, TutorAction
 from schemas.keyspace import decode, encode
 from schemas.run import TutorStatus
 from schemas.signals import SignalSample
 from schemas.world import Obstacle, Pose, WorldLayout
-from alex_platform.memory_bus import MemoryBus
 from services.dashboard.hand import HOLD_S, HandTutor, UnknownCommand
 from services.dashboard.live import LiveView
 from services.dashboard.server import MAX_BODY, DashboardServer
@@ -155,8 +155,7 @@ def test_a_person_and_the_virtual_tutor_are_shown_apart_while_they_speak(monkeyp
 
 
 def test_each_learner_says_what_matters_and_where_it_is_ambiguous():
-    from alex_agent.models import Ambiguities
-    from schemas.learner import AmbiguitiesReply, LearnerStats, RelevanceReply
+    from schemas.learner import Ambiguities, AmbiguitiesReply, LearnerStats, RelevanceReply
 
     bus = MemoryBus()
     for effector, agents in (("right-wheel", 4), ("left-wheel", 9)):
@@ -216,8 +215,7 @@ def test_the_camera_frame_is_served_as_png_with_its_colours_and_bad_frames_count
 
 
 def contexts_reply(effector: str, n_agents: int) -> bytes:
-    from alex_agent.models import AgentView, Bound, SignalView, Snapshot, Stats
-    from schemas.learner import ContextsReply
+    from schemas.learner import AgentView, Bound, ContextsReply, SignalView, Snapshot, Stats
 
     signals = [SignalView(id="distance/range", declared_min=0.0, declared_max=2.0, min=0.0,
                           max=2.0, span=2.0),

@@ -1,5 +1,7 @@
 """Observations as they come from a bus: bad values, vanished and hot-plugged signals."""
 
+import dataclasses
+import json
 import math
 
 import numpy as np
@@ -99,8 +101,9 @@ def test_declare_signal_validates_its_range():
 def test_snapshot_and_ambiguities_are_json_with_nulls_for_unbounded():
     alex = taught()
     alex.declare_signal("late", min=0.0, max=1.0)
-    text = alex.snapshot().model_dump_json()
-    assert "Infinity" not in text and "NaN" not in text and '"lo":null' in text
-    assert "Infinity" not in alex.ambiguities().model_dump_json()
+    text = json.dumps(dataclasses.asdict(alex.snapshot()), separators=(",", ":"),
+                      allow_nan=False)  # raises on a non-finite float
+    assert '"lo":null' in text
+    json.dumps(dataclasses.asdict(alex.ambiguities()), allow_nan=False)
     st = alex.stats()
     assert st.n_agents == alex.n_agents and st.n_signals == 3

@@ -28,10 +28,9 @@ def _other_action_inside(alex: Alex, demos) -> int:
                for action, lo, hi in _boxes_on_a(alex) for x, t in demos)
 
 
-def test_the_default_is_the_spec():
-    assert AlexConfig().boxes == "spec"
-    assert AlexConfig().window_capacity == AlexConfig().demo_window == 300
-    assert CONSISTENT.window_capacity == 2000
+def test_a_consistent_learner_remembers_the_longer_of_its_two_windows():
+    assert AlexConfig(consistency_window=3000).window_capacity == AlexConfig().demo_window
+    assert CONSISTENT.window_capacity == CONSISTENT.consistency_window
     assert AlexConfig(boxes="consistent", demo_window=3000).window_capacity == 3000
 
 
@@ -55,10 +54,10 @@ def test_an_expansion_over_a_demonstration_of_another_action_becomes_a_creation(
     before = _teach(AlexConfig(boxes="consistent", **small), demos[:2])
     first = alex.snapshot().agents[0]
     assert first.bounds == before.snapshot().agents[0].bounds  # bounds and steps undone
-    for name in ("flo", "fhi", "elo", "ehi"):  # AVT feedback and extensible box too
-        row = alex._agents.row_of[first.id]
-        assert np.array_equal(getattr(alex._agents, name)[:, row],
-                              getattr(before._agents, name)[:, row])
+    now, then = alex.agent_table, before.agent_table
+    for name in ("flo", "fhi"):  # AVT feedback too
+        assert np.array_equal(getattr(now, name)[:, now.row_of[first.id]],
+                              getattr(then, name)[:, then.row_of[first.id]])
 
 
 def test_an_expansion_that_holds_nothing_of_another_action_still_grows_the_box():
@@ -72,7 +71,7 @@ def test_it_remembers_further_back_than_the_demo_window():
     cfg = AlexConfig(boxes="consistent", demo_window=5, consistency_window=50)
     demos = [(1.0, -1.0)] + [(9.0, 1.0)] * 20 + [(1.5, 1.0)]
     alex = _teach(cfg, demos)
-    assert alex._window.count == 22
+    assert alex.demo_window.count == 22
     assert _other_action_inside(alex, demos) == 0  # the first demonstration, 21 back
     assert alex.ambiguities().window == 5  # the diagnostics still look at the last 5
 
@@ -81,7 +80,7 @@ def test_it_forgets_past_the_consistency_window_even_with_a_longer_demo_window()
     cfg = AlexConfig(boxes="consistent", demo_window=50, consistency_window=5)
     demos = [(1.0, -1.0)] + [(9.0, 1.0)] * 20 + [(1.5, 1.0)]
     alex = _teach(cfg, demos)
-    assert alex._window.count == 22  # kept for the diagnostics, not for the boxes
+    assert alex.demo_window.count == 22  # kept for the diagnostics, not for the boxes
     assert _other_action_inside(alex, demos) > 0  # 21 back: past the consistency window
 
 
@@ -108,9 +107,9 @@ def test_a_consistent_learner_reopens_with_its_whole_window(tmp_path, explicit):
     alex.close()  # it goes on in memory
     again = Alex((-1, 1), cfg if explicit else None, store=tmp_path / "s.db")
     assert again.config == cfg
-    assert (again._window.size, again._window.seq) == (10, 25)
+    assert (again.demo_window.size, again.demo_window.seq) == (10, 25)
     for name in ("x", "present", "action"):
-        assert np.array_equal(getattr(again._window, name), getattr(alex._window, name),
+        assert np.array_equal(getattr(again.demo_window, name), getattr(alex.demo_window, name),
                               equal_nan=name == "x")
     assert again.snapshot() == alex.snapshot()
     for x in (0.5, 3.0, 7.5):  # and they go on alike
@@ -118,37 +117,26 @@ def test_a_consistent_learner_reopens_with_its_whole_window(tmp_path, explicit):
     assert again.snapshot() == alex.snapshot()
 
 
-def _taught_before_and_after_b_joins(consistency_demos: str) -> Alex:
-    """A demonstration of -1 at a=5 before signal b exists, then one of 1 at a=5.5 with b."""
-    alex = Alex((-1, 1), AlexConfig(boxes="consistent", consistency_demos=consistency_demos))
+def test_a_box_may_hold_a_demonstration_that_did_not_see_a_signal_it_bounds():
+    """A demonstration of -1 at a=5 before signal b exists, then one of 1 at a=5.5 with b:
+    the new box keeps its full radius, as the first demonstration never saw b (teaching
+    given before a sensor joined does not shrink the boxes that bound it)."""
+    alex = Alex((-1, 1), CONSISTENT)
     alex.declare_signal("a", 0, 10)
     alex.step({"a": 5.0}, -1.0)
     alex.declare_signal("b", 0, 10)
     alex.step({"a": 5.5, "b": 5.0}, 1.0)
-    return alex
-
-
-def test_by_default_a_demonstration_counts_as_inside_on_a_signal_it_did_not_see():
-    assert AlexConfig().consistency_demos == "all"
-    alex = _taught_before_and_after_b_joins("all")
     new = alex.snapshot().agents[-1]
-    # its radius halved 3 times, until the first demonstration (5.0) lies outside
-    assert (new.action, new.bounds["a"].lo) == (1.0, pytest.approx(5.1875))
-
-
-def test_seen_counts_only_demonstrations_that_saw_every_signal_the_box_bounds():
-    alex = _taught_before_and_after_b_joins("seen")
-    new = alex.snapshot().agents[-1]
-    assert new.action == 1.0  # its full radius: the first demonstration never saw b
+    assert new.action == 1.0
     assert (new.bounds["a"].lo, new.bounds["a"].hi) == (pytest.approx(3.0), pytest.approx(8.0))
     assert (new.bounds["b"].lo, new.bounds["b"].hi) == (pytest.approx(2.5), pytest.approx(7.5))
 
 
-def test_with_seen_no_box_holds_a_demonstration_of_another_action_that_saw_its_signals():
+def test_no_box_holds_a_demonstration_of_another_action_that_saw_its_signals():
     """A random teaching with b joining half-way: every box, checked against every
     remembered demonstration of another action that saw each signal it bounds."""
-    alex = Alex((-1, 1), AlexConfig(boxes="consistent", consistency_demos="seen",
-                                    creation_radius=0.1, avt_initial_step=0.05))
+    alex = Alex((-1, 1), AlexConfig(boxes="consistent", creation_radius=0.1,
+                                    avt_initial_step=0.05))
     alex.declare_signal("a", 0, 1)
     rng = np.random.default_rng(5)
     demos = []

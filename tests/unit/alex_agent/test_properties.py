@@ -1,5 +1,6 @@
 """Hypothesis invariants over random observation / demonstration streams."""
 
+import dataclasses
 import math
 
 from hypothesis import HealthCheck, given, settings
@@ -60,7 +61,7 @@ def test_no_tutor_changes_no_agent(ticks, probes):
     after = alex.snapshot().agents
     assert len(after) == len(before)
     for a, b in zip(before, after, strict=True):  # a hot-plugged signal adds a null bound
-        assert b.model_copy(update={"bounds": {}}) == a.model_copy(update={"bounds": {}})
+        assert dataclasses.replace(b, bounds={}) == dataclasses.replace(a, bounds={})
         assert {s: v for s, v in b.bounds.items() if s in a.bounds} == a.bounds
         assert all(v.lo is None for s, v in b.bounds.items() if s not in a.bounds)
 

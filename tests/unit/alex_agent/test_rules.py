@@ -1,10 +1,10 @@
-"""One focused test per rule of alex-algorithm.md."""
+"""One focused test per rule of docs/algorithm.md."""
 
-import numpy as np
 import pytest
 
 from alex_agent import Alex, AlexConfig
 from alex_agent.avt import DOWN, GOOD, NONE, UP, next_step, track
+from alex_agent.synthetic import place_agent
 
 
 def learner(config: AlexConfig | None = None, signals=("a",)) -> Alex:
@@ -16,14 +16,7 @@ def learner(config: AlexConfig | None = None, signals=("a",)) -> Alex:
 
 def add_agent(alex: Alex, action: float, utility: float, box: dict, step: float = 0.2) -> int:
     """Place an agent directly (rule tests need exact boxes); returns its id."""
-    ag, sig = alex._agents, alex._sig
-    lo = np.full(sig.m, -np.inf)
-    hi = np.full(sig.m, np.inf)
-    for s, (a, b) in box.items():
-        lo[sig.index[s]], hi[sig.index[s]] = a, b
-    d = np.where(np.isfinite(lo), step, 0.0)
-    r = ag.add(action, utility, lo, hi, d, d)
-    return int(ag.ids[r])
+    return place_agent(alex, action, utility, box, step)
 
 
 def agent(alex: Alex, aid: int):

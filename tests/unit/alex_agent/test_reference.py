@@ -9,7 +9,7 @@ import pytest
 
 from alex_agent import Alex
 
-_REF = Path(__file__).resolve().parents[2] / "benchmarks" / "reference_alex.py"
+_REF = Path(__file__).resolve().parents[3] / "benchmarks" / "reference_alex.py"
 _spec = importlib.util.spec_from_file_location("reference_alex", _REF)
 reference_alex = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(reference_alex)

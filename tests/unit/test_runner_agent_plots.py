@@ -1,8 +1,13 @@
-"""The figures are written as PNG files."""
+"""The agent figures are written as PNG files, from a learner or a snapshot (the library's
+or the wire model)."""
+
+import dataclasses
 
 import numpy as np
 
-from alex_agent import Alex, plots
+from alex_agent import Alex
+from schemas.learner import Snapshot
+from services.runner import agent_plots as plots
 
 
 def test_the_three_figures_are_pngs(tmp_path):
@@ -16,6 +21,8 @@ def test_the_three_figures_are_pngs(tmp_path):
     out = [
         plots.plot_agent_bounds(alex, tmp_path / "bounds.png"),
         plots.plot_agent_bounds(alex.snapshot(), tmp_path / "one.png", agent_ids=[0]),
+        plots.plot_agents_2d(Snapshot.model_validate(dataclasses.asdict(alex.snapshot())),
+                             tmp_path / "wire.png", "x", "y"),
         plots.plot_agents_2d(alex, tmp_path / "agents.png", "x", "late"),
         plots.plot_relevance(alex, tmp_path / "relevance.png"),
         plots.plot_relevance({"a": 0.2}, tmp_path / "rel2.png"),

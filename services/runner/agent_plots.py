@@ -1,4 +1,5 @@
-"""The paper's figures as PNG files (matplotlib, Agg backend; no display needed).
+"""The paper's figures of a learner's agents as PNG files (matplotlib's object API on an
+Agg canvas: no display and no backend switch needed).
 
 - :func:`plot_agent_bounds`: for chosen agents, each signal's valid range (yellow) inside
   its extensible range (green), on the signal's span (grey), like the paper's figures 5, 8;
@@ -6,7 +7,9 @@
   by action (unbounded sides drawn to the span's edge, dashed);
 - :func:`plot_relevance`: the relevance of every signal as a bar chart (figure 11's idea).
 
-Each takes an ``Alex`` or its ``Snapshot`` (relevance: an ``Alex`` or a mapping) and a path.
+Each takes an ``Alex`` or a snapshot (the library's ``alex_agent.views.Snapshot`` or the wire
+``schemas.learner.Snapshot``: the same fields) (relevance: an ``Alex`` or a mapping) and a
+path.
 """
 
 from __future__ import annotations
@@ -14,17 +17,23 @@ from __future__ import annotations
 from collections.abc import Mapping
 from pathlib import Path
 
-import matplotlib
+from matplotlib import colormaps
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.cm import ScalarMappable
+from matplotlib.colors import Normalize
+from matplotlib.figure import Figure
+from matplotlib.patches import Rectangle
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-from matplotlib.patches import Rectangle  # noqa: E402
 
-from .models import Snapshot  # noqa: E402
+def _snapshot(source):
+    """The snapshot of ``source``: itself when it is one, else ``source.snapshot()``."""
+    return source.snapshot() if callable(getattr(source, "snapshot", None)) else source
 
 
-def _snapshot(source) -> Snapshot:
-    return source if isinstance(source, Snapshot) else source.snapshot()
+def _figure(figsize) -> Figure:
+    fig = Figure(figsize=figsize)
+    FigureCanvasAgg(fig)
+    return fig
 
 
 def _extent(sig) -> tuple[float, float]:
@@ -45,7 +54,8 @@ def plot_agent_bounds(source, path, agent_ids=None, signals=None, max_agents: in
         agents = [a for a in agents if a.id in wanted]
     sigs = [s for s in snap.signals if signals is None or s.id in signals]
     n = max(1, len(agents))
-    fig, axes = plt.subplots(n, 1, figsize=(7, 0.45 * len(sigs) * n + 1.2 * n), squeeze=False)
+    fig = _figure((7, 0.45 * len(sigs) * n + 1.2 * n))
+    axes = fig.subplots(n, 1, squeeze=False)
     for ax, agent in zip(axes[:, 0], agents, strict=False):
         for y, sig in enumerate(sigs):
             lo0, hi0 = _extent(sig)
@@ -76,8 +86,9 @@ def plot_agents_2d(source, path, x_signal: str, y_signal: str) -> Path:
     by_id = {s.id: s for s in snap.signals}
     (x0, x1), (y0, y1) = _extent(by_id[x_signal]), _extent(by_id[y_signal])
     lo_a, hi_a = snap.action_range
-    cmap = plt.get_cmap("coolwarm")
-    fig, ax = plt.subplots(figsize=(6, 5))
+    cmap = colormaps["coolwarm"]
+    fig = _figure((6, 5))
+    ax = fig.subplots()
     for agent in sorted(snap.agents, key=lambda a: a.utility):
         bx, by = agent.bounds.get(x_signal), agent.bounds.get(y_signal)
         xl = x0 if bx is None or bx.lo is None else bx.lo
@@ -93,7 +104,7 @@ def plot_agents_2d(source, path, x_signal: str, y_signal: str) -> Path:
     ax.set_ylim(y0, y1)
     ax.set_xlabel(x_signal)
     ax.set_ylabel(y_signal)
-    sm = plt.cm.ScalarMappable(cmap=cmap, norm=plt.Normalize(lo_a, hi_a))
+    sm = ScalarMappable(cmap=cmap, norm=Normalize(lo_a, hi_a))
     fig.colorbar(sm, ax=ax, label="action")
     ax.set_title(f"{len(snap.agents)} context agents (opacity: utility)", fontsize=9)
     return _save(fig, path)
@@ -103,7 +114,8 @@ def plot_relevance(source, path) -> Path:
     """Bar chart of every signal's relevance in [0, 1], most relevant first."""
     rel = dict(source) if isinstance(source, Mapping) else source.relevance()
     items = sorted(rel.items(), key=lambda kv: -kv[1])
-    fig, ax = plt.subplots(figsize=(max(4, 0.5 * len(items) + 1), 3.5))
+    fig = _figure((max(4, 0.5 * len(items) + 1), 3.5))
+    ax = fig.subplots()
     ax.bar(range(len(items)), [v for _, v in items], color="#4c72b0")
     ax.set_xticks(range(len(items)), [k for k, _ in items], rotation=45, ha="right", fontsize=7)
     ax.set_ylim(0, 1)
@@ -116,5 +128,4 @@ def _save(fig, path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
     return path

@@ -1,5 +1,7 @@
-"""The decision-rule variants of AlexConfig (winner, fallback, deciders): defaults keep the
-spec's rules."""
+"""The decision-rule variants of AlexConfig (fallback, deciders, covers) and the learner
+settings that name them."""
+
+import dataclasses
 
 import numpy as np
 import pytest
@@ -7,71 +9,14 @@ import pytest
 from alex_agent import Alex, AlexConfig
 
 
-def _two_agents(cfg):
-    """Agent 0 (action 1) born before signal b exists; agent 1 (action -1) bounded on a and b."""
-    alex = Alex((-1, 1), cfg)
-    alex.declare_signal("a", 0, 1)
-    alex.step({"a": 0.5}, 1.0)
-    alex.declare_signal("b", 0, 1)
-    alex.step({"a": 0.5, "b": 0.5}, -1.0)  # agent 0 reduced away from here, agent 1 created
-    return alex
-
-
-def test_defaults_are_the_spec_rules():
-    cfg = AlexConfig()
-    assert (cfg.winner, cfg.fallback, cfg.deciders) == ("utility", "nearest", "all")
-
-
-@pytest.mark.parametrize("winner", ["utility", "specific", "experience"])
-def test_every_winner_picks_a_valid_agent(winner):
-    alex = Alex((-1, 1), AlexConfig(winner=winner))
-    alex.declare_signal("a", 0, 1)
-    alex.step({"a": 0.2}, 1.0)
-    alex.step({"a": 0.9}, -1.0)
-    assert alex.step({"a": 0.2}) == 1.0
-    assert alex.last_decision.from_valid_agent
-
-
-def test_specific_prefers_the_agent_bounded_on_more_present_signals():
-    alex = Alex((-1, 1), AlexConfig(winner="specific"))
-    alex.declare_signal("a", 0, 1)
-    alex.step({"a": 0.5}, 1.0)  # agent 0: bounded on a only
-    alex.declare_signal("b", 0, 1)
-    alex._agents.utility[:] = 1.0
-    row = alex._agents.add(-1.0, 0.1, [0.0, 0.0], [1.0, 1.0], [0.1, 0.1], [0.1, 0.1])
-    assert alex.step({"a": 0.5, "b": 0.5}) == -1.0  # lower utility, but bounded on a and b
-    assert alex.last_decision.agent_id == int(alex._agents.ids[row])
-    plain = Alex((-1, 1))
-    plain.declare_signal("a", 0, 1)
-    plain.step({"a": 0.5}, 1.0)
-    plain.declare_signal("b", 0, 1)
-    plain._agents.utility[:] = 1.0
-    plain._agents.add(-1.0, 0.1, [0.0, 0.0], [1.0, 1.0], [0.1, 0.1], [0.1, 0.1])
-    assert plain.step({"a": 0.5, "b": 0.5}) == 1.0  # the spec: highest utility
-
-
-@pytest.mark.parametrize("fallback", ["nearest", "nearest-all", "vote", "hold"])
+@pytest.mark.parametrize("fallback", ["nearest", "nearest-all"])
 def test_fallbacks_output_an_agent_action_when_none_is_valid(fallback):
-    alex = Alex((-1, 1), AlexConfig(fallback=fallback, fallback_k=3))
+    alex = Alex((-1, 1), AlexConfig(fallback=fallback))
     alex.declare_signal("a", 0, 10)
     for x, t in ((1, 1.0), (1.6, 1.0), (9, -1.0)):
         alex.step({"a": x}, t)
     out = alex.step({"a": 5.2})
     assert out in (1.0, -1.0) and not alex.last_decision.from_valid_agent
-
-
-def test_vote_follows_the_summed_utility_of_the_k_nearest():
-    alex = Alex((-1, 1), AlexConfig(fallback="vote", fallback_k=3, creation_radius=0.02,
-                                  avt_initial_step=0.01))
-    alex.declare_signal("a", 0, 10)
-    for x, t in ((4.0, 1.0), (3.0, 1.0), (6.0, -1.0)):
-        alex.step({"a": x}, t)
-    assert alex.step({"a": 5.1}) == 1.0  # nearest says -1, two slightly farther agents say 1
-    near = Alex((-1, 1), AlexConfig(creation_radius=0.02, avt_initial_step=0.01))
-    near.declare_signal("a", 0, 10)
-    for x, t in ((4.0, 1.0), (3.0, 1.0), (6.0, -1.0)):
-        near.step({"a": x}, t)
-    assert near.step({"a": 5.1}) == -1.0
 
 
 def _born_before_b(deciders: str, fallback: str = "nearest") -> Alex:
@@ -87,7 +32,7 @@ def _born_before_b(deciders: str, fallback: str = "nearest") -> Alex:
     return alex
 
 
-@pytest.mark.parametrize("fallback", ["nearest", "nearest-all", "vote"])
+@pytest.mark.parametrize("fallback", ["nearest", "nearest-all"])
 def test_most_bounded_deciders_leave_agents_born_before_a_sensor_out(fallback):
     spec = _born_before_b("all")
     assert spec.step({"a": 0.5, "b": 0.9}) == 1.0  # agent 0 is valid whatever b reads
@@ -152,8 +97,8 @@ def test_covers_deciders_changes_nothing_when_every_agent_decides():
 
 
 def test_store_keeps_the_variant_fields(tmp_path):
-    cfg = AlexConfig(winner="specific", fallback="vote", fallback_k=3, deciders="most-bounded",
-                     covers="deciders", boxes="consistent", consistency_demos="seen")
+    cfg = AlexConfig(fallback="nearest-all", deciders="most-bounded", covers="deciders",
+                     boxes="consistent")
     alex = Alex((-1, 1), cfg, store=tmp_path / "s.db")
     alex.step({"a": 0.1}, 1.0)
     alex.close()
@@ -163,20 +108,19 @@ def test_store_keeps_the_variant_fields(tmp_path):
 
 
 def test_the_learner_settings_name_a_preset_and_set_fields_on_top_or_say_what_is_wrong():
+    from alex_agent.presets import DEFAULT_LEARNER, LEARNERS
     from services.learner.__main__ import learner_config
-    from alex_agent.presets import CONSISTENT, DEFAULT_LEARNER, LEARNERS
 
-    assert DEFAULT_LEARNER == "consistent"
-    assert learner_config("") == learner_config("  ") == CONSISTENT
+    assert learner_config("") == learner_config("  ") == LEARNERS[DEFAULT_LEARNER]
     assert learner_config("", "spec") == AlexConfig()
     # fields on top of the preset; the rest stay the preset's
     cfg = learner_config('{"initial_capacity": 96}')
-    assert cfg == CONSISTENT.model_copy(update={"initial_capacity": 96})
+    assert cfg == dataclasses.replace(LEARNERS[DEFAULT_LEARNER], initial_capacity=96)
     assert cfg.boxes == "consistent"
     # a full config (what the experiment runner passes) is taken whole, whatever the preset
     for name, preset in LEARNERS.items():
-        assert learner_config(AlexConfig().model_dump_json(), name) == AlexConfig()
-        assert learner_config(preset.model_dump_json(), "spec") == preset
+        assert learner_config(AlexConfig().to_json(), name) == AlexConfig()
+        assert learner_config(preset.to_json(), "spec") == preset
     for bad in ('{"creation_radius": -1}', '{"no_such_field": 1}', "{not json", "[1, 2]"):
         with pytest.raises(ValueError, match="ALEX_LEARNER_CONFIG"):
             learner_config(bad)
@@ -188,9 +132,9 @@ def test_a_config_is_named_by_its_preset_or_the_nearest_preset_and_what_differs(
     from alex_agent.presets import LEARNERS, preset_name
 
     assert {preset_name(c) for c in LEARNERS.values()} == set(LEARNERS)
-    assert preset_name(LEARNERS["consistent"].model_copy(update={"creation_radius": 0.01})) == (
+    assert preset_name(dataclasses.replace(LEARNERS["consistent"], creation_radius=0.01)) == (
         "consistent with creation_radius=0.01")
-    assert preset_name(AlexConfig(winner="specific")) == "spec with winner=specific"
+    assert preset_name(AlexConfig(deciders="most-bounded")) == "spec with deciders=most-bounded"
 
 
 def _settings(store, **env):
@@ -207,8 +151,8 @@ def _write_store(path, config):
 
 def test_with_no_learner_setting_a_new_store_gets_the_default_and_an_old_one_keeps_its_own(
         tmp_path):
-    from services.learner.__main__ import choose_config
     from alex_agent.presets import CONSISTENT, SPEC
+    from services.learner.__main__ import choose_config
 
     assert choose_config(_settings(tmp_path / "new.sqlite")) == CONSISTENT
     assert choose_config(_settings(tmp_path / "new.sqlite", learner_config="  ")) == CONSISTENT
@@ -220,8 +164,8 @@ def test_with_no_learner_setting_a_new_store_gets_the_default_and_an_old_one_kee
 
 
 def test_a_learner_setting_that_contradicts_the_store_is_refused_naming_both(tmp_path):
-    from services.learner.__main__ import choose_config
     from alex_agent.presets import SPEC
+    from services.learner.__main__ import choose_config
 
     _write_store(tmp_path / "s.sqlite", SPEC)
     assert choose_config(_settings(tmp_path / "s.sqlite", learner="spec")) == SPEC
@@ -237,17 +181,22 @@ def test_the_deciders_fast_paths_equal_their_definitions():
     signals by n_bounded, and restrict is np.intersect1d, on tables with unbounded sides,
     an absent signal and rows of any order of ids."""
     from alex_agent import decide
-    from alex_agent.synthetic import populate_random
+    from alex_agent.synthetic import place_agent, signal_ids
 
     rng = np.random.default_rng(3)
+    ids = signal_ids(6)
     for n in (1, 50, 400):
         alex = Alex((-100.0, 100.0))
-        ids = populate_random(alex, n, 6, rng)
-        agents = alex._agents
-        agents.lo[:, :n][rng.random((6, n)) < 0.3] = -np.inf  # some sides unbounded
-        agents.hi[:, :n][rng.random((6, n)) < 0.3] = np.inf
+        for sid in ids:
+            alex.declare_signal(sid, min=0.0, max=1.0)
+        for _ in range(n):  # boxes with some sides unbounded
+            centre, half = rng.random(6), rng.uniform(0.05, 0.3, 6)
+            lo = np.where(rng.random(6) < 0.3, -np.inf, centre - half)
+            hi = np.where(rng.random(6) < 0.3, np.inf, centre + half)
+            box = dict(zip(ids, zip(lo.tolist(), hi.tolist(), strict=True), strict=True))
+            place_agent(alex, float(rng.choice([-100.0, 0.0, 100.0])), 0.5, box)
         alex.step({sid: 0.5 for sid in ids[:-1]})  # the last signal absent this tick
-        sig = alex._sig
+        agents, sig = alex.agent_table, alex.signal_table
         assert not sig.present.all()
         rows = np.arange(agents.n)
         nb = decide.n_bounded(agents, rows, sig)
@@ -287,21 +236,53 @@ def test_with_covers_deciders_every_demonstration_is_then_acted_on_as_taught(box
     assert misses("valid")[0] > 0
 
 
-def test_a_store_written_before_a_field_existed_loads_with_its_old_behaviour(tmp_path):
-    """A store written before `covers` and `consistency_demos` existed has no such keys in
-    its config: it loads with the behaviour it was written with ('valid', 'all')."""
+def _rewrite_stored_config(path, **changes):
+    """Make the config stored in `path` one written before config_version 2, with these
+    changes (a value None deletes the key)."""
     import json
     import sqlite3
 
-    cfg = AlexConfig(deciders="most-bounded", boxes="consistent")
-    alex = Alex((-1, 1), cfg, store=tmp_path / "s.db")
-    alex.step({"a": 0.1}, 1.0)
-    alex.close()
-    with sqlite3.connect(tmp_path / "s.db") as conn:
+    with sqlite3.connect(path) as conn:
         setup = json.loads(conn.execute("SELECT value FROM meta WHERE key='setup'").fetchone()[0])
-        for field in ("covers", "consistency_demos"):
-            del setup["config"][field]
+        del setup["config_version"]
+        setup["config"].setdefault("consistency_demos", "seen")
+        for field, value in changes.items():
+            if value is None:
+                setup["config"].pop(field, None)
+            else:
+                setup["config"][field] = value
         conn.execute("UPDATE meta SET value=? WHERE key='setup'", (json.dumps(setup),))
-    again = Alex.load(tmp_path / "s.db").config
-    assert (again.covers, again.consistency_demos) == ("valid", "all")
-    assert again == cfg
+
+
+def test_a_store_written_before_covers_existed_loads_with_its_old_behaviour(tmp_path):
+    """A store written before `covers` existed has no such key: it loads with 'valid'."""
+    cfg = AlexConfig(deciders="most-bounded")
+    _write_store(tmp_path / "s.db", cfg)
+    _rewrite_stored_config(tmp_path / "s.db", covers=None)
+    assert Alex.load(tmp_path / "s.db").config == cfg
+
+
+@pytest.mark.parametrize("changes", [
+    {"winner": "utility", "fallback_k": 3},  # the behaviour that remains
+    {"consistency_demos": "all"},  # no effect with the spec's boxes
+])
+def test_a_store_with_a_removed_field_of_the_remaining_behaviour_loads(tmp_path, changes):
+    _write_store(tmp_path / "s.db", AlexConfig())
+    _rewrite_stored_config(tmp_path / "s.db", **changes)
+    assert Alex.load(tmp_path / "s.db").config == AlexConfig()
+
+
+@pytest.mark.parametrize(("config", "changes", "field"), [
+    (AlexConfig(), {"winner": "specific"}, "winner"),
+    (AlexConfig(), {"fallback": "vote", "fallback_k": 3}, "fallback"),
+    (AlexConfig(boxes="consistent"), {"consistency_demos": "all"}, "consistency_demos"),
+    (AlexConfig(boxes="consistent"), {"consistency_demos": None}, "consistency_demos"),
+])
+def test_a_store_with_a_removed_variant_is_refused_naming_the_field(tmp_path, config, changes,
+                                                                    field):
+    _write_store(tmp_path / "s.db", config)
+    _rewrite_stored_config(tmp_path / "s.db", **changes)
+    with pytest.raises(ValueError, match=field):
+        Alex.load(tmp_path / "s.db")
+    with pytest.raises(ValueError, match=field):
+        Alex((-1, 1), store=tmp_path / "s.db")
