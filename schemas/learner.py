@@ -1,4 +1,6 @@
-"""Inspection replies of an ALEX instance (`alex/learner/<effector>/...`)."""
+"""Inspection replies of an ALEX instance (`alex/learner/<effector>/...`), and the wire form
+of the learner's inspection views (``alex_agent.views``: the same names and fields, here with
+their value constraints; the learner service converts one into the other)."""
 
 from __future__ import annotations
 
@@ -58,8 +60,7 @@ class Stats(_Frozen):
 
 
 class Snapshot(_Frozen):
-    """Every context agent of one learner (the paper's figures 5 and 8): the wire form of
-    ``alex_agent.views.Snapshot``."""
+    """Everything a designer needs to see the learnt agents (the paper's figures 5 and 8)."""
 
     action_range: tuple[float, float]
     action_tolerance: float
@@ -81,8 +82,8 @@ class Overlap(_Frozen):
 
 
 class Ambiguities(_Frozen):
-    """Overlapping agents (most populated first) and the inconsistent-demonstration rate
-    over the demonstration window: the wire form of ``alex_agent.views.Ambiguities``."""
+    """Overlapping agents (most populated first, at most ``max_pairs``) and the
+    inconsistent-demonstration rate over the demonstration window."""
 
     overlaps: list[Overlap]
     n_overlaps: int = Field(ge=0, description="all overlapping pairs, listed or not")

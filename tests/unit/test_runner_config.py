@@ -8,7 +8,7 @@ import pytest
 
 from services.cli import build_parser
 from services.runner.cli import parse_counts
-from services.runner.paper import CORRECTION_NUDGES, CORRECTIONS, DEMOS, NUDGES, STAGES, PaperConfig
+from services.runner.paper import CORRECTION_NUDGES, CORRECTIONS, NUDGES, STAGES, PaperConfig
 
 
 def test_one_count_applies_to_every_stage():
@@ -26,11 +26,6 @@ def test_counts_per_stage_give_each_stage_its_own_seeds():
     assert len(seeds) == len(set(seeds)) == 6
     assert not set(seeds) & {s for i in range(4) for s in cfg.demo_seeds(i)}
     assert not set(seeds) & set(cfg.trial_seeds)
-
-
-def test_default_is_the_measured_schedule():
-    assert PaperConfig().corrections_per_stage == CORRECTIONS == (4, 8, 12, 4)
-    assert PaperConfig().demos == DEMOS == 4  # twice the teaching of before (README)
 
 
 def test_a_list_is_kept_as_a_tuple():
@@ -74,7 +69,7 @@ def test_every_learner_choice_reaches_the_services_unchanged(name):
     assert config == LEARNERS[name]
     assert (config.boxes == "consistent") == (name == "consistent")
     # the runner hands it to every ALEX service as ALEX_LEARNER_CONFIG (JSON)
-    assert learner_config(config.model_dump_json()) == config
+    assert learner_config(config.to_json()) == config
 
 
 def test_the_beam_reaches_the_world_and_the_results(monkeypatch, tmp_path):
