@@ -4,11 +4,11 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
+from alex_platform.bus import Bus
+from alex_platform.messaging import Rejections
 from schemas.base import MessageError
 from schemas.devices import DeviceDescription
 from schemas.keyspace import decode, key
-from alex_platform.bus import Bus
-from alex_platform.messaging import Rejections
 
 
 def describe(bus: Bus, prefix: str, device: str, rejections: Rejections | None = None,

@@ -10,9 +10,9 @@ import logging
 import threading
 from collections.abc import Callable
 
+from alex_platform.bus import Bus, Handle, Message, QueryRejected
 from schemas.base import MessageError, WireModel
 from schemas.keyspace import DEFAULT_PREFIX, decode, encode
-from alex_platform.bus import Bus, Handle, Message, QueryRejected
 
 
 def encoding_of(message: WireModel) -> str:

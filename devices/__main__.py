@@ -7,10 +7,10 @@ import time
 
 from pydantic_settings import SettingsConfigDict
 
-from devices.catalog import load_all
-from devices.runtime import DeviceRunner
 from alex_platform.lifecycle import setup_logging, shutdown_deadline, stop_event
 from alex_platform.settings import BusSettings
+from devices.catalog import load_all
+from devices.runtime import DeviceRunner
 
 
 class DeviceSettings(BusSettings):

@@ -6,11 +6,11 @@ import numpy as np
 from pydantic import field_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
+from alex_platform.settings import comma_list
 from devices.base import Sensor, register
 from devices.vision import COLOURS, THRESHOLDS, detect_colours
 from schemas.devices import SignalSpec
 from schemas.frames import FrameHeader
-from alex_platform.settings import comma_list
 
 
 class CameraSettings(BaseSettings):

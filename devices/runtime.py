@@ -16,6 +16,8 @@ import math
 import threading
 import time
 
+from alex_platform.bus import Bus, Message
+from alex_platform.messaging import Counter, Rejections, publish, subscribe_typed
 from devices.base import Device, Effector, Sensor
 from schemas.actions import Action, TutorAction
 from schemas.base import MessageError, WireModel
@@ -24,8 +26,6 @@ from schemas.frames import decode_frame
 from schemas.keyspace import decode, encode, key
 from schemas.signals import SignalSample
 from schemas.world import PhysicsCommand
-from alex_platform.bus import Bus, Message
-from alex_platform.messaging import Counter, Rejections, publish, subscribe_typed
 
 log = logging.getLogger(__name__)
 

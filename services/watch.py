@@ -7,10 +7,10 @@ import time
 from collections import Counter as Tally
 from pathlib import Path
 
-from schemas.devices import DeviceDescription
 from alex_platform.bus import Bus, Message
 from alex_platform.discovery import describe
 from alex_platform.settings import BusSettings
+from schemas.devices import DeviceDescription
 
 
 def _summary(description: DeviceDescription | None) -> str:

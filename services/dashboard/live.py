@@ -15,11 +15,11 @@ from collections import deque
 
 import numpy as np
 
+from alex_platform.bus import Bus
+from alex_platform.messaging import Rejections, query_typed, subscribe_typed
 from schemas.base import MessageError
 from schemas.frames import decode_frame
 from schemas.keyspace import key
-from alex_platform.bus import Bus
-from alex_platform.messaging import Rejections, query_typed, subscribe_typed
 
 log = logging.getLogger(__name__)
 TRAIL = 600  # rover positions kept for the map (30 s at 20 Hz)

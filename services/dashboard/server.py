@@ -32,11 +32,11 @@ from urllib.parse import parse_qs
 
 from pydantic import ValidationError
 
+from alex_platform.bus import QueryRejected
+from alex_platform.messaging import Rejections, query_typed
 from schemas.base import MessageError
 from schemas.keyspace import key
 from schemas.run import TutorControl
-from alex_platform.bus import QueryRejected
-from alex_platform.messaging import Rejections, query_typed
 from services.dashboard.hand import HOLD_S, REPEAT_S, HandTutor, UnknownCommand
 from services.dashboard.live import AGENTS_SHOWN, LiveView, UnreadableReply
 from services.tutor.human import COMMANDS

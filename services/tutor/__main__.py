@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from pydantic_settings import SettingsConfigDict
 
-from schemas.run import TutorMode
 from alex_platform.lifecycle import setup_logging, stop_event
 from alex_platform.settings import BusSettings
+from schemas.run import TutorMode
 
 
 class TutorSettings(BusSettings):

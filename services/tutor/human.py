@@ -7,10 +7,10 @@ a demonstration that overrides both ALEX and the virtual tutor.
 
 from __future__ import annotations
 
-from schemas.actions import TutorAction
-from schemas.keyspace import key
 from alex_platform.bus import Bus
 from alex_platform.messaging import publish
+from schemas.actions import TutorAction
+from schemas.keyspace import key
 from services.tutor.pursuit import ARC_LEFT, ARC_RIGHT, BACK, FORWARD, SPIN_LEFT, SPIN_RIGHT, STOP
 
 # name -> (what it holds: "wheels" or "door", its values: (left, right) or (door,))

@@ -41,7 +41,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from services.world.grid import Grid
 from services.tutor.pursuit import (
     ARC_LEFT,
     ARC_RIGHT,
@@ -56,6 +55,7 @@ from services.tutor.pursuit import (
     smooth,
     wrap,
 )
+from services.world.grid import Grid
 from services.world.layout import DOOR_OPEN, ROVER_RADIUS, WALL_T, Layout
 
 APPROACH_BACK = 0.5  # m in front of the door where the approach line starts

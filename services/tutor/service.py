@@ -15,11 +15,6 @@ from __future__ import annotations
 import logging
 import threading
 
-from schemas.actions import Action, TutorAction
-from schemas.base import WireModel
-from schemas.keyspace import encode, key
-from schemas.run import TutorControl, TutorMode, TutorStatus
-from schemas.world import WorldLayout, WorldTruth
 from alex_platform.bus import Bus
 from alex_platform.messaging import (
     Rejections,
@@ -28,6 +23,11 @@ from alex_platform.messaging import (
     query_typed,
     subscribe_typed,
 )
+from schemas.actions import Action, TutorAction
+from schemas.base import WireModel
+from schemas.keyspace import encode, key
+from schemas.run import TutorControl, TutorMode, TutorStatus
+from schemas.world import WorldLayout, WorldTruth
 from services.tutor.coach import WATCHED, Coach
 from services.tutor.planner import TutorCommand, VirtualTutor
 from services.world.wire import layout_from_message

@@ -27,13 +27,13 @@ import time
 from dataclasses import dataclass, field
 from typing import Literal
 
+from alex_platform.bus import Bus, QueryRejected
+from alex_platform.discovery import describe
+from alex_platform.messaging import Rejections, decode_request, publish, subscribe_typed
 from schemas.base import WireModel
 from schemas.frames import FrameHeader, encode_frame
 from schemas.keyspace import encode, key
 from schemas.world import PhysicsCommand, WorldControl, WorldStatus, WorldTick
-from alex_platform.bus import Bus, QueryRejected
-from alex_platform.discovery import describe
-from alex_platform.messaging import Rejections, decode_request, publish, subscribe_typed
 from services.world.arena import generate_layout, min_gap
 from services.world.core import World, WorldState
 from services.world.ending import EndRule

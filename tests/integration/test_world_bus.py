@@ -7,9 +7,9 @@ import time
 
 import pytest
 
+from alex_platform.bus import Message, QueryRejected
 from schemas import decode, encode
 from schemas.world import WorldControl, WorldStatus, WorldTruth
-from alex_platform.bus import Message, QueryRejected
 from tests.integration.conftest import poll_until, service_env, spawn, stop, wait_for_token
 
 pytestmark = pytest.mark.integration

@@ -6,6 +6,7 @@ import time
 
 import pytest
 
+from alex_platform.memory_bus import MemoryBus
 from devices.base import Effector, Sensor
 from devices.runtime import DeviceRunner
 from schemas import decode, encode
@@ -13,7 +14,6 @@ from schemas.actions import Action, TutorAction
 from schemas.devices import DeviceDescription, DeviceStats, SignalSpec
 from schemas.signals import SignalSample
 from schemas.world import PhysicsCommand, RoverReadings
-from alex_platform.memory_bus import MemoryBus
 
 
 class RangeSensor(Sensor):

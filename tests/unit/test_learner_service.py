@@ -7,7 +7,7 @@ import threading
 import pytest
 
 from alex_agent import Alex
-from services.learner.service import LearnerService
+from alex_platform.memory_bus import MemoryBus
 from devices.base import Sensor
 from devices.runtime import DeviceRunner
 from schemas import decode, encode
@@ -15,7 +15,7 @@ from schemas.actions import Action, TutorAction
 from schemas.devices import SignalSpec
 from schemas.learner import ContextsReply, LearnerStats
 from schemas.signals import SignalSample
-from alex_platform.memory_bus import MemoryBus
+from services.learner.service import LearnerService
 
 
 class Range(Sensor):

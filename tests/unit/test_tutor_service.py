@@ -5,10 +5,10 @@ from __future__ import annotations
 
 import pytest
 
-from schemas import decode, encode
-from schemas.actions import TutorAction
 from alex_platform.bus import QueryRejected
 from alex_platform.memory_bus import MemoryBus
+from schemas import decode, encode
+from schemas.actions import TutorAction
 from services.tutor.service import TutorService
 from services.world.core import World, WorldConfig
 from services.world.wire import layout_message, truth_message

@@ -7,12 +7,12 @@ from contextlib import contextmanager
 
 import pytest
 
+from alex_platform.bus import QueryRejected
+from alex_platform.memory_bus import MemoryBus
 from devices.rover import LeftWheel, RightWheel
 from devices.runtime import DeviceRunner
 from schemas import decode, encode
 from schemas.world import PhysicsCommand, Pose, WorldControl, WorldStatus, WorldTruth
-from alex_platform.bus import QueryRejected
-from alex_platform.memory_bus import MemoryBus
 from services.world.core import World, WorldConfig
 from services.world.service import WorldService
 
