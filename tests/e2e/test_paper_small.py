@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import pytest
@@ -17,7 +18,7 @@ from services.runner.results import PaperResults, drove_clean
 from services.world.layout import PLACES
 
 pytestmark = pytest.mark.e2e
-LEARNER = LEARNERS[DEFAULT_LEARNER].model_copy(update={"initial_capacity": 96})
+LEARNER = dataclasses.replace(LEARNERS[DEFAULT_LEARNER], initial_capacity=96)
 
 
 @pytest.fixture(scope="module")

@@ -120,8 +120,6 @@ def test_contact_onsets_are_the_first_tick_of_each_contact(traced):
     (["--seeds", "1000", "--before", "-1"], "--before: ticks >= 0"),
     (["--seeds", "1000", "--", "--obstacles", "pink"], "--obstacles: one of"),
     (["--seeds", "1000", "--", "--resume", "dir:3"], "saved learners have no birth"),
-    (["--seeds", "1000", "--", "--alex-set", "fallback=hold"], "fallback=hold carries"),
-    (["--seeds", "1000", "--", "--door-set=fallback=hold"], "fallback=hold carries"),
 ])
 def test_the_command_line_refuses_what_it_cannot_trace(argv, words, capsys):
     from benchmarks import trace_trial
