@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import signal
 import threading
@@ -10,6 +11,7 @@ import pytest
 
 from alex_agent import Alex
 from schemas.learner import ContextsReply, LearnerStats
+from schemas.learner import Snapshot as WireSnapshot
 from services.runner.system import System
 from tests.integration.conftest import free_port, poll_until
 
@@ -103,7 +105,7 @@ def test_killed_learner_restarts_from_its_store_and_the_rover_goes_on(system, tm
     system.up(["alex-left-wheel"])
     system.wait_alive(["learner/left-wheel"])
     restored = _ask(system, "left-wheel", "contexts").snapshot
-    assert restored == committed
+    assert restored == WireSnapshot.model_validate(dataclasses.asdict(committed))
     assert system.pids()["alex-left-wheel"] != pid
 
     system.tutor("demonstrate")
