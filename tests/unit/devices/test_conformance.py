@@ -10,7 +10,7 @@ from devices.base import Effector, Sensor
 from devices.catalog import load_all
 from devices.conformance import ConformanceError, check_device
 from schemas.devices import SignalSpec
-from tests.unit.raw_samples import SAMPLE_RAW
+from tests.unit.devices.raw_samples import SAMPLE_RAW
 
 REGISTRY = load_all()
 

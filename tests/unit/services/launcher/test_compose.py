@@ -15,7 +15,7 @@ from services.launcher.compose import (
 )
 from services.launcher.processes import resolve
 
-REPO_COMPOSE = Path(__file__).resolve().parents[2] / "compose.yaml"
+REPO_COMPOSE = Path(__file__).resolve().parents[4] / "compose.yaml"
 
 
 def test_interpolation_forms():
