@@ -12,7 +12,7 @@ moment the task is complete (`done`; no idling at the goal: the stop trap).
 Without a motor it drives to the door, faces it, stops and is `finished`;
 the door command stays None. Deterministic: a function of the truth sequence.
 
-Steering is reactive (REACTIVE, measured with benchmarks/paper_offline.py): the
+Steering is reactive (REACTIVE): the
 demonstrations should be a function of what the learners perceive, not of the
 planner's hidden path. In A the tutor heads straight for the door centre (white
 centred in the camera) whenever the straight line is free of obstacles and meets
@@ -24,16 +24,12 @@ target is out of the camera's view (SEARCH_LEFT). Once the door is open it aims
 OPEN_TARGET past the wall (the open panel takes the white blob north; the green
 marker comes into view). From THROUGH_AT before the wall it heads for the goal.
 The clearance escape is off while heading through the opening (the rover fits).
-2 demos + 2 corrections, stage 3 success on 1000-1009 / 2000-2009: A* pursuit
-40 % / 20 %, reactive 60 % / 20 % (door reached 90 % / 70 %, was 50 % / 50 %).
 
-The door opens late (OPEN_AT 0.7 m, WAIT_AT 0.3 m; were 1.0 and 0.45): the rover
+The door opens late (OPEN_AT 0.7 m, WAIT_AT 0.3 m): the rover
 lines up on the shut door, whose white blob marks the opening's centre (the open
 panel's blob slides off to the north jamb), and the door is open by the time the rover gets
-there, so the tutor never demonstrates a stop (0 wait ticks over 30 seeds; the stop
-trap). Measured with benchmarks/paper_offline.py, 3 teaching replicates x 20 seeds:
-stage 3 18/60 against 3/60, stage 2 door reached 26/60 against 16/60; the tutor
-alone still completes 100/100 seeds with no collision (13.4 s mean, was 14.1).
+there, so the tutor never demonstrates a stop (the stop trap). How reactive steering and
+the late opening were chosen: docs/experiment-log.md.
 """
 
 from __future__ import annotations
@@ -80,8 +76,7 @@ NEAR_DOOR, NEAR_OFF = 0.6, 0.25  # m: this close to the wall and the line, head 
 DOORWAY_OFF = 0.12  # m off the centre line in the doorway: no clearance escape
 OPEN_TARGET = 0.3  # m past the wall to aim at once the door is open (0: the door centre)
 # m open from which the green marker is in view and the tutor aims OPEN_TARGET past the
-# wall: 0.5 was radians of the hinged door's swing (a third open); kept as the measured
-# figures had it, it now means most of the sliding door's 0.62 m
+# wall: most of the sliding door's 0.62 m
 GREEN_IN_VIEW = 0.5
 SEARCH_AT = 0.56  # rad: about half the camera's horizontal field of view
 
@@ -182,7 +177,7 @@ class VirtualTutor:
             return self._cmd(STOP, motor, self.phase)
         self.ticks += 1
         if self.reactive and self.ticks > REACTIVE_GIVE_UP_S * self.control_hz:
-            self.reactive = False  # measured: 6 of 100 seeds loop reactively; A* gets there
+            self.reactive = False  # some seeds loop reactively; A* gets there
             self.plan(x, y)
         if self.pursuit is None:
             self.plan(x, y)

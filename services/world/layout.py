@@ -23,7 +23,7 @@ DOOR_Y = 2.0
 DOOR_W = 0.6  # opening width
 # The door slides: its opening is how far (m) the panel has run north of shut, and open is
 # a little past the opening's width, so that the panel clears the north jamb. A hinged
-# panel, opening into B, was measured first: rovers ended pressed against it (README).
+# panel, opening into B, left rovers pressed against it (docs/experiment-log.md).
 DOOR_OPEN = DOOR_W + 0.02
 DOOR_CLOSED_TOL = 0.05  # m: the door counts as closed below this opening
 GOAL = (WALL_X + 1.35, DOOR_Y)
@@ -41,7 +41,7 @@ GREY = (0.45, 0.45, 0.45, 1.0)
 OBSTACLE = (0.35, 0.33, 0.3, 1.0)
 # the obstacles' colour by name (WorldConfig.obstacles): yellow by default, which the
 # camera reports (devices.vision.COLOURS), so that the learners see what the tutor steers
-# round; grey, which no camera colour matches, as they were first measured (README)
+# round; grey, which no camera colour matches (the first experiments' obstacles)
 OBSTACLE_COLOURS = {"grey": OBSTACLE, "yellow": (0.9, 0.75, 0.1, 1.0)}
 DEFAULT_OBSTACLES = "yellow"
 

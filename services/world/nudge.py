@@ -3,7 +3,7 @@ corrected run, ready to take over).
 
 A tutor that only ever shows the clean run shows the learners none of the states their
 own small errors lead to, and with the wheel encoders among their signals they learn
-"keep doing what you did" (README, "What limits it"). Injecting noise into the
+"keep doing what you did" (docs/experiment.md, "What limits it"). Injecting noise into the
 demonstrator's actions while it keeps teaching its own is the remedy of DART (Laskey et
 al., "DART: Noise Injection for Robust Imitation Learning", CoRL 2017). Here the world
 does it: with nudges on (a reset's `nudges`, the chance per control tick that one
