@@ -36,7 +36,7 @@ with a paired interval of the change. Each replicate's JSON and log go to
 `--out` (default results/replicates/<set>). Deterministic, as the replica is. The summary
 gives a 95 % interval, over the teaching replicates, for stage 3's completions and stage
 2's doors reached: a bootstrap confidence interval of the share these teachings give;
-and, per expectation of the paper's pattern (`services/runner/targets.py`, what `make
+and, per expectation of the paper's pattern (`services/runner/expected_pattern.py`, what `make
 demo`'s report checks its one run against), in how many replicates it is shown.
 """
 
@@ -56,13 +56,13 @@ sys.path.insert(0, str(ROOT))
 
 from benchmarks.passthrough import given_options, split_at_dashes  # noqa: E402
 from services.runner.results import (  # noqa: E402
-    DRIVING_M,
+    CLEAN_DRIVE_M,
     PaperResults,
     Stage,
     Trial,
     is_clean_drive,
 )
-from services.runner.targets import pattern_checks  # noqa: E402
+from services.runner.expected_pattern import pattern_checks  # noqa: E402
 from services.tutor.offline import DETOUR_S  # noqa: E402
 
 SETS = {
@@ -86,7 +86,7 @@ def stage_trials(stage: dict) -> list[dict]:
 
 
 def tally(trials: list[dict]) -> dict:
-    """Counts over trials: n, complete, door reached, collision-free, drove DRIVING_M m
+    """Counts over trials: n, complete, door reached, collision-free, drove CLEAN_DRIVE_M m
     collision-free; and complete / door reached on straight-way and detour seeds."""
     def count(group, key):
         return sum(bool(t[key]) for t in group)
@@ -135,13 +135,13 @@ def as_results(replicate: dict) -> PaperResults:
             stage=s["stage"], success_rate=t["complete"] / n,
             trials=[Trial.model_construct(door_max_opening=r.get("door_max")) for r in trials],
             door_reached_rate=t["door"] / n, collision_free_rate=t["collision_free"] / n,
-            collision_free_driving_rate=t["driving"] / n,
+            clean_drive_rate=t["driving"] / n,
             inconsistent_rate=s.get("inconsistent"), overlapping_pairs=s.get("overlaps", 0)))
     return PaperResults.model_construct(stages=stages)
 
 
 def pattern_shown(replicates: dict[int, dict]) -> list[dict]:
-    """Per expectation of the paper's pattern (services/runner/targets.py), in how many
+    """Per expectation of the paper's pattern (services/runner/expected_pattern.py), in how many
     replicates one teaching shows it: a replicate's stage 3, for one, shows it when it
     completes at least 80 % of its trial seeds."""
     rows: dict[tuple[str, str], list[int]] = {}
@@ -279,7 +279,7 @@ def fmt(summary: dict) -> str:
     def frac(k, n):
         return f"{k}/{n} ({k / n:.0%})" if n else "-"
     rows = ["| stage | trials | success | door reached | collision-free "
-            f"| drove {DRIVING_M:g} m collision-free | straight-way seeds: complete/door "
+            f"| drove {CLEAN_DRIVE_M:g} m collision-free | straight-way seeds: complete/door "
             "| detour seeds: complete/door |", "|---|---|---|---|---|---|---|---|"]
     for name, t in summary["stages"].items():
         st, dt = t["straight"], t["detour"]
@@ -297,7 +297,7 @@ def fmt(summary: dict) -> str:
             f"{words[k]} {lo:.0%}-{hi:.0%}" for k, (lo, hi) in ci.items()))
     pattern = summary.get("pattern", [])  # not in summaries written before it
     if pattern:
-        text += ("\n\n| stage | expected (services/runner/targets.py) | replicates showing it |"
+        text += ("\n\n| stage | expected (services/runner/expected_pattern.py) | replicates showing it |"
                  "\n|---|---|---|\n" + "\n".join(
                      f"| {p['stage']} | {p['expected']} | {p['shown']}/{p['replicates']} |"
                      for p in pattern))

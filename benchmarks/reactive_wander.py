@@ -10,7 +10,7 @@ that sensor limits the stage. (It bounds nothing: a cleverer policy may do bette
 
 Per sensor in `--sensors` (DEG:RAYS, the world's `beam_deg` / `beam_rays`; 0:1 is the
 default single thin ray) and per policy it prints how many runs touched something, how
-many drove DRIVING_M m collision-free (the experiment's own rule), the mean distance
+many drove CLEAN_DRIVE_M m collision-free (the experiment's own rule), the mean distance
 driven before the first contact or the end, and the mean time to that contact; then,
 per sensor, its best policy.
 
@@ -38,7 +38,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from services.runner.cli import parse_beam, parse_seeds  # noqa: E402
 from services.runner.paper import PaperConfig  # noqa: E402
 from services.runner.report import beam_words  # noqa: E402
-from services.runner.results import is_clean_drive  # noqa: E402
+from services.runner.results import clean_drive  # noqa: E402
 from services.tutor.pursuit import FORWARD, SPIN_LEFT  # noqa: E402
 from services.world.core import World, WorldConfig  # noqa: E402
 
@@ -70,7 +70,7 @@ def policy_row(world: World, beam: tuple[float, int], seeds: list[int], ticks: i
     return {
         "beam": beam, "near": near, "clear": clear, "runs": runs, "n": len(runs),
         "touched": sum(r["collisions"] > 0 for r in runs),
-        "clean_drives": sum(is_clean_drive(r["collisions"], r["driven_m"]) for r in runs),
+        "clean_drives": sum(clean_drive(r["collisions"], r["driven_m"]) for r in runs),
         "mean_driven_m": round(sum(r["driven_m"] for r in runs) / len(runs), 2),
         "mean_time_to_contact_s": round(sum(contacts) / len(contacts), 1) if contacts else None,
     }

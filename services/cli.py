@@ -190,7 +190,7 @@ def build_parser() -> argparse.ArgumentParser:
         dest="experiment_command", required=True)
     paper = experiment.add_parser("paper", help="stages 1a, 1b, 2, 3 with hot-plugged devices")
     from services.runner.cli import parse_beam, parse_counts, parse_rate, parse_rates
-    from services.runner.paper import DEFAULT_LEARNER, LEARNERS, PaperConfig
+    from services.runner.schedule import DEFAULT_LEARNER, LEARNERS, PaperConfig
 
     defaults = PaperConfig()
     paper.add_argument("--demos", type=int, default=defaults.demos,
@@ -199,9 +199,6 @@ def build_parser() -> argparse.ArgumentParser:
                        help="runs with corrective takeover: N for every stage, or "
                        "N1a,N1b,N2,N3 (default " + ",".join(
                            map(str, defaults.corrections_per_stage)) + ")")
-    paper.add_argument("--door-practice", type=int, default=defaults.door_practice,
-                       metavar="N", help="stage 3's corrected runs that start in front of "
-                       f"the door (default {defaults.door_practice}; README)")
     paper.add_argument("--nudges", type=parse_rate, default=defaults.nudges, metavar="RATE",
                        help="in the demonstrations, the chance per tick that the world "
                        "drives the wheels with a random key for 4-12 ticks while the tutor "

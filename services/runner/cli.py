@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 
 from alex_platform.settings import free_port
-from services.runner.paper import LEARNERS, PaperConfig
+from services.runner.schedule import LEARNERS, PaperConfig
 from services.world.nudge import check_rate
 from services.world.rover import check_beam
 
@@ -73,15 +73,14 @@ def paper_config(args: argparse.Namespace) -> PaperConfig:
     """The experiment `alex experiment paper` arguments describe."""
     return PaperConfig(demos=args.demos, corrections=args.corrections,
                        trial_seeds=parse_seeds(args.trial_seeds),
-                       learner=LEARNERS[args.learner], beam=args.beam,
-                       door_practice=args.door_practice, obstacles=args.obstacles,
+                       learner=LEARNERS[args.learner], beam=args.beam, obstacles=args.obstacles,
                        nudges=args.nudges, correction_nudges=args.correction_nudges)
 
 
 def run_paper_command(args: argparse.Namespace) -> int:
-    from services.runner.experiment import run_paper
+    from services.runner.bus_backend import run_paper
+    from services.runner.expected_pattern import pattern_summary
     from services.runner.report import table
-    from services.runner.targets import pattern_summary
 
     cfg = paper_config(args)
     out = Path(args.out)

@@ -6,20 +6,19 @@ import json
 import math
 from pathlib import Path
 
-import matplotlib
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-
-from alex_agent.models import Snapshot  # noqa: E402
-from alex_agent.plots import plot_agent_bounds  # noqa: E402
-from services.runner.limits import limit_sections  # noqa: E402
-from services.runner.paper import STAGES, Inspection  # noqa: E402
-from services.runner.results import DRIVING_M, PaperResults, Stage  # noqa: E402
-from services.runner.targets import pattern_section  # noqa: E402
-from services.tutor.offline import DETOUR_S  # noqa: E402
-from services.world.arena import generate_layout  # noqa: E402
-from services.world.topdown import draw_arena, draw_path  # noqa: E402
+from alex_agent.models import Snapshot
+from alex_agent.plots import plot_agent_bounds
+from services.runner.engine import Inspection
+from services.runner.expected_pattern import pattern_section
+from services.runner.failure_analysis import limit_sections
+from services.runner.results import CLEAN_DRIVE_M, PaperResults, Stage
+from services.runner.schedule import STAGES
+from services.tutor.offline import DETOUR_S
+from services.world.arena import generate_layout
+from services.world.topdown import draw_arena, draw_path
 
 PAPER = {
     "1a": "fails; context agents of different actions overlap",
@@ -35,8 +34,9 @@ def plot_trajectories(stage: Stage, path: Path, obstacles: str) -> Path:
     n = len(stage.trials)
     cols = min(5, max(n, 1))
     rows = math.ceil(n / cols)
-    fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols, 2.6 * rows + 0.6), squeeze=False,
-                             layout="constrained")
+    fig = Figure(figsize=(3.2 * cols, 2.6 * rows + 0.6), layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(rows, cols, squeeze=False)
     for ax in axes.flat:
         ax.set_axis_off()
     for ax, trial in zip(axes.flat, stage.trials, strict=False):
@@ -54,7 +54,6 @@ def plot_trajectories(stage: Stage, path: Path, obstacles: str) -> Path:
                  f"reached, red neither); success {stage.success_rate:.0%}\n\"tutor "
                  f"detours\": the tutor alone follows its A* path for {DETOUR_S:.0f} s or more")
     fig.savefig(path, dpi=90)
-    plt.close(fig)
     return path
 
 
@@ -62,7 +61,9 @@ def plot_relevance_by_stage(results: PaperResults, inspections: dict[str, dict[s
                             effector: str, path: Path) -> Path:
     stages = [s.stage for s in results.stages if effector in inspections.get(s.stage, {})]
     signals = sorted({k for s in stages for k in inspections[s][effector].relevance.scores})
-    fig, ax = plt.subplots(figsize=(max(6, 0.6 * len(signals) + 2), 3.6))
+    fig = Figure(figsize=(max(6, 0.6 * len(signals) + 2), 3.6))
+    FigureCanvasAgg(fig)
+    ax = fig.subplots()
     width = 0.8 / max(len(stages), 1)
     for k, name in enumerate(stages):
         scores = inspections[name][effector].relevance.scores
@@ -76,7 +77,6 @@ def plot_relevance_by_stage(results: PaperResults, inspections: dict[str, dict[s
     ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=100)
-    plt.close(fig)
     return path
 
 
@@ -130,7 +130,7 @@ def write_figures(results: PaperResults, inspections: dict[str, dict[str, Inspec
 
 def table(results: PaperResults) -> str:
     head = ("| stage | devices added | the paper | success | door reached | collision-free "
-            f"| drove {DRIVING_M:g} m collision-free | time vs tutor | agents L/R/door "
+            f"| drove {CLEAN_DRIVE_M:g} m collision-free | time vs tutor | agents L/R/door "
             "| inconsistent | overlaps | most relevant |\n"
             "|---|---|---|---|---|---|---|---|---|---|---|---|\n")
     rows = []
@@ -138,8 +138,8 @@ def table(results: PaperResults) -> str:
         agents = "/".join(str(s.agents.get(e, "-")) for e in ("left-wheel", "right-wheel",
                                                               "door"))
         ratio = f"{s.time_vs_tutor:.2f}x" if s.time_vs_tutor else "-"
-        driving = "-" if s.collision_free_driving_rate is None \
-            else f"{s.collision_free_driving_rate:.0%}"
+        driving = "-" if s.clean_drive_rate is None \
+            else f"{s.clean_drive_rate:.0%}"
         top = ", ".join(f"{n} {v:.2f}" for n, v in s.most_relevant[:2])
         rows.append(f"| {s.stage} | {', '.join(s.added)} | {PAPER[s.stage]} | "
                     f"{s.success_rate:.0%} | {s.door_reached_rate:.0%} | "
@@ -213,10 +213,7 @@ def write_outputs(results: PaperResults, inspections: dict[str, dict[str, Inspec
     ]
     for s in results.stages:
         lines.append(f"- **{s.stage}** ({', '.join(s.devices)}): {s.demonstrations} "
-                     f"demonstrations, {s.corrected_runs} corrected runs"
-                     + (f" and {s.practice_runs} from in front of the door"
-                        if s.practice_runs else "")
-                     + f" ({s.takeovers} "
+                     f"demonstrations, {s.corrected_runs} corrected runs ({s.takeovers} "
                      f"takeovers), {s.demonstrated_ticks} demonstrated ticks; trial ends: "
                      + ", ".join(f"{t.seed} {t.end}" for t in s.trials)
                      + f"; least relevant: {', '.join(n for n, _ in s.least_relevant)}; "

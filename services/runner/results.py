@@ -2,15 +2,17 @@
 
 from __future__ import annotations
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import AliasChoices, BaseModel, ConfigDict, Field, model_validator
 
-# m a trial must drive, collision-free, to count as collision-free driving: a rover that
-# spins in place or stands still touches nothing but does not drive
-DRIVING_M = 1.0
+# m a trial must drive without a collision to count as a clean drive: a rover that spins
+# in place or stands still touches nothing but does not drive
+CLEAN_DRIVE_M = 1.0
 
 
 class _Model(BaseModel):
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    # a field may be written under another name than its own (a file format kept)
+    model_config = ConfigDict(frozen=True, extra="forbid", validate_by_name=True,
+                              validate_by_alias=True, serialize_by_alias=True)
 
 
 class Trial(_Model):
@@ -47,14 +49,10 @@ class Trial(_Model):
     trajectory: list[tuple[float, float]] = Field(default_factory=list, exclude=True)
 
 
-def is_clean_drive(collisions: int, path_length: float | None) -> bool:
-    """No collision and at least DRIVING_M driven (False when the length is unknown): the
-    one rule of collision-free driving, for `Trial`s and the replica's trial dicts alike."""
-    return collisions == 0 and (path_length or 0.0) >= DRIVING_M
-
-
-def drove_clean(trial: Trial) -> bool:
-    return is_clean_drive(trial.collisions, trial.path_length)
+def clean_drive(collisions: int, path_length: float | None) -> bool:
+    """No collision and at least CLEAN_DRIVE_M driven (False when the length is unknown):
+    the one rule of a clean drive, for a `Trial` and a benchmark's run alike."""
+    return collisions == 0 and (path_length or 0.0) >= CLEAN_DRIVE_M
 
 
 class LearnerReport(_Model):
@@ -81,8 +79,8 @@ class Stage(_Model):
     demonstrations_complete: int = Field(
         description="demonstrations that ended with the task complete (only possible in 3)")
     corrected_runs: int = Field(description="runs with corrective takeover by the tutor")
-    practice_runs: int = Field(default=0, description="corrected runs that start in front "
-                               "of the door (services/runner/practice.py; stage 3 only)")
+    practice_runs: int = Field(default=0, description="corrected runs that started in front "
+                               "of the door (door practice, since removed: 0 in new runs)")
     demonstrated_ticks: int = Field(description="ticks where the tutor acted (demos + takeovers)")
     takeovers: int
     agents: dict[str, int] = Field(description="context agents per learner at stage end")
@@ -91,9 +89,13 @@ class Stage(_Model):
     door_reached_rate: float
     collision_free_rate: float = Field(
         description="trials without a collision, a rover that never moves included")
-    collision_free_driving_rate: float | None = Field(
-        default=None, description="trials without a collision that drove at least "
-        f"{DRIVING_M:g} m (DRIVING_M): what 'drives without hitting obstacles' means")
+    clean_drive_rate: float | None = Field(
+        default=None, validation_alias=AliasChoices("collision_free_driving_rate",
+                                                    "clean_drive_rate"),
+        serialization_alias="collision_free_driving_rate",
+        description="clean drives: trials without a collision that drove at least "
+        f"{CLEAN_DRIVE_M:g} m (CLEAN_DRIVE_M): what 'drives without hitting obstacles' means; "
+        "in results.json as collision_free_driving_rate")
     time_vs_tutor: float | None = Field(description="mean trial time / tutor time, successes")
     inconsistent_rate: float = Field(description="mean over the wheel learners")
     overlapping_pairs: int = Field(description="sum over the wheel learners")
@@ -109,7 +111,7 @@ class PaperResults(_Model):
     demo_seeds: list[int]
     correction_seeds: list[int]
     practice_seeds: list[int] = Field(default_factory=list, description="stage 3's door "
-                                      "practice runs (their start: practice_start(seed))")
+                                      "practice runs (since removed: empty in new runs)")
     trial_seeds: list[int]
     distance_beam: tuple[float, int] = Field(
         default=(0.0, 1), description="the distance sensor: half-angle in degrees and rays "

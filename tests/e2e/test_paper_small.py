@@ -10,10 +10,10 @@ from alex_agent.config import AlexConfig
 from alex_agent.learner import Alex
 from alex_agent.presets import DEFAULT_LEARNER, LEARNERS
 from alex_platform.settings import free_port
-from services.runner.experiment import run_paper
-from services.runner.paper import PaperConfig
+from services.runner.bus_backend import run_paper
+from services.runner.schedule import PaperConfig
 from services.runner.report import deadline_line
-from services.runner.results import PaperResults, drove_clean
+from services.runner.results import PaperResults, clean_drive
 from services.world.layout import PLACES
 
 pytestmark = pytest.mark.e2e
@@ -26,7 +26,7 @@ def outcome(tmp_path_factory):
     # the default learner but for its preallocation (no behaviour), so the test can check
     # that the experiment's config reached the ALEX services
     cfg = PaperConfig(demos=3, corrections=2, trial_seeds=(1000, 1001, 1002, 1003),
-                      learner=LEARNER, door_practice=1)
+                      learner=LEARNER)
     results = run_paper(cfg, out, free_port(), progress=print)
     return results, out
 
@@ -61,9 +61,6 @@ def test_the_paper_pattern(outcome):
     # complete it alone is what the experiment measures; 4 trials are too few to assert.)
     assert [s.demonstrations_complete for s in results.stages] == [0, 0, 0, three.demonstrations]
     assert three.door_reached_rate >= three.success_rate
-    # the door practice: one corrected run from in front of the door, in stage 3 only
-    assert [s.practice_runs for s in results.stages] == [0, 0, 0, 1]
-    assert results.practice_seeds == [490]
 
 
 def test_outputs_are_written(outcome):
@@ -95,8 +92,9 @@ def test_outputs_are_written(outcome):
     assert all(t.path_length >= math.dist(t.trajectory[0], t.trajectory[-1]) - 1e-3
                for t in trials)
     for s in results.stages:  # the stage's rate is its trials' (4 trials: exact quarters)
-        assert s.collision_free_driving_rate == sum(map(drove_clean, s.trials)) / 4
-        assert s.collision_free_driving_rate <= s.collision_free_rate
+        assert s.clean_drive_rate == sum(clean_drive(t.collisions, t.path_length)
+                                         for t in s.trials) / 4
+        assert s.clean_drive_rate <= s.collision_free_rate
     assert ("## How far the collision-free trials drove" in report) == any(
         t.collisions == 0 for t in trials)
     failed = sum(not t.complete for t in results.stages[3].trials)

@@ -8,7 +8,7 @@ import pytest
 
 from services.cli import build_parser
 from services.runner.cli import parse_counts
-from services.runner.paper import CORRECTION_NUDGES, CORRECTIONS, DEMOS, NUDGES, STAGES, PaperConfig
+from services.runner.schedule import CORRECTION_NUDGES, CORRECTIONS, DEMOS, NUDGES, STAGES, PaperConfig
 
 
 def test_one_count_applies_to_every_stage():
@@ -67,7 +67,7 @@ def test_cli_takes_one_count_or_four():
 def test_every_learner_choice_reaches_the_services_unchanged(name):
     from services.learner.__main__ import learner_config
     from services.runner.cli import paper_config
-    from services.runner.paper import LEARNERS
+    from services.runner.schedule import LEARNERS
 
     args = build_parser().parse_args(["experiment", "paper", "--learner", name])
     config = paper_config(args).learner
@@ -79,7 +79,8 @@ def test_every_learner_choice_reaches_the_services_unchanged(name):
 
 def test_the_beam_reaches_the_world_and_the_results(monkeypatch, tmp_path):
     from services.runner.cli import paper_config
-    from services.runner.experiment import paper_results, service_env
+    from services.runner.bus_backend import service_env
+    from services.runner.engine import paper_results
     from services.world.__main__ import WorldSettings, world_config
 
     args = build_parser().parse_args(["experiment", "paper", "--beam", "20:5"])
@@ -108,28 +109,13 @@ def test_a_config_with_an_impossible_beam_is_refused_before_anything_starts():
     assert PaperConfig(beam=(20.0, 5)).beam == (20.0, 5)
 
 
-def test_door_practice_runs_only_in_stage_3_on_seeds_of_their_own():
-    cfg = PaperConfig(door_practice=4)
-    assert [len(cfg.practice_seeds(i)) for i in range(4)] == [0, 0, 0, 4]
-    assert PaperConfig().practice_seeds(3) == []  # off by default (measured: README)
-    practice = set(cfg.practice_seeds(3))
-    others = {s for i in range(4) for s in cfg.demo_seeds(i) + cfg.correction_seeds(i)}
-    assert practice and not practice & others and not practice & set(cfg.trial_seeds)
-    assert PaperConfig(door_practice=0).practice_seeds(3) == []
-    args = build_parser().parse_args(["experiment", "paper", "--door-practice", "2"])
-    from services.runner.cli import paper_config
-    assert paper_config(args).practice_seeds(3) == [490, 491]
-    for bad in (-1, 1.5, True, "2"):
-        with pytest.raises(ValueError, match="door_practice"):
-            PaperConfig(door_practice=bad)
-
-
 @pytest.mark.parametrize("obstacles, colours", [("grey", 8), ("yellow", 10)])
 def test_the_obstacles_colour_reaches_the_world_the_camera_and_the_results(
         obstacles, colours, monkeypatch, tmp_path):
     from devices.camera import Camera
     from services.runner.cli import paper_config
-    from services.runner.experiment import paper_results, service_env
+    from services.runner.bus_backend import service_env
+    from services.runner.engine import paper_results
     from services.world.__main__ import WorldSettings, world_config
 
     cfg = paper_config(build_parser().parse_args(["experiment", "paper", "--obstacles",
@@ -154,8 +140,9 @@ def test_the_obstacles_colour_reaches_the_world_the_camera_and_the_results(
 def test_nudges_reach_the_demonstrations_and_the_corrected_runs_of_their_stages_only(capsys):
     from schemas.world import WorldTruth
     from services.runner.cli import paper_config
-    from services.runner.experiment import paper_results
-    from services.runner.paper import run_episode
+    from services.runner.engine import paper_results
+    from services.runner.bus_backend import BusBackend
+    from services.runner.engine import run_episode
     from services.runner.system import Episode
 
     class Resets:  # a System that records what each episode's reset was asked
@@ -179,11 +166,12 @@ def test_nudges_reach_the_demonstrations_and_the_corrected_runs_of_their_stages_
     cfg = paper_config(build_parser().parse_args(
         ["experiment", "paper", "--nudges", "0.04", "--correction-nudges", "0.1,0.2,0,0.3"]))
     system, lines = Resets(), []
+    backend = BusBackend(cfg, system)
     for stage in range(4):
         system.stage = stage
         for mode in ("demonstrate", "corrective", "silent"):
-            run_episode(system, cfg, 7, mode, stage, lines.append, mode)
-            assert cfg.nudges_in(mode, stage) == system.nudges[mode, stage]  # the replica's
+            run_episode(backend, 7, mode, stage, lines.append, mode)
+            assert cfg.nudges_in(mode, stage) == system.nudges[mode, stage]  # the in-process run's
             # the stage says whether there is a door motor: without one, at the door ends it
             assert system.at_door[mode, stage] == (None if mode == "demonstrate" else stage < 3)
     assert system.nudges == {

@@ -6,15 +6,15 @@ from __future__ import annotations
 
 import pytest
 
-from services.runner.limits import by_detour, detour_line, driving_line, ending_line
+from services.runner.failure_analysis import by_detour, detour_line, driving_line, ending_line
 from services.runner.report import deadline_line, header, table
 from services.runner.results import (
-    DRIVING_M,
+    CLEAN_DRIVE_M,
     LearnerReport,
     PaperResults,
     Stage,
     Trial,
-    drove_clean,
+    clean_drive,
 )
 from services.tutor.offline import DETOUR_S
 
@@ -76,10 +76,10 @@ def test_without_a_door_learner_the_goal_is_the_door_and_no_line_when_all_reach_
 
 def test_collision_free_driving_needs_a_metre_driven_without_touching_anything():
     still = trial(1, 0.0, False, False).model_copy(update={"path_length": 0.02})
-    drove = still.model_copy(update={"path_length": DRIVING_M})
+    drove = still.model_copy(update={"path_length": CLEAN_DRIVE_M})
     hit = drove.model_copy(update={"collisions": 1})
     unknown = trial(2, 0.0, False, False)
-    assert [drove_clean(t) for t in (still, drove, hit, unknown)] == [False, True, False, False]
+    assert [clean_drive(t.collisions, t.path_length) for t in (still, drove, hit, unknown)] == [False, True, False, False]
 
 
 def test_the_table_shows_collision_free_driving_beside_collision_free():
@@ -87,7 +87,7 @@ def test_the_table_shows_collision_free_driving_beside_collision_free():
         return Stage.model_construct(
             stage="1b", added=["encoders"], agents={"left-wheel": 3, "right-wheel": 2},
             success_rate=0.0, door_reached_rate=0.0, collision_free_rate=0.9,
-            collision_free_driving_rate=driving, time_vs_tutor=None, inconsistent_rate=0.5,
+            clean_drive_rate=driving, time_vs_tutor=None, inconsistent_rate=0.5,
             overlapping_pairs=4, most_relevant=[("distance/range", 0.4)])
     rows = table(PaperResults.model_construct(stages=[stage(0.1), stage(None)])).splitlines()
     columns = [c.strip() for c in rows[0].split("|")]
@@ -111,7 +111,7 @@ def test_the_driving_line_counts_collision_free_trials_and_how_far_they_drove():
     alike = driving_line(Stage.model_construct(stage="3", trials=[run(1, 0.221), run(2, 0.224)]))
     assert alike.endswith("0 of them drove 1 m or more (the others 0.22 m).")
     # just short of the threshold never reads as if it had reached it
-    short = driving_line(Stage.model_construct(stage="1b", trials=[run(1, DRIVING_M - 0.001)]))
+    short = driving_line(Stage.model_construct(stage="1b", trials=[run(1, CLEAN_DRIVE_M - 0.001)]))
     assert short.endswith("0 of them drove 1 m or more (the others 0.99 m).")
     assert driving_line(Stage.model_construct(stage="1a", trials=[run(1, 2.0, hits=2)])) is None
 

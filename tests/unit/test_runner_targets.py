@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from services.runner.results import PaperResults, Stage, Trial
-from services.runner.targets import SHUT, pattern_checks, pattern_section, pattern_summary
+from services.runner.expected_pattern import SHUT, pattern_checks, pattern_section, pattern_summary
 
 
 def trials(n: int, opened: float | None = 0.0) -> list[Trial]:
@@ -16,7 +16,7 @@ def stage(name: str, n: int = 10, *, success=0.0, door=0.0, clean=0.0, driving=0
           inconsistent=0.5, overlaps=0, opened=0.0) -> Stage:
     return Stage.model_construct(
         stage=name, trials=trials(n, opened), success_rate=success, door_reached_rate=door,
-        collision_free_rate=clean, collision_free_driving_rate=driving,
+        collision_free_rate=clean, clean_drive_rate=driving,
         inconsistent_rate=inconsistent, overlapping_pairs=overlaps)
 
 

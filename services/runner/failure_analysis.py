@@ -8,7 +8,7 @@ import math
 from collections import Counter
 from collections.abc import Callable
 
-from services.runner.results import DRIVING_M, PaperResults, Stage, Trial, drove_clean
+from services.runner.results import CLEAN_DRIVE_M, PaperResults, Stage, Trial, clean_drive
 from services.tutor.offline import DETOUR_S
 from services.world.layout import DOOR_AXIS_OFF, DOOR_OPEN, JAMB_OFF, NEAR_WALL, PLACES
 
@@ -58,17 +58,17 @@ def ending_line(stage: Stage) -> str | None:
 
 def driving_line(stage: Stage) -> str | None:
     """One report line: how many trials touched nothing, and how many of those drove at
-    least DRIVING_M (the others turned on the spot or stood). Trials without a recorded
+    least CLEAN_DRIVE_M (the others turned on the spot or stood). Trials without a recorded
     length are left out; None when no trial was collision-free."""
     known = [t for t in stage.trials if t.path_length is not None]
     clean = [t for t in known if t.collisions == 0]
     if not clean:
         return None
-    short = sorted(t.path_length for t in clean if not drove_clean(t))
+    short = sorted(t.path_length for t in clean if not clean_drive(t.collisions, t.path_length))
     line = (f"- **{stage.stage}**: {len(clean)} of {len(known)} trials touched nothing; "
-            f"{len(clean) - len(short)} of them drove {DRIVING_M:g} m or more")
+            f"{len(clean) - len(short)} of them drove {CLEAN_DRIVE_M:g} m or more")
     if short:
-        # rounded down: a length just short of DRIVING_M never prints as reaching it
+        # rounded down: a length just short of CLEAN_DRIVE_M never prints as reaching it
         lo, hi = (f"{math.floor(v * 100) / 100:.2f}" for v in (short[0], short[-1]))
         line += f" (the others {lo} m)" if lo == hi else f" (the others {lo}-{hi} m)"
     return line + "."
@@ -91,7 +91,7 @@ def limit_sections(results: PaperResults) -> list[str]:
             results, driving_line, "How far the collision-free trials drove",
             "A trial that touches nothing counts as collision-free, also when the rover turns "
             "on the spot or stands until the stuck rule ends it; the paper's stage 1b drives "
-            f"without hitting obstacles. Collision-free driving is at least {DRIVING_M:g} m "
+            f"without hitting obstacles. Collision-free driving is at least {CLEAN_DRIVE_M:g} m "
             "driven without a collision:", stages=("1a", "1b", "2", "3")),
         *limits_section(
             results, detour_line, "Where the tutor detours",

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from services.runner.results import DRIVING_M, PaperResults, Stage
+from services.runner.results import CLEAN_DRIVE_M, PaperResults, Stage
 
 AT_LEAST = 0.8  # stages 2 (the door reached) and 3 (the task): the share of trials
 MIN_TRIALS = 10  # stage 3's share counts over at least this many trial seeds
@@ -69,9 +69,9 @@ def pattern_checks(results: PaperResults) -> list[Check]:
     if "1b" in by:
         b = by["1b"]
         checks.append(Check(
-            "1b", f"collision-free driving (at least {DRIVING_M:g} m touching nothing) in "
-            "most trials", _count(b, b.collision_free_driving_rate),
-            len(b.trials) > 0 and (b.collision_free_driving_rate or 0.0) > 0.5,
+            "1b", f"collision-free driving (at least {CLEAN_DRIVE_M:g} m touching nothing) in "
+            "most trials", _count(b, b.clean_drive_rate),
+            len(b.trials) > 0 and (b.clean_drive_rate or 0.0) > 0.5,
             f"touched nothing in {_count(b, b.collision_free_rate)}"))
         checks.append(Check(
             "1b", f"the door rarely reached (in at most {RARELY:.0%} of trials)",
