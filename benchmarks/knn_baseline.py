@@ -1,14 +1,14 @@
-"""A baseline for the paper replica: k-nearest-neighbour behavioural cloning.
+"""A baseline for the in-process run: k-nearest-neighbour behavioural cloning.
 
 `KnnPolicy` wraps an `Alex` learner: the learner still learns every tick (so the
-replica's agents, ambiguities and relevance stay ALEX's), but the action applied when
+run's agents, ambiguities and relevance stay ALEX's), but the action applied when
 the tutor is silent is the majority action of the k demonstrations nearest to the
 observation, not ALEX's proposal. Distances are Euclidean over the signals in units
 of their declared span; only demonstrations that saw every signal known now take part
 while any exist (an earlier stage's demonstrations, recorded before a sensor joined,
 cannot be compared on it). Ties in the vote go to the action of the nearest among the
 tied. It answers one question: is the learner, or what is demonstrated and sensed, the
-limit? (`benchmarks/paper_offline.py --baseline knn:5`.)
+limit? (`python -m benchmarks.paper_inprocess --baseline knn:5`.)
 """
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ class KnnPolicy:
         self._observations: list[dict[str, float]] = []  # as given, for nearest_demonstration
         self._table: np.ndarray | None = None  # the rows as one array, rebuilt when stale
 
-    # what the replica reads from a learner
+    # what the in-process back end reads from what acts
     def declare_signal(self, signal_id: str, lo: float, hi: float) -> None:
         self.alex.declare_signal(signal_id, lo, hi)
         if signal_id not in self.span:

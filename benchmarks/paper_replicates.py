@@ -1,19 +1,17 @@
-"""The paper replica over independent teaching replicates: the figures the README cites.
+"""In-process runs over independent teaching replicates: the figures the README cites.
 
-One run of `make demo` is one sample of the teaching phase on 10 seeds. This runs
-`benchmarks/paper_offline.py` once per replicate (its `--demo-offset`: other
-demonstration and correction seeds, the same trial seeds), a few at a time, and adds the
-trials up per stage. Four seed sets:
+One run of `make demo` is one sample of the teaching phase on 10 seeds. This runs the
+engine's in-process back end (`python -m benchmarks.paper_inprocess`) once per replicate
+(its `--demo-offset`: other demonstration and correction seeds, the same trial seeds), a
+few at a time, and adds the trials up per stage. Four seed sets:
 
-- `validation` (default): 8 replicates x trial seeds 3000-3019, kept out of choosing
-  settings (the teaching schedule, the AVT step and the nudges excepted: README, Results; stages 1a
-  and 1b on 3000-3009), whose teaching seeds are pairwise disjoint
-  (`teaching_seeds`): an offset shifts seeds 100 * (stage + 1) + k for demonstrations
-  and + 50 + k for corrections, and each replicate's offset (0, 500, 4000, 4500, ...,
-  6500) starts a block of 500 seeds of its own, which holds the whole default schedule
-  (its seeds run from the offset + 100 to + 500) and meets no trial seed. (Until the
-  schedule doubled, the set was offsets 0, 7, 13, 21, 31, 43, 57, 71, two pairs of which
-  shared teaching seeds, and `validation-16` 0-42 and 500-542 in steps of 6.);
+- `validation` (default): 8 replicates x trial seeds 3000-3019 (stages 1a and 1b on
+  3000-3009), kept out of choosing settings but for those docs/experiment-log.md names,
+  whose teaching seeds are pairwise disjoint (`teaching_seeds`): an offset shifts seeds
+  100 * (stage + 1) + k for demonstrations and + 50 + k for corrections, and each
+  replicate's offset (0, 500, 4000, 4500, ..., 6500) starts a block of 500 seeds of its
+  own, which holds the whole default schedule (its seeds run from the offset + 100 to
+  + 500) and meets no trial seed;
 - `validation-16`: the same trial seeds, those 8 replicates and 8 more (7000 to 10500 in
   steps of 500): twice the time, an interval about 30 % narrower for the same spread
   between replicates;
@@ -21,23 +19,24 @@ trials up per stage. Four seed sets:
   schedule neighbouring replicates share a few teaching seeds (0 and 7 share 6);
 - `confirmation`: 16 replicates (20000 to 27500 in steps of 500) x trial seeds
   3500-3519, none of which any other set uses: to check, once, a setting chosen on the
-  sets above (9 of its 20 trial seeds need a detour, against 6 of validation's).
+  sets above.
 
 Usage (about 8 minutes for validation on 2 cores with `--jobs 2`, 16 for validation-16
 and confirmation):
 
-    .venv/bin/python benchmarks/paper_replicates.py
+    .venv/bin/python -m benchmarks.paper_replicates
         [--set validation|validation-16|tuning|confirmation]
-        [--offsets 0,7] [--jobs 2] [--out DIR] [-- any paper_offline.py arguments]
+        [--offsets 0,7] [--jobs 2] [--out DIR] [-- any paper_inprocess arguments]
 
 e.g. `-- --learner memory` or `-- --baseline knn:1`. `--compare BEFORE AFTER` runs
 nothing and compares two runs of one set (their `--out` folders) replicate by replicate,
-with a paired interval of the change. Each replicate's JSON and log go to
-`--out` (default results/replicates/<set>). Deterministic, as the replica is. The summary
-gives a 95 % interval, over the teaching replicates, for stage 3's completions and stage
-2's doors reached: a bootstrap confidence interval of the share these teachings give;
-and, per expectation of the paper's pattern (`services/runner/expected_pattern.py`, what `make
-demo`'s report checks its one run against), in how many replicates it is shown.
+with a paired interval of the change. Each replicate's results (results.json's form) and
+log go to `--out` (default results/replicates/<set>). Deterministic, as the in-process
+run is. The summary gives a 95 % interval, over the teaching replicates, for stage 3's
+completions and stage 2's doors reached: a bootstrap confidence interval of the share
+these teachings give; and, per expectation of the paper's pattern
+(`services/runner/expected_pattern.py`, what `make demo`'s report checks its one run
+against), in how many replicates it is shown.
 """
 
 from __future__ import annotations
@@ -51,20 +50,14 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+from benchmarks.passthrough import given_options, split_at_dashes
+from services.launcher.compose import PACKAGE_ROOT
+from services.runner.expected_pattern import pattern_checks
+from services.runner.results import CLEAN_DRIVE_M, PaperResults, Trial, clean_drive
+from services.runner.schedule import STAGE_NAMES
+from services.tutor.offline import DETOUR_S
 
-from benchmarks.passthrough import given_options, split_at_dashes  # noqa: E402
-from services.runner.results import (  # noqa: E402
-    CLEAN_DRIVE_M,
-    PaperResults,
-    Stage,
-    Trial,
-    is_clean_drive,
-)
-from services.runner.expected_pattern import pattern_checks  # noqa: E402
-from services.tutor.offline import DETOUR_S  # noqa: E402
-
+ROOT = PACKAGE_ROOT
 SETS = {
     "validation": {"offsets": (0, 500, *range(4000, 7000, 500)), "trial_seeds": "3000-3009",
                    "extra_seeds": "3010-3019"},
@@ -76,45 +69,39 @@ SETS = {
     "confirmation": {"offsets": tuple(range(20000, 28000, 500)), "trial_seeds": "3500-3509",
                      "extra_seeds": "3510-3519"},
 }
-STAGES = ("1a", "1b", "2", "3")
 RESERVED = ("--trial-seeds", "--extra-seeds", "--demo-offset", "--json", "--quiet")
 
 
-def stage_trials(stage: dict) -> list[dict]:
-    """A replica stage's trials, its extra seeds' included."""
-    return stage.get("trials", []) + stage.get("extra", {}).get("trials", [])
+def tally(trials: list[Trial]) -> dict:
+    """Counts over trials: n, complete, door reached, collision-free, clean drives
+    (CLEAN_DRIVE_M m without a collision); and complete / door reached on straight-way and
+    detour seeds."""
+    straight = [t for t in trials if t.tutor_detour_s < DETOUR_S]
+    detour = [t for t in trials if t.tutor_detour_s >= DETOUR_S]
 
-
-def tally(trials: list[dict]) -> dict:
-    """Counts over trials: n, complete, door reached, collision-free, drove CLEAN_DRIVE_M m
-    collision-free; and complete / door reached on straight-way and detour seeds."""
-    def count(group, key):
-        return sum(bool(t[key]) for t in group)
-    straight = [t for t in trials if t["tutor_detour_s"] < DETOUR_S]
-    detour = [t for t in trials if t["tutor_detour_s"] >= DETOUR_S]
+    def outcome(group: list[Trial]) -> tuple[int, int, int]:
+        return (sum(t.complete for t in group), sum(t.door_reached for t in group), len(group))
     return {
-        "n": len(trials), "complete": count(trials, "complete"),
-        "door": count(trials, "door_reached"),
-        "collision_free": sum(t["collisions"] == 0 for t in trials),
-        "driving": sum(is_clean_drive(t["collisions"], t["path_length"]) for t in trials),
-        "straight": (count(straight, "complete"), count(straight, "door_reached"),
-                     len(straight)),
-        "detour": (count(detour, "complete"), count(detour, "door_reached"), len(detour)),
+        "n": len(trials), "complete": sum(t.complete for t in trials),
+        "door": sum(t.door_reached for t in trials),
+        "collision_free": sum(t.collisions == 0 for t in trials),
+        "driving": sum(clean_drive(t.collisions, t.path_length) for t in trials),
+        "straight": outcome(straight), "detour": outcome(detour),
     }
 
 
-def aggregate(replicates: dict[int, dict]) -> dict:
+def aggregate(replicates: dict[int, PaperResults]) -> dict:
     """Per stage the tally over every replicate's trials, and per replicate (by offset)
     stage 3's completions and stage 2's doors reached."""
     stages = {}
-    for name in STAGES:
-        trials = [t for r in replicates.values() for s in r["stages"] if s["stage"] == name
-                  for t in stage_trials(s)]
+    for name in STAGE_NAMES:
+        trials = [t for r in replicates.values() for s in r.stages if s.stage == name
+                  for t in s.trials]
         if trials:
             stages[name] = tally(trials)
     per = {}
     for offset, r in sorted(replicates.items()):
-        by = {s["stage"]: tally(stage_trials(s)) for s in r["stages"]}
+        by = {s.stage: tally(s.trials) for s in r.stages}
         per[offset] = {"stage3_complete": by.get("3", {}).get("complete"),
                        "stage2_door": by.get("2", {}).get("door"),
                        "n3": by.get("3", {}).get("n"), "n2": by.get("2", {}).get("n")}
@@ -122,31 +109,13 @@ def aggregate(replicates: dict[int, dict]) -> dict:
             "pattern": pattern_shown(replicates)}
 
 
-def as_results(replicate: dict) -> PaperResults:
-    """A replica's record as the runner's results, as far as targets.pattern_checks reads
-    them: the rates over each stage's trials, its extra seeds' included, and how far each
-    trial opened the door; the wheel learners' mean inconsistent rate and overlapping
-    pairs. What a record lacks reads as not recorded, so not shown."""
-    stages = []
-    for s in replicate["stages"]:
-        trials = stage_trials(s)
-        t, n = tally(trials), max(len(trials), 1)
-        stages.append(Stage.model_construct(
-            stage=s["stage"], success_rate=t["complete"] / n,
-            trials=[Trial.model_construct(door_max_opening=r.get("door_max")) for r in trials],
-            door_reached_rate=t["door"] / n, collision_free_rate=t["collision_free"] / n,
-            clean_drive_rate=t["driving"] / n,
-            inconsistent_rate=s.get("inconsistent"), overlapping_pairs=s.get("overlaps", 0)))
-    return PaperResults.model_construct(stages=stages)
-
-
-def pattern_shown(replicates: dict[int, dict]) -> list[dict]:
-    """Per expectation of the paper's pattern (services/runner/expected_pattern.py), in how many
-    replicates one teaching shows it: a replicate's stage 3, for one, shows it when it
+def pattern_shown(replicates: dict[int, PaperResults]) -> list[dict]:
+    """Per expectation of the paper's pattern (services/runner/expected_pattern.py), in how
+    many replicates one teaching shows it: a replicate's stage 3, for one, shows it when it
     completes at least 80 % of its trial seeds."""
     rows: dict[tuple[str, str], list[int]] = {}
     for r in replicates.values():
-        for c in pattern_checks(as_results(r)):
+        for c in pattern_checks(r):
             row = rows.setdefault((c.stage, c.expected), [0, 0])
             row[0] += c.met
             row[1] += 1
@@ -156,13 +125,11 @@ def pattern_shown(replicates: dict[int, dict]) -> list[dict]:
 
 def teaching_seeds(offset: int) -> set[int]:
     """Every layout seed a replicate at `offset` teaches on with the default schedule
-    (PaperConfig's demonstrations, corrections and door practice, shifted by the offset,
-    as paper_offline.py's --demo-offset does)."""
-    from services.runner.paper import STAGES, PaperConfig
+    (PaperConfig's demonstrations and corrections, shifted by the offset)."""
+    from services.runner.schedule import PaperConfig
 
-    cfg = PaperConfig()
-    return {offset + s for i in range(len(STAGES))
-            for s in cfg.demo_seeds(i) + cfg.correction_seeds(i) + cfg.practice_seeds(i)}
+    cfg = PaperConfig(demo_offset=offset)
+    return {s for i in range(len(STAGE_NAMES)) for s in cfg.demo_seeds(i) + cfg.correction_seeds(i)}
 
 
 BOOTSTRAP_DRAWS = 10_000
@@ -233,7 +200,7 @@ def compare(before: dict, after: dict) -> str:
     said so. ValueError for runs that cannot be compared."""
     if not all(isinstance(r, dict) and isinstance(r.get("replicates"), dict)
                for r in (before, after)):
-        raise ValueError("not a summary of paper_replicates.py (no 'replicates')")
+        raise ValueError("not a summary of benchmarks.paper_replicates (no 'replicates')")
     sets = {before.get("set"), after.get("set")} - {None}
     if len(sets) > 1:
         raise ValueError(f"runs of two sets ({', '.join(sorted(sets))}): their trial seeds "
@@ -297,16 +264,16 @@ def fmt(summary: dict) -> str:
             f"{words[k]} {lo:.0%}-{hi:.0%}" for k, (lo, hi) in ci.items()))
     pattern = summary.get("pattern", [])  # not in summaries written before it
     if pattern:
-        text += ("\n\n| stage | expected (services/runner/expected_pattern.py) | replicates showing it |"
-                 "\n|---|---|---|\n" + "\n".join(
+        text += ("\n\n| stage | expected (services/runner/expected_pattern.py) "
+                 "| replicates showing it |\n|---|---|---|\n" + "\n".join(
                      f"| {p['stage']} | {p['expected']} | {p['shown']}/{p['replicates']} |"
                      for p in pattern))
     return text
 
 
-def run_replicate(offset: int, seeds: dict, passthrough: list[str], out: Path) -> dict:
+def run_replicate(offset: int, seeds: dict, passthrough: list[str], out: Path) -> PaperResults:
     path = out / f"replicate-{offset}.json"
-    cmd = [sys.executable, str(ROOT / "benchmarks" / "paper_offline.py"),
+    cmd = [sys.executable, "-m", "benchmarks.paper_inprocess",
            "--trial-seeds", seeds["trial_seeds"], "--extra-seeds", seeds["extra_seeds"],
            "--demo-offset", str(offset), "--quiet", "--json", str(path), *passthrough]
     with open(out / f"replicate-{offset}.log", "w") as log:
@@ -314,7 +281,7 @@ def run_replicate(offset: int, seeds: dict, passthrough: list[str], out: Path) -
     if done.returncode != 0:
         raise RuntimeError(f"replicate {offset} failed (exit {done.returncode}); see "
                            f"{out / f'replicate-{offset}.log'}")
-    return json.loads(path.read_text())
+    return PaperResults.model_validate_json(path.read_text())
 
 
 def main(argv=None) -> int:
@@ -363,12 +330,12 @@ def main(argv=None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.monotonic()
     print(f"{len(offsets)} replicates of the {args.set} set, {args.jobs} at a time; "
-          f"paper_offline.py {' '.join(passthrough) or '(defaults)'}; output in {out}",
+          f"paper_inprocess {' '.join(passthrough) or '(defaults)'}; output in {out}",
           flush=True)
 
     def one(offset):
         result = run_replicate(offset, seeds, passthrough, out)
-        t = {s["stage"]: tally(stage_trials(s)) for s in result["stages"]}
+        t = {s.stage: tally(s.trials) for s in result.stages}
         print(f"  replicate {offset:>3} done at {time.monotonic() - t0:5.0f} s: stage 3 "
               f"complete {t['3']['complete']}/{t['3']['n']}, stage 2 door "
               f"{t['2']['door']}/{t['2']['n']}" if "3" in t and "2" in t

@@ -1,10 +1,10 @@
-"""Where do the agents and the nearest demonstration part ways? One replicate of the
-replica, with a 1-NN shadow beside the wheel learners on their own trials.
+"""Where do the agents and the nearest demonstration part ways? One in-process run, with
+a 1-NN shadow beside the wheel learners on their own trials.
 
-    .venv/bin/python benchmarks/shadow_knn.py [--json FILE] -- [paper_offline.py arguments]
+    .venv/bin/python -m benchmarks.shadow_knn [--json FILE] -- [paper_inprocess arguments]
 
-The replica (benchmarks/paper_offline.py) runs as the arguments after `--` say (`--quiet`
-unless given). An observer keeps every taught tick, as the 1-NN baseline does
+The in-process run (benchmarks/paper_inprocess.py) runs as the arguments after `--` say
+(`--quiet` unless given). An observer keeps every taught tick, as the 1-NN baseline does
 (benchmarks/knn_baseline.py: declared spans, only demonstrations that saw every signal
 seen now), and on each silent trial tick compares three actions per wheel: the agents'
 proposal, the 1-NN's, and the tutor's command there (what the tutor would have done; the
@@ -17,13 +17,9 @@ same within the learner's action tolerance). It prints per stage and per decisio
   deciding agent of the same action ("kept"): seldom means the agents did not keep what
   was demonstrated there, often that another agent outranked the one that did.
 
-With a default before `covers="deciders"` (`-- --alex-set covers=valid`), over
-`validation`'s replicate 0 (`-- --demo-offset 0 --trial-seeds 3000-3009 --extra-seeds
-3010-3019 --stage-trials none`), stage 3's fallback kept 21 of the 504 (README,
-`AlexConfig.covers`).
+Its measurements so far: docs/experiment-log.md.
 
-The shadow only reads: the run is the replica's, figure for figure (`--resume`, whose
-agents were taught before the shadow could see it, is refused).
+The shadow only reads: the run is the one without it, figure for figure.
 """
 
 from __future__ import annotations
@@ -36,13 +32,12 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from alex_agent import decide  # noqa: E402
-from benchmarks import paper_offline  # noqa: E402
-from benchmarks.knn_baseline import KnnPolicy  # noqa: E402
-from benchmarks.paper_offline import STAGE_NAMES, WHEELS, TickRecord  # noqa: E402
-from benchmarks.passthrough import given_options, split_at_dashes  # noqa: E402
+from alex_agent import decide
+from benchmarks import paper_inprocess
+from benchmarks.knn_baseline import KnnPolicy
+from benchmarks.passthrough import given_options, split_at_dashes
+from services.runner.inprocess_backend import TickRecord
+from services.runner.schedule import STAGE_NAMES, WHEELS
 
 COUNTS = ("ticks", "agents_right", "knn_right", "differ", "only_agents_right",
           "only_knn_right", "only_knn_right_kept")
@@ -80,7 +75,7 @@ def kept_by_a_decider(alex, values: dict[str, float], action: float) -> bool:
 
 
 class Shadow:
-    """An `Experiment` observer: a 1-NN per wheel over the taught ticks (the spans each
+    """An in-process run's observer: a 1-NN per wheel over the taught ticks (the spans each
     wheel's learner declares, its action tolerance), compared with the agents and the tutor
     on every silent trial tick. `counts[(stage, path)]` is a Counter of COUNTS."""
 
@@ -150,16 +145,13 @@ def report(shadow: Shadow) -> str:
 
 
 def run_shadow(rest: list[str]) -> Shadow:
-    """Run the replica with `rest` (and `--quiet` unless given), the shadow observing."""
+    """Run in process with `rest` (and `--quiet` unless given), the shadow observing."""
     given = given_options(rest)
     if "--baseline" in given:
         raise SystemExit("shadow_knn.py: the shadow is the 1-NN; run the agents, "
                          "not --baseline")
-    if "--resume" in given:
-        raise SystemExit("shadow_knn.py: --resume loads agents taught before the run, "
-                         "which the shadow never saw")
     shadow = Shadow()
-    paper_offline.main(rest + ["--quiet"] * ("--quiet" not in given), observers=[shadow])
+    paper_inprocess.main(rest + ["--quiet"] * ("--quiet" not in given), observers=[shadow])
     return shadow
 
 

@@ -1,16 +1,14 @@
-"""Why did the learners do that? One replicate of the replica, with every decision of the
-chosen trials traced back to the teaching that made the deciding agent.
+"""Why did the learners do that? One in-process run, with every decision of the chosen
+trials traced back to the teaching that made the deciding agent.
 
-    .venv/bin/python benchmarks/trace_trial.py --seeds 3504,3509 [--stage 3] \\
-        [--out results/trace] [--before 8] -- --demo-offset 20000 [paper_offline.py arguments]
+    .venv/bin/python -m benchmarks.trace_trial --seeds 3504,3509 [--stage 3] \\
+        [--out results/trace] [--before 8] -- --demo-offset 20000 [paper_inprocess arguments]
 
-The replica (benchmarks/paper_offline.py) runs as the arguments after `--` say. Where they
-do not say: its trial seeds are `--seeds`, the trials of stages 1a and 1b are skipped
-unless the traced stage is one of them, and it stops after the traced stage. No learning
-happens in silent trials, so a trial traced here is the trial of the same seed in the full
-replicate (`fallback=hold`, whose last winner carries over from one trial to the next, and
-`--resume`, whose saved agents have no birth to trace, are refused). For each traced trial
-it writes, in `--out`:
+The in-process run (benchmarks/paper_inprocess.py) runs as the arguments after `--` say.
+Where they do not say: its trial seeds are `--seeds`, the trials of stages 1a and 1b are
+skipped unless the traced stage is one of them, and it stops after the traced stage. No
+learning happens in silent trials, so a trial traced here is the trial of the same seed in
+the full run. For each traced trial it writes, in `--out`:
 
 - `trace-<stage>-<seed>.txt`, one line per tick: the pose, `c` while touching something,
   the distance and encoder readings, each wheel's action and the key the tutor would have
@@ -34,14 +32,12 @@ from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from alex_agent.presets import DEFAULT_LEARNER, LEARNERS  # noqa: E402
-from benchmarks import paper_offline  # noqa: E402
-from benchmarks.paper_offline import STAGE_NAMES, WHEELS, TickRecord  # noqa: E402
-from benchmarks.passthrough import given_options, split_at_dashes  # noqa: E402
-from services.runner.cli import parse_seeds  # noqa: E402
-from services.world.layout import DEFAULT_OBSTACLES, OBSTACLE_COLOURS  # noqa: E402
+from benchmarks import paper_inprocess
+from benchmarks.passthrough import given_options, split_at_dashes
+from services.runner.cli import parse_seeds
+from services.runner.inprocess_backend import TickRecord
+from services.runner.schedule import STAGE_NAMES, WHEELS
+from services.world.layout import DEFAULT_OBSTACLES, OBSTACLE_COLOURS
 
 KINDS = {"demonstrate": "demo", "corrective": "corrected"}
 
@@ -74,7 +70,7 @@ class Birth:
 
 
 class Tracer:
-    """An `Experiment` observer: records every agent's birth, and the ticks of the silent
+    """An in-process run's observer: records every agent's birth, and the ticks of the silent
     trials of `stage` on `seeds` (one list per trial, in the order they ran)."""
 
     def __init__(self, stage: int, seeds) -> None:
@@ -142,8 +138,8 @@ def draw(path_png: Path, seed: int, ticks: list[TickRecord], title: str, obstacl
                    title=title, obstacles=obstacles, marks=[("contact", hits)])
 
 
-def replica_args(rest: list[str], seeds: tuple[int, ...], stage: int) -> list[str]:
-    """The replica's arguments: `rest`, and where it does not say, the traced seeds as the
+def run_args(rest: list[str], seeds: tuple[int, ...], stage: int) -> list[str]:
+    """The in-process run's arguments: `rest`, and where it does not say, the traced seeds as the
     trial seeds of `stage`, no trials in stages 1a and 1b unless traced there, and no stage
     after `stage`."""
     given = given_options(rest)
@@ -159,9 +155,9 @@ def replica_args(rest: list[str], seeds: tuple[int, ...], stage: int) -> list[st
 
 
 def run_trace(rest: list[str], seeds: tuple[int, ...], stage: int) -> Tracer:
-    """Run the replica with `rest` (see `replica_args`), tracing `stage`'s trials on `seeds`."""
+    """Run in process with `rest` (see `run_args`), tracing `stage`'s trials on `seeds`."""
     tracer = Tracer(stage, seeds)
-    paper_offline.main(replica_args(rest, seeds, stage), observers=[tracer])
+    paper_inprocess.main(run_args(rest, seeds, stage), observers=[tracer])
     return tracer
 
 
@@ -199,7 +195,7 @@ def report_trial(tracer: Tracer, seed: int, out: Path, before: int = 8,
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()),
-                                 usage="%(prog)s --seeds LIST [options] -- [paper_offline.py "
+                                 usage="%(prog)s --seeds LIST [options] -- [paper_inprocess "
                                  "arguments]")
     ap.add_argument("--seeds", type=parse_seeds, required=True,
                     help="the trial seeds to trace, e.g. 3504,3509 or 3500-3503")
@@ -215,28 +211,17 @@ def main(argv=None) -> int:
     options = given_options(rest)
     if "--baseline" in options:
         ap.error("--baseline: a k-NN baseline has no agents to trace")
-    if "--resume" in options:
-        ap.error("--resume: the agents of saved learners have no birth to trace")
     if args.before < 0:
         ap.error(f"--before: ticks >= 0, got {args.before}")
     stage = STAGE_NAMES.index(args.stage)
     known = argparse.ArgumentParser(add_help=False, allow_abbrev=False)
     known.add_argument("--obstacles", default=DEFAULT_OBSTACLES)
     known.add_argument("--stages", type=int, default=stage + 1)
-    known.add_argument("--learner", default=DEFAULT_LEARNER)
-    known.add_argument("--alex-set", action="append", default=[])
-    known.add_argument("--door-set", action="append", default=[])
     extra, _ = known.parse_known_args(rest)
-    fallbacks = [LEARNERS[extra.learner].fallback] if extra.learner in LEARNERS else []
-    fallbacks += [v.split("=", 1)[1] for v in extra.alex_set + extra.door_set
-                  if v.startswith("fallback=")]
-    if "hold" in fallbacks:
-        ap.error("fallback=hold carries its last valid winner from one trial to the next: "
-                 "a trial traced alone may differ from the full replicate's")
     if extra.obstacles not in OBSTACLE_COLOURS:
         ap.error(f"--obstacles: one of {', '.join(OBSTACLE_COLOURS)}")
     if stage >= extra.stages:
-        ap.error(f"--stage {args.stage}: the replica runs only {extra.stages} stages")
+        ap.error(f"--stage {args.stage}: the run has only {extra.stages} stages")
     seeds = tuple(dict.fromkeys(args.seeds))  # each once, in the order given
     tracer = run_trace(rest, seeds, stage)
     for seed in seeds:

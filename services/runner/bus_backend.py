@@ -75,8 +75,10 @@ def as_episode(episode: BusEpisode) -> Episode:
         demonstrated_ticks=sum(s.demonstrating for s in tutor),
         takeovers=tutor[-1].takeovers - tutor[0].takeovers if tutor else 0,
         demo_finished=bool(tutor) and tutor[-1].finished,
+        # the final tick is acted on but never stepped: its decisions drive nothing
         valid_flags=[a.from_valid for acts in (episode.actions.get(e, []) for e in WHEELS)
-                     for a in acts if a.origin == "alex" and a.from_valid is not None],
+                     for a in acts if a.origin == "alex" and a.from_valid is not None
+                     and a.tick < episode.truths[-1].tick],
         stale_action_ticks=tutor[-1].stale_action_ticks - tutor[0].stale_action_ticks
         if tutor else 0,
         wall_s=episode.wall_s)

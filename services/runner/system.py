@@ -15,15 +15,15 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from alex_platform.bus import Bus
+from alex_platform.messaging import Rejections, query_typed, subscribe_typed
+from alex_platform.settings import BusSettings
+from alex_platform.zenoh_bus import ZenohBus
 from schemas.actions import Action
 from schemas.base import WireModel
 from schemas.keyspace import key
 from schemas.run import TutorControl, TutorMode, TutorStatus
 from schemas.world import Pose, WorldControl, WorldStatus, WorldTruth
-from alex_platform.bus import Bus
-from alex_platform.messaging import Rejections, query_typed, subscribe_typed
-from alex_platform.settings import BusSettings
-from alex_platform.zenoh_bus import ZenohBus
 from services.launcher.compose import PACKAGE_ROOT, compose_file
 from services.launcher.processes import Launcher
 from services.world.ending import EndRule
@@ -200,6 +200,11 @@ class System:
                 finished = True
             seen = count
         with self._cond:
+            if finished and episode.tutor:
+                # the tutor's status of the final tick comes by another route than its
+                # truth: wait for it (what the tutor taught there counts), but not forever
+                self._cond.wait_for(lambda: episode.tutor[-1].tick >= episode.truths[-1].tick,
+                                    QUIET_S)
             self._episode = None
         self.world(command="pause")
         episode.wall_s = time.monotonic() - began

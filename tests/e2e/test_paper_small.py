@@ -11,9 +11,9 @@ from alex_agent.learner import Alex
 from alex_agent.presets import DEFAULT_LEARNER, LEARNERS
 from alex_platform.settings import free_port
 from services.runner.bus_backend import run_paper
-from services.runner.schedule import PaperConfig
 from services.runner.report import deadline_line
 from services.runner.results import PaperResults, clean_drive
+from services.runner.schedule import PaperConfig
 from services.world.layout import PLACES
 
 pytestmark = pytest.mark.e2e
