@@ -41,7 +41,7 @@ demo: $(RUN_STAMP)
 	$(VENV)/bin/alex experiment paper $(EXPERIMENT_ARGS) --out results/paper
 
 validate: $(STAMP)
-	$(PY) benchmarks/paper_replicates.py --set $(SET) -- $(EXPERIMENT_ARGS)
+	$(PY) -m benchmarks.paper_replicates --set $(SET) -- $(EXPERIMENT_ARGS)
 
 test: $(STAMP)
 	$(PY) -m pytest -q
@@ -53,8 +53,8 @@ test-integration: $(STAMP)
 	$(PY) -m pytest -q tests/integration
 
 bench: $(STAMP)
-	$(PY) benchmarks/bench_alex.py
-	$(PY) benchmarks/bench_lockstep.py
+	$(PY) -m benchmarks.bench_alex
+	$(PY) -m benchmarks.bench_lockstep
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .

@@ -1,0 +1,1 @@
+"""Research tools and benchmarks, each run as `python -m benchmarks.<name>`."""

@@ -12,7 +12,7 @@ the same three situations for the product's default learner (``alex_agent.preset
 ``consistent``: every new or grown box is checked against its 2000 remembered
 demonstrations) against the specification's config, on 1,000 agents with a full window.
 
-    python benchmarks/bench_alex.py [--quick] [--out benchmarks/results/alex.json]
+    python -m benchmarks.bench_alex [--quick] [--out benchmarks/results/alex.json]
 """
 
 from __future__ import annotations
@@ -29,14 +29,10 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from reference_alex import RefAlex  # noqa: E402
-
-from alex_agent import Alex  # noqa: E402
-from alex_agent.presets import DEFAULT_LEARNER, LEARNERS  # noqa: E402
-from alex_agent.synthetic import point_inside, populate_random  # noqa: E402
+from alex_agent import Alex
+from alex_agent.presets import DEFAULT_LEARNER, LEARNERS
+from alex_agent.synthetic import point_inside, populate_random
+from tests.oracle.reference_alex import RefAlex
 
 ACTIONS = (-100.0, -50.0, 0.0, 50.0, 100.0)
 RESET_EVERY = 20

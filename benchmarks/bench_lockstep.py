@@ -6,22 +6,19 @@ tutor episodes, and reports ticks/s as a multiple of real time (20 Hz control).
 Then splits a tick's cost: physics, rendering and OpenCV measured in-process; the
 rest of the tick period is messaging and process scheduling.
 
-    python benchmarks/bench_lockstep.py [--episodes 3] [--out benchmarks/results/lockstep.json]
+    python -m benchmarks.bench_lockstep [--episodes 3] [--out benchmarks/results/lockstep.json]
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import sys
 import tempfile
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from alex_platform.settings import free_port  # noqa: E402
-from services.runner.system import System  # noqa: E402
+from alex_platform.settings import free_port
+from services.runner.system import System
 
 SERVICES = ["router", "world", "distance", "encoders", "camera", "left-wheel", "right-wheel",
             "door", "tutor"]

@@ -14,7 +14,7 @@ many drove CLEAN_DRIVE_M m collision-free (the experiment's own rule), the mean 
 driven before the first contact or the end, and the mean time to that contact; then,
 per sensor, its best policy.
 
-    .venv/bin/python benchmarks/reactive_wander.py [--seeds 3000-3029]
+    .venv/bin/python -m benchmarks.reactive_wander [--seeds 3000-3029]
         [--sensors 0:1,20:5] [--near 0.3,0.6,1.0] [--clear 0.2,0.5] [--json out.json]
         [--png wander.png --png-seed 3000]
 
@@ -29,18 +29,15 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import sys
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from services.runner.cli import parse_beam, parse_seeds  # noqa: E402
-from services.runner.paper import PaperConfig  # noqa: E402
-from services.runner.report import beam_words  # noqa: E402
-from services.runner.results import clean_drive  # noqa: E402
-from services.tutor.pursuit import FORWARD, SPIN_LEFT  # noqa: E402
-from services.world.core import World, WorldConfig  # noqa: E402
+from services.runner.cli import parse_beam, parse_seeds
+from services.runner.report import beam_words
+from services.runner.results import clean_drive
+from services.runner.schedule import PaperConfig
+from services.tutor.pursuit import FORWARD, SPIN_LEFT
+from services.world.core import World, WorldConfig
 
 
 def wander(world: World, seed: int, ticks: int, near: float, clear: float) -> dict:

@@ -94,6 +94,8 @@ class InProcessBackend:
     def __init__(self, cfg: PaperConfig, observers: Sequence[Observer] = (),
                  policy: Callable[[str, Alex], object] | None = None,
                  world: World | None = None) -> None:
+        if observers and policy is not None:
+            raise ValueError("observers trace ALEX's decisions: not with a baseline policy")
         self.cfg = cfg
         deg, rays = cfg.beam
         self.world = world or World(WorldConfig(control_hz=cfg.control_hz, beam_deg=deg,
@@ -110,8 +112,6 @@ class InProcessBackend:
         self.policy = policy
         self.coach = Coach()
         self.observers = list(observers)
-        if self.observers and policy is not None:
-            raise ValueError("observers trace ALEX's decisions: not with a baseline policy")
         self._references: dict[int, dict] = {}
         self._reference_world: World | None = None
         self._tick = -1  # counted across episodes, as the world service does

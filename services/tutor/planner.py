@@ -12,7 +12,7 @@ moment the task is complete (`done`; no idling at the goal: the stop trap).
 Without a motor it drives to the door, faces it, stops and is `finished`;
 the door command stays None. Deterministic: a function of the truth sequence.
 
-Steering is reactive (REACTIVE, measured with benchmarks/paper_offline.py): the
+Steering is reactive (REACTIVE, measured with benchmarks/paper_inprocess.py): the
 demonstrations should be a function of what the learners perceive, not of the
 planner's hidden path. In A the tutor heads straight for the door centre (white
 centred in the camera) whenever the straight line is free of obstacles and meets
@@ -31,7 +31,7 @@ The door opens late (OPEN_AT 0.7 m, WAIT_AT 0.3 m; were 1.0 and 0.45): the rover
 lines up on the shut door, whose white blob marks the opening's centre (the open
 panel's blob slides off to the north jamb), and the door is open by the time the rover gets
 there, so the tutor never demonstrates a stop (0 wait ticks over 30 seeds; the stop
-trap). Measured with benchmarks/paper_offline.py, 3 teaching replicates x 20 seeds:
+trap). Measured with benchmarks/paper_inprocess.py, 3 teaching replicates x 20 seeds:
 stage 3 18/60 against 3/60, stage 2 door reached 26/60 against 16/60; the tutor
 alone still completes 100/100 seeds with no collision (13.4 s mean, was 14.1).
 """

@@ -47,12 +47,9 @@ def test_the_paper_pattern(outcome):
     results, _ = outcome
     one_a, one_b, two, three = results.stages
     assert one_a.overlapping_pairs > 0, "stage 1a must show overlapping agents"
-    # distance alone cannot tell situations apart; adding sensors resolves some of it.
-    # Measured over runs before the demonstrations were nudged: 1a 0.96-1.0, 1b 0.51-0.89,
-    # stage 2 0.18-0.54: 1b and 2 overlap with so few demonstrations, so only the drop
-    # from 1a is asserted. Nudged, this run's replica reads 0.99, 0.79, 0.20 (0.99, 0.64,
-    # 0.18 with covers="deciders", 5f2e6e3; 0.99, 0.95, 0.16 with consistency_demos="seen"
-    # and stage 1b's corrected runs nudged, b5f3687; 0.87, 0.84, 0.16 with 1a's nudged too).
+    # distance alone cannot tell situations apart; adding sensors resolves some of it. With
+    # so few demonstrations 1b and 2 overlap, so only the drop from 1a is asserted (the
+    # rates measured: docs/experiment-log.md)
     assert one_a.inconsistent_rate >= 0.9
     assert one_a.inconsistent_rate > max(one_b.inconsistent_rate, two.inconsistent_rate)
     assert one_a.success_rate == one_b.success_rate == two.success_rate == 0.0  # door shut

@@ -1,0 +1,1 @@
+"""Test oracles: slow, plain implementations the tests check the product against."""

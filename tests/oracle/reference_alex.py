@@ -9,7 +9,7 @@ validated it. ``short_circuit=True`` instead loops over agents and stops at the 
 failing signal (cheaper when boxes are mostly disjoint; reported separately).
 
 Used by the benchmark as the baseline and by a unit test as an oracle for the vectorised
-learner. Lives in benchmarks/ only; nothing in alex_agent imports it.
+learner (a test oracle: tests/oracle/; nothing in alex_agent imports it).
 """
 
 from __future__ import annotations

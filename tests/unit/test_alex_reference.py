@@ -1,18 +1,12 @@
-"""The vectorised learner against the object-per-agent reference (benchmarks/)."""
+"""The vectorised learner against the object-per-agent reference (tests/oracle/)."""
 
-import importlib.util
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from alex_agent import Alex
-
-_REF = Path(__file__).resolve().parents[2] / "benchmarks" / "reference_alex.py"
-_spec = importlib.util.spec_from_file_location("reference_alex", _REF)
-reference_alex = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(reference_alex)
+from tests.oracle import reference_alex
 
 
 @pytest.mark.parametrize(("seed", "short_circuit"), [(0, False), (1, True), (2, False)])

@@ -44,10 +44,10 @@ def test_demo_passes_each_option_given_and_no_other():
                    "--out results/paper")
 
 
-def test_validate_passes_the_options_to_the_replica():
+def test_validate_passes_the_options_to_the_inprocess_runs():
     cmd = dry_run("validate", "SET=validation-16", "OBSTACLES=grey", "NUDGES=0",
                   "CORRECTION_NUDGES=0")
-    assert cmd.endswith("benchmarks/paper_replicates.py --set validation-16 -- --obstacles grey "
+    assert cmd.endswith("-m benchmarks.paper_replicates --set validation-16 -- --obstacles grey "
                         "--nudges 0 --correction-nudges 0")
     assert "--learner" not in cmd
 

@@ -8,7 +8,14 @@ import pytest
 
 from services.cli import build_parser
 from services.runner.cli import parse_counts
-from services.runner.schedule import CORRECTION_NUDGES, CORRECTIONS, DEMOS, NUDGES, STAGES, PaperConfig
+from services.runner.schedule import (
+    CORRECTION_NUDGES,
+    CORRECTIONS,
+    DEMOS,
+    NUDGES,
+    STAGES,
+    PaperConfig,
+)
 
 
 def test_one_count_applies_to_every_stage():
@@ -78,8 +85,8 @@ def test_every_learner_choice_reaches_the_services_unchanged(name):
 
 
 def test_the_beam_reaches_the_world_and_the_results(monkeypatch, tmp_path):
-    from services.runner.cli import paper_config
     from services.runner.bus_backend import service_env
+    from services.runner.cli import paper_config
     from services.runner.engine import paper_results
     from services.world.__main__ import WorldSettings, world_config
 
@@ -113,8 +120,8 @@ def test_a_config_with_an_impossible_beam_is_refused_before_anything_starts():
 def test_the_obstacles_colour_reaches_the_world_the_camera_and_the_results(
         obstacles, colours, monkeypatch, tmp_path):
     from devices.camera import Camera
-    from services.runner.cli import paper_config
     from services.runner.bus_backend import service_env
+    from services.runner.cli import paper_config
     from services.runner.engine import paper_results
     from services.world.__main__ import WorldSettings, world_config
 
@@ -139,10 +146,9 @@ def test_the_obstacles_colour_reaches_the_world_the_camera_and_the_results(
 
 def test_nudges_reach_the_demonstrations_and_the_corrected_runs_of_their_stages_only(capsys):
     from schemas.world import WorldTruth
-    from services.runner.cli import paper_config
-    from services.runner.engine import paper_results
     from services.runner.bus_backend import BusBackend
-    from services.runner.engine import run_episode
+    from services.runner.cli import paper_config
+    from services.runner.engine import paper_results, run_episode
     from services.runner.system import Episode
 
     class Resets:  # a System that records what each episode's reset was asked

@@ -79,7 +79,8 @@ def test_collision_free_driving_needs_a_metre_driven_without_touching_anything()
     drove = still.model_copy(update={"path_length": CLEAN_DRIVE_M})
     hit = drove.model_copy(update={"collisions": 1})
     unknown = trial(2, 0.0, False, False)
-    assert [clean_drive(t.collisions, t.path_length) for t in (still, drove, hit, unknown)] == [False, True, False, False]
+    assert [clean_drive(t.collisions, t.path_length) for t in (still, drove, hit, unknown)] \
+        == [False, True, False, False]
 
 
 def test_the_table_shows_collision_free_driving_beside_collision_free():

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from services.runner.results import PaperResults, Stage, Trial
 from services.runner.expected_pattern import SHUT, pattern_checks, pattern_section, pattern_summary
+from services.runner.results import PaperResults, Stage, Trial
 
 
 def trials(n: int, opened: float | None = 0.0) -> list[Trial]:

@@ -1,16 +1,9 @@
-"""The replica's k-nearest-neighbour baseline (benchmarks/knn_baseline.py)."""
-
-import importlib.util
-from pathlib import Path
+"""The in-process run's k-nearest-neighbour baseline (benchmarks/knn_baseline.py)."""
 
 import pytest
 
 from alex_agent import Alex
-
-_PATH = Path(__file__).resolve().parents[2] / "benchmarks" / "knn_baseline.py"
-_spec = importlib.util.spec_from_file_location("knn_baseline", _PATH)
-knn_baseline = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(knn_baseline)
+from benchmarks import knn_baseline
 
 
 def policy(k: int) -> "knn_baseline.KnnPolicy":

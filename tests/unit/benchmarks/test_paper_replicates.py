@@ -1,4 +1,4 @@
-"""Adding the replica's trials up over teaching replicates (benchmarks/paper_replicates.py)."""
+"""Adding in-process runs' trials up over teaching replicates (benchmarks/paper_replicates.py)."""
 
 from __future__ import annotations
 
@@ -16,12 +16,40 @@ from benchmarks.paper_replicates import (
     teaching_seeds,
 )
 from services.runner.cli import parse_seeds
+from services.runner.results import PaperResults, Stage, Trial, clean_drive
 from services.tutor.offline import DETOUR_S
 
 
-def run(complete=False, door=False, hits=0, path=2.0, detour=0.0, door_max=0.0):
-    return {"complete": complete, "door_reached": door, "collisions": hits,
-            "path_length": path, "tutor_detour_s": detour, "door_max": door_max}
+def run(complete=False, door=False, hits=0, path=2.0, detour=0.0, door_max=0.0) -> Trial:
+    return Trial(seed=0, complete=complete, door_reached=door, collisions=hits, sim_time=1.0,
+                 tutor_time=None, tutor_detour_s=detour, valid_rate=None, end="timeout",
+                 path_length=path, door_max_opening=door_max)
+
+
+def stage(name: str, trials: list[Trial], inconsistent: float = 0.9, overlaps: int = 0,
+          extra: tuple[Trial, ...] = ()) -> Stage:
+    """A stage of a run: its trials (the extra seeds' after them) and their rates."""
+    trials = [*trials, *extra]
+    n = max(len(trials), 1)
+
+    def rate(flags) -> float:
+        return sum(flags) / n
+    return Stage(stage=name, devices=[], added=[], ticks=0, demonstrations=0,
+                 demonstrations_complete=0, corrected_runs=0, demonstrated_ticks=0,
+                 takeovers=0, agents={}, trials=trials,
+                 success_rate=rate(t.complete for t in trials),
+                 door_reached_rate=rate(t.door_reached for t in trials),
+                 collision_free_rate=rate(t.collisions == 0 for t in trials),
+                 clean_drive_rate=rate(clean_drive(t.collisions, t.path_length)
+                                       for t in trials),
+                 time_vs_tutor=None, inconsistent_rate=inconsistent, overlapping_pairs=overlaps,
+                 most_relevant=[], least_relevant=[], learners=[], pids_unchanged=True,
+                 wall_s=0.0)
+
+
+def results(*stages: Stage) -> PaperResults:
+    return PaperResults(code_version="test", demo_seeds=[], correction_seeds=[],
+                        trial_seeds=[], stages=list(stages), ticks_per_s=0.0, wall_s=0.0)
 
 
 def test_tally_counts_driving_only_without_collision_and_splits_by_detour():
@@ -35,11 +63,9 @@ def test_tally_counts_driving_only_without_collision_and_splits_by_detour():
 
 def test_aggregate_adds_extra_seeds_and_replicates_up_per_stage():
     def replicate(s3_complete):
-        return {"stages": [
-            {"stage": "1b", "trials": [run(path=0.1)]},
-            {"stage": "2", "trials": [run(door=True)], "extra": {"trials": [run()]}},
-            {"stage": "3", "trials": [run(s3_complete, True)],
-             "extra": {"trials": [run(True, True)]}}]}
+        return results(stage("1b", [run(path=0.1)]),
+                       stage("2", [run(door=True)], extra=(run(),)),
+                       stage("3", [run(s3_complete, True)], extra=(run(True, True),)))
     summary = aggregate({7: replicate(False), 0: replicate(True)})
     assert summary["stages"]["3"]["n"] == 4 and summary["stages"]["3"]["complete"] == 3
     assert summary["stages"]["2"]["door"] == 2 and summary["stages"]["1b"]["driving"] == 0
@@ -66,8 +92,8 @@ def test_replicate_interval_widens_with_the_spread_between_replicates():
 
 def test_summary_prints_the_target_figures_interval():
     def replicate(k):
-        return {"stages": [{"stage": "2", "trials": [run(door=True)] * 2},
-                           {"stage": "3", "trials": [run(True, True)] * k + [run()] * (4 - k)}]}
+        return results(stage("2", [run(door=True)] * 2),
+                       stage("3", [run(True, True)] * k + [run()] * (4 - k)))
     summary = aggregate({0: replicate(4), 7: replicate(0), 13: replicate(2)})
     lo, hi = summary["intervals"]["stage3_complete"]
     assert lo < 0.5 < hi and summary["intervals"]["stage2_door"] == [1.0, 1.0]
@@ -76,13 +102,12 @@ def test_summary_prints_the_target_figures_interval():
 
 def test_summary_counts_the_replicates_that_show_each_expectation():
     def replicate(k3, gap, opened=0.0):
-        return {"stages": [
-            {"stage": "1a", "trials": [run()] * 10, "inconsistent": 0.8 + gap, "overlaps": 5},
-            {"stage": "1b", "trials": [run(path=1.5)] * 6 + [run(hits=1)] * 4,
-             "inconsistent": 0.8},
-            {"stage": "2", "trials": [run(door=True, door_max=opened)] * 8 + [run()] * 2},
-            {"stage": "3", "trials": [run(True, True)] * k3 + [run()] * (10 - k3),
-             "extra": {"trials": [run(True, True)] * 10}}]}
+        return results(
+            stage("1a", [run()] * 10, inconsistent=0.8 + gap, overlaps=5),
+            stage("1b", [run(path=1.5)] * 6 + [run(hits=1)] * 4, inconsistent=0.8),
+            stage("2", [run(door=True, door_max=opened)] * 8 + [run()] * 2),
+            stage("3", [run(True, True)] * k3 + [run()] * (10 - k3),
+                  extra=(run(True, True),) * 10))
     # stage 3 over its 20 seeds: 16/20 and 20/20 show it, 14/20 does not (at least 80 %)
     summary = aggregate({0: replicate(6, 0.1), 7: replicate(10, 0.05, opened=0.2),
                          13: replicate(4, 0.3)})
@@ -126,6 +151,7 @@ def test_validation_16_teaches_every_replicate_on_its_own_seeds():
     assert (7, 57) in overlapping((0, 7, 13, 21, 31, 43, 57, 71))
     assert (0, 6) in overlapping((0, 6, 12, 18))
     assert teaching_seeds(0) >= {100, 103, 150, 361, 400, 453}  # 12 corrections in stage 2
+    assert teaching_seeds(500) == {s + 500 for s in teaching_seeds(0)}
 
 
 def test_confirmation_shares_no_seed_with_the_other_sets():
@@ -163,8 +189,8 @@ def test_paired_interval_sees_a_change_the_spread_between_replicates_hides():
 
 def test_compare_pairs_replicates_and_refuses_runs_of_other_seeds():
     def replicate(k3, k2=2):
-        return {"stages": [{"stage": "2", "trials": [run(door=True)] * k2 + [run()] * (4 - k2)},
-                           {"stage": "3", "trials": [run(True, True)] * k3 + [run()] * (4 - k3)}]}
+        return results(stage("2", [run(door=True)] * k2 + [run()] * (4 - k2)),
+                       stage("3", [run(True, True)] * k3 + [run()] * (4 - k3)))
     before = {"set": "tuning", **aggregate({0: replicate(1), 7: replicate(3), 13: replicate(2)})}
     after = {"set": "tuning", **aggregate({0: replicate(2), 7: replicate(4), 13: replicate(3),
                                             21: replicate(0)})}
@@ -176,8 +202,8 @@ def test_compare_pairs_replicates_and_refuses_runs_of_other_seeds():
         compare(before, {**after, "set": "validation"})
     with pytest.raises(ValueError, match="share 1 replicate"):
         compare(before, {"set": "tuning", **aggregate({0: replicate(2)})})
-    fewer = {"set": "tuning", **aggregate({0: replicate(2), 7: {"stages": [
-        {"stage": "2", "trials": [run()] * 4}, {"stage": "3", "trials": [run()] * 3}]}})}
+    fewer = {"set": "tuning", **aggregate({0: replicate(2), 7: results(
+        stage("2", [run()] * 4), stage("3", [run()] * 3))})}
     with pytest.raises(ValueError, match="same trial seeds"):
         compare(before, fewer)
 
@@ -186,10 +212,9 @@ def test_compare_from_the_command_line_reads_two_runs_folders(tmp_path, capsys):
     import json
 
     def summary(k):
-        return {"set": "tuning", **aggregate({o: {"stages": [
-            {"stage": "2", "trials": [run(door=True)] * 2},
-            {"stage": "3", "trials": [run(True, True)] * k + [run()] * (2 - k)}]}
-            for o in (0, 7)})}
+        return {"set": "tuning", **aggregate({o: results(
+            stage("2", [run(door=True)] * 2),
+            stage("3", [run(True, True)] * k + [run()] * (2 - k))) for o in (0, 7)})}
     for name, k in (("a", 1), ("b", 2)):
         (tmp_path / name).mkdir()
         (tmp_path / name / "summary.json").write_text(json.dumps(summary(k)))
@@ -202,7 +227,7 @@ def test_compare_from_the_command_line_reads_two_runs_folders(tmp_path, capsys):
 
 def test_compare_says_what_it_leaves_out_and_takes_runs_of_fewer_stages():
     def only_stage_3(k):
-        return {"stages": [{"stage": "3", "trials": [run(True, True)] * k + [run()] * (4 - k)}]}
+        return results(stage("3", [run(True, True)] * k + [run()] * (4 - k)))
     before = aggregate({0: only_stage_3(1), 7: only_stage_3(2)})  # written before 'set'
     after = {"set": "tuning", **aggregate({0: only_stage_3(3), 7: only_stage_3(2),
                                            13: only_stage_3(4)})}

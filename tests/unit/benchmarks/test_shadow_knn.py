@@ -1,6 +1,6 @@
-"""benchmarks/shadow_knn.py: the 1-NN shadow is the replica's 1-NN baseline, its counts are
-those of the run's own ticks, and it changes nothing in the run (real PyBullet, stages 1a
-and 1b)."""
+"""benchmarks/shadow_knn.py: the 1-NN shadow is the in-process run's 1-NN baseline, its
+counts are those of the run's own ticks, and it changes nothing in the run (real PyBullet,
+stages 1a and 1b)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from collections import Counter
 import pytest
 
 from alex_agent import Alex, AlexConfig
-from tests.unit.replica_runs import replica_json
+from tests.unit.benchmarks.inprocess_runs import comparable, inprocess_results
 
 TEACHING = ["--stages", "2", "--demos", "1", "--corrections", "1", "--trial-seeds", "1000"]
 WHEELS = ("left-wheel", "right-wheel")
@@ -31,25 +31,29 @@ def shadowed():
                 actions[wheel] = None if nearest is None else nearest[1]
         records.append((record, actions))
 
-    from benchmarks import paper_offline
+    from benchmarks import paper_inprocess
 
-    paper_offline.main([*TEACHING, "--quiet"], observers=[observe])
+    paper_inprocess.main([*TEACHING, "--quiet"], observers=[observe])
     return shadow, records
 
 
 def replayed_baseline_actions(records, wheel):
-    """The replica's 1-NN baseline, declared stage by stage as the replica declares it and
-    taught the run's taught ticks: its action on each silent tick."""
+    """The in-process run's 1-NN baseline, declared stage by stage the sensors' signals (the
+    device classes') and taught the run's taught ticks: its action on each silent tick."""
     from benchmarks.knn_baseline import KnnPolicy
-    from benchmarks.paper_offline import RANGES, sensor_specs
+    from devices.catalog import load_all
+    from services.runner.inprocess_backend import SENSORS_BY_STAGE
 
-    baseline = KnnPolicy(Alex(RANGES[wheel], AlexConfig()), k=1)
+    registry = load_all()
+    effector = registry.create(wheel)
+    baseline = KnnPolicy(Alex((effector.action_min, effector.action_max), AlexConfig()), k=1)
     stage, actions = None, []
     for r, _ in records:
         if r.stage != stage:
             stage = r.stage
-            for sid, (lo, hi) in sensor_specs(stage).items():
-                baseline.declare_signal(sid, lo, hi)
+            for name in SENSORS_BY_STAGE[stage]:
+                for spec in registry.create(name).signals:
+                    baseline.declare_signal(f"{name}/{spec.name}", spec.min, spec.max)
         if r.taught:
             baseline.step(r.obs, r.steps[wheel].tutor_action)
         elif r.mode == "silent" and r.applied:
@@ -58,7 +62,7 @@ def replayed_baseline_actions(records, wheel):
 
 
 @pytest.mark.parametrize("wheel", WHEELS)
-def test_the_shadow_acts_as_the_replicas_baseline_on_every_silent_tick(shadowed, wheel):
+def test_the_shadow_acts_as_the_runs_baseline_on_every_silent_tick(shadowed, wheel):
     _, records = shadowed
     expected = replayed_baseline_actions(records, wheel)
     shadow_actions = [a[wheel] for r, a in records if a]
@@ -70,7 +74,7 @@ def test_the_shadow_acts_as_the_replicas_baseline_on_every_silent_tick(shadowed,
 def test_the_counts_are_the_runs_own_ticks(shadowed):
     """Recounted from the records: the agents' proposals and the tutor's commands, and the
     replayed baseline's actions; per stage and decision path."""
-    from benchmarks.paper_offline import STAGE_NAMES
+    from services.runner.schedule import STAGE_NAMES
 
     shadow, records = shadowed
     knn = {w: iter(replayed_baseline_actions(records, w)) for w in WHEELS}
@@ -98,8 +102,9 @@ def test_the_counts_are_the_runs_own_ticks(shadowed):
 def test_the_shadow_changes_nothing_in_the_run(tmp_path):
     from benchmarks import shadow_knn
 
-    assert replica_json(TEACHING, tmp_path / "with.json", [shadow_knn.Shadow()]) == \
-        replica_json(TEACHING, tmp_path / "without.json")
+    observed = inprocess_results(TEACHING, tmp_path / "with.json", [shadow_knn.Shadow()])
+    assert comparable(observed) == comparable(inprocess_results(TEACHING,
+                                                                tmp_path / "without.json"))
 
 
 def test_a_demonstration_is_kept_when_a_deciding_agent_of_its_action_holds_it():
@@ -121,6 +126,5 @@ def test_a_demonstration_is_kept_when_a_deciding_agent_of_its_action_holds_it():
 def test_the_command_line_refuses_what_the_shadow_cannot_follow():
     from benchmarks import shadow_knn
 
-    for rest in (["--baseline", "knn:1"], ["--resume", "/tmp/x:3"]):
-        with pytest.raises(SystemExit, match="shadow_knn.py"):
-            shadow_knn.run_shadow(rest)
+    with pytest.raises(SystemExit, match="the shadow is the 1-NN"):
+        shadow_knn.run_shadow(["--baseline", "knn:1"])

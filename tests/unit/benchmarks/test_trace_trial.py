@@ -1,13 +1,13 @@
-"""benchmarks/trace_trial.py: a traced trial is the trial of the full replicate, and every
-decision in it is traced to the taught tick that made its agent (real PyBullet, stage 1a)."""
+"""benchmarks/trace_trial.py: a traced trial is the trial of the full in-process run, and
+every decision in it is traced to the taught tick that made its agent (real PyBullet,
+stage 1a)."""
 
 from __future__ import annotations
 
 import pytest
 
-from alex_agent.presets import DEFAULT_LEARNER, LEARNERS
-from services.runner.paper import PaperConfig
-from tests.unit.replica_runs import replica_json
+from services.runner.schedule import PaperConfig
+from tests.unit.benchmarks.inprocess_runs import comparable, inprocess_results
 
 TEACHING = ["--stages", "1", "--demos", "1", "--corrections", "1"]
 
@@ -20,49 +20,55 @@ def traced():
     return trace_trial.run_trace(list(TEACHING), (1001,), stage=0)
 
 
-def replica_run(path, observers=()) -> dict:
-    return replica_json([*TEACHING, "--trial-seeds", "1000,1001"], path, observers)
+def full(path, observers=()):
+    return inprocess_results([*TEACHING, "--trial-seeds", "1000,1001"], path, observers)
+
+
+def steps(trial) -> int:
+    return round(trial.sim_time * PaperConfig().control_hz)
 
 
 @pytest.fixture(scope="module")
 def full_run(tmp_path_factory):
-    return replica_run(tmp_path_factory.mktemp("replica") / "run.json")
+    return full(tmp_path_factory.mktemp("inprocess") / "run.json")
 
 
-def test_the_traced_trial_is_the_full_replicates_trial_on_its_seed(traced, full_run):
+def test_the_traced_trial_is_the_full_runs_trial_on_its_seed(traced, full_run):
+    from services.world.arena import generate_layout
     from services.world.grid import path_length
 
-    trial = next(t for t in full_run["stages"][0]["trials"] if t["seed"] == 1001)
+    trial = next(t for t in full_run.stages[0].trials if t.seed == 1001)
     (ticks,) = traced.trials[1001]
     final = ticks[-1].truth
-    assert len(ticks) == trial["ticks"] + 1  # the learners also act on the final state
-    assert [r.applied for r in ticks] == [True] * trial["ticks"] + [False]
-    assert [round(final.x, 2), round(final.y, 2)] == trial["final"]
+    assert len(ticks) == steps(trial) + 1  # the learners also act on the final state
+    assert [r.applied for r in ticks] == [True] * steps(trial) + [False]
+    assert generate_layout(1001).place(final.x, final.y) == trial.end_place
     assert (final.collisions, final.complete, final.door_reached) == \
-        (trial["collisions"], trial["complete"], trial["door_reached"])
+        (trial.collisions, trial.complete, trial.door_reached)
     assert round(path_length([(r.truth.x, r.truth.y) for r in ticks]), 3) == \
-        trial["path_length"]
+        trial.path_length
     valid = [r.steps[e].decision.from_valid_agent for r in ticks if r.applied
              for e in ("left-wheel", "right-wheel") if r.steps[e].value is not None]
-    assert round(sum(valid) / len(valid), 3) == trial["valid_rate"]
+    assert round(sum(valid) / len(valid), 3) == trial.valid_rate
 
 
 def test_observers_change_nothing_in_the_run(full_run, tmp_path):
     ticks = []
-    assert replica_run(tmp_path / "observed.json", observers=[ticks.append]) == full_run
-    assert len(ticks) > sum(t["ticks"] for t in full_run["stages"][0]["trials"])
+    observed = full(tmp_path / "observed.json", observers=[ticks.append])
+    assert comparable(observed) == comparable(full_run)
+    assert len(ticks) > sum(steps(t) for t in full_run.stages[0].trials)
 
 
-def test_the_replicas_arguments_keep_what_the_user_gave():
-    from benchmarks.trace_trial import replica_args
+def test_the_runs_arguments_keep_what_the_user_gave():
+    from benchmarks.trace_trial import run_args
 
-    assert replica_args(["--demo-offset", "7"], (3504, 3509), stage=3) == [
+    assert run_args(["--demo-offset", "7"], (3504, 3509), stage=3) == [
         "--demo-offset", "7", "--trial-seeds", "3504,3509", "--stage-trials", "none",
         "--stages", "4", "--quiet"]
-    assert replica_args([], (5,), stage=1) == [
+    assert run_args([], (5,), stage=1) == [
         "--trial-seeds", "5", "--stage-trials", "5", "--stages", "2", "--quiet"]
     given = ["--trial-seeds=1,2", "--stage-trials", "3", "--stages=4", "--quiet"]
-    assert replica_args(given, (5,), stage=2) == given
+    assert run_args(given, (5,), stage=2) == given
 
 
 def test_agents_are_born_only_on_taught_ticks_and_every_decision_has_a_birth(traced):
@@ -116,12 +122,9 @@ def test_contact_onsets_are_the_first_tick_of_each_contact(traced):
 
 @pytest.mark.parametrize("argv, words", [
     (["--seeds", "1000", "--", "--baseline", "knn:1"], "no agents to trace"),
-    (["--seeds", "1000", "--stage", "3", "--", "--stages", "2"], "runs only 2 stages"),
+    (["--seeds", "1000", "--stage", "3", "--", "--stages", "2"], "has only 2 stages"),
     (["--seeds", "1000", "--before", "-1"], "--before: ticks >= 0"),
     (["--seeds", "1000", "--", "--obstacles", "pink"], "--obstacles: one of"),
-    (["--seeds", "1000", "--", "--resume", "dir:3"], "saved learners have no birth"),
-    (["--seeds", "1000", "--", "--alex-set", "fallback=hold"], "fallback=hold carries"),
-    (["--seeds", "1000", "--", "--door-set=fallback=hold"], "fallback=hold carries"),
 ])
 def test_the_command_line_refuses_what_it_cannot_trace(argv, words, capsys):
     from benchmarks import trace_trial
@@ -132,9 +135,8 @@ def test_the_command_line_refuses_what_it_cannot_trace(argv, words, capsys):
     assert words in capsys.readouterr().err
 
 
-def test_observers_are_refused_with_a_knn_baseline(world):
-    from benchmarks import paper_offline
+def test_observers_are_refused_with_a_baseline_policy():
+    from services.runner.inprocess_backend import InProcessBackend
 
-    with pytest.raises(ValueError, match="not with a k-NN baseline"):
-        paper_offline.Experiment(PaperConfig(), LEARNERS[DEFAULT_LEARNER], {}, world=world,
-                                 knn=1, observers=[print])
+    with pytest.raises(ValueError, match="not with a baseline policy"):
+        InProcessBackend(PaperConfig(), observers=[print], policy=lambda _e, alex: alex)
