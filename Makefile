@@ -45,7 +45,7 @@ demo: $(RUN_STAMP)  ## the paper's four-stage experiment over the bus; prints it
 	$(VENV)/bin/alex experiment paper $(EXPERIMENT_ARGS) --out results/paper
 
 validate: $(STAMP)  ## the experiment over a replicate set in one process (SET=...)
-	$(PY) benchmarks/paper_replicates.py --set $(SET) -- $(EXPERIMENT_ARGS)
+	$(PY) -m benchmarks.paper_replicates --set $(SET) -- $(EXPERIMENT_ARGS)
 
 test: $(STAMP)  ## every test: unit, integration, end to end
 	$(PY) -m pytest -q
@@ -57,8 +57,8 @@ test-integration: $(STAMP)  ## integration tests only (a real router on loopback
 	$(PY) -m pytest -q tests/integration
 
 bench: $(STAMP)  ## the learner's and the bus's benchmarks
-	$(PY) benchmarks/bench_alex.py
-	$(PY) benchmarks/bench_lockstep.py
+	$(PY) -m benchmarks.bench_alex
+	$(PY) -m benchmarks.bench_lockstep
 
 lint: $(STAMP)  ## ruff check, ruff format --check, mypy on the contract, platform and learner
 	$(VENV)/bin/ruff check .

@@ -11,10 +11,10 @@ from alex_agent.config import AlexConfig
 from alex_agent.learner import Alex
 from alex_agent.presets import DEFAULT_LEARNER, LEARNERS
 from alex_platform.settings import free_port
-from services.runner.experiment import run_paper
-from services.runner.paper import PaperConfig
+from services.runner.bus_backend import run_paper
 from services.runner.report import deadline_line
-from services.runner.results import PaperResults, drove_clean
+from services.runner.results import PaperResults, clean_drive
+from services.runner.schedule import PaperConfig
 from services.world.layout import PLACES
 
 pytestmark = pytest.mark.e2e
@@ -27,7 +27,7 @@ def outcome(tmp_path_factory):
     # the default learner but for its preallocation (no behaviour), so the test can check
     # that the experiment's config reached the ALEX services
     cfg = PaperConfig(demos=3, corrections=2, trial_seeds=(1000, 1001, 1002, 1003),
-                      learner=LEARNER, door_practice=1)
+                      learner=LEARNER)
     results = run_paper(cfg, out, free_port(), progress=print)
     return results, out
 
@@ -48,12 +48,9 @@ def test_the_paper_pattern(outcome):
     results, _ = outcome
     one_a, one_b, two, three = results.stages
     assert one_a.overlapping_pairs > 0, "stage 1a must show overlapping agents"
-    # distance alone cannot tell situations apart; adding sensors resolves some of it.
-    # Measured over runs before the demonstrations were nudged: 1a 0.96-1.0, 1b 0.51-0.89,
-    # stage 2 0.18-0.54: 1b and 2 overlap with so few demonstrations, so only the drop
-    # from 1a is asserted. Nudged, this run's replica reads 0.99, 0.79, 0.20 (0.99, 0.64,
-    # 0.18 with covers="deciders", 5f2e6e3; 0.99, 0.95, 0.16 with consistency_demos="seen"
-    # and stage 1b's corrected runs nudged, b5f3687; 0.87, 0.84, 0.16 with 1a's nudged too).
+    # distance alone cannot tell situations apart; adding sensors resolves some of it. With
+    # so few demonstrations 1b and 2 overlap, so only the drop from 1a is asserted (the
+    # rates measured: docs/experiment-log.md)
     assert one_a.inconsistent_rate >= 0.9
     assert one_a.inconsistent_rate > max(one_b.inconsistent_rate, two.inconsistent_rate)
     assert one_a.success_rate == one_b.success_rate == two.success_rate == 0.0  # door shut
@@ -62,9 +59,6 @@ def test_the_paper_pattern(outcome):
     # complete it alone is what the experiment measures; 4 trials are too few to assert.)
     assert [s.demonstrations_complete for s in results.stages] == [0, 0, 0, three.demonstrations]
     assert three.door_reached_rate >= three.success_rate
-    # the door practice: one corrected run from in front of the door, in stage 3 only
-    assert [s.practice_runs for s in results.stages] == [0, 0, 0, 1]
-    assert results.practice_seeds == [490]
 
 
 def test_outputs_are_written(outcome):
@@ -96,8 +90,9 @@ def test_outputs_are_written(outcome):
     assert all(t.path_length >= math.dist(t.trajectory[0], t.trajectory[-1]) - 1e-3
                for t in trials)
     for s in results.stages:  # the stage's rate is its trials' (4 trials: exact quarters)
-        assert s.collision_free_driving_rate == sum(map(drove_clean, s.trials)) / 4
-        assert s.collision_free_driving_rate <= s.collision_free_rate
+        assert s.clean_drive_rate == sum(clean_drive(t.collisions, t.path_length)
+                                         for t in s.trials) / 4
+        assert s.clean_drive_rate <= s.collision_free_rate
     assert ("## How far the collision-free trials drove" in report) == any(
         t.collisions == 0 for t in trials)
     failed = sum(not t.complete for t in results.stages[3].trials)
@@ -107,7 +102,7 @@ def test_outputs_are_written(outcome):
         config = Alex.load(out / "stores" / f"{effector}.sqlite").config
         assert config == LEARNER
     assert loaded.learner == "consistent with initial_capacity=96"
-    assert AlexConfig(**loaded.learner_config) == LEARNER
+    assert AlexConfig.from_dict(loaded.learner_config) == LEARNER
     assert "Learners: consistent with initial_capacity=96." in report
     for name in ("trajectories-1a.png", "trajectories-3.png", "fig8-overlap-1a.png",
                  "relevance-left-wheel.png"):
