@@ -17,7 +17,6 @@ A human tutor's message (no tick) counts for the ticks that follow it for
 
 from __future__ import annotations
 
-import dataclasses
 import logging
 import threading
 import time
@@ -31,14 +30,13 @@ from schemas.actions import Action, TutorAction
 from schemas.base import WireModel
 from schemas.keyspace import encode, key
 from schemas.learner import (
-    Ambiguities,
     AmbiguitiesReply,
     ContextsReply,
     LearnerStats,
     RelevanceReply,
-    Snapshot,
 )
 from schemas.signals import SignalSample
+from services.learner.replies import ambiguities_reply, contexts_reply, relevance_reply
 from services.learner.tick_barrier import TickBarrier
 
 log = logging.getLogger(__name__)
@@ -93,17 +91,15 @@ class LearnerService:
 
     def _contexts(self) -> ContextsReply:
         with self._alex_lock:
-            snapshot = Snapshot.model_validate(dataclasses.asdict(self.alex.snapshot()))
-            return ContextsReply(effector=self.effector, snapshot=snapshot)
+            return contexts_reply(self.effector, self.alex)
 
     def _ambiguities(self) -> AmbiguitiesReply:
         with self._alex_lock:
-            ambiguities = Ambiguities.model_validate(dataclasses.asdict(self.alex.ambiguities()))
-            return AmbiguitiesReply(effector=self.effector, ambiguities=ambiguities)
+            return ambiguities_reply(self.effector, self.alex)
 
     def _relevance(self) -> RelevanceReply:
         with self._alex_lock:
-            return RelevanceReply(effector=self.effector, scores=self.alex.relevance())
+            return relevance_reply(self.effector, self.alex)
 
     def stats(self) -> LearnerStats:
         with self._alex_lock:

@@ -32,8 +32,9 @@ from devices.base import Effector, Sensor
 from devices.camera import Camera, CameraSettings
 from devices.catalog import load_all
 from schemas.frames import FrameHeader
-from schemas.learner import AmbiguitiesReply, ContextsReply, LearnerStats, RelevanceReply
+from schemas.learner import LearnerStats
 from schemas.world import WorldTruth
+from services.learner.replies import ambiguities_reply, contexts_reply, relevance_reply
 from services.runner.engine import Episode, Inspection
 from services.runner.schedule import (
     EFFECTORS,
@@ -239,9 +240,9 @@ class InProcessBackend:
                                agents=alex.n_agents, created=c.agents_created,
                                destroyed=c.agents_destroyed, rejected=0,
                                signals=tuple(s.id for s in alex.signals)),
-            contexts=ContextsReply(effector=effector, snapshot=alex.snapshot()),
-            ambiguities=AmbiguitiesReply(effector=effector, ambiguities=alex.ambiguities()),
-            relevance=RelevanceReply(effector=effector, scores=alex.relevance()))
+            contexts=contexts_reply(effector, alex),
+            ambiguities=ambiguities_reply(effector, alex),
+            relevance=relevance_reply(effector, alex))
 
     def tutor_alone(self, seed: int) -> dict:
         """The tutor alone on `seed` (its time and its A* detour), on a world of its own as
