@@ -15,6 +15,7 @@ few candidate rows, so the result is exact (see :meth:`_inside`).
 from __future__ import annotations
 
 import numpy as np
+import numpy.typing as npt
 
 _INF = np.inf
 _BOUND_FIELDS = ("lo", "hi", "dlo", "dhi", "flo", "fhi", "elo", "ehi")
@@ -44,6 +45,27 @@ class AgentTable:
     since the store last drained them.
     """
 
+    # The buffers below are (re)allocated by :meth:`_alloc` through setattr loops over
+    # _BOUND_FIELDS, _MIRRORS and _ROW_FIELDS; declared here for the type checker only.
+    lo: npt.NDArray[np.float64]
+    hi: npt.NDArray[np.float64]
+    dlo: npt.NDArray[np.float64]
+    dhi: npt.NDArray[np.float64]
+    flo: npt.NDArray[np.int8]
+    fhi: npt.NDArray[np.int8]
+    elo: npt.NDArray[np.float64]
+    ehi: npt.NDArray[np.float64]
+    lo32: npt.NDArray[np.float32]
+    hi32: npt.NDArray[np.float32]
+    elo32: npt.NDArray[np.float32]
+    ehi32: npt.NDArray[np.float32]
+    ids: npt.NDArray[np.int64]
+    action: npt.NDArray[np.float64]
+    utility: npt.NDArray[np.float64]
+    n_valid: npt.NDArray[np.int64]
+    n_right: npt.NDArray[np.int64]
+    n_wrong: npt.NDArray[np.int64]
+
     def __init__(self, m: int = 0, capacity: int = 64) -> None:
         self.n = 0
         self.m = m
@@ -68,11 +90,11 @@ class AgentTable:
             rnd = _down32 if src in ("lo", "elo") else _up32
             setattr(self, f, np.ascontiguousarray(rnd(getattr(self, src))))
         for f in _ROW_FIELDS:
-            dtype = np.float64 if f in ("action", "utility") else np.int64
-            a = np.zeros(cap, dtype=dtype)
+            row_dtype = np.float64 if f in ("action", "utility") else np.int64
+            col = np.zeros(cap, dtype=row_dtype)
             if f in old:
-                a[:n] = old[f][:n]
-            setattr(self, f, a)
+                col[:n] = old[f][:n]
+            setattr(self, f, col)
         self._b1 = np.empty((m, cap), bool)
         self._b2 = np.empty((m, cap), bool)
         self._f1 = np.empty((m, cap))
@@ -92,7 +114,8 @@ class AgentTable:
         """Append one signal column, unbounded on every existing agent."""
         self._alloc(self.cap, self.m + 1)
 
-    def add(self, action: float, utility: float, lo, hi, dlo, dhi, agent_id: int | None = None):
+    def add(self, action: float, utility: float, lo: npt.ArrayLike, hi: npt.ArrayLike,
+            dlo: npt.ArrayLike, dhi: npt.ArrayLike, agent_id: int | None = None) -> int:
         """Append an agent (bounds are length-m vectors) and return its row."""
         if self.n == self.cap:
             self._alloc(self.cap * 2, self.m)
@@ -203,7 +226,8 @@ class AgentTable:
         """Rows whose box widened by each bound's AVT step contains x."""
         return self._inside("e", xa, xb)
 
-    def distance(self, x0: np.ndarray, weight: np.ndarray, rows=None) -> np.ndarray:
+    def distance(self, x0: np.ndarray, weight: np.ndarray,
+                 rows: np.ndarray | None = None) -> np.ndarray:
         """Squared normalised distance from x to each box (all rows, or ``rows`` only).
 
         Per signal ``max(lo - x, x - hi, 0) / span`` over present signals, squared and summed
