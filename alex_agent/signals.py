@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from numbers import Real
+from typing import cast
 
 import numpy as np
 
@@ -38,7 +39,7 @@ class SignalTable:
         self.hi = np.empty(0)
         self.span = np.empty(0)
         self.changed: set[int] = set()
-        self._keys: tuple | None = None  # the last observation's ids, for the fast path
+        self._keys: tuple[str, ...] | None = None  # the last observation's ids, for the fast path
         self._idx = np.empty(0, np.intp)
         self._alloc_vectors()
 
@@ -95,13 +96,14 @@ class SignalTable:
     @staticmethod
     def check(observation: Mapping[str, object]) -> list[tuple[str, float]]:
         """Validate every value (finite real number, not bool) before anything changes."""
-        items = []
+        items: list[tuple[str, float]] = []
         for sid, value in observation.items():
             t = type(value)
-            if t is float:
-                v = value
+            v: float
+            if t is float:  # (mypy does not narrow on ``t is``: the casts say what t said)
+                v = cast(float, value)
             elif t is int:
-                v = float(value)
+                v = float(cast(int, value))
             elif t is not bool and isinstance(value, Real | np.number) and not isinstance(
                 value, np.bool_
             ):
@@ -150,7 +152,7 @@ class SignalTable:
         self.x0[idx] = arr
         return []
 
-    def _load_slow(self, keys: tuple, observation: Mapping[str, object]) -> list[int]:
+    def _load_slow(self, keys: tuple[str, ...], observation: Mapping[str, object]) -> list[int]:
         added = self.read(self.check(observation))
         self._keys = keys
         self._idx = np.array([self.index[k] for k in keys], dtype=np.intp)
