@@ -6,6 +6,8 @@ held by the :class:`SignalTable` (``sig.x``, ``sig.present``, spans).
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from .agents import AgentTable
@@ -15,7 +17,8 @@ from .signals import SignalTable
 from .window import DemoWindow, inside
 
 
-def _move(agents: AgentTable, cfg: AlexConfig, span: float, s: int, r: int, side: str, fb: int):
+def _move(agents: AgentTable, cfg: AlexConfig, span: float, s: int | np.integer[Any], r: int,
+          side: str, fb: int) -> float:
     """Send AVT feedback ``fb`` to bound ``side`` ('lo'/'hi') of signal ``s`` on row ``r``."""
     val, step = getattr(agents, side), getattr(agents, "d" + side)
     last = getattr(agents, "f" + side)
@@ -27,7 +30,8 @@ def _move(agents: AgentTable, cfg: AlexConfig, span: float, s: int, r: int, side
     return v
 
 
-def choose_reduction(agents, sig, window, cfg, r: int, tol: float) -> tuple[int, str]:
+def choose_reduction(agents: AgentTable, sig: SignalTable, window: DemoWindow, cfg: AlexConfig,
+                     r: int, tol: float) -> tuple[int, str]:
     """The ONE bound ``(signal, 'lo'|'hi')`` to move on wrong agent ``r``, by evidence.
 
     Count the window's demonstrations (its last ``demo_window``) of the agent's own action
@@ -64,7 +68,8 @@ def choose_reduction(agents, sig, window, cfg, r: int, tol: float) -> tuple[int,
     return int(present[b % p]), ("hi" if b < p else "lo")
 
 
-def reduce(agents, sig: SignalTable, window: DemoWindow, cfg: AlexConfig, r: int, tol: float):
+def reduce(agents: AgentTable, sig: SignalTable, window: DemoWindow, cfg: AlexConfig, r: int,
+           tol: float) -> bool:
     """Reduction then suppression of wrong agent ``r``: move the chosen bound inward (AVT
     ``down`` for hi, ``up`` for lo) and clamp it just past x (by d_min) if x is still inside.
     Returns True when the agent's box became empty and it was destroyed."""
@@ -130,7 +135,8 @@ def covers_other(agents: AgentTable, window: DemoWindow, cfg: AlexConfig, r: int
     return bool(inside(wx[other], wp[other], agents.lo[:, r], agents.hi[:, r]).any())
 
 
-def consistent_expand(agents, sig, window, cfg, r: int, tol: float) -> bool:
+def consistent_expand(agents: AgentTable, sig: SignalTable, window: DemoWindow,
+                      cfg: AlexConfig, r: int, tol: float) -> bool:
     """:func:`expand` of row ``r``, undone (returning False) when the grown box would hold a
     remembered demonstration of another action (AlexConfig.boxes='consistent')."""
     saved = agents.row_bounds(r)
@@ -141,7 +147,8 @@ def consistent_expand(agents, sig, window, cfg, r: int, tol: float) -> bool:
     return False
 
 
-def consistent_create(agents, sig, window, cfg, action: float, tol: float) -> int:
+def consistent_create(agents: AgentTable, sig: SignalTable, window: DemoWindow,
+                      cfg: AlexConfig, action: float, tol: float) -> int:
     """:func:`create`, its radius halved (not below the AVT step floor) until the box holds
     no remembered demonstration of another action; returns the row."""
     r = create(agents, sig, cfg, action)

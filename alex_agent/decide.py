@@ -13,7 +13,8 @@ def log_volume(agents: AgentTable, rows: np.ndarray, sig: SignalTable) -> np.nda
     lo = np.maximum(agents.lo[:, rows], sig.lo[:, None])
     hi = np.minimum(agents.hi[:, rows], sig.hi[:, None])
     width = np.clip((hi - lo) / sig.span[:, None], 1e-12, None)
-    return np.log(width).sum(axis=0)
+    volume: np.ndarray = np.log(width).sum(axis=0)
+    return volume
 
 
 def oldest(agents: AgentTable, rows: np.ndarray) -> int:
@@ -32,7 +33,8 @@ def n_bounded(agents: AgentTable, rows: np.ndarray | None, sig: SignalTable) -> 
     else:
         present = np.flatnonzero(sig.present)
         lo, hi = agents.lo[np.ix_(present, rows)], agents.hi[np.ix_(present, rows)]
-    return (np.isfinite(lo) | np.isfinite(hi)).sum(axis=0)
+    count: np.ndarray = (np.isfinite(lo) | np.isfinite(hi)).sum(axis=0)
+    return count
 
 
 def restrict(rows: np.ndarray, among: np.ndarray, n: int) -> np.ndarray:
@@ -41,7 +43,8 @@ def restrict(rows: np.ndarray, among: np.ndarray, n: int) -> np.ndarray:
     cost."""
     keep = np.zeros(n, bool)
     keep[among] = True
-    return rows[keep[rows]]
+    kept: np.ndarray = rows[keep[rows]]
+    return kept
 
 
 def best_valid(agents: AgentTable, rows: np.ndarray, sig: SignalTable) -> int | None:

@@ -51,4 +51,5 @@ class DemoWindow:
 
 def inside(x: np.ndarray, present: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     """Bool per demonstration row of ``x``: inside box ``[lo, hi]`` on every signal it has."""
-    return (((x >= lo) & (x <= hi)) | ~present).all(axis=1)
+    held: np.ndarray = (((x >= lo) & (x <= hi)) | ~present).all(axis=1)
+    return held
