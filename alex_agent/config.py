@@ -128,7 +128,7 @@ class AlexConfig:
         return cls.from_dict(d)
 
 
-def _checked(f: dataclasses.Field, v: Any) -> Any:
+def _checked(f: dataclasses.Field[Any], v: Any) -> Any:
     """``v`` as field ``f``'s type (an int given for a float becomes a float), or ValueError
     naming the field."""
     meta = f.metadata

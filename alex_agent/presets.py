@@ -13,6 +13,8 @@ service, `alex experiment paper` and the in-process experiment take one by name
 
 from __future__ import annotations
 
+from typing import Any
+
 from alex_agent.config import AlexConfig
 
 SPEC = AlexConfig()
@@ -29,7 +31,7 @@ def preset_name(config: AlexConfig) -> str:
     differ from it, e.g. 'consistent with initial_capacity=96'."""
     mine = config.to_dict()
 
-    def differing(preset: AlexConfig) -> dict:
+    def differing(preset: AlexConfig) -> dict[str, Any]:
         theirs = preset.to_dict()
         return {k: v for k, v in mine.items() if theirs[k] != v}
 

@@ -14,8 +14,14 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from .agents import AgentTable
+    from .signals import SignalTable
+    from .window import DemoWindow
 
 
 def read_only(a: np.ndarray) -> np.ndarray:
@@ -47,7 +53,7 @@ class SignalTableView:
         return len(self.ids)
 
     @classmethod
-    def of(cls, sig) -> SignalTableView:
+    def of(cls, sig: SignalTable) -> SignalTableView:
         return cls(tuple(sig.ids), MappingProxyType(sig.index), tuple(sig.declared_min),
                    tuple(sig.declared_max), read_only(sig.lo), read_only(sig.hi),
                    read_only(sig.span), read_only(sig.x), read_only(sig.present))
@@ -80,7 +86,7 @@ class AgentTableView:
     fhi: np.ndarray
 
     @classmethod
-    def of(cls, ag) -> AgentTableView:
+    def of(cls, ag: AgentTable) -> AgentTableView:
         n = ag.n
         rows = (read_only(getattr(ag, f)[:n]) for f in
                 ("ids", "action", "utility", "n_valid", "n_right", "n_wrong"))
@@ -115,6 +121,6 @@ class DemoWindowView:
         return self.x[slots], self.present[slots], self.action[slots]
 
     @classmethod
-    def of(cls, win) -> DemoWindowView:
+    def of(cls, win: DemoWindow) -> DemoWindowView:
         return cls(win.size, win.seq, read_only(win.x), read_only(win.present),
                    read_only(win.action))
