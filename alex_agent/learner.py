@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+import os
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import numpy.typing as npt
 
 from . import adapt, decide, diagnostics
 from .agents import AgentTable
@@ -16,6 +19,14 @@ from .signals import SignalTable
 from .state import AgentTableView, DemoWindowView, SignalTableView
 from .views import Ambiguities, SignalView, Snapshot, Stats
 from .window import DemoWindow
+
+if TYPE_CHECKING:
+    from .store import SqliteStore
+
+# the stored rows ``Alex._restore`` takes (see its docstring)
+SignalRow = tuple[int, str, float | None, float | None, float | None, float | None]
+AgentRow = tuple[int, int, float, float, int, int, int, np.ndarray]
+DemoRow = tuple[int, float, np.ndarray, np.ndarray]
 
 
 @dataclass(frozen=True, slots=True)
@@ -70,7 +81,9 @@ class Alex:
     ``ambiguities()``.
     """
 
-    def __init__(self, action_range=(-1.0, 1.0), config: AlexConfig | None = None, store=None):
+    def __init__(self, action_range: tuple[float, float] = (-1.0, 1.0),
+                 config: AlexConfig | None = None,
+                 store: str | os.PathLike[str] | None = None) -> None:
         lo, hi = (float(v) for v in action_range)
         if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
             raise ValueError(f"action_range must be finite with lo < hi, got {action_range!r}")
@@ -81,8 +94,9 @@ class Alex:
         self.counters = Counters()
         self.last_decision: Decision | None = None
         self._proposed = False  # a tick proposed and not yet settled (learnt, committed)
-        self._demo: tuple | None = None  # that tick's demonstration: rows, action, deciders
-        self._store = None
+        # that tick's demonstration: rows, action, deciders
+        self._demo: tuple[np.ndarray, float, np.ndarray | None] | None = None
+        self._store: SqliteStore | None = None
         if store is not None:
             from .store import SqliteStore
 
@@ -97,20 +111,21 @@ class Alex:
         self._window = DemoWindow(self.config.window_capacity)
 
     # -- signals ---------------------------------------------------------------------------
-    def declare_signal(self, signal_id: str, min: float | None = None, max: float | None = None):
+    def declare_signal(self, signal_id: str, min: float | None = None,
+                       max: float | None = None) -> None:
         """Declare a signal (optionally its range, metadata used only to normalise)."""
         self.settle()
         bounds = [v for v in (min, max) if v is not None]
         if any(not math.isfinite(float(v)) for v in bounds) or (len(bounds) == 1):
             raise ValueError("declare both min and max, finite, or neither")
-        if bounds and float(min) > float(max):
+        if bounds and float(bounds[0]) > float(bounds[1]):  # here bounds == [min, max]
             raise ValueError(f"min {min} > max {max}")
         i = self._sig.index.get(signal_id)
         if i is None:
             self._add_signal(signal_id)
             i = self._sig.index[signal_id]
         if bounds:
-            self._sig.declare(i, float(min), float(max))
+            self._sig.declare(i, float(bounds[0]), float(bounds[1]))
         self._flush()
 
     def _add_signal(self, signal_id: str) -> None:
@@ -157,13 +172,15 @@ class Alex:
         return self._agents.next_id
 
     # -- the tick ---------------------------------------------------------------------------
-    def step(self, observation: Mapping[str, float], tutor_action: float | None = None):
+    def step(self, observation: Mapping[str, float],
+             tutor_action: float | None = None) -> float | None:
         """One tick; see the class docstring. Returns the applied action or None."""
         applied = self.propose(observation, tutor_action)
         self.settle()
         return applied
 
-    def propose(self, observation: Mapping[str, float], tutor_action: float | None = None):
+    def propose(self, observation: Mapping[str, float],
+                tutor_action: float | None = None) -> float | None:
         """The first half of `step`: decide and return the applied action, as `step` does.
         Learning the demonstration and committing the step wait for `settle()` (or for the
         next call that changes the learner), so a caller can act before paying for them."""
@@ -209,7 +226,7 @@ class Alex:
             self._learn(*demo)
         self._flush()
 
-    def _check_action(self, value) -> float:
+    def _check_action(self, value: object) -> float:
         if isinstance(value, bool) or not isinstance(value, int | float | np.number):
             raise ValueError(f"tutor action {value!r} is not a number")
         value = float(value)
@@ -269,7 +286,9 @@ class Alex:
         self._window.changed.clear()
 
     # -- state writers: the store's restore and alex_agent.synthetic only -----------------
-    def _restore(self, config: AlexConfig, signals, agents, demos, state: dict) -> None:
+    def _restore(self, config: AlexConfig, signals: Iterable[SignalRow],
+                 agents: Iterable[AgentRow], demos: Iterable[DemoRow],
+                 state: dict[str, Any]) -> None:
         """Replace the whole state by a stored one: ``signals`` rows ``(col, id,
         declared_min, declared_max, lo, hi)`` in column order, ``agents`` rows ``(id, row,
         action, utility, n_valid, n_right, n_wrong, bounds)`` in row order (``bounds``:
@@ -312,7 +331,8 @@ class Alex:
         for changes in (ag.changed, ag.removed, sig.changed, win.changed):
             changes.clear()
 
-    def _insert_agent(self, action: float, utility: float, lo, hi, dlo, dhi,
+    def _insert_agent(self, action: float, utility: float, lo: npt.ArrayLike,
+                      hi: npt.ArrayLike, dlo: npt.ArrayLike, dhi: npt.ArrayLike,
                       n_valid: int = 0) -> int:
         """Add an agent with these bounds and AVT steps (length-m vectors); returns its id.
         Not a learning step: for building exact states (``alex_agent.synthetic``)."""
@@ -322,7 +342,7 @@ class Alex:
         ag.n_valid[r] = n_valid
         return int(ag.ids[r])
 
-    def _remember(self, x, present, action: float) -> None:
+    def _remember(self, x: npt.ArrayLike, present: npt.ArrayLike, action: float) -> None:
         """Push a demonstration into the window without learning it (``synthetic``)."""
         self.settle()
         self._window.push(np.asarray(x, float), np.asarray(present, bool), float(action))
@@ -354,7 +374,7 @@ class Alex:
         return diagnostics.ambiguities(self, max_pairs)
 
     # -- persistence ------------------------------------------------------------------------
-    def save(self, path) -> None:
+    def save(self, path: str | os.PathLike[str]) -> None:
         """Write the full learner state to a fresh SQLite file at ``path`` (atomic replace)."""
         from .store import save_to
 
@@ -362,7 +382,7 @@ class Alex:
         save_to(self, Path(path))
 
     @classmethod
-    def load(cls, path) -> Alex:
+    def load(cls, path: str | os.PathLike[str]) -> Alex:
         """A learner restored from a store or a saved file (not attached to it)."""
         from .store import load_from
 
