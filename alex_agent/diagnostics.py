@@ -11,6 +11,8 @@ from .views import AgentView, Ambiguities, Bound, Overlap, SignalView, Snapshot,
 
 if TYPE_CHECKING:
     from .learner import Alex
+    from .signals import SignalTable
+    from .state import AgentTableView, SignalTableView
 
 _CHUNK = 128
 
@@ -19,7 +21,7 @@ def _num(v: float) -> float | None:
     return float(v) if math.isfinite(v) else None
 
 
-def signal_views(sig) -> list[SignalView]:
+def signal_views(sig: SignalTable | SignalTableView) -> list[SignalView]:
     return [
         SignalView(
             id=sid, declared_min=sig.declared_min[i], declared_max=sig.declared_max[i],
@@ -65,16 +67,18 @@ def snapshot(alex: Alex) -> Snapshot:
     )
 
 
-def _recent(alex: Alex):
+def _recent(alex: Alex) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The demonstrations the diagnostics use: the last ``demo_window`` (a consistent
     learner remembers more, for its boxes only)."""
     return alex.demo_window.recent(alex.config.demo_window)
 
 
-def _membership(ag, wx, wp, rows: slice):
+def _membership(ag: AgentTableView, wx: np.ndarray, wp: np.ndarray,
+                rows: slice) -> np.ndarray:
     """``excl[c, k, m]``: demo k lies outside agent c's interval on signal m (and has it)."""
     lo, hi = ag.lo[:, rows].T[:, None, :], ag.hi[:, rows].T[:, None, :]
-    return ((wx[None] < lo) | (wx[None] > hi)) & wp[None]
+    excl: np.ndarray = ((wx[None] < lo) | (wx[None] > hi)) & wp[None]
+    return excl
 
 
 def relevance_array(alex: Alex) -> np.ndarray:
@@ -145,7 +149,7 @@ def ambiguities(alex: Alex, max_pairs: int = 100) -> Ambiguities:
         rows = slice(start, min(n, start + _CHUNK))
         inside[rows] = ~_membership(ag, wx, wp, rows).any(axis=2)
     lo, hi, act = ag.lo[:, :n], ag.hi[:, :n], ag.action[:n]
-    pairs = []
+    pairs: list[tuple[int, int, int]] = []  # (-demonstrations inside, row a, row b)
     for i in range(n - 1):
         j = np.arange(i + 1, n)
         meet = (np.maximum(lo[:, i, None], lo[:, j]) <= np.minimum(hi[:, i, None], hi[:, j]))

@@ -29,9 +29,10 @@ import json
 import math
 import os
 import sqlite3
+from collections.abc import Iterable
 from dataclasses import asdict
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -80,7 +81,8 @@ def _state_json(alex: Alex) -> str:
     })
 
 
-def _write(conn: sqlite3.Connection, alex: Alex, signals, agent_ids, removed, slots) -> None:
+def _write(conn: sqlite3.Connection, alex: Alex, signals: Iterable[int],
+           agent_ids: Iterable[int], removed: Iterable[int], slots: Iterable[int]) -> None:
     sig, ag, win = alex.signal_table, alex.agent_table, alex.demo_window
     conn.executemany("INSERT OR REPLACE INTO signals VALUES (?,?,?,?,?,?)", [
         (i, sig.ids[i], sig.declared_min[i], sig.declared_max[i], _opt(sig.lo[i]),
@@ -125,7 +127,7 @@ def _restore(conn: sqlite3.Connection, alex: Alex, config: AlexConfig) -> None:
     alex._restore(config, signals, agents, demos, state)
 
 
-def legacy_config(d: dict) -> AlexConfig:
+def legacy_config(d: dict[str, Any]) -> AlexConfig:
     """The AlexConfig of a config dict stored before ``config_version`` 2, fields removed
     since accepted or refused as the module docstring says."""
     d = dict(d)
@@ -144,7 +146,7 @@ def legacy_config(d: dict) -> AlexConfig:
     return AlexConfig.from_dict(d)
 
 
-def _read_setup(conn: sqlite3.Connection):
+def _read_setup(conn: sqlite3.Connection) -> tuple[tuple[float, float], AlexConfig] | None:
     row = conn.execute("SELECT value FROM meta WHERE key='setup'").fetchone()
     if row is None:
         return None
@@ -161,7 +163,7 @@ def _read_setup(conn: sqlite3.Connection):
     return tuple(setup["action_range"]), config
 
 
-def stored_config(path) -> AlexConfig | None:
+def stored_config(path: str | os.PathLike[str]) -> AlexConfig | None:
     """The config the store at `path` was written with; None when it holds no learner yet."""
     path = Path(path)
     if not path.exists():
@@ -194,7 +196,8 @@ class SqliteStore:
             raise ValueError(f"store {self.path} was written with another config")
         _restore(self.conn, alex, config)  # the window's size, span floor: the stored ones
 
-    def commit(self, alex: Alex, signals, agents, removed, slots) -> None:
+    def commit(self, alex: Alex, signals: Iterable[int], agents: Iterable[int],
+               removed: Iterable[int], slots: Iterable[int]) -> None:
         """Write one step's changes in one transaction (returns once committed): the
         changed signal columns, changed and removed agent ids, written window slots."""
         self.conn.execute("BEGIN")
@@ -224,7 +227,7 @@ def save_to(alex: Alex, path: Path) -> None:
     os.replace(tmp, path)
 
 
-def load_from(cls, path: Path) -> Alex:
+def load_from(cls: type[Alex], path: Path) -> Alex:
     """A learner restored from ``path`` (a store or a saved file), not attached to it."""
     if not path.exists():
         raise FileNotFoundError(path)
