@@ -11,6 +11,17 @@ from .state import AgentTableView, DemoWindowView, SignalTableView
 from .views import AgentView, Ambiguities, Bound, Overlap, SignalView, Snapshot, Stats
 
 __all__ = [
-    "Alex", "AlexConfig", "Decision", "Ambiguities", "AgentView", "AgentTableView", "Bound",
-    "DemoWindowView", "Overlap", "SignalTableView", "SignalView", "Snapshot", "Stats",
+    "Alex",
+    "AlexConfig",
+    "Decision",
+    "Ambiguities",
+    "AgentView",
+    "AgentTableView",
+    "Bound",
+    "DemoWindowView",
+    "Overlap",
+    "SignalTableView",
+    "SignalView",
+    "Snapshot",
+    "Stats",
 ]

@@ -17,21 +17,35 @@ from .signals import SignalTable
 from .window import DemoWindow, inside
 
 
-def _move(agents: AgentTable, cfg: AlexConfig, span: float, s: int | np.integer[Any], r: int,
-          side: str, fb: int) -> float:
+def _move(
+    agents: AgentTable,
+    cfg: AlexConfig,
+    span: float,
+    s: int | np.integer[Any],
+    r: int,
+    side: str,
+    fb: int,
+) -> float:
     """Send AVT feedback ``fb`` to bound ``side`` ('lo'/'hi') of signal ``s`` on row ``r``."""
     val, step = getattr(agents, side), getattr(agents, "d" + side)
     last = getattr(agents, "f" + side)
     v, d = track(
-        float(val[s, r]), float(step[s, r]), int(last[s, r]), fb,
-        cfg.avt_min_step * span, cfg.avt_max_step * span, cfg.avt_increase, cfg.avt_decrease,
+        float(val[s, r]),
+        float(step[s, r]),
+        int(last[s, r]),
+        fb,
+        cfg.avt_min_step * span,
+        cfg.avt_max_step * span,
+        cfg.avt_increase,
+        cfg.avt_decrease,
     )
     val[s, r], step[s, r], last[s, r] = v, d, fb
     return v
 
 
-def choose_reduction(agents: AgentTable, sig: SignalTable, window: DemoWindow, cfg: AlexConfig,
-                     r: int, tol: float) -> tuple[int, str]:
+def choose_reduction(
+    agents: AgentTable, sig: SignalTable, window: DemoWindow, cfg: AlexConfig, r: int, tol: float
+) -> tuple[int, str]:
     """The ONE bound ``(signal, 'lo'|'hi')`` to move on wrong agent ``r``, by evidence.
 
     Count the window's demonstrations (its last ``demo_window``) of the agent's own action
@@ -68,8 +82,9 @@ def choose_reduction(agents: AgentTable, sig: SignalTable, window: DemoWindow, c
     return int(present[b % p]), ("hi" if b < p else "lo")
 
 
-def reduce(agents: AgentTable, sig: SignalTable, window: DemoWindow, cfg: AlexConfig, r: int,
-           tol: float) -> bool:
+def reduce(
+    agents: AgentTable, sig: SignalTable, window: DemoWindow, cfg: AlexConfig, r: int, tol: float
+) -> bool:
     """Reduction then suppression of wrong agent ``r``: move the chosen bound inward (AVT
     ``down`` for hi, ``up`` for lo) and clamp it just past x (by d_min) if x is still inside.
     Returns True when the agent's box became empty and it was destroyed."""
@@ -109,8 +124,11 @@ def _box(sig: SignalTable, radius: float) -> tuple[np.ndarray, np.ndarray, np.nd
     whose span is above the floor; the other signals unbounded."""
     bounded = sig.present & ~sig.degenerate()
     half = radius * sig.span
-    return np.where(bounded, sig.x - half, -np.inf), np.where(bounded, sig.x + half, np.inf), \
-        bounded
+    return (
+        np.where(bounded, sig.x - half, -np.inf),
+        np.where(bounded, sig.x + half, np.inf),
+        bounded,
+    )
 
 
 def create(agents: AgentTable, sig: SignalTable, cfg: AlexConfig, action: float) -> int:
@@ -121,8 +139,9 @@ def create(agents: AgentTable, sig: SignalTable, cfg: AlexConfig, action: float)
     return agents.add(action, cfg.initial_utility, lo, hi, step, step)
 
 
-def covers_other(agents: AgentTable, window: DemoWindow, cfg: AlexConfig, r: int,
-                 tol: float) -> bool:
+def covers_other(
+    agents: AgentTable, window: DemoWindow, cfg: AlexConfig, r: int, tol: float
+) -> bool:
     """Whether row ``r``'s box holds one of the last ``consistency_window`` demonstrations
     of another action that saw every signal the box bounds (teaching given before a sensor
     joined does not shrink the boxes that bound it)."""
@@ -135,8 +154,9 @@ def covers_other(agents: AgentTable, window: DemoWindow, cfg: AlexConfig, r: int
     return bool(inside(wx[other], wp[other], agents.lo[:, r], agents.hi[:, r]).any())
 
 
-def consistent_expand(agents: AgentTable, sig: SignalTable, window: DemoWindow,
-                      cfg: AlexConfig, r: int, tol: float) -> bool:
+def consistent_expand(
+    agents: AgentTable, sig: SignalTable, window: DemoWindow, cfg: AlexConfig, r: int, tol: float
+) -> bool:
     """:func:`expand` of row ``r``, undone (returning False) when the grown box would hold a
     remembered demonstration of another action (AlexConfig.boxes='consistent')."""
     saved = agents.row_bounds(r)
@@ -147,8 +167,14 @@ def consistent_expand(agents: AgentTable, sig: SignalTable, window: DemoWindow,
     return False
 
 
-def consistent_create(agents: AgentTable, sig: SignalTable, window: DemoWindow,
-                      cfg: AlexConfig, action: float, tol: float) -> int:
+def consistent_create(
+    agents: AgentTable,
+    sig: SignalTable,
+    window: DemoWindow,
+    cfg: AlexConfig,
+    action: float,
+    tol: float,
+) -> int:
     """:func:`create`, its radius halved (not below the AVT step floor) until the box holds
     no remembered demonstration of another action; returns the row."""
     r = create(agents, sig, cfg, action)

@@ -32,6 +32,8 @@ def _down32(a: np.ndarray) -> np.ndarray:
 
 def _up32(a: np.ndarray) -> np.ndarray:
     return np.nextafter(a.astype(_F32), _F32(_INF))
+
+
 _ROW_FIELDS = ("ids", "action", "utility", "n_valid", "n_right", "n_wrong")
 
 
@@ -114,8 +116,16 @@ class AgentTable:
         """Append one signal column, unbounded on every existing agent."""
         self._alloc(self.cap, self.m + 1)
 
-    def add(self, action: float, utility: float, lo: npt.ArrayLike, hi: npt.ArrayLike,
-            dlo: npt.ArrayLike, dhi: npt.ArrayLike, agent_id: int | None = None) -> int:
+    def add(
+        self,
+        action: float,
+        utility: float,
+        lo: npt.ArrayLike,
+        hi: npt.ArrayLike,
+        dlo: npt.ArrayLike,
+        dhi: npt.ArrayLike,
+        agent_id: int | None = None,
+    ) -> int:
         """Append an agent (bounds are length-m vectors) and return its row."""
         if self.n == self.cap:
             self._alloc(self.cap * 2, self.m)
@@ -226,8 +236,9 @@ class AgentTable:
         """Rows whose box widened by each bound's AVT step contains x."""
         return self._inside("e", xa, xb)
 
-    def distance(self, x0: np.ndarray, weight: np.ndarray,
-                 rows: np.ndarray | None = None) -> np.ndarray:
+    def distance(
+        self, x0: np.ndarray, weight: np.ndarray, rows: np.ndarray | None = None
+    ) -> np.ndarray:
         """Squared normalised distance from x to each box (all rows, or ``rows`` only).
 
         Per signal ``max(lo - x, x - hi, 0) / span`` over present signals, squared and summed

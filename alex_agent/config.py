@@ -9,8 +9,14 @@ from dataclasses import dataclass, field
 from typing import Any
 
 
-def _number(lo: float | None = None, hi: float | None = None, *, lo_open: bool = True,
-            hi_open: bool = False, integer: bool = False) -> dict[str, Any]:
+def _number(
+    lo: float | None = None,
+    hi: float | None = None,
+    *,
+    lo_open: bool = True,
+    hi_open: bool = False,
+    integer: bool = False,
+) -> dict[str, Any]:
     """Field metadata: the allowed interval (``lo_open``: lo excluded, ``hi_open``: hi
     excluded) and whether the value is an integer."""
     return {"lo": lo, "hi": hi, "lo_open": lo_open, "hi_open": hi_open, "integer": integer}
@@ -79,16 +85,17 @@ class AlexConfig:
     # demonstrations remembered for boxes='consistent' (the window then keeps
     # max(demo_window, this); reduction evidence and the diagnostics still use the last
     # demo_window)
-    consistency_window: int = field(default=2000,
-                                    metadata=_number(1, lo_open=False, integer=True))
+    consistency_window: int = field(default=2000, metadata=_number(1, lo_open=False, integer=True))
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
             object.__setattr__(self, f.name, _checked(f, getattr(self, f.name)))
         if not self.avt_min_step <= self.avt_initial_step <= self.avt_max_step:
-            raise ValueError("AlexConfig: need avt_min_step <= avt_initial_step <= avt_max_step,"
-                             f" got {self.avt_min_step}, {self.avt_initial_step}, "
-                             f"{self.avt_max_step}")
+            raise ValueError(
+                "AlexConfig: need avt_min_step <= avt_initial_step <= avt_max_step,"
+                f" got {self.avt_min_step}, {self.avt_initial_step}, "
+                f"{self.avt_max_step}"
+            )
 
     @property
     def window_capacity(self) -> int:
@@ -110,8 +117,10 @@ class AlexConfig:
         names = {f.name for f in dataclasses.fields(cls)}
         unknown = sorted(k for k in d if k not in names)
         if unknown:
-            raise ValueError(f"AlexConfig: unknown field(s) {', '.join(map(repr, unknown))}; "
-                             f"the fields are {', '.join(sorted(names))}")
+            raise ValueError(
+                f"AlexConfig: unknown field(s) {', '.join(map(repr, unknown))}; "
+                f"the fields are {', '.join(sorted(names))}"
+            )
         return cls(**d)
 
     def to_json(self) -> str:
@@ -134,8 +143,9 @@ def _checked(f: dataclasses.Field[Any], v: Any) -> Any:
     meta = f.metadata
     if "choices" in meta:
         if v not in meta["choices"]:
-            raise ValueError(f"AlexConfig.{f.name}: {v!r} is not one of "
-                             f"{', '.join(map(repr, meta['choices']))}")
+            raise ValueError(
+                f"AlexConfig.{f.name}: {v!r} is not one of {', '.join(map(repr, meta['choices']))}"
+            )
         return v
     if isinstance(v, bool) or not isinstance(v, int | float):
         raise ValueError(f"AlexConfig.{f.name}: {v!r} is not a number")
@@ -149,9 +159,11 @@ def _checked(f: dataclasses.Field[Any], v: Any) -> Any:
             raise ValueError(f"AlexConfig.{f.name}: {v!r} is not finite")
     lo, hi = meta["lo"], meta["hi"]
     if lo is not None and (v <= lo if meta["lo_open"] else v < lo):
-        raise ValueError(f"AlexConfig.{f.name}: {v!r} must be {'>' if meta['lo_open'] else '>='}"
-                         f" {lo}")
+        raise ValueError(
+            f"AlexConfig.{f.name}: {v!r} must be {'>' if meta['lo_open'] else '>='} {lo}"
+        )
     if hi is not None and (v >= hi if meta["hi_open"] else v > hi):
-        raise ValueError(f"AlexConfig.{f.name}: {v!r} must be {'<' if meta['hi_open'] else '<='}"
-                         f" {hi}")
+        raise ValueError(
+            f"AlexConfig.{f.name}: {v!r} must be {'<' if meta['hi_open'] else '<='} {hi}"
+        )
     return v

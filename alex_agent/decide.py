@@ -27,7 +27,7 @@ def n_bounded(agents: AgentTable, rows: np.ndarray | None, sig: SignalTable) -> 
     ``rows=None``: every agent, on slices of the tables (no fancy indexing: the deciders'
     per-tick cost)."""
     if rows is None:
-        lo, hi = agents.lo[:, :agents.n], agents.hi[:, :agents.n]
+        lo, hi = agents.lo[:, : agents.n], agents.hi[:, : agents.n]
         if not sig.present.all():
             lo, hi = lo[sig.present], hi[sig.present]
     else:
@@ -104,8 +104,9 @@ def nearest(agents: AgentTable, sig: SignalTable, rows: np.ndarray | None = None
     return oldest(agents, best)
 
 
-def fallback(agents: AgentTable, sig: SignalTable, mode: str = "nearest",
-             among: np.ndarray | None = None) -> int | None:
+def fallback(
+    agents: AgentTable, sig: SignalTable, mode: str = "nearest", among: np.ndarray | None = None
+) -> int | None:
     """Row whose action to output when no agent is valid (AlexConfig.fallback).
 
     ``nearest``: :func:`nearest` (extensible agents first; the spec). ``nearest-all``: the

@@ -24,8 +24,12 @@ def _num(v: float) -> float | None:
 def signal_views(sig: SignalTable | SignalTableView) -> list[SignalView]:
     return [
         SignalView(
-            id=sid, declared_min=sig.declared_min[i], declared_max=sig.declared_max[i],
-            min=_num(sig.lo[i]), max=_num(sig.hi[i]), span=float(sig.span[i]),
+            id=sid,
+            declared_min=sig.declared_min[i],
+            declared_max=sig.declared_max[i],
+            min=_num(sig.lo[i]),
+            max=_num(sig.hi[i]),
+            span=float(sig.span[i]),
         )
         for i, sid in enumerate(sig.ids)
     ]
@@ -34,9 +38,13 @@ def signal_views(sig: SignalTable | SignalTableView) -> list[SignalView]:
 def stats(alex: Alex) -> Stats:
     c, n = alex.counters, alex.n_agents
     return Stats(
-        ticks=c.ticks, demonstrations=c.demonstrations, agreements=c.agreements,
-        agents_created=c.agents_created, agents_destroyed=c.agents_destroyed,
-        n_agents=n, n_signals=alex.signal_table.m,
+        ticks=c.ticks,
+        demonstrations=c.demonstrations,
+        agreements=c.agreements,
+        agents_created=c.agents_created,
+        agents_destroyed=c.agents_destroyed,
+        n_agents=n,
+        n_signals=alex.signal_table.m,
         agreement_rate=c.agreements / c.demonstrations if c.demonstrations else None,
         agents_per_demonstration=n / c.demonstrations if c.demonstrations else None,
     )
@@ -52,18 +60,28 @@ def snapshot(alex: Alex) -> Snapshot:
         for s, sid in enumerate(ids):
             lo_v, hi_v = _num(lo[r][s]), _num(hi[r][s])
             bounds[sid] = Bound(
-                lo=lo_v, hi=hi_v,
+                lo=lo_v,
+                hi=hi_v,
                 step_lo=None if lo_v is None else dlo[r][s],
                 step_hi=None if hi_v is None else dhi[r][s],
             )
-        views.append(AgentView(
-            id=int(ag.ids[r]), action=float(ag.action[r]), utility=float(ag.utility[r]),
-            times_valid=int(ag.n_valid[r]), times_right=int(ag.n_right[r]),
-            times_wrong=int(ag.n_wrong[r]), bounds=bounds,
-        ))
+        views.append(
+            AgentView(
+                id=int(ag.ids[r]),
+                action=float(ag.action[r]),
+                utility=float(ag.utility[r]),
+                times_valid=int(ag.n_valid[r]),
+                times_right=int(ag.n_right[r]),
+                times_wrong=int(ag.n_wrong[r]),
+                bounds=bounds,
+            )
+        )
     return Snapshot(
-        action_range=alex.action_range, action_tolerance=alex.tolerance,
-        signals=signal_views(sig), agents=views, stats=stats(alex),
+        action_range=alex.action_range,
+        action_tolerance=alex.tolerance,
+        signals=signal_views(sig),
+        agents=views,
+        stats=stats(alex),
     )
 
 
@@ -73,8 +91,7 @@ def _recent(alex: Alex) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return alex.demo_window.recent(alex.config.demo_window)
 
 
-def _membership(ag: AgentTableView, wx: np.ndarray, wp: np.ndarray,
-                rows: slice) -> np.ndarray:
+def _membership(ag: AgentTableView, wx: np.ndarray, wp: np.ndarray, rows: slice) -> np.ndarray:
     """``excl[c, k, m]``: demo k lies outside agent c's interval on signal m (and has it)."""
     lo, hi = ag.lo[:, rows].T[:, None, :], ag.hi[:, rows].T[:, None, :]
     excl: np.ndarray = ((wx[None] < lo) | (wx[None] > hi)) & wp[None]
@@ -152,7 +169,7 @@ def ambiguities(alex: Alex, max_pairs: int = 100) -> Ambiguities:
     pairs: list[tuple[int, int, int]] = []  # (-demonstrations inside, row a, row b)
     for i in range(n - 1):
         j = np.arange(i + 1, n)
-        meet = (np.maximum(lo[:, i, None], lo[:, j]) <= np.minimum(hi[:, i, None], hi[:, j]))
+        meet = np.maximum(lo[:, i, None], lo[:, j]) <= np.minimum(hi[:, i, None], hi[:, j])
         hit = j[meet.all(axis=0) & (np.abs(act[j] - act[i]) > alex.tolerance)]
         together = inside[hit] @ inside[i]  # demonstrations inside both = inside the overlap
         pairs.extend((-int(c), i, int(b)) for c, b in zip(together, hit, strict=True))
@@ -164,14 +181,21 @@ def ambiguities(alex: Alex, max_pairs: int = 100) -> Ambiguities:
             olo, ohi = max(lo[s, a], lo[s, b]), min(hi[s, a], hi[s, b])
             if math.isfinite(olo) or math.isfinite(ohi):
                 box[sid] = Bound(lo=_num(olo), hi=_num(ohi))
-        overlaps.append(Overlap(
-            agent_a=int(ag.ids[a]), agent_b=int(ag.ids[b]), action_a=float(act[a]),
-            action_b=float(act[b]), box=box, demonstrations_inside=-neg,
-        ))
+        overlaps.append(
+            Overlap(
+                agent_a=int(ag.ids[a]),
+                agent_b=int(ag.ids[b]),
+                action_a=float(act[a]),
+                action_b=float(act[b]),
+                box=box,
+                demonstrations_inside=-neg,
+            )
+        )
     rel = relevance_array(alex)
     weights = rel / rel.max() if rel.size and rel.max() > 0 else np.ones(len(ids))
     return Ambiguities(
-        overlaps=overlaps, n_overlaps=len(pairs),
+        overlaps=overlaps,
+        n_overlaps=len(pairs),
         inconsistent_rate=inconsistent_rate(alex, weights),
         window=min(alex.demo_window.count, alex.config.demo_window),
         radius=alex.config.inconsistency_radius,

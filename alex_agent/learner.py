@@ -81,9 +81,12 @@ class Alex:
     ``ambiguities()``.
     """
 
-    def __init__(self, action_range: tuple[float, float] = (-1.0, 1.0),
-                 config: AlexConfig | None = None,
-                 store: str | os.PathLike[str] | None = None) -> None:
+    def __init__(
+        self,
+        action_range: tuple[float, float] = (-1.0, 1.0),
+        config: AlexConfig | None = None,
+        store: str | os.PathLike[str] | None = None,
+    ) -> None:
         lo, hi = (float(v) for v in action_range)
         if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
             raise ValueError(f"action_range must be finite with lo < hi, got {action_range!r}")
@@ -111,8 +114,9 @@ class Alex:
         self._window = DemoWindow(self.config.window_capacity)
 
     # -- signals ---------------------------------------------------------------------------
-    def declare_signal(self, signal_id: str, min: float | None = None,
-                       max: float | None = None) -> None:
+    def declare_signal(
+        self, signal_id: str, min: float | None = None, max: float | None = None
+    ) -> None:
         """Declare a signal (optionally its range, metadata used only to normalise)."""
         self.settle()
         bounds = [v for v in (min, max) if v is not None]
@@ -172,15 +176,17 @@ class Alex:
         return self._agents.next_id
 
     # -- the tick ---------------------------------------------------------------------------
-    def step(self, observation: Mapping[str, float],
-             tutor_action: float | None = None) -> float | None:
+    def step(
+        self, observation: Mapping[str, float], tutor_action: float | None = None
+    ) -> float | None:
         """One tick; see the class docstring. Returns the applied action or None."""
         applied = self.propose(observation, tutor_action)
         self.settle()
         return applied
 
-    def propose(self, observation: Mapping[str, float],
-                tutor_action: float | None = None) -> float | None:
+    def propose(
+        self, observation: Mapping[str, float], tutor_action: float | None = None
+    ) -> float | None:
         """The first half of `step`: decide and return the applied action, as `step` does.
         Learning the demonstration and committing the step wait for `settle()` (or for the
         next call that changes the learner), so a caller can act before paying for them."""
@@ -194,8 +200,7 @@ class Alex:
         valid_rows = agents.valid(sig.xa, sig.xb)
         cfg = self.config
         among = decide.deciders(agents, sig, cfg.deciders)
-        candidates = valid_rows if among is None else decide.restrict(valid_rows, among,
-                                                                       agents.n)
+        candidates = valid_rows if among is None else decide.restrict(valid_rows, among, agents.n)
         row = decide.best_valid(agents, candidates, sig)
         from_valid = row is not None
         if row is None:
@@ -210,8 +215,14 @@ class Alex:
                 self.counters.agreements += 1
         applied = tutor_action if tutor_action is not None else proposal
         self.last_decision = Decision(
-            self.counters.ticks, tutor_action is not None, applied, proposal, agent_id,
-            utility, from_valid, int(valid_rows.size),
+            self.counters.ticks,
+            tutor_action is not None,
+            applied,
+            proposal,
+            agent_id,
+            utility,
+            from_valid,
+            int(valid_rows.size),
         )
         self._proposed = True
         return applied
@@ -263,8 +274,9 @@ class Alex:
             target = decide.nearest(agents, sig, rows) if rows.size else None
             if cfg.boxes == "consistent":
                 window = self._window
-                if target is None or not adapt.consistent_expand(agents, sig, window, cfg,
-                                                                 target, tol):
+                if target is None or not adapt.consistent_expand(
+                    agents, sig, window, cfg, target, tol
+                ):
                     adapt.consistent_create(agents, sig, window, cfg, t, tol)
                     self.counters.agents_created += 1
             elif target is not None:
@@ -278,17 +290,27 @@ class Alex:
     def _flush(self) -> None:
         """Commit this step's changes to the store (if any), then forget the change sets."""
         if self._store is not None:
-            self._store.commit(self, self._sig.changed, self._agents.changed,
-                               self._agents.removed, self._window.changed)
+            self._store.commit(
+                self,
+                self._sig.changed,
+                self._agents.changed,
+                self._agents.removed,
+                self._window.changed,
+            )
         self._agents.changed.clear()
         self._agents.removed.clear()
         self._sig.changed.clear()
         self._window.changed.clear()
 
     # -- state writers: the store's restore and alex_agent.synthetic only -----------------
-    def _restore(self, config: AlexConfig, signals: Iterable[SignalRow],
-                 agents: Iterable[AgentRow], demos: Iterable[DemoRow],
-                 state: dict[str, Any]) -> None:
+    def _restore(
+        self,
+        config: AlexConfig,
+        signals: Iterable[SignalRow],
+        agents: Iterable[AgentRow],
+        demos: Iterable[DemoRow],
+        state: dict[str, Any],
+    ) -> None:
         """Replace the whole state by a stored one: ``signals`` rows ``(col, id,
         declared_min, declared_max, lo, hi)`` in column order, ``agents`` rows ``(id, row,
         action, utility, n_valid, n_right, n_wrong, bounds)`` in row order (``bounds``:
@@ -331,9 +353,16 @@ class Alex:
         for changes in (ag.changed, ag.removed, sig.changed, win.changed):
             changes.clear()
 
-    def _insert_agent(self, action: float, utility: float, lo: npt.ArrayLike,
-                      hi: npt.ArrayLike, dlo: npt.ArrayLike, dhi: npt.ArrayLike,
-                      n_valid: int = 0) -> int:
+    def _insert_agent(
+        self,
+        action: float,
+        utility: float,
+        lo: npt.ArrayLike,
+        hi: npt.ArrayLike,
+        dlo: npt.ArrayLike,
+        dhi: npt.ArrayLike,
+        n_valid: int = 0,
+    ) -> int:
         """Add an agent with these bounds and AVT steps (length-m vectors); returns its id.
         Not a learning step: for building exact states (``alex_agent.synthetic``)."""
         self.settle()

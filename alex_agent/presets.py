@@ -18,10 +18,17 @@ from typing import Any
 from alex_agent.config import AlexConfig
 
 SPEC = AlexConfig()
-MEMORY = AlexConfig(creation_radius=0.005, avt_initial_step=0.002, fallback="nearest-all",
-                    deciders="most-bounded")
-CONSISTENT = AlexConfig(creation_radius=0.005, avt_initial_step=0.02, fallback="nearest-all",
-                        deciders="most-bounded", covers="deciders", boxes="consistent")
+MEMORY = AlexConfig(
+    creation_radius=0.005, avt_initial_step=0.002, fallback="nearest-all", deciders="most-bounded"
+)
+CONSISTENT = AlexConfig(
+    creation_radius=0.005,
+    avt_initial_step=0.02,
+    fallback="nearest-all",
+    deciders="most-bounded",
+    covers="deciders",
+    boxes="consistent",
+)
 LEARNERS: dict[str, AlexConfig] = {"spec": SPEC, "memory": MEMORY, "consistent": CONSISTENT}
 DEFAULT_LEARNER = "consistent"
 

@@ -16,6 +16,7 @@ MAX_MAGNITUDE = 1e12
 """Larger finite values are rejected: a span of 1e308 (or an overflowing width) would
 normalise every real value of the signal to one point and poison the learner."""
 
+
 class SignalTable:
     """Signal ids in column order (append-only) with their span.
 
@@ -104,8 +105,10 @@ class SignalTable:
                 v = cast(float, value)
             elif t is int:
                 v = float(cast(int, value))
-            elif t is not bool and isinstance(value, Real | np.number) and not isinstance(
-                value, np.bool_
+            elif (
+                t is not bool
+                and isinstance(value, Real | np.number)
+                and not isinstance(value, np.bool_)
             ):
                 v = float(value)
             else:

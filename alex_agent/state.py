@@ -54,9 +54,17 @@ class SignalTableView:
 
     @classmethod
     def of(cls, sig: SignalTable) -> SignalTableView:
-        return cls(tuple(sig.ids), MappingProxyType(sig.index), tuple(sig.declared_min),
-                   tuple(sig.declared_max), read_only(sig.lo), read_only(sig.hi),
-                   read_only(sig.span), read_only(sig.x), read_only(sig.present))
+        return cls(
+            tuple(sig.ids),
+            MappingProxyType(sig.index),
+            tuple(sig.declared_min),
+            tuple(sig.declared_max),
+            read_only(sig.lo),
+            read_only(sig.hi),
+            read_only(sig.span),
+            read_only(sig.x),
+            read_only(sig.present),
+        )
 
 
 @dataclass(frozen=True, slots=True)
@@ -88,10 +96,13 @@ class AgentTableView:
     @classmethod
     def of(cls, ag: AgentTable) -> AgentTableView:
         n = ag.n
-        rows = (read_only(getattr(ag, f)[:n]) for f in
-                ("ids", "action", "utility", "n_valid", "n_right", "n_wrong"))
-        bounds = (read_only(getattr(ag, f)[:, :n]) for f in
-                  ("lo", "hi", "dlo", "dhi", "flo", "fhi"))
+        rows = (
+            read_only(getattr(ag, f)[:n])
+            for f in ("ids", "action", "utility", "n_valid", "n_right", "n_wrong")
+        )
+        bounds = (
+            read_only(getattr(ag, f)[:, :n]) for f in ("lo", "hi", "dlo", "dhi", "flo", "fhi")
+        )
         return cls(n, ag.m, ag.next_id, MappingProxyType(ag.row_of), *rows, *bounds)
 
 
@@ -122,5 +133,6 @@ class DemoWindowView:
 
     @classmethod
     def of(cls, win: DemoWindow) -> DemoWindowView:
-        return cls(win.size, win.seq, read_only(win.x), read_only(win.present),
-                   read_only(win.action))
+        return cls(
+            win.size, win.seq, read_only(win.x), read_only(win.present), read_only(win.action)
+        )

@@ -69,36 +69,82 @@ def _connect(path: Path, wal: bool) -> sqlite3.Connection:
 
 
 def _setup_json(alex: Alex) -> str:
-    return json.dumps({"format": FORMAT, "action_range": list(alex.action_range),
-                       "config_version": CONFIG_VERSION, "config": alex.config.to_dict()})
+    return json.dumps(
+        {
+            "format": FORMAT,
+            "action_range": list(alex.action_range),
+            "config_version": CONFIG_VERSION,
+            "config": alex.config.to_dict(),
+        }
+    )
 
 
 def _state_json(alex: Alex) -> str:
     d = alex.last_decision
-    return json.dumps({
-        "counters": asdict(alex.counters), "next_id": alex.agent_table.next_id,
-        "window_seq": alex.demo_window.seq, "last_decision": None if d is None else asdict(d),
-    })
+    return json.dumps(
+        {
+            "counters": asdict(alex.counters),
+            "next_id": alex.agent_table.next_id,
+            "window_seq": alex.demo_window.seq,
+            "last_decision": None if d is None else asdict(d),
+        }
+    )
 
 
-def _write(conn: sqlite3.Connection, alex: Alex, signals: Iterable[int],
-           agent_ids: Iterable[int], removed: Iterable[int], slots: Iterable[int]) -> None:
+def _write(
+    conn: sqlite3.Connection,
+    alex: Alex,
+    signals: Iterable[int],
+    agent_ids: Iterable[int],
+    removed: Iterable[int],
+    slots: Iterable[int],
+) -> None:
     sig, ag, win = alex.signal_table, alex.agent_table, alex.demo_window
-    conn.executemany("INSERT OR REPLACE INTO signals VALUES (?,?,?,?,?,?)", [
-        (i, sig.ids[i], sig.declared_min[i], sig.declared_max[i], _opt(sig.lo[i]),
-         _opt(sig.hi[i])) for i in sorted(signals)])
+    conn.executemany(
+        "INSERT OR REPLACE INTO signals VALUES (?,?,?,?,?,?)",
+        [
+            (
+                i,
+                sig.ids[i],
+                sig.declared_min[i],
+                sig.declared_max[i],
+                _opt(sig.lo[i]),
+                _opt(sig.hi[i]),
+            )
+            for i in sorted(signals)
+        ],
+    )
     conn.executemany("DELETE FROM agents WHERE id=?", [(a,) for a in removed])
     rows = []
     for aid in agent_ids:
         r = ag.row_of[aid]
-        blob = np.stack([ag.lo[:, r], ag.hi[:, r], ag.dlo[:, r], ag.dhi[:, r],
-                         ag.flo[:, r], ag.fhi[:, r]]).astype(np.float64).tobytes()
-        rows.append((aid, r, float(ag.action[r]), float(ag.utility[r]), int(ag.n_valid[r]),
-                     int(ag.n_right[r]), int(ag.n_wrong[r]), blob))
+        blob = (
+            np.stack(
+                [ag.lo[:, r], ag.hi[:, r], ag.dlo[:, r], ag.dhi[:, r], ag.flo[:, r], ag.fhi[:, r]]
+            )
+            .astype(np.float64)
+            .tobytes()
+        )
+        rows.append(
+            (
+                aid,
+                r,
+                float(ag.action[r]),
+                float(ag.utility[r]),
+                int(ag.n_valid[r]),
+                int(ag.n_right[r]),
+                int(ag.n_wrong[r]),
+                blob,
+            )
+        )
     conn.executemany("INSERT OR REPLACE INTO agents VALUES (?,?,?,?,?,?,?,?)", rows)
-    conn.executemany("INSERT OR REPLACE INTO demos VALUES (?,?,?,?)", [
-        (s, float(win.action[s]), win.x[s].tobytes(), win.present[s].tobytes())
-        for s in sorted(slots)])
+    conn.executemany(
+        "INSERT OR REPLACE INTO demos VALUES (?,?,?,?)",
+        [
+            (s, float(win.action[s]), win.x[s].tobytes(), win.present[s].tobytes())
+            for s in sorted(slots)
+        ],
+    )
     conn.execute("INSERT OR REPLACE INTO meta VALUES ('state', ?)", (_state_json(alex),))
 
 
@@ -108,21 +154,34 @@ def _write_all(conn: sqlite3.Connection, alex: Alex) -> None:
     conn.execute("DELETE FROM demos")
     conn.execute("INSERT OR REPLACE INTO meta VALUES ('setup', ?)", (_setup_json(alex),))
     ag = alex.agent_table
-    _write(conn, alex, range(alex.signal_table.m), ag.ids.tolist(), (),
-           range(alex.demo_window.count))
+    _write(
+        conn, alex, range(alex.signal_table.m), ag.ids.tolist(), (), range(alex.demo_window.count)
+    )
     conn.execute("COMMIT")
 
 
 def _restore(conn: sqlite3.Connection, alex: Alex, config: AlexConfig) -> None:
     """Load every table of ``conn`` into ``alex`` (its state is replaced)."""
     signals = conn.execute("SELECT * FROM signals ORDER BY col").fetchall()
-    agents = [(aid, row, action, utility, nv, nr, nw,
-               np.frombuffer(blob, dtype=np.float64).reshape(6, -1))
-              for aid, row, action, utility, nv, nr, nw, blob in conn.execute(
-                  "SELECT * FROM agents ORDER BY row")]
-    demos = [(slot, action, np.frombuffer(x, dtype=np.float64),
-              np.frombuffer(present, dtype=bool))
-             for slot, action, x, present in conn.execute("SELECT * FROM demos")]
+    agents = [
+        (
+            aid,
+            row,
+            action,
+            utility,
+            nv,
+            nr,
+            nw,
+            np.frombuffer(blob, dtype=np.float64).reshape(6, -1),
+        )
+        for aid, row, action, utility, nv, nr, nw, blob in conn.execute(
+            "SELECT * FROM agents ORDER BY row"
+        )
+    ]
+    demos = [
+        (slot, action, np.frombuffer(x, dtype=np.float64), np.frombuffer(present, dtype=bool))
+        for slot, action, x, present in conn.execute("SELECT * FROM demos")
+    ]
     state = json.loads(conn.execute("SELECT value FROM meta WHERE key='state'").fetchone()[0])
     alex._restore(config, signals, agents, demos, state)
 
@@ -133,16 +192,22 @@ def legacy_config(d: dict[str, Any]) -> AlexConfig:
     d = dict(d)
     winner = d.pop("winner", "utility")
     if winner != "utility":
-        raise ValueError(f"the stored config has winner={winner!r}, a removed variant "
-                         "(only the highest-utility winner remains)")
+        raise ValueError(
+            f"the stored config has winner={winner!r}, a removed variant "
+            "(only the highest-utility winner remains)"
+        )
     d.pop("fallback_k", None)
     demos = d.pop("consistency_demos", "all")
     if demos != "seen" and d.get("boxes") == "consistent":
-        raise ValueError(f"the stored config has consistency_demos={demos!r} with "
-                         "boxes='consistent', a removed variant (only 'seen' remains)")
+        raise ValueError(
+            f"the stored config has consistency_demos={demos!r} with "
+            "boxes='consistent', a removed variant (only 'seen' remains)"
+        )
     if d.get("fallback") in ("vote", "hold"):
-        raise ValueError(f"the stored config has fallback={d['fallback']!r}, a removed "
-                         "variant (only 'nearest' and 'nearest-all' remain)")
+        raise ValueError(
+            f"the stored config has fallback={d['fallback']!r}, a removed "
+            "variant (only 'nearest' and 'nearest-all' remain)"
+        )
     return AlexConfig.from_dict(d)
 
 
@@ -196,8 +261,14 @@ class SqliteStore:
             raise ValueError(f"store {self.path} was written with another config")
         _restore(self.conn, alex, config)  # the window's size, span floor: the stored ones
 
-    def commit(self, alex: Alex, signals: Iterable[int], agents: Iterable[int],
-               removed: Iterable[int], slots: Iterable[int]) -> None:
+    def commit(
+        self,
+        alex: Alex,
+        signals: Iterable[int],
+        agents: Iterable[int],
+        removed: Iterable[int],
+        slots: Iterable[int],
+    ) -> None:
         """Write one step's changes in one transaction (returns once committed): the
         changed signal columns, changed and removed agent ids, written window slots."""
         self.conn.execute("BEGIN")

@@ -10,8 +10,13 @@ import numpy as np
 from .learner import Alex
 
 
-def place_agent(alex: Alex, action: float, utility: float, box: dict[str, tuple[float, float]],
-                step: float = 0.2) -> int:
+def place_agent(
+    alex: Alex,
+    action: float,
+    utility: float,
+    box: dict[str, tuple[float, float]],
+    step: float = 0.2,
+) -> int:
     """Add an agent bounded on the signals of ``box`` (id -> (lo, hi); the others unbounded),
     AVT steps ``step`` on its bounds, without a learning step. Returns its id."""
     sig = alex.signal_table
@@ -49,8 +54,15 @@ def populate_random(
     step = np.full(n_signals, cfg.avt_initial_step)
     for a in range(n_agents):
         action, utility = float(rng.choice(actions)), float(rng.uniform(0.2, 1.0))
-        alex._insert_agent(action, utility, centre[a] - half[a], centre[a] + half[a], step,
-                           step, n_valid=int(rng.integers(0, 50)))
+        alex._insert_agent(
+            action,
+            utility,
+            centre[a] - half[a],
+            centre[a] + half[a],
+            step,
+            step,
+            n_valid=int(rng.integers(0, 50)),
+        )
     alex.counters.agents_created += n_agents
     present = np.ones(n_signals, bool)
     for _ in range(cfg.demo_window if demos is None else demos):

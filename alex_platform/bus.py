@@ -80,8 +80,9 @@ class Bus(ABC):
     def declare_token(self, key: str) -> Handle: ...
 
     @abstractmethod
-    def subscribe_liveliness(self, key_expr: str, callback: LivelinessCallback,
-                             history: bool = True) -> Handle: ...
+    def subscribe_liveliness(
+        self, key_expr: str, callback: LivelinessCallback, history: bool = True
+    ) -> Handle: ...
 
     @abstractmethod
     def alive(self, key_expr: str, timeout: float = 1.0) -> list[str]:
@@ -91,8 +92,9 @@ class Bus(ABC):
     def declare_queryable(self, key_expr: str, handler: QueryHandler) -> Handle: ...
 
     @abstractmethod
-    def get(self, selector: str, payload: bytes | None = None,
-            timeout: float = 2.0) -> list[Message]: ...
+    def get(
+        self, selector: str, payload: bytes | None = None, timeout: float = 2.0
+    ) -> list[Message]: ...
 
     @abstractmethod
     def close(self) -> None: ...

@@ -11,9 +11,15 @@ from schemas.devices import DeviceDescription
 from schemas.keyspace import decode, key
 
 
-def describe(bus: Bus, prefix: str, device: str, rejections: Rejections | None = None,
-             timeout: float = 2.0, attempts: int = 3,
-             still_wanted: Callable[[], bool] = lambda: True) -> DeviceDescription | None:
+def describe(
+    bus: Bus,
+    prefix: str,
+    device: str,
+    rejections: Rejections | None = None,
+    timeout: float = 2.0,
+    attempts: int = 3,
+    still_wanted: Callable[[], bool] = lambda: True,
+) -> DeviceDescription | None:
     """The device's description, or None if it did not answer `attempts` times (a
     garbage answer is counted in `rejections`). Asking again matters: a device missed
     at start-up, under load, would otherwise never join the lock-step barrier."""

@@ -16,13 +16,15 @@ def setup_logging(name: str) -> logging.Logger:
     none listening, or credentials refused) logs why in one line and exits with status 2,
     with no traceback; a supervisor (compose's restart policy) tries it again."""
     level = os.environ.get("ALEX_LOG_LEVEL", "INFO").upper()
-    logging.basicConfig(level=level, stream=sys.stderr,
-                        format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    logging.basicConfig(
+        level=level, stream=sys.stderr, format="%(asctime)s %(levelname)s %(name)s: %(message)s"
+    )
     log = logging.getLogger(name)
     default_hook = sys.excepthook
 
-    def unreachable_in_one_line(kind: type[BaseException], value: BaseException,
-                                traceback: TracebackType | None) -> None:
+    def unreachable_in_one_line(
+        kind: type[BaseException], value: BaseException, traceback: TracebackType | None
+    ) -> None:
         from alex_platform.bus import BusUnreachable
 
         if not issubclass(kind, BusUnreachable):
@@ -74,8 +76,9 @@ def stop_event() -> threading.Event:
         signal.signal(number, _written_to_the_wakeup_pipe)
     parent = supervising_parent()
     if parent is not None:
-        threading.Thread(target=watch_parent, args=(parent, event), daemon=True,
-                         name="parent-watch").start()
+        threading.Thread(
+            target=watch_parent, args=(parent, event), daemon=True, name="parent-watch"
+        ).start()
     _stop = event
     return event
 
@@ -86,14 +89,12 @@ def supervising_parent() -> int | None:
     return int(raw) if raw.isdigit() and int(raw) > 1 else None
 
 
-def watch_parent(parent: int, event: threading.Event,
-                 poll_s: float = PARENT_POLL_S) -> None:
+def watch_parent(parent: int, event: threading.Event, poll_s: float = PARENT_POLL_S) -> None:
     """Set `event` once `parent` is no longer this process's parent (it ended, and the
     kernel gave this process to another)."""
     while not event.wait(poll_s):
         if os.getppid() != parent:
-            logging.getLogger(__name__).warning(
-                "launcher (pid %d) is gone; stopping", parent)
+            logging.getLogger(__name__).warning("launcher (pid %d) is gone; stopping", parent)
             event.set()
 
 
@@ -105,12 +106,14 @@ def shutdown_deadline(seconds: float, log: logging.Logger) -> threading.Timer:
     """Bound the clean-up after a stop: if closing (threads, the Zenoh session) has not
     finished in `seconds`, log it and exit at once, as a supervisor's SIGKILL would.
     Only for processes whose state is safe at any instant (devices hold none)."""
+
     def give_up() -> None:
         # no logging here: the stuck thread may hold a handler's lock; and the exit must
         # not depend on stderr, whose reader may be gone (a broken pipe)
         try:
-            os.write(2, f"{log.name}: shutdown did not finish in {seconds:.1f} s; "
-                     "exiting now\n".encode())
+            os.write(
+                2, f"{log.name}: shutdown did not finish in {seconds:.1f} s; exiting now\n".encode()
+            )
         except OSError:
             pass
         finally:

@@ -112,8 +112,9 @@ class MemoryBus(Bus):
             for callback, bus in targets:
                 bus._guard(callback, key, delta > 0)
 
-    def subscribe_liveliness(self, key_expr: str, callback: LivelinessCallback,
-                             history: bool = True) -> Handle:
+    def subscribe_liveliness(
+        self, key_expr: str, callback: LivelinessCallback, history: bool = True
+    ) -> Handle:
         handle = self._register(self.hub.liveliness, (key_expr, callback, self))
         if history:
             for alive_key in self.alive(key_expr):
@@ -127,12 +128,16 @@ class MemoryBus(Bus):
     def declare_queryable(self, key_expr: str, handler: QueryHandler) -> Handle:
         return self._register(self.hub.queryables, (key_expr, handler, self))
 
-    def get(self, selector: str, payload: bytes | None = None,
-            timeout: float = 2.0) -> list[Message]:
+    def get(
+        self, selector: str, payload: bytes | None = None, timeout: float = 2.0
+    ) -> list[Message]:
         key_expr = selector.split("?", 1)[0]
         with self.hub.lock:
-            targets = [(e, h, b) for e, h, b in self.hub.queryables if intersects(key_expr, e)
-                       or intersects(e, key_expr)]
+            targets = [
+                (e, h, b)
+                for e, h, b in self.hub.queryables
+                if intersects(key_expr, e) or intersects(e, key_expr)
+            ]
         replies, errors = [], []
         for expr, handler, bus in targets:
             reply_key = key_expr if "*" not in key_expr else expr

@@ -53,9 +53,14 @@ class Rejections:
             self._log.warning("rejected message #%d on %s: %s", n, key, error)
 
 
-def subscribe_typed(bus: Bus, key_expr: str, on_message: Callable[[str, WireModel], None],
-                    rejections: Rejections, received: Counter | None = None,
-                    prefix: str = DEFAULT_PREFIX) -> Handle:
+def subscribe_typed(
+    bus: Bus,
+    key_expr: str,
+    on_message: Callable[[str, WireModel], None],
+    rejections: Rejections,
+    received: Counter | None = None,
+    prefix: str = DEFAULT_PREFIX,
+) -> Handle:
     """Subscribe and deliver only payloads that decode against their key's model."""
 
     def on_raw(message: Message) -> None:
@@ -71,8 +76,13 @@ def subscribe_typed(bus: Bus, key_expr: str, on_message: Callable[[str, WireMode
     return bus.subscribe(key_expr, on_raw)
 
 
-def decode_request(key: str, payload: bytes, model: type[WireModel], rejections: Rejections,
-                   prefix: str = DEFAULT_PREFIX) -> WireModel:
+def decode_request(
+    key: str,
+    payload: bytes,
+    model: type[WireModel],
+    rejections: Rejections,
+    prefix: str = DEFAULT_PREFIX,
+) -> WireModel:
     """A queryable's request, decoded; a malformed one is counted, logged and answered
     with an error reply (`QueryRejected`), and the service goes on."""
     try:
@@ -82,9 +92,14 @@ def decode_request(key: str, payload: bytes, model: type[WireModel], rejections:
         raise QueryRejected(str(err)) from err
 
 
-def query_typed(bus: Bus, selector: str, payload: WireModel | None = None,
-                timeout: float = 2.0, prefix: str = DEFAULT_PREFIX,
-                rejections: Rejections | None = None) -> list[WireModel]:
+def query_typed(
+    bus: Bus,
+    selector: str,
+    payload: WireModel | None = None,
+    timeout: float = 2.0,
+    prefix: str = DEFAULT_PREFIX,
+    rejections: Rejections | None = None,
+) -> list[WireModel]:
     """Query and decode every reply. A malformed reply raises `MessageError`; with
     `rejections`, it is counted and logged there and left out instead (one bad replier
     among several costs only its own reply)."""

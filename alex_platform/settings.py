@@ -50,8 +50,9 @@ class BusSettings(BaseSettings):
         return comma_list(self.zenoh_connect)
 
 
-def zenoh_config_dict(settings: BusSettings, *, mode: str = "client",
-                      listen: list[str] | None = None) -> dict[str, Any]:
+def zenoh_config_dict(
+    settings: BusSettings, *, mode: str = "client", listen: list[str] | None = None
+) -> dict[str, Any]:
     """The config as a dict: multicast and gossip scouting off, explicit endpoints."""
     conf: dict[str, Any] = {
         "mode": mode,
@@ -59,18 +60,22 @@ def zenoh_config_dict(settings: BusSettings, *, mode: str = "client",
         "listen": {"endpoints": list(listen or [])},
     }
     if mode == "client":
-        conf["connect"] = {"endpoints": settings.endpoints,
-                           "timeout_ms": settings.connect_timeout_ms}
+        conf["connect"] = {
+            "endpoints": settings.endpoints,
+            "timeout_ms": settings.connect_timeout_ms,
+        }
     if mode == "router":
         conf["adminspace"] = {"enabled": True}
     if settings.zenoh_user and settings.zenoh_password:
-        conf["transport"] = {"auth": {"usrpwd": {"user": settings.zenoh_user,
-                                                 "password": settings.zenoh_password}}}
+        conf["transport"] = {
+            "auth": {"usrpwd": {"user": settings.zenoh_user, "password": settings.zenoh_password}}
+        }
     return conf
 
 
-def zenoh_config(settings: BusSettings, *, mode: str = "client",
-                 listen: list[str] | None = None) -> zenoh.Config:
+def zenoh_config(
+    settings: BusSettings, *, mode: str = "client", listen: list[str] | None = None
+) -> zenoh.Config:
     """Build the `zenoh.Config` of a service (imported lazily: unit tests need no zenoh)."""
     import zenoh
 

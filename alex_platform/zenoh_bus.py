@@ -53,14 +53,21 @@ class ZenohBus(Bus):
         try:
             self.session = zenoh.open(config)
         except zenoh.ZError as err:
-            who = (f" as user {s.zenoh_user!r}" if s.zenoh_user and s.zenoh_password
-                   else " without credentials")
-            tls = (", and is its certificate signed by the root_ca_certificate of "
-                   "ALEX_ZENOH_CONFIG" if any(e.startswith("tls/") for e in s.endpoints) else "")
+            who = (
+                f" as user {s.zenoh_user!r}"
+                if s.zenoh_user and s.zenoh_password
+                else " without credentials"
+            )
+            tls = (
+                ", and is its certificate signed by the root_ca_certificate of ALEX_ZENOH_CONFIG"
+                if any(e.startswith("tls/") for e in s.endpoints)
+                else ""
+            )
             raise BusUnreachable(
                 f"no router at {s.zenoh_connect} took the session{who} within "
                 f"{s.connect_timeout_ms} ms: is it running, does it accept these "
-                f"credentials (ALEX_ZENOH_USER, ALEX_ZENOH_PASSWORD){tls}? ({err})") from None
+                f"credentials (ALEX_ZENOH_USER, ALEX_ZENOH_PASSWORD){tls}? ({err})"
+            ) from None
         self._handles: list[_ZenohHandle] = []
         self._closed = False
 
@@ -78,8 +85,9 @@ class ZenohBus(Bus):
     def subscribe(self, key_expr: str, callback: MessageCallback) -> Handle:
         def on_sample(sample: zenoh.Sample) -> None:
             if sample.kind == zenoh.SampleKind.PUT:
-                message = Message(str(sample.key_expr), sample.payload.to_bytes(),
-                                  str(sample.encoding))
+                message = Message(
+                    str(sample.key_expr), sample.payload.to_bytes(), str(sample.encoding)
+                )
                 self._guard(callback, message)
 
         return self._track(self.session.declare_subscriber(key_expr, on_sample))
@@ -87,13 +95,15 @@ class ZenohBus(Bus):
     def declare_token(self, key: str) -> Handle:
         return self._track(self.session.liveliness().declare_token(key))
 
-    def subscribe_liveliness(self, key_expr: str, callback: LivelinessCallback,
-                             history: bool = True) -> Handle:
+    def subscribe_liveliness(
+        self, key_expr: str, callback: LivelinessCallback, history: bool = True
+    ) -> Handle:
         def on_sample(sample: zenoh.Sample) -> None:
             self._guard(callback, str(sample.key_expr), sample.kind == zenoh.SampleKind.PUT)
 
-        subscriber = self.session.liveliness().declare_subscriber(key_expr, on_sample,
-                                                                  history=history)
+        subscriber = self.session.liveliness().declare_subscriber(
+            key_expr, on_sample, history=history
+        )
         return self._track(subscriber)
 
     def alive(self, key_expr: str, timeout: float = 1.0) -> list[str]:
@@ -116,15 +126,17 @@ class ZenohBus(Bus):
 
         return self._track(self.session.declare_queryable(key_expr, on_query))
 
-    def get(self, selector: str, payload: bytes | None = None,
-            timeout: float = 2.0) -> list[Message]:
+    def get(
+        self, selector: str, payload: bytes | None = None, timeout: float = 2.0
+    ) -> list[Message]:
         replies = self.session.get(selector, payload=payload, timeout=timeout)
         out, errors = [], []
         for reply in replies:
             if reply.ok is not None:
                 sample = reply.ok
-                out.append(Message(str(sample.key_expr), sample.payload.to_bytes(),
-                                   str(sample.encoding)))
+                out.append(
+                    Message(str(sample.key_expr), sample.payload.to_bytes(), str(sample.encoding))
+                )
             elif reply.err is not None and str(reply.err.encoding) == str(_REJECTED):
                 errors.append(reply.err.payload.to_bytes().decode("utf-8", "replace"))
         return answered_or_rejected(out, errors)

@@ -65,8 +65,11 @@ def time_steps(learner, obs, tutor, budget_s: float, min_steps: int = 5) -> list
 
 def summary(ts: list[float]) -> dict:
     a = np.asarray(ts) * 1e6
-    return {"median_us": float(np.median(a)), "p99_us": float(np.percentile(a, 99)),
-            "steps": int(a.size)}
+    return {
+        "median_us": float(np.median(a)),
+        "p99_us": float(np.percentile(a, 99)),
+        "steps": int(a.size),
+    }
 
 
 def build(n: int, m: int, seed: int, config=None, demos: int | None = None):
@@ -77,8 +80,11 @@ def build(n: int, m: int, seed: int, config=None, demos: int | None = None):
 
 
 def steps_per_mode(quick: bool) -> dict[str, int]:
-    return {"exploit": 300 if quick else 2000, "exploit-miss": 100 if quick else 600,
-            "tutor": 100 if quick else 600}
+    return {
+        "exploit": 300 if quick else 2000,
+        "exploit-miss": 100 if quick else 600,
+        "tutor": 100 if quick else 600,
+    }
 
 
 def run_default(quick: bool, seed: int) -> list[dict]:
@@ -92,13 +98,24 @@ def run_default(quick: bool, seed: int) -> list[dict]:
             for mode, n in k.items():
                 obs = observations(alex, ids, rng, n, mode)
                 tutor = rng.choice(ACTIONS, n).tolist() if mode == "tutor" else None
-                t = summary(time_steps(alex if tutor else copy.deepcopy(alex), obs, tutor,
-                                       budget_s=1e9))
-                rows.append({"learner": name, "agents": 1000, "signals": m, "mode": mode,
-                             "window": config.window_capacity, "alex": t})
-                print(f"default {name:<10} 1000 {m:>3} {mode:<13} window "
-                      f"{config.window_capacity:>4}  median {t['median_us']:8.1f} us  "
-                      f"p99 {t['p99_us']:8.1f} us")
+                t = summary(
+                    time_steps(alex if tutor else copy.deepcopy(alex), obs, tutor, budget_s=1e9)
+                )
+                rows.append(
+                    {
+                        "learner": name,
+                        "agents": 1000,
+                        "signals": m,
+                        "mode": mode,
+                        "window": config.window_capacity,
+                        "alex": t,
+                    }
+                )
+                print(
+                    f"default {name:<10} 1000 {m:>3} {mode:<13} window "
+                    f"{config.window_capacity:>4}  median {t['median_us']:8.1f} us  "
+                    f"p99 {t['p99_us']:8.1f} us"
+                )
     return rows
 
 
@@ -114,14 +131,23 @@ def run(quick: bool, seed: int) -> list[dict]:
             for mode, k in steps.items():
                 obs = observations(alex, ids, rng, k, mode)
                 tutor = rng.choice(ACTIONS, k).tolist() if mode == "tutor" else None
-                mine = summary(time_steps(alex if tutor else copy.deepcopy(alex), obs, tutor,
-                                          budget_s=1e9))
+                mine = summary(
+                    time_steps(alex if tutor else copy.deepcopy(alex), obs, tutor, budget_s=1e9)
+                )
                 theirs = summary(time_steps(ref, obs, tutor, budget_s=ref_budget))
                 sc = summary(time_steps(short, obs, tutor, budget_s=ref_budget))
-                rows.append({"agents": n, "signals": m, "mode": mode, "alex": mine,
-                             "reference": theirs, "reference_short_circuit": sc,
-                             "speedup": theirs["median_us"] / mine["median_us"],
-                             "speedup_short_circuit": sc["median_us"] / mine["median_us"]})
+                rows.append(
+                    {
+                        "agents": n,
+                        "signals": m,
+                        "mode": mode,
+                        "alex": mine,
+                        "reference": theirs,
+                        "reference_short_circuit": sc,
+                        "speedup": theirs["median_us"] / mine["median_us"],
+                        "speedup_short_circuit": sc["median_us"] / mine["median_us"],
+                    }
+                )
                 print_row(rows[-1])
     return rows
 
@@ -146,21 +172,32 @@ def run_store(quick: bool, seed: int) -> list[dict]:
                     ts.append(time.perf_counter() - t0)
                 stored.close()
                 with_store = summary(ts)
-                rows.append({"agents": n, "signals": m, "mode": mode, "without_store": plain_t,
-                             "with_store": with_store,
-                             "store_cost_us": with_store["median_us"] - plain_t["median_us"]})
+                rows.append(
+                    {
+                        "agents": n,
+                        "signals": m,
+                        "mode": mode,
+                        "without_store": plain_t,
+                        "with_store": with_store,
+                        "store_cost_us": with_store["median_us"] - plain_t["median_us"],
+                    }
+                )
                 r = rows[-1]
-                print(f"store {n:>6} {m:>3} {mode:<8} without {plain_t['median_us']:8.1f} us"
-                      f"  with {with_store['median_us']:8.1f} us (p99 {with_store['p99_us']:.0f})"
-                      f"  cost {r['store_cost_us']:7.1f} us/step")
+                print(
+                    f"store {n:>6} {m:>3} {mode:<8} without {plain_t['median_us']:8.1f} us"
+                    f"  with {with_store['median_us']:8.1f} us (p99 {with_store['p99_us']:.0f})"
+                    f"  cost {r['store_cost_us']:7.1f} us/step"
+                )
     return rows
 
 
 def print_row(r: dict) -> None:
     a, b, c = r["alex"], r["reference"], r["reference_short_circuit"]
-    print(f"{r['agents']:>6} {r['signals']:>3} {r['mode']:<13} {a['median_us']:9.1f} "
-          f"{a['p99_us']:9.1f} {b['median_us']:11.1f} {b['p99_us']:11.1f} {r['speedup']:8.1f}x "
-          f"{c['median_us']:11.1f} {r['speedup_short_circuit']:8.1f}x")
+    print(
+        f"{r['agents']:>6} {r['signals']:>3} {r['mode']:<13} {a['median_us']:9.1f} "
+        f"{a['p99_us']:9.1f} {b['median_us']:11.1f} {b['p99_us']:11.1f} {r['speedup']:8.1f}x "
+        f"{c['median_us']:11.1f} {r['speedup_short_circuit']:8.1f}x"
+    )
 
 
 def targets(rows: list[dict]) -> dict:
@@ -179,15 +216,25 @@ def main(argv=None) -> int:
     p.add_argument("--out", type=Path, default=Path("benchmarks/results/alex.json"))
     p.add_argument("--seed", type=int, default=0)
     args = p.parse_args(argv)
-    print(f"{'agents':>6} {'sig':>3} {'mode':<13} {'alex med':>9} {'alex p99':>9} "
-          f"{'ref med':>11} {'ref p99':>11} {'speedup':>9} {'ref-sc med':>11} {'speedup':>9}"
-          "   (microseconds per step; ref-sc: short-circuit reference)")
+    print(
+        f"{'agents':>6} {'sig':>3} {'mode':<13} {'alex med':>9} {'alex p99':>9} "
+        f"{'ref med':>11} {'ref p99':>11} {'speedup':>9} {'ref-sc med':>11} {'speedup':>9}"
+        "   (microseconds per step; ref-sc: short-circuit reference)"
+    )
     rows = run(args.quick, args.seed)
     store = run_store(args.quick, args.seed)
     default = run_default(args.quick, args.seed)
-    result = {"quick": args.quick, "seed": args.seed, "python": sys.version.split()[0],
-              "numpy": np.__version__, "machine": platform.platform(), "steps": rows,
-              "store": store, "default_learner": default, "targets": targets(rows)}
+    result = {
+        "quick": args.quick,
+        "seed": args.seed,
+        "python": sys.version.split()[0],
+        "numpy": np.__version__,
+        "machine": platform.platform(),
+        "steps": rows,
+        "store": store,
+        "default_learner": default,
+        "targets": targets(rows),
+    }
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(result, indent=2))
     print("targets:", result["targets"])

@@ -20,8 +20,17 @@ from pathlib import Path
 from alex_platform.settings import free_port
 from services.runner.system import System
 
-SERVICES = ["router", "world", "distance", "encoders", "camera", "left-wheel", "right-wheel",
-            "door", "tutor"]
+SERVICES = [
+    "router",
+    "world",
+    "distance",
+    "encoders",
+    "camera",
+    "left-wheel",
+    "right-wheel",
+    "door",
+    "tutor",
+]
 
 
 def through_bus(episodes: int, max_ticks: int) -> dict:
@@ -29,26 +38,39 @@ def through_bus(episodes: int, max_ticks: int) -> dict:
         system = System(Path(tmp) / "run", free_port(), Path(tmp) / "services.log")
         try:
             system.up(SERVICES)
-            system.wait_alive(["service/world", "service/tutor"] + [
-                f"device/{d}" for d in SERVICES[2:-1]])
-            system.wait_world_knows({"left-wheel", "right-wheel", "door"},
-                                    {"distance", "encoders", "camera"})
+            system.wait_alive(
+                ["service/world", "service/tutor"] + [f"device/{d}" for d in SERVICES[2:-1]]
+            )
+            system.wait_world_knows(
+                {"left-wheel", "right-wheel", "door"}, {"distance", "encoders", "camera"}
+            )
             rows = []
             for seed in range(1, episodes + 1):
                 episode = system.run_episode(seed, max_ticks)
                 ticks = len(episode.truths)
-                rows.append({"seed": seed, "ticks": ticks, "wall_s": round(episode.wall_s, 3),
-                             "ticks_per_s": round(ticks / episode.wall_s, 1),
-                             "complete": episode.final.complete})
-                print(f"  seed {seed}: {ticks} ticks in {episode.wall_s:.2f} s "
-                      f"({ticks / episode.wall_s:.0f}/s), complete={episode.final.complete}",
-                      flush=True)
+                rows.append(
+                    {
+                        "seed": seed,
+                        "ticks": ticks,
+                        "wall_s": round(episode.wall_s, 3),
+                        "ticks_per_s": round(ticks / episode.wall_s, 1),
+                        "complete": episode.final.complete,
+                    }
+                )
+                print(
+                    f"  seed {seed}: {ticks} ticks in {episode.wall_s:.2f} s "
+                    f"({ticks / episode.wall_s:.0f}/s), complete={episode.final.complete}",
+                    flush=True,
+                )
         finally:
             system.close()
     total_ticks = sum(r["ticks"] for r in rows)
     total_s = sum(r["wall_s"] for r in rows)
-    return {"episodes": rows, "ticks_per_s": round(total_ticks / total_s, 1),
-            "realtime_factor": round(total_ticks / total_s / 20.0, 2)}
+    return {
+        "episodes": rows,
+        "ticks_per_s": round(total_ticks / total_s, 1),
+        "realtime_factor": round(total_ticks / total_s / 20.0, 2),
+    }
 
 
 def in_process(ticks: int = 200) -> dict:
@@ -68,8 +90,11 @@ def in_process(ticks: int = 200) -> dict:
         for frame in frames:
             detect_colours(frame)
         vision = (time.perf_counter() - t0) / len(frames)
-    return {"physics_ms": round(physics * 1e3, 3), "render_ms": round(render * 1e3, 3),
-            "opencv_ms": round(vision * 1e3, 3)}
+    return {
+        "physics_ms": round(physics * 1e3, 3),
+        "render_ms": round(render * 1e3, 3),
+        "opencv_ms": round(vision * 1e3, 3),
+    }
 
 
 def main() -> None:
@@ -83,7 +108,8 @@ def main() -> None:
     parts = in_process()
     period_ms = 1e3 / bus["ticks_per_s"]
     parts["messaging_and_scheduling_ms"] = round(
-        period_ms - parts["physics_ms"] - parts["render_ms"] - parts["opencv_ms"], 3)
+        period_ms - parts["physics_ms"] - parts["render_ms"] - parts["opencv_ms"], 3
+    )
     result = {**bus, "tick_period_ms": round(period_ms, 3), "split": parts}
     print(f"\n{'ticks/s':<28}{bus['ticks_per_s']:>10}")
     print(f"{'x real time (20 Hz)':<28}{bus['realtime_factor']:>10}")

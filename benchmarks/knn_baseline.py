@@ -66,8 +66,9 @@ class KnnPolicy:
         if tutor_action is not None:
             self._rows.append(x)
             self._actions.append(float(tutor_action))
-            self._observations.append({k: float(observation[k]) for k in self.keys
-                                       if k in observation})
+            self._observations.append(
+                {k: float(observation[k]) for k in self.keys if k in observation}
+            )
             self._table = None
             return float(tutor_action)
         return self.propose(x)

@@ -65,37 +65,84 @@ def parser() -> argparse.ArgumentParser:
     # no abbreviations: benchmarks/trace_trial.py adds options the user did not give
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0], allow_abbrev=False)
     ap.add_argument("--demos", type=int, default=base.demos, help="demonstrations per stage")
-    ap.add_argument("--corrections", type=parse_counts, default=base.corrections,
-                    help="corrected runs: N for every stage, or N1a,N1b,N2,N3")
+    ap.add_argument(
+        "--corrections",
+        type=parse_counts,
+        default=base.corrections,
+        help="corrected runs: N for every stage, or N1a,N1b,N2,N3",
+    )
     ap.add_argument("--trial-seeds", type=parse_seeds, default=base.trial_seeds)
-    ap.add_argument("--extra-seeds", type=parse_seeds, default=(),
-                    help="more silent trials in stages 2 and 3")
-    ap.add_argument("--stage-trials", default="",
-                    help="trial seeds for 1a/1b (default: the trial seeds; 'none' skips them)")
-    ap.add_argument("--nudges", type=parse_rate, default=base.nudges, metavar="RATE",
-                    help="in the demonstrations, the chance per tick of a nudge "
-                    "(services/world/nudge.py)")
-    ap.add_argument("--correction-nudges", type=parse_rates, default=base.correction_nudges,
-                    metavar="RATES", help="in the corrected runs: one rate, or R1a,R1b,R2,R3")
-    ap.add_argument("--learner", choices=tuple(LEARNERS), default=DEFAULT_LEARNER,
-                    help="the learners' config, as `alex experiment paper --learner`; "
-                    "--alex-set applies on top")
-    ap.add_argument("--alex-set", action="append", default=[], metavar="FIELD=VALUE",
-                    help="any AlexConfig field for every learner, e.g. utility_rate=0.5 "
-                    "(repeatable)")
-    ap.add_argument("--demo-offset", type=int, default=0,
-                    help="add this to every demonstration and correction seed: an "
-                    "independent replicate of the teaching (the trial seeds stay)")
-    ap.add_argument("--stages", type=int, default=len(STAGES), choices=range(1, 5),
-                    help="run only the first N stages")
-    ap.add_argument("--baseline", default="", metavar="knn:K",
-                    help="act by the K nearest demonstrations instead of ALEX's proposal "
-                    "(benchmarks/knn_baseline.py; ALEX still learns, for the figures)")
-    ap.add_argument("--beam", type=parse_beam, default=base.beam, metavar="DEG:RAYS",
-                    help="the distance sensor as a beam: the nearest of RAYS rays over +-DEG")
-    ap.add_argument("--obstacles", choices=tuple(OBSTACLE_COLOURS), default=base.obstacles,
-                    help="the obstacles' colour: yellow, which the camera reports, or grey, "
-                    f"which it does not see (default {base.obstacles})")
+    ap.add_argument(
+        "--extra-seeds", type=parse_seeds, default=(), help="more silent trials in stages 2 and 3"
+    )
+    ap.add_argument(
+        "--stage-trials",
+        default="",
+        help="trial seeds for 1a/1b (default: the trial seeds; 'none' skips them)",
+    )
+    ap.add_argument(
+        "--nudges",
+        type=parse_rate,
+        default=base.nudges,
+        metavar="RATE",
+        help="in the demonstrations, the chance per tick of a nudge (services/world/nudge.py)",
+    )
+    ap.add_argument(
+        "--correction-nudges",
+        type=parse_rates,
+        default=base.correction_nudges,
+        metavar="RATES",
+        help="in the corrected runs: one rate, or R1a,R1b,R2,R3",
+    )
+    ap.add_argument(
+        "--learner",
+        choices=tuple(LEARNERS),
+        default=DEFAULT_LEARNER,
+        help="the learners' config, as `alex experiment paper --learner`; "
+        "--alex-set applies on top",
+    )
+    ap.add_argument(
+        "--alex-set",
+        action="append",
+        default=[],
+        metavar="FIELD=VALUE",
+        help="any AlexConfig field for every learner, e.g. utility_rate=0.5 (repeatable)",
+    )
+    ap.add_argument(
+        "--demo-offset",
+        type=int,
+        default=0,
+        help="add this to every demonstration and correction seed: an "
+        "independent replicate of the teaching (the trial seeds stay)",
+    )
+    ap.add_argument(
+        "--stages",
+        type=int,
+        default=len(STAGES),
+        choices=range(1, 5),
+        help="run only the first N stages",
+    )
+    ap.add_argument(
+        "--baseline",
+        default="",
+        metavar="knn:K",
+        help="act by the K nearest demonstrations instead of ALEX's proposal "
+        "(benchmarks/knn_baseline.py; ALEX still learns, for the figures)",
+    )
+    ap.add_argument(
+        "--beam",
+        type=parse_beam,
+        default=base.beam,
+        metavar="DEG:RAYS",
+        help="the distance sensor as a beam: the nearest of RAYS rays over +-DEG",
+    )
+    ap.add_argument(
+        "--obstacles",
+        choices=tuple(OBSTACLE_COLOURS),
+        default=base.obstacles,
+        help="the obstacles' colour: yellow, which the camera reports, or grey, "
+        f"which it does not see (default {base.obstacles})",
+    )
     ap.add_argument("--json", default="", help="write the results here (results.json's form)")
     ap.add_argument("--quiet", action="store_true", help="no line per episode")
     return ap
@@ -103,16 +150,29 @@ def parser() -> argparse.ArgumentParser:
 
 def config(args: argparse.Namespace, ap: argparse.ArgumentParser) -> PaperConfig:
     try:
-        learner = AlexConfig.from_dict({**LEARNERS[args.learner].to_dict(),
-                                        **alex_fields(args.alex_set)})
-        early = None if not args.stage_trials else () if args.stage_trials == "none" \
+        learner = AlexConfig.from_dict(
+            {**LEARNERS[args.learner].to_dict(), **alex_fields(args.alex_set)}
+        )
+        early = (
+            None
+            if not args.stage_trials
+            else ()
+            if args.stage_trials == "none"
             else parse_seeds(args.stage_trials)
-        return PaperConfig(demos=args.demos, corrections=args.corrections,
-                           trial_seeds=args.trial_seeds, learner=learner, beam=args.beam,
-                           obstacles=args.obstacles, nudges=args.nudges,
-                           correction_nudges=args.correction_nudges,
-                           demo_offset=args.demo_offset, early_trial_seeds=early,
-                           extra_trial_seeds=args.extra_seeds)
+        )
+        return PaperConfig(
+            demos=args.demos,
+            corrections=args.corrections,
+            trial_seeds=args.trial_seeds,
+            learner=learner,
+            beam=args.beam,
+            obstacles=args.obstacles,
+            nudges=args.nudges,
+            correction_nudges=args.correction_nudges,
+            demo_offset=args.demo_offset,
+            early_trial_seeds=early,
+            extra_trial_seeds=args.extra_seeds,
+        )
     except (ValueError, argparse.ArgumentTypeError) as err:
         ap.error(str(err))
 
@@ -129,11 +189,15 @@ def knn_policy(text: str, ap: argparse.ArgumentParser):
 
 def trial_tags(results: PaperResults) -> list[str]:
     """Per stage, each trial as seed:end and valid-agent rate in %, e.g. 1000:s87."""
+
     def tag(t):
-        return f"{t.seed}:{t.end[0]}" + ("" if t.valid_rate is None
-                                         else str(int(100 * t.valid_rate)))
-    return [f"stage {s.stage:<2} trials: " + " ".join(tag(t) for t in s.trials)
-            for s in results.stages]
+        return f"{t.seed}:{t.end[0]}" + (
+            "" if t.valid_rate is None else str(int(100 * t.valid_rate))
+        )
+
+    return [
+        f"stage {s.stage:<2} trials: " + " ".join(tag(t) for t in s.trials) for s in results.stages
+    ]
 
 
 def main(argv: Sequence[str] | None = None, observers: Sequence[Observer] = ()) -> int:
@@ -141,13 +205,15 @@ def main(argv: Sequence[str] | None = None, observers: Sequence[Observer] = ()) 
     ap = parser()
     args = ap.parse_args(argv)
     cfg = config(args, ap)
-    backend = InProcessBackend(cfg, observers=observers,
-                               policy=knn_policy(args.baseline, ap))
-    print(f"demos {cfg.demos} corrections {list(cfg.corrections_per_stage)} demo offset "
-          f"{cfg.demo_offset} learner {args.learner} "
-          f"{changed_fields(cfg.learner)} distance {beam_words(cfg.beam)} "
-          f"nudges {cfg.nudges:g} corrections nudged "
-          f"{','.join(f'{r:g}' for r in cfg.correction_nudges)}", flush=True)
+    backend = InProcessBackend(cfg, observers=observers, policy=knn_policy(args.baseline, ap))
+    print(
+        f"demos {cfg.demos} corrections {list(cfg.corrections_per_stage)} demo offset "
+        f"{cfg.demo_offset} learner {args.learner} "
+        f"{changed_fields(cfg.learner)} distance {beam_words(cfg.beam)} "
+        f"nudges {cfg.nudges:g} corrections nudged "
+        f"{','.join(f'{r:g}' for r in cfg.correction_nudges)}",
+        flush=True,
+    )
     t0 = time.monotonic()
 
     def progress(line: str) -> None:
@@ -160,8 +226,10 @@ def main(argv: Sequence[str] | None = None, observers: Sequence[Observer] = ()) 
         backend.close()
     if not args.quiet:
         print("\n".join(trial_tags(results)))
-    print(f"total ticks {sum(s.ticks for s in results.stages)}, wall "
-          f"{time.monotonic() - t0:.0f} s", flush=True)
+    print(
+        f"total ticks {sum(s.ticks for s in results.stages)}, wall {time.monotonic() - t0:.0f} s",
+        flush=True,
+    )
     if args.json:
         Path(args.json).write_text(results.model_dump_json(indent=1) + "\n")
     return 0

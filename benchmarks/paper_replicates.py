@@ -59,15 +59,23 @@ from services.tutor.offline import DETOUR_S
 
 ROOT = PACKAGE_ROOT
 SETS = {
-    "validation": {"offsets": (0, 500, *range(4000, 7000, 500)), "trial_seeds": "3000-3009",
-                   "extra_seeds": "3010-3019"},
-    "validation-16": {"offsets": (0, 500, *range(4000, 11000, 500)),
-                      "trial_seeds": "3000-3009", "extra_seeds": "3010-3019"},
-    "tuning": {"offsets": (0, 7, 13, 21), "trial_seeds": "1000-1009",
-               "extra_seeds": "2000-2009"},
+    "validation": {
+        "offsets": (0, 500, *range(4000, 7000, 500)),
+        "trial_seeds": "3000-3009",
+        "extra_seeds": "3010-3019",
+    },
+    "validation-16": {
+        "offsets": (0, 500, *range(4000, 11000, 500)),
+        "trial_seeds": "3000-3009",
+        "extra_seeds": "3010-3019",
+    },
+    "tuning": {"offsets": (0, 7, 13, 21), "trial_seeds": "1000-1009", "extra_seeds": "2000-2009"},
     # to confirm a setting chosen on the sets above: teaching and trial seeds of its own
-    "confirmation": {"offsets": tuple(range(20000, 28000, 500)), "trial_seeds": "3500-3509",
-                     "extra_seeds": "3510-3519"},
+    "confirmation": {
+        "offsets": tuple(range(20000, 28000, 500)),
+        "trial_seeds": "3500-3509",
+        "extra_seeds": "3510-3519",
+    },
 }
 RESERVED = ("--trial-seeds", "--extra-seeds", "--demo-offset", "--json", "--quiet")
 
@@ -81,12 +89,15 @@ def tally(trials: list[Trial]) -> dict:
 
     def outcome(group: list[Trial]) -> tuple[int, int, int]:
         return (sum(t.complete for t in group), sum(t.door_reached for t in group), len(group))
+
     return {
-        "n": len(trials), "complete": sum(t.complete for t in trials),
+        "n": len(trials),
+        "complete": sum(t.complete for t in trials),
         "door": sum(t.door_reached for t in trials),
         "collision_free": sum(t.collisions == 0 for t in trials),
         "driving": sum(clean_drive(t.collisions, t.path_length) for t in trials),
-        "straight": outcome(straight), "detour": outcome(detour),
+        "straight": outcome(straight),
+        "detour": outcome(detour),
     }
 
 
@@ -95,18 +106,26 @@ def aggregate(replicates: dict[int, PaperResults]) -> dict:
     stage 3's completions and stage 2's doors reached."""
     stages = {}
     for name in STAGE_NAMES:
-        trials = [t for r in replicates.values() for s in r.stages if s.stage == name
-                  for t in s.trials]
+        trials = [
+            t for r in replicates.values() for s in r.stages if s.stage == name for t in s.trials
+        ]
         if trials:
             stages[name] = tally(trials)
     per = {}
     for offset, r in sorted(replicates.items()):
         by = {s.stage: tally(s.trials) for s in r.stages}
-        per[offset] = {"stage3_complete": by.get("3", {}).get("complete"),
-                       "stage2_door": by.get("2", {}).get("door"),
-                       "n3": by.get("3", {}).get("n"), "n2": by.get("2", {}).get("n")}
-    return {"stages": stages, "replicates": per, "intervals": intervals(per),
-            "pattern": pattern_shown(replicates)}
+        per[offset] = {
+            "stage3_complete": by.get("3", {}).get("complete"),
+            "stage2_door": by.get("2", {}).get("door"),
+            "n3": by.get("3", {}).get("n"),
+            "n2": by.get("2", {}).get("n"),
+        }
+    return {
+        "stages": stages,
+        "replicates": per,
+        "intervals": intervals(per),
+        "pattern": pattern_shown(replicates),
+    }
 
 
 def pattern_shown(replicates: dict[int, PaperResults]) -> list[dict]:
@@ -119,8 +138,10 @@ def pattern_shown(replicates: dict[int, PaperResults]) -> list[dict]:
             row = rows.setdefault((c.stage, c.expected), [0, 0])
             row[0] += c.met
             row[1] += 1
-    return [{"stage": st, "expected": ex, "shown": k, "replicates": n}
-            for (st, ex), (k, n) in rows.items()]
+    return [
+        {"stage": st, "expected": ex, "shown": k, "replicates": n}
+        for (st, ex), (k, n) in rows.items()
+    ]
 
 
 def teaching_seeds(offset: int) -> set[int]:
@@ -135,8 +156,10 @@ def teaching_seeds(offset: int) -> set[int]:
 BOOTSTRAP_DRAWS = 10_000
 BOOTSTRAP_SEED = 1
 # the two figures the targets name: aggregate's per-replicate key, its trial count, words
-TARGETS = (("stage3_complete", "n3", "stage 3 complete"),
-           ("stage2_door", "n2", "stage 2 door reached"))
+TARGETS = (
+    ("stage3_complete", "n3", "stage 3 complete"),
+    ("stage2_door", "n2", "stage 2 door reached"),
+)
 
 
 def _bootstrap(items: list, statistic, level: float, draws: int) -> tuple[float, float]:
@@ -148,8 +171,9 @@ def _bootstrap(items: list, statistic, level: float, draws: int) -> tuple[float,
     return values[int(tail * (draws - 1))], values[int((1.0 - tail) * (draws - 1))]
 
 
-def replicate_interval(per: list[tuple[int, int]], level: float = 0.95,
-                       draws: int = BOOTSTRAP_DRAWS) -> tuple[float, float] | None:
+def replicate_interval(
+    per: list[tuple[int, int]], level: float = 0.95, draws: int = BOOTSTRAP_DRAWS
+) -> tuple[float, float] | None:
     """The share k/n summed over replicates, as a bootstrap confidence interval over
     the teaching replicates: `per` is each replicate's (k, n); the
     replicates are drawn with replacement (a cluster bootstrap: trials of one replicate
@@ -159,8 +183,9 @@ def replicate_interval(per: list[tuple[int, int]], level: float = 0.95,
     per = [(k, n) for k, n in per if n]
     if len(per) < 2:
         return None
-    return _bootstrap(per, lambda pick: sum(k for k, _ in pick) / sum(n for _, n in pick),
-                      level, draws)
+    return _bootstrap(
+        per, lambda pick: sum(k for k, _ in pick) / sum(n for _, n in pick), level, draws
+    )
 
 
 def intervals(per_replicate: dict) -> dict:
@@ -175,8 +200,9 @@ def intervals(per_replicate: dict) -> dict:
     return out
 
 
-def paired_interval(pairs: list[tuple[int, int, int]], level: float = 0.95,
-                    draws: int = BOOTSTRAP_DRAWS) -> tuple[float, float] | None:
+def paired_interval(
+    pairs: list[tuple[int, int, int]], level: float = 0.95, draws: int = BOOTSTRAP_DRAWS
+) -> tuple[float, float] | None:
     """How much a change moved a share, as a bootstrap interval over the teaching
     replicates both runs share: `pairs` is each replicate's (k before, k after, n). The
     replicates are drawn with replacement, the pair of a replicate together (its two runs
@@ -188,8 +214,11 @@ def paired_interval(pairs: list[tuple[int, int, int]], level: float = 0.95,
     if len(pairs) < 2:
         return None
     return _bootstrap(
-        pairs, lambda pick: sum(b - a for a, b, _ in pick) / sum(n for _, _, n in pick),
-        level, draws)
+        pairs,
+        lambda pick: sum(b - a for a, b, _ in pick) / sum(n for _, _, n in pick),
+        level,
+        draws,
+    )
 
 
 def compare(before: dict, after: dict) -> str:
@@ -198,22 +227,25 @@ def compare(before: dict, after: dict) -> str:
     lost, and the paired interval (paired_interval) of the change. Replicates only one
     run has are named and left out; a figure neither run has (a run of fewer stages) is
     said so. ValueError for runs that cannot be compared."""
-    if not all(isinstance(r, dict) and isinstance(r.get("replicates"), dict)
-               for r in (before, after)):
+    if not all(
+        isinstance(r, dict) and isinstance(r.get("replicates"), dict) for r in (before, after)
+    ):
         raise ValueError("not a summary of benchmarks.paper_replicates (no 'replicates')")
     sets = {before.get("set"), after.get("set")} - {None}
     if len(sets) > 1:
-        raise ValueError(f"runs of two sets ({', '.join(sorted(sets))}): their trial seeds "
-                         "differ")
+        raise ValueError(f"runs of two sets ({', '.join(sorted(sets))}): their trial seeds differ")
     reps = [{int(o): r for o, r in run["replicates"].items()} for run in (before, after)]
     shared = sorted(set(reps[0]) & set(reps[1]))
     if len(shared) < 2:
-        raise ValueError(f"the runs share {len(shared)} replicate(s); comparing needs 2 or "
-                         "more of the same set")
+        raise ValueError(
+            f"the runs share {len(shared)} replicate(s); comparing needs 2 or more of the same set"
+        )
     lines = []
     if len(sets) < 2 and None in (before.get("set"), after.get("set")):
-        lines.append("(a summary without its set's name, written before the set was "
-                     "recorded: check that both runs are of one set)")
+        lines.append(
+            "(a summary without its set's name, written before the set was "
+            "recorded: check that both runs are of one set)"
+        )
     only = sorted(set(reps[0]) ^ set(reps[1]))
     if only:
         lines.append("replicates in one run only, left out: " + ", ".join(map(str, only)))
@@ -222,8 +254,10 @@ def compare(before: dict, after: dict) -> str:
         for o in shared:
             a, b = reps[0][o], reps[1][o]
             if a.get(n) != b.get(n):
-                raise ValueError(f"replicate {o}: {a.get(n)} trials before, {b.get(n)} "
-                                 "after; compare runs of the same trial seeds and stages")
+                raise ValueError(
+                    f"replicate {o}: {a.get(n)} trials before, {b.get(n)} "
+                    "after; compare runs of the same trial seeds and stages"
+                )
             if a.get(n):
                 pairs.append((o, a[k], b[k], a[n]))
         if not pairs:
@@ -234,10 +268,15 @@ def compare(before: dict, after: dict) -> str:
         up = sum(b > a for _, a, b, _ in pairs)
         down = sum(b < a for _, a, b, _ in pairs)
         ci = paired_interval([(a, b, m) for _, a, b, m in pairs])
-        span = "" if ci is None else (f"; 95 % paired interval of the change "
-                                      f"{ci[0]:+.1%} to {ci[1]:+.1%}")
-        lines.append(f"{name}: {ka}/{total} -> {kb}/{total} ({(kb - ka) / total:+.1%}); "
-                     f"{up} replicates gained, {down} lost{span}")
+        span = (
+            ""
+            if ci is None
+            else (f"; 95 % paired interval of the change {ci[0]:+.1%} to {ci[1]:+.1%}")
+        )
+        lines.append(
+            f"{name}: {ka}/{total} -> {kb}/{total} ({(kb - ka) / total:+.1%}); "
+            f"{up} replicates gained, {down} lost{span}"
+        )
         lines.append("  per replicate: " + " ".join(f"{o}:{a}->{b}" for o, a, b, _ in pairs))
     return "\n".join(lines)
 
@@ -245,42 +284,69 @@ def compare(before: dict, after: dict) -> str:
 def fmt(summary: dict) -> str:
     def frac(k, n):
         return f"{k}/{n} ({k / n:.0%})" if n else "-"
-    rows = ["| stage | trials | success | door reached | collision-free "
-            f"| drove {CLEAN_DRIVE_M:g} m collision-free | straight-way seeds: complete/door "
-            "| detour seeds: complete/door |", "|---|---|---|---|---|---|---|---|"]
+
+    rows = [
+        "| stage | trials | success | door reached | collision-free "
+        f"| drove {CLEAN_DRIVE_M:g} m collision-free | straight-way seeds: complete/door "
+        "| detour seeds: complete/door |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     for name, t in summary["stages"].items():
         st, dt = t["straight"], t["detour"]
-        rows.append(f"| {name} | {t['n']} | {frac(t['complete'], t['n'])} | "
-                    f"{frac(t['door'], t['n'])} | {frac(t['collision_free'], t['n'])} | "
-                    f"{frac(t['driving'], t['n'])} | {st[0]}/{st[1]} of {st[2]} | "
-                    f"{dt[0]}/{dt[1]} of {dt[2]} |")
-    per = ", ".join(f"{o}: {r['stage3_complete']}/{r['n3']} ({r['stage2_door']}/{r['n2']})"
-                    for o, r in summary["replicates"].items())
+        rows.append(
+            f"| {name} | {t['n']} | {frac(t['complete'], t['n'])} | "
+            f"{frac(t['door'], t['n'])} | {frac(t['collision_free'], t['n'])} | "
+            f"{frac(t['driving'], t['n'])} | {st[0]}/{st[1]} of {st[2]} | "
+            f"{dt[0]}/{dt[1]} of {dt[2]} |"
+        )
+    per = ", ".join(
+        f"{o}: {r['stage3_complete']}/{r['n3']} ({r['stage2_door']}/{r['n2']})"
+        for o, r in summary["replicates"].items()
+    )
     text = "\n".join(rows) + f"\n\nper replicate (offset: stage 3 complete, stage 2 door): {per}"
     ci = summary.get("intervals", {})
     if ci:
         words = {k: name for k, _, name in TARGETS}
-        text += ("\n95 % interval over the teaching replicates (bootstrap): " + "; ".join(
-            f"{words[k]} {lo:.0%}-{hi:.0%}" for k, (lo, hi) in ci.items()))
+        text += "\n95 % interval over the teaching replicates (bootstrap): " + "; ".join(
+            f"{words[k]} {lo:.0%}-{hi:.0%}" for k, (lo, hi) in ci.items()
+        )
     pattern = summary.get("pattern", [])  # not in summaries written before it
     if pattern:
-        text += ("\n\n| stage | expected (services/runner/expected_pattern.py) "
-                 "| replicates showing it |\n|---|---|---|\n" + "\n".join(
-                     f"| {p['stage']} | {p['expected']} | {p['shown']}/{p['replicates']} |"
-                     for p in pattern))
+        text += (
+            "\n\n| stage | expected (services/runner/expected_pattern.py) "
+            "| replicates showing it |\n|---|---|---|\n"
+            + "\n".join(
+                f"| {p['stage']} | {p['expected']} | {p['shown']}/{p['replicates']} |"
+                for p in pattern
+            )
+        )
     return text
 
 
 def run_replicate(offset: int, seeds: dict, passthrough: list[str], out: Path) -> PaperResults:
     path = out / f"replicate-{offset}.json"
-    cmd = [sys.executable, "-m", "benchmarks.paper_inprocess",
-           "--trial-seeds", seeds["trial_seeds"], "--extra-seeds", seeds["extra_seeds"],
-           "--demo-offset", str(offset), "--quiet", "--json", str(path), *passthrough]
+    cmd = [
+        sys.executable,
+        "-m",
+        "benchmarks.paper_inprocess",
+        "--trial-seeds",
+        seeds["trial_seeds"],
+        "--extra-seeds",
+        seeds["extra_seeds"],
+        "--demo-offset",
+        str(offset),
+        "--quiet",
+        "--json",
+        str(path),
+        *passthrough,
+    ]
     with open(out / f"replicate-{offset}.log", "w") as log:
         done = subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT, cwd=ROOT)
     if done.returncode != 0:
-        raise RuntimeError(f"replicate {offset} failed (exit {done.returncode}); see "
-                           f"{out / f'replicate-{offset}.log'}")
+        raise RuntimeError(
+            f"replicate {offset} failed (exit {done.returncode}); see "
+            f"{out / f'replicate-{offset}.log'}"
+        )
     return PaperResults.model_validate_json(path.read_text())
 
 
@@ -289,13 +355,19 @@ def main(argv=None) -> int:
     own, passthrough = split_at_dashes(argv)
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--set", choices=tuple(SETS), default="validation")
-    ap.add_argument("--offsets", default="", help="comma-separated demo offsets (default: "
-                    "the set's)")
+    ap.add_argument(
+        "--offsets", default="", help="comma-separated demo offsets (default: the set's)"
+    )
     ap.add_argument("--jobs", type=int, default=2, help="replicates run at once")
     ap.add_argument("--out", default="", help="folder for each replicate's JSON and log")
-    ap.add_argument("--compare", nargs=2, metavar=("BEFORE", "AFTER"), default=None,
-                    help="run nothing: compare two runs' folders (or summary.json files), "
-                    "replicate by replicate")
+    ap.add_argument(
+        "--compare",
+        nargs=2,
+        metavar=("BEFORE", "AFTER"),
+        default=None,
+        help="run nothing: compare two runs' folders (or summary.json files), "
+        "replicate by replicate",
+    )
     args = ap.parse_args(own)
     if args.compare:
         runs = []
@@ -315,8 +387,9 @@ def main(argv=None) -> int:
         return 0
     seeds = SETS[args.set]
     try:
-        offsets = [int(o) for o in args.offsets.split(",")] if args.offsets \
-            else list(seeds["offsets"])
+        offsets = (
+            [int(o) for o in args.offsets.split(",")] if args.offsets else list(seeds["offsets"])
+        )
     except ValueError:
         ap.error(f"--offsets: comma-separated integers, got {args.offsets!r}")
     if len(set(offsets)) != len(offsets):
@@ -329,17 +402,23 @@ def main(argv=None) -> int:
     out = Path(args.out or ROOT / "results" / "replicates" / args.set)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.monotonic()
-    print(f"{len(offsets)} replicates of the {args.set} set, {args.jobs} at a time; "
-          f"paper_inprocess {' '.join(passthrough) or '(defaults)'}; output in {out}",
-          flush=True)
+    print(
+        f"{len(offsets)} replicates of the {args.set} set, {args.jobs} at a time; "
+        f"paper_inprocess {' '.join(passthrough) or '(defaults)'}; output in {out}",
+        flush=True,
+    )
 
     def one(offset):
         result = run_replicate(offset, seeds, passthrough, out)
         t = {s.stage: tally(s.trials) for s in result.stages}
-        print(f"  replicate {offset:>3} done at {time.monotonic() - t0:5.0f} s: stage 3 "
-              f"complete {t['3']['complete']}/{t['3']['n']}, stage 2 door "
-              f"{t['2']['door']}/{t['2']['n']}" if "3" in t and "2" in t
-              else f"  replicate {offset} done", flush=True)
+        print(
+            f"  replicate {offset:>3} done at {time.monotonic() - t0:5.0f} s: stage 3 "
+            f"complete {t['3']['complete']}/{t['3']['n']}, stage 2 door "
+            f"{t['2']['door']}/{t['2']['n']}"
+            if "3" in t and "2" in t
+            else f"  replicate {offset} done",
+            flush=True,
+        )
         return offset, result
 
     with ThreadPoolExecutor(args.jobs) as pool:

@@ -10,7 +10,7 @@ def split_at_dashes(argv: list[str]) -> tuple[list[str], list[str]]:
     if "--" not in argv:
         return list(argv), []
     split = argv.index("--")
-    return argv[:split], argv[split + 1:]
+    return argv[:split], argv[split + 1 :]
 
 
 def given_options(argv: list[str]) -> set[str]:

@@ -56,16 +56,26 @@ def wander(world: World, seed: int, ticks: int, near: float, clear: float) -> di
         path.append(here)
         if state.truth.collisions:
             break
-    return {"seed": seed, "collisions": state.truth.collisions, "driven_m": round(driven, 3),
-            "sim_time": state.sim_time, "path": path}
+    return {
+        "seed": seed,
+        "collisions": state.truth.collisions,
+        "driven_m": round(driven, 3),
+        "sim_time": state.sim_time,
+        "path": path,
+    }
 
 
-def policy_row(world: World, beam: tuple[float, int], seeds: list[int], ticks: int,
-               near: float, clear: float) -> dict:
+def policy_row(
+    world: World, beam: tuple[float, int], seeds: list[int], ticks: int, near: float, clear: float
+) -> dict:
     runs = [wander(world, s, ticks, near, clear) for s in seeds]
     contacts = [r["sim_time"] for r in runs if r["collisions"]]
     return {
-        "beam": beam, "near": near, "clear": clear, "runs": runs, "n": len(runs),
+        "beam": beam,
+        "near": near,
+        "clear": clear,
+        "runs": runs,
+        "n": len(runs),
         "touched": sum(r["collisions"] > 0 for r in runs),
         "clean_drives": sum(clean_drive(r["collisions"], r["driven_m"]) for r in runs),
         "mean_driven_m": round(sum(r["driven_m"] for r in runs) / len(runs), 2),
@@ -84,22 +94,26 @@ def draw(rows: list[dict], seed: int, png: str) -> None:
     from services.world.topdown import draw_arena, draw_path
 
     layout = generate_layout(seed)
-    fig, axes = plt.subplots(1, len(rows), figsize=(4.6 * len(rows), 3.6), dpi=100,
-                             squeeze=False)
+    fig, axes = plt.subplots(1, len(rows), figsize=(4.6 * len(rows), 3.6), dpi=100, squeeze=False)
     for ax, row in zip(axes[0], rows, strict=True):
         run = next(r for r in row["runs"] if r["seed"] == seed)
         draw_arena(ax, layout)
         draw_path(ax, run["path"], "C0")
         if run["collisions"]:
             ax.plot(*run["path"][-1], marker="x", ms=12, mew=3, color="red", zorder=9)
-        end = (f"touched something after {run['sim_time']:.1f} s" if run["collisions"]
-               else f"{run['sim_time']:.0f} s, nothing touched")
+        end = (
+            f"touched something after {run['sim_time']:.1f} s"
+            if run["collisions"]
+            else f"{run['sim_time']:.0f} s, nothing touched"
+        )
         ax.set_title(f"{beam_words(row['beam'])}\n{run['driven_m']:.1f} m, {end}", fontsize=9)
         ax.set_xticks([])
         ax.set_yticks([])
     near, clear = rows[0]["near"], rows[0]["clear"]
-    fig.suptitle(f"seed {seed}: forward, spin left from under {near:g} m until over "
-                 f"{near + clear:g} m", fontsize=10)
+    fig.suptitle(
+        f"seed {seed}: forward, spin left from under {near:g} m until over {near + clear:g} m",
+        fontsize=10,
+    )
     fig.tight_layout(rect=(0, 0, 1, 0.92))
     fig.savefig(png)
     plt.close(fig)
@@ -122,16 +136,22 @@ def main(argv: list[str] | None = None) -> int:
         ap.error(f"--png-seed {png_seed} is not one of --seeds")
     try:
         beams = [parse_beam(spec) for spec in args.sensors.split(",")]
-        policies = [(float(n), float(c)) for n in args.near.split(",")
-                    for c in args.clear.split(",")]
+        policies = [
+            (float(n), float(c)) for n in args.near.split(",") for c in args.clear.split(",")
+        ]
     except (argparse.ArgumentTypeError, ValueError) as err:
         ap.error(f"--sensors, --near, --clear: {err}")
     ticks = int(cfg.trial_max_s * cfg.control_hz)
-    print(f"reactive wander on the distance reading alone: forward, spin left from under "
-          f"NEAR m until over NEAR + CLEAR m; {len(seeds)} seeds, {cfg.trial_max_s:g} s each",
-          flush=True)
-    print("| distance sensor | NEAR, CLEAR | touched something | drove 1 m collision-free | "
-          "mean driven | mean time to contact |\n|---|---|---|---|---|---|", flush=True)
+    print(
+        f"reactive wander on the distance reading alone: forward, spin left from under "
+        f"NEAR m until over NEAR + CLEAR m; {len(seeds)} seeds, {cfg.trial_max_s:g} s each",
+        flush=True,
+    )
+    print(
+        "| distance sensor | NEAR, CLEAR | touched something | drove 1 m collision-free | "
+        "mean driven | mean time to contact |\n|---|---|---|---|---|---|",
+        flush=True,
+    )
     rows = []
     t0 = time.monotonic()
     for beam in beams:
@@ -142,13 +162,18 @@ def main(argv: list[str] | None = None) -> int:
                 rows.append(row)
                 n, contact = row["n"], row["mean_time_to_contact_s"]
                 contact_s = "-" if contact is None else f"{contact} s"
-                print(f"| {beam_words(beam)} | {near:g}, {clear:g} | {row['touched']}/{n} | "
-                      f"{row['clean_drives']}/{n} | {row['mean_driven_m']} m | {contact_s} |",
-                      flush=True)
+                print(
+                    f"| {beam_words(beam)} | {near:g}, {clear:g} | {row['touched']}/{n} | "
+                    f"{row['clean_drives']}/{n} | {row['mean_driven_m']} m | {contact_s} |",
+                    flush=True,
+                )
     for beam in beams:
         best = min((r for r in rows if r["beam"] == beam), key=lambda r: r["touched"])
-        print(f"{beam_words(beam)}: at best {best['touched']}/{best['n']} touched something "
-              f"(NEAR {best['near']:g}, CLEAR {best['clear']:g})", flush=True)
+        print(
+            f"{beam_words(beam)}: at best {best['touched']}/{best['n']} touched something "
+            f"(NEAR {best['near']:g}, CLEAR {best['clear']:g})",
+            flush=True,
+        )
     print(f"{time.monotonic() - t0:.0f} s", flush=True)
     if args.png:
         first = policies[0]

@@ -39,8 +39,15 @@ from benchmarks.passthrough import given_options, split_at_dashes
 from services.runner.inprocess_backend import TickRecord
 from services.runner.schedule import STAGE_NAMES, WHEELS
 
-COUNTS = ("ticks", "agents_right", "knn_right", "differ", "only_agents_right",
-          "only_knn_right", "only_knn_right_kept")
+COUNTS = (
+    "ticks",
+    "agents_right",
+    "knn_right",
+    "differ",
+    "only_agents_right",
+    "only_knn_right",
+    "only_knn_right_kept",
+)
 
 
 class _NoLearner:
@@ -121,26 +128,32 @@ class Shadow:
             c["only_agents_right"] += agents_ok and not knn_ok
             if knn_ok and not agents_ok:
                 c["only_knn_right"] += 1
-                c["only_knn_right_kept"] += kept_by_a_decider(record.learners[wheel], values,
-                                                              knn_action)
+                c["only_knn_right_kept"] += kept_by_a_decider(
+                    record.learners[wheel], values, knn_action
+                )
 
 
 def report(shadow: Shadow) -> str:
     """The counts as a markdown table, one row per stage and decision path."""
-    lines = ["| stage | decided by | wheel-ticks | agents as the tutor | 1-NN as the tutor | "
-             "differ | only the agents right | only 1-NN right | of those, kept |",
-             "|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "| stage | decided by | wheel-ticks | agents as the tutor | 1-NN as the tutor | "
+        "differ | only the agents right | only 1-NN right | of those, kept |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
     order = {name: i for i, name in enumerate(STAGE_NAMES)}
+
     def row_order(item):
         (stage, path), _ = item
         return order[stage], path != "valid agent"
 
     for (stage, path), c in sorted(shadow.counts.items(), key=row_order):
         n = c["ticks"]
-        lines.append(f"| {stage} | {path} | {n} | {c['agents_right'] / n:.1%} | "
-                     f"{c['knn_right'] / n:.1%} | {c['differ'] / n:.1%} | "
-                     f"{c['only_agents_right']} | {c['only_knn_right']} | "
-                     f"{c['only_knn_right_kept']} |")
+        lines.append(
+            f"| {stage} | {path} | {n} | {c['agents_right'] / n:.1%} | "
+            f"{c['knn_right'] / n:.1%} | {c['differ'] / n:.1%} | "
+            f"{c['only_agents_right']} | {c['only_knn_right']} | "
+            f"{c['only_knn_right_kept']} |"
+        )
     return "\n".join(lines)
 
 
@@ -148,8 +161,7 @@ def run_shadow(rest: list[str]) -> Shadow:
     """Run in process with `rest` (and `--quiet` unless given), the shadow observing."""
     given = given_options(rest)
     if "--baseline" in given:
-        raise SystemExit("shadow_knn.py: the shadow is the 1-NN; run the agents, "
-                         "not --baseline")
+        raise SystemExit("shadow_knn.py: the shadow is the 1-NN; run the agents, not --baseline")
     shadow = Shadow()
     paper_inprocess.main(rest + ["--quiet"] * ("--quiet" not in given), observers=[shadow])
     return shadow
@@ -164,9 +176,16 @@ def main(argv=None) -> int:
     shadow = run_shadow(rest)
     print(report(shadow))
     if args.json:
-        Path(args.json).write_text(json.dumps(
-            [{"stage": s, "decided_by": p, **{k: c[k] for k in COUNTS}}
-             for (s, p), c in shadow.counts.items()], indent=1) + "\n")
+        Path(args.json).write_text(
+            json.dumps(
+                [
+                    {"stage": s, "decided_by": p, **{k: c[k] for k in COUNTS}}
+                    for (s, p), c in shadow.counts.items()
+                ],
+                indent=1,
+            )
+            + "\n"
+        )
     return 0
 
 

@@ -64,9 +64,11 @@ class Birth:
     def words(self) -> str:
         d = "-" if self.distance is None else f"{self.distance:.2f}"
         a = "-" if self.action is None else f"{self.action:g}"
-        return (f"{STAGE_NAMES[self.stage]} {KINDS.get(self.mode, self.mode)} s{self.seed} "
-                f"t{self.tick} ({self.x:.2f},{self.y:.2f},{math.degrees(self.yaw):.0f}) "
-                f"d={d} {self.phase or '-'} a={a}")
+        return (
+            f"{STAGE_NAMES[self.stage]} {KINDS.get(self.mode, self.mode)} s{self.seed} "
+            f"t{self.tick} ({self.x:.2f},{self.y:.2f},{math.degrees(self.yaw):.0f}) "
+            f"d={d} {self.phase or '-'} a={a}"
+        )
 
 
 class Tracer:
@@ -82,8 +84,17 @@ class Tracer:
         for effector, step in r.steps.items():
             for agent_id in step.born:
                 self.births[(effector, agent_id)] = Birth(
-                    r.stage, r.mode, r.seed, r.tick, r.truth.x, r.truth.y, r.truth.yaw,
-                    r.obs.get("distance/range"), r.command.phase, step.tutor_action)
+                    r.stage,
+                    r.mode,
+                    r.seed,
+                    r.tick,
+                    r.truth.x,
+                    r.truth.y,
+                    r.truth.yaw,
+                    r.obs.get("distance/range"),
+                    r.command.phase,
+                    step.tutor_action,
+                )
         if r.mode == "silent" and r.stage == self.stage and r.seed in self.seeds:
             runs = self.trials.setdefault(r.seed, [])
             if r.tick == 0 or not runs:
@@ -97,23 +108,35 @@ class Tracer:
 
 def contact_onsets(ticks: list[TickRecord]) -> list[int]:
     """Indices of the ticks on which the rover starts touching something."""
-    return [i for i, r in enumerate(ticks)
-            if r.truth.in_collision and (i == 0 or not ticks[i - 1].truth.in_collision)]
+    return [
+        i
+        for i, r in enumerate(ticks)
+        if r.truth.in_collision and (i == 0 or not ticks[i - 1].truth.in_collision)
+    ]
 
 
 def origins(tracer: Tracer, ticks: list[TickRecord]) -> Counter:
     """Where the wheels' deciding agents of `ticks` were made (one count per wheel), but
     for the tick an episode ends on, whose actions the world never applies."""
-    return Counter(b.origin if b else "no agent" for r in ticks if r.applied
-                   for e in WHEELS for b in (tracer.birth(e, r),))
+    return Counter(
+        b.origin if b else "no agent"
+        for r in ticks
+        if r.applied
+        for e in WHEELS
+        for b in (tracer.birth(e, r),)
+    )
 
 
 def line(tracer: Tracer, k: int, r: TickRecord) -> str:
     t, obs = r.truth, r.obs
-    readings = " ".join(f"{name.split('/')[1]}={obs[name]:.2f}" for name in
-                        ("distance/range", "encoders/left", "encoders/right") if name in obs)
-    actions = " ".join("-" if r.steps[e].value is None else f"{r.steps[e].value:4.0f}"
-                       for e in WHEELS)
+    readings = " ".join(
+        f"{name.split('/')[1]}={obs[name]:.2f}"
+        for name in ("distance/range", "encoders/left", "encoders/right")
+        if name in obs
+    )
+    actions = " ".join(
+        "-" if r.steps[e].value is None else f"{r.steps[e].value:4.0f}" for e in WHEELS
+    )
     tutor = " ".join("-" if v is None else f"{v:4.0f}" for v in (r.command.left, r.command.right))
     agents = []
     for e in WHEELS:
@@ -122,8 +145,10 @@ def line(tracer: Tracer, k: int, r: TickRecord) -> str:
         agents.append(f"#{d.agent_id}{star} " + (b.words() if b else "-"))
     contact = "c" if t.in_collision else " "
     end = "" if r.applied else " | the end: acted on, not applied"
-    return (f"{k:4} ({t.x:.2f},{t.y:.2f},{math.degrees(t.yaw):4.0f}) {contact} {readings} | "
-            f"wheels {actions} tutor {tutor} | " + " | ".join(agents) + end)
+    return (
+        f"{k:4} ({t.x:.2f},{t.y:.2f},{math.degrees(t.yaw):4.0f}) {contact} {readings} | "
+        f"wheels {actions} tutor {tutor} | " + " | ".join(agents) + end
+    )
 
 
 def draw(path_png: Path, seed: int, ticks: list[TickRecord], title: str, obstacles: str) -> None:
@@ -132,10 +157,17 @@ def draw(path_png: Path, seed: int, ticks: list[TickRecord], title: str, obstacl
     from services.world.topdown import render_topdown
 
     hits = [(ticks[i].truth.x, ticks[i].truth.y) for i in contact_onsets(ticks)]
-    render_topdown(generate_layout(seed), str(path_png),
-                   [("the tutor alone", run_offline(seed, trajectory=True)["trajectory"]),
-                    ("the learners", [(r.truth.x, r.truth.y) for r in ticks])],
-                   title=title, obstacles=obstacles, marks=[("contact", hits)])
+    render_topdown(
+        generate_layout(seed),
+        str(path_png),
+        [
+            ("the tutor alone", run_offline(seed, trajectory=True)["trajectory"]),
+            ("the learners", [(r.truth.x, r.truth.y) for r in ticks]),
+        ],
+        title=title,
+        obstacles=obstacles,
+        marks=[("contact", hits)],
+    )
 
 
 def run_args(rest: list[str], seeds: tuple[int, ...], stage: int) -> list[str]:
@@ -161,8 +193,9 @@ def run_trace(rest: list[str], seeds: tuple[int, ...], stage: int) -> Tracer:
     return tracer
 
 
-def report_trial(tracer: Tracer, seed: int, out: Path, before: int = 8,
-                 obstacles: str = DEFAULT_OBSTACLES) -> str:
+def report_trial(
+    tracer: Tracer, seed: int, out: Path, before: int = 8, obstacles: str = DEFAULT_OBSTACLES
+) -> str:
     """Write the first traced trial on `seed` to `out` (the .txt and the .png); return the
     summary to print."""
     runs = tracer.trials.get(seed)
@@ -170,41 +203,70 @@ def report_trial(tracer: Tracer, seed: int, out: Path, before: int = 8,
     if not runs:
         return f"seed {seed}: no stage-{stage} trial ran on it"
     ticks = runs[0]
-    again = (f" (it ran {len(runs)} times in the stage, as a trial seed and an extra seed; "
-             "the first is traced)") if len(runs) > 1 else ""
+    again = (
+        (
+            f" (it ran {len(runs)} times in the stage, as a trial seed and an extra seed; "
+            "the first is traced)"
+        )
+        if len(runs) > 1
+        else ""
+    )
     out.mkdir(parents=True, exist_ok=True)
     name = f"trace-{stage}-{seed}"
     (out / f"{name}.txt").write_text(
-        "\n".join(line(tracer, k, r) for k, r in enumerate(ticks)) + "\n")
+        "\n".join(line(tracer, k, r) for k, r in enumerate(ticks)) + "\n"
+    )
     final = ticks[-1].truth
-    outcome = ("complete" if final.complete else
-               f"not complete, ended at ({final.x:.2f}, {final.y:.2f})")
+    outcome = (
+        "complete" if final.complete else f"not complete, ended at ({final.x:.2f}, {final.y:.2f})"
+    )
     title = f"stage {stage}, seed {seed}: {outcome}, {final.collisions} contact(s)"
     draw(out / f"{name}.png", seed, ticks, title, obstacles)
-    lines = [f"\n{title} in {len(ticks) - 1} ticks; {out / name}.txt and .png{again}",
-             "  deciding agents over the trial, made in (the 6 most frequent):"]
+    lines = [
+        f"\n{title} in {len(ticks) - 1} ticks; {out / name}.txt and .png{again}",
+        "  deciding agents over the trial, made in (the 6 most frequent):",
+    ]
     lines += [f"    {n:4}  {origin}" for origin, n in origins(tracer, ticks).most_common(6)]
     onsets = contact_onsets(ticks)
     if onsets:
-        near = [r for i in onsets for r in ticks[max(0, i - before):i]]
-        lines.append(f"  over the {before} ticks before each of the {len(onsets)} contact "
-                     f"onsets (ticks {', '.join(map(str, onsets))}), made in:")
+        near = [r for i in onsets for r in ticks[max(0, i - before) : i]]
+        lines.append(
+            f"  over the {before} ticks before each of the {len(onsets)} contact "
+            f"onsets (ticks {', '.join(map(str, onsets))}), made in:"
+        )
         lines += [f"    {n:4}  {origin}" for origin, n in origins(tracer, near).most_common(6)]
     return "\n".join(lines)
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()),
-                                 usage="%(prog)s --seeds LIST [options] -- [paper_inprocess "
-                                 "arguments]")
-    ap.add_argument("--seeds", type=parse_seeds, required=True,
-                    help="the trial seeds to trace, e.g. 3504,3509 or 3500-3503")
-    ap.add_argument("--stage", choices=STAGE_NAMES, default="3",
-                    help="the stage whose trials are traced (default 3)")
-    ap.add_argument("--out", default="results/trace",
-                    help="where the .txt and .png of each trial go (default results/trace)")
-    ap.add_argument("--before", type=int, default=8, metavar="TICKS",
-                    help="count the deciding agents of this many ticks before each contact")
+    ap = argparse.ArgumentParser(
+        description=" ".join(__doc__.split("\n\n")[0].split()),
+        usage="%(prog)s --seeds LIST [options] -- [paper_inprocess arguments]",
+    )
+    ap.add_argument(
+        "--seeds",
+        type=parse_seeds,
+        required=True,
+        help="the trial seeds to trace, e.g. 3504,3509 or 3500-3503",
+    )
+    ap.add_argument(
+        "--stage",
+        choices=STAGE_NAMES,
+        default="3",
+        help="the stage whose trials are traced (default 3)",
+    )
+    ap.add_argument(
+        "--out",
+        default="results/trace",
+        help="where the .txt and .png of each trial go (default results/trace)",
+    )
+    ap.add_argument(
+        "--before",
+        type=int,
+        default=8,
+        metavar="TICKS",
+        help="count the deciding agents of this many ticks before each contact",
+    )
     argv = list(sys.argv[1:] if argv is None else argv)
     own, rest = split_at_dashes(argv)
     args = ap.parse_args(own)

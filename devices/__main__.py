@@ -29,8 +29,9 @@ def main(argv: list[str] | None = None) -> None:
     from alex_platform.zenoh_bus import ZenohBus
 
     with ZenohBus(settings) as bus:
-        runner = DeviceRunner(registry.create(args.device), bus, settings.prefix,
-                              settings.device_stale_after_s).start()
+        runner = DeviceRunner(
+            registry.create(args.device), bus, settings.prefix, settings.device_stale_after_s
+        ).start()
         stop.wait()
         started = time.monotonic()
         deadline = shutdown_deadline(1.5, log)  # a prompt stop, whatever Zenoh does

@@ -26,8 +26,9 @@ class Sensor(ABC):
     summary: ClassVar[str] = ""
 
     def describe(self) -> DeviceDescription:
-        return DeviceDescription(id=self.id, kind="sensor", signals=self.signals,
-                                 summary=self.summary)
+        return DeviceDescription(
+            id=self.id, kind="sensor", signals=self.signals, summary=self.summary
+        )
 
     @abstractmethod
     def read(self, raw: object) -> Mapping[str, float]:
@@ -42,9 +43,14 @@ class Effector(ABC):
     summary: ClassVar[str] = ""
 
     def describe(self) -> DeviceDescription:
-        return DeviceDescription(id=self.id, kind="effector", action_min=self.action_min,
-                                 action_max=self.action_max, safe_default=self.safe_default,
-                                 summary=self.summary)
+        return DeviceDescription(
+            id=self.id,
+            kind="effector",
+            action_min=self.action_min,
+            action_max=self.action_max,
+            safe_default=self.safe_default,
+            summary=self.summary,
+        )
 
     def apply(self, value: float) -> float:
         """Clamp to the range and return what is applied (non-finite: the safe default)."""

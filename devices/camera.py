@@ -31,8 +31,10 @@ class CameraSettings(BaseSettings):
         names = comma_list(text)
         unknown = [c for c in names if c not in THRESHOLDS]
         if not names or unknown or len(set(names)) != len(names):
-            raise ValueError(f"colours: distinct names among {', '.join(THRESHOLDS)}, "
-                             f"comma-separated; got {text!r}")
+            raise ValueError(
+                f"colours: distinct names among {', '.join(THRESHOLDS)}, "
+                f"comma-separated; got {text!r}"
+            )
         return ",".join(names)
 
     @property
@@ -60,7 +62,8 @@ class Camera(Sensor):
         self.signals = tuple(
             SignalSpec(name=f"{colour}_{axis}", min=-1.0, max=float(extent), unit="px")
             for colour in self.colours
-            for axis, extent in (("x", size.width), ("y", size.height)))
+            for axis, extent in (("x", size.width), ("y", size.height))
+        )
 
     def read(self, raw: tuple[FrameHeader, np.ndarray]) -> dict[str, float]:
         _header, frame = raw

@@ -37,24 +37,32 @@ def _check_sensor(sensor: Sensor, sample_raw: Mapping[str | None, object]) -> No
     values = sensor.read(sample_raw[sensor.source])
     declared = {s.name: s for s in sensor.signals}
     if set(values) != set(declared):
-        raise ConformanceError(f"{sensor.id}: read() gave {sorted(values)}, "
-                               f"declared {sorted(declared)}")
+        raise ConformanceError(
+            f"{sensor.id}: read() gave {sorted(values)}, declared {sorted(declared)}"
+        )
     for name, value in values.items():
         if not isinstance(value, float) or not math.isfinite(value):
             raise ConformanceError(f"{sensor.id}/{name}: {value!r} is not a finite float")
         spec = declared[name]
         if (spec.min is not None and value < spec.min) or (
-                spec.max is not None and value > spec.max):
+            spec.max is not None and value > spec.max
+        ):
             raise ConformanceError(f"{sensor.id}/{name}: {value} outside [{spec.min}, {spec.max}]")
 
 
 def _check_effector(effector: Effector) -> None:
     lo, hi = effector.action_min, effector.action_max
     span = hi - lo
-    cases = {lo - span: lo, hi + span: hi, (lo + hi) / 2: (lo + hi) / 2,
-             math.nan: effector.safe_default, math.inf: effector.safe_default}
+    cases = {
+        lo - span: lo,
+        hi + span: hi,
+        (lo + hi) / 2: (lo + hi) / 2,
+        math.nan: effector.safe_default,
+        math.inf: effector.safe_default,
+    }
     for given, expected in cases.items():
         applied = effector.apply(given)
         if not math.isclose(applied, expected, abs_tol=1e-9 * max(1.0, span)):
-            raise ConformanceError(f"{effector.id}: apply({given}) gave {applied}, "
-                                   f"expected {expected}")
+            raise ConformanceError(
+                f"{effector.id}: apply({given}) gave {applied}, expected {expected}"
+            )

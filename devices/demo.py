@@ -14,8 +14,10 @@ class SineSensor(Sensor):
     """A self-timed sensor: a 0.2 Hz sine and its phase, for demos and runtime tests."""
 
     id = "sine"
-    signals = (SignalSpec(name="value", min=-1.0, max=1.0),
-               SignalSpec(name="phase", min=0.0, max=1.0))
+    signals = (
+        SignalSpec(name="value", min=-1.0, max=1.0),
+        SignalSpec(name="phase", min=0.0, max=1.0),
+    )
     rate_hz = 10.0
     summary = "a 0.2 Hz sine wave, self-timed"
 

@@ -25,14 +25,18 @@ class DistanceSensor(Sensor):
 @register
 class WheelEncoders(Sensor):
     id = "encoders"
-    signals = (SignalSpec(name="left", min=-100.0, max=100.0),
-               SignalSpec(name="right", min=-100.0, max=100.0))
+    signals = (
+        SignalSpec(name="left", min=-100.0, max=100.0),
+        SignalSpec(name="right", min=-100.0, max=100.0),
+    )
     source = "rover"
     summary = "current speed of each wheel, in the command scale -100..100"
 
     def read(self, raw: RoverReadings) -> dict[str, float]:
-        return {"left": _clamp(raw.wheel_left, -100.0, 100.0),
-                "right": _clamp(raw.wheel_right, -100.0, 100.0)}
+        return {
+            "left": _clamp(raw.wheel_left, -100.0, 100.0),
+            "right": _clamp(raw.wheel_right, -100.0, 100.0),
+        }
 
 
 class Wheel(Effector):

@@ -37,9 +37,14 @@ class DeviceRunner:
     """Runs one device on a bus until `close()`. `stale_after_s` arms the watchdog;
     `clock` (monotonic seconds) is what the watchdog measures silence with."""
 
-    def __init__(self, device: Device, bus: Bus, prefix: str = "alex",
-                 stale_after_s: float = 1.0,
-                 clock: Callable[[], float] = time.monotonic) -> None:
+    def __init__(
+        self,
+        device: Device,
+        bus: Bus,
+        prefix: str = "alex",
+        stale_after_s: float = 1.0,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
         self.device, self.bus, self.prefix = device, bus, prefix
         self.stale_after_s = stale_after_s
         self.clock = clock
@@ -61,10 +66,13 @@ class DeviceRunner:
 
     def start(self) -> DeviceRunner:
         dev_id = self.device.id
-        self.bus.declare_queryable(self._key("device/{device}/describe", device=dev_id),
-                                   lambda _k, _p: encode(self.description))
-        self.bus.declare_queryable(self._key("device/{device}/stats", device=dev_id),
-                                   lambda _k, _p: encode(self.stats()))
+        self.bus.declare_queryable(
+            self._key("device/{device}/describe", device=dev_id),
+            lambda _k, _p: encode(self.description),
+        )
+        self.bus.declare_queryable(
+            self._key("device/{device}/stats", device=dev_id), lambda _k, _p: encode(self.stats())
+        )
         if isinstance(self.device, Sensor):
             self._start_sensor(self.device)
         else:
@@ -74,10 +82,15 @@ class DeviceRunner:
         return self
 
     def stats(self) -> DeviceStats:
-        return DeviceStats(id=self.device.id, received=self.received.value,
-                           rejected=self.rejections.count.value, published=self.published.value,
-                           applied=self.applied.value, watchdog_trips=self.watchdog_trips.value,
-                           last_applied=self.last_applied)
+        return DeviceStats(
+            id=self.device.id,
+            received=self.received.value,
+            rejected=self.rejections.count.value,
+            published=self.published.value,
+            applied=self.applied.value,
+            watchdog_trips=self.watchdog_trips.value,
+            last_applied=self.last_applied,
+        )
 
     # sensors ---------------------------------------------------------------
 
@@ -91,8 +104,11 @@ class DeviceRunner:
         def on_raw(message: Message) -> None:
             self.received.add()
             try:
-                raw = decoder(message.payload) if decoder else decode(
-                    message.key, message.payload, self.prefix)
+                raw = (
+                    decoder(message.payload)
+                    if decoder
+                    else decode(message.key, message.payload, self.prefix)
+                )
             except MessageError as err:
                 self.rejections.reject(message.key, err)
                 return
@@ -116,24 +132,41 @@ class DeviceRunner:
         for spec in self.description.signals:
             value = values.get(spec.name)
             if value is None or not math.isfinite(value):
-                log.error("sensor %s produced %r for %s; not published",
-                          self.device.id, value, spec.name)
+                log.error(
+                    "sensor %s produced %r for %s; not published", self.device.id, value, spec.name
+                )
                 continue
             sample = SignalSample(value=float(value), tick=tick, sim_time=sim_time, seq=seq)
-            publish(self.bus, self._key("signal/{device}/{name}", device=self.device.id,
-                                        name=spec.name), sample)
+            publish(
+                self.bus,
+                self._key("signal/{device}/{name}", device=self.device.id, name=spec.name),
+                sample,
+            )
             self.published.add()
 
     # effectors -------------------------------------------------------------
 
     def _start_effector(self, effector: Effector) -> None:
         dev_id = effector.id
-        subscribe_typed(self.bus, self._key("action/{effector}", effector=dev_id),
-                        self._on_action, self.rejections, self.received, self.prefix)
-        subscribe_typed(self.bus, self._key("tutor/{effector}", effector=dev_id),
-                        self._on_tutor, self.rejections, self.received, self.prefix)
-        self.bus.subscribe_liveliness(self._key("learner/{effector}", effector=dev_id),
-                                      self._on_learner, history=True)
+        subscribe_typed(
+            self.bus,
+            self._key("action/{effector}", effector=dev_id),
+            self._on_action,
+            self.rejections,
+            self.received,
+            self.prefix,
+        )
+        subscribe_typed(
+            self.bus,
+            self._key("tutor/{effector}", effector=dev_id),
+            self._on_tutor,
+            self.rejections,
+            self.received,
+            self.prefix,
+        )
+        self.bus.subscribe_liveliness(
+            self._key("learner/{effector}", effector=dev_id), self._on_learner, history=True
+        )
         self.apply(effector.safe_default, None, "none")
         if self.stale_after_s > 0:
             self._spawn(self._watchdog)
@@ -154,8 +187,7 @@ class DeviceRunner:
         value = self.device.safe_default if command.value is None else command.value
         self.apply(value, command.tick, "tutor", external=True)
 
-    def apply(self, value: float, tick: int | None, origin: str,
-              external: bool = False) -> float:
+    def apply(self, value: float, tick: int | None, origin: str, external: bool = False) -> float:
         """Clamp, remember and forward one command; `external` ones feed the watchdog."""
         applied = self.device.apply(value)
         with self._lock:
@@ -163,8 +195,7 @@ class DeviceRunner:
                 self._last_command = self.clock()
             self.last_applied = applied
         command = PhysicsCommand(value=applied, tick=tick, origin=origin)
-        publish(self.bus, self._key("world/command/{effector}", effector=self.device.id),
-                command)
+        publish(self.bus, self._key("world/command/{effector}", effector=self.device.id), command)
         self.applied.add()
         return applied
 
@@ -182,16 +213,21 @@ class DeviceRunner:
             self._tripped = stale
         if act:
             self.watchdog_trips.add()
-            log.warning("%s: no command for %.2f s, applying safe default %s",
-                        self.device.id, self.stale_after_s, self.device.safe_default)
+            log.warning(
+                "%s: no command for %.2f s, applying safe default %s",
+                self.device.id,
+                self.stale_after_s,
+                self.device.safe_default,
+            )
             self.apply(self.device.safe_default, None, "watchdog")
         return act
 
     # lifecycle -------------------------------------------------------------
 
     def _spawn(self, target, *args) -> None:
-        thread = threading.Thread(target=target, args=args, daemon=True,
-                                  name=f"{self.device.id}-{target.__name__}")
+        thread = threading.Thread(
+            target=target, args=args, daemon=True, name=f"{self.device.id}-{target.__name__}"
+        )
         thread.start()
         self._threads.append(thread)
 

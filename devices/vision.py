@@ -56,8 +56,9 @@ def largest_blob(mask: np.ndarray, min_area: int = MIN_AREA) -> tuple[float, flo
     return float(centroids[k][0]), float(centroids[k][1])
 
 
-def detect_colours(rgb: np.ndarray, min_area: int = MIN_AREA,
-                   colours: tuple[str, ...] = COLOURS) -> dict[str, tuple[float, float]]:
+def detect_colours(
+    rgb: np.ndarray, min_area: int = MIN_AREA, colours: tuple[str, ...] = COLOURS
+) -> dict[str, tuple[float, float]]:
     """Per colour in `colours` (names of THRESHOLDS), the (x, y) pixel centre of its
     largest blob or (-1, -1)."""
     hsv = cv2.cvtColor(np.ascontiguousarray(rgb, dtype=np.uint8), cv2.COLOR_RGB2HSV)

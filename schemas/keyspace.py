@@ -52,44 +52,124 @@ class KeySpec:
 
 KEYSPACE: tuple[KeySpec, ...] = (
     KeySpec("device/{device}", None, "liveliness", "each device", "the device is alive"),
-    KeySpec("device/{device}/describe", DeviceDescription, "queryable", "each device",
-            "kind, signals with ranges, action range"),
-    KeySpec("device/{device}/stats", DeviceStats, "queryable", "each device",
-            "received, rejected, published and applied counters"),
-    KeySpec("signal/{device}/{name}", SignalSample, "put", "sensor devices",
-            "one signal sample: value, tick, sim time, seq"),
+    KeySpec(
+        "device/{device}/describe",
+        DeviceDescription,
+        "queryable",
+        "each device",
+        "kind, signals with ranges, action range",
+    ),
+    KeySpec(
+        "device/{device}/stats",
+        DeviceStats,
+        "queryable",
+        "each device",
+        "received, rejected, published and applied counters",
+    ),
+    KeySpec(
+        "signal/{device}/{name}",
+        SignalSample,
+        "put",
+        "sensor devices",
+        "one signal sample: value, tick, sim time, seq",
+    ),
     KeySpec("tutor/{effector}", TutorAction, "put", "tutor", "the demonstrated action"),
     KeySpec("tutor/{effector}", None, "liveliness", "tutor", "a tutor is present"),
-    KeySpec("action/{effector}", Action, "put", "ALEX instance",
-            "the action to apply, with origin, agent id, utility"),
-    KeySpec("learner/{effector}", None, "liveliness", "ALEX instance",
-            "an ALEX instance is attached to the effector"),
-    KeySpec("learner/{effector}/stats", LearnerStats, "queryable", "ALEX instance",
-            "ticks, demonstrations, agreements, agents created and destroyed"),
-    KeySpec("learner/{effector}/relevance", RelevanceReply, "queryable", "ALEX instance",
-            "relevance of every signal", MAX_REPLY_BYTES),
-    KeySpec("learner/{effector}/contexts", ContextsReply, "queryable", "ALEX instance",
-            "every context agent: action, utility, bounds, AVT steps", MAX_REPLY_BYTES),
-    KeySpec("learner/{effector}/ambiguities", AmbiguitiesReply, "queryable", "ALEX instance",
-            "overlapping agents and the inconsistent-demonstration rate", MAX_REPLY_BYTES),
+    KeySpec(
+        "action/{effector}",
+        Action,
+        "put",
+        "ALEX instance",
+        "the action to apply, with origin, agent id, utility",
+    ),
+    KeySpec(
+        "learner/{effector}",
+        None,
+        "liveliness",
+        "ALEX instance",
+        "an ALEX instance is attached to the effector",
+    ),
+    KeySpec(
+        "learner/{effector}/stats",
+        LearnerStats,
+        "queryable",
+        "ALEX instance",
+        "ticks, demonstrations, agreements, agents created and destroyed",
+    ),
+    KeySpec(
+        "learner/{effector}/relevance",
+        RelevanceReply,
+        "queryable",
+        "ALEX instance",
+        "relevance of every signal",
+        MAX_REPLY_BYTES,
+    ),
+    KeySpec(
+        "learner/{effector}/contexts",
+        ContextsReply,
+        "queryable",
+        "ALEX instance",
+        "every context agent: action, utility, bounds, AVT steps",
+        MAX_REPLY_BYTES,
+    ),
+    KeySpec(
+        "learner/{effector}/ambiguities",
+        AmbiguitiesReply,
+        "queryable",
+        "ALEX instance",
+        "overlapping agents and the inconsistent-demonstration rate",
+        MAX_REPLY_BYTES,
+    ),
     KeySpec("world/tick", WorldTick, "put", "world", "the world stepped to a tick"),
     KeySpec("world/raw/rover", RoverReadings, "put", "world", "raw rover readings"),
-    KeySpec("world/raw/camera", None, "put", "world",
-            "camera frame: length-prefixed JSON header + uint8 pixels", 4 * 1024 * 1024),
-    KeySpec("world/command/{effector}", PhysicsCommand, "put", "effector devices",
-            "a clamped physics command"),
+    KeySpec(
+        "world/raw/camera",
+        None,
+        "put",
+        "world",
+        "camera frame: length-prefixed JSON header + uint8 pixels",
+        4 * 1024 * 1024,
+    ),
+    KeySpec(
+        "world/command/{effector}",
+        PhysicsCommand,
+        "put",
+        "effector devices",
+        "a clamped physics command",
+    ),
     KeySpec("world/truth", WorldTruth, "put", "world", "ground truth, tutor/eval only"),
     KeySpec("world/layout", WorldLayout, "put", "world", "the arena of the episode"),
     KeySpec("world/layout", WorldLayout, "queryable", "world", "the arena of the episode"),
-    KeySpec("service/{service}", None, "liveliness", "router, world, tutor, dashboard",
-            "a service is alive"),
-    KeySpec("run/tutor", TutorStatus, "queryable", "tutor",
-            "switch the virtual tutor's mode: demonstrate, silent, corrective",
-            query_model=TutorControl),
-    KeySpec("run/tutor/status", TutorStatus, "put", "tutor",
-            "what the tutor did this tick: phase, finished, demonstrating"),
-    KeySpec("world/control", WorldStatus, "queryable", "world",
-            "reset to a seed, pause, resume, status", query_model=WorldControl),
+    KeySpec(
+        "service/{service}",
+        None,
+        "liveliness",
+        "router, world, tutor, dashboard",
+        "a service is alive",
+    ),
+    KeySpec(
+        "run/tutor",
+        TutorStatus,
+        "queryable",
+        "tutor",
+        "switch the virtual tutor's mode: demonstrate, silent, corrective",
+        query_model=TutorControl,
+    ),
+    KeySpec(
+        "run/tutor/status",
+        TutorStatus,
+        "put",
+        "tutor",
+        "what the tutor did this tick: phase, finished, demonstrating",
+    ),
+    KeySpec(
+        "world/control",
+        WorldStatus,
+        "queryable",
+        "world",
+        "reset to a seed, pause, resume, status",
+        query_model=WorldControl,
+    ),
 )
 
 
@@ -107,8 +187,11 @@ def _matchers(prefix: str) -> tuple[tuple[re.Pattern[str], KeySpec], ...]:
     for spec in KEYSPACE:
         if spec.model is None and spec.use != "put":
             continue
-        body = re.sub(r"\{[a-z_]+\}", r"[^/]+", re.escape(spec.pattern).replace(r"\{", "{")
-                      .replace(r"\}", "}"))
+        body = re.sub(
+            r"\{[a-z_]+\}",
+            r"[^/]+",
+            re.escape(spec.pattern).replace(r"\{", "{").replace(r"\}", "}"),
+        )
         out.append((re.compile(f"^{re.escape(prefix)}/{body}$"), spec))
     return tuple(out)
 
@@ -127,8 +210,12 @@ def encode(message: WireModel) -> bytes:
     return message.model_dump_json().encode()
 
 
-def decode(key_expr: str, payload: bytes, prefix: str = DEFAULT_PREFIX,
-           model: type[WireModel] | None = None) -> WireModel:
+def decode(
+    key_expr: str,
+    payload: bytes,
+    prefix: str = DEFAULT_PREFIX,
+    model: type[WireModel] | None = None,
+) -> WireModel:
     """Check and parse a payload against the model of its key (or `model` if given,
     e.g. the query model of a queryable). Raises `MessageError` on anything wrong."""
     spec = spec_for(key_expr, prefix)
@@ -153,5 +240,6 @@ def all_models() -> dict[str, type[WireModel]]:
             if m is not None:
                 models[m.schema_name] = m
     from schemas.frames import FrameHeader
+
     models[FrameHeader.schema_name] = FrameHeader
     return dict(sorted(models.items()))

@@ -58,8 +58,9 @@ def _short(stats: dict | None) -> str:
 
 
 def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     sub = parser.add_subparsers(dest="cmd", required=True)
     p = sub.add_parser("alive")
     p.add_argument("--timeout", type=float, default=90.0)
@@ -89,16 +90,25 @@ def main() -> int:
             return 0
         if args.cmd == "alive":
             wanted = {f"{prefix}/{t}" for t in args.tokens}
-            return _poll(args.timeout, lambda: set(bus.alive(f"{prefix}/**", timeout=1.0)),
-                         lambda seen: wanted <= seen,
-                         lambda seen: f"alive: {sorted(seen or ())}; missing: "
-                                      f"{sorted(wanted - (seen or set()))}")
+            return _poll(
+                args.timeout,
+                lambda: set(bus.alive(f"{prefix}/**", timeout=1.0)),
+                lambda seen: wanted <= seen,
+                lambda seen: (
+                    f"alive: {sorted(seen or ())}; missing: {sorted(wanted - (seen or set()))}"
+                ),
+            )
         if args.cmd == "gone":
             unwanted = {f"{prefix}/{t}" for t in args.tokens}
-            return _poll(args.timeout, lambda: set(bus.alive(f"{prefix}/**", timeout=1.0)),
-                         lambda seen: not (unwanted & seen),
-                         lambda seen: f"alive: {sorted(seen or ())}; still there: "
-                                      f"{sorted(unwanted & (seen or set()))}")
+            return _poll(
+                args.timeout,
+                lambda: set(bus.alive(f"{prefix}/**", timeout=1.0)),
+                lambda seen: not (unwanted & seen),
+                lambda seen: (
+                    f"alive: {sorted(seen or ())}; still there: "
+                    f"{sorted(unwanted & (seen or set()))}"
+                ),
+            )
         if args.cmd == "stats":
             stats = _stats(bus, prefix, args.effector)
             if stats is None:
@@ -115,11 +125,15 @@ def main() -> int:
 
         probe = lambda: _stats(bus, prefix, args.effector)  # noqa: E731
         if args.cmd == "wait-signals":
-            return _poll(args.timeout, probe, lambda s: all(has(s, p) for p in args.signals),
-                         _short)
-        return _poll(args.timeout, probe,
-                     lambda s: s["ticks"] > args.more_than and s["agents"] >= args.min_agents,
-                     _short)
+            return _poll(
+                args.timeout, probe, lambda s: all(has(s, p) for p in args.signals), _short
+            )
+        return _poll(
+            args.timeout,
+            probe,
+            lambda s: s["ticks"] > args.more_than and s["agents"] >= args.min_agents,
+            _short,
+        )
 
 
 if __name__ == "__main__":

@@ -20,8 +20,12 @@ def cmd_up(args: argparse.Namespace) -> int:
     launcher = Launcher(_compose_path(args), detach=args.detach)
     stop = stop_event()
     try:
-        started = launcher.up(args.services or None, with_deps=not args.no_deps,
-                              profiles=tuple(args.profile), stop=stop)
+        started = launcher.up(
+            args.services or None,
+            with_deps=not args.no_deps,
+            profiles=tuple(args.profile),
+            stop=stop,
+        )
         if stop.is_set():
             return 130  # Ctrl-C during start-up: what started is stopped below
         if not started:
@@ -81,8 +85,9 @@ def cmd_world_snapshot(args: argparse.Namespace) -> int:
 
         trajectory = run_offline(args.seed, trajectory=True)["trajectory"]
     pose = tuple(float(v) for v in args.pose.split(",")) if args.pose else None
-    for name, value in snapshot(args.seed, Path(args.out), pose, trajectory,
-                                args.obstacles).items():
+    for name, value in snapshot(
+        args.seed, Path(args.out), pose, trajectory, args.obstacles
+    ).items():
         print(f"{name:<7} {value}")
     return 0
 
@@ -126,8 +131,11 @@ def cmd_experiment_paper(args: argparse.Namespace) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="alex", description="ALEX ambient robotics")
-    parser.add_argument("-f", "--file", help="compose file (default: $ALEX_COMPOSE_FILE, "
-                        "./compose.yaml, or the repo's)")
+    parser.add_argument(
+        "-f",
+        "--file",
+        help="compose file (default: $ALEX_COMPOSE_FILE, ./compose.yaml, or the repo's)",
+    )
     sub = parser.add_subparsers(dest="command", required=True)
 
     up = sub.add_parser("up", help="start services from compose.yaml as local processes")
@@ -144,8 +152,9 @@ def build_parser() -> argparse.ArgumentParser:
     sub.add_parser("ps", help="list services started by `alex up`").set_defaults(func=cmd_ps)
 
     health = sub.add_parser("health", help="exit 0 when a service is alive on the bus")
-    health.add_argument("what", choices=["router", "device", "learner", "world", "tutor",
-                                         "dashboard"])
+    health.add_argument(
+        "what", choices=["router", "device", "learner", "world", "tutor", "dashboard"]
+    )
     health.add_argument("name", nargs="?", default=None)
     health.set_defaults(func=cmd_health)
 
@@ -154,20 +163,27 @@ def build_parser() -> argparse.ArgumentParser:
     watch.set_defaults(func=cmd_watch)
 
     world = sub.add_parser("world", help="the simulated world").add_subparsers(
-        dest="world_command", required=True)
+        dest="world_command", required=True
+    )
     snap = world.add_parser("snapshot", help="top-down PNG of an arena and the camera view")
     from services.world.layout import DEFAULT_OBSTACLES, OBSTACLE_COLOURS
+
     snap.add_argument("--seed", type=int, default=0)
     snap.add_argument("--out", default="results/snapshot")
     snap.add_argument("--pose", help="put the rover at x,y,yaw (m, m, rad) first")
     snap.add_argument("--trajectory", action="store_true", help="draw the tutor's path")
-    snap.add_argument("--obstacles", choices=tuple(OBSTACLE_COLOURS), default=DEFAULT_OBSTACLES,
-                      help=f"the obstacles' colour, on the map and in the camera view "
-                           f"(default {DEFAULT_OBSTACLES})")
+    snap.add_argument(
+        "--obstacles",
+        choices=tuple(OBSTACLE_COLOURS),
+        default=DEFAULT_OBSTACLES,
+        help=f"the obstacles' colour, on the map and in the camera view "
+        f"(default {DEFAULT_OBSTACLES})",
+    )
     snap.set_defaults(func=cmd_world_snapshot)
 
     tutor = sub.add_parser("tutor", help="the virtual tutor").add_subparsers(
-        dest="tutor_command", required=True)
+        dest="tutor_command", required=True
+    )
     tutor_run = tutor.add_parser("run", help="run the tutor in the world alone (no bus)")
     tutor_run.add_argument("--seed", type=int, default=0)
     tutor_run.add_argument("--max-time", type=float, default=60.0, help="simulated seconds")
@@ -176,52 +192,85 @@ def build_parser() -> argparse.ArgumentParser:
     tutor_run.set_defaults(func=cmd_tutor_run)
 
     sub.add_parser("teleop", help="drive the rover by hand with the arrow keys").set_defaults(
-        func=cmd_teleop)
+        func=cmd_teleop
+    )
 
-    dashboard = sub.add_parser("dashboard", help="the web page: watch the live system and "
-                               "teach it by hand")
-    dashboard.add_argument("--host", default=None,
-                           help="address to listen on (default $ALEX_DASHBOARD_HOST or 127.0.0.1)")
-    dashboard.add_argument("--port", type=int, default=None,
-                           help="port (default $ALEX_DASHBOARD_PORT or 8088)")
+    dashboard = sub.add_parser(
+        "dashboard", help="the web page: watch the live system and teach it by hand"
+    )
+    dashboard.add_argument(
+        "--host",
+        default=None,
+        help="address to listen on (default $ALEX_DASHBOARD_HOST or 127.0.0.1)",
+    )
+    dashboard.add_argument(
+        "--port", type=int, default=None, help="port (default $ALEX_DASHBOARD_PORT or 8088)"
+    )
     dashboard.set_defaults(func=cmd_dashboard)
 
     experiment = sub.add_parser("experiment", help="the paper's experiments").add_subparsers(
-        dest="experiment_command", required=True)
+        dest="experiment_command", required=True
+    )
     paper = experiment.add_parser("paper", help="stages 1a, 1b, 2, 3 with hot-plugged devices")
     from services.runner.cli import parse_beam, parse_counts, parse_rate, parse_rates
     from services.runner.schedule import DEFAULT_LEARNER, LEARNERS, PaperConfig
 
     defaults = PaperConfig()
-    paper.add_argument("--demos", type=int, default=defaults.demos,
-                       help="demonstrations per stage")
-    paper.add_argument("--corrections", type=parse_counts, default=defaults.corrections,
-                       help="runs with corrective takeover: N for every stage, or "
-                       "N1a,N1b,N2,N3 (default " + ",".join(
-                           map(str, defaults.corrections_per_stage)) + ")")
-    paper.add_argument("--nudges", type=parse_rate, default=defaults.nudges, metavar="RATE",
-                       help="in the demonstrations, the chance per tick that the world "
-                       "drives the wheels with a random key for 4-12 ticks while the tutor "
-                       f"teaches on (default {defaults.nudges:g}, about 30 %% of the ticks "
-                       "nudged; 0 for none; README)")
-    paper.add_argument("--correction-nudges", type=parse_rates,
-                       default=defaults.correction_nudges, metavar="RATES",
-                       help="nudges in the corrected runs too (the learners drive, the "
-                       "tutor takes over when they go wrong): one rate for every stage, or "
-                       "R1a,R1b,R2,R3 (default " + ",".join(
-                           f"{r:g}" for r in defaults.correction_nudges) + "; README)")
-    paper.add_argument("--trial-seeds", default="1000-1009",
-                       help="hold-out seeds, e.g. 1000-1009 or 1000,1003")
-    paper.add_argument("--learner", choices=tuple(LEARNERS), default=DEFAULT_LEARNER,
-                       help="the learners' config (alex_agent.presets): consistent (default), "
-                       "memory, or the specification's (spec); README")
-    paper.add_argument("--beam", type=parse_beam, default=defaults.beam, metavar="DEG:RAYS",
-                       help="the distance sensor as the nearest hit of RAYS rays over +-DEG "
-                       "(default 0:1, one thin ray; README, stage 1b)")
-    paper.add_argument("--obstacles", choices=tuple(OBSTACLE_COLOURS), default=defaults.obstacles,
-                       help="the obstacles' colour: yellow, which the camera reports as "
-                       f"camera/yellow_x, yellow_y, or grey, which it does not see (default "
-                       f"{defaults.obstacles}; README, what limits it)")
+    paper.add_argument("--demos", type=int, default=defaults.demos, help="demonstrations per stage")
+    paper.add_argument(
+        "--corrections",
+        type=parse_counts,
+        default=defaults.corrections,
+        help="runs with corrective takeover: N for every stage, or "
+        "N1a,N1b,N2,N3 (default " + ",".join(map(str, defaults.corrections_per_stage)) + ")",
+    )
+    paper.add_argument(
+        "--nudges",
+        type=parse_rate,
+        default=defaults.nudges,
+        metavar="RATE",
+        help="in the demonstrations, the chance per tick that the world "
+        "drives the wheels with a random key for 4-12 ticks while the tutor "
+        f"teaches on (default {defaults.nudges:g}, about 30 %% of the ticks "
+        "nudged; 0 for none; README)",
+    )
+    paper.add_argument(
+        "--correction-nudges",
+        type=parse_rates,
+        default=defaults.correction_nudges,
+        metavar="RATES",
+        help="nudges in the corrected runs too (the learners drive, the "
+        "tutor takes over when they go wrong): one rate for every stage, or "
+        "R1a,R1b,R2,R3 (default "
+        + ",".join(f"{r:g}" for r in defaults.correction_nudges)
+        + "; README)",
+    )
+    paper.add_argument(
+        "--trial-seeds", default="1000-1009", help="hold-out seeds, e.g. 1000-1009 or 1000,1003"
+    )
+    paper.add_argument(
+        "--learner",
+        choices=tuple(LEARNERS),
+        default=DEFAULT_LEARNER,
+        help="the learners' config (alex_agent.presets): consistent (default), "
+        "memory, or the specification's (spec); README",
+    )
+    paper.add_argument(
+        "--beam",
+        type=parse_beam,
+        default=defaults.beam,
+        metavar="DEG:RAYS",
+        help="the distance sensor as the nearest hit of RAYS rays over +-DEG "
+        "(default 0:1, one thin ray; README, stage 1b)",
+    )
+    paper.add_argument(
+        "--obstacles",
+        choices=tuple(OBSTACLE_COLOURS),
+        default=defaults.obstacles,
+        help="the obstacles' colour: yellow, which the camera reports as "
+        f"camera/yellow_x, yellow_y, or grey, which it does not see (default "
+        f"{defaults.obstacles}; README, what limits it)",
+    )
     paper.add_argument("--out", default="results/paper")
     paper.add_argument("--port", type=int, default=None, help="router port (default: free)")
     paper.set_defaults(func=cmd_experiment_paper)

@@ -19,8 +19,10 @@ def _summary(description: DeviceDescription | None) -> str:
     if description.kind == "sensor":
         names = ", ".join(s.name for s in description.signals)
         return f"sensor: {names}"
-    return f"effector: {description.action_min}..{description.action_max}, " \
-           f"safe {description.safe_default}"
+    return (
+        f"effector: {description.action_min}..{description.action_max}, "
+        f"safe {description.safe_default}"
+    )
 
 
 def watch_bus(bus: Bus, prefix: str, stop: threading.Event, print_every_s: float = 5.0) -> None:
@@ -30,9 +32,12 @@ def watch_bus(bus: Bus, prefix: str, stop: threading.Event, print_every_s: float
     def on_device(key: str, alive: bool) -> None:
         device = key.rsplit("/", 1)[1]
         if alive:
-            threading.Thread(target=lambda: print(
-                f"+ device {device:<12} {_summary(describe(bus, prefix, device))}",
-                flush=True), daemon=True).start()
+            threading.Thread(
+                target=lambda: print(
+                    f"+ device {device:<12} {_summary(describe(bus, prefix, device))}", flush=True
+                ),
+                daemon=True,
+            ).start()
         else:
             print(f"- device {device:<12} left", flush=True)
 
@@ -46,8 +51,13 @@ def watch_bus(bus: Bus, prefix: str, stop: threading.Event, print_every_s: float
     while not stop.wait(0.2):
         if time.monotonic() - last >= print_every_s:
             with lock:
-                rates = ", ".join(f"{d} {n / (time.monotonic() - last):.0f}/s"
-                                  for d, n in sorted(tally.items())) or "none"
+                rates = (
+                    ", ".join(
+                        f"{d} {n / (time.monotonic() - last):.0f}/s"
+                        for d, n in sorted(tally.items())
+                    )
+                    or "none"
+                )
                 tally.clear()
             last = time.monotonic()
             print(f"  signal samples: {rates}", flush=True)
@@ -79,8 +89,9 @@ def demo(compose_path: Path, duration_s: float = 20.0) -> int:
     try:
         launcher.up()
         with ZenohBus(BusSettings()) as bus:
-            watcher = threading.Thread(target=watch_bus, args=(bus, BusSettings().prefix, stop),
-                                       daemon=True)
+            watcher = threading.Thread(
+                target=watch_bus, args=(bus, BusSettings().prefix, stop), daemon=True
+            )
             watcher.start()
             if not stop.wait(min(5.0, duration_s / 3)):
                 print("hot-plugging the camera (alex up camera) ...", flush=True)

@@ -37,9 +37,16 @@ def main(host: str | None = None, port: int | None = None) -> None:
     from alex_platform.zenoh_bus import ZenohBus
     from services.dashboard.server import DashboardServer
 
-    with ZenohBus(settings) as bus, DashboardServer(
-            bus, settings.prefix, settings.dashboard_host, settings.dashboard_port,
-            settings.extra_hosts) as server:
+    with (
+        ZenohBus(settings) as bus,
+        DashboardServer(
+            bus,
+            settings.prefix,
+            settings.dashboard_host,
+            settings.dashboard_port,
+            settings.extra_hosts,
+        ) as server,
+    ):
         log.info("dashboard on %s", server.url)
         print(f"dashboard: open {server.url}", flush=True)
         stop.wait()

@@ -31,8 +31,13 @@ class UnknownCommand(ValueError):
 class HandTutor:
     """The commands held right now, and a thread publishing them."""
 
-    def __init__(self, bus: Bus, prefix: str = "alex", rate_hz: float = 10.0,
-                 clock: Callable[[], float] = time.monotonic) -> None:
+    def __init__(
+        self,
+        bus: Bus,
+        prefix: str = "alex",
+        rate_hz: float = 10.0,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
         self.bus, self.prefix, self.period, self.clock = bus, prefix, 1.0 / rate_hz, clock
         self._held: dict[str, tuple[tuple[float, ...], float]] = {}  # group -> values, last seen
         self._lock = threading.Lock()

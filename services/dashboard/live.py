@@ -45,8 +45,9 @@ class UnreadableReply(Exception):
 class LiveView:
     """Latest signals, actions, tutor messages, ground truth, layout and who is alive."""
 
-    def __init__(self, bus: Bus, prefix: str = "alex",
-                 clock: Callable[[], float] = time.monotonic) -> None:
+    def __init__(
+        self, bus: Bus, prefix: str = "alex", clock: Callable[[], float] = time.monotonic
+    ) -> None:
         self.clock = clock  # monotonic seconds: what freshness is measured with
         self.bus, self.prefix = bus, prefix
         self.rejections = Rejections(log)
@@ -68,8 +69,9 @@ class LiveView:
             subscribe_typed(bus, f"{p}/action/*", self._on_action, self.rejections, prefix=p),
             subscribe_typed(bus, f"{p}/tutor/*", self._on_tutor, self.rejections, prefix=p),
             subscribe_typed(bus, key("world/truth", p), self._on_truth, self.rejections, prefix=p),
-            subscribe_typed(bus, key("world/layout", p), self._on_layout, self.rejections,
-                            prefix=p),
+            subscribe_typed(
+                bus, key("world/layout", p), self._on_layout, self.rejections, prefix=p
+            ),
             bus.subscribe(key("world/raw/camera", p), self._on_frame),
             bus.subscribe_liveliness(f"{p}/device/*", self._on_device, history=True),
             bus.subscribe_liveliness(f"{p}/learner/*", self._on_learner, history=True),
@@ -77,22 +79,27 @@ class LiveView:
 
     # --- bus callbacks -------------------------------------------------------------
     def _tail(self, key_expr: str, part: str) -> str:
-        return key_expr[len(f"{self.prefix}/{part}/"):]
+        return key_expr[len(f"{self.prefix}/{part}/") :]
 
     def _on_signal(self, key_expr: str, sample) -> None:
         with self._lock:
-            self._signals[self._tail(key_expr, "signal")] = {"value": sample.value,
-                                                             "tick": sample.tick}
+            self._signals[self._tail(key_expr, "signal")] = {
+                "value": sample.value,
+                "tick": sample.tick,
+            }
 
     def _on_action(self, key_expr: str, action) -> None:
         with self._lock:
             self._actions[self._tail(key_expr, "action")] = action.model_dump(
-                include={"value", "origin", "agent_id", "utility", "tick"})
+                include={"value", "origin", "agent_id", "utility", "tick"}
+            )
 
     def _on_tutor(self, key_expr: str, message) -> None:
         with self._lock:
             self._tutor.setdefault(self._tail(key_expr, "tutor"), {})[message.source] = (
-                message.value, self.clock())
+                message.value,
+                self.clock(),
+            )
 
     def _on_truth(self, _key: str, truth) -> None:
         with self._lock:
@@ -106,7 +113,9 @@ class LiveView:
             if only_if_none and self._layout is not None:
                 return
             new = self._layout is None or (layout.seed, layout.episode) != (
-                self._layout["seed"], self._layout["episode"])
+                self._layout["seed"],
+                self._layout["episode"],
+            )
             self._layout = layout.model_dump()
             if new:
                 self._trail.clear()
@@ -164,8 +173,9 @@ class LiveView:
     def fetch_layout(self, timeout: float = 1.0) -> bool:
         """Ask the world for the current arena (it is put only when an episode starts)."""
         try:
-            replies = query_typed(self.bus, key("world/layout", self.prefix), timeout=timeout,
-                                  prefix=self.prefix)
+            replies = query_typed(
+                self.bus, key("world/layout", self.prefix), timeout=timeout, prefix=self.prefix
+            )
         except Exception as err:  # no world yet, or a malformed reply: the page waits
             log.info("no layout yet: %s", err)
             return False
@@ -176,8 +186,13 @@ class LiveView:
     def _ask_learners(self, topic: str, timeout: float, effector: str = "*") -> list:
         """Every learner's reply on `topic`; a malformed one is counted and left out."""
         try:
-            return query_typed(self.bus, f"{self.prefix}/learner/{effector}/{topic}",
-                               timeout=timeout, prefix=self.prefix, rejections=self.rejections)
+            return query_typed(
+                self.bus,
+                f"{self.prefix}/learner/{effector}/{topic}",
+                timeout=timeout,
+                prefix=self.prefix,
+                rejections=self.rejections,
+            )
         except Exception as err:  # refused, or the bus is gone: that column stays empty
             log.warning("learner %s: %s", topic, err)
             return []
@@ -189,18 +204,20 @@ class LiveView:
         out = {r.effector: r.model_dump() for r in self._ask_learners("stats", timeout)}
         for r in self._ask_learners("relevance", timeout):
             if r.effector in out:
-                out[r.effector]["relevance"] = dict(sorted(r.scores.items(),
-                                                           key=lambda kv: -kv[1]))
+                out[r.effector]["relevance"] = dict(sorted(r.scores.items(), key=lambda kv: -kv[1]))
         for r in self._ask_learners("ambiguities", timeout):
             if r.effector in out:
                 a = r.ambiguities
-                out[r.effector]["ambiguity"] = {"overlaps": a.n_overlaps,
-                                                "inconsistent_rate": a.inconsistent_rate,
-                                                "window": a.window}
+                out[r.effector]["ambiguity"] = {
+                    "overlaps": a.n_overlaps,
+                    "inconsistent_rate": a.inconsistent_rate,
+                    "window": a.window,
+                }
         return [out[e] for e in sorted(out)]
 
-    def agents(self, effector: str, top: int = AGENTS_SHOWN, order: str = "valid",
-               timeout: float = 2.0) -> dict | None:
+    def agents(
+        self, effector: str, top: int = AGENTS_SHOWN, order: str = "valid", timeout: float = 2.0
+    ) -> dict | None:
         """The first `top` agents of one learner in `order` (AGENT_ORDERS), each with its
         action, utility, counts and, per bounded signal, its bounds: `lo`/`hi` as learnt
         (None = unbounded) and `at` as fractions of the signal's extent (its declared range
@@ -220,8 +237,9 @@ class LiveView:
         with self._lock:
             last = dict(self._actions.get(effector) or {})
         refused = self.rejections.count.value
-        replies = [r for r in self._ask_learners("contexts", timeout, effector)
-                   if r.effector == effector]
+        replies = [
+            r for r in self._ask_learners("contexts", timeout, effector) if r.effector == effector
+        ]
         if not replies:
             if self.rejections.count.value > refused:
                 raise UnreadableReply(f"learner {effector!r} answered with a malformed reply")
@@ -233,8 +251,10 @@ class LiveView:
             lo, hi = extent.get(signal, (None, None))
             if lo is None or hi is None or hi <= lo:
                 return None
-            f = [0.0 if b.lo is None else (b.lo - lo) / (hi - lo),
-                 1.0 if b.hi is None else (b.hi - lo) / (hi - lo)]
+            f = [
+                0.0 if b.lo is None else (b.lo - lo) / (hi - lo),
+                1.0 if b.hi is None else (b.hi - lo) / (hi - lo),
+            ]
             return [round(min(1.0, max(0.0, v)), 4) for v in f]
 
         agents = sorted(snap.agents, key=AGENT_ORDERS[order])[:top]
@@ -242,15 +262,28 @@ class LiveView:
         if proposer is not None and all(a.id != proposer for a in agents):
             agents += [a for a in snap.agents if a.id == proposer]  # none if gone since
         return {
-            "effector": effector, "n_agents": len(snap.agents), "order": order, "listed": listed,
-            "proposer": proposer, "proposer_origin": last.get("origin"),
+            "effector": effector,
+            "n_agents": len(snap.agents),
+            "order": order,
+            "listed": listed,
+            "proposer": proposer,
+            "proposer_origin": last.get("origin"),
             "signals": [s.id for s in snap.signals],
-            "agents": [{"id": a.id, "action": a.action, "utility": a.utility,
-                        "times_valid": a.times_valid, "proposer": a.id == proposer,
-                        "bounds": {sig: {"lo": b.lo, "hi": b.hi, "at": at(b, sig)}
-                                   for sig, b in a.bounds.items()
-                                   if b.lo is not None or b.hi is not None}}
-                       for a in agents],
+            "agents": [
+                {
+                    "id": a.id,
+                    "action": a.action,
+                    "utility": a.utility,
+                    "times_valid": a.times_valid,
+                    "proposer": a.id == proposer,
+                    "bounds": {
+                        sig: {"lo": b.lo, "hi": b.hi, "at": at(b, sig)}
+                        for sig, b in a.bounds.items()
+                        if b.lo is not None or b.hi is not None
+                    },
+                }
+                for a in agents
+            ],
         }
 
     def snapshot(self) -> dict:
@@ -275,9 +308,14 @@ class LiveView:
         """Per effector, the last message of each tutor source heard within TUTOR_FRESH_S
         (a person and the virtual tutor may both speak; the person's command wins)."""
         now = self.clock()
-        fresh = {effector: {source: value for source, (value, at) in sources.items()
-                            if now - at <= TUTOR_FRESH_S}
-                 for effector, sources in sorted(self._tutor.items())}
+        fresh = {
+            effector: {
+                source: value
+                for source, (value, at) in sources.items()
+                if now - at <= TUTOR_FRESH_S
+            }
+            for effector, sources in sorted(self._tutor.items())
+        }
         return {effector: sources for effector, sources in fresh.items() if sources}
 
     def close(self) -> None:

@@ -62,12 +62,20 @@ class Dashboard:
         self.rejections = Rejections(log)
 
     def state(self) -> dict:
-        return {**self.live.snapshot(), "held": self.hand.held(), "sent": self.hand.sent,
-                "bad_requests": self.rejections.count.value}
+        return {
+            **self.live.snapshot(),
+            "held": self.hand.held(),
+            "sent": self.hand.sent,
+            "bad_requests": self.rejections.count.value,
+        }
 
     def config(self) -> dict:
-        return {"commands": list(COMMANDS), "repeat_s": REPEAT_S, "hold_s": HOLD_S,
-                "prefix": self.prefix}
+        return {
+            "commands": list(COMMANDS),
+            "repeat_s": REPEAT_S,
+            "hold_s": HOLD_S,
+            "prefix": self.prefix,
+        }
 
     def hand_request(self, body: dict) -> dict:
         if set(body) == {"command"}:
@@ -87,8 +95,9 @@ class Dashboard:
         except ValidationError as err:
             raise BadRequest(f"tutor mode: {err.errors()[0]['msg']}") from None
         try:
-            replies = query_typed(self.bus, key("run/tutor", self.prefix), control,
-                                  timeout=2.0, prefix=self.prefix)
+            replies = query_typed(
+                self.bus, key("run/tutor", self.prefix), control, timeout=2.0, prefix=self.prefix
+            )
         except (QueryRejected, MessageError) as err:
             raise BadRequest(f"the tutor refused: {err}") from None
         if not replies:
@@ -189,8 +198,9 @@ def _handler(dashboard: Dashboard, allowed_hosts: frozenset[str]) -> type[BaseHT
             elsewhere cannot use DNS rebinding to reach it)."""
             host = _hostname(self.headers.get("Host", ""))
             if host not in allowed_hosts:
-                raise BadRequest(f"host {host!r} is not served here (ALEX_DASHBOARD_HOSTS)",
-                                 HTTPStatus.FORBIDDEN)
+                raise BadRequest(
+                    f"host {host!r} is not served here (ALEX_DASHBOARD_HOSTS)", HTTPStatus.FORBIDDEN
+                )
 
         def do_GET(self) -> None:  # noqa: N802 - the http.server API
             self._answer(self._get)
@@ -199,8 +209,11 @@ def _handler(dashboard: Dashboard, allowed_hosts: frozenset[str]) -> type[BaseHT
             self._answer(self._post)
 
         def _get(self) -> None:
-            routes = {"/api/state": dashboard.state, "/api/config": dashboard.config,
-                      "/api/learners": dashboard.live.learners}
+            routes = {
+                "/api/state": dashboard.state,
+                "/api/config": dashboard.config,
+                "/api/learners": dashboard.live.learners,
+            }
             if self.path in ("/", "/index.html"):
                 self._send(HTTPStatus.OK, PAGE.read_bytes(), "text/html; charset=utf-8")
             elif self.path.split("?")[0] == "/api/camera.png":
@@ -210,7 +223,7 @@ def _handler(dashboard: Dashboard, allowed_hosts: frozenset[str]) -> type[BaseHT
                 else:
                     self._send(HTTPStatus.OK, png, "image/png")
             elif self.path.startswith("/api/agents/"):
-                self._json(dashboard.agents(self.path[len("/api/agents/"):]))
+                self._json(dashboard.agents(self.path[len("/api/agents/") :]))
             elif self.path in routes:
                 self._json(routes[self.path]())
             else:
@@ -230,12 +243,13 @@ def _handler(dashboard: Dashboard, allowed_hosts: frozenset[str]) -> type[BaseHT
             when the browser names its origin, this server's."""
             ctype = self.headers.get("Content-Type", "").split(";")[0].strip().lower()
             if ctype != "application/json":
-                raise BadRequest("commands are JSON (Content-Type: application/json)",
-                                 HTTPStatus.UNSUPPORTED_MEDIA_TYPE)
+                raise BadRequest(
+                    "commands are JSON (Content-Type: application/json)",
+                    HTTPStatus.UNSUPPORTED_MEDIA_TYPE,
+                )
             origin = self.headers.get("Origin")
             if origin is not None and origin != f"http://{self.headers.get('Host', '')}":
-                raise BadRequest(f"origin {origin!r} may not send commands",
-                                 HTTPStatus.FORBIDDEN)
+                raise BadRequest(f"origin {origin!r} may not send commands", HTTPStatus.FORBIDDEN)
 
         def _body(self) -> dict:
             try:
@@ -267,11 +281,17 @@ class DashboardServer:
     It answers requests addressed to a loopback name, to `host`, or to one of `hosts`
     (the names it is reached by when it listens beyond loopback)."""
 
-    def __init__(self, bus, prefix: str = "alex", host: str = "127.0.0.1",
-                 port: int = 8088, hosts: tuple[str, ...] = ()) -> None:
+    def __init__(
+        self,
+        bus,
+        prefix: str = "alex",
+        host: str = "127.0.0.1",
+        port: int = 8088,
+        hosts: tuple[str, ...] = (),
+    ) -> None:
         allowed = frozenset({*LOOPBACK_NAMES, host, *hosts})
         self.httpd = ThreadingHTTPServer((host, port), None)  # bind first: a busy port fails
-        try:                                                   # before anything subscribes
+        try:  # before anything subscribes
             self.dashboard = Dashboard(bus, prefix)
         except BaseException:
             self.httpd.server_close()
@@ -289,12 +309,13 @@ class DashboardServer:
     def start(self) -> DashboardServer:
         self.dashboard.hand.start()
         self.dashboard.live.fetch_layout()
-        self._thread = threading.Thread(target=self.httpd.serve_forever, args=(0.1,),
-                                        name="dashboard-http", daemon=True)
+        self._thread = threading.Thread(
+            target=self.httpd.serve_forever, args=(0.1,), name="dashboard-http", daemon=True
+        )
         self._thread.start()
-        self._token = self.dashboard.bus.declare_token(key("service/{service}",
-                                                           self.dashboard.prefix,
-                                                           service="dashboard"))
+        self._token = self.dashboard.bus.declare_token(
+            key("service/{service}", self.dashboard.prefix, service="dashboard")
+        )
         return self
 
     def close(self) -> None:

@@ -87,8 +87,7 @@ def _environment(value: object, env: Mapping[str, str]) -> dict[str, str]:
     if value is None:
         return {}
     if isinstance(value, list):
-        pairs = (item.split("=", 1) if "=" in item else (item, env.get(item, ""))
-                 for item in value)
+        pairs = (item.split("=", 1) if "=" in item else (item, env.get(item, "")) for item in value)
         return {k: interpolate(v, env) for k, v in pairs}
     return {k: interpolate("" if v is None else str(v), env) for k, v in value.items()}
 
@@ -116,10 +115,15 @@ def load_compose(path: Path, env: Mapping[str, str]) -> dict[str, ServiceDef]:
         if not command:
             raise ComposeError(f"{path}: service {name} has no command")
         out[name] = ServiceDef(
-            name=name, command=command, environment=_environment(body.get("environment"), env),
-            depends_on=_depends(body.get("depends_on")), profiles=tuple(body.get("profiles", ())),
-            healthcheck=tuple(test), health_interval_s=_seconds(health.get("interval"), 2.0),
-            health_retries=int(health.get("retries", 15)))
+            name=name,
+            command=command,
+            environment=_environment(body.get("environment"), env),
+            depends_on=_depends(body.get("depends_on")),
+            profiles=tuple(body.get("profiles", ())),
+            healthcheck=tuple(test),
+            health_interval_s=_seconds(health.get("interval"), 2.0),
+            health_retries=int(health.get("retries", 15)),
+        )
     for service in out.values():
         for dep in service.depends_on:
             if dep not in out:
@@ -127,8 +131,9 @@ def load_compose(path: Path, env: Mapping[str, str]) -> dict[str, ServiceDef]:
     return out
 
 
-def start_order(services: Mapping[str, ServiceDef], names: list[str],
-                with_deps: bool = True) -> list[str]:
+def start_order(
+    services: Mapping[str, ServiceDef], names: list[str], with_deps: bool = True
+) -> list[str]:
     """`names` and (with_deps) everything they depend on, dependencies first."""
     order: list[str] = []
     visiting: set[str] = set()

@@ -74,9 +74,15 @@ def start_ticks(pid: int) -> int | None:
 
 
 class Launcher:
-    def __init__(self, compose_path: Path, env: Mapping[str, str] | None = None,
-                 run_dir: Path | None = None, out: TextIO | None = None,
-                 colour: bool | None = None, detach: bool = False) -> None:
+    def __init__(
+        self,
+        compose_path: Path,
+        env: Mapping[str, str] | None = None,
+        run_dir: Path | None = None,
+        out: TextIO | None = None,
+        colour: bool | None = None,
+        detach: bool = False,
+    ) -> None:
         self.root = Path(compose_path).resolve().parent
         self.env = dict(os.environ if env is None else env)
         self.services = load_compose(compose_path, self.env)
@@ -122,9 +128,14 @@ class Launcher:
             env[PARENT_PID_ENV] = str(os.getpid())
         return env
 
-    def up(self, names: list[str] | None = None, with_deps: bool = True,
-           profiles: tuple[str, ...] = (), health_timeout_s: float = 60.0,
-           stop: threading.Event | None = None) -> list[str]:
+    def up(
+        self,
+        names: list[str] | None = None,
+        with_deps: bool = True,
+        profiles: tuple[str, ...] = (),
+        health_timeout_s: float = 60.0,
+        stop: threading.Event | None = None,
+    ) -> list[str]:
         """Start `names` (default: the default set) and their dependencies; returns
         the services this call started. Already running ones are skipped. Setting
         `stop` (Ctrl-C) ends the start-up at once, also while a health check waits."""
@@ -147,15 +158,29 @@ class Launcher:
         command = resolve(service.command)
         log_path = self.run_dir / f"{service.name}.log"
         output = open(log_path, "ab") if self.detach else subprocess.PIPE  # noqa: SIM115
-        child = subprocess.Popen(command, cwd=self.root, env=self.service_env(service),
-                                 stdout=output, stderr=subprocess.STDOUT,
-                                 stdin=subprocess.DEVNULL, start_new_session=True,
-                                 text=not self.detach, bufsize=1 if not self.detach else -1,
-                                 errors=None if self.detach else "replace")
+        child = subprocess.Popen(
+            command,
+            cwd=self.root,
+            env=self.service_env(service),
+            stdout=output,
+            stderr=subprocess.STDOUT,
+            stdin=subprocess.DEVNULL,
+            start_new_session=True,
+            text=not self.detach,
+            bufsize=1 if not self.detach else -1,
+            errors=None if self.detach else "replace",
+        )
         self.children[service.name] = child
-        self._pid_file(service.name).write_text(json.dumps(
-            {"pid": child.pid, "command": command, "started": time.time(),
-             "start_ticks": start_ticks(child.pid)}))
+        self._pid_file(service.name).write_text(
+            json.dumps(
+                {
+                    "pid": child.pid,
+                    "command": command,
+                    "started": time.time(),
+                    "start_ticks": start_ticks(child.pid),
+                }
+            )
+        )
         if self.detach:
             output.close()  # the child holds its own descriptor
             self.say(service.name, f"started (pid {child.pid}), logging to {log_path}")
@@ -165,8 +190,9 @@ class Launcher:
         self._pumps.append(pump)
         self.say(service.name, f"started (pid {child.pid}): {' '.join(service.command)}")
 
-    def wait_healthy(self, name: str, timeout_s: float,
-                     stop: threading.Event | None = None) -> None:
+    def wait_healthy(
+        self, name: str, timeout_s: float, stop: threading.Event | None = None
+    ) -> None:
         """Run `name`'s healthcheck until it passes; returns early when `stop` is set."""
         service = self.services[name]
         if not service.healthcheck:
@@ -179,8 +205,13 @@ class Launcher:
             if child is not None and child.poll() is not None:
                 raise LaunchError(f"{name} exited with {child.returncode} before it was healthy")
             try:
-                result = subprocess.run(command, env=self.service_env(service), cwd=self.root,
-                                        capture_output=True, timeout=15)
+                result = subprocess.run(
+                    command,
+                    env=self.service_env(service),
+                    cwd=self.root,
+                    capture_output=True,
+                    timeout=15,
+                )
                 if result.returncode == 0:
                     self.say(name, "healthy")
                     return
@@ -214,10 +245,12 @@ class Launcher:
     def stop(self, names: list[str] | None = None, timeout_s: float = 5.0) -> None:
         """Stop services (default: all this launcher started), dependants first:
         SIGINT to the process group, SIGKILL after `timeout_s`."""
-        pids = {n: p for n, p in self.running().items() if names is None and n in self.children
-                or names is not None and n in names}
-        order = [n for n in reversed(start_order(self.services, list(self.services)))
-                 if n in pids]
+        pids = {
+            n: p
+            for n, p in self.running().items()
+            if names is None and n in self.children or names is not None and n in names
+        }
+        order = [n for n in reversed(start_order(self.services, list(self.services))) if n in pids]
         for name in order:
             _signal_group(pids[name], signal.SIGINT)
             deadline = time.monotonic() + timeout_s

@@ -70,12 +70,14 @@ def choose_config(settings: LearnerSettings):
             f"store {settings.learner_store} holds a learner of config "
             f"'{preset_name(stored)}', but ALEX_LEARNER / ALEX_LEARNER_CONFIG ask for "
             f"'{preset_name(config)}': set them to match it, or unset both to carry on "
-            "with the store's, or remove the store to start a new learner")
+            "with the store's, or remove the store to start a new learner"
+        )
     return config
 
 
-def effector_range(bus, prefix: str, effector: str, timeout_s: float = 60.0,
-                   stop=None) -> tuple[float, float]:
+def effector_range(
+    bus, prefix: str, effector: str, timeout_s: float = 60.0, stop=None
+) -> tuple[float, float]:
     """Ask the effector device for its action range, waiting for it to appear."""
     from alex_platform.discovery import describe
 
@@ -108,16 +110,27 @@ def main() -> None:
         if store:
             Path(store).parent.mkdir(parents=True, exist_ok=True)
         alex = Alex(action_range=(lo, hi), config=config, store=store)
-        log.info("learning %s in [%s, %s] as '%s'; %d agents from %s",
-                 settings.learner_effector, lo, hi, preset_name(alex.config), alex.n_agents,
-                 store or "memory")
+        log.info(
+            "learning %s in [%s, %s] as '%s'; %d agents from %s",
+            settings.learner_effector,
+            lo,
+            hi,
+            preset_name(alex.config),
+            alex.n_agents,
+            store or "memory",
+        )
         service = None
         try:
-            service = LearnerService(alex, bus, settings.learner_effector, settings.prefix,
-                                     settings.world_clock, settings.learner_deadline_s,
-                                     settings.learner_rate_hz,
-                                     tutor_deadline_s=settings.learner_tutor_deadline_s
-                                     ).start()
+            service = LearnerService(
+                alex,
+                bus,
+                settings.learner_effector,
+                settings.prefix,
+                settings.world_clock,
+                settings.learner_deadline_s,
+                settings.learner_rate_hz,
+                tutor_deadline_s=settings.learner_tutor_deadline_s,
+            ).start()
             service.run(stop)
         finally:
             try:

@@ -43,10 +43,18 @@ log = logging.getLogger(__name__)
 
 
 class LearnerService:
-    def __init__(self, alex: Alex, bus: Bus, effector: str, prefix: str = "alex",
-                 clock: Literal["realtime", "lockstep"] = "lockstep", deadline_s: float = 0.5,
-                 rate_hz: float = 20.0, human_hold_s: float = 0.3,
-                 tutor_deadline_s: float = 1.5) -> None:
+    def __init__(
+        self,
+        alex: Alex,
+        bus: Bus,
+        effector: str,
+        prefix: str = "alex",
+        clock: Literal["realtime", "lockstep"] = "lockstep",
+        deadline_s: float = 0.5,
+        rate_hz: float = 20.0,
+        human_hold_s: float = 0.3,
+        tutor_deadline_s: float = 1.5,
+    ) -> None:
         self.alex, self.bus, self.effector, self.prefix = alex, bus, effector, prefix
         self.clock, self.rate_hz, self.human_hold_s = clock, rate_hz, human_hold_s
         self.barrier = TickBarrier(deadline_s, tutor_deadline_s)
@@ -66,16 +74,29 @@ class LearnerService:
         return key(pattern, self.prefix, **parts)
 
     def start(self) -> LearnerService:
-        subscribe_typed(self.bus, self._key("signal/**"), self._on_signal, self.rejections,
-                        prefix=self.prefix)
-        subscribe_typed(self.bus, self._key("tutor/{effector}", effector=self.effector),
-                        self._on_tutor, self.rejections, prefix=self.prefix)
+        subscribe_typed(
+            self.bus, self._key("signal/**"), self._on_signal, self.rejections, prefix=self.prefix
+        )
+        subscribe_typed(
+            self.bus,
+            self._key("tutor/{effector}", effector=self.effector),
+            self._on_tutor,
+            self.rejections,
+            prefix=self.prefix,
+        )
         self.bus.subscribe_liveliness(self._key("device/*"), self._on_device, history=True)
-        self.bus.subscribe_liveliness(self._key("tutor/{effector}", effector=self.effector),
-                                      self._on_tutor_presence, history=True)
+        self.bus.subscribe_liveliness(
+            self._key("tutor/{effector}", effector=self.effector),
+            self._on_tutor_presence,
+            history=True,
+        )
         base = self._key("learner/{effector}", effector=self.effector)
-        for name, reply in (("contexts", self._contexts), ("ambiguities", self._ambiguities),
-                            ("relevance", self._relevance), ("stats", self.stats)):
+        for name, reply in (
+            ("contexts", self._contexts),
+            ("ambiguities", self._ambiguities),
+            ("relevance", self._relevance),
+            ("stats", self.stats),
+        ):
             self.bus.declare_queryable(f"{base}/{name}", lambda _k, _p, r=reply: encode(r()))
         self.bus.declare_token(base)
         return self
@@ -105,12 +126,18 @@ class LearnerService:
         with self._alex_lock:
             c = self.alex.counters
             return LearnerStats(
-                effector=self.effector, ticks=c.ticks, demonstrations=c.demonstrations,
-                agreements=c.agreements, agents=self.alex.n_agents, created=c.agents_created,
-                destroyed=c.agents_destroyed, rejected=self.rejections.count.value,
+                effector=self.effector,
+                ticks=c.ticks,
+                demonstrations=c.demonstrations,
+                agreements=c.agreements,
+                agents=self.alex.n_agents,
+                created=c.agents_created,
+                destroyed=c.agents_destroyed,
+                rejected=self.rejections.count.value,
                 signals=tuple(s.id for s in self.alex.signals),
                 late_signal_ticks=self.late_signal_ticks,
-                late_tutor_ticks=self.late_tutor_ticks)
+                late_tutor_ticks=self.late_tutor_ticks,
+            )
 
     # bus side --------------------------------------------------------------------
 
@@ -132,16 +159,22 @@ class LearnerService:
             log.info("sensor %s left: %s ignored from now on", device, ", ".join(gone))
 
     def _describe(self, device: str) -> None:
-        description = describe(self.bus, self.prefix, device, self.rejections,
-                               still_wanted=lambda: device in self.alive)
+        description = describe(
+            self.bus,
+            self.prefix,
+            device,
+            self.rejections,
+            still_wanted=lambda: device in self.alive,
+        )
         if description is None or description.kind != "sensor":
             return
         ids = tuple(f"{device}/{s.name}" for s in description.signals)
         with self._alex_lock:
             for spec, signal_id in zip(description.signals, ids, strict=True):
                 has_range = spec.min is not None and spec.max is not None
-                self.alex.declare_signal(signal_id, spec.min if has_range else None,
-                                         spec.max if has_range else None)
+                self.alex.declare_signal(
+                    signal_id, spec.min if has_range else None, spec.max if has_range else None
+                )
         with self._cond:
             if device not in self.alive:
                 return  # it left while we asked
@@ -192,8 +225,12 @@ class LearnerService:
                         self._cond.wait(min(0.1, self.barrier.wait_hint() + 1e-3))
                         continue
                 if ready.signals_late or ready.tutor_late:
-                    log.debug("tick %d acted on at its deadline (signals late: %s, tutor "
-                              "late: %s)", ready.tick, ready.signals_late, ready.tutor_late)
+                    log.debug(
+                        "tick %d acted on at its deadline (signals late: %s, tutor late: %s)",
+                        ready.tick,
+                        ready.signals_late,
+                        ready.tutor_late,
+                    )
                 self.late_signal_ticks += ready.signals_late
                 self.late_tutor_ticks += ready.tutor_late
                 self.act(ready.tick, ready.tutor_value, ready.values)
@@ -205,14 +242,17 @@ class LearnerService:
                 fresh = recent is not None and time.monotonic() - recent[1] < 2 * period
                 self.act(self.latest_tick, recent[0] if fresh else None)
 
-    def act(self, tick: int, tutor_value: float | None,
-            values: dict[str, float] | None = None) -> Action | None:
+    def act(
+        self, tick: int, tutor_value: float | None, values: dict[str, float] | None = None
+    ) -> Action | None:
         """One decision: learn from the tutor if it spoke, else exploit; publish it.
         `values` are the samples of tick `tick`; a signal without one there counts with
         its latest value (it was late, or the clock is real time)."""
         with self._cond:
-            observation = {**self.latest, **{k: v for k, v in (values or {}).items()
-                                             if k.split("/", 1)[0] in self.alive}}
+            observation = {
+                **self.latest,
+                **{k: v for k, v in (values or {}).items() if k.split("/", 1)[0] in self.alive},
+            }
             human = self.human
         if human is not None and time.monotonic() - human[1] <= self.human_hold_s:
             tutor_value = human[0]  # a person's takeover beats the virtual tutor
@@ -225,13 +265,16 @@ class LearnerService:
                 self.rejections.reject(f"tick {tick}", err)
                 return None
             decision = self.alex.last_decision
-            origin = ("tutor" if tutor_value is not None
-                      else "alex" if value is not None else "none")
-            action = Action(value=value, origin=origin, tick=max(tick, 0),
-                            agent_id=decision.agent_id if decision else None,
-                            utility=decision.utility if decision else None,
-                            proposal=decision.proposal if decision else None,
-                            from_valid=decision.from_valid_agent if decision else None)
+            origin = "tutor" if tutor_value is not None else "alex" if value is not None else "none"
+            action = Action(
+                value=value,
+                origin=origin,
+                tick=max(tick, 0),
+                agent_id=decision.agent_id if decision else None,
+                utility=decision.utility if decision else None,
+                proposal=decision.proposal if decision else None,
+                from_valid=decision.from_valid_agent if decision else None,
+            )
             # published under the learner's lock (a put does not block on Zenoh; a
             # same-process subscriber must not query this learner from its callback)
             publish(self.bus, self._key("action/{effector}", effector=self.effector), action)

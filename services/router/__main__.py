@@ -28,8 +28,9 @@ from alex_platform.settings import BusSettings, comma_list, zenoh_config
 
 class RouterSettings(BaseSettings):
     # a refused login is not echoed in the error (it may hold a good password)
-    model_config = SettingsConfigDict(env_prefix="ALEX_ROUTER_", extra="ignore",
-                                      hide_input_in_errors=True)
+    model_config = SettingsConfigDict(
+        env_prefix="ALEX_ROUTER_", extra="ignore", hide_input_in_errors=True
+    )
     host: str = "127.0.0.1"
     port: int = 7447
     listen: str = ""
@@ -41,8 +42,10 @@ class RouterSettings(BaseSettings):
         for entry in comma_list(text):
             user, sep, password = entry.partition(":")
             if not (sep and user and password) or any(c.isspace() for c in entry):
-                raise ValueError("ALEX_ROUTER_CREDENTIALS: expected user:password[,...] with "
-                                 f"no spaces, got an entry of {len(entry)} characters")
+                raise ValueError(
+                    "ALEX_ROUTER_CREDENTIALS: expected user:password[,...] with "
+                    f"no spaces, got an entry of {len(entry)} characters"
+                )
         return text
 
     @property
@@ -74,8 +77,12 @@ def main() -> None:
     stop = stop_event()
     with open_router(settings) as session:
         token = session.liveliness().declare_token(f"{BusSettings().prefix}/service/router")
-        log.info("router %s listening on %s%s", session.zid(), ", ".join(settings.endpoints),
-                 f", taking {len(settings.logins)} logins" if settings.logins else "")
+        log.info(
+            "router %s listening on %s%s",
+            session.zid(),
+            ", ".join(settings.endpoints),
+            f", taking {len(settings.logins)} logins" if settings.logins else "",
+        )
         stop.wait()
         token.undeclare()
     log.info("router stopped")

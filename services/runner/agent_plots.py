@@ -74,8 +74,11 @@ def plot_agent_bounds(source, path, agent_ids=None, signals=None, max_agents: in
             ax.barh(y, norm(b.hi) - norm(b.lo), left=norm(b.lo), color="#f2d94e", height=0.5)
         ax.set_yticks(range(len(sigs)), [s.id for s in sigs], fontsize=7)
         ax.set_xlim(-0.25, 1.25)
-        ax.set_title(f"agent {agent.id}: action {agent.action:g}, utility {agent.utility:.2f}, "
-                     f"valid {agent.times_valid}", fontsize=8)
+        ax.set_title(
+            f"agent {agent.id}: action {agent.action:g}, utility {agent.utility:.2f}, "
+            f"valid {agent.times_valid}",
+            fontsize=8,
+        )
     axes[-1, 0].set_xlabel("position in the signal's span (yellow: valid, green: extensible)")
     return _save(fig, path)
 
@@ -97,9 +100,18 @@ def plot_agents_2d(source, path, x_signal: str, y_signal: str) -> Path:
         yh = y1 if by is None or by.hi is None else by.hi
         dashed = any(b is None or b.lo is None for b in (bx, by))
         colour = cmap((agent.action - lo_a) / (hi_a - lo_a))
-        ax.add_patch(Rectangle((xl, yl), xh - xl, yh - yl, facecolor=colour, edgecolor=colour,
-                               alpha=0.15 + 0.35 * agent.utility, lw=1,
-                               ls="--" if dashed else "-"))
+        ax.add_patch(
+            Rectangle(
+                (xl, yl),
+                xh - xl,
+                yh - yl,
+                facecolor=colour,
+                edgecolor=colour,
+                alpha=0.15 + 0.35 * agent.utility,
+                lw=1,
+                ls="--" if dashed else "-",
+            )
+        )
     ax.set_xlim(x0, x1)
     ax.set_ylim(y0, y1)
     ax.set_xlabel(x_signal)

@@ -30,17 +30,20 @@ from services.tutor.offline import run_offline
 def service_env(cfg: PaperConfig, out: Path) -> dict[str, str]:
     """What the experiment sets for its services: stores, the learners' config, the beam,
     the obstacles' colour and the camera's colours."""
-    return {"ALEX_STORE_DIR": str(out / "stores"),
-            "ALEX_LEARNER": "",  # the whole config is in the JSON: no preset from the shell
-            "ALEX_LEARNER_CONFIG": cfg.learner.to_json(),
-            "ALEX_WORLD_BEAM_DEG": repr(float(cfg.beam[0])),
-            "ALEX_WORLD_BEAM_RAYS": str(cfg.beam[1]),
-            "ALEX_WORLD_OBSTACLES": cfg.obstacles,
-            "ALEX_CAMERA_COLOURS": ",".join(cfg.camera_colours)}
+    return {
+        "ALEX_STORE_DIR": str(out / "stores"),
+        "ALEX_LEARNER": "",  # the whole config is in the JSON: no preset from the shell
+        "ALEX_LEARNER_CONFIG": cfg.learner.to_json(),
+        "ALEX_WORLD_BEAM_DEG": repr(float(cfg.beam[0])),
+        "ALEX_WORLD_BEAM_RAYS": str(cfg.beam[1]),
+        "ALEX_WORLD_OBSTACLES": cfg.obstacles,
+        "ALEX_CAMERA_COLOURS": ",".join(cfg.camera_colours),
+    }
 
 
-def wait_learners_see(system: System, learners: list[str], sensors: set[str],
-                      timeout: float = 30.0) -> None:
+def wait_learners_see(
+    system: System, learners: list[str], sensors: set[str], timeout: float = 30.0
+) -> None:
     """Block until every learner has declared the signals of every live sensor."""
     deadline = time.monotonic() + timeout
     for effector in learners:
@@ -61,9 +64,12 @@ def demo_over(e: BusEpisode) -> bool:
     """Whether a demonstration is over: the tutor is finished and the truth of the tick it
     finished on has arrived (the two come by different routes; stopping on the status
     alone would record a completed demonstration one tick short of complete)."""
-    return bool(e.tutor and e.truths) and e.tutor[-1].finished \
-        and e.tutor[-1].episode == e.truths[-1].episode \
+    return (
+        bool(e.tutor and e.truths)
+        and e.tutor[-1].finished
+        and e.tutor[-1].episode == e.truths[-1].episode
         and e.truths[-1].tick >= e.tutor[-1].tick
+    )
 
 
 def as_episode(episode: BusEpisode) -> Episode:
@@ -71,17 +77,23 @@ def as_episode(episode: BusEpisode) -> Episode:
     statuses and the learners' actions what was taught and how the wheels decided."""
     tutor = episode.tutor
     return Episode(
-        seed=episode.seed, truths=episode.truths,
+        seed=episode.seed,
+        truths=episode.truths,
         demonstrated_ticks=sum(s.demonstrating for s in tutor),
         takeovers=tutor[-1].takeovers - tutor[0].takeovers if tutor else 0,
         demo_finished=bool(tutor) and tutor[-1].finished,
         # the final tick is acted on but never stepped: its decisions drive nothing
-        valid_flags=[a.from_valid for acts in (episode.actions.get(e, []) for e in WHEELS)
-                     for a in acts if a.origin == "alex" and a.from_valid is not None
-                     and a.tick < episode.truths[-1].tick],
+        valid_flags=[
+            a.from_valid
+            for acts in (episode.actions.get(e, []) for e in WHEELS)
+            for a in acts
+            if a.origin == "alex" and a.from_valid is not None and a.tick < episode.truths[-1].tick
+        ],
         stale_action_ticks=tutor[-1].stale_action_ticks - tutor[0].stale_action_ticks
-        if tutor else 0,
-        wall_s=episode.wall_s)
+        if tutor
+        else 0,
+        wall_s=episode.wall_s,
+    )
 
 
 class BusBackend:
@@ -97,11 +109,14 @@ class BusBackend:
         system.up(list(STAGES[index][1]))
         learners = self.learners()
         devices = [s for s in system.pids() if s in SENSORS or s in EFFECTORS]
-        system.wait_alive(["service/world", "service/tutor"] +
-                          [f"device/{d}" for d in devices] +
-                          [f"learner/{e}" for e in learners])
-        system.wait_world_knows({d for d in devices if d in EFFECTORS},
-                                {d for d in devices if d in SENSORS})
+        system.wait_alive(
+            ["service/world", "service/tutor"]
+            + [f"device/{d}" for d in devices]
+            + [f"learner/{e}" for e in learners]
+        )
+        system.wait_world_knows(
+            {d for d in devices if d in EFFECTORS}, {d for d in devices if d in SENSORS}
+        )
         wait_learners_see(system, learners, {d for d in devices if d in SENSORS})
 
     def learners(self) -> list[str]:
@@ -112,15 +127,28 @@ class BusBackend:
         the rover is stuck or (no door motor) at the door; all at the schedule's length."""
         cfg = self.cfg
         self.system.tutor(mode)
-        stop, end = (demo_over, None) if mode == "demonstrate" \
+        stop, end = (
+            (demo_over, None)
+            if mode == "demonstrate"
             else (None, end_rule(cfg, has_door_motor(stage)))
-        episode = self.system.run_episode(seed, cfg.max_ticks(mode), stop_when=stop, end=end,
-                                          start=None, nudges=cfg.nudges_in(mode, stage))
+        )
+        episode = self.system.run_episode(
+            seed,
+            cfg.max_ticks(mode),
+            stop_when=stop,
+            end=end,
+            start=None,
+            nudges=cfg.nudges_in(mode, stage),
+        )
         return as_episode(episode)
 
     def inspect(self, effector: str) -> Inspection:
-        return Inspection(*(self.system.query(f"learner/{effector}/{topic}", timeout=30.0)
-                            for topic in ("stats", "contexts", "ambiguities", "relevance")))
+        return Inspection(
+            *(
+                self.system.query(f"learner/{effector}/{topic}", timeout=30.0)
+                for topic in ("stats", "contexts", "ambiguities", "relevance")
+            )
+        )
 
     def devices(self) -> list[str]:
         prefix = f"{self.system.prefix}/device/"
@@ -137,15 +165,15 @@ class BusBackend:
         self.system.close()
 
 
-def run_paper(cfg: PaperConfig, out: Path, port: int, progress: Progress = print
-              ) -> PaperResults:
+def run_paper(cfg: PaperConfig, out: Path, port: int, progress: Progress = print) -> PaperResults:
     """`alex experiment paper`: every stage on the bus back end, outputs written to `out`."""
     out.mkdir(parents=True, exist_ok=True)
     for stale in ("stores", "run", "inspection"):  # a new experiment starts with no agents
         shutil.rmtree(out / stale, ignore_errors=True)
     (out / "services.log").unlink(missing_ok=True)
-    backend = BusBackend(cfg, System(out / "run", port, out / "services.log",
-                                     env=service_env(cfg, out)))
+    backend = BusBackend(
+        cfg, System(out / "run", port, out / "services.log", env=service_env(cfg, out))
+    )
     try:
         results, inspections = run_experiment(cfg, backend, progress)
         from services.runner.report import write_outputs

@@ -43,8 +43,8 @@ def parse_beam(text: str) -> tuple[float, int]:
         check_beam(*beam)
     except ValueError as err:
         raise argparse.ArgumentTypeError(
-            f"DEG:RAYS, e.g. 20:5 (0:1 is one thin ray), not {text!r}"
-            + (f": {err}" if sep else "")) from None
+            f"DEG:RAYS, e.g. 20:5 (0:1 is one thin ray), not {text!r}" + (f": {err}" if sep else "")
+        ) from None
     return beam
 
 
@@ -61,20 +61,28 @@ def parse_rates(text: str) -> float | tuple[float, ...]:
     try:
         rates = tuple(check_rate(float(p)) for p in text.split(","))
     except ValueError as err:
-        raise argparse.ArgumentTypeError(f"a chance per tick in [0, 1), or four of them "
-                                         f"(1a, 1b, 2, 3), not {text!r}") from err
+        raise argparse.ArgumentTypeError(
+            f"a chance per tick in [0, 1), or four of them (1a, 1b, 2, 3), not {text!r}"
+        ) from err
     if len(rates) not in (1, 4):
-        raise argparse.ArgumentTypeError(f"give RATE, or R1a,R1b,R2,R3 (each in [0, 1)), "
-                                         f"not {len(rates)} rates: {text!r}")
+        raise argparse.ArgumentTypeError(
+            f"give RATE, or R1a,R1b,R2,R3 (each in [0, 1)), not {len(rates)} rates: {text!r}"
+        )
     return rates[0] if len(rates) == 1 else rates
 
 
 def paper_config(args: argparse.Namespace) -> PaperConfig:
     """The experiment `alex experiment paper` arguments describe."""
-    return PaperConfig(demos=args.demos, corrections=args.corrections,
-                       trial_seeds=parse_seeds(args.trial_seeds),
-                       learner=LEARNERS[args.learner], beam=args.beam, obstacles=args.obstacles,
-                       nudges=args.nudges, correction_nudges=args.correction_nudges)
+    return PaperConfig(
+        demos=args.demos,
+        corrections=args.corrections,
+        trial_seeds=parse_seeds(args.trial_seeds),
+        learner=LEARNERS[args.learner],
+        beam=args.beam,
+        obstacles=args.obstacles,
+        nudges=args.nudges,
+        correction_nudges=args.correction_nudges,
+    )
 
 
 def run_paper_command(args: argparse.Namespace) -> int:
@@ -84,8 +92,9 @@ def run_paper_command(args: argparse.Namespace) -> int:
 
     cfg = paper_config(args)
     out = Path(args.out)
-    results = run_paper(cfg, out, args.port or free_port(),
-                        progress=lambda line: print(line, flush=True))
+    results = run_paper(
+        cfg, out, args.port or free_port(), progress=lambda line: print(line, flush=True)
+    )
     print()
     print(table(results))
     print(pattern_summary(results))

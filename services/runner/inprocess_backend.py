@@ -92,20 +92,30 @@ class InProcessBackend:
     in what acts instead of it (a baseline, benchmarks/knn_baseline.py): it still learns,
     and it is what `inspect` reports."""
 
-    def __init__(self, cfg: PaperConfig, observers: Sequence[Observer] = (),
-                 policy: Callable[[str, Alex], object] | None = None,
-                 world: World | None = None) -> None:
+    def __init__(
+        self,
+        cfg: PaperConfig,
+        observers: Sequence[Observer] = (),
+        policy: Callable[[str, Alex], object] | None = None,
+        world: World | None = None,
+    ) -> None:
         if observers and policy is not None:
             raise ValueError("observers trace ALEX's decisions: not with a baseline policy")
         self.cfg = cfg
         deg, rays = cfg.beam
-        self.world = world or World(WorldConfig(control_hz=cfg.control_hz, beam_deg=deg,
-                                                beam_rays=rays, obstacles=cfg.obstacles))
+        self.world = world or World(
+            WorldConfig(
+                control_hz=cfg.control_hz, beam_deg=deg, beam_rays=rays, obstacles=cfg.obstacles
+            )
+        )
         registry = load_all()
         camera = Camera(CameraSettings(colours=",".join(cfg.camera_colours)))
         self._catalogue: dict[str, Sensor | Effector] = {
-            "distance": registry.create("distance"), "encoders": registry.create("encoders"),
-            "camera": camera, **{e: registry.create(e) for e in EFFECTORS}}
+            "distance": registry.create("distance"),
+            "encoders": registry.create("encoders"),
+            "camera": camera,
+            **{e: registry.create(e) for e in EFFECTORS},
+        }
         self.sensors: dict[str, Sensor] = {}
         self.effectors: dict[str, Effector] = {}
         self.alex: dict[str, Alex] = {}  # the learners, by effector
@@ -156,8 +166,16 @@ class InProcessBackend:
         for name, sensor in self.sensors.items():
             if name == "camera":
                 frame = self.world.render_camera()
-                raw = (FrameHeader(tick=tick, sim_time=state.sim_time, height=frame.shape[0],
-                                   width=frame.shape[1], channels=frame.shape[2]), frame)
+                raw = (
+                    FrameHeader(
+                        tick=tick,
+                        sim_time=state.sim_time,
+                        height=frame.shape[0],
+                        width=frame.shape[1],
+                        channels=frame.shape[2],
+                    ),
+                    frame,
+                )
             else:
                 raw = readings_message(state, tick)
             for signal, value in sensor.read(raw).items():
@@ -191,8 +209,11 @@ class InProcessBackend:
                 episode.demo_finished = True
                 break  # the runner stops a demonstration when the tutor is finished
             obs = self.observe(state, self._tick)
-            wanted = {"left-wheel": command.left, "right-wheel": command.right,
-                      "door": command.door}
+            wanted = {
+                "left-wheel": command.left,
+                "right-wheel": command.right,
+                "door": command.door,
+            }
             applied: dict[str, float] = {}
             steps: dict[str, LearnerStep] = {}
             for name, acting in self.acting.items():
@@ -204,15 +225,26 @@ class InProcessBackend:
                 if given is None and name in WHEELS and value is not None and not ended:
                     episode.valid_flags.append(alex.last_decision.from_valid_agent)
                 effector = self.effectors[name]
-                applied[name] = effector.apply(effector.safe_default if value is None
-                                               else value)
+                applied[name] = effector.apply(effector.safe_default if value is None else value)
                 if self.observers:
-                    steps[name] = LearnerStep(value, given, alex.last_decision,
-                                              range(first, alex.next_agent_id))
+                    steps[name] = LearnerStep(
+                        value, given, alex.last_decision, range(first, alex.next_agent_id)
+                    )
             episode.demonstrated_ticks += teach
             if self.observers:
-                record = TickRecord(stage, mode, seed, world.tick, truth, obs, command,
-                                    bool(teach), steps, applied=not ended, learners=self.alex)
+                record = TickRecord(
+                    stage,
+                    mode,
+                    seed,
+                    world.tick,
+                    truth,
+                    obs,
+                    command,
+                    bool(teach),
+                    steps,
+                    applied=not ended,
+                    learners=self.alex,
+                )
                 for observer in self.observers:
                     observer(record)
             if ended:
@@ -221,8 +253,11 @@ class InProcessBackend:
             self._tick += 1
             episode.truths.append(self._truth(state, seed))
             last = episode.truths[-1]
-            if last.complete or world.tick >= max_ticks or (
-                    mode != "demonstrate" and end.reason(episode.truths) is not None):
+            if (
+                last.complete
+                or world.tick >= max_ticks
+                or (mode != "demonstrate" and end.reason(episode.truths) is not None)
+            ):
                 ended = True
         episode.takeovers = coach.takeovers - takeovers
         episode.wall_s = time.monotonic() - began
@@ -235,14 +270,21 @@ class InProcessBackend:
         alex = self.alex[effector]
         c = alex.counters
         return Inspection(
-            stats=LearnerStats(effector=effector, ticks=c.ticks,
-                               demonstrations=c.demonstrations, agreements=c.agreements,
-                               agents=alex.n_agents, created=c.agents_created,
-                               destroyed=c.agents_destroyed, rejected=0,
-                               signals=tuple(s.id for s in alex.signals)),
+            stats=LearnerStats(
+                effector=effector,
+                ticks=c.ticks,
+                demonstrations=c.demonstrations,
+                agreements=c.agreements,
+                agents=alex.n_agents,
+                created=c.agents_created,
+                destroyed=c.agents_destroyed,
+                rejected=0,
+                signals=tuple(s.id for s in alex.signals),
+            ),
             contexts=contexts_reply(effector, alex),
             ambiguities=ambiguities_reply(effector, alex),
-            relevance=relevance_reply(effector, alex))
+            relevance=relevance_reply(effector, alex),
+        )
 
     def tutor_alone(self, seed: int) -> dict:
         """The tutor alone on `seed` (its time and its A* detour), on a world of its own as

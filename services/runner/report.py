@@ -41,24 +41,33 @@ def plot_trajectories(stage: Stage, path: Path, obstacles: str) -> Path:
         ax.set_axis_off()
     for ax, trial in zip(axes.flat, stage.trials, strict=False):
         draw_arena(ax, generate_layout(trial.seed), obstacles=obstacles)
-        colour = "tab:green" if trial.complete else "tab:orange" if trial.door_reached else \
-            "tab:red"
+        colour = (
+            "tab:green" if trial.complete else "tab:orange" if trial.door_reached else "tab:red"
+        )
         draw_path(ax, trial.trajectory, colour, lw=1.6)
         detour = trial.tutor_detour_s is not None and trial.tutor_detour_s >= DETOUR_S
         hits = f"{trial.collisions} collision" + ("" if trial.collisions == 1 else "s")
-        drove = "" if trial.path_length is None else \
-            f"\ndrove {math.floor(trial.path_length * 100) / 100:.2f} m, {hits}"
-        ax.set_title(f"seed {trial.seed}: {trial.end}" + (" (tutor detours)" if detour else "")
-                     + drove, fontsize=8)
-    fig.suptitle(f"stage {stage.stage}: autonomous trials (green complete, orange door "
-                 f"reached, red neither); success {stage.success_rate:.0%}\n\"tutor "
-                 f"detours\": the tutor alone follows its A* path for {DETOUR_S:.0f} s or more")
+        drove = (
+            ""
+            if trial.path_length is None
+            else f"\ndrove {math.floor(trial.path_length * 100) / 100:.2f} m, {hits}"
+        )
+        ax.set_title(
+            f"seed {trial.seed}: {trial.end}" + (" (tutor detours)" if detour else "") + drove,
+            fontsize=8,
+        )
+    fig.suptitle(
+        f"stage {stage.stage}: autonomous trials (green complete, orange door "
+        f'reached, red neither); success {stage.success_rate:.0%}\n"tutor '
+        f'detours": the tutor alone follows its A* path for {DETOUR_S:.0f} s or more'
+    )
     fig.savefig(path, dpi=90)
     return path
 
 
-def plot_relevance_by_stage(results: PaperResults, inspections: dict[str, dict[str, Inspection]],
-                            effector: str, path: Path) -> Path:
+def plot_relevance_by_stage(
+    results: PaperResults, inspections: dict[str, dict[str, Inspection]], effector: str, path: Path
+) -> Path:
     stages = [s.stage for s in results.stages if effector in inspections.get(s.stage, {})]
     signals = sorted({k for s in stages for k in inspections[s][effector].relevance.scores})
     fig = Figure(figsize=(max(6, 0.6 * len(signals) + 2), 3.6))
@@ -69,8 +78,13 @@ def plot_relevance_by_stage(results: PaperResults, inspections: dict[str, dict[s
         scores = inspections[name][effector].relevance.scores
         xs = [i + k * width for i in range(len(signals))]
         ax.bar(xs, [scores.get(s, 0.0) for s in signals], width, label=f"stage {name}")
-    ax.set_xticks([i + 0.4 - width / 2 for i in range(len(signals))], signals, rotation=45,
-                  ha="right", fontsize=8)
+    ax.set_xticks(
+        [i + 0.4 - width / 2 for i in range(len(signals))],
+        signals,
+        rotation=45,
+        ha="right",
+        fontsize=8,
+    )
     ax.set_ylim(0, 1)
     ax.set_ylabel("relevance")
     ax.set_title(f"{effector}: relevance of each signal, stage by stage")
@@ -103,48 +117,64 @@ def tight_white_agent(snapshot: Snapshot) -> int | None:
     return best
 
 
-def write_figures(results: PaperResults, inspections: dict[str, dict[str, Inspection]],
-                  out: Path) -> list[Path]:
-    figures = [plot_trajectories(s, out / f"trajectories-{s.stage}.png", results.obstacles)
-               for s in results.stages]
+def write_figures(
+    results: PaperResults, inspections: dict[str, dict[str, Inspection]], out: Path
+) -> list[Path]:
+    figures = [
+        plot_trajectories(s, out / f"trajectories-{s.stage}.png", results.obstacles)
+        for s in results.stages
+    ]
     for effector in ("left-wheel", "right-wheel"):  # the first wheel learner with an overlap
         first = inspections.get("1a", {}).get(effector)
         pair = overlapping_pair(first) if first else None
         if pair:
-            figures.append(plot_agent_bounds(first.contexts.snapshot,
-                                             out / "fig8-overlap-1a.png", agent_ids=list(pair)))
+            figures.append(
+                plot_agent_bounds(
+                    first.contexts.snapshot, out / "fig8-overlap-1a.png", agent_ids=list(pair)
+                )
+            )
             break
     for stage in ("3", "2"):
         inspection = inspections.get(stage, {}).get("left-wheel")
         agent = tight_white_agent(inspection.contexts.snapshot) if inspection else None
         if agent is not None:
-            figures.append(plot_agent_bounds(
-                inspection.contexts.snapshot, out / f"fig11-camera-agent-{stage}.png",
-                agent_ids=[agent], signals=[*WHITE, *OTHERS]))
+            figures.append(
+                plot_agent_bounds(
+                    inspection.contexts.snapshot,
+                    out / f"fig11-camera-agent-{stage}.png",
+                    agent_ids=[agent],
+                    signals=[*WHITE, *OTHERS],
+                )
+            )
             break
     for effector in ("left-wheel", "right-wheel"):
-        figures.append(plot_relevance_by_stage(results, inspections, effector,
-                                               out / f"relevance-{effector}.png"))
+        figures.append(
+            plot_relevance_by_stage(
+                results, inspections, effector, out / f"relevance-{effector}.png"
+            )
+        )
     return figures
 
 
 def table(results: PaperResults) -> str:
-    head = ("| stage | devices added | the paper | success | door reached | collision-free "
-            f"| drove {CLEAN_DRIVE_M:g} m collision-free | time vs tutor | agents L/R/door "
-            "| inconsistent | overlaps | most relevant |\n"
-            "|---|---|---|---|---|---|---|---|---|---|---|---|\n")
+    head = (
+        "| stage | devices added | the paper | success | door reached | collision-free "
+        f"| drove {CLEAN_DRIVE_M:g} m collision-free | time vs tutor | agents L/R/door "
+        "| inconsistent | overlaps | most relevant |\n"
+        "|---|---|---|---|---|---|---|---|---|---|---|---|\n"
+    )
     rows = []
     for s in results.stages:
-        agents = "/".join(str(s.agents.get(e, "-")) for e in ("left-wheel", "right-wheel",
-                                                              "door"))
+        agents = "/".join(str(s.agents.get(e, "-")) for e in ("left-wheel", "right-wheel", "door"))
         ratio = f"{s.time_vs_tutor:.2f}x" if s.time_vs_tutor else "-"
-        driving = "-" if s.clean_drive_rate is None \
-            else f"{s.clean_drive_rate:.0%}"
+        driving = "-" if s.clean_drive_rate is None else f"{s.clean_drive_rate:.0%}"
         top = ", ".join(f"{n} {v:.2f}" for n, v in s.most_relevant[:2])
-        rows.append(f"| {s.stage} | {', '.join(s.added)} | {PAPER[s.stage]} | "
-                    f"{s.success_rate:.0%} | {s.door_reached_rate:.0%} | "
-                    f"{s.collision_free_rate:.0%} | {driving} | {ratio} | {agents} | "
-                    f"{s.inconsistent_rate:.2f} | {s.overlapping_pairs} | {top} |")
+        rows.append(
+            f"| {s.stage} | {', '.join(s.added)} | {PAPER[s.stage]} | "
+            f"{s.success_rate:.0%} | {s.door_reached_rate:.0%} | "
+            f"{s.collision_free_rate:.0%} | {driving} | {ratio} | {agents} | "
+            f"{s.inconsistent_rate:.2f} | {s.overlapping_pairs} | {top} |"
+        )
     return head + "\n".join(rows) + "\n"
 
 
@@ -155,19 +185,30 @@ def beam_words(beam: tuple[float, int]) -> str:
 
 
 def header(results: PaperResults) -> str:
-    return (f"Code {results.code_version}; {len(results.trial_seeds)} hold-out trial seeds "
-            f"{results.trial_seeds}; {results.wall_s:.0f} s wall, {results.ticks_per_s:.0f} "
-            f"lock-step ticks/s. Learners: {results.learner}. Distance sensor: "
-            f"{beam_words(results.distance_beam)}. Obstacles: {results.obstacles}, "
-            + ("seen by the camera. " if results.obstacles == "yellow"
-               else "which the camera does not see. ") + nudge_words(results.nudges) + ". "
-            + correction_nudge_words(results.correction_nudges) + ".")
+    return (
+        f"Code {results.code_version}; {len(results.trial_seeds)} hold-out trial seeds "
+        f"{results.trial_seeds}; {results.wall_s:.0f} s wall, {results.ticks_per_s:.0f} "
+        f"lock-step ticks/s. Learners: {results.learner}. Distance sensor: "
+        f"{beam_words(results.distance_beam)}. Obstacles: {results.obstacles}, "
+        + (
+            "seen by the camera. "
+            if results.obstacles == "yellow"
+            else "which the camera does not see. "
+        )
+        + nudge_words(results.nudges)
+        + ". "
+        + correction_nudge_words(results.correction_nudges)
+        + "."
+    )
 
 
 def nudge_words(rate: float) -> str:
     """The demonstrations' nudges in words (services/world/nudge.py)."""
-    return ("Demonstrations without nudges" if rate == 0 else
-            f"Demonstrations nudged: a nudge starts at a chance of {rate:g} per tick")
+    return (
+        "Demonstrations without nudges"
+        if rate == 0
+        else f"Demonstrations nudged: a nudge starts at a chance of {rate:g} per tick"
+    )
 
 
 def correction_nudge_words(rates: tuple[float, ...]) -> str:
@@ -184,19 +225,27 @@ def deadline_line(results: PaperResults) -> str:
     """Whether any learner acted on a tick at its deadline, without every input: then the
     bus ran behind, and the run may not repeat figure for figure (the learners persist
     through the stages, so the last stage's counts are the whole run's)."""
-    late = {r.effector: r.late_ticks for r in results.stages[-1].learners if r.late_ticks} \
-        if results.stages else {}
+    late = (
+        {r.effector: r.late_ticks for r in results.stages[-1].learners if r.late_ticks}
+        if results.stages
+        else {}
+    )
     if not late:
-        return ("Every learner acted on every tick with all its inputs (none at a deadline), "
-                "as a run that repeats figure for figure must.")
-    return ("Ticks a learner acted on at its deadline, without every input: "
-            + ", ".join(f"{e} {n}" for e, n in sorted(late.items()))
-            + ". The bus ran behind (a loaded machine?), so this run may not repeat figure "
-            "for figure.")
+        return (
+            "Every learner acted on every tick with all its inputs (none at a deadline), "
+            "as a run that repeats figure for figure must."
+        )
+    return (
+        "Ticks a learner acted on at its deadline, without every input: "
+        + ", ".join(f"{e} {n}" for e, n in sorted(late.items()))
+        + ". The bus ran behind (a loaded machine?), so this run may not repeat figure "
+        "for figure."
+    )
 
 
-def write_outputs(results: PaperResults, inspections: dict[str, dict[str, Inspection]],
-                  out: Path) -> None:
+def write_outputs(
+    results: PaperResults, inspections: dict[str, dict[str, Inspection]], out: Path
+) -> None:
     (out / "results.json").write_text(results.model_dump_json(indent=2) + "\n")
     for stage, by_learner in inspections.items():
         for effector, inspection in by_learner.items():
@@ -205,19 +254,26 @@ def write_outputs(results: PaperResults, inspections: dict[str, dict[str, Inspec
             path.write_text(inspection.contexts.model_dump_json() + "\n")
     figures = write_figures(results, inspections, out)
     lines = [
-        "# The paper's experiment, reproduced", "", header(results), "",
+        "# The paper's experiment, reproduced",
+        "",
+        header(results),
+        "",
         table(results),
         "Success: rover in area B and the door closed. Trials run with the tutor silent, on "
-        "seeds never used for demonstrations or corrections.", "",
-        "## Stages", "",
+        "seeds never used for demonstrations or corrections.",
+        "",
+        "## Stages",
+        "",
     ]
     for s in results.stages:
-        lines.append(f"- **{s.stage}** ({', '.join(s.devices)}): {s.demonstrations} "
-                     f"demonstrations, {s.corrected_runs} corrected runs ({s.takeovers} "
-                     f"takeovers), {s.demonstrated_ticks} demonstrated ticks; trial ends: "
-                     + ", ".join(f"{t.seed} {t.end}" for t in s.trials)
-                     + f"; least relevant: {', '.join(n for n, _ in s.least_relevant)}; "
-                     f"PIDs of earlier services unchanged: {s.pids_unchanged}.")
+        lines.append(
+            f"- **{s.stage}** ({', '.join(s.devices)}): {s.demonstrations} "
+            f"demonstrations, {s.corrected_runs} corrected runs ({s.takeovers} "
+            f"takeovers), {s.demonstrated_ticks} demonstrated ticks; trial ends: "
+            + ", ".join(f"{t.seed} {t.end}" for t in s.trials)
+            + f"; least relevant: {', '.join(n for n, _ in s.least_relevant)}; "
+            f"PIDs of earlier services unchanged: {s.pids_unchanged}."
+        )
     lines += ["", deadline_line(results)]
     lines += pattern_section(results)
     lines += limit_sections(results)

@@ -23,8 +23,19 @@ from services.world.rover import check_beam
 __all__ = ["DEFAULT_LEARNER", "LEARNERS", "PaperConfig"]  # the presets, for the CLIs
 
 STAGES: tuple[tuple[str, tuple[str, ...]], ...] = (
-    ("1a", ("router", "world", "distance", "left-wheel", "right-wheel", "alex-left-wheel",
-            "alex-right-wheel", "tutor")),
+    (
+        "1a",
+        (
+            "router",
+            "world",
+            "distance",
+            "left-wheel",
+            "right-wheel",
+            "alex-left-wheel",
+            "alex-right-wheel",
+            "tutor",
+        ),
+    ),
     ("1b", ("encoders",)),
     ("2", ("camera",)),
     ("3", ("door", "alex-door")),
@@ -77,12 +88,20 @@ class PaperConfig:
 
     def __post_init__(self) -> None:
         c = self.corrections
-        counts = (c,) * len(STAGES) if isinstance(c, int) else tuple(c) \
-            if isinstance(c, tuple | list) else ()
+        counts = (
+            (c,) * len(STAGES)
+            if isinstance(c, int)
+            else tuple(c)
+            if isinstance(c, tuple | list)
+            else ()
+        )
         if len(counts) != len(STAGES) or any(
-                isinstance(n, bool) or not isinstance(n, int) or n < 0 for n in counts):
-            raise ValueError(f"corrections: one count, or {len(STAGES)} (1a, 1b, 2, 3), "
-                             f"each an int >= 0; got {c!r}")
+            isinstance(n, bool) or not isinstance(n, int) or n < 0 for n in counts
+        ):
+            raise ValueError(
+                f"corrections: one count, or {len(STAGES)} (1a, 1b, 2, 3), "
+                f"each an int >= 0; got {c!r}"
+            )
         if not isinstance(c, int):
             object.__setattr__(self, "corrections", counts)  # a list becomes a tuple
         check_beam(*self.beam)  # refused here, not when the world service starts
@@ -91,22 +110,27 @@ class PaperConfig:
         r = self.correction_nudges
         rates = (r,) * len(STAGES) if not isinstance(r, tuple | list) else tuple(r)
         if len(rates) != len(STAGES):
-            raise ValueError(f"correction_nudges: one rate, or {len(STAGES)} (1a, 1b, 2, 3); "
-                             f"got {r!r}")
+            raise ValueError(
+                f"correction_nudges: one rate, or {len(STAGES)} (1a, 1b, 2, 3); got {r!r}"
+            )
         checked = []
         for (name, _), rate in zip(STAGES, rates, strict=True):
             try:
                 checked.append(check_rate(rate))
             except ValueError:
-                raise ValueError(f"correction_nudges: stage {name}'s rate is a chance per "
-                                 f"tick in [0, 1), got {rate!r}") from None
+                raise ValueError(
+                    f"correction_nudges: stage {name}'s rate is a chance per "
+                    f"tick in [0, 1), got {rate!r}"
+                ) from None
         object.__setattr__(self, "correction_nudges", tuple(checked))
         object.__setattr__(self, "trial_seeds", _seeds(self.trial_seeds, "trial_seeds"))
         if self.early_trial_seeds is not None:
-            object.__setattr__(self, "early_trial_seeds",
-                               _seeds(self.early_trial_seeds, "early_trial_seeds"))
-        object.__setattr__(self, "extra_trial_seeds",
-                           _seeds(self.extra_trial_seeds, "extra_trial_seeds"))
+            object.__setattr__(
+                self, "early_trial_seeds", _seeds(self.early_trial_seeds, "early_trial_seeds")
+            )
+        object.__setattr__(
+            self, "extra_trial_seeds", _seeds(self.extra_trial_seeds, "extra_trial_seeds")
+        )
 
     @property
     def camera_colours(self) -> tuple[str, ...]:
@@ -138,22 +162,23 @@ class PaperConfig:
         return self.corrections_per_stage[stage]
 
     def correction_seeds(self, stage: int) -> list[int]:
-        return [100 * (stage + 1) + 50 + self.demo_offset + i
-                for i in range(self.corrections_in(stage))]
+        return [
+            100 * (stage + 1) + 50 + self.demo_offset + i for i in range(self.corrections_in(stage))
+        ]
 
     def trial_seeds_in(self, stage: int) -> list[int]:
         """The silent trials of a stage, in the order they run."""
         if stage < 2:
-            early = self.trial_seeds if self.early_trial_seeds is None \
-                else self.early_trial_seeds
+            early = self.trial_seeds if self.early_trial_seeds is None else self.early_trial_seeds
             return list(early)
         return [*self.trial_seeds, *self.extra_trial_seeds]
 
     def max_ticks(self, mode: str) -> int:
         """An episode's length at most: demonstrations `demo_max_s`, the others
         `trial_max_s`."""
-        return int((self.demo_max_s if mode == "demonstrate" else self.trial_max_s)
-                   * self.control_hz)
+        return int(
+            (self.demo_max_s if mode == "demonstrate" else self.trial_max_s) * self.control_hz
+        )
 
 
 def has_door_motor(stage: int) -> bool:
@@ -164,5 +189,6 @@ def has_door_motor(stage: int) -> bool:
 def end_rule(cfg: PaperConfig, door_motor: bool) -> EndRule:
     """Corrected runs and trials end at the door when there is no motor, or when the
     rover has moved less than 3 cm in `stuck_s` (the world stops on that very tick)."""
-    return EndRule(at_door=not door_motor, stuck_ticks=int(cfg.stuck_s * cfg.control_hz),
-                   stuck_m=0.03)
+    return EndRule(
+        at_door=not door_motor, stuck_ticks=int(cfg.stuck_s * cfg.control_hz), stuck_m=0.03
+    )

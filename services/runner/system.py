@@ -50,24 +50,41 @@ class Episode:
 class System:
     """Owns a launcher (its processes) and a client session on the same router."""
 
-    def __init__(self, run_dir: Path, port: int, log_path: Path, prefix: str = "alex",
-                 env: dict[str, str] | None = None, compose: Path | None = None):
+    def __init__(
+        self,
+        run_dir: Path,
+        port: int,
+        log_path: Path,
+        prefix: str = "alex",
+        env: dict[str, str] | None = None,
+        compose: Path | None = None,
+    ):
         self.prefix = prefix
-        self.env = {**os.environ, "ALEX_ROUTER_PORT": str(port),
-                    "ALEX_ZENOH_CONNECT": f"tcp/127.0.0.1:{port}", "ALEX_PREFIX": prefix,
-                    "ALEX_WORLD_CLOCK": "lockstep", "ALEX_WORLD_AUTOSTART": "false",
-                    "ALEX_RUN_DIR": str(run_dir), "NO_COLOR": "1", **(env or {})}
+        self.env = {
+            **os.environ,
+            "ALEX_ROUTER_PORT": str(port),
+            "ALEX_ZENOH_CONNECT": f"tcp/127.0.0.1:{port}",
+            "ALEX_PREFIX": prefix,
+            "ALEX_WORLD_CLOCK": "lockstep",
+            "ALEX_WORLD_AUTOSTART": "false",
+            "ALEX_RUN_DIR": str(run_dir),
+            "NO_COLOR": "1",
+            **(env or {}),
+        }
         # its private router takes the login its sessions give (ALEX_ZENOH_USER and
         # ALEX_ZENOH_PASSWORD from the shell), or any session when they give none
         user, password = self.env.get("ALEX_ZENOH_USER"), self.env.get("ALEX_ZENOH_PASSWORD")
         login = f"{user}:{password}" if user and password else ""
         if any(c == "," or c.isspace() for c in login):
-            raise ValueError("ALEX_ZENOH_USER / ALEX_ZENOH_PASSWORD: the experiment's own "
-                             "router takes logins with no comma or space in them")
+            raise ValueError(
+                "ALEX_ZENOH_USER / ALEX_ZENOH_PASSWORD: the experiment's own "
+                "router takes logins with no comma or space in them"
+            )
         self.env["ALEX_ROUTER_CREDENTIALS"] = login
         self.log = open(log_path, "a", buffering=1)  # noqa: SIM115 - closed in close()
-        self.launcher = Launcher(compose or compose_file(self.env), env=self.env, out=self.log,
-                                 colour=False)
+        self.launcher = Launcher(
+            compose or compose_file(self.env), env=self.env, out=self.log, colour=False
+        )
         self.control_hz = int(self.env.get("ALEX_WORLD_CONTROL_HZ", "20"))
         self.bus: ZenohBus | None = None
         self.rejections = Rejections(logger)
@@ -86,18 +103,22 @@ class System:
 
     def bus_settings(self) -> BusSettings:
         """The runner's own session: on its private router, with its services' login."""
-        return BusSettings(zenoh_connect=self.env["ALEX_ZENOH_CONNECT"], prefix=self.prefix,
-                           zenoh_user=self.env.get("ALEX_ZENOH_USER") or None,
-                           zenoh_password=self.env.get("ALEX_ZENOH_PASSWORD") or None)
+        return BusSettings(
+            zenoh_connect=self.env["ALEX_ZENOH_CONNECT"],
+            prefix=self.prefix,
+            zenoh_user=self.env.get("ALEX_ZENOH_USER") or None,
+            zenoh_password=self.env.get("ALEX_ZENOH_PASSWORD") or None,
+        )
 
     def attach(self, bus: Bus) -> None:
         """Ask on `bus` and follow the world's truths, the tutor's status and the actions."""
         self.bus = bus
-        for pattern, callback in (("world/truth", self._on_truth),
-                                  ("run/tutor/status", self._on_tutor),
-                                  ("action/*", self._on_action)):
-            subscribe_typed(bus, self._key(pattern), callback, self.rejections,
-                            prefix=self.prefix)
+        for pattern, callback in (
+            ("world/truth", self._on_truth),
+            ("run/tutor/status", self._on_tutor),
+            ("action/*", self._on_action),
+        ):
+            subscribe_typed(bus, self._key(pattern), callback, self.rejections, prefix=self.prefix)
 
     def pids(self) -> dict[str, int]:
         return self.launcher.running()
@@ -126,8 +147,9 @@ class System:
             raise TimeoutError(f"no reply on {pattern}")
         return replies[0]
 
-    def wait_world_knows(self, effectors: set[str], sensors: set[str],
-                         timeout: float = 30.0) -> WorldStatus:
+    def wait_world_knows(
+        self, effectors: set[str], sensors: set[str], timeout: float = 30.0
+    ) -> WorldStatus:
         deadline = time.monotonic() + timeout
         while True:
             status = self.world(command="status")
@@ -158,11 +180,16 @@ class System:
                 self._episode.tutor.append(status)
                 self._cond.notify_all()
 
-    def run_episode(self, seed: int, max_ticks: int,
-                    stop_when: Callable[[Episode], bool] | None = None,
-                    end: EndRule | None = None, timeout_s: float = 600.0,
-                    start: tuple[float, float, float] | None = None,
-                    nudges: float = 0.0) -> Episode:
+    def run_episode(
+        self,
+        seed: int,
+        max_ticks: int,
+        stop_when: Callable[[Episode], bool] | None = None,
+        end: EndRule | None = None,
+        timeout_s: float = 600.0,
+        start: tuple[float, float, float] | None = None,
+        nudges: float = 0.0,
+    ) -> Episode:
         """Reset to `seed` and run until the world ends the episode (complete, at
         `max_ticks`, or when `end` holds: the world pauses itself on that tick) or
         `stop_when(episode)` says so (then the world is paused, a tick or two later).
@@ -174,10 +201,16 @@ class System:
             self._episode = episode
         began = time.monotonic()
         end = end or EndRule()
-        self.world(command="reset", seed=seed, max_ticks=max_ticks, end_at_door=end.at_door,
-                   end_stuck_ticks=end.stuck_ticks, end_stuck_m=end.stuck_m,
-                   start=None if start is None else Pose(x=start[0], y=start[1], yaw=start[2]),
-                   nudges=nudges)
+        self.world(
+            command="reset",
+            seed=seed,
+            max_ticks=max_ticks,
+            end_at_door=end.at_door,
+            end_stuck_ticks=end.stuck_ticks,
+            end_stuck_m=end.stuck_m,
+            start=None if start is None else Pose(x=start[0], y=start[1], yaw=start[2]),
+            nudges=nudges,
+        )
 
         def over() -> bool:
             if not episode.truths:
@@ -195,16 +228,21 @@ class System:
             if not finished and count == seen and self.world(command="status").ended:
                 # the world ended the episode, but its last truths never reached us (a
                 # dropped sample): it will send no more, so end on what we have
-                logger.warning("seed %d: the world ended the episode, but only %d of its "
-                               "truths arrived; ending on the last of them", seed, count)
+                logger.warning(
+                    "seed %d: the world ended the episode, but only %d of its "
+                    "truths arrived; ending on the last of them",
+                    seed,
+                    count,
+                )
                 finished = True
             seen = count
         with self._cond:
             if finished and episode.tutor:
                 # the tutor's status of the final tick comes by another route than its
                 # truth: wait for it (what the tutor taught there counts), but not forever
-                self._cond.wait_for(lambda: episode.tutor[-1].tick >= episode.truths[-1].tick,
-                                    QUIET_S)
+                self._cond.wait_for(
+                    lambda: episode.tutor[-1].tick >= episode.truths[-1].tick, QUIET_S
+                )
             self._episode = None
         self.world(command="pause")
         episode.wall_s = time.monotonic() - began

@@ -27,8 +27,13 @@ def main() -> None:
     from services.tutor.service import TutorService
 
     with ZenohBus(settings) as bus:
-        TutorService(bus, settings.prefix, settings.tutor_mode, settings.tutor_takeover_after,
-                     settings.tutor_takeover_ticks).start()
+        TutorService(
+            bus,
+            settings.prefix,
+            settings.tutor_mode,
+            settings.tutor_takeover_after,
+            settings.tutor_takeover_ticks,
+        ).start()
         log.info("virtual tutor up, mode %s", settings.tutor_mode)
         stop.wait()
     log.info("stopped")

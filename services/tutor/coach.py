@@ -34,8 +34,13 @@ class Coach:
         self.disagreements = self.takeover_left = 0
         self.last = None
 
-    def decide(self, command: TutorCommand, finished: bool, in_collision: bool,
-               learned: Mapping[str, float | None]) -> bool:
+    def decide(
+        self,
+        command: TutorCommand,
+        finished: bool,
+        in_collision: bool,
+        learned: Mapping[str, float | None],
+    ) -> bool:
         """Whether to teach `command` this tick, given the learners' last actions."""
         previous, self.last = self.last, command
         self.compared = False
@@ -43,8 +48,13 @@ class Coach:
         self.demonstrated += teach
         return teach
 
-    def _decide(self, previous: TutorCommand | None, finished: bool, in_collision: bool,
-                learned: Mapping[str, float | None]) -> bool:
+    def _decide(
+        self,
+        previous: TutorCommand | None,
+        finished: bool,
+        in_collision: bool,
+        learned: Mapping[str, float | None],
+    ) -> bool:
         if finished or self.mode == "silent":
             return False
         if self.mode == "demonstrate":

@@ -15,11 +15,15 @@ from services.tutor.pursuit import ARC_LEFT, ARC_RIGHT, BACK, FORWARD, SPIN_LEFT
 
 # name -> (what it holds: "wheels" or "door", its values: (left, right) or (door,))
 COMMANDS: dict[str, tuple[str, tuple[float, ...]]] = {
-    "forward": ("wheels", FORWARD), "back": ("wheels", BACK),
-    "spin_left": ("wheels", SPIN_LEFT), "spin_right": ("wheels", SPIN_RIGHT),
-    "arc_left": ("wheels", ARC_LEFT), "arc_right": ("wheels", ARC_RIGHT),
+    "forward": ("wheels", FORWARD),
+    "back": ("wheels", BACK),
+    "spin_left": ("wheels", SPIN_LEFT),
+    "spin_right": ("wheels", SPIN_RIGHT),
+    "arc_left": ("wheels", ARC_LEFT),
+    "arc_right": ("wheels", ARC_RIGHT),
     "stop": ("wheels", STOP),
-    "door_open": ("door", (1.0,)), "door_close": ("door", (0.0,)),
+    "door_open": ("door", (1.0,)),
+    "door_close": ("door", (0.0,)),
 }
 
 
@@ -33,5 +37,8 @@ def effector_values(group: str, values: tuple[float, ...]) -> dict[str, float]:
 def publish_human(bus: Bus, prefix: str, values: dict[str, float]) -> None:
     """One human tutor message per effector."""
     for effector, value in values.items():
-        publish(bus, key("tutor/{effector}", prefix, effector=effector),
-                TutorAction(value=value, source="human"))
+        publish(
+            bus,
+            key("tutor/{effector}", prefix, effector=effector),
+            TutorAction(value=value, source="human"),
+        )

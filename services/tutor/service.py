@@ -37,8 +37,14 @@ EFFECTORS = ("left-wheel", "right-wheel", "door")
 
 
 class TutorService:
-    def __init__(self, bus: Bus, prefix: str = "alex", mode: TutorMode = "demonstrate",
-                 takeover_after: int = 5, takeover_ticks: int = 20) -> None:
+    def __init__(
+        self,
+        bus: Bus,
+        prefix: str = "alex",
+        mode: TutorMode = "demonstrate",
+        takeover_after: int = 5,
+        takeover_ticks: int = 20,
+    ) -> None:
         self.bus, self.prefix = bus, prefix
         self.coach = Coach(mode, takeover_after, takeover_ticks)
         self.rejections = Rejections(log)
@@ -49,8 +55,9 @@ class TutorService:
         self.learned: dict[str, float | None] = {}
         self.learned_tick: dict[str, int | None] = {}  # the tick each learned value is for
         self.stale_action_ticks = 0
-        self.status = TutorStatus(tick=0, episode=0, mode=mode, phase="idle", finished=False,
-                                  demonstrating=False)
+        self.status = TutorStatus(
+            tick=0, episode=0, mode=mode, phase="idle", finished=False, demonstrating=False
+        )
         self._early_truth: WorldTruth | None = None
         self._lock = threading.Lock()
 
@@ -58,25 +65,34 @@ class TutorService:
         return key(pattern, self.prefix, **parts)
 
     def start(self) -> TutorService:
-        subscribe_typed(self.bus, self._key("world/layout"), self._on_layout, self.rejections,
-                        prefix=self.prefix)
-        subscribe_typed(self.bus, self._key("world/truth"), self._on_truth, self.rejections,
-                        prefix=self.prefix)
-        subscribe_typed(self.bus, self._key("action/*"), self._on_action, self.rejections,
-                        prefix=self.prefix)
+        subscribe_typed(
+            self.bus,
+            self._key("world/layout"),
+            self._on_layout,
+            self.rejections,
+            prefix=self.prefix,
+        )
+        subscribe_typed(
+            self.bus, self._key("world/truth"), self._on_truth, self.rejections, prefix=self.prefix
+        )
+        subscribe_typed(
+            self.bus, self._key("action/*"), self._on_action, self.rejections, prefix=self.prefix
+        )
         self.bus.declare_queryable(self._key("run/tutor"), self._on_control)
         for effector in EFFECTORS:
             self.bus.declare_token(self._key("tutor/{effector}", effector=effector))
-        layouts = query_typed(self.bus, self._key("world/layout"), prefix=self.prefix,
-                              rejections=self.rejections)  # the world's current layout
+        layouts = query_typed(
+            self.bus, self._key("world/layout"), prefix=self.prefix, rejections=self.rejections
+        )  # the world's current layout
         for layout in layouts:
             self._on_layout("", layout, only_if_none=True)
         self.bus.declare_token(self._key("service/tutor"))  # ready: a runner may reset now
         return self
 
     def _on_control(self, _key: str, payload: bytes | None) -> bytes | None:
-        request = decode_request(self._key("run/tutor"), payload or b"{}", TutorControl,
-                                 self.rejections, self.prefix)
+        request = decode_request(
+            self._key("run/tutor"), payload or b"{}", TutorControl, self.rejections, self.prefix
+        )
         assert isinstance(request, TutorControl)
         with self._lock:
             coach = self.coach
@@ -132,20 +148,31 @@ class TutorService:
                 log.exception("planner failed at tick %d; silent this tick", truth.tick)
                 command = TutorCommand(left=None, right=None, door=None, phase="error")
             coach = self.coach
-            teach = coach.decide(command, self.planner.finished, truth.in_collision,
-                                 self.learned)
+            teach = coach.decide(command, self.planner.finished, truth.in_collision, self.learned)
             if coach.compared and self._stale(previous):
                 self.stale_action_ticks += 1  # it compared with what it had
-            values = {"left-wheel": command.left, "right-wheel": command.right,
-                      "door": command.door}
+            values = {
+                "left-wheel": command.left,
+                "right-wheel": command.right,
+                "door": command.door,
+            }
             self.status = TutorStatus(
-                tick=truth.tick, episode=truth.episode, mode=coach.mode, phase=command.phase,
-                finished=self.planner.finished, demonstrating=teach, takeovers=coach.takeovers,
+                tick=truth.tick,
+                episode=truth.episode,
+                mode=coach.mode,
+                phase=command.phase,
+                finished=self.planner.finished,
+                demonstrating=teach,
+                takeovers=coach.takeovers,
                 demonstrated_ticks=coach.demonstrated,
-                stale_action_ticks=self.stale_action_ticks)
+                stale_action_ticks=self.stale_action_ticks,
+            )
             status = self.status
         for effector in EFFECTORS:
             value = values[effector] if teach else None
-            publish(self.bus, self._key("tutor/{effector}", effector=effector),
-                    TutorAction(value=value, tick=truth.tick))
+            publish(
+                self.bus,
+                self._key("tutor/{effector}", effector=effector),
+                TutorAction(value=value, tick=truth.tick),
+            )
         publish(self.bus, self._key("run/tutor/status"), status)

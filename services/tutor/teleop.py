@@ -21,13 +21,22 @@ from services.tutor.human import COMMANDS, effector_values, publish_human
 
 # terminal keys -> command names (services/tutor/human.py), or what the key does
 KEYS: dict[str, str] = {
-    "\x1b[A": "forward", "\x1b[B": "back", "\x1b[D": "spin_left", "\x1b[C": "spin_right",
-    "w": "forward", "s": "back", "a": "spin_left", "d": "spin_right",
-    "z": "arc_left", "e": "arc_right", " ": "stop",
-    "o": "door_open", "c": "door_close", "q": "quit",
+    "\x1b[A": "forward",
+    "\x1b[B": "back",
+    "\x1b[D": "spin_left",
+    "\x1b[C": "spin_right",
+    "w": "forward",
+    "s": "back",
+    "a": "spin_left",
+    "d": "spin_right",
+    "z": "arc_left",
+    "e": "arc_right",
+    " ": "stop",
+    "o": "door_open",
+    "c": "door_close",
+    "q": "quit",
 }
-HELP = ("arrows/wasd: drive   z/e: arc left/right   space: stop   o/c: open/close door   "
-        "q: quit")
+HELP = "arrows/wasd: drive   z/e: arc left/right   space: stop   o/c: open/close door   q: quit"
 
 
 class Teleop:
@@ -79,8 +88,12 @@ def run(bus: Bus, prefix: str, rate_hz: float = 10.0) -> int:
             keys = _read_keys(fd, 1.0 / rate_hz)
             if keys:
                 teleop.press(keys)
-                print(f"\rwheels {teleop.wheels[0]:+5.0f} {teleop.wheels[1]:+5.0f}   door "
-                      f"{'-' if teleop.door is None else teleop.door}   ", end="", flush=True)
+                print(
+                    f"\rwheels {teleop.wheels[0]:+5.0f} {teleop.wheels[1]:+5.0f}   door "
+                    f"{'-' if teleop.door is None else teleop.door}   ",
+                    end="",
+                    flush=True,
+                )
             teleop.publish()
     finally:
         teleop.wheels = (0.0, 0.0)

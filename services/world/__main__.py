@@ -38,10 +38,14 @@ class WorldSettings(BusSettings):
 def world_config(settings: WorldSettings) -> WorldConfig:
     from services.world.core import WorldConfig
 
-    return WorldConfig(control_hz=settings.world_control_hz,
-                       camera_width=settings.camera_width, camera_height=settings.camera_height,
-                       beam_deg=settings.world_beam_deg, beam_rays=settings.world_beam_rays,
-                       obstacles=settings.world_obstacles)
+    return WorldConfig(
+        control_hz=settings.world_control_hz,
+        camera_width=settings.camera_width,
+        camera_height=settings.camera_height,
+        beam_deg=settings.world_beam_deg,
+        beam_rays=settings.world_beam_rays,
+        obstacles=settings.world_obstacles,
+    )
 
 
 def main() -> None:
@@ -54,9 +58,15 @@ def main() -> None:
 
     with World(world_config(settings)) as world, ZenohBus(settings) as bus:
         service = WorldService(
-            world, bus, settings.prefix, settings.world_clock, settings.world_seed,
+            world,
+            bus,
+            settings.prefix,
+            settings.world_clock,
+            settings.world_seed,
             episode_ticks=int(settings.world_episode_s * settings.world_control_hz),
-            deadline_s=settings.world_deadline_s, autostart=settings.world_autostart).start()
+            deadline_s=settings.world_deadline_s,
+            autostart=settings.world_autostart,
+        ).start()
         log.info("world up: %s clock, seed %d", settings.world_clock, settings.world_seed)
         service.run(stop, settings.world_control_hz)
     log.info("stopped")

@@ -106,8 +106,9 @@ class World:
         self.nudger = Nudger(0.0, 0)
 
     # --- episode -----------------------------------------------------------------
-    def reset(self, seed: int, start: tuple[float, float, float] | None = None,
-              nudges: float = 0.0) -> WorldState:
+    def reset(
+        self, seed: int, start: tuple[float, float, float] | None = None, nudges: float = 0.0
+    ) -> WorldState:
         """New layout from `seed`; rover at its start pose (or at `start`, x, y, yaw, which
         the layout then records), door closed, commands zero; `nudges`, the chance per
         control tick that a nudge takes the wheels for a moment (services/world/nudge.py)."""
@@ -121,8 +122,9 @@ class World:
         if start is not None:
             self._layout = dataclasses.replace(self._layout, start=tuple(map(float, start)))
         self.bodies = build_arena(p, self._layout, OBSTACLE_COLOURS[self.cfg.obstacles])
-        self.rover = Rover(p, *self._layout.start,
-                           beam=(math.radians(self.cfg.beam_deg), self.cfg.beam_rays))
+        self.rover = Rover(
+            p, *self._layout.start, beam=(math.radians(self.cfg.beam_deg), self.cfg.beam_rays)
+        )
         self._solid = self.bodies.solid
         self.commands = {"left-wheel": 0.0, "right-wheel": 0.0, "door": 0.0}
         self.tick, self.collisions, self.in_collision, self.door_reached = 0, 0, False, False

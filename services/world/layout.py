@@ -50,6 +50,8 @@ def check_obstacles(name: str) -> None:
     """Raise ValueError unless `name` is one of OBSTACLE_COLOURS."""
     if name not in OBSTACLE_COLOURS:
         raise ValueError(f"obstacles: one of {', '.join(OBSTACLE_COLOURS)}, not {name!r}")
+
+
 FLOOR = (0.3, 0.3, 0.32, 1.0)
 
 PLACES = ("area A", "along the wall", "at a jamb", "before the door", "in the doorway", "area B")
@@ -122,4 +124,3 @@ def wall_boxes(layout: Layout) -> list[tuple[str, Box, tuple[float, float, float
         ("b_east", (x1 - t, (y0 + y1) / 2, t, (y1 - y0) / 2), GREY),
     ]
     return walls
-

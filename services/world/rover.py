@@ -32,12 +32,15 @@ def check_beam(deg: float, rays: int) -> None:
     """Raise ValueError unless (deg, rays) is a beam the sensor can be: one thin ray (0, 1),
     or an odd number of rays, 3 or more, over +-deg with 0 < deg < 90."""
     if rays < 1 or not 0.0 <= deg < 90.0:
-        raise ValueError(f"beam: rays >= 1 and 0 <= degrees < 90, "
-                         f"got {rays} rays over {deg} degrees")
+        raise ValueError(
+            f"beam: rays >= 1 and 0 <= degrees < 90, got {rays} rays over {deg} degrees"
+        )
     if (rays == 1) != (deg == 0.0) or rays % 2 == 0:
-        raise ValueError("beam: one ray has no width, and a beam of width needs an odd "
-                         "number of rays, 3 or more, one of them straight ahead (got "
-                         f"{rays} over {deg} deg)")
+        raise ValueError(
+            "beam: one ray has no width, and a beam of width needs an odd "
+            "number of rays, 3 or more, one of them straight ahead (got "
+            f"{rays} over {deg} deg)"
+        )
 
 
 # relative to the chassis centre: 1 cm behind the front face and 2.5 cm above the top, so

@@ -73,9 +73,17 @@ class _Pending:
 
 
 class WorldService:
-    def __init__(self, world: World, bus: Bus, prefix: str = "alex", clock: Clock = "realtime",
-                 seed: int = 0, episode_ticks: int = 1200, deadline_s: float = 2.0,
-                 autostart: bool = True) -> None:
+    def __init__(
+        self,
+        world: World,
+        bus: Bus,
+        prefix: str = "alex",
+        clock: Clock = "realtime",
+        seed: int = 0,
+        episode_ticks: int = 1200,
+        deadline_s: float = 2.0,
+        autostart: bool = True,
+    ) -> None:
         self.world, self.bus, self.prefix, self.clock = world, bus, prefix, clock
         self.seed, self.episode_ticks, self.deadline_s = seed, episode_ticks, deadline_s
         self.rejections = Rejections(log)
@@ -103,11 +111,20 @@ class WorldService:
 
     def start(self) -> WorldService:
         self.bus.subscribe_liveliness(self._key("device/*"), self._on_device, history=True)
-        subscribe_typed(self.bus, self._key("world/command/*"), self._on_command,
-                        self.rejections, prefix=self.prefix)
+        subscribe_typed(
+            self.bus,
+            self._key("world/command/*"),
+            self._on_command,
+            self.rejections,
+            prefix=self.prefix,
+        )
         self.bus.declare_queryable(self._key("world/control"), self._on_control)
-        self.bus.declare_queryable(self._key("world/layout"), lambda _k, _p: encode(
-            layout_message(self.world.layout, self.episode, self.world.cfg.obstacles)))
+        self.bus.declare_queryable(
+            self._key("world/layout"),
+            lambda _k, _p: encode(
+                layout_message(self.world.layout, self.episode, self.world.cfg.obstacles)
+            ),
+        )
         self._reset(self.seed)
         self.bus.declare_token(self._key("service/world"))
         return self
@@ -123,14 +140,20 @@ class WorldService:
                 if device in self.effectors:  # its watchdog died with it: stop its motor
                     self.effectors.discard(device)
                     self.commands[device] = PhysicsCommand(
-                        value=self.safe_defaults.get(device, 0.0), origin="none")
+                        value=self.safe_defaults.get(device, 0.0), origin="none"
+                    )
             self._cond.notify_all()
         if alive:
             threading.Thread(target=self._describe, args=(device,), daemon=True).start()
 
     def _describe(self, device: str) -> None:
-        description = describe(self.bus, self.prefix, device, self.rejections,
-                               still_wanted=lambda: device in self.alive)
+        description = describe(
+            self.bus,
+            self.prefix,
+            device,
+            self.rejections,
+            still_wanted=lambda: device in self.alive,
+        )
         if description is None:
             return
         with self._cond:
@@ -146,15 +169,19 @@ class WorldService:
         effector = command_key.rsplit("/", 1)[1]
         with self._cond:
             held = self.commands.get(effector)
-            if held is not None and None not in (held.tick, command.tick) and \
-                    command.tick < held.tick:
+            if (
+                held is not None
+                and None not in (held.tick, command.tick)
+                and command.tick < held.tick
+            ):
                 return  # an older tick's command arriving late: the newer one stands
             self.commands[effector] = command
             self._cond.notify_all()
 
     def _on_control(self, _key: str, payload: bytes | None) -> bytes | None:
-        request = decode_request(self._key("world/control"), payload or b"", WorldControl,
-                                 self.rejections, self.prefix)
+        request = decode_request(
+            self._key("world/control"), payload or b"", WorldControl, self.rejections, self.prefix
+        )
         assert isinstance(request, WorldControl)
         if request.command == "reset" and request.start is not None:
             self._check_start(request)
@@ -170,9 +197,11 @@ class WorldService:
                 pass
             stopped = self._stopped.is_set()
             if (stopped or time.monotonic() >= give_up_at) and pending.abandon():
-                raise QueryRejected("the world is stopping" if stopped else
-                                    f"the world did not serve {request.command!r} in "
-                                    f"{REQUEST_TIMEOUT_S:g} s")
+                raise QueryRejected(
+                    "the world is stopping"
+                    if stopped
+                    else f"the world did not serve {request.command!r} in {REQUEST_TIMEOUT_S:g} s"
+                )
             if stopped and pending.reply.empty():  # taken, and the loop ended without answer
                 raise QueryRejected(f"the world stopped while serving {request.command!r}")
             # else the loop has taken it: its answer is on its way
@@ -186,9 +215,11 @@ class WorldService:
         gap = min_gap(layout, start.x, start.y)
         x0, y0, x1, y1 = layout.bounds
         if not (x0 < start.x < x1 and y0 < start.y < y1) or gap < ROVER_RADIUS:
-            err = ValueError(f"start ({start.x:g}, {start.y:g}): the rover needs "
-                             f"{ROVER_RADIUS:g} m of room inside the arena of seed {seed}, "
-                             f"it has {gap:.3f}")
+            err = ValueError(
+                f"start ({start.x:g}, {start.y:g}): the rover needs "
+                f"{ROVER_RADIUS:g} m of room inside the arena of seed {seed}, "
+                f"it has {gap:.3f}"
+            )
             self.rejections.reject(self._key("world/control"), err)
             raise QueryRejected(str(err))
 
@@ -196,10 +227,17 @@ class WorldService:
 
     def status(self) -> WorldStatus:
         with self._cond:
-            return WorldStatus(episode=self.episode, seed=self.seed, tick=self.tick,
-                               episode_tick=self.world.tick, paused=self.paused, ended=self.ended,
-                               clock=self.clock, effectors=tuple(sorted(self.effectors)),
-                               sensors=tuple(sorted(self.sensors)))
+            return WorldStatus(
+                episode=self.episode,
+                seed=self.seed,
+                tick=self.tick,
+                episode_tick=self.world.tick,
+                paused=self.paused,
+                ended=self.ended,
+                clock=self.clock,
+                effectors=tuple(sorted(self.effectors)),
+                sensors=tuple(sorted(self.sensors)),
+            )
 
     def _serve_requests(self) -> None:
         while True:
@@ -213,11 +251,15 @@ class WorldService:
             if request.command == "reset":
                 if request.max_ticks is not None:
                     self.episode_ticks = request.max_ticks
-                self.end_rule = EndRule(request.end_at_door, request.end_stuck_ticks,
-                                        request.end_stuck_m)
+                self.end_rule = EndRule(
+                    request.end_at_door, request.end_stuck_ticks, request.end_stuck_m
+                )
                 self.nudges = request.nudges
-                start = None if request.start is None else (
-                    request.start.x, request.start.y, request.start.yaw)
+                start = (
+                    None
+                    if request.start is None
+                    else (request.start.x, request.start.y, request.start.yaw)
+                )
                 self._reset(self.seed if request.seed is None else request.seed, start)
                 self.paused = False
             elif request.command in ("pause", "resume"):
@@ -234,8 +276,11 @@ class WorldService:
         if self.tick or self.episode:
             self.episode += 1
         self.tick += 1
-        publish(self.bus, self._key("world/layout"),
-                layout_message(self.world.layout, self.episode, self.world.cfg.obstacles))
+        publish(
+            self.bus,
+            self._key("world/layout"),
+            layout_message(self.world.layout, self.episode, self.world.cfg.obstacles),
+        )
         log.info("episode %d: seed %d", self.episode, seed)
 
     def run(self, stop: threading.Event, control_hz: int = 20) -> None:
@@ -271,21 +316,33 @@ class WorldService:
         state, tick = self.state, self.tick
         assert state is not None
         publish(self.bus, self._key("world/raw/rover"), readings_message(state, tick))
-        publish(self.bus, self._key("world/truth"),
-                truth_message(state, tick, self.episode, self.seed))
-        publish(self.bus, self._key("world/tick"), WorldTick(
-            tick=tick, sim_time=state.sim_time, episode=self.episode, clock=self.clock))
+        publish(
+            self.bus, self._key("world/truth"), truth_message(state, tick, self.episode, self.seed)
+        )
+        publish(
+            self.bus,
+            self._key("world/tick"),
+            WorldTick(tick=tick, sim_time=state.sim_time, episode=self.episode, clock=self.clock),
+        )
         if "camera" in self.alive:  # last: the others' subscribers work while it renders
             frame = self.world.render_camera()
-            header = FrameHeader(tick=tick, sim_time=state.sim_time, height=frame.shape[0],
-                                 width=frame.shape[1], channels=frame.shape[2])
+            header = FrameHeader(
+                tick=tick,
+                sim_time=state.sim_time,
+                height=frame.shape[0],
+                width=frame.shape[1],
+                channels=frame.shape[2],
+            )
             self.bus.put(self._key("world/raw/camera"), encode_frame(header, frame))
 
     def _await_commands(self, tick: int, stop: threading.Event, deadline: float) -> None:
         with self._cond:
             while not stop.is_set() and self._requests.empty():
-                missing = [e for e in self.effectors
-                           if (c := self.commands.get(e)) is None or c.tick != tick]
+                missing = [
+                    e
+                    for e in self.effectors
+                    if (c := self.commands.get(e)) is None or c.tick != tick
+                ]
                 remaining = deadline - time.monotonic()
                 if not missing or remaining <= 0:
                     if missing:
@@ -302,17 +359,20 @@ class WorldService:
         self.state = self.world.step(commands)
         self.tick += 1
         self.truths.append(self.state.truth)
-        reason = ("complete" if self.state.truth.complete
-                  else "length" if self.world.tick >= self.episode_ticks
-                  else self.end_rule.reason(self.truths))
+        reason = (
+            "complete"
+            if self.state.truth.complete
+            else "length"
+            if self.world.tick >= self.episode_ticks
+            else self.end_rule.reason(self.truths)
+        )
         if reason is not None:
             self._end_episode(reason)
 
     def _end_episode(self, reason: str) -> None:
         assert self.state is not None
         self._publish_tick()
-        log.info("episode %d ends (%s) after %.1f s", self.episode, reason,
-                 self.state.sim_time)
+        log.info("episode %d ends (%s) after %.1f s", self.episode, reason, self.state.sim_time)
         if self.clock == "realtime" and self.autostart:
             self._reset(self.seed + 1)
         else:

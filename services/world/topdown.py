@@ -23,8 +23,13 @@ from services.world.layout import (  # noqa: E402
 )
 
 
-def draw_arena(ax, layout: Layout, door_opening: float = 0.0, start: bool = True,
-               obstacles: str = DEFAULT_OBSTACLES) -> None:
+def draw_arena(
+    ax,
+    layout: Layout,
+    door_opening: float = 0.0,
+    start: bool = True,
+    obstacles: str = DEFAULT_OBSTACLES,
+) -> None:
     """Walls in their colours, the door `door_opening` m open, obstacles in their colour
     (a name of OBSTACLE_COLOURS), marker, start, goal."""
     x0, y0, x1, y1 = layout.bounds
@@ -33,8 +38,14 @@ def draw_arena(ax, layout: Layout, door_opening: float = 0.0, start: bool = True
         ax.add_patch(Rectangle((cx - hx, cy - hy), 2 * hx, 2 * hy, color=rgba[:3], ec="k", lw=0.3))
     for cx, cy, hx, hy in layout.obstacles:
         ax.add_patch(
-            Rectangle((cx - hx, cy - hy), 2 * hx, 2 * hy, color=OBSTACLE_COLOURS[obstacles][:3],
-                      ec="k", lw=0.5)
+            Rectangle(
+                (cx - hx, cy - hy),
+                2 * hx,
+                2 * hy,
+                color=OBSTACLE_COLOURS[obstacles][:3],
+                ec="k",
+                lw=0.5,
+            )
         )
     mx, my, mhx, mhy, _ = MARKER
     ax.add_patch(Rectangle((mx - mhx, my - mhy), 2 * mhx, 2 * mhy, color=GREEN[:3]))
@@ -81,8 +92,16 @@ def render_topdown(
         _rover(ax, *rover_pose, face=(0.15, 0.15, 0.15))
     for label, points in marks:
         if len(points):
-            ax.plot([p[0] for p in points], [p[1] for p in points], "x", color="red", ms=9,
-                    mew=2, zorder=9, label=label)
+            ax.plot(
+                [p[0] for p in points],
+                [p[1] for p in points],
+                "x",
+                color="red",
+                ms=9,
+                mew=2,
+                zorder=9,
+                label=label,
+            )
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.set_title(title or f"seed {layout.seed}: area A | door | area B")

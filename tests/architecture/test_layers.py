@@ -26,8 +26,17 @@ ALLOWED: dict[str, set[str]] = {
 }
 
 # Inside services, each service and those it may import: lower ones first.
-SERVICE_ORDER = ("router", "world", "learner", "tutor", "launcher", "dashboard", "runner",
-                 "watch", "cli")
+SERVICE_ORDER = (
+    "router",
+    "world",
+    "learner",
+    "tutor",
+    "launcher",
+    "dashboard",
+    "runner",
+    "watch",
+    "cli",
+)
 
 
 def module_name(path: Path) -> str:
@@ -38,7 +47,8 @@ def module_name(path: Path) -> str:
 def _type_checking_only(node: ast.If) -> bool:
     test = node.test
     return (isinstance(test, ast.Name) and test.id == "TYPE_CHECKING") or (
-        isinstance(test, ast.Attribute) and test.attr == "TYPE_CHECKING")
+        isinstance(test, ast.Attribute) and test.attr == "TYPE_CHECKING"
+    )
 
 
 def imports_of(path: Path) -> set[str]:
@@ -94,8 +104,7 @@ def service_of(module: str) -> str | None:
 
 def layer_violations(module: str, imported: set[str]) -> list[str]:
     layer = module.split(".")[0]
-    bad = [name for name in imported
-           if name.split(".")[0] not in ALLOWED[layer] | {layer}]
+    bad = [name for name in imported if name.split(".")[0] not in ALLOWED[layer] | {layer}]
     mine = service_of(module)
     if mine in SERVICE_ORDER:
         rank = SERVICE_ORDER.index(mine)
@@ -115,8 +124,13 @@ def graph() -> dict[str, set[str]]:
     edges: dict[str, set[str]] = {}
     for module, path in MODULES.items():
         targets = {resolve(name) for name in imports_of(path)}
-        edges[module] = {t for t in targets if t and t != module
-                         and not (module.startswith(t + ".") and MODULES[t].name == "__init__.py")}
+        edges[module] = {
+            t
+            for t in targets
+            if t
+            and t != module
+            and not (module.startswith(t + ".") and MODULES[t].name == "__init__.py")
+        }
     return edges
 
 
@@ -129,7 +143,7 @@ def find_cycle(edges: dict[str, set[str]]) -> list[str] | None:
         stack.append(node)
         for nxt in sorted(edges.get(node, ())):
             if state.get(nxt) == 1:
-                return stack[stack.index(nxt):] + [nxt]
+                return stack[stack.index(nxt) :] + [nxt]
             if nxt not in state and (cycle := visit(nxt)):
                 return cycle
         stack.pop()
@@ -151,7 +165,8 @@ def test_the_checks_can_fail() -> None:
     assert layer_violations("schemas.base", {"alex_agent.learner"}) == ["alex_agent.learner"]
     assert layer_violations("alex_agent.learner", {"schemas.base"}) == ["schemas.base"]
     assert layer_violations("services.world.core", {"services.tutor.planner"}) == [
-        "services.tutor.planner"]
+        "services.tutor.planner"
+    ]
     assert layer_violations("services.tutor.planner", {"services.world.core"}) == []
     assert find_cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]
     assert find_cycle({"a": {"b"}, "b": set()}) is None

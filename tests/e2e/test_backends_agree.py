@@ -17,12 +17,25 @@ from services.runner.system import System
 pytestmark = pytest.mark.e2e
 
 # short episodes: demonstrations end at their length, trials by the stuck rule or theirs
-CFG = PaperConfig(demos=1, corrections=1, trial_seeds=(1000, 1001), demo_max_s=3.0,
-                  trial_max_s=4.0, stuck_s=1.5)
+CFG = PaperConfig(
+    demos=1, corrections=1, trial_seeds=(1000, 1001), demo_max_s=3.0, trial_max_s=4.0, stuck_s=1.5
+)
 STAGES = 2
 # what each tick of an episode is compared on (the bus counts ticks across episodes)
-FIELDS = ("sim_time", "x", "y", "yaw", "door_opening", "area", "collisions", "in_collision",
-          "complete", "door_motor", "door_reached", "nudging")
+FIELDS = (
+    "sim_time",
+    "x",
+    "y",
+    "yaw",
+    "door_opening",
+    "area",
+    "collisions",
+    "in_collision",
+    "complete",
+    "door_motor",
+    "door_reached",
+    "nudging",
+)
 
 
 class Recording:

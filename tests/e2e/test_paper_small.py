@@ -26,8 +26,7 @@ def outcome(tmp_path_factory):
     out = tmp_path_factory.mktemp("paper")
     # the default learner but for its preallocation (no behaviour), so the test can check
     # that the experiment's config reached the ALEX services
-    cfg = PaperConfig(demos=3, corrections=2, trial_seeds=(1000, 1001, 1002, 1003),
-                      learner=LEARNER)
+    cfg = PaperConfig(demos=3, corrections=2, trial_seeds=(1000, 1001, 1002, 1003), learner=LEARNER)
     results = run_paper(cfg, out, free_port(), progress=print)
     return results, out
 
@@ -68,8 +67,11 @@ def test_outputs_are_written(outcome):
     report = (out / "report.md").read_text()
     assert "| 1a |" in report and "| 3 |" in report
     # whether any learner acted at a deadline, from the learners' own stats
-    assert {r.effector for r in results.stages[-1].learners} == {"left-wheel", "right-wheel",
-                                                                 "door"}
+    assert {r.effector for r in results.stages[-1].learners} == {
+        "left-wheel",
+        "right-wheel",
+        "door",
+    }
     assert deadline_line(results) in report
     # every trial carries the tutor's own detour on its seed, and the report splits by it
     assert all(t.tutor_detour_s is not None for s in results.stages for t in s.trials)
@@ -78,8 +80,12 @@ def test_outputs_are_written(outcome):
     # and the run against the pattern the paper's stages should show (4 trials: stage 3's
     # check of at least 10 trial seeds is never shown)
     assert "## Against the expected pattern" in report
-    assert "| 3 | the task completed (rover in B, door closed) in at least 80% of at least 10 " \
-        "trial seeds |" in report and "stage 3 at " in report
+    assert (
+        "| 3 | the task completed (rover in B, door closed) in at least 80% of at least 10 "
+        "trial seeds |"
+        in report
+        and "stage 3 at " in report
+    )
     # and where each trial ended: a complete one in B, the locked door shut before stage 3;
     # the report lists where the trials that missed stage 3's task ended
     trials = [t for s in results.stages for t in s.trials]
@@ -87,14 +93,16 @@ def test_outputs_are_written(outcome):
     assert all(t.end_place == "area B" for t in trials if t.complete)
     assert all(t.door_max_opening < 0.01 for s in results.stages[:3] for t in s.trials)
     # how far each trial drove: at least the straight line from its start to its end
-    assert all(t.path_length >= math.dist(t.trajectory[0], t.trajectory[-1]) - 1e-3
-               for t in trials)
+    assert all(t.path_length >= math.dist(t.trajectory[0], t.trajectory[-1]) - 1e-3 for t in trials)
     for s in results.stages:  # the stage's rate is its trials' (4 trials: exact quarters)
-        assert s.clean_drive_rate == sum(clean_drive(t.collisions, t.path_length)
-                                         for t in s.trials) / 4
+        assert (
+            s.clean_drive_rate
+            == sum(clean_drive(t.collisions, t.path_length) for t in s.trials) / 4
+        )
         assert s.clean_drive_rate <= s.collision_free_rate
     assert ("## How far the collision-free trials drove" in report) == any(
-        t.collisions == 0 for t in trials)
+        t.collisions == 0 for t in trials
+    )
     failed = sum(not t.complete for t in results.stages[3].trials)
     assert (f"- **3**: {failed} of 4 trials failed: " in report) == (failed > 0)
     # the experiment's learner config reached every ALEX service (their stores keep it)
@@ -104,6 +112,10 @@ def test_outputs_are_written(outcome):
     assert loaded.learner == "consistent with initial_capacity=96"
     assert AlexConfig.from_dict(loaded.learner_config) == LEARNER
     assert "Learners: consistent with initial_capacity=96." in report
-    for name in ("trajectories-1a.png", "trajectories-3.png", "fig8-overlap-1a.png",
-                 "relevance-left-wheel.png"):
+    for name in (
+        "trajectories-1a.png",
+        "trajectories-3.png",
+        "fig8-overlap-1a.png",
+        "relevance-left-wheel.png",
+    ):
         assert (out / name).stat().st_size > 1000, name

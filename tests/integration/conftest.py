@@ -23,7 +23,6 @@ from alex_platform.zenoh_bus import ZenohBus
 ROOT = Path(__file__).resolve().parents[2]
 
 
-
 @dataclass
 class Router:
     port: int
@@ -35,21 +34,41 @@ class Router:
 
 
 def service_env(router: Router, prefix: str = "alex", **extra: str) -> dict[str, str]:
-    return {**os.environ, "ALEX_ZENOH_CONNECT": router.endpoint, "ALEX_ROUTER_PORT":
-            str(router.port), "ALEX_PREFIX": prefix, "PYTHONUNBUFFERED": "1", **extra}
+    return {
+        **os.environ,
+        "ALEX_ZENOH_CONNECT": router.endpoint,
+        "ALEX_ROUTER_PORT": str(router.port),
+        "ALEX_PREFIX": prefix,
+        "PYTHONUNBUFFERED": "1",
+        **extra,
+    }
 
 
-def login_session(router: Router, user: str | None, password: str | None,
-                  prefix: str = "alex") -> ZenohBus:
+def login_session(
+    router: Router, user: str | None, password: str | None, prefix: str = "alex"
+) -> ZenohBus:
     """A session on `router` that logs in as `user` (none: no login), quick to give up."""
-    return ZenohBus(BusSettings(zenoh_connect=router.endpoint, prefix=prefix, zenoh_user=user,
-                                zenoh_password=password, connect_timeout_ms=1500))
+    return ZenohBus(
+        BusSettings(
+            zenoh_connect=router.endpoint,
+            prefix=prefix,
+            zenoh_user=user,
+            zenoh_password=password,
+            connect_timeout_ms=1500,
+        )
+    )
 
 
 def spawn(args: list[str], env: dict[str, str], log: Path | None = None) -> subprocess.Popen:
     out = open(log, "wb") if log else subprocess.DEVNULL  # noqa: SIM115 - owned by the child
-    return subprocess.Popen([sys.executable, *args], cwd=ROOT, env=env, stdout=out,
-                            stderr=subprocess.STDOUT, start_new_session=True)
+    return subprocess.Popen(
+        [sys.executable, *args],
+        cwd=ROOT,
+        env=env,
+        stdout=out,
+        stderr=subprocess.STDOUT,
+        start_new_session=True,
+    )
 
 
 def stop(process: subprocess.Popen, signum: int = signal.SIGINT, timeout: float = 5.0) -> int:
@@ -97,8 +116,7 @@ def poll_until(probe, timeout: float, every: float = 0.05):
 def http_json(url: str, body: dict | None = None):
     """GET `url` (or POST `body` as JSON) on loopback and decode the JSON reply."""
     data = json.dumps(body).encode() if body is not None else None
-    request = urllib.request.Request(url, data=data,
-                                     headers={"Content-Type": "application/json"})
+    request = urllib.request.Request(url, data=data, headers={"Content-Type": "application/json"})
     with urllib.request.urlopen(request, timeout=5) as reply:
         return json.loads(reply.read())
 
@@ -123,11 +141,17 @@ def start_router(env: dict[str, str], log: Path, session) -> subprocess.Popen:
 def router(tmp_path_factory) -> Iterator[Router]:
     port = free_port()
     log = tmp_path_factory.mktemp("router") / "router.log"
-    env = {**os.environ, "ALEX_ROUTER_PORT": str(port),
-           "ALEX_ZENOH_CONNECT": f"tcp/127.0.0.1:{port}"}
+    env = {
+        **os.environ,
+        "ALEX_ROUTER_PORT": str(port),
+        "ALEX_ZENOH_CONNECT": f"tcp/127.0.0.1:{port}",
+    }
     handle = Router(port, None)  # type: ignore[arg-type]  # its process, once it answers
-    handle.process = start_router(env, log, lambda: ZenohBus(BusSettings(
-        zenoh_connect=handle.endpoint, connect_timeout_ms=1000)))
+    handle.process = start_router(
+        env,
+        log,
+        lambda: ZenohBus(BusSettings(zenoh_connect=handle.endpoint, connect_timeout_ms=1000)),
+    )
     yield handle
     stop(handle.process)
 

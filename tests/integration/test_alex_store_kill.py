@@ -33,8 +33,12 @@ CHILD = textwrap.dedent(
 
 
 # the spec's learner, and one whose window (kept for its boxes) wraps within the run
-CONFIGS = {"spec": AlexConfig(), "consistent": AlexConfig(
-    boxes="consistent", creation_radius=0.05, demo_window=20, consistency_window=60)}
+CONFIGS = {
+    "spec": AlexConfig(),
+    "consistent": AlexConfig(
+        boxes="consistent", creation_radius=0.05, demo_window=20, consistency_window=60
+    ),
+}
 
 
 def replay(seed: int, n: int, config: AlexConfig) -> Alex:
@@ -57,7 +61,10 @@ def test_sigkill_mid_learning_leaves_every_returned_step(tmp_path, name):
     env = {**os.environ, "PYTHONPATH": root + os.pathsep + os.environ.get("PYTHONPATH", "")}
     proc = subprocess.Popen(
         [sys.executable, "-c", CHILD, str(path), str(seed), config.to_json()],
-        stdout=subprocess.PIPE, text=True, env=env, start_new_session=True,
+        stdout=subprocess.PIPE,
+        text=True,
+        env=env,
+        start_new_session=True,
     )
     last = -1
     try:

@@ -35,8 +35,12 @@ def acl_router(tmp_path_factory):
     port = free_port()
     log = tmp_path_factory.mktemp("acl") / "router.log"
     router = Router(port, None)  # type: ignore[arg-type]  # its process, once it answers
-    env = service_env(router, "alex", ALEX_ZENOH_CONFIG=str(ACL),
-                      ALEX_ROUTER_CREDENTIALS=",".join(f"{u}:{p}" for u, p in LOGINS.items()))
+    env = service_env(
+        router,
+        "alex",
+        ALEX_ZENOH_CONFIG=str(ACL),
+        ALEX_ROUTER_CREDENTIALS=",".join(f"{u}:{p}" for u, p in LOGINS.items()),
+    )
     router.process = start_router(env, log, lambda: _session(router, "tutor"))
     yield router
     stop(router.process)
@@ -51,8 +55,11 @@ def test_only_the_tutor_login_reaches_the_tutor_keys(acl_router):
         if message.key.startswith("alex/signal/"):
             signal_seen.set()
 
-    with _session(acl_router, "tutor") as tutor, _session(acl_router, "device") as device, \
-            _session(acl_router, "learner") as learner:
+    with (
+        _session(acl_router, "tutor") as tutor,
+        _session(acl_router, "device") as device,
+        _session(acl_router, "learner") as learner,
+    ):
         handle = tutor.subscribe("alex/**", on_message)
         deadline = time.monotonic() + 5
         while not signal_seen.is_set() and time.monotonic() < deadline:
@@ -78,8 +85,11 @@ def test_only_the_tutor_login_resets_the_world(acl_router):
         asked.append("reset")
         return b"{}"
 
-    with _session(acl_router, "tutor") as world, _session(acl_router, "device") as device, \
-            _session(acl_router, "tutor") as tutor:
+    with (
+        _session(acl_router, "tutor") as world,
+        _session(acl_router, "device") as device,
+        _session(acl_router, "tutor") as tutor,
+    ):
         control = world.declare_queryable("alex/world/control", world_control)
         layout = world.declare_queryable("alex/world/layout", lambda _k, _p: b"{}")
         # a queryable is known to the router a moment after it is declared

@@ -36,8 +36,9 @@ def _env(router: Router, prefix: str, user: str | None = None, **extra: str) -> 
     return service_env(router, prefix, **login, **extra)
 
 
-def _session(router: Router, user: str | None, password: str | None = None,
-             prefix: str = "alex") -> ZenohBus:
+def _session(
+    router: Router, user: str | None, password: str | None = None, prefix: str = "alex"
+) -> ZenohBus:
     return login_session(router, user, password or LOGINS.get(user or ""), prefix)
 
 
@@ -54,8 +55,10 @@ def locked_router(tmp_path_factory):
 
 
 def test_only_sessions_that_log_in_are_taken_and_they_talk(locked_router, prefix):
-    with _session(locked_router, "alice", prefix=prefix) as alice, \
-            _session(locked_router, "bob", prefix=prefix) as bob:
+    with (
+        _session(locked_router, "alice", prefix=prefix) as alice,
+        _session(locked_router, "bob", prefix=prefix) as bob,
+    ):
         got = []
         handle = bob.subscribe(f"{prefix}/signal/**", lambda m: got.append(m.payload))
         deadline = time.monotonic() + 5
@@ -74,16 +77,18 @@ def test_only_sessions_that_log_in_are_taken_and_they_talk(locked_router, prefix
 
 def test_a_device_joins_with_a_login_and_is_refused_without(locked_router, prefix, tmp_path):
     with _session(locked_router, "alice", prefix=prefix) as bus:
-        sine = spawn(["-m", "devices", "sine"], _env(locked_router, prefix, "bob"),
-                     tmp_path / "sine.log")
+        sine = spawn(
+            ["-m", "devices", "sine"], _env(locked_router, prefix, "bob"), tmp_path / "sine.log"
+        )
         try:
             wait_for_token(bus, f"{prefix}/device/sine")
         finally:
             stop(sine)
-    stranger = spawn(["-m", "devices", "sine"], _env(locked_router, prefix,
-                                                     ALEX_ZENOH_USER="mallory",
-                                                     ALEX_ZENOH_PASSWORD="guess"),
-                     tmp_path / "stranger.log")
+    stranger = spawn(
+        ["-m", "devices", "sine"],
+        _env(locked_router, prefix, ALEX_ZENOH_USER="mallory", ALEX_ZENOH_PASSWORD="guess"),
+        tmp_path / "stranger.log",
+    )
     assert stranger.wait(30) == 2  # said in one line, no traceback: compose restarts it
     said = (tmp_path / "stranger.log").read_text()
     assert "took the session as user 'mallory'" in said and "Traceback" not in said
@@ -91,23 +96,48 @@ def test_a_device_joins_with_a_login_and_is_refused_without(locked_router, prefi
 
 def test_the_health_check_and_the_zenoh_cli_log_in_too(locked_router):
     def health(env):
-        return subprocess.run([sys.executable, "-m", "services.cli", "health", "router"],
-                              cwd=ROOT, env=env, capture_output=True, text=True, timeout=60)
+        return subprocess.run(
+            [sys.executable, "-m", "services.cli", "health", "router"],
+            cwd=ROOT,
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
 
     ok = health(_env(locked_router, "alex", "alice"))
     assert ok.returncode == 0 and "alive" in ok.stdout, ok.stdout + ok.stderr
     refused = health(_env(locked_router, "alex"))
     assert refused.returncode == 1 and "without credentials" in refused.stdout
 
-    cli = [str(ZENOH_CLI), "--mode", "client", "--connect", locked_router.endpoint,
-           "--cfg", "scouting/multicast/enabled:false"]
-    login = ["--cfg", 'transport/auth/usrpwd/user:"alice"',
-             "--cfg", f'transport/auth/usrpwd/password:"{LOGINS["alice"]}"']
-    listing = subprocess.run([*cli, *login, "liveliness", "get", "-k", "alex/service/*"],
-                             capture_output=True, text=True, timeout=30)
+    cli = [
+        str(ZENOH_CLI),
+        "--mode",
+        "client",
+        "--connect",
+        locked_router.endpoint,
+        "--cfg",
+        "scouting/multicast/enabled:false",
+    ]
+    login = [
+        "--cfg",
+        'transport/auth/usrpwd/user:"alice"',
+        "--cfg",
+        f'transport/auth/usrpwd/password:"{LOGINS["alice"]}"',
+    ]
+    listing = subprocess.run(
+        [*cli, *login, "liveliness", "get", "-k", "alex/service/*"],
+        capture_output=True,
+        text=True,
+        timeout=30,
+    )
     assert '"key": "alex/service/router"' in listing.stdout, listing.stderr
-    refused = subprocess.run([*cli, "liveliness", "get", "-k", "alex/service/*"],
-                             capture_output=True, text=True, timeout=30)
+    refused = subprocess.run(
+        [*cli, "liveliness", "get", "-k", "alex/service/*"],
+        capture_output=True,
+        text=True,
+        timeout=30,
+    )
     assert refused.returncode != 0 and "Unable to connect" in refused.stderr
     assert "alex/service/router" not in refused.stdout
 
@@ -125,8 +155,12 @@ def test_the_logins_file_is_private_and_gone_once_the_router_is_open(monkeypatch
 
     def open_and_look(config):
         path = Path(json.loads(config.get_json("transport/auth/usrpwd/dictionary_file")))
-        seen.update(path=path, mode=stat.S_IMODE(path.stat().st_mode),
-                    folder=stat.S_IMODE(path.parent.stat().st_mode), text=path.read_text())
+        seen.update(
+            path=path,
+            mode=stat.S_IMODE(path.stat().st_mode),
+            folder=stat.S_IMODE(path.parent.stat().st_mode),
+            text=path.read_text(),
+        )
         return real_open(config)
 
     monkeypatch.setattr(router_main.zenoh, "open", open_and_look)
@@ -139,7 +173,6 @@ def test_the_logins_file_is_private_and_gone_once_the_router_is_open(monkeypatch
         assert seen["text"] == "alice:s3cret\n" and not seen["path"].parent.exists()
         with _session(Router(port, process=None), "alice"):  # read once, still taken
             pass
-
 
 
 def test_a_router_without_logins_takes_no_session_that_gives_one(router):

@@ -30,19 +30,61 @@ def certificates(tmp_path_factory):
         pytest.skip("needs openssl (.ci/run installs it)")
     d = tmp_path_factory.mktemp("tls")
     for name, subject in (("ca", "/CN=alex-test-ca"), ("other-ca", "/CN=not-ours")):
-        _openssl("req", "-x509", "-newkey", "rsa:2048", "-nodes", "-keyout", f"{name}.key",
-                 "-out", f"{name}.pem", "-days", "2", "-subj", subject, cwd=d)
-    _openssl("req", "-newkey", "rsa:2048", "-nodes", "-keyout", "router.key", "-out",
-             "router.csr", "-subj", "/CN=localhost", cwd=d)
+        _openssl(
+            "req",
+            "-x509",
+            "-newkey",
+            "rsa:2048",
+            "-nodes",
+            "-keyout",
+            f"{name}.key",
+            "-out",
+            f"{name}.pem",
+            "-days",
+            "2",
+            "-subj",
+            subject,
+            cwd=d,
+        )
+    _openssl(
+        "req",
+        "-newkey",
+        "rsa:2048",
+        "-nodes",
+        "-keyout",
+        "router.key",
+        "-out",
+        "router.csr",
+        "-subj",
+        "/CN=localhost",
+        cwd=d,
+    )
     (d / "san.cnf").write_text("subjectAltName=DNS:localhost,IP:127.0.0.1\n")
-    _openssl("x509", "-req", "-in", "router.csr", "-CA", "ca.pem", "-CAkey", "ca.key",
-             "-CAcreateserial", "-out", "router.pem", "-days", "2", "-extfile", "san.cnf", cwd=d)
-    def tls(**fields) -> str:  # JSON is JSON5
-        return json.dumps({"transport": {"link": {"tls": {k: str(v) for k, v in
-                                                           fields.items()}}}})
+    _openssl(
+        "x509",
+        "-req",
+        "-in",
+        "router.csr",
+        "-CA",
+        "ca.pem",
+        "-CAkey",
+        "ca.key",
+        "-CAcreateserial",
+        "-out",
+        "router.pem",
+        "-days",
+        "2",
+        "-extfile",
+        "san.cnf",
+        cwd=d,
+    )
 
-    (d / "router.json5").write_text(tls(listen_private_key=d / "router.key",
-                                        listen_certificate=d / "router.pem"))
+    def tls(**fields) -> str:  # JSON is JSON5
+        return json.dumps({"transport": {"link": {"tls": {k: str(v) for k, v in fields.items()}}}})
+
+    (d / "router.json5").write_text(
+        tls(listen_private_key=d / "router.key", listen_certificate=d / "router.pem")
+    )
     for name in ("ca", "other-ca"):
         (d / f"trusts-{name}.json5").write_text(tls(root_ca_certificate=d / f"{name}.pem"))
     return d
@@ -52,9 +94,12 @@ def certificates(tmp_path_factory):
 def tls_router(certificates, tmp_path_factory):
     """Plain TCP on loopback only (for local health checks), TLS on another port."""
     port, tls_port = free_port(), free_port()
-    env = {**os.environ, "ALEX_ROUTER_PORT": str(port),
-           "ALEX_ROUTER_LISTEN": f"tls/127.0.0.1:{tls_port}",
-           "ALEX_ZENOH_CONFIG": str(certificates / "router.json5")}
+    env = {
+        **os.environ,
+        "ALEX_ROUTER_PORT": str(port),
+        "ALEX_ROUTER_LISTEN": f"tls/127.0.0.1:{tls_port}",
+        "ALEX_ZENOH_CONFIG": str(certificates / "router.json5"),
+    }
     log = tmp_path_factory.mktemp("tls-router") / "router.log"
     endpoint = f"tls/127.0.0.1:{tls_port}"
     process = start_router(env, log, lambda: _session(endpoint, certificates / "trusts-ca.json5"))
@@ -63,12 +108,12 @@ def tls_router(certificates, tmp_path_factory):
 
 
 def _session(endpoint: str, config) -> ZenohBus:
-    return ZenohBus(BusSettings(zenoh_connect=endpoint, zenoh_config=str(config),
-                                connect_timeout_ms=1500))
+    return ZenohBus(
+        BusSettings(zenoh_connect=endpoint, zenoh_config=str(config), connect_timeout_ms=1500)
+    )
 
 
-def test_a_client_that_trusts_the_routers_ca_gets_in_and_others_do_not(tls_router,
-                                                                       certificates):
+def test_a_client_that_trusts_the_routers_ca_gets_in_and_others_do_not(tls_router, certificates):
     endpoint, tls_port = tls_router
     for address in (endpoint, f"tls/localhost:{tls_port}"):  # both names are certified
         with _session(address, certificates / "trusts-ca.json5") as bus:
@@ -79,8 +124,17 @@ def test_a_client_that_trusts_the_routers_ca_gets_in_and_others_do_not(tls_route
 
 def test_the_health_check_goes_over_tls_as_a_service_would(tls_router, certificates):
     endpoint, _ = tls_router
-    env = {**os.environ, "ALEX_ZENOH_CONNECT": endpoint,
-           "ALEX_ZENOH_CONFIG": str(certificates / "trusts-ca.json5")}
-    ok = subprocess.run([sys.executable, "-m", "services.cli", "health", "router"], cwd=ROOT,
-                        env=env, capture_output=True, text=True, timeout=60)
+    env = {
+        **os.environ,
+        "ALEX_ZENOH_CONNECT": endpoint,
+        "ALEX_ZENOH_CONFIG": str(certificates / "trusts-ca.json5"),
+    }
+    ok = subprocess.run(
+        [sys.executable, "-m", "services.cli", "health", "router"],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert ok.returncode == 0 and "alive" in ok.stdout, ok.stdout + ok.stderr

@@ -51,8 +51,7 @@ class TutorLog:
         action = decode(message.key, message.payload, self.prefix)
         if action.source == "human":
             with self._lock:
-                self.items.append((time.monotonic(), message.key.rsplit("/", 1)[1],
-                                   action.value))
+                self.items.append((time.monotonic(), message.key.rsplit("/", 1)[1], action.value))
 
     def since(self, t: float) -> list[tuple[str, float]]:
         with self._lock:
@@ -60,8 +59,10 @@ class TutorLog:
 
 
 def publish_range(bus, prefix: str, value: float, tick: int) -> None:
-    bus.put(f"{prefix}/signal/distance/range",
-            encode(SignalSample(value=value, tick=tick, sim_time=tick / 20, seq=tick)))
+    bus.put(
+        f"{prefix}/signal/distance/range",
+        encode(SignalSample(value=value, tick=tick, sim_time=tick / 20, seq=tick)),
+    )
 
 
 def publish_frame(bus, prefix: str) -> None:
@@ -87,26 +88,62 @@ def serve_a_learner(bus, prefix: str) -> list:
         Stats,
     )
 
-    stats = LearnerStats(effector="left-wheel", ticks=9, demonstrations=9, agreements=8,
-                         agents=3, created=3, destroyed=0, rejected=0)
-    signal = SignalView(id="distance/range", declared_min=0.0, declared_max=2.0, min=0.0,
-                        max=2.0, span=2.0)
-    agents = [AgentView(id=k, action=100.0, utility=1.0 / k, times_valid=10 * k, times_right=k,
-                        times_wrong=0, bounds={"distance/range": Bound(lo=0.2 * k, hi=1.0)})
-              for k in (1, 2, 3)]
-    counters = Stats(ticks=9, demonstrations=9, agreements=8, agents_created=3,
-                     agents_destroyed=0, n_agents=3, n_signals=1, agreement_rate=0.9,
-                     agents_per_demonstration=0.2)
-    contexts = ContextsReply(effector="left-wheel", snapshot=Snapshot(
-        action_range=(-100.0, 100.0), action_tolerance=1.0, signals=[signal], agents=agents,
-        stats=counters))
+    stats = LearnerStats(
+        effector="left-wheel",
+        ticks=9,
+        demonstrations=9,
+        agreements=8,
+        agents=3,
+        created=3,
+        destroyed=0,
+        rejected=0,
+    )
+    signal = SignalView(
+        id="distance/range", declared_min=0.0, declared_max=2.0, min=0.0, max=2.0, span=2.0
+    )
+    agents = [
+        AgentView(
+            id=k,
+            action=100.0,
+            utility=1.0 / k,
+            times_valid=10 * k,
+            times_right=k,
+            times_wrong=0,
+            bounds={"distance/range": Bound(lo=0.2 * k, hi=1.0)},
+        )
+        for k in (1, 2, 3)
+    ]
+    counters = Stats(
+        ticks=9,
+        demonstrations=9,
+        agreements=8,
+        agents_created=3,
+        agents_destroyed=0,
+        n_agents=3,
+        n_signals=1,
+        agreement_rate=0.9,
+        agents_per_demonstration=0.2,
+    )
+    contexts = ContextsReply(
+        effector="left-wheel",
+        snapshot=Snapshot(
+            action_range=(-100.0, 100.0),
+            action_tolerance=1.0,
+            signals=[signal],
+            agents=agents,
+            stats=counters,
+        ),
+    )
     base = f"{prefix}/learner/left-wheel"
-    return [bus.declare_queryable(f"{base}/stats", lambda _k, _p: encode(stats)),
-            bus.declare_queryable(f"{base}/contexts", lambda _k, _p: encode(contexts))]
+    return [
+        bus.declare_queryable(f"{base}/stats", lambda _k, _p: encode(stats)),
+        bus.declare_queryable(f"{base}/contexts", lambda _k, _p: encode(contexts)),
+    ]
 
 
 def test_the_live_signals_show_and_a_held_command_drives_until_released(dashboard, bus, prefix):
     seen = TutorLog(bus, prefix)
+
     def signals():  # published until seen: the dashboard's subscription may still be new
         publish_range(bus, prefix, 0.75, 1)
         return http_json(dashboard + "/api/state")["signals"]
@@ -117,8 +154,7 @@ def test_the_live_signals_show_and_a_held_command_drives_until_released(dashboar
 
     start = time.monotonic()
     http_json(dashboard + "/api/hand", {"command": "forward"})
-    poll_until(lambda: {("left-wheel", 100.0), ("right-wheel", 100.0)} <= set(seen.since(start)),
-               5)
+    poll_until(lambda: {("left-wheel", 100.0), ("right-wheel", 100.0)} <= set(seen.since(start)), 5)
     http_json(dashboard + "/api/hand", {"release": "wheels"})
     time.sleep(0.3)  # a message already on its way may still land
     quiet = time.monotonic()
@@ -153,15 +189,22 @@ def _browser():
 
     options = webdriver.ChromeOptions()
     options.binary_location = CHROMIUM
-    for flag in ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-quic",
-                 "--no-first-run", "--disable-background-networking",
-                 "--disable-component-update", "--disable-sync", "--window-size=1300,900"):
+    for flag in (
+        "--headless=new",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--disable-quic",
+        "--no-first-run",
+        "--disable-background-networking",
+        "--disable-component-update",
+        "--disable-sync",
+        "--window-size=1300,900",
+    ):
         options.add_argument(flag)
     return webdriver.Chrome(service=Service(CHROMEDRIVER), options=options)
 
 
-def test_in_a_browser_the_page_shows_signals_and_a_held_arrow_key_teaches(
-        dashboard, bus, prefix):
+def test_in_a_browser_the_page_shows_signals_and_a_held_arrow_key_teaches(dashboard, bus, prefix):
     from selenium.webdriver.common.action_chains import ActionChains
     from selenium.webdriver.common.by import By
     from selenium.webdriver.common.keys import Keys
@@ -173,25 +216,25 @@ def test_in_a_browser_the_page_shows_signals_and_a_held_arrow_key_teaches(
         browser.get(dashboard)
         for tick in range(1, 100):  # a sensor publishing while the page loads
             publish_range(bus, prefix, 1.25, tick)
-            cells = browser.find_elements(By.CSS_SELECTOR,
-                                          '#signals tr[data-key="distance/range"] td')
+            cells = browser.find_elements(
+                By.CSS_SELECTOR, '#signals tr[data-key="distance/range"] td'
+            )
             if cells:
                 break
             time.sleep(0.1)
         assert [c.text for c in cells[:2]] == ["distance/range", "1.25"]
-        assert browser.find_elements(By.CSS_SELECTOR,
-                                     '#signals tr[data-key="distance/range"] canvas.spark')
+        assert browser.find_elements(
+            By.CSS_SELECTOR, '#signals tr[data-key="distance/range"] canvas.spark'
+        )
         assert browser.find_element(By.ID, "status").text == "live"
         assert browser.find_element(By.ID, "camera").get_attribute("hidden") is not None
         publish_frame(bus, prefix)
-        poll_until(lambda: browser.find_element(By.ID, "camera").get_attribute("hidden") is None,
-                   5)
+        poll_until(lambda: browser.find_element(By.ID, "camera").get_attribute("hidden") is None, 5)
 
         start = time.monotonic()
         ActionChains(browser).key_down(Keys.ARROW_UP).perform()
         # past HOLD_S (0.6 s), only the page's repeats can keep the command held
-        held = poll_until(lambda: [v for e, v in seen.since(start + 0.8) if e == "left-wheel"],
-                          5)
+        held = poll_until(lambda: [v for e, v in seen.since(start + 0.8) if e == "left-wheel"], 5)
         assert set(held) == {100.0}
         assert "left-wheel 100" in browser.find_element(By.ID, "held").text
         ActionChains(browser).key_up(Keys.ARROW_UP).perform()
@@ -213,23 +256,38 @@ def test_in_a_browser_the_page_shows_signals_and_a_held_arrow_key_teaches(
 
         # a learner answering on the bus: click it, and its agents are drawn
         handles = serve_a_learner(bus, prefix)
-        row = poll_until(lambda: browser.find_elements(
-            By.CSS_SELECTOR, '#learners tr[data-key="left-wheel"]'), 10)
+        row = poll_until(
+            lambda: browser.find_elements(By.CSS_SELECTOR, '#learners tr[data-key="left-wheel"]'),
+            10,
+        )
         row[0].click()
         agents = poll_until(
-            lambda: browser.find_elements(By.CSS_SELECTOR, "#agents tr[data-agent]"), 10)
+            lambda: browser.find_elements(By.CSS_SELECTOR, "#agents tr[data-agent]"), 10
+        )
         assert [a.get_attribute("data-agent") for a in agents] == ["3", "2", "1"]  # most valid
         assert browser.find_elements(By.CSS_SELECTOR, '#agents tr[data-agent="2"] .span i')
         # the learner acts with agent 2: its row is marked, and the note says so
-        bus.put(f"{prefix}/action/left-wheel", encode(Action(
-            value=100.0, origin="alex", agent_id=2, utility=0.5, tick=1)))
-        poll_until(lambda: browser.find_elements(
-            By.CSS_SELECTOR, '#agents tr.proposer[data-agent="2"]'), 10)
+        bus.put(
+            f"{prefix}/action/left-wheel",
+            encode(Action(value=100.0, origin="alex", agent_id=2, utility=0.5, tick=1)),
+        )
+        poll_until(
+            lambda: browser.find_elements(By.CSS_SELECTOR, '#agents tr.proposer[data-agent="2"]'),
+            10,
+        )
         assert "agent 2 chose its last action" in browser.find_element(By.ID, "agents").text
         # another order, chosen on the page
         Select(browser.find_element(By.ID, "agentsorder")).select_by_value("utility")
-        poll_until(lambda: [a.get_attribute("data-agent") for a in browser.find_elements(
-            By.CSS_SELECTOR, "#agents tr[data-agent]")] == ["1", "2", "3"], 10)
+        poll_until(
+            lambda: (
+                [
+                    a.get_attribute("data-agent")
+                    for a in browser.find_elements(By.CSS_SELECTOR, "#agents tr[data-agent]")
+                ]
+                == ["1", "2", "3"]
+            ),
+            10,
+        )
         for handle in handles:
             handle.close()
     finally:

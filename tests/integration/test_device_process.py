@@ -38,7 +38,10 @@ def test_late_joiner_sees_token_and_gets_description(bus, prefix, lamp):
     description = decode(reply.key, reply.payload, prefix)
     assert isinstance(description, DeviceDescription)
     assert (description.kind, description.action_min, description.action_max) == (
-        "effector", 0.0, 1.0)
+        "effector",
+        0.0,
+        1.0,
+    )
 
 
 def test_sigkill_gives_liveliness_delete_within_a_second(bus, prefix, lamp):
@@ -46,8 +49,7 @@ def test_sigkill_gives_liveliness_delete_within_a_second(bus, prefix, lamp):
     wait_for_token(bus, key)
     gone, known = threading.Event(), threading.Event()
     # with history, the token's PUT proves the router holds this subscriber before the kill
-    bus.subscribe_liveliness(key, lambda k, alive: (known if alive else gone).set(),
-                             history=True)
+    bus.subscribe_liveliness(key, lambda k, alive: (known if alive else gone).set(), history=True)
     assert known.wait(5.0), "liveliness history did not deliver the token"
     killed_at = time.monotonic()
     lamp.send_signal(signal.SIGKILL)
@@ -72,8 +74,16 @@ def test_sigterm_stops_within_two_seconds(bus, prefix, lamp, tmp_path):
 def test_thousand_malformed_actions_are_counted_and_survived(bus, prefix, lamp):
     wait_for_token(bus, f"{prefix}/device/lamp")
     key = f"{prefix}/action/lamp"
-    bad = [b"", b"{", b"null", b'{"value": NaN, "origin": "alex"}', b'{"value": "on"}',
-           b'{"value": 1, "origin": "alex", "extra": 1}', b"\xff\xfe", b"[1,2,3]"]
+    bad = [
+        b"",
+        b"{",
+        b"null",
+        b'{"value": NaN, "origin": "alex"}',
+        b'{"value": "on"}',
+        b'{"value": 1, "origin": "alex", "extra": 1}',
+        b"\xff\xfe",
+        b"[1,2,3]",
+    ]
     for i in range(1000):
         bus.put(key, bad[i % len(bad)])
     bus.put(key, json.dumps({"value": 0.7, "origin": "alex", "tick": 1}).encode())
@@ -94,14 +104,37 @@ def test_zenoh_cli_shows_signals_and_liveliness(router, bus, prefix, tmp_path):
     sine = spawn(["-m", "devices", "sine"], service_env(router, prefix), tmp_path / "sine.log")
     try:
         wait_for_token(bus, f"{prefix}/device/sine")
-        cli = [str(_zenoh_cli()), "--mode", "client", "--connect", router.endpoint,
-               "--cfg", "scouting/multicast/enabled:false"]
-        listing = subprocess.run([*cli, "liveliness", "get", "-k", f"{prefix}/**"],
-                                 capture_output=True, text=True, timeout=30)
+        cli = [
+            str(_zenoh_cli()),
+            "--mode",
+            "client",
+            "--connect",
+            router.endpoint,
+            "--cfg",
+            "scouting/multicast/enabled:false",
+        ]
+        listing = subprocess.run(
+            [*cli, "liveliness", "get", "-k", f"{prefix}/**"],
+            capture_output=True,
+            text=True,
+            timeout=30,
+        )
         assert f'"key": "{prefix}/device/sine"' in listing.stdout
-        sub = subprocess.Popen([*cli, "subscribe", "-k", f"{prefix}/signal/**", "--decoder",
-                                "json", "--line", "{key} {value}"], stdout=subprocess.PIPE,
-                               text=True, start_new_session=True)
+        sub = subprocess.Popen(
+            [
+                *cli,
+                "subscribe",
+                "-k",
+                f"{prefix}/signal/**",
+                "--decoder",
+                "json",
+                "--line",
+                "{key} {value}",
+            ],
+            stdout=subprocess.PIPE,
+            text=True,
+            start_new_session=True,
+        )
         try:
             line = sub.stdout.readline()
         finally:

@@ -31,8 +31,13 @@ def _alive(pid: int) -> bool:
 
 def test_up_then_hot_plug_another_service(tmp_path):
     port, run_dir = free_port(), tmp_path / "run"
-    env = {**os.environ, "ALEX_ROUTER_PORT": str(port), "ALEX_ZENOH_CONNECT":
-           f"tcp/127.0.0.1:{port}", "ALEX_RUN_DIR": str(run_dir), "NO_COLOR": "1"}
+    env = {
+        **os.environ,
+        "ALEX_ROUTER_PORT": str(port),
+        "ALEX_ZENOH_CONNECT": f"tcp/127.0.0.1:{port}",
+        "ALEX_RUN_DIR": str(run_dir),
+        "NO_COLOR": "1",
+    }
     first = spawn(["-m", "services.cli", "up", "sine"], env, tmp_path / "first.log")
     second = None
     try:
@@ -81,12 +86,22 @@ def _connect(env, process, log) -> ZenohBus:
 
 def test_detached_up_then_ps_and_down(tmp_path):
     port, run_dir = free_port(), tmp_path / "run"
-    env = {**os.environ, "ALEX_ROUTER_PORT": str(port), "ALEX_ZENOH_CONNECT":
-           f"tcp/127.0.0.1:{port}", "ALEX_RUN_DIR": str(run_dir), "NO_COLOR": "1"}
+    env = {
+        **os.environ,
+        "ALEX_ROUTER_PORT": str(port),
+        "ALEX_ZENOH_CONNECT": f"tcp/127.0.0.1:{port}",
+        "ALEX_RUN_DIR": str(run_dir),
+        "NO_COLOR": "1",
+    }
 
     def alex(*args: str) -> str:
-        result = subprocess.run([sys.executable, "-m", "services.cli", *args], env=env,
-                                capture_output=True, text=True, timeout=60)
+        result = subprocess.run(
+            [sys.executable, "-m", "services.cli", *args],
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
         assert result.returncode == 0, result.stdout + result.stderr
         return result.stdout
 
@@ -110,12 +125,13 @@ def test_ctrl_c_during_a_health_check_stops_the_start_up(tmp_path):
     compose.write_text(
         "services:\n"
         "  slow:\n"
-        "    command: [\"python\", \"-c\", \"import time; time.sleep(120)\"]\n"
+        '    command: ["python", "-c", "import time; time.sleep(120)"]\n'
         "    healthcheck:\n"
-        "      test: [\"CMD\", \"python\", \"-c\", \"raise SystemExit(1)\"]\n"
+        '      test: ["CMD", "python", "-c", "raise SystemExit(1)"]\n'
         "  after:\n"
-        "    command: [\"python\", \"-c\", \"import time; time.sleep(120)\"]\n"
-        "    depends_on: {slow: {condition: service_healthy}}\n")
+        '    command: ["python", "-c", "import time; time.sleep(120)"]\n'
+        "    depends_on: {slow: {condition: service_healthy}}\n"
+    )
     run_dir = tmp_path / "run"
     env = {**os.environ, "ALEX_RUN_DIR": str(run_dir), "NO_COLOR": "1"}
     log = tmp_path / "up.log"

@@ -17,8 +17,17 @@ from tests.integration.conftest import free_port, poll_until
 
 pytestmark = pytest.mark.integration
 
-BASE = ["router", "world", "distance", "encoders", "left-wheel", "right-wheel",
-        "alex-left-wheel", "alex-right-wheel", "tutor"]
+BASE = [
+    "router",
+    "world",
+    "distance",
+    "encoders",
+    "left-wheel",
+    "right-wheel",
+    "alex-left-wheel",
+    "alex-right-wheel",
+    "tutor",
+]
 LEARNERS = ("left-wheel", "right-wheel")
 
 
@@ -46,12 +55,15 @@ def episode_while(system: System, hands, every_s: float, **episode):
 
 @pytest.fixture
 def system(tmp_path):
-    running = System(tmp_path / "run", free_port(), tmp_path / "services.log",
-                     env={"ALEX_STORE_DIR": str(tmp_path / "stores")})
+    running = System(
+        tmp_path / "run",
+        free_port(),
+        tmp_path / "services.log",
+        env={"ALEX_STORE_DIR": str(tmp_path / "stores")},
+    )
     try:
         running.up(BASE)
-        running.wait_alive(["service/world", "service/tutor"] +
-                           [f"learner/{e}" for e in LEARNERS])
+        running.wait_alive(["service/world", "service/tutor"] + [f"learner/{e}" for e in LEARNERS])
         running.wait_world_knows(set(LEARNERS), {"distance", "encoders"})
         yield running
     finally:
@@ -122,10 +134,13 @@ def test_human_takeover_during_autonomy_overrides_and_teaches(system):
     system.run_episode(seed=31, max_ticks=60)
     before = _ask(system, "left-wheel", "stats").demonstrations
     system.tutor("silent")
+
     def person():  # a human at the keyboard: no tick, source human
         for effector in LEARNERS:
-            system.bus.put(f"{system.prefix}/tutor/{effector}",
-                           encode(TutorAction(value=-50.0, source="human")))
+            system.bus.put(
+                f"{system.prefix}/tutor/{effector}",
+                encode(TutorAction(value=-50.0, source="human")),
+            )
 
     episode = episode_while(system, person, 0.05, seed=32, max_ticks=60)
     taught = [a for a in episode.actions["left-wheel"] if a.origin == "tutor"]
@@ -141,9 +156,11 @@ def test_a_key_held_on_the_dashboard_overrides_alex_and_teaches(system, tmp_path
     port = free_port()
     url = f"http://127.0.0.1:{port}"
     log = tmp_path / "dashboard.log"
-    dashboard = spawn(["-m", "services.dashboard"],
-                      {**system.env, "ALEX_PREFIX": system.prefix,
-                       "ALEX_DASHBOARD_PORT": str(port)}, log)
+    dashboard = spawn(
+        ["-m", "services.dashboard"],
+        {**system.env, "ALEX_PREFIX": system.prefix, "ALEX_DASHBOARD_PORT": str(port)},
+        log,
+    )
 
     def api(path: str, body: dict | None = None) -> dict | list:
         return http_json(url + path, body)

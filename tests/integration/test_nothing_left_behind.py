@@ -29,8 +29,13 @@ def _pids(run_dir) -> dict[str, int]:
 
 def _start_toy_system(tmp_path):
     port, run_dir = free_port(), tmp_path / "run"
-    env = {**os.environ, "ALEX_ROUTER_PORT": str(port), "ALEX_ZENOH_CONNECT":
-           f"tcp/127.0.0.1:{port}", "ALEX_RUN_DIR": str(run_dir), "NO_COLOR": "1"}
+    env = {
+        **os.environ,
+        "ALEX_ROUTER_PORT": str(port),
+        "ALEX_ZENOH_CONNECT": f"tcp/127.0.0.1:{port}",
+        "ALEX_RUN_DIR": str(run_dir),
+        "NO_COLOR": "1",
+    }
     log = tmp_path / "up.log"
     up = spawn(["-m", "services.cli", "up", "sine"], env, log)
     deadline = time.monotonic() + 40
@@ -58,8 +63,9 @@ def _kill_groups(pids: dict[str, int]) -> None:
             os.killpg(pid, signal.SIGKILL)
 
 
-@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGHUP, signal.SIGINT],
-                         ids=lambda s: signal.Signals(s).name)
+@pytest.mark.parametrize(
+    "signum", [signal.SIGTERM, signal.SIGHUP, signal.SIGINT], ids=lambda s: signal.Signals(s).name
+)
 def test_a_signal_to_alex_up_stops_every_service_it_started(tmp_path, signum):
     up, pids, log = _start_toy_system(tmp_path)
     try:

@@ -16,7 +16,8 @@ pytestmark = pytest.mark.integration
 
 DEVICES = ("distance", "encoders", "camera", "left-wheel", "right-wheel", "door")
 SIGNALS = {"distance/range", "encoders/left", "encoders/right"} | {
-    f"camera/{c}_{a}" for c in ("blue", "white", "green", "red", "yellow") for a in "xy"}
+    f"camera/{c}_{a}" for c in ("blue", "white", "green", "red", "yellow") for a in "xy"
+}
 
 
 class Recorder:
@@ -26,8 +27,10 @@ class Recorder:
         self.prefix, self.truths, self.signal_keys, self.frames = prefix, [], set(), []
         self.cond = threading.Condition()
         bus.subscribe(f"{prefix}/world/truth", self._on_truth)
-        bus.subscribe(f"{prefix}/signal/**", lambda m: self.signal_keys.add(
-            m.key.removeprefix(f"{prefix}/signal/")))
+        bus.subscribe(
+            f"{prefix}/signal/**",
+            lambda m: self.signal_keys.add(m.key.removeprefix(f"{prefix}/signal/")),
+        )
         bus.subscribe(f"{prefix}/world/raw/camera", lambda m: self.frames.append(m))
 
     def _on_truth(self, message: Message) -> None:
@@ -55,8 +58,13 @@ def _control(bus, prefix, **request) -> WorldStatus:
 
 @pytest.fixture
 def system(router, prefix, bus, tmp_path):
-    env = service_env(router, prefix, ALEX_WORLD_CLOCK="lockstep", ALEX_WORLD_AUTOSTART="false",
-                      ALEX_TUTOR_MODE="demonstrate")
+    env = service_env(
+        router,
+        prefix,
+        ALEX_WORLD_CLOCK="lockstep",
+        ALEX_WORLD_AUTOSTART="false",
+        ALEX_TUTOR_MODE="demonstrate",
+    )
     processes = {"world": spawn(["-m", "services.world"], env, tmp_path / "world.log")}
     for device in DEVICES:
         processes[device] = spawn(["-m", "devices", device], env, tmp_path / f"{device}.log")

@@ -58,8 +58,12 @@ class RefAgent:
 class RefAlex:
     """``step(observation, tutor_action=None)`` with the same semantics as ``Alex.step``."""
 
-    def __init__(self, action_range=(-1.0, 1.0), config: AlexConfig | None = None,
-                 short_circuit: bool = False):
+    def __init__(
+        self,
+        action_range=(-1.0, 1.0),
+        config: AlexConfig | None = None,
+        short_circuit: bool = False,
+    ):
         self.short_circuit = short_circuit
         self.action_range = tuple(float(v) for v in action_range)
         self.cfg = config or AlexConfig()
@@ -79,7 +83,8 @@ class RefAlex:
         for r in range(ag.n):
             a = RefAgent(int(ag.ids[r]), float(ag.action[r]), float(ag.utility[r]))
             a.n_valid, a.n_right, a.n_wrong = (
-                int(v[r]) for v in (ag.n_valid, ag.n_right, ag.n_wrong))
+                int(v[r]) for v in (ag.n_valid, ag.n_right, ag.n_wrong)
+            )
             for i, sid in enumerate(sig.ids):
                 if math.isfinite(ag.lo[i, r]):
                     a.lo[sid], a.hi[sid] = float(ag.lo[i, r]), float(ag.hi[i, r])
@@ -169,15 +174,27 @@ class RefAlex:
     def move(self, a, s, side, fb):
         vals, steps, last = (a.lo, a.dlo, a.flo) if side == "lo" else (a.hi, a.dhi, a.fhi)
         sp, c = self.span(s), self.cfg
-        vals[s], steps[s] = track(vals[s], steps[s], last[s], fb, c.avt_min_step * sp,
-                                  c.avt_max_step * sp, c.avt_increase, c.avt_decrease)
+        vals[s], steps[s] = track(
+            vals[s],
+            steps[s],
+            last[s],
+            fb,
+            c.avt_min_step * sp,
+            c.avt_max_step * sp,
+            c.avt_increase,
+            c.avt_decrease,
+        )
         last[s] = fb
         return vals[s]
 
     def reduce(self, a, x):
         c = self.cfg
-        own = [d for d, act in self.window if self.same(act, a.action)
-               and all(s not in d or a.lo[s] <= d[s] <= a.hi[s] for s in a.lo)]
+        own = [
+            d
+            for d, act in self.window
+            if self.same(act, a.action)
+            and all(s not in d or a.lo[s] <= d[s] <= a.hi[s] for s in a.lo)
+        ]
         best = None
         for col, s in enumerate(self.signals):
             if s not in x:
@@ -188,8 +205,9 @@ class RefAlex:
             ok = width > 0 and not self.degenerate(s)
             for side_rank, side in ((0, "hi"), (1, "lo")):
                 cut = x[s] - eps if side == "hi" else x[s] + eps
-                keep = sum(1 for d in own
-                           if s not in d or (d[s] <= cut if side == "hi" else d[s] >= cut))
+                keep = sum(
+                    1 for d in own if s not in d or (d[s] <= cut if side == "hi" else d[s] >= cut)
+                )
                 lost = (hi - cut) if side == "hi" else (cut - lo)
                 loss = min(max(lost / width, 0.0), 1.0) if ok else 1.0
                 key = (-keep, loss, side_rank, col)

@@ -21,8 +21,12 @@ def test_the_three_figures_are_pngs(tmp_path):
     out = [
         plots.plot_agent_bounds(alex, tmp_path / "bounds.png"),
         plots.plot_agent_bounds(alex.snapshot(), tmp_path / "one.png", agent_ids=[0]),
-        plots.plot_agents_2d(Snapshot.model_validate(dataclasses.asdict(alex.snapshot())),
-                             tmp_path / "wire.png", "x", "y"),
+        plots.plot_agents_2d(
+            Snapshot.model_validate(dataclasses.asdict(alex.snapshot())),
+            tmp_path / "wire.png",
+            "x",
+            "y",
+        ),
         plots.plot_agents_2d(alex, tmp_path / "agents.png", "x", "late"),
         plots.plot_relevance(alex, tmp_path / "relevance.png"),
         plots.plot_relevance({"a": 0.2}, tmp_path / "rel2.png"),

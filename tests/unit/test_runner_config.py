@@ -38,8 +38,21 @@ def test_a_list_is_kept_as_a_tuple():
     assert PaperConfig(corrections=[1, 2, 3, 4]).corrections == (1, 2, 3, 4)
 
 
-@pytest.mark.parametrize("bad", [(1, 2), (1, 2, 3, 4, 5), (2, -1, 2, 2), -1, [1, 2, 3],
-                                 (1.5, 2, 3, 4), 2.0, "2", True, (True, 1, 1, 1)])
+@pytest.mark.parametrize(
+    "bad",
+    [
+        (1, 2),
+        (1, 2, 3, 4, 5),
+        (2, -1, 2, 2),
+        -1,
+        [1, 2, 3],
+        (1.5, 2, 3, 4),
+        2.0,
+        "2",
+        True,
+        (True, 1, 1, 1),
+    ],
+)
 def test_a_wrong_schedule_is_refused(bad):
     with pytest.raises(ValueError, match="corrections"):
         PaperConfig(corrections=bad)
@@ -112,26 +125,29 @@ def test_a_config_with_an_impossible_beam_is_refused_before_anything_starts():
 
 @pytest.mark.parametrize("obstacles, colours", [("grey", 8), ("yellow", 10)])
 def test_the_obstacles_colour_reaches_the_world_the_camera_and_the_results(
-        obstacles, colours, monkeypatch, tmp_path):
+    obstacles, colours, monkeypatch, tmp_path
+):
     from devices.camera import Camera
     from services.runner.bus_backend import service_env
     from services.runner.cli import paper_config
     from services.runner.engine import paper_results
     from services.world.__main__ import WorldSettings, world_config
 
-    cfg = paper_config(build_parser().parse_args(["experiment", "paper", "--obstacles",
-                                                  obstacles]))
+    cfg = paper_config(build_parser().parse_args(["experiment", "paper", "--obstacles", obstacles]))
     for key, value in service_env(cfg, tmp_path).items():
         monkeypatch.setenv(key, value)
     assert world_config(WorldSettings()).obstacles == obstacles
     names = [s.name for s in Camera().signals]  # the camera device, from the same env
     assert len(names) == colours and (names[-2:] == ["yellow_x", "yellow_y"]) == (
-        obstacles == "yellow")
+        obstacles == "yellow"
+    )
     results = paper_results(cfg, [], 0, 1.0)
     assert results.obstacles == obstacles
     default = paper_config(build_parser().parse_args(["experiment", "paper"]))
     assert (default.obstacles, default.camera_colours) == (
-        "yellow", ("blue", "white", "green", "red", "yellow"))
+        "yellow",
+        ("blue", "white", "green", "red", "yellow"),
+    )
     with pytest.raises(ValueError, match="obstacles"):
         PaperConfig(obstacles="pink")
     with pytest.raises(SystemExit):
@@ -157,14 +173,29 @@ def test_nudges_reach_the_demonstrations_and_the_corrected_runs_of_their_stages_
         def run_episode(self, seed, ticks, *, stop_when, end, start, nudges):
             self.nudges[self.mode, self.stage] = nudges
             self.at_door[self.mode, self.stage] = None if end is None else end.at_door
-            truth = WorldTruth(tick=1, sim_time=0.05, episode=0, seed=seed, x=0.0, y=0.0,
-                               yaw=0.0, door_opening=0.0, area="A", collisions=0,
-                               in_collision=False, complete=False, door_motor=False)
+            truth = WorldTruth(
+                tick=1,
+                sim_time=0.05,
+                episode=0,
+                seed=seed,
+                x=0.0,
+                y=0.0,
+                yaw=0.0,
+                door_opening=0.0,
+                area="A",
+                collisions=0,
+                in_collision=False,
+                complete=False,
+                door_motor=False,
+            )
             nudged = truth.model_copy(update={"nudging": nudges > 0})
             return Episode(seed, truths=[truth, nudged], wall_s=1.0)
 
-    cfg = paper_config(build_parser().parse_args(
-        ["experiment", "paper", "--nudges", "0.04", "--correction-nudges", "0.1,0.2,0,0.3"]))
+    cfg = paper_config(
+        build_parser().parse_args(
+            ["experiment", "paper", "--nudges", "0.04", "--correction-nudges", "0.1,0.2,0,0.3"]
+        )
+    )
     system, lines = Resets(), []
     backend = BusBackend(cfg, system)
     for stage in range(4):
@@ -175,29 +206,50 @@ def test_nudges_reach_the_demonstrations_and_the_corrected_runs_of_their_stages_
             # the stage says whether there is a door motor: without one, at the door ends it
             assert system.at_door[mode, stage] == (None if mode == "demonstrate" else stage < 3)
     assert system.nudges == {
-        **{("demonstrate", s): 0.04 for s in range(4)}, **{("silent", s): 0.0 for s in range(4)},
-        ("corrective", 0): 0.1, ("corrective", 1): 0.2, ("corrective", 2): 0.0,
-        ("corrective", 3): 0.3}
+        **{("demonstrate", s): 0.04 for s in range(4)},
+        **{("silent", s): 0.0 for s in range(4)},
+        ("corrective", 0): 0.1,
+        ("corrective", 1): 0.2,
+        ("corrective", 2): 0.0,
+        ("corrective", 3): 0.3,
+    }
     nudged = [line.split()[0] for line in lines if "nudged 1 ticks" in line]
-    assert nudged == ["demonstrate", "corrective", "demonstrate", "corrective", "demonstrate",
-                      "demonstrate", "corrective"]
+    assert nudged == [
+        "demonstrate",
+        "corrective",
+        "demonstrate",
+        "corrective",
+        "demonstrate",
+        "demonstrate",
+        "corrective",
+    ]
     results = paper_results(cfg, [], 0, 1.0)
     assert (results.nudges, results.correction_nudges) == (0.04, (0.1, 0.2, 0.0, 0.3))
-    one = paper_config(build_parser().parse_args(
-        ["experiment", "paper", "--correction-nudges", "0.05"]))
+    one = paper_config(
+        build_parser().parse_args(["experiment", "paper", "--correction-nudges", "0.05"])
+    )
     assert one.correction_nudges == (0.05,) * 4
     for flag, bad, why in (
-            ("--nudges", "1", "a chance per tick"), ("--nudges", "=-0.1", "a chance per tick"),
-            ("--nudges", "x", "a chance per tick"), ("--nudges", "nan", "a chance per tick"),
-            ("--correction-nudges", "0.1,0.1", "not 2 rates"),
-            ("--correction-nudges", "0.1,0.1,0,0,0", "not 5 rates"),
-            ("--correction-nudges", "0.1,0.1,0,1", "a chance per tick"),
-            ("--correction-nudges", "0.1,inf,0,0", "a chance per tick"),
-            ("--correction-nudges", "=-0.1", "a chance per tick"),
-            ("--correction-nudges", "a", "a chance per tick")):
+        ("--nudges", "1", "a chance per tick"),
+        ("--nudges", "=-0.1", "a chance per tick"),
+        ("--nudges", "x", "a chance per tick"),
+        ("--nudges", "nan", "a chance per tick"),
+        ("--correction-nudges", "0.1,0.1", "not 2 rates"),
+        ("--correction-nudges", "0.1,0.1,0,0,0", "not 5 rates"),
+        ("--correction-nudges", "0.1,0.1,0,1", "a chance per tick"),
+        ("--correction-nudges", "0.1,inf,0,0", "a chance per tick"),
+        ("--correction-nudges", "=-0.1", "a chance per tick"),
+        ("--correction-nudges", "a", "a chance per tick"),
+    ):
         with pytest.raises(SystemExit):
-            build_parser().parse_args(["experiment", "paper", flag + bad if bad[0] == "="
-                                       else flag, *([] if bad[0] == "=" else [bad])])
+            build_parser().parse_args(
+                [
+                    "experiment",
+                    "paper",
+                    flag + bad if bad[0] == "=" else flag,
+                    *([] if bad[0] == "=" else [bad]),
+                ]
+            )
         assert why in capsys.readouterr().err, (flag, bad)
     for bad in (1.5, "0.1", None, True, float("nan")):
         with pytest.raises(ValueError, match="chance per tick"):

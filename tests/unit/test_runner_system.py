@@ -69,13 +69,15 @@ def test_an_end_whose_last_truths_were_lost_does_not_hang_the_runner(rig):
     assert episode.wall_s < 10  # it asked the world, not waited out its timeout
 
 
-@pytest.mark.parametrize("shell, takes", [
-    ({"ALEX_ZENOH_USER": "alice", "ALEX_ZENOH_PASSWORD": "s3cret"}, "alice:s3cret"),
-    ({"ALEX_ZENOH_USER": "alice"}, ""),  # no password: no login, any session
-    ({"ALEX_ROUTER_CREDENTIALS": "bob:pw"}, ""),  # the shell's router logins are not its own
-])
-def test_the_private_router_takes_the_login_its_sessions_give(tmp_path, monkeypatch, shell,
-                                                              takes):
+@pytest.mark.parametrize(
+    "shell, takes",
+    [
+        ({"ALEX_ZENOH_USER": "alice", "ALEX_ZENOH_PASSWORD": "s3cret"}, "alice:s3cret"),
+        ({"ALEX_ZENOH_USER": "alice"}, ""),  # no password: no login, any session
+        ({"ALEX_ROUTER_CREDENTIALS": "bob:pw"}, ""),  # the shell's router logins are not its own
+    ],
+)
+def test_the_private_router_takes_the_login_its_sessions_give(tmp_path, monkeypatch, shell, takes):
     for name in ("ALEX_ZENOH_USER", "ALEX_ZENOH_PASSWORD", "ALEX_ROUTER_CREDENTIALS"):
         monkeypatch.delenv(name, raising=False)
     for name, value in shell.items():
@@ -84,8 +86,10 @@ def test_the_private_router_takes_the_login_its_sessions_give(tmp_path, monkeypa
     system.log.close()
     assert system.env["ALEX_ROUTER_CREDENTIALS"] == takes
     own = system.bus_settings()  # the runner's own session logs in as its services do
-    assert (own.zenoh_user, own.zenoh_password) == (shell.get("ALEX_ZENOH_USER"),
-                                                    shell.get("ALEX_ZENOH_PASSWORD"))
+    assert (own.zenoh_user, own.zenoh_password) == (
+        shell.get("ALEX_ZENOH_USER"),
+        shell.get("ALEX_ZENOH_PASSWORD"),
+    )
     assert own.zenoh_connect == "tcp/127.0.0.1:7447"
 
 

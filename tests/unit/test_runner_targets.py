@@ -7,17 +7,44 @@ from services.runner.results import PaperResults, Stage, Trial
 
 
 def trials(n: int, opened: float | None = 0.0) -> list[Trial]:
-    return [Trial(seed=1000 + k, complete=False, door_reached=False, collisions=0,
-                  sim_time=9.0, tutor_time=8.0, valid_rate=0.5, end="stuck",
-                  door_max_opening=opened) for k in range(n)]
+    return [
+        Trial(
+            seed=1000 + k,
+            complete=False,
+            door_reached=False,
+            collisions=0,
+            sim_time=9.0,
+            tutor_time=8.0,
+            valid_rate=0.5,
+            end="stuck",
+            door_max_opening=opened,
+        )
+        for k in range(n)
+    ]
 
 
-def stage(name: str, n: int = 10, *, success=0.0, door=0.0, clean=0.0, driving=0.0,
-          inconsistent=0.5, overlaps=0, opened=0.0) -> Stage:
+def stage(
+    name: str,
+    n: int = 10,
+    *,
+    success=0.0,
+    door=0.0,
+    clean=0.0,
+    driving=0.0,
+    inconsistent=0.5,
+    overlaps=0,
+    opened=0.0,
+) -> Stage:
     return Stage.model_construct(
-        stage=name, trials=trials(n, opened), success_rate=success, door_reached_rate=door,
-        collision_free_rate=clean, clean_drive_rate=driving,
-        inconsistent_rate=inconsistent, overlapping_pairs=overlaps)
+        stage=name,
+        trials=trials(n, opened),
+        success_rate=success,
+        door_reached_rate=door,
+        collision_free_rate=clean,
+        clean_drive_rate=driving,
+        inconsistent_rate=inconsistent,
+        overlapping_pairs=overlaps,
+    )
 
 
 def run(*stages: Stage) -> PaperResults:
@@ -28,9 +55,12 @@ def met(*stages: Stage) -> list[bool]:
     return [c.met for c in pattern_checks(run(*stages))]
 
 
-THE_PAPER = run(stage("1a", inconsistent=0.9, overlaps=12),
-                stage("1b", inconsistent=0.6, clean=0.7, driving=0.6, door=0.1),
-                stage("2", door=0.8), stage("3", success=0.8, door=0.9))
+THE_PAPER = run(
+    stage("1a", inconsistent=0.9, overlaps=12),
+    stage("1b", inconsistent=0.6, clean=0.7, driving=0.6, door=0.1),
+    stage("2", door=0.8),
+    stage("3", success=0.8, door=0.9),
+)
 
 
 def test_a_run_showing_the_paper_meets_every_check():
@@ -49,14 +79,19 @@ def test_a_run_showing_the_paper_meets_every_check():
 
 
 def test_each_check_fails_on_its_own_shortfall():
-    short = run(stage("1a", inconsistent=0.6, overlaps=12),  # not above 1b's
-                stage("1b", inconsistent=0.6, clean=0.9, driving=0.5, door=0.3),
-                stage("2", door=0.7, success=0.1), stage("3", success=0.7, door=1.0))
+    short = run(
+        stage("1a", inconsistent=0.6, overlaps=12),  # not above 1b's
+        stage("1b", inconsistent=0.6, clean=0.9, driving=0.5, door=0.3),
+        stage("2", door=0.7, success=0.1),
+        stage("3", success=0.7, door=1.0),
+    )
     assert [c.met for c in pattern_checks(short)] == [False] * 6
     summary = pattern_summary(short)
-    assert summary.startswith("expected pattern: 0 of 6 shown; not shown: stage 1a at 0.60 "
-                              "against 0.60, 12 overlapping pairs; stage 1b at 5/10 (50%); "
-                              "stage 1b at 3/10 (30%)")
+    assert summary.startswith(
+        "expected pattern: 0 of 6 shown; not shown: stage 1a at 0.60 "
+        "against 0.60, 12 overlapping pairs; stage 1b at 5/10 (50%); "
+        "stage 1b at 3/10 (30%)"
+    )
     assert summary.endswith("stage 3 at 7/10 (70%)")  # the task, not the door (10/10)
     section = pattern_section(short)
     assert sum(line.endswith("| no |") for line in section) == 6
@@ -76,8 +111,9 @@ def test_a_clear_ambiguity_needs_overlapping_agents_and_a_rate_well_above_stage_
     flat = run(stage("1a", inconsistent=0.9, overlaps=0), stage("1b", inconsistent=0.5))
     assert not pattern_checks(flat)[0].met
     assert "stage 1a at 0.90 against 0.50, 0 overlapping pairs" in pattern_summary(flat)
-    assert met(stage("1a", inconsistent=0.9, overlaps=5),
-               stage("1b", inconsistent=0.87))[0] is False  # above, but not well above
+    assert (
+        met(stage("1a", inconsistent=0.9, overlaps=5), stage("1b", inconsistent=0.87))[0] is False
+    )  # above, but not well above
     assert met(stage("1a", inconsistent=0.9, overlaps=5), stage("1b", inconsistent=0.8))[0]
     assert met(stage("1a", inconsistent=None, overlaps=5), stage("1b"))[0] is False
 

@@ -24,8 +24,11 @@ def _teach(cfg: AlexConfig, demos) -> Alex:
 
 def _other_action_inside(alex: Alex, demos) -> int:
     """Demonstrations lying in a box of another action."""
-    return sum(lo <= x <= hi and abs(action - t) > alex.tolerance
-               for action, lo, hi in _boxes_on_a(alex) for x, t in demos)
+    return sum(
+        lo <= x <= hi and abs(action - t) > alex.tolerance
+        for action, lo, hi in _boxes_on_a(alex)
+        for x, t in demos
+    )
 
 
 def test_a_consistent_learner_remembers_the_longer_of_its_two_windows():
@@ -56,14 +59,16 @@ def test_an_expansion_over_a_demonstration_of_another_action_becomes_a_creation(
     assert first.bounds == before.snapshot().agents[0].bounds  # bounds and steps undone
     now, then = alex.agent_table, before.agent_table
     for name in ("flo", "fhi"):  # AVT feedback too
-        assert np.array_equal(getattr(now, name)[:, now.row_of[first.id]],
-                              getattr(then, name)[:, then.row_of[first.id]])
+        assert np.array_equal(
+            getattr(now, name)[:, now.row_of[first.id]],
+            getattr(then, name)[:, then.row_of[first.id]],
+        )
 
 
 def test_an_expansion_that_holds_nothing_of_another_action_still_grows_the_box():
     alex = _teach(CONSISTENT, [(5.0, 1.0), (8.0, 1.0)])  # 8 is just past the first box
     assert alex.n_agents == 1
-    (_, lo, hi), = _boxes_on_a(alex)
+    ((_, lo, hi),) = _boxes_on_a(alex)
     assert lo <= 5.0 and hi >= 8.0
 
 
@@ -109,8 +114,9 @@ def test_a_consistent_learner_reopens_with_its_whole_window(tmp_path, explicit):
     assert again.config == cfg
     assert (again.demo_window.size, again.demo_window.seq) == (10, 25)
     for name in ("x", "present", "action"):
-        assert np.array_equal(getattr(again.demo_window, name), getattr(alex.demo_window, name),
-                              equal_nan=name == "x")
+        assert np.array_equal(
+            getattr(again.demo_window, name), getattr(alex.demo_window, name), equal_nan=name == "x"
+        )
     assert again.snapshot() == alex.snapshot()
     for x in (0.5, 3.0, 7.5):  # and they go on alike
         assert again.step({"a": x}, 1.0) == alex.step({"a": x}, 1.0)
@@ -135,8 +141,7 @@ def test_a_box_may_hold_a_demonstration_that_did_not_see_a_signal_it_bounds():
 def test_no_box_holds_a_demonstration_of_another_action_that_saw_its_signals():
     """A random teaching with b joining half-way: every box, checked against every
     remembered demonstration of another action that saw each signal it bounds."""
-    alex = Alex((-1, 1), AlexConfig(boxes="consistent", creation_radius=0.1,
-                                    avt_initial_step=0.05))
+    alex = Alex((-1, 1), AlexConfig(boxes="consistent", creation_radius=0.1, avt_initial_step=0.05))
     alex.declare_signal("a", 0, 1)
     rng = np.random.default_rng(5)
     demos = []
@@ -149,12 +154,13 @@ def test_no_box_holds_a_demonstration_of_another_action_that_saw_its_signals():
         demos.append((obs, t))
     checked = 0
     for agent in alex.snapshot().agents:
-        bounded = [s for s, b in agent.bounds.items()
-                   if np.isfinite(b.lo) or np.isfinite(b.hi)]
+        bounded = [s for s, b in agent.bounds.items() if np.isfinite(b.lo) or np.isfinite(b.hi)]
         for obs, t in demos:
             if abs(t - agent.action) <= alex.tolerance or not set(bounded) <= set(obs):
                 continue
             checked += 1
-            assert not all(agent.bounds[s].lo <= obs[s] <= agent.bounds[s].hi
-                           for s in bounded), (agent.id, obs)
+            assert not all(agent.bounds[s].lo <= obs[s] <= agent.bounds[s].hi for s in bounded), (
+                agent.id,
+                obs,
+            )
     assert checked > 1000

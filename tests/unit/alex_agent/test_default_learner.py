@@ -9,8 +9,14 @@ import pytest
 from alex_agent import Alex
 from alex_agent.presets import DEFAULT_LEARNER, LEARNERS
 
-POINTS = [(0.2, 0.2, 0.5), (0.8, 0.2, 0.5), (0.2, 0.9, 0.5), (0.8, 0.9, 0.5), (0.5, 0.5, 0.1),
-          (0.05, 0.95, 0.9)]
+POINTS = [
+    (0.2, 0.2, 0.5),
+    (0.8, 0.2, 0.5),
+    (0.2, 0.9, 0.5),
+    (0.8, 0.9, 0.5),
+    (0.5, 0.5, 0.1),
+    (0.05, 0.95, 0.9),
+]
 
 
 def taught() -> Alex:
@@ -32,17 +38,29 @@ def test_the_default_learner_learns_this_teaching_as_it_did():
     alex = taught()
     snap = alex.snapshot()
     assert (snap.stats.n_agents, snap.stats.agents_created, snap.stats.agents_destroyed) == (
-        115, 115, 0)
+        115,
+        115,
+        0,
+    )
     first, last = snap.agents[0], snap.agents[-1]
     assert (first.id, first.action) == (0, -1.0)
     assert (first.bounds["a"].lo, first.bounds["a"].hi) == pytest.approx(
-        (0.02504697035406891, 0.05504697035406891))
+        (0.02504697035406891, 0.05504697035406891)
+    )
     assert (first.bounds["b"].lo, first.bounds["b"].hi) == pytest.approx(
-        (0.5013222985714494, 0.5113222985714494))
+        (0.5013222985714494, 0.5113222985714494)
+    )
     assert first.bounds["a"].step_hi == pytest.approx(0.02)
     assert first.bounds["c"].lo is None  # born before c joined
     assert (last.id, last.action) == (114, -1.0)
     assert (last.bounds["c"].lo, last.bounds["c"].hi) == pytest.approx(
-        (0.48703716703419525, 0.49699290297095394))
+        (0.48703716703419525, 0.49699290297095394)
+    )
     assert [alex.step({"a": a, "b": b, "c": c}) for a, b, c in POINTS] == [
-        -1.0, 1.0, 1.0, -1.0, -1.0, 1.0]
+        -1.0,
+        1.0,
+        1.0,
+        -1.0,
+        -1.0,
+        1.0,
+    ]

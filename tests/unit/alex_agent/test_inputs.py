@@ -101,8 +101,9 @@ def test_declare_signal_validates_its_range():
 def test_snapshot_and_ambiguities_are_json_with_nulls_for_unbounded():
     alex = taught()
     alex.declare_signal("late", min=0.0, max=1.0)
-    text = json.dumps(dataclasses.asdict(alex.snapshot()), separators=(",", ":"),
-                      allow_nan=False)  # raises on a non-finite float
+    text = json.dumps(
+        dataclasses.asdict(alex.snapshot()), separators=(",", ":"), allow_nan=False
+    )  # raises on a non-finite float
     assert '"lo":null' in text
     json.dumps(dataclasses.asdict(alex.ambiguities()), allow_nan=False)
     st = alex.stats()

@@ -17,9 +17,7 @@ FAST = settings(max_examples=40, deadline=None, suppress_health_check=[HealthChe
 
 
 def contains(agent, x) -> bool:
-    return all(
-        b.lo is None or s not in x or b.lo <= x[s] <= b.hi for s, b in agent.bounds.items()
-    )
+    return all(b.lo is None or s not in x or b.lo <= x[s] <= b.hi for s, b in agent.bounds.items())
 
 
 @FAST

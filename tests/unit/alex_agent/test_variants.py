@@ -93,12 +93,14 @@ def test_covers_deciders_changes_nothing_when_every_agent_decides():
         for a, b, t in ((0.1, 0.9, -1.0), (0.5, 0.2, 1.0), (0.3, 0.3, -1.0)):
             alex.step({"a": a, "b": b}, t)
         return alex.snapshot()
+
     assert run("deciders") == run("valid")
 
 
 def test_store_keeps_the_variant_fields(tmp_path):
-    cfg = AlexConfig(fallback="nearest-all", deciders="most-bounded", covers="deciders",
-                     boxes="consistent")
+    cfg = AlexConfig(
+        fallback="nearest-all", deciders="most-bounded", covers="deciders", boxes="consistent"
+    )
     alex = Alex((-1, 1), cfg, store=tmp_path / "s.db")
     alex.step({"a": 0.1}, 1.0)
     alex.close()
@@ -133,7 +135,8 @@ def test_a_config_is_named_by_its_preset_or_the_nearest_preset_and_what_differs(
 
     assert {preset_name(c) for c in LEARNERS.values()} == set(LEARNERS)
     assert preset_name(dataclasses.replace(LEARNERS["consistent"], creation_radius=0.01)) == (
-        "consistent with creation_radius=0.01")
+        "consistent with creation_radius=0.01"
+    )
     assert preset_name(AlexConfig(deciders="most-bounded")) == "spec with deciders=most-bounded"
 
 
@@ -150,7 +153,8 @@ def _write_store(path, config):
 
 
 def test_with_no_learner_setting_a_new_store_gets_the_default_and_an_old_one_keeps_its_own(
-        tmp_path):
+    tmp_path,
+):
     from alex_agent.presets import CONSISTENT, SPEC
     from services.learner.__main__ import choose_config
 
@@ -169,8 +173,9 @@ def test_a_learner_setting_that_contradicts_the_store_is_refused_naming_both(tmp
 
     _write_store(tmp_path / "s.sqlite", SPEC)
     assert choose_config(_settings(tmp_path / "s.sqlite", learner="spec")) == SPEC
-    with pytest.raises(ValueError, match="holds a learner of config 'spec'.*ask for "
-                       "'consistent'.*remove the store"):
+    with pytest.raises(
+        ValueError, match="holds a learner of config 'spec'.*ask for 'consistent'.*remove the store"
+    ):
         choose_config(_settings(tmp_path / "s.sqlite", learner="consistent"))
     with pytest.raises(ValueError, match="ALEX_LEARNER must be one of"):
         choose_config(_settings(tmp_path / "other.sqlite", learner="nearest"))
@@ -212,10 +217,19 @@ def test_with_covers_deciders_every_demonstration_is_then_acted_on_as_taught(box
     """After each taught tick, the same observation silently gets the taught action from a
     valid agent, also while reductions destroy agents and after a sensor joins; with
     covers='valid' it does not (an old agent that agreed may not decide)."""
+
     def misses(covers: str) -> tuple[int, int]:
         rng = np.random.default_rng(3)
-        alex = Alex((-1, 1), AlexConfig(deciders="most-bounded", covers=covers, boxes=boxes,
-                                        creation_radius=0.1, avt_initial_step=0.05))
+        alex = Alex(
+            (-1, 1),
+            AlexConfig(
+                deciders="most-bounded",
+                covers=covers,
+                boxes=boxes,
+                creation_radius=0.1,
+                avt_initial_step=0.05,
+            ),
+        )
         alex.declare_signal("a", 0, 1)
         alex.declare_signal("b", 0, 1)
         missed = 0
@@ -262,24 +276,31 @@ def test_a_store_written_before_covers_existed_loads_with_its_old_behaviour(tmp_
     assert Alex.load(tmp_path / "s.db").config == cfg
 
 
-@pytest.mark.parametrize("changes", [
-    {"winner": "utility", "fallback_k": 3},  # the behaviour that remains
-    {"consistency_demos": "all"},  # no effect with the spec's boxes
-])
+@pytest.mark.parametrize(
+    "changes",
+    [
+        {"winner": "utility", "fallback_k": 3},  # the behaviour that remains
+        {"consistency_demos": "all"},  # no effect with the spec's boxes
+    ],
+)
 def test_a_store_with_a_removed_field_of_the_remaining_behaviour_loads(tmp_path, changes):
     _write_store(tmp_path / "s.db", AlexConfig())
     _rewrite_stored_config(tmp_path / "s.db", **changes)
     assert Alex.load(tmp_path / "s.db").config == AlexConfig()
 
 
-@pytest.mark.parametrize(("config", "changes", "field"), [
-    (AlexConfig(), {"winner": "specific"}, "winner"),
-    (AlexConfig(), {"fallback": "vote", "fallback_k": 3}, "fallback"),
-    (AlexConfig(boxes="consistent"), {"consistency_demos": "all"}, "consistency_demos"),
-    (AlexConfig(boxes="consistent"), {"consistency_demos": None}, "consistency_demos"),
-])
-def test_a_store_with_a_removed_variant_is_refused_naming_the_field(tmp_path, config, changes,
-                                                                    field):
+@pytest.mark.parametrize(
+    ("config", "changes", "field"),
+    [
+        (AlexConfig(), {"winner": "specific"}, "winner"),
+        (AlexConfig(), {"fallback": "vote", "fallback_k": 3}, "fallback"),
+        (AlexConfig(boxes="consistent"), {"consistency_demos": "all"}, "consistency_demos"),
+        (AlexConfig(boxes="consistent"), {"consistency_demos": None}, "consistency_demos"),
+    ],
+)
+def test_a_store_with_a_removed_variant_is_refused_naming_the_field(
+    tmp_path, config, changes, field
+):
     _write_store(tmp_path / "s.db", config)
     _rewrite_stored_config(tmp_path / "s.db", **changes)
     with pytest.raises(ValueError, match=field):

@@ -51,6 +51,7 @@ def test_query_and_close_undeclares():
     bus = MemoryBus()
     handle = bus.declare_queryable("alex/device/lamp/describe", lambda k, p: b"{}")
     assert [m.key for m in bus.attach().get("alex/device/*/describe")] == [
-        "alex/device/lamp/describe"]
+        "alex/device/lamp/describe"
+    ]
     handle.close()
     assert bus.get("alex/device/*/describe") == []

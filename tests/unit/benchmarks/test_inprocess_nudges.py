@@ -17,8 +17,9 @@ def nudged_ticks(world, cfg: PaperConfig, mode: str, stage: int) -> int:
 
 
 def test_corrected_runs_are_nudged_in_the_stages_given_a_rate_and_trials_never(world):
-    cfg = PaperConfig(nudges=0.0, correction_nudges=(0.5, 0.0, 0.0, 0.0), trial_max_s=1.5,
-                      demo_max_s=1.5)
+    cfg = PaperConfig(
+        nudges=0.0, correction_nudges=(0.5, 0.0, 0.0, 0.0), trial_max_s=1.5, demo_max_s=1.5
+    )
     assert nudged_ticks(world, cfg, "corrective", 0) > 0
     assert nudged_ticks(world, cfg, "corrective", 1) == 0
     assert nudged_ticks(world, cfg, "silent", 0) == 0

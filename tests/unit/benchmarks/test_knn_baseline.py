@@ -22,8 +22,13 @@ def test_tutor_is_obeyed_and_alex_still_learns():
 
 def test_majority_of_the_k_nearest_in_span_units():
     p = policy(3)
-    for a, b, act in [(0.10, 50.0, 100.0), (0.12, 52.0, 100.0), (0.14, 48.0, -50.0),
-                      (0.90, 50.0, -50.0), (0.92, 50.0, -50.0)]:
+    for a, b, act in [
+        (0.10, 50.0, 100.0),
+        (0.12, 52.0, 100.0),
+        (0.14, 48.0, -50.0),
+        (0.90, 50.0, -50.0),
+        (0.92, 50.0, -50.0),
+    ]:
         p.step({"a": a, "b": b}, tutor_action=act)
     assert p.step({"a": 0.11, "b": 50.0}) == 100.0  # two of the three nearest say 100
     assert p.step({"a": 0.6, "b": 50.0}) == -50.0  # the two at a = 0.9 and the one at 0.14

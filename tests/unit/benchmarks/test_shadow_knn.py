@@ -88,23 +88,30 @@ def test_the_counts_are_the_runs_own_ticks(shadowed):
             path = "valid agent" if d.from_valid_agent else "fallback"
             c = expected.setdefault((STAGE_NAMES[r.stage], path), Counter())
             ok_a, ok_k = abs(d.proposal - tutor[wheel]) <= 10, abs(k - tutor[wheel]) <= 10
-            c.update(ticks=1, agents_right=ok_a, knn_right=ok_k,
-                     differ=abs(d.proposal - k) > 10, only_agents_right=ok_a and not ok_k,
-                     only_knn_right=ok_k and not ok_a)
-    got = {key: Counter({n: v for n, v in c.items() if n != "only_knn_right_kept" and v})
-           for key, c in shadow.counts.items()}
+            c.update(
+                ticks=1,
+                agents_right=ok_a,
+                knn_right=ok_k,
+                differ=abs(d.proposal - k) > 10,
+                only_agents_right=ok_a and not ok_k,
+                only_knn_right=ok_k and not ok_a,
+            )
+    got = {
+        key: Counter({n: v for n, v in c.items() if n != "only_knn_right_kept" and v})
+        for key, c in shadow.counts.items()
+    }
     assert got == {key: +c for key, c in expected.items()}
     assert {s for s, _ in got} == {"1a", "1b"}
-    assert all(c["only_knn_right_kept"] <= c["only_knn_right"]
-               for c in shadow.counts.values())
+    assert all(c["only_knn_right_kept"] <= c["only_knn_right"] for c in shadow.counts.values())
 
 
 def test_the_shadow_changes_nothing_in_the_run(tmp_path):
     from benchmarks import shadow_knn
 
     observed = inprocess_results(TEACHING, tmp_path / "with.json", [shadow_knn.Shadow()])
-    assert comparable(observed) == comparable(inprocess_results(TEACHING,
-                                                                tmp_path / "without.json"))
+    assert comparable(observed) == comparable(
+        inprocess_results(TEACHING, tmp_path / "without.json")
+    )
 
 
 def test_a_demonstration_is_kept_when_a_deciding_agent_of_its_action_holds_it():

@@ -43,12 +43,19 @@ def test_the_traced_trial_is_the_full_runs_trial_on_its_seed(traced, full_run):
     assert len(ticks) == steps(trial) + 1  # the learners also act on the final state
     assert [r.applied for r in ticks] == [True] * steps(trial) + [False]
     assert generate_layout(1001).place(final.x, final.y) == trial.end_place
-    assert (final.collisions, final.complete, final.door_reached) == \
-        (trial.collisions, trial.complete, trial.door_reached)
-    assert round(path_length([(r.truth.x, r.truth.y) for r in ticks]), 3) == \
-        trial.path_length
-    valid = [r.steps[e].decision.from_valid_agent for r in ticks if r.applied
-             for e in ("left-wheel", "right-wheel") if r.steps[e].value is not None]
+    assert (final.collisions, final.complete, final.door_reached) == (
+        trial.collisions,
+        trial.complete,
+        trial.door_reached,
+    )
+    assert round(path_length([(r.truth.x, r.truth.y) for r in ticks]), 3) == trial.path_length
+    valid = [
+        r.steps[e].decision.from_valid_agent
+        for r in ticks
+        if r.applied
+        for e in ("left-wheel", "right-wheel")
+        if r.steps[e].value is not None
+    ]
     assert round(sum(valid) / len(valid), 3) == trial.valid_rate
 
 
@@ -63,10 +70,25 @@ def test_the_runs_arguments_keep_what_the_user_gave():
     from benchmarks.trace_trial import run_args
 
     assert run_args(["--demo-offset", "7"], (3504, 3509), stage=3) == [
-        "--demo-offset", "7", "--trial-seeds", "3504,3509", "--stage-trials", "none",
-        "--stages", "4", "--quiet"]
+        "--demo-offset",
+        "7",
+        "--trial-seeds",
+        "3504,3509",
+        "--stage-trials",
+        "none",
+        "--stages",
+        "4",
+        "--quiet",
+    ]
     assert run_args([], (5,), stage=1) == [
-        "--trial-seeds", "5", "--stage-trials", "5", "--stages", "2", "--quiet"]
+        "--trial-seeds",
+        "5",
+        "--stage-trials",
+        "5",
+        "--stages",
+        "2",
+        "--quiet",
+    ]
     given = ["--trial-seeds=1,2", "--stage-trials", "3", "--stages=4", "--quiet"]
     assert run_args(given, (5,), stage=2) == given
 
@@ -74,8 +96,9 @@ def test_the_runs_arguments_keep_what_the_user_gave():
 def test_agents_are_born_only_on_taught_ticks_and_every_decision_has_a_birth(traced):
     births = traced.births
     assert births, "one demonstration and one corrected run make agents"
-    assert all(b.mode in ("demonstrate", "corrective") and b.action is not None
-               for b in births.values())
+    assert all(
+        b.mode in ("demonstrate", "corrective") and b.action is not None for b in births.values()
+    )
     assert {b.mode for b in births.values()} == {"demonstrate", "corrective"}
     (ticks,) = traced.trials[1001]
     for r in ticks:
@@ -106,8 +129,9 @@ def test_the_report_writes_one_line_per_tick_and_the_map(traced, tmp_path):
     assert head in summary and first.origin in summary
     counts = trace_trial.origins(traced, ticks)
     assert sum(counts.values()) == 2 * (len(ticks) - 1)  # both wheels, every applied tick
-    assert trace_trial.report_trial(traced, 4242, tmp_path) == \
-        "seed 4242: no stage-1a trial ran on it"
+    assert (
+        trace_trial.report_trial(traced, 4242, tmp_path) == "seed 4242: no stage-1a trial ran on it"
+    )
 
 
 def test_contact_onsets_are_the_first_tick_of_each_contact(traced):
@@ -120,12 +144,15 @@ def test_contact_onsets_are_the_first_tick_of_each_contact(traced):
     assert len(onsets) == ticks[-1].truth.collisions  # the world counts the same onsets
 
 
-@pytest.mark.parametrize("argv, words", [
-    (["--seeds", "1000", "--", "--baseline", "knn:1"], "no agents to trace"),
-    (["--seeds", "1000", "--stage", "3", "--", "--stages", "2"], "has only 2 stages"),
-    (["--seeds", "1000", "--before", "-1"], "--before: ticks >= 0"),
-    (["--seeds", "1000", "--", "--obstacles", "pink"], "--obstacles: one of"),
-])
+@pytest.mark.parametrize(
+    "argv, words",
+    [
+        (["--seeds", "1000", "--", "--baseline", "knn:1"], "no agents to trace"),
+        (["--seeds", "1000", "--stage", "3", "--", "--stages", "2"], "has only 2 stages"),
+        (["--seeds", "1000", "--before", "-1"], "--before: ticks >= 0"),
+        (["--seeds", "1000", "--", "--obstacles", "pink"], "--obstacles: one of"),
+    ],
+)
 def test_the_command_line_refuses_what_it_cannot_trace(argv, words, capsys):
     from benchmarks import trace_trial
 

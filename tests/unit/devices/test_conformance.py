@@ -46,8 +46,9 @@ class NoClamp(Effector):
         return value
 
 
-@pytest.mark.parametrize("device", [Liar(), Missing(), NotFinite(), NoClamp()],
-                         ids=lambda d: type(d).__name__)
+@pytest.mark.parametrize(
+    "device", [Liar(), Missing(), NotFinite(), NoClamp()], ids=lambda d: type(d).__name__
+)
 def test_broken_device_fails(device):
     with pytest.raises(ConformanceError):
         check_device(device, {None: None})

@@ -58,11 +58,16 @@ def test_sensor_rejects_malformed_raw_and_keeps_going(hub):
     runner = DeviceRunner(RangeSensor(), hub.attach()).start()
     client = hub.attach()
     samples = _collect(client, "alex/signal/**")
-    for bad in (b"{", b'{"tick": 1}', b'{"tick":1,"sim_time":0,"distance":NaN,'
-                                       b'"wheel_left":0,"wheel_right":0}'):
+    for bad in (
+        b"{",
+        b'{"tick": 1}',
+        b'{"tick":1,"sim_time":0,"distance":NaN,"wheel_left":0,"wheel_right":0}',
+    ):
         client.put("alex/world/raw/rover", bad)
-    client.put("alex/world/raw/rover", encode(RoverReadings(
-        tick=1, sim_time=0.0, distance=0.5, wheel_left=0, wheel_right=0)))
+    client.put(
+        "alex/world/raw/rover",
+        encode(RoverReadings(tick=1, sim_time=0.0, distance=0.5, wheel_left=0, wheel_right=0)),
+    )
     assert runner.stats().rejected == 3 and runner.stats().received == 4
     assert [s.value for s in samples] == [0.5]
     runner.close()
@@ -104,14 +109,14 @@ def test_effector_counts_rejections(hub):
     assert stats.rejected == 50 and stats.received == 50 and stats.applied == 1
     [reply] = client.get("alex/device/wheel/stats")
     assert decode(reply.key, reply.payload) == DeviceStats(
-        id="wheel", received=50, rejected=50, applied=1, last_applied=0.0)
+        id="wheel", received=50, rejected=50, applied=1, last_applied=0.0
+    )
     runner.close()
 
 
 def test_watchdog_applies_safe_default_once_per_silence(hub):
     now = [100.0]
-    runner = DeviceRunner(Wheel(), hub.attach(), stale_after_s=0.1,
-                          clock=lambda: now[0]).start()
+    runner = DeviceRunner(Wheel(), hub.attach(), stale_after_s=0.1, clock=lambda: now[0]).start()
     client = hub.attach()
     commands = _collect(client, "alex/world/command/wheel")
     client.put("alex/tutor/wheel", encode(TutorAction(value=80.0)))
@@ -133,4 +138,5 @@ def test_watchdog_applies_safe_default_once_per_silence(hub):
 
 def test_description_of_effector():
     assert Wheel().describe() == DeviceDescription(
-        id="wheel", kind="effector", action_min=-100, action_max=100, safe_default=0)
+        id="wheel", kind="effector", action_min=-100, action_max=100, safe_default=0
+    )

@@ -135,8 +135,13 @@ def test_yellow_obstacles_are_seen_only_by_a_camera_asked_for_yellow():
         try:
             w.reset(1000)  # its start pose faces an obstacle
             frame = w.render_camera()
-            header = FrameHeader(tick=0, sim_time=0.0, height=frame.shape[0],
-                                 width=frame.shape[1], channels=frame.shape[2])
+            header = FrameHeader(
+                tick=0,
+                sim_time=0.0,
+                height=frame.shape[0],
+                width=frame.shape[1],
+                channels=frame.shape[2],
+            )
             seen[obstacles] = yellow_camera.read((header, frame))
             if obstacles == "yellow":
                 assert "yellow_x" not in no_yellow.read((header, frame))
@@ -145,8 +150,9 @@ def test_yellow_obstacles_are_seen_only_by_a_camera_asked_for_yellow():
     assert seen["yellow"]["yellow_x"] > 100 and seen["yellow"]["yellow_y"] > 0
     assert (seen["grey"]["yellow_x"], seen["grey"]["yellow_y"]) == NOT_SEEN
     # the other colours read the same whatever the obstacles' colour
-    assert {k: v for k, v in seen["yellow"].items() if not k.startswith("yellow")} == \
-        {k: v for k, v in seen["grey"].items() if not k.startswith("yellow")}
+    assert {k: v for k, v in seen["yellow"].items() if not k.startswith("yellow")} == {
+        k: v for k, v in seen["grey"].items() if not k.startswith("yellow")
+    }
 
 
 @pytest.mark.parametrize("bad", ["pink", "", "blue,blue", "white,purple"])

@@ -15,9 +15,14 @@ NESTED = {"alex.signal_spec", "alex.obstacle", "alex.pose"}
 """Models that only travel inside another message."""
 
 ARCHITECTURE_KEYS = [  # the key space of architecture.md
-    "device/{device}", "device/{device}/describe", "signal/{device}/{name}",
-    "tutor/{effector}", "action/{effector}", "learner/{effector}",
-    "learner/{effector}/stats", "learner/{effector}/relevance",
+    "device/{device}",
+    "device/{device}/describe",
+    "signal/{device}/{name}",
+    "tutor/{effector}",
+    "action/{effector}",
+    "learner/{effector}",
+    "learner/{effector}/stats",
+    "learner/{effector}/relevance",
 ]
 
 
@@ -45,8 +50,9 @@ def test_each_concrete_key_finds_its_row():
         if spec.model is None:
             continue
         parts = {p: "x-1" for p in ("device", "name", "effector", "source")}
-        concrete = key(spec.pattern, **{k: v for k, v in parts.items()
-                                        if "{" + k + "}" in spec.pattern})
+        concrete = key(
+            spec.pattern, **{k: v for k, v in parts.items() if "{" + k + "}" in spec.pattern}
+        )
         assert spec_for(concrete).model is spec.model
 
 

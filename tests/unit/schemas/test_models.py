@@ -24,14 +24,33 @@ EXAMPLES = [
     ("alex/signal/distance/range", SignalSample(value=0.8, tick=3, sim_time=0.15, seq=3)),
     ("alex/tutor/left-wheel", TutorAction(value=50.0, tick=3)),
     ("alex/tutor/left-wheel", TutorAction(value=None, tick=4)),
-    ("alex/action/left-wheel", Action(value=-50.0, origin="alex", agent_id=7, utility=0.9,
-                                      proposal=-50.0, tick=3)),
-    ("alex/world/raw/rover", RoverReadings(tick=1, sim_time=0.05, distance=2.0,
-                                           wheel_left=0.0, wheel_right=-3.5)),
+    (
+        "alex/action/left-wheel",
+        Action(value=-50.0, origin="alex", agent_id=7, utility=0.9, proposal=-50.0, tick=3),
+    ),
+    (
+        "alex/world/raw/rover",
+        RoverReadings(tick=1, sim_time=0.05, distance=2.0, wheel_left=0.0, wheel_right=-3.5),
+    ),
     ("alex/world/command/door", PhysicsCommand(value=1.0, tick=9, origin="tutor")),
-    ("alex/world/truth", WorldTruth(tick=1, sim_time=0.05, episode=0, seed=4, x=0.1, y=0.2,
-                                    yaw=0.0, door_opening=0.0, area="A", collisions=0,
-                                    in_collision=False, complete=False, door_motor=False)),
+    (
+        "alex/world/truth",
+        WorldTruth(
+            tick=1,
+            sim_time=0.05,
+            episode=0,
+            seed=4,
+            x=0.1,
+            y=0.2,
+            yaw=0.0,
+            door_opening=0.0,
+            area="A",
+            collisions=0,
+            in_collision=False,
+            complete=False,
+            door_motor=False,
+        ),
+    ),
 ]
 
 
@@ -41,8 +60,9 @@ def test_round_trip(key, message):
 
 
 def test_device_description_round_trip_and_rules():
-    sensor = DeviceDescription(id="camera", kind="sensor",
-                               signals=(SignalSpec(name="white_x", min=-1, max=160.0),))
+    sensor = DeviceDescription(
+        id="camera", kind="sensor", signals=(SignalSpec(name="white_x", min=-1, max=160.0),)
+    )
     assert decode("alex/device/camera/describe", encode(sensor)) == sensor
     with pytest.raises(ValueError, match="declares no signal"):
         DeviceDescription(id="camera", kind="sensor")
@@ -57,24 +77,31 @@ def _sample(**override) -> bytes:
     return json.dumps(body, allow_nan=True).encode()
 
 
-@given(st.sampled_from([math.nan, math.inf, -math.inf]),
-       st.sampled_from(["value", "sim_time"]))
+@given(st.sampled_from([math.nan, math.inf, -math.inf]), st.sampled_from(["value", "sim_time"]))
 @settings(max_examples=20, deadline=None)
 def test_non_finite_rejected(bad, field):
     with pytest.raises(MessageError, match="finite"):
         decode(SIGNAL_KEY, _sample(**{field: bad}))
 
 
-@given(st.one_of(st.text(max_size=8), st.booleans(), st.lists(st.integers(), max_size=2),
-                 st.none(), st.dictionaries(st.text(max_size=3), st.integers(), max_size=2)))
+@given(
+    st.one_of(
+        st.text(max_size=8),
+        st.booleans(),
+        st.lists(st.integers(), max_size=2),
+        st.none(),
+        st.dictionaries(st.text(max_size=3), st.integers(), max_size=2),
+    )
+)
 @settings(max_examples=60, deadline=None)
 def test_wrong_type_rejected(bad):
     with pytest.raises(MessageError):
         decode(SIGNAL_KEY, _sample(value=bad))
 
 
-@given(st.text(min_size=1, max_size=12).filter(
-    lambda s: s not in {"value", "tick", "sim_time", "seq"}))
+@given(
+    st.text(min_size=1, max_size=12).filter(lambda s: s not in {"value", "tick", "sim_time", "seq"})
+)
 @settings(max_examples=40, deadline=None)
 def test_unknown_field_rejected(name):
     with pytest.raises(MessageError):
@@ -103,8 +130,10 @@ def test_oversize_rejected_before_parsing():
 
 def test_out_of_bounds_rejected():
     with pytest.raises(MessageError, match="distance"):
-        decode("alex/world/raw/rover", b'{"tick":1,"sim_time":0,"distance":3.0,'
-                                       b'"wheel_left":0,"wheel_right":0}')
+        decode(
+            "alex/world/raw/rover",
+            b'{"tick":1,"sim_time":0,"distance":3.0,"wheel_left":0,"wheel_right":0}',
+        )
     with pytest.raises(MessageError, match="utility"):
         decode("alex/action/door", b'{"value":1,"origin":"alex","utility":1.5}')
     with pytest.raises(MessageError, match="origin"):

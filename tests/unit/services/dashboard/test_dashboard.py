@@ -43,7 +43,9 @@ def test_a_held_key_is_sent_to_both_wheels_as_a_human_demonstration():
     hand.press("arc_left")
     assert hand.publish_once() == 2
     assert sorted((k, m.value, m.source) for k, m in got) == [
-        ("alex/tutor/left-wheel", 50.0, "human"), ("alex/tutor/right-wheel", 100.0, "human")]
+        ("alex/tutor/left-wheel", 50.0, "human"),
+        ("alex/tutor/right-wheel", 100.0, "human"),
+    ]
 
 
 def test_nothing_held_sends_nothing_so_the_learners_act():
@@ -84,10 +86,21 @@ def test_an_unknown_command_is_refused():
 
 # --- the live view -------------------------------------------------------------------
 def layout(seed: int, episode: int) -> WorldLayout:
-    return WorldLayout(seed=seed, episode=episode, x_min=0.0, x_max=6.0, y_min=0.0, y_max=4.0,
-                       wall_x=4.0, door_y=2.0, door_width=0.6,
-                       obstacles=(Obstacle(x=1.0, y=1.0, half_x=0.1, half_y=0.2),),
-                       start=Pose(x=0.5, y=0.5, yaw=0.0), goal_x=5.35, goal_y=2.0)
+    return WorldLayout(
+        seed=seed,
+        episode=episode,
+        x_min=0.0,
+        x_max=6.0,
+        y_min=0.0,
+        y_max=4.0,
+        wall_x=4.0,
+        door_y=2.0,
+        door_width=0.6,
+        obstacles=(Obstacle(x=1.0, y=1.0, half_x=0.1, half_y=0.2),),
+        start=Pose(x=0.5, y=0.5, yaw=0.0),
+        goal_x=5.35,
+        goal_y=2.0,
+    )
 
 
 def sample(value: float, tick: int = 1) -> bytes:
@@ -100,8 +113,10 @@ def test_signals_and_actions_show_and_bad_payloads_are_counted_not_shown():
     bus.put("alex/signal/distance/range", sample(0.8, 3))
     bus.put("alex/signal/distance/range", b'{"value": NaN, "tick": 4, "sim_time": 0, "seq": 4}')
     bus.put("alex/signal/camera/white_x", b"not json")
-    bus.put("alex/action/left-wheel", encode(Action(value=100.0, origin="alex", agent_id=7,
-                                                    utility=0.5, tick=3)))
+    bus.put(
+        "alex/action/left-wheel",
+        encode(Action(value=100.0, origin="alex", agent_id=7, utility=0.5, tick=3)),
+    )
     snap = view.snapshot()
     assert snap["signals"] == {"distance/range": {"value": 0.8, "tick": 3}}
     assert snap["actions"]["left-wheel"]["origin"] == "alex"
@@ -129,9 +144,21 @@ def test_a_new_episode_clears_the_trail_and_a_late_view_asks_for_the_layout():
     bus.declare_queryable("alex/world/layout", lambda _k, _p: encode(layout(5, 0)))
     view = LiveView(bus)
     assert view.snapshot()["layout"]["seed"] == 5  # queried: it was put before the view came
-    truth = {"tick": 1, "sim_time": 0.05, "episode": 0, "seed": 5, "x": 1.0, "y": 1.0,
-             "yaw": 0.0, "door_opening": 0.0, "area": "A", "collisions": 0,
-             "in_collision": False, "complete": False, "door_motor": False}
+    truth = {
+        "tick": 1,
+        "sim_time": 0.05,
+        "episode": 0,
+        "seed": 5,
+        "x": 1.0,
+        "y": 1.0,
+        "yaw": 0.0,
+        "door_opening": 0.0,
+        "area": "A",
+        "collisions": 0,
+        "in_collision": False,
+        "complete": False,
+        "door_motor": False,
+    }
     bus.put("alex/world/truth", json.dumps(truth).encode())
     assert view.snapshot()["trail"] == [(1.0, 1.0)]
     bus.put("alex/world/layout", encode(layout(6, 1)))
@@ -159,29 +186,54 @@ def test_each_learner_says_what_matters_and_where_it_is_ambiguous():
 
     bus = MemoryBus()
     for effector, agents in (("right-wheel", 4), ("left-wheel", 9)):
-        bus.declare_queryable(f"alex/learner/{effector}/stats", lambda _k, _p, e=effector, n=agents:
-                              encode(LearnerStats(effector=e, ticks=50, demonstrations=40,
-                                                  agreements=30, agents=n, created=n,
-                                                  destroyed=0, rejected=0)))
-    bus.declare_queryable("alex/learner/left-wheel/relevance", lambda _k, _p: encode(
-        RelevanceReply(effector="left-wheel", scores={"distance/range": 0.2,
-                                                      "camera/white_x": 0.9})))
+        bus.declare_queryable(
+            f"alex/learner/{effector}/stats",
+            lambda _k, _p, e=effector, n=agents: encode(
+                LearnerStats(
+                    effector=e,
+                    ticks=50,
+                    demonstrations=40,
+                    agreements=30,
+                    agents=n,
+                    created=n,
+                    destroyed=0,
+                    rejected=0,
+                )
+            ),
+        )
+    bus.declare_queryable(
+        "alex/learner/left-wheel/relevance",
+        lambda _k, _p: encode(
+            RelevanceReply(
+                effector="left-wheel", scores={"distance/range": 0.2, "camera/white_x": 0.9}
+            )
+        ),
+    )
     bus.declare_queryable("alex/learner/right-wheel/relevance", lambda _k, _p: b"garbage")
-    bus.declare_queryable("alex/learner/left-wheel/ambiguities", lambda _k, _p: encode(
-        AmbiguitiesReply(effector="left-wheel", ambiguities=Ambiguities(
-            overlaps=[], n_overlaps=3, inconsistent_rate=0.25, window=40, radius=0.01))))
+    bus.declare_queryable(
+        "alex/learner/left-wheel/ambiguities",
+        lambda _k, _p: encode(
+            AmbiguitiesReply(
+                effector="left-wheel",
+                ambiguities=Ambiguities(
+                    overlaps=[], n_overlaps=3, inconsistent_rate=0.25, window=40, radius=0.01
+                ),
+            )
+        ),
+    )
     view = LiveView(bus)
     learners = view.learners()
     assert view.snapshot()["rejected"] == 1  # the garbage reply
-    assert [(x["effector"], x["agents"]) for x in learners] == [("left-wheel", 9),
-                                                                ("right-wheel", 4)]
+    assert [(x["effector"], x["agents"]) for x in learners] == [
+        ("left-wheel", 9),
+        ("right-wheel", 4),
+    ]
     assert list(learners[0]["relevance"]) == ["camera/white_x", "distance/range"]  # most first
     assert learners[0]["ambiguity"] == {"overlaps": 3, "inconsistent_rate": 0.25, "window": 40}
     assert "relevance" not in learners[1] and "ambiguity" not in learners[1]
 
 
-def test_the_camera_frame_is_served_as_png_with_its_colours_and_bad_frames_counted(
-        monkeypatch):
+def test_the_camera_frame_is_served_as_png_with_its_colours_and_bad_frames_counted(monkeypatch):
     import cv2
     import numpy as np
 
@@ -198,8 +250,9 @@ def test_the_camera_frame_is_served_as_png_with_its_colours_and_bad_frames_count
     bus.put("alex/world/raw/camera", encode_frame(header, rgb))
     bus.put("alex/world/raw/camera", b"\x00\x00\x00\x09not a header")
     png = view.camera_png()
-    back = cv2.cvtColor(cv2.imdecode(np.frombuffer(png, np.uint8), cv2.IMREAD_COLOR),
-                        cv2.COLOR_BGR2RGB)
+    back = cv2.cvtColor(
+        cv2.imdecode(np.frombuffer(png, np.uint8), cv2.IMREAD_COLOR), cv2.COLOR_BGR2RGB
+    )
     assert (back == rgb).all()
     assert view.camera_png() is png  # encoded once per frame
     assert view.snapshot()["rejected"] == 1
@@ -217,33 +270,70 @@ def test_the_camera_frame_is_served_as_png_with_its_colours_and_bad_frames_count
 def contexts_reply(effector: str, n_agents: int) -> bytes:
     from schemas.learner import AgentView, Bound, ContextsReply, SignalView, Snapshot, Stats
 
-    signals = [SignalView(id="distance/range", declared_min=0.0, declared_max=2.0, min=0.0,
-                          max=2.0, span=2.0),
-               SignalView(id="camera/white_x", declared_min=-1.0, declared_max=160.0,
-                          min=-1.0, max=159.0, span=160.0),
-               SignalView(id="encoders/left", declared_min=None, declared_max=None, min=None,
-                          max=None, span=1.0)]  # no extent yet
-    agents = [AgentView(id=k, action=100.0, utility=k * 7 % 20 / 20, times_valid=k,
-                        times_right=k,
-                        times_wrong=0,
-                        bounds={"distance/range": Bound(lo=0.5, hi=1.0 + k / 20),
-                                "camera/white_x": Bound(lo=None, hi=None) if k < 19 else
-                                Bound(lo=200.0, hi=None),  # beyond its extent, one-sided
-                                "encoders/left": Bound(lo=None, hi=None) if k < 19 else
-                                Bound(lo=-5.0, hi=5.0)})
-              for k in range(n_agents)]
-    stats = Stats(ticks=1, demonstrations=1, agreements=1, agents_created=n_agents,
-                  agents_destroyed=0, n_agents=n_agents, n_signals=2, agreement_rate=1.0,
-                  agents_per_demonstration=1.0)
-    return encode(ContextsReply(effector=effector, snapshot=Snapshot(
-        action_range=(-100.0, 100.0), action_tolerance=1.0, signals=signals, agents=agents,
-        stats=stats)))
+    signals = [
+        SignalView(
+            id="distance/range", declared_min=0.0, declared_max=2.0, min=0.0, max=2.0, span=2.0
+        ),
+        SignalView(
+            id="camera/white_x",
+            declared_min=-1.0,
+            declared_max=160.0,
+            min=-1.0,
+            max=159.0,
+            span=160.0,
+        ),
+        SignalView(
+            id="encoders/left", declared_min=None, declared_max=None, min=None, max=None, span=1.0
+        ),
+    ]  # no extent yet
+    agents = [
+        AgentView(
+            id=k,
+            action=100.0,
+            utility=k * 7 % 20 / 20,
+            times_valid=k,
+            times_right=k,
+            times_wrong=0,
+            bounds={
+                "distance/range": Bound(lo=0.5, hi=1.0 + k / 20),
+                "camera/white_x": Bound(lo=None, hi=None)
+                if k < 19
+                else Bound(lo=200.0, hi=None),  # beyond its extent, one-sided
+                "encoders/left": Bound(lo=None, hi=None) if k < 19 else Bound(lo=-5.0, hi=5.0),
+            },
+        )
+        for k in range(n_agents)
+    ]
+    stats = Stats(
+        ticks=1,
+        demonstrations=1,
+        agreements=1,
+        agents_created=n_agents,
+        agents_destroyed=0,
+        n_agents=n_agents,
+        n_signals=2,
+        agreement_rate=1.0,
+        agents_per_demonstration=1.0,
+    )
+    return encode(
+        ContextsReply(
+            effector=effector,
+            snapshot=Snapshot(
+                action_range=(-100.0, 100.0),
+                action_tolerance=1.0,
+                signals=signals,
+                agents=agents,
+                stats=stats,
+            ),
+        )
+    )
 
 
 def test_a_learners_agents_come_most_valid_first_with_bounds_as_fractions(server):
     srv, bus = server
-    bus.declare_queryable("alex/learner/left-wheel/contexts",
-                          lambda _k, _p: contexts_reply("left-wheel", 20))
+    bus.declare_queryable(
+        "alex/learner/left-wheel/contexts", lambda _k, _p: contexts_reply("left-wheel", 20)
+    )
     status, reply = call(srv.url + "/api/agents/left-wheel")
     assert status == 200 and reply["n_agents"] == 20
     assert [a["id"] for a in reply["agents"]] == list(range(19, 7, -1))  # 12 shown
@@ -254,7 +344,8 @@ def test_a_learners_agents_come_most_valid_first_with_bounds_as_fractions(server
         "encoders/left": {"lo": -5.0, "hi": 5.0, "at": None},  # no extent: no bar
     }
     assert reply["agents"][-1]["bounds"] == {  # white_x and encoders unbounded: "any"
-        "distance/range": {"lo": 0.5, "hi": 1.4, "at": [0.25, 0.7]}}
+        "distance/range": {"lo": 0.5, "hi": 1.4, "at": [0.25, 0.7]}
+    }
     assert call(srv.url + "/api/agents/right-wheel")[0] == 404  # no such learner answers
     for bad in ("*", "left-wheel%2Fstats", "left-wheel/", "left-wheel?x=1", ""):
         assert call(srv.url + "/api/agents/" + bad)[0] == 400, bad
@@ -262,11 +353,11 @@ def test_a_learners_agents_come_most_valid_first_with_bounds_as_fractions(server
     assert call(srv.url + "/api/agents/door")[0] == 502  # answered, unreadable
 
 
-def test_a_learners_agents_come_in_the_order_asked_with_the_one_behind_its_last_action(
-        server):
+def test_a_learners_agents_come_in_the_order_asked_with_the_one_behind_its_last_action(server):
     srv, bus = server
-    bus.declare_queryable("alex/learner/left-wheel/contexts",
-                          lambda _k, _p: contexts_reply("left-wheel", 20))
+    bus.declare_queryable(
+        "alex/learner/left-wheel/contexts", lambda _k, _p: contexts_reply("left-wheel", 20)
+    )
     ids = lambda reply: [a["id"] for a in reply["agents"]]  # noqa: E731
     status, reply = call(srv.url + "/api/agents/left-wheel?top=3&order=utility")
     assert status == 200 and ids(reply) == [17, 14, 11]  # utilities 0.95, 0.9, 0.85
@@ -275,20 +366,34 @@ def test_a_learners_agents_come_in_the_order_asked_with_the_one_behind_its_last_
     assert len(call(srv.url + "/api/agents/left-wheel?top=500")[1]["agents"]) == 20
 
     # the learner last acted with agent 2, far down the most-often-valid order: listed last
-    bus.put("alex/action/left-wheel", encode(Action(value=100.0, origin="alex", agent_id=2,
-                                                    utility=0.3, tick=9)))  # (synchronous)
+    bus.put(
+        "alex/action/left-wheel",
+        encode(Action(value=100.0, origin="alex", agent_id=2, utility=0.3, tick=9)),
+    )  # (synchronous)
     reply = call(srv.url + "/api/agents/left-wheel?top=3")[1]
     assert ids(reply) == [19, 18, 17, 2] and reply["listed"] == 3
     assert [a["proposer"] for a in reply["agents"]] == [False, False, False, True]
     assert (reply["proposer"], reply["proposer_origin"]) == (2, "alex")
-    bus.put("alex/action/left-wheel", encode(Action(value=50.0, origin="tutor", agent_id=18,
-                                                    utility=0.3, tick=10)))
+    bus.put(
+        "alex/action/left-wheel",
+        encode(Action(value=50.0, origin="tutor", agent_id=18, utility=0.3, tick=10)),
+    )
     reply = call(srv.url + "/api/agents/left-wheel?top=3")[1]  # among them: not twice
     assert ids(reply) == [19, 18, 17] and reply["proposer_origin"] == "tutor"
     assert [a["proposer"] for a in reply["agents"]] == [False, True, False]
 
-    for bad in ("top=0", "top=501", "top=-1", "top=2.5", "top=", "order=best", "top=3&top=4",
-                "sort=valid", "top=3&x=1", "&&"):
+    for bad in (
+        "top=0",
+        "top=501",
+        "top=-1",
+        "top=2.5",
+        "top=",
+        "order=best",
+        "top=3&top=4",
+        "sort=valid",
+        "top=3&x=1",
+        "&&",
+    ):
         status, reply = call(srv.url + "/api/agents/left-wheel?" + bad)
         assert status == 400 and reply["error"], bad
 
@@ -303,8 +408,9 @@ def server():
 
 def call(url: str, body: bytes | None = None, **headers: str) -> tuple[int, dict | str]:
     headers = {"Content-Type": "application/json", **headers} if body is not None else headers
-    request = urllib.request.Request(url, data=body, method="POST" if body is not None else "GET",
-                                     headers=headers)
+    request = urllib.request.Request(
+        url, data=body, method="POST" if body is not None else "GET", headers=headers
+    )
     try:
         with urllib.request.urlopen(request, timeout=5) as reply:
             status, text, ctype = reply.status, reply.read().decode(), reply.headers["Content-Type"]
@@ -335,11 +441,18 @@ def test_a_command_posted_is_held_and_reaches_the_bus(server):
     assert status == 200 and reply["held"] == {}
 
 
-@pytest.mark.parametrize("body, status", [
-    (b"{not json", 400), (b"[1, 2]", 400), (b'{"command": "fly"}', 400),
-    (b'{"command": ["forward"]}', 400), (b'{"command": "forward", "speed": 9}', 400),
-    (b'{"release": "everything"}', 400), (b"x" * (MAX_BODY + 1), 413),
-])
+@pytest.mark.parametrize(
+    "body, status",
+    [
+        (b"{not json", 400),
+        (b"[1, 2]", 400),
+        (b'{"command": "fly"}', 400),
+        (b'{"command": ["forward"]}', 400),
+        (b'{"command": "forward", "speed": 9}', 400),
+        (b'{"release": "everything"}', 400),
+        (b"x" * (MAX_BODY + 1), 413),
+    ],
+)
 def test_a_bad_request_is_refused_counted_and_sends_nothing(server, body, status):
     srv, bus = server
     got = tutor_messages(bus)
@@ -427,8 +540,11 @@ def test_the_virtual_tutor_mode_is_switched_or_its_absence_said(server):
 
     def tutor(_key, payload):
         modes.append(json.loads(payload)["mode"])
-        return encode(TutorStatus(tick=0, episode=0, mode=modes[-1], phase="", finished=False,
-                                  demonstrating=False))
+        return encode(
+            TutorStatus(
+                tick=0, episode=0, mode=modes[-1], phase="", finished=False, demonstrating=False
+            )
+        )
 
     bus.declare_queryable("alex/run/tutor", tutor)
     status, reply = call(srv.url + "/api/tutor-mode", b'{"mode": "silent"}')

@@ -51,8 +51,9 @@ services:
 
 def test_cycles_and_unknown_dependencies_are_errors(tmp_path):
     path = tmp_path / "compose.yaml"
-    path.write_text("services:\n  a: {command: x, depends_on: [b]}\n"
-                    "  b: {command: y, depends_on: [a]}\n")
+    path.write_text(
+        "services:\n  a: {command: x, depends_on: [b]}\n  b: {command: y, depends_on: [a]}\n"
+    )
     with pytest.raises(ComposeError, match="cycle"):
         start_order(load_compose(path, {}), ["a"])
     path.write_text("services:\n  a: {command: x, depends_on: [nope]}\n")
@@ -68,8 +69,11 @@ def test_image_commands_map_to_this_interpreter():
 
 
 def test_every_service_gets_the_login_and_the_router_its_logins():
-    login = {"ALEX_ZENOH_USER": "alice", "ALEX_ZENOH_PASSWORD": "s3cret",
-             "ALEX_ROUTER_CREDENTIALS": "alice:s3cret"}
+    login = {
+        "ALEX_ZENOH_USER": "alice",
+        "ALEX_ZENOH_PASSWORD": "s3cret",
+        "ALEX_ROUTER_CREDENTIALS": "alice:s3cret",
+    }
     services = load_compose(REPO_COMPOSE, login)
     for name, service in services.items():
         if "ALEX_ZENOH_CONNECT" in service.environment:  # every client of the bus
@@ -83,8 +87,10 @@ def test_every_service_gets_the_login_and_the_router_its_logins():
 
 
 def test_the_obstacles_colour_reaches_the_world_and_the_camera_its_colours():
-    services = load_compose(REPO_COMPOSE, {"ALEX_WORLD_OBSTACLES": "grey",
-                                           "ALEX_CAMERA_COLOURS": "blue,white,green,red"})
+    services = load_compose(
+        REPO_COMPOSE,
+        {"ALEX_WORLD_OBSTACLES": "grey", "ALEX_CAMERA_COLOURS": "blue,white,green,red"},
+    )
     assert services["world"].environment["ALEX_WORLD_OBSTACLES"] == "grey"
     assert services["camera"].environment["ALEX_CAMERA_COLOURS"] == "blue,white,green,red"
     from devices.vision import COLOURS

@@ -15,8 +15,9 @@ from services.launcher.processes import Launcher, start_ticks
 def _launcher(tmp_path, command: str) -> Launcher:
     compose = tmp_path / "compose.yaml"
     compose.write_text(f"services:\n  svc: {{command: {json.dumps(command)}}}\n")
-    return Launcher(compose, env=dict(os.environ), run_dir=tmp_path / "run", out=io.StringIO(),
-                    colour=False)
+    return Launcher(
+        compose, env=dict(os.environ), run_dir=tmp_path / "run", out=io.StringIO(), colour=False
+    )
 
 
 def test_a_pid_file_whose_pid_was_reused_names_no_running_service(tmp_path):
@@ -25,11 +26,13 @@ def test_a_pid_file_whose_pid_was_reused_names_no_running_service(tmp_path):
     try:
         pid_file = launcher.run_dir / "svc.json"
         pid_file.parent.mkdir(parents=True)
-        pid_file.write_text(json.dumps({"pid": stranger.pid,
-                                        "start_ticks": start_ticks(stranger.pid)}))
+        pid_file.write_text(
+            json.dumps({"pid": stranger.pid, "start_ticks": start_ticks(stranger.pid)})
+        )
         assert launcher.running_pid("svc") == stranger.pid  # the process it started
-        pid_file.write_text(json.dumps({"pid": stranger.pid,
-                                        "start_ticks": start_ticks(stranger.pid) - 1}))
+        pid_file.write_text(
+            json.dumps({"pid": stranger.pid, "start_ticks": start_ticks(stranger.pid) - 1})
+        )
         assert launcher.running_pid("svc") is None  # another process under the same pid
         launcher.stop(["svc"], timeout_s=0.5)  # so `alex down` leaves it alone
         assert stranger.poll() is None
@@ -39,8 +42,10 @@ def test_a_pid_file_whose_pid_was_reused_names_no_running_service(tmp_path):
 
 
 def test_output_that_is_not_utf8_is_shown_and_the_child_still_stops(tmp_path):
-    code = ("import sys, time; sys.stdout.buffer.write(b'bad \\xff byte\\n'); "
-            "sys.stdout.flush(); print('A' * 5, flush=True); time.sleep(30)")
+    code = (
+        "import sys, time; sys.stdout.buffer.write(b'bad \\xff byte\\n'); "
+        "sys.stdout.flush(); print('A' * 5, flush=True); time.sleep(30)"
+    )
     launcher = _launcher(tmp_path, f"python -c {json.dumps(code)}")
     launcher.up(["svc"])
     deadline = time.monotonic() + 10

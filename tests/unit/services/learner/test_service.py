@@ -40,8 +40,9 @@ class Light(Sensor):
 def rig():
     hub = MemoryBus()
     sensor = DeviceRunner(Range(), hub.attach()).start()
-    service = LearnerService(Alex(action_range=(-100.0, 100.0)), hub.attach(), "left-wheel",
-                             deadline_s=5.0)
+    service = LearnerService(
+        Alex(action_range=(-100.0, 100.0)), hub.attach(), "left-wheel", deadline_s=5.0
+    )
     client = hub.attach()
     actions: list[Action] = []
     client.subscribe("alex/action/left-wheel", lambda m: actions.append(decode(m.key, m.payload)))
@@ -61,8 +62,10 @@ def _wait(predicate, timeout: float = 5.0) -> None:
 
 
 def _signal(client, signal: str, value: float, tick: int) -> None:
-    client.put(f"alex/signal/{signal}", encode(SignalSample(value=value, tick=tick,
-                                                            sim_time=tick / 20, seq=tick)))
+    client.put(
+        f"alex/signal/{signal}",
+        encode(SignalSample(value=value, tick=tick, sim_time=tick / 20, seq=tick)),
+    )
 
 
 def _act_ready(service) -> Action | None:
@@ -170,8 +173,9 @@ def test_late_sample_of_a_departed_sensor_is_dropped(rig):
 
 def test_huge_values_never_reach_the_learner(rig):
     _hub, service, client, _actions, _ = rig
-    client.put("alex/signal/distance/range",
-               b'{"value": 1e300, "tick": 1, "sim_time": 0.0, "seq": 1}')
+    client.put(
+        "alex/signal/distance/range", b'{"value": 1e300, "tick": 1, "sim_time": 0.0, "seq": 1}'
+    )
     assert service.stats().rejected == 1 and service.latest == {}
     with pytest.raises(ValueError, match="exceeds"):
         service.alex.step({"distance/range": 1e300}, tutor_action=1.0)

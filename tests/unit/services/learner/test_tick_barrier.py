@@ -89,8 +89,12 @@ def test_a_present_tutor_is_waited_for_longer_than_a_sensor(monkeypatch):
     assert 0.4 < barrier.wait_hint() <= 0.5
     clock[0] += 0.6
     ready = barrier.next_ready()
-    assert (ready.tick, ready.tutor_value, ready.tutor_late, ready.signals_late) == \
-        (1, None, True, False)
+    assert (ready.tick, ready.tutor_value, ready.tutor_late, ready.signals_late) == (
+        1,
+        None,
+        True,
+        False,
+    )
 
 
 def test_a_restarted_clock_is_followed_not_ignored():

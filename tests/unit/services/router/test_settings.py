@@ -14,8 +14,9 @@ def test_logins_are_user_password_pairs_and_a_password_may_hold_colons():
     assert RouterSettings().logins == []  # none: the router takes any session
 
 
-@pytest.mark.parametrize("bad", ["alice", "alice:", ":hunter2", "al ice:hunter2",
-                                 "alice:hunter 2", "bob:ok,eve"])
+@pytest.mark.parametrize(
+    "bad", ["alice", "alice:", ":hunter2", "al ice:hunter2", "alice:hunter 2", "bob:ok,eve"]
+)
 def test_a_malformed_login_is_refused_without_showing_it(bad):
     with pytest.raises(ValidationError) as err:
         RouterSettings(credentials=bad)

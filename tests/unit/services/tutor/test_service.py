@@ -22,8 +22,7 @@ def rig():
     tutor = TutorService(hub.attach(), mode="demonstrate").start()
     client = hub.attach()
     answers: list[TutorAction] = []
-    client.subscribe("alex/tutor/left-wheel",
-                     lambda m: answers.append(decode(m.key, m.payload)))
+    client.subscribe("alex/tutor/left-wheel", lambda m: answers.append(decode(m.key, m.payload)))
     yield world, tutor, client, answers
     hub.close()
     world.close()

@@ -171,15 +171,20 @@ def test_beam_sees_an_obstacle_edge_the_thin_ray_misses(world, beam_world):
     pose = (cx - hx - 0.6, cy - hy - 0.12, 0.0)
     ray = world.place_rover(*pose).readings.distance
     beam = beam_world.place_rover(*pose).readings.distance
-    assert ray == pytest.approx(world.layout.wall_x - WALL_T / 2 - pose[0] - CHASSIS_HALF[0],
-                                abs=0.01)  # past the obstacle, to the dividing wall
-    assert beam == pytest.approx((cx - hx - pose[0] - RAY_START) / math.cos(math.radians(20))
-                                 - (CHASSIS_HALF[0] - RAY_START), abs=0.01)  # the +20 deg ray
+    assert ray == pytest.approx(
+        world.layout.wall_x - WALL_T / 2 - pose[0] - CHASSIS_HALF[0], abs=0.01
+    )  # past the obstacle, to the dividing wall
+    assert beam == pytest.approx(
+        (cx - hx - pose[0] - RAY_START) / math.cos(math.radians(20))
+        - (CHASSIS_HALF[0] - RAY_START),
+        abs=0.01,
+    )  # the +20 deg ray
     assert beam < ray - 0.8
 
 
-@pytest.mark.parametrize("deg, rays", [(0.0, 0), (20.0, 1), (0.0, 5), (90.0, 5), (-5.0, 3),
-                                       (20.0, 4), (float("nan"), 3)])
+@pytest.mark.parametrize(
+    "deg, rays", [(0.0, 0), (20.0, 1), (0.0, 5), (90.0, 5), (-5.0, 3), (20.0, 4), (float("nan"), 3)]
+)
 def test_world_config_refuses_a_beam_that_cannot_be(deg, rays):
     with pytest.raises(ValueError, match="beam"):
         WorldConfig(beam_deg=deg, beam_rays=rays)

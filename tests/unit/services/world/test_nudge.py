@@ -97,8 +97,10 @@ def test_a_reset_with_a_bad_rate_leaves_the_world_as_it_was(world):
 def test_the_same_seed_and_rate_give_the_same_nudged_trajectory(world):
     def path(seed):
         world.reset(seed, nudges=0.1)
-        return [(round(s.truth.x, 9), round(s.truth.y, 9), s.truth.nudging)
-                for s in (world.step(STILL) for _ in range(80))]
+        return [
+            (round(s.truth.x, 9), round(s.truth.y, 9), s.truth.nudging)
+            for s in (world.step(STILL) for _ in range(80))
+        ]
 
     first = path(9)
     assert any(nudged for *_, nudged in first)

@@ -22,8 +22,9 @@ def running_service(deadline_s: float):
     """A lock-step world service running its loop on an in-memory bus."""
     hub = MemoryBus()
     world = World()
-    service = WorldService(world, hub.attach(), clock="lockstep", autostart=False,
-                           deadline_s=deadline_s).start()
+    service = WorldService(
+        world, hub.attach(), clock="lockstep", autostart=False, deadline_s=deadline_s
+    ).start()
     stop = threading.Event()
     loop = threading.Thread(target=service.run, args=(stop,), daemon=True)
     loop.start()
@@ -112,12 +113,12 @@ def test_lockstep_steps_only_on_every_effectors_command(rig):
     with got:
         assert got.wait_for(lambda: truths, 5)
     first = truths[-1]
-    client.put("alex/world/command/left-wheel", encode(PhysicsCommand(value=80.0,
-                                                                      tick=first.tick)))
+    client.put("alex/world/command/left-wheel", encode(PhysicsCommand(value=80.0, tick=first.tick)))
     with got:
         assert not got.wait_for(lambda: truths[-1].tick > first.tick, 0.3)  # right is missing
-    client.put("alex/world/command/right-wheel", encode(PhysicsCommand(value=80.0,
-                                                                       tick=first.tick)))
+    client.put(
+        "alex/world/command/right-wheel", encode(PhysicsCommand(value=80.0, tick=first.tick))
+    )
     with got:
         assert got.wait_for(lambda: truths[-1].tick == first.tick + 1, 5)
     assert service.world.commands["left-wheel"] == 80.0
@@ -198,8 +199,10 @@ def test_a_reset_with_a_start_pose_puts_the_rover_there_and_says_so_in_the_layou
     episode, refused = service.episode, service.rejections.count.value
     for x, y in ((4.0, 1.0), (-1.0, 2.0), (0.02, 2.0)):
         with pytest.raises(QueryRejected, match="needs 0.16 m of room"):
-            client.get("alex/world/control", encode(WorldControl(
-                command="reset", seed=7, start=Pose(x=x, y=y, yaw=0.0))))
+            client.get(
+                "alex/world/control",
+                encode(WorldControl(command="reset", seed=7, start=Pose(x=x, y=y, yaw=0.0))),
+            )
     assert service.rejections.count.value == refused + 3 and service.episode == episode
 
 
@@ -217,8 +220,10 @@ def test_a_reset_with_nudges_nudges_that_episode_and_says_so_in_the_truth(rig):
     refused = service.rejections.count.value
     for rate in (1.0, -0.5):
         with pytest.raises(QueryRejected):
-            client.get("alex/world/control", encode(WorldControl.model_construct(
-                command="reset", seed=7, nudges=rate)))
+            client.get(
+                "alex/world/control",
+                encode(WorldControl.model_construct(command="reset", seed=7, nudges=rate)),
+            )
     assert service.rejections.count.value == refused + 2
 
 

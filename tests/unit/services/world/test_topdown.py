@@ -24,8 +24,11 @@ def test_topdown_png_with_trajectory_and_pose(tmp_path):
 def test_topdown_marks_are_red_crosses_where_given(tmp_path):
     lay = generate_layout(3)
     plain = cv2.imread(render_topdown(lay, str(tmp_path / "plain.png")))
-    marked = cv2.imread(render_topdown(lay, str(tmp_path / "marked.png"),
-                                       marks=[("contact", [(2.5, 3.5)]), ("none", [])]))
+    marked = cv2.imread(
+        render_topdown(
+            lay, str(tmp_path / "marked.png"), marks=[("contact", [(2.5, 3.5)]), ("none", [])]
+        )
+    )
 
     def red(img) -> int:  # pure red pixels (BGR); the walls of area A are red too
         return int(((img[..., 2] > 200) & (img[..., 1] < 60) & (img[..., 0] < 60)).sum())
@@ -59,9 +62,9 @@ def test_snapshot_paints_the_obstacles_in_the_colour_asked(tmp_path):
         seen[colour] = paths["yellow"]  # what the camera's yellow detector found
         img = cv2.imread(paths["arena"])[:, :, ::-1].astype(int)  # RGB
         shares[colour] = {
-            c: float(np.mean(np.abs(img - np.array(OBSTACLE_COLOURS[c][:3]) * 255).max(axis=2)
-                             < 6))
-            for c in ("grey", "yellow")}
+            c: float(np.mean(np.abs(img - np.array(OBSTACLE_COLOURS[c][:3]) * 255).max(axis=2) < 6))
+            for c in ("grey", "yellow")
+        }
     assert shares["yellow"]["yellow"] > 0.01 and shares["yellow"]["grey"] < 0.001
     assert shares["grey"]["grey"] > 0.01 and shares["grey"]["yellow"] < 0.001
     assert seen["grey"] == "-1.0,-1.0" and seen["yellow"] != "-1.0,-1.0"  # the camera too
