@@ -41,9 +41,14 @@ def cmd_up(args: argparse.Namespace) -> int:
 
 
 def cmd_down(args: argparse.Namespace) -> int:
+    from services.launcher.compose import ComposeError
     from services.launcher.processes import Launcher
 
     launcher = Launcher(_compose_path(args))
+    unknown = [n for n in args.services if n not in launcher.services]
+    if unknown:
+        known = ", ".join(sorted(launcher.services))
+        raise ComposeError(f"no service {unknown[0]!r}; known: {known}")
     launcher.stop(args.services or list(launcher.services))
     return 0
 
@@ -84,7 +89,7 @@ def cmd_world_snapshot(args: argparse.Namespace) -> int:
         from services.tutor.offline import run_offline
 
         trajectory = run_offline(args.seed, trajectory=True)["trajectory"]
-    pose = tuple(float(v) for v in args.pose.split(",")) if args.pose else None
+    pose = args.pose
     for name, value in snapshot(
         args.seed, Path(args.out), pose, trajectory, args.obstacles
     ).items():
@@ -130,7 +135,9 @@ def cmd_experiment_paper(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="alex", description="ALEX ambient robotics")
+    from alex_platform import arguments as types
+
+    parser = types.OneLineParser(prog="alex", description="ALEX ambient robotics")
     parser.add_argument(
         "-f",
         "--file",
@@ -159,7 +166,9 @@ def build_parser() -> argparse.ArgumentParser:
     health.set_defaults(func=cmd_health)
 
     watch = sub.add_parser("watch", help="print devices as they appear and leave")
-    watch.add_argument("--duration", type=float, default=None, help="seconds (default: forever)")
+    watch.add_argument(
+        "--duration", type=types.seconds, default=None, help="seconds (default: forever)"
+    )
     watch.set_defaults(func=cmd_watch)
 
     world = sub.add_parser("world", help="the simulated world").add_subparsers(
@@ -168,9 +177,9 @@ def build_parser() -> argparse.ArgumentParser:
     snap = world.add_parser("snapshot", help="top-down PNG of an arena and the camera view")
     from services.world.layout import DEFAULT_OBSTACLES, OBSTACLE_COLOURS
 
-    snap.add_argument("--seed", type=int, default=0)
+    snap.add_argument("--seed", type=types.seed, default=0)
     snap.add_argument("--out", default="results/snapshot")
-    snap.add_argument("--pose", help="put the rover at x,y,yaw (m, m, rad) first")
+    snap.add_argument("--pose", type=types.pose, help="put the rover at x,y,yaw (m, m, rad) first")
     snap.add_argument("--trajectory", action="store_true", help="draw the tutor's path")
     snap.add_argument(
         "--obstacles",
@@ -185,8 +194,8 @@ def build_parser() -> argparse.ArgumentParser:
         dest="tutor_command", required=True
     )
     tutor_run = tutor.add_parser("run", help="run the tutor in the world alone (no bus)")
-    tutor_run.add_argument("--seed", type=int, default=0)
-    tutor_run.add_argument("--max-time", type=float, default=60.0, help="simulated seconds")
+    tutor_run.add_argument("--seed", type=types.seed, default=0)
+    tutor_run.add_argument("--max-time", type=types.seconds, default=60.0, help="simulated seconds")
     tutor_run.add_argument("--no-door-motor", action="store_true")
     tutor_run.add_argument("--json", action="store_true")
     tutor_run.set_defaults(func=cmd_tutor_run)
@@ -204,7 +213,10 @@ def build_parser() -> argparse.ArgumentParser:
         help="address to listen on (default $ALEX_DASHBOARD_HOST or 127.0.0.1)",
     )
     dashboard.add_argument(
-        "--port", type=int, default=None, help="port (default $ALEX_DASHBOARD_PORT or 8088)"
+        "--port",
+        type=types.port,
+        default=None,
+        help="port (default $ALEX_DASHBOARD_PORT or 8088)",
     )
     dashboard.set_defaults(func=cmd_dashboard)
 
@@ -216,7 +228,9 @@ def build_parser() -> argparse.ArgumentParser:
     from services.runner.schedule import DEFAULT_LEARNER, LEARNERS, PaperConfig
 
     defaults = PaperConfig()
-    paper.add_argument("--demos", type=int, default=defaults.demos, help="demonstrations per stage")
+    paper.add_argument(
+        "--demos", type=types.count, default=defaults.demos, help="demonstrations per stage"
+    )
     paper.add_argument(
         "--corrections",
         type=parse_counts,
@@ -246,7 +260,10 @@ def build_parser() -> argparse.ArgumentParser:
         + "; README)",
     )
     paper.add_argument(
-        "--trial-seeds", default="1000-1009", help="hold-out seeds, e.g. 1000-1009 or 1000,1003"
+        "--trial-seeds",
+        type=types.seeds,
+        default=defaults.trial_seeds,
+        help="hold-out seeds, e.g. 1000-1009 or 1000,1003",
     )
     paper.add_argument(
         "--learner",
@@ -272,11 +289,11 @@ def build_parser() -> argparse.ArgumentParser:
         f"{defaults.obstacles}; README, what limits it)",
     )
     paper.add_argument("--out", default="results/paper")
-    paper.add_argument("--port", type=int, default=None, help="router port (default: free)")
+    paper.add_argument("--port", type=types.port, default=None, help="router port (default: free)")
     paper.set_defaults(func=cmd_experiment_paper)
 
     demo = sub.add_parser("demo", help="start the system, hot-plug the camera, show devices")
-    demo.add_argument("--duration", type=float, default=20.0)
+    demo.add_argument("--duration", type=types.seconds, default=20.0)
     demo.set_defaults(func=cmd_demo)
     return parser
 
@@ -288,7 +305,9 @@ def _stop_like_ctrl_c(_signum: int, _frame: object) -> None:
 def main(argv: list[str] | None = None) -> None:
     import signal
 
+    from alex_platform.arguments import refuse
     from alex_platform.bus import BusUnreachable
+    from services.launcher.compose import ComposeError
 
     args = build_parser().parse_args(argv)
     # SIGTERM and SIGHUP end a command the way Ctrl-C does, so whatever it started is
@@ -298,8 +317,9 @@ def main(argv: list[str] | None = None) -> None:
     try:
         sys.exit(args.func(args))
     except BusUnreachable as err:  # no router, or a login it refused: one line, no traceback
-        print(f"alex: {err}", file=sys.stderr)
-        sys.exit(2)
+        refuse("alex", str(err))
+    except ComposeError as err:  # an unknown service, or a compose file it cannot read
+        refuse(f"alex {args.command}", str(err))
 
 
 if __name__ == "__main__":

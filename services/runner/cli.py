@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from alex_platform.arguments import seeds
 from alex_platform.settings import free_port
 from services.runner.schedule import LEARNERS, PaperConfig
 from services.world.nudge import check_rate
@@ -12,16 +13,8 @@ from services.world.rover import check_beam
 
 
 def parse_seeds(text: str) -> tuple[int, ...]:
-    seeds: list[int] = []
-    for part in text.split(","):
-        if "-" in part.strip()[1:]:
-            lo, hi = part.split("-", 1)
-            seeds.extend(range(int(lo), int(hi) + 1))
-        elif part.strip():
-            seeds.append(int(part))
-    if not seeds:
-        raise argparse.ArgumentTypeError("no trial seeds")
-    return tuple(seeds)
+    """Seeds as `1000-1009`, `1000,1003` or both; see alex_platform.arguments.seeds."""
+    return seeds(text)
 
 
 def parse_counts(text: str) -> int | tuple[int, ...]:
@@ -76,7 +69,7 @@ def paper_config(args: argparse.Namespace) -> PaperConfig:
     return PaperConfig(
         demos=args.demos,
         corrections=args.corrections,
-        trial_seeds=parse_seeds(args.trial_seeds),
+        trial_seeds=args.trial_seeds,
         learner=LEARNERS[args.learner],
         beam=args.beam,
         obstacles=args.obstacles,
