@@ -50,12 +50,12 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-from benchmarks.passthrough import given_options, split_at_dashes
+from benchmarks.inprocess_args import given_options, split_at_dashes
 from services.launcher.compose import PACKAGE_ROOT
 from services.runner.expected_pattern import pattern_checks
 from services.runner.results import CLEAN_DRIVE_M, PaperResults, Trial, clean_drive
 from services.runner.schedule import STAGE_NAMES
-from services.tutor.offline import DETOUR_S
+from services.tutor.reference_run import DETOUR_S
 
 ROOT = PACKAGE_ROOT
 SETS = {

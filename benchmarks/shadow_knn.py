@@ -34,8 +34,8 @@ import numpy as np
 
 from alex_agent import decide
 from benchmarks import paper_inprocess
+from benchmarks.inprocess_args import given_options, split_at_dashes
 from benchmarks.knn_baseline import KnnPolicy
-from benchmarks.passthrough import given_options, split_at_dashes
 from services.runner.inprocess_backend import TickRecord
 from services.runner.schedule import STAGE_NAMES, WHEELS
 

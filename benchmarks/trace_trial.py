@@ -33,7 +33,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from benchmarks import paper_inprocess
-from benchmarks.passthrough import given_options, split_at_dashes
+from benchmarks.inprocess_args import given_options, split_at_dashes
 from services.runner.cli import parse_seeds
 from services.runner.inprocess_backend import TickRecord
 from services.runner.schedule import STAGE_NAMES, WHEELS
@@ -152,7 +152,7 @@ def line(tracer: Tracer, k: int, r: TickRecord) -> str:
 
 
 def draw(path_png: Path, seed: int, ticks: list[TickRecord], title: str, obstacles: str) -> None:
-    from services.tutor.offline import run_offline
+    from services.tutor.reference_run import run_reference
     from services.world.arena import generate_layout
     from services.world.topdown import render_topdown
 
@@ -161,7 +161,7 @@ def draw(path_png: Path, seed: int, ticks: list[TickRecord], title: str, obstacl
         generate_layout(seed),
         str(path_png),
         [
-            ("the tutor alone", run_offline(seed, trajectory=True)["trajectory"]),
+            ("the tutor alone", run_reference(seed, trajectory=True)["trajectory"]),
             ("the learners", [(r.truth.x, r.truth.y) for r in ticks]),
         ],
         title=title,

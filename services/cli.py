@@ -86,9 +86,9 @@ def cmd_world_snapshot(args: argparse.Namespace) -> int:
 
     trajectory = None
     if args.trajectory:
-        from services.tutor.offline import run_offline
+        from services.tutor.reference_run import run_reference
 
-        trajectory = run_offline(args.seed, trajectory=True)["trajectory"]
+        trajectory = run_reference(args.seed, trajectory=True)["trajectory"]
     pose = args.pose
     for name, value in snapshot(
         args.seed, Path(args.out), pose, trajectory, args.obstacles
@@ -100,9 +100,9 @@ def cmd_world_snapshot(args: argparse.Namespace) -> int:
 def cmd_tutor_run(args: argparse.Namespace) -> int:
     import json
 
-    from services.tutor.offline import run_offline
+    from services.tutor.reference_run import run_reference
 
-    result = run_offline(args.seed, max_time_s=args.max_time, door_motor=not args.no_door_motor)
+    result = run_reference(args.seed, max_time_s=args.max_time, door_motor=not args.no_door_motor)
     if args.json:
         print(json.dumps(result))
     else:

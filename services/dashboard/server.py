@@ -37,7 +37,7 @@ from alex_platform.messaging import Rejections, query_typed
 from schemas.base import MessageError
 from schemas.keyspace import key
 from schemas.run import TutorControl
-from services.dashboard.hand import HOLD_S, REPEAT_S, HandTutor, UnknownCommand
+from services.dashboard.hand_tutor import HOLD_S, REPEAT_S, HandTutor, UnknownCommand
 from services.dashboard.live import AGENTS_SHOWN, LiveView, UnreadableReply
 from services.tutor.human import COMMANDS
 

@@ -24,7 +24,7 @@ from services.runner.schedule import (
 )
 from services.runner.system import Episode as BusEpisode
 from services.runner.system import System
-from services.tutor.offline import run_offline
+from services.tutor.reference_run import run_reference
 
 
 def service_env(cfg: PaperConfig, out: Path) -> dict[str, str]:
@@ -159,7 +159,7 @@ class BusBackend:
         return all(pids.get(n) == p for n, p in self._before.items())
 
     def tutor_alone(self, seed: int) -> dict:
-        return run_offline(seed)
+        return run_reference(seed)
 
     def close(self) -> None:
         self.system.close()

@@ -196,7 +196,7 @@ def run_stage(
     backend: Backend, cfg: PaperConfig, index: int, reference: dict[int, dict], progress: Progress
 ) -> StageRun:
     """Demonstrations, corrected runs and trials of one stage, in that order; `reference`
-    holds the tutor's own run per trial seed (`services.tutor.offline.run_offline`)."""
+    holds the tutor's own run per trial seed (`services.tutor.reference_run.run_reference`)."""
     run = StageRun()
     for i, seed in enumerate(cfg.demo_seeds(index)):
         episode = run_episode(

@@ -9,7 +9,7 @@ from collections import Counter
 from collections.abc import Callable
 
 from services.runner.results import CLEAN_DRIVE_M, PaperResults, Stage, Trial, clean_drive
-from services.tutor.offline import DETOUR_S
+from services.tutor.reference_run import DETOUR_S
 from services.world.layout import DOOR_AXIS_OFF, DOOR_OPEN, JAMB_OFF, NEAR_WALL, PLACES
 
 

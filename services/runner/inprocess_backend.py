@@ -45,10 +45,10 @@ from services.runner.schedule import (
     has_door_motor,
 )
 from services.tutor.coach import Coach
-from services.tutor.offline import run_offline
 from services.tutor.planner import VirtualTutor
+from services.tutor.reference_run import run_reference
 from services.world.core import World, WorldConfig, WorldState
-from services.world.wire import readings_message, truth_message
+from services.world.messages import readings_message, truth_message
 
 SENSORS_BY_STAGE = (("distance",), ("encoders",), ("camera",), ())
 EFFECTORS_BY_STAGE = (WHEELS, (), (), ("door",))
@@ -292,7 +292,7 @@ class InProcessBackend:
         if seed not in self._references:
             if self._reference_world is None:
                 self._reference_world = World(WorldConfig(control_hz=self.cfg.control_hz))
-            self._references[seed] = run_offline(seed, world=self._reference_world)
+            self._references[seed] = run_reference(seed, world=self._reference_world)
         return self._references[seed]
 
     def close(self) -> None:

@@ -16,7 +16,7 @@ from services.runner.expected_pattern import pattern_section
 from services.runner.failure_analysis import limit_sections
 from services.runner.results import CLEAN_DRIVE_M, PaperResults, Stage
 from services.runner.schedule import STAGES
-from services.tutor.offline import DETOUR_S
+from services.tutor.reference_run import DETOUR_S
 from services.world.arena import generate_layout
 from services.world.topdown import draw_arena, draw_path
 

@@ -30,7 +30,7 @@ from schemas.run import TutorControl, TutorMode, TutorStatus
 from schemas.world import WorldLayout, WorldTruth
 from services.tutor.coach import WATCHED, Coach
 from services.tutor.planner import TutorCommand, VirtualTutor
-from services.world.wire import layout_from_message
+from services.world.messages import layout_from_message
 
 log = logging.getLogger(__name__)
 EFFECTORS = ("left-wheel", "right-wheel", "door")

@@ -31,7 +31,7 @@ from services.world.layout import (
     check_obstacles,
 )
 from services.world.nudge import Nudger
-from services.world.quiet import stdout_to_stderr
+from services.world.pybullet_stdout import stdout_to_stderr
 from services.world.rover import Rover, check_beam
 
 DOOR_REACHED_DIST = 0.6  # m: the rover centre came this close to the door centre

@@ -38,7 +38,7 @@ from services.world.arena import generate_layout, min_gap
 from services.world.core import World, WorldState
 from services.world.ending import EndRule
 from services.world.layout import ROVER_RADIUS
-from services.world.wire import layout_message, readings_message, truth_message
+from services.world.messages import layout_message, readings_message, truth_message
 
 log = logging.getLogger(__name__)
 Clock = Literal["realtime", "lockstep"]

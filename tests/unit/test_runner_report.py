@@ -16,7 +16,7 @@ from services.runner.results import (
     Trial,
     clean_drive,
 )
-from services.tutor.offline import DETOUR_S
+from services.tutor.reference_run import DETOUR_S
 
 
 def trial(seed: int, detour_s: float | None, complete: bool, door: bool) -> Trial:

@@ -17,7 +17,7 @@ from benchmarks.paper_replicates import (
 )
 from services.runner.cli import parse_seeds
 from services.runner.results import PaperResults, Stage, Trial, clean_drive
-from services.tutor.offline import DETOUR_S
+from services.tutor.reference_run import DETOUR_S
 
 
 def run(complete=False, door=False, hits=0, path=2.0, detour=0.0, door_max=0.0) -> Trial:

@@ -16,7 +16,7 @@ from schemas.keyspace import decode, encode
 from schemas.run import TutorStatus
 from schemas.signals import SignalSample
 from schemas.world import Obstacle, Pose, WorldLayout
-from services.dashboard.hand import HOLD_S, HandTutor, UnknownCommand
+from services.dashboard.hand_tutor import HOLD_S, HandTutor, UnknownCommand
 from services.dashboard.live import LiveView
 from services.dashboard.server import MAX_BODY, DashboardServer
 

@@ -4,9 +4,9 @@ import math
 
 import pytest
 
-from services.tutor.offline import run_offline
 from services.tutor.planner import TutorCommand, VirtualTutor
 from services.tutor.pursuit import KEYS, MIN_HOLD
+from services.tutor.reference_run import run_reference
 
 SEEDS = range(1000, 1020)
 
@@ -34,7 +34,7 @@ def drive(w, seed, *, door_motor=True, max_ticks=1200, start=None):
 
 
 def test_completes_over_20_seeds_mostly_without_collisions(world):
-    results = [run_offline(seed, max_time_s=60.0, world=world) for seed in SEEDS]
+    results = [run_reference(seed, max_time_s=60.0, world=world) for seed in SEEDS]
     complete = sum(r["complete"] for r in results)
     clean = sum(r["complete"] and r["collisions"] == 0 for r in results)
     assert complete >= 19, results
@@ -83,8 +83,8 @@ def test_takes_over_from_any_pose(world):
 
 
 def test_deterministic(world):
-    a = run_offline(1007, world=world, trajectory=True)
-    b = run_offline(1007, world=world, trajectory=True)
+    a = run_reference(1007, world=world, trajectory=True)
+    b = run_reference(1007, world=world, trajectory=True)
     assert a == b and a["complete"]
     assert set(a) >= {
         "seed",
@@ -101,7 +101,7 @@ def test_deterministic(world):
 def test_detour_time_is_the_time_spent_off_the_straight_way_to_the_door(world):
     # 3001: the door is in reach in a straight line from the start; 3015: an obstacle
     # is in the way, and the tutor follows its A* path for seconds
-    straight, detour = run_offline(3001, world=world), run_offline(3015, world=world)
+    straight, detour = run_reference(3001, world=world), run_reference(3015, world=world)
     assert straight["complete"] and detour["complete"]
     assert straight["detour_s"] == 0.0
     assert 2.0 < detour["detour_s"] < detour["sim_time"]

@@ -11,7 +11,7 @@ from schemas import decode, encode
 from schemas.actions import TutorAction
 from services.tutor.service import TutorService
 from services.world.core import World, WorldConfig
-from services.world.wire import layout_message, truth_message
+from services.world.messages import layout_message, truth_message
 
 
 @pytest.fixture

@@ -10,7 +10,7 @@ from services.world.core import World, WorldConfig
 DETOUR_S = 2.0  # s of A* path following by the tutor alone: the seed needs a detour
 
 
-def run_offline(
+def run_reference(
     seed: int,
     *,
     max_time_s: float = 60.0,
