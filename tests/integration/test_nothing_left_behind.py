@@ -86,3 +86,70 @@ def test_services_outlive_a_killed_launcher_only_briefly(tmp_path):
         assert _gone_within(pids, ORPHAN_BOUND_S) == [], log.read_text()
     finally:
         _kill_groups(pids)
+
+
+STAGE_1A = {
+    "router",
+    "world",
+    "distance",
+    "left-wheel",
+    "right-wheel",
+    "alex-left-wheel",
+    "alex-right-wheel",
+    "tutor",
+}
+
+
+def _start_experiment(tmp_path):
+    out = tmp_path / "out"
+    log = tmp_path / "experiment.log"
+    env = {**os.environ, "NO_COLOR": "1"}
+    args = [
+        "-m",
+        "services.cli",
+        "experiment",
+        "paper",
+        "--demos",
+        "1",
+        "--corrections",
+        "0",
+        "--trial-seeds",
+        "1000",
+        "--port",
+        str(free_port()),
+        "--out",
+        str(out),
+    ]
+    run = spawn(args, env, log)
+    deadline = time.monotonic() + 90
+    while time.monotonic() < deadline:
+        pids = _pids(out / "run") if (out / "run").exists() else {}
+        if set(pids) >= STAGE_1A and "demo 1/1" in log.read_text():
+            return run, pids, log
+        assert run.poll() is None, log.read_text()
+        time.sleep(0.2)
+    raise AssertionError(log.read_text())
+
+
+@pytest.mark.parametrize(
+    "signum", [signal.SIGTERM, signal.SIGHUP], ids=lambda s: signal.Signals(s).name
+)
+def test_a_signal_to_an_experiment_stops_its_whole_system(tmp_path, signum):
+    run, pids, log = _start_experiment(tmp_path)
+    try:
+        os.kill(run.pid, signum)
+        run.wait(timeout=30)
+        assert _gone_within(pids, 1.0) == [], log.read_text()
+    finally:
+        stop(run, signal.SIGKILL)
+        _kill_groups(pids)
+
+
+def test_a_killed_experiment_leaves_its_system_running_only_briefly(tmp_path):
+    run, pids, log = _start_experiment(tmp_path)
+    try:
+        os.kill(run.pid, signal.SIGKILL)
+        run.wait(timeout=5)
+        assert _gone_within(pids, ORPHAN_BOUND_S) == [], log.read_text()
+    finally:
+        _kill_groups(pids)
