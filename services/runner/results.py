@@ -50,10 +50,9 @@ class Trial(_Model):
     def _not_hinged(cls, data):
         if isinstance(data, dict) and "door_max_angle" in data:
             raise ValueError(
-                "door_max_angle: these results were written before the door "
-                "slid (commit 79c1cdc), when it was a hinged door's angle in "
-                "radians; they cannot be read as today's, run the experiment "
-                "again (or read them with the code before that commit)"
+                "door_max_angle: these results were written when the door was "
+                "hinged and this was its angle in radians; they cannot be read as "
+                "today's sliding door's opening, run the experiment again"
             )
         return data
 

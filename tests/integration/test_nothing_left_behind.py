@@ -14,6 +14,7 @@ import pytest
 
 from alex_platform.lifecycle import PARENT_POLL_S
 from services.launcher.processes import pid_alive
+from services.runner.schedule import STAGES
 from tests.integration.conftest import free_port, spawn, stop
 
 pytestmark = pytest.mark.integration
@@ -63,41 +64,7 @@ def _kill_groups(pids: dict[str, int]) -> None:
             os.killpg(pid, signal.SIGKILL)
 
 
-@pytest.mark.parametrize(
-    "signum", [signal.SIGTERM, signal.SIGHUP, signal.SIGINT], ids=lambda s: signal.Signals(s).name
-)
-def test_a_signal_to_alex_up_stops_every_service_it_started(tmp_path, signum):
-    up, pids, log = _start_toy_system(tmp_path)
-    try:
-        os.kill(up.pid, signum)
-        up.wait(timeout=20)
-        assert _gone_within(pids, 1.0) == [], log.read_text()
-        assert _pids(tmp_path / "run") == {}  # and forgotten: no stale pid files
-    finally:
-        stop(up, signal.SIGKILL)
-        _kill_groups(pids)
-
-
-def test_services_outlive_a_killed_launcher_only_briefly(tmp_path):
-    up, pids, log = _start_toy_system(tmp_path)
-    try:
-        os.kill(up.pid, signal.SIGKILL)
-        up.wait(timeout=5)
-        assert _gone_within(pids, ORPHAN_BOUND_S) == [], log.read_text()
-    finally:
-        _kill_groups(pids)
-
-
-STAGE_1A = {
-    "router",
-    "world",
-    "distance",
-    "left-wheel",
-    "right-wheel",
-    "alex-left-wheel",
-    "alex-right-wheel",
-    "tutor",
-}
+STAGE_1A = set(STAGES[0][1])  # the services stage 1a starts
 
 
 def _start_experiment(tmp_path):
@@ -131,25 +98,40 @@ def _start_experiment(tmp_path):
     raise AssertionError(log.read_text())
 
 
-@pytest.mark.parametrize(
-    "signum", [signal.SIGTERM, signal.SIGHUP], ids=lambda s: signal.Signals(s).name
-)
-def test_a_signal_to_an_experiment_stops_its_whole_system(tmp_path, signum):
-    run, pids, log = _start_experiment(tmp_path)
+STARTERS = {"alex up": _start_toy_system, "alex experiment": _start_experiment}
+SIGNALS = [signal.SIGTERM, signal.SIGHUP, signal.SIGINT]
+
+
+@pytest.mark.parametrize("signum", SIGNALS, ids=lambda s: signal.Signals(s).name)
+@pytest.mark.parametrize("command", list(STARTERS))
+def test_a_signal_stops_every_service_the_command_started(tmp_path, command, signum):
+    process, pids, log = STARTERS[command](tmp_path)
     try:
-        os.kill(run.pid, signum)
-        run.wait(timeout=30)
+        os.kill(process.pid, signum)
+        process.wait(timeout=30)
         assert _gone_within(pids, 1.0) == [], log.read_text()
     finally:
-        stop(run, signal.SIGKILL)
+        stop(process, signal.SIGKILL)
         _kill_groups(pids)
 
 
-def test_a_killed_experiment_leaves_its_system_running_only_briefly(tmp_path):
-    run, pids, log = _start_experiment(tmp_path)
+def test_alex_up_forgets_what_it_stopped(tmp_path):
+    up, pids, _ = _start_toy_system(tmp_path)
     try:
-        os.kill(run.pid, signal.SIGKILL)
-        run.wait(timeout=5)
+        os.kill(up.pid, signal.SIGTERM)
+        up.wait(timeout=20)
+        assert _pids(tmp_path / "run") == {}  # no stale pid files
+    finally:
+        stop(up, signal.SIGKILL)
+        _kill_groups(pids)
+
+
+@pytest.mark.parametrize("command", list(STARTERS))
+def test_services_outlive_a_killed_launcher_only_briefly(tmp_path, command):
+    process, pids, log = STARTERS[command](tmp_path)
+    try:
+        os.kill(process.pid, signal.SIGKILL)
+        process.wait(timeout=5)
         assert _gone_within(pids, ORPHAN_BOUND_S) == [], log.read_text()
     finally:
         _kill_groups(pids)
