@@ -154,11 +154,11 @@ def covers_other(
     return bool(inside(wx[other], wp[other], agents.lo[:, r], agents.hi[:, r]).any())
 
 
-def consistent_expand(
+def exclusive_expand(
     agents: AgentTable, sig: SignalTable, window: DemoWindow, cfg: AlexConfig, r: int, tol: float
 ) -> bool:
     """:func:`expand` of row ``r``, undone (returning False) when the grown box would hold a
-    remembered demonstration of another action (AlexConfig.boxes='consistent')."""
+    remembered demonstration of another action (AlexConfig.boxes='exclusive')."""
     saved = agents.row_bounds(r)
     expand(agents, sig, cfg, r)
     if not covers_other(agents, window, cfg, r, tol):
@@ -167,7 +167,7 @@ def consistent_expand(
     return False
 
 
-def consistent_create(
+def exclusive_create(
     agents: AgentTable,
     sig: SignalTable,
     window: DemoWindow,

@@ -80,9 +80,9 @@ class AlexConfig:
     # how boxes grow: as the spec says, or never over a remembered demonstration of another
     # action that saw every signal the box bounds (the last consistency_window
     # demonstrations): a creation halves its radius until its box holds none, an expansion
-    # that would hold one is replaced by a creation (see adapt.consistent_create)
-    boxes: str = field(default="spec", metadata=_choice("spec", "consistent"))
-    # demonstrations remembered for boxes='consistent' (the window then keeps
+    # that would hold one is replaced by a creation (see adapt.exclusive_create)
+    boxes: str = field(default="spec", metadata=_choice("spec", "exclusive"))
+    # demonstrations remembered for boxes='exclusive' (the window then keeps
     # max(demo_window, this); reduction evidence and the diagnostics still use the last
     # demo_window)
     consistency_window: int = field(default=2000, metadata=_number(1, lo_open=False, integer=True))
@@ -100,7 +100,7 @@ class AlexConfig:
     @property
     def window_capacity(self) -> int:
         """Demonstrations the learner's window keeps."""
-        if self.boxes == "consistent":
+        if self.boxes == "exclusive":
             return max(self.demo_window, self.consistency_window)
         return self.demo_window
 

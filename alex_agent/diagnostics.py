@@ -86,7 +86,7 @@ def snapshot(alex: Alex) -> Snapshot:
 
 
 def _recent(alex: Alex) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The demonstrations the diagnostics use: the last ``demo_window`` (a consistent
+    """The demonstrations the diagnostics use: the last ``demo_window`` (an exclusive
     learner remembers more, for its boxes only)."""
     return alex.demo_window.recent(alex.config.demo_window)
 

@@ -272,12 +272,12 @@ class Alex:
             if deciders is not None:
                 rows = rows[np.isin(agents.ids[rows], deciders)]
             target = decide.nearest(agents, sig, rows) if rows.size else None
-            if cfg.boxes == "consistent":
+            if cfg.boxes == "exclusive":
                 window = self._window
-                if target is None or not adapt.consistent_expand(
+                if target is None or not adapt.exclusive_expand(
                     agents, sig, window, cfg, target, tol
                 ):
-                    adapt.consistent_create(agents, sig, window, cfg, t, tol)
+                    adapt.exclusive_create(agents, sig, window, cfg, t, tol)
                     self.counters.agents_created += 1
             elif target is not None:
                 adapt.expand(agents, sig, cfg, target)

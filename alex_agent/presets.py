@@ -4,7 +4,7 @@ service, `alex experiment paper` and the in-process experiment take one by name
 
 - `consistent` (the default): boxes that start small, grow by AVT steps but never over a
   remembered demonstration of another action, decided by the agents that bound every live
-  sensor; named for its consistent boxes (``AlexConfig.boxes``).
+  sensor; named for its consistent teaching: exclusive boxes (``AlexConfig.boxes``).
 - `memory`: small boxes grown by small steps with the same deciders, so that ALEX acts
   as a nearest-neighbour memory of its demonstrations; named for that.
 - `spec`: the specification's defaults (``AlexConfig()``), whose boxes a person can read;
@@ -27,7 +27,7 @@ CONSISTENT = AlexConfig(
     fallback="nearest-all",
     deciders="most-bounded",
     covers="deciders",
-    boxes="consistent",
+    boxes="exclusive",
 )
 LEARNERS: dict[str, AlexConfig] = {"spec": SPEC, "memory": MEMORY, "consistent": CONSISTENT}
 DEFAULT_LEARNER = "consistent"

@@ -13,14 +13,15 @@ lose the last steps (FULL would add an fsync per step).
 The store reads the learner through its read-only views (``Alex.signal_table``,
 ``agent_table``, ``demo_window``) and restores it through ``Alex._restore``.
 
-The setup records ``config_version`` (2: the fields of today's AlexConfig). A config
-written before (no ``config_version``) is read with :func:`legacy_config`: a field since
-removed is accepted when its stored value is the behaviour that remains (``winner``:
-'utility'; ``consistency_demos``: 'seen', or any value when ``boxes`` is not 'consistent',
+The setup records ``config_version`` (3: the fields and values of today's AlexConfig). A
+config written before is read with :func:`legacy_config`. Version 2 and older called
+``boxes='exclusive'`` 'consistent'. Version 1 (no ``config_version``) also had fields since
+removed: one is accepted when its stored value is the behaviour that remains (``winner``:
+'utility'; ``consistency_demos``: 'seen', or any value when ``boxes`` is not 'exclusive',
 where it had no effect; ``fallback_k``: any value, as it only sized the removed 'vote'
 fallback), and refused otherwise with a ValueError naming the field. A stored config
-written before ``consistency_demos`` existed meant 'all', so one with
-``boxes='consistent'`` is refused.
+written before ``consistency_demos`` existed meant 'all', so one with exclusive boxes is
+refused.
 """
 
 from __future__ import annotations
@@ -42,7 +43,8 @@ if TYPE_CHECKING:
     from .learner import Alex
 
 FORMAT = "alex-store/1"
-CONFIG_VERSION = 2  # 1 (unrecorded): with winner, fallback_k, consistency_demos
+# 1 (unrecorded): with winner, fallback_k, consistency_demos; 2: boxes "consistent"
+CONFIG_VERSION = 3
 _SCHEMA = """
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
 CREATE TABLE IF NOT EXISTS signals (col INTEGER PRIMARY KEY, id TEXT NOT NULL UNIQUE,
@@ -186,10 +188,15 @@ def _restore(conn: sqlite3.Connection, alex: Alex, config: AlexConfig) -> None:
     alex._restore(config, signals, agents, demos, state)
 
 
-def legacy_config(d: dict[str, Any]) -> AlexConfig:
-    """The AlexConfig of a config dict stored before ``config_version`` 2, fields removed
-    since accepted or refused as the module docstring says."""
+def legacy_config(d: dict[str, Any], version: int = 1) -> AlexConfig:
+    """The AlexConfig of a config dict stored at an older ``config_version``, fields and
+    values renamed or removed since mapped, accepted or refused as the module docstring
+    says."""
     d = dict(d)
+    if d.get("boxes") == "consistent":
+        d["boxes"] = "exclusive"
+    if version >= 2:
+        return AlexConfig.from_dict(d)
     winner = d.pop("winner", "utility")
     if winner != "utility":
         raise ValueError(
@@ -198,10 +205,10 @@ def legacy_config(d: dict[str, Any]) -> AlexConfig:
         )
     d.pop("fallback_k", None)
     demos = d.pop("consistency_demos", "all")
-    if demos != "seen" and d.get("boxes") == "consistent":
+    if demos != "seen" and d.get("boxes") == "exclusive":
         raise ValueError(
             f"the stored config has consistency_demos={demos!r} with "
-            "boxes='consistent', a removed variant (only 'seen' remains)"
+            "exclusive boxes, a removed variant (only 'seen' remains)"
         )
     if d.get("fallback") in ("vote", "hold"):
         raise ValueError(
@@ -221,8 +228,8 @@ def _read_setup(conn: sqlite3.Connection) -> tuple[tuple[float, float], AlexConf
     version = setup.get("config_version", 1)
     if version == CONFIG_VERSION:
         config = AlexConfig.from_dict(setup["config"])
-    elif version == 1:
-        config = legacy_config(setup["config"])
+    elif version in (1, 2):
+        config = legacy_config(setup["config"], version)
     else:
         raise ValueError(f"unknown stored config version {version!r}")
     return tuple(setup["action_range"]), config

@@ -36,7 +36,7 @@ CHILD = textwrap.dedent(
 CONFIGS = {
     "spec": AlexConfig(),
     "consistent": AlexConfig(
-        boxes="consistent", creation_radius=0.05, demo_window=20, consistency_window=60
+        boxes="exclusive", creation_radius=0.05, demo_window=20, consistency_window=60
     ),
 }
 

@@ -99,7 +99,7 @@ def test_covers_deciders_changes_nothing_when_every_agent_decides():
 
 def test_store_keeps_the_variant_fields(tmp_path):
     cfg = AlexConfig(
-        fallback="nearest-all", deciders="most-bounded", covers="deciders", boxes="consistent"
+        fallback="nearest-all", deciders="most-bounded", covers="deciders", boxes="exclusive"
     )
     alex = Alex((-1, 1), cfg, store=tmp_path / "s.db")
     alex.step({"a": 0.1}, 1.0)
@@ -118,7 +118,7 @@ def test_the_learner_settings_name_a_preset_and_set_fields_on_top_or_say_what_is
     # fields on top of the preset; the rest stay the preset's
     cfg = learner_config('{"initial_capacity": 96}')
     assert cfg == dataclasses.replace(LEARNERS[DEFAULT_LEARNER], initial_capacity=96)
-    assert cfg.boxes == "consistent"
+    assert cfg.boxes == "exclusive"
     # a full config (what the experiment runner passes) is taken whole, whatever the preset
     for name, preset in LEARNERS.items():
         assert learner_config(AlexConfig().to_json(), name) == AlexConfig()
@@ -212,7 +212,7 @@ def test_the_deciders_fast_paths_equal_their_definitions():
             assert np.array_equal(decide.restrict(a, b, agents.n), np.intersect1d(a, b))
 
 
-@pytest.mark.parametrize("boxes", ["spec", "consistent"])
+@pytest.mark.parametrize("boxes", ["spec", "exclusive"])
 def test_with_covers_deciders_every_demonstration_is_then_acted_on_as_taught(boxes):
     """After each taught tick, the same observation silently gets the taught action from a
     valid agent, also while reductions destroy agents and after a sensor joins; with
@@ -294,8 +294,8 @@ def test_a_store_with_a_removed_field_of_the_remaining_behaviour_loads(tmp_path,
     [
         (AlexConfig(), {"winner": "specific"}, "winner"),
         (AlexConfig(), {"fallback": "vote", "fallback_k": 3}, "fallback"),
-        (AlexConfig(boxes="consistent"), {"consistency_demos": "all"}, "consistency_demos"),
-        (AlexConfig(boxes="consistent"), {"consistency_demos": None}, "consistency_demos"),
+        (AlexConfig(boxes="exclusive"), {"consistency_demos": "all"}, "consistency_demos"),
+        (AlexConfig(boxes="exclusive"), {"consistency_demos": None}, "consistency_demos"),
     ],
 )
 def test_a_store_with_a_removed_variant_is_refused_naming_the_field(
@@ -307,3 +307,23 @@ def test_a_store_with_a_removed_variant_is_refused_naming_the_field(
         Alex.load(tmp_path / "s.db")
     with pytest.raises(ValueError, match=field):
         Alex((-1, 1), store=tmp_path / "s.db")
+
+
+@pytest.mark.parametrize("version", [1, 2])
+def test_a_store_that_called_exclusive_boxes_consistent_loads_as_exclusive(tmp_path, version):
+    import json
+    import sqlite3
+
+    from alex_agent.presets import CONSISTENT as cfg
+
+    _write_store(tmp_path / "s.db", cfg)
+    with sqlite3.connect(tmp_path / "s.db") as conn:
+        setup = json.loads(conn.execute("SELECT value FROM meta WHERE key='setup'").fetchone()[0])
+        setup["config"]["boxes"] = "consistent"
+        if version == 1:
+            del setup["config_version"]
+            setup["config"]["consistency_demos"] = "seen"
+        else:
+            setup["config_version"] = 2
+        conn.execute("UPDATE meta SET value=? WHERE key='setup'", (json.dumps(setup),))
+    assert Alex.load(tmp_path / "s.db").config == cfg

@@ -213,7 +213,7 @@ def test_a_trial_of_the_hinged_door_is_refused_saying_why():
         "end": "stuck",
     }
     assert Trial.model_validate({**record, "door_max_opening": 0.6}).door_max_opening == 0.6
-    with pytest.raises(ValidationError, match="before the door slid"):
+    with pytest.raises(ValidationError, match="when the door was hinged"):
         Trial.model_validate({**record, "door_max_angle": 1.5})
 
 

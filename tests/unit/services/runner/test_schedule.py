@@ -86,7 +86,7 @@ def test_every_learner_choice_reaches_the_services_unchanged(name):
     args = build_parser().parse_args(["experiment", "paper", "--learner", name])
     config = paper_config(args).learner
     assert config == LEARNERS[name]
-    assert (config.boxes == "consistent") == (name == "consistent")
+    assert (config.boxes == "exclusive") == (name == "consistent")
     # the runner hands it to every ALEX service as ALEX_LEARNER_CONFIG (JSON)
     assert learner_config(config.to_json()) == config
 

@@ -1,4 +1,4 @@
-"""AlexConfig.boxes='consistent': no box grows over a remembered demonstration of another
+"""AlexConfig.boxes='exclusive': no box grows over a remembered demonstration of another
 action; the spec's boxes do (the defaults are unchanged)."""
 
 import numpy as np
@@ -7,7 +7,7 @@ import pytest
 from alex_agent import Alex, AlexConfig
 from alex_agent.window import DemoWindow
 
-CONSISTENT = AlexConfig(boxes="consistent")
+CONSISTENT = AlexConfig(boxes="exclusive")
 
 
 def _boxes_on_a(alex: Alex) -> list[tuple[float, float, float]]:
@@ -34,7 +34,7 @@ def _other_action_inside(alex: Alex, demos) -> int:
 def test_a_consistent_learner_remembers_the_longer_of_its_two_windows():
     assert AlexConfig(consistency_window=3000).window_capacity == AlexConfig().demo_window
     assert CONSISTENT.window_capacity == CONSISTENT.consistency_window
-    assert AlexConfig(boxes="consistent", demo_window=3000).window_capacity == 3000
+    assert AlexConfig(boxes="exclusive", demo_window=3000).window_capacity == 3000
 
 
 def test_a_new_box_shrinks_until_it_holds_no_demonstration_of_another_action():
@@ -52,9 +52,9 @@ def test_an_expansion_over_a_demonstration_of_another_action_becomes_a_creation(
     demos = [(2.0, 1.0), (3.0, -1.0), (3.8, 1.0)]  # 3.8: past the first box, in its reach
     spec = _teach(AlexConfig(**small), demos)
     assert spec.n_agents == 2 and _other_action_inside(spec, demos) == 1  # grew over 3.0
-    alex = _teach(AlexConfig(boxes="consistent", **small), demos)
+    alex = _teach(AlexConfig(boxes="exclusive", **small), demos)
     assert alex.n_agents == 3 and _other_action_inside(alex, demos) == 0
-    before = _teach(AlexConfig(boxes="consistent", **small), demos[:2])
+    before = _teach(AlexConfig(boxes="exclusive", **small), demos[:2])
     first = alex.snapshot().agents[0]
     assert first.bounds == before.snapshot().agents[0].bounds  # bounds and steps undone
     now, then = alex.agent_table, before.agent_table
@@ -73,7 +73,7 @@ def test_an_expansion_that_holds_nothing_of_another_action_still_grows_the_box()
 
 
 def test_it_remembers_further_back_than_the_demo_window():
-    cfg = AlexConfig(boxes="consistent", demo_window=5, consistency_window=50)
+    cfg = AlexConfig(boxes="exclusive", demo_window=5, consistency_window=50)
     demos = [(1.0, -1.0)] + [(9.0, 1.0)] * 20 + [(1.5, 1.0)]
     alex = _teach(cfg, demos)
     assert alex.demo_window.count == 22
@@ -82,7 +82,7 @@ def test_it_remembers_further_back_than_the_demo_window():
 
 
 def test_it_forgets_past_the_consistency_window_even_with_a_longer_demo_window():
-    cfg = AlexConfig(boxes="consistent", demo_window=50, consistency_window=5)
+    cfg = AlexConfig(boxes="exclusive", demo_window=50, consistency_window=5)
     demos = [(1.0, -1.0)] + [(9.0, 1.0)] * 20 + [(1.5, 1.0)]
     alex = _teach(cfg, demos)
     assert alex.demo_window.count == 22  # kept for the diagnostics, not for the boxes
@@ -103,7 +103,7 @@ def test_recent_returns_the_last_k_pushes():
 def test_a_consistent_learner_reopens_with_its_whole_window(tmp_path, explicit):
     """Reopened with its config or without one (a service with no learner setting),
     the window has the stored config's size, wrapped as it was."""
-    cfg = AlexConfig(boxes="consistent", demo_window=3, consistency_window=10)
+    cfg = AlexConfig(boxes="exclusive", demo_window=3, consistency_window=10)
     alex = Alex((-1, 1), cfg, store=tmp_path / "s.db")
     alex.declare_signal("a", 0, 10)
     rng = np.random.default_rng(0)
@@ -141,7 +141,7 @@ def test_a_box_may_hold_a_demonstration_that_did_not_see_a_signal_it_bounds():
 def test_no_box_holds_a_demonstration_of_another_action_that_saw_its_signals():
     """A random teaching with b joining half-way: every box, checked against every
     remembered demonstration of another action that saw each signal it bounds."""
-    alex = Alex((-1, 1), AlexConfig(boxes="consistent", creation_radius=0.1, avt_initial_step=0.05))
+    alex = Alex((-1, 1), AlexConfig(boxes="exclusive", creation_radius=0.1, avt_initial_step=0.05))
     alex.declare_signal("a", 0, 1)
     rng = np.random.default_rng(5)
     demos = []
