@@ -59,6 +59,7 @@ test-integration: $(STAMP)  ## integration tests only (a real router on loopback
 bench: $(STAMP)  ## the learner's and the bus's benchmarks
 	$(PY) -m benchmarks.bench_alex
 	$(PY) -m benchmarks.bench_lockstep
+	$(PY) -m benchmarks.bench_system
 
 lint: $(STAMP)  ## ruff check, ruff format --check, mypy on the contract, platform and learner
 	$(VENV)/bin/ruff check .

@@ -45,13 +45,34 @@ def populate_random(
     ``actions``, random utility), then fill the demonstration window with points drawn
     inside random agents (labelled with that agent's action). Returns the signal ids."""
     ids = signal_ids(n_signals)
-    for sid in ids:
-        alex.declare_signal(sid, min=0.0, max=1.0)
+    populate_boxes(alex, n_agents, dict.fromkeys(ids, (0.0, 1.0)), rng, actions, half_width)
+    for _ in range(alex.config.demo_window if demos is None else demos):
+        x, action = point_inside(alex, rng)
+        alex._remember(x, np.ones(n_signals, bool), action)
+    alex._flush()
+    return ids
+
+
+def populate_boxes(
+    alex: Alex,
+    n_agents: int,
+    signals: dict[str, tuple[float, float]],
+    rng: np.random.Generator,
+    actions: tuple[float, ...],
+    half_width: tuple[float, float] = (0.05, 0.3),
+) -> None:
+    """Declare ``signals`` (id -> declared range) and add ``n_agents`` agents bounding every
+    one: random centres in the range, half widths of ``half_width`` of its span, a random
+    action among ``actions`` and a random utility; no demonstrations."""
+    for sid, (lo, hi) in signals.items():
+        alex.declare_signal(sid, min=lo, max=hi)
+    base = np.array([lo for lo, _ in signals.values()])
+    span = np.array([hi - lo for lo, hi in signals.values()])
     cfg = alex.config
     alex._reserve(2 * (alex.n_agents + n_agents))
-    centre = rng.random((n_agents, n_signals))
-    half = rng.uniform(*half_width, size=(n_agents, n_signals))
-    step = np.full(n_signals, cfg.avt_initial_step)
+    centre = base + rng.random((n_agents, len(signals))) * span
+    half = rng.uniform(*half_width, size=(n_agents, len(signals))) * span
+    step = np.full(len(signals), cfg.avt_initial_step)
     for a in range(n_agents):
         action, utility = float(rng.choice(actions)), float(rng.uniform(0.2, 1.0))
         alex._insert_agent(
@@ -64,12 +85,7 @@ def populate_random(
             n_valid=int(rng.integers(0, 50)),
         )
     alex.counters.agents_created += n_agents
-    present = np.ones(n_signals, bool)
-    for _ in range(cfg.demo_window if demos is None else demos):
-        x, action = point_inside(alex, rng)
-        alex._remember(x, present, action)
     alex._flush()
-    return ids
 
 
 def point_inside(alex: Alex, rng: np.random.Generator) -> tuple[np.ndarray, float]:
