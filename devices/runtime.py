@@ -1,11 +1,11 @@
 """The device runtime: everything a device needs on the bus, so device classes stay tiny.
 
-For every device: a liveliness token `<prefix>/device/<id>`, a `describe` and a
-`stats` queryable. For a sensor: read raw readings (or run self-timed) and publish
-each signal on `<prefix>/signal/<id>/<name>`. For an effector: take actions from its
-ALEX instance on `<prefix>/action/<id>`, or, while no ALEX instance is attached
-(liveliness `<prefix>/learner/<id>`), the tutor's commands directly; clamp; forward
-them to the world on `<prefix>/world/command/<id>`; apply the safe default when
+For every device: a liveliness token `<prefix>/device/<id>`, a `describe` and a `stats`
+queryable. For a sensor: read raw readings (or run self-timed) and publish all its
+signals of a tick in one `DeviceSample` on `<prefix>/signal/<id>`. For an effector: take
+actions from its ALEX instance on `<prefix>/action/<id>`, or, while no ALEX instance is
+attached (liveliness `<prefix>/learner/<id>`), the tutor's commands directly; clamp;
+forward them to the world on `<prefix>/world/command/<id>`; apply the safe default when
 commands go stale (watchdog). Malformed messages are rejected, counted and logged.
 """
 
@@ -25,7 +25,7 @@ from schemas.base import MessageError, WireModel
 from schemas.devices import DeviceStats
 from schemas.frames import decode_frame
 from schemas.keyspace import decode, encode, key
-from schemas.signals import SignalSample
+from schemas.signals import DeviceSample
 from schemas.world import PhysicsCommand
 
 log = logging.getLogger(__name__)
@@ -125,10 +125,14 @@ class DeviceRunner:
             tick += 1
 
     def publish_signals(self, values, tick: int, sim_time: float) -> None:
-        """Publish one tick of a sensor's values; a bad value is a device bug: logged."""
+        """Publish one tick of a sensor's values as one sample, in the order of its
+        description. A missing or bad value is a device bug: logged, and left out of the
+        sample (the learners take that signal as absent for the tick); the sample goes
+        out all the same, so the learners' barrier does not wait for it."""
         with self._lock:
             self._seq += 1
             seq = self._seq
+        good: dict[str, float] = {}
         for spec in self.description.signals:
             value = values.get(spec.name)
             if value is None or not math.isfinite(value):
@@ -136,13 +140,12 @@ class DeviceRunner:
                     "sensor %s produced %r for %s; not published", self.device.id, value, spec.name
                 )
                 continue
-            sample = SignalSample(value=float(value), tick=tick, sim_time=sim_time, seq=seq)
-            publish(
-                self.bus,
-                self._key("signal/{device}/{name}", device=self.device.id, name=spec.name),
-                sample,
-            )
-            self.published.add()
+            good[spec.name] = float(value)
+        sample = DeviceSample(
+            device=self.device.id, tick=tick, sim_time=sim_time, seq=seq, values=good
+        )
+        publish(self.bus, self._key("signal/{device}", device=self.device.id), sample)
+        self.published.add()
 
     # effectors -------------------------------------------------------------
 

@@ -19,7 +19,7 @@ from schemas.base import MessageError, WireModel
 from schemas.devices import DeviceDescription, DeviceStats
 from schemas.learner import AmbiguitiesReply, ContextsReply, LearnerStats, RelevanceReply
 from schemas.run import TutorControl, TutorStatus
-from schemas.signals import SignalSample
+from schemas.signals import DeviceSample
 from schemas.world import (
     PhysicsCommand,
     RoverReadings,
@@ -48,6 +48,10 @@ class KeySpec:
     summary: str
     max_bytes: int = MAX_MESSAGE_BYTES
     query_model: type[WireModel] | None = None
+    key_fields: tuple[str, ...] = ()
+    """Placeholders of the key that the payload repeats in a field of the same name:
+    `decode` rejects a payload whose field names another key's part (a device
+    publishing on another device's key, or a sample copied to the wrong key)."""
 
 
 KEYSPACE: tuple[KeySpec, ...] = (
@@ -67,11 +71,12 @@ KEYSPACE: tuple[KeySpec, ...] = (
         "received, rejected, published and applied counters",
     ),
     KeySpec(
-        "signal/{device}/{name}",
-        SignalSample,
+        "signal/{device}",
+        DeviceSample,
         "put",
         "sensor devices",
-        "one signal sample: value, tick, sim time, seq",
+        "one tick of one sensor: device, tick, sim time, seq, values by signal name",
+        key_fields=("device",),
     ),
     KeySpec("tutor/{effector}", TutorAction, "put", "tutor", "the demonstrated action"),
     KeySpec("tutor/{effector}", None, "liveliness", "tutor", "a tutor is present"),
@@ -174,7 +179,7 @@ KEYSPACE: tuple[KeySpec, ...] = (
 
 
 def key(pattern: str, prefix: str = DEFAULT_PREFIX, **parts: str) -> str:
-    """Build a concrete key: `key("signal/{device}/{name}", device="distance", name="range")`."""
+    """Build a concrete key: `key("signal/{device}", device="distance")`."""
     try:
         return f"{prefix}/{pattern.format(**parts)}"
     except KeyError as err:
@@ -188,8 +193,8 @@ def _matchers(prefix: str) -> tuple[tuple[re.Pattern[str], KeySpec], ...]:
         if spec.model is None and spec.use != "put":
             continue
         body = re.sub(
-            r"\{[a-z_]+\}",
-            r"[^/]+",
+            r"\{([a-z_]+)\}",
+            r"(?P<\1>[^/]+)",
             re.escape(spec.pattern).replace(r"\{", "{").replace(r"\}", "}"),
         )
         out.append((re.compile(f"^{re.escape(prefix)}/{body}$"), spec))
@@ -197,12 +202,17 @@ def _matchers(prefix: str) -> tuple[tuple[re.Pattern[str], KeySpec], ...]:
 
 
 @lru_cache(maxsize=1024)  # a live system uses a few dozen keys; each message asks again
+def _match(key_expr: str, prefix: str) -> tuple[KeySpec, tuple[tuple[str, str], ...]]:
+    for regex, spec in _matchers(prefix):
+        found = regex.match(key_expr)
+        if found:
+            return spec, tuple(found.groupdict().items())
+    raise MessageError(f"no message is defined for key {key_expr!r}")
+
+
 def spec_for(key_expr: str, prefix: str = DEFAULT_PREFIX) -> KeySpec:
     """The table row whose model governs payloads on this concrete key."""
-    for regex, spec in _matchers(prefix):
-        if regex.match(key_expr):
-            return spec
-    raise MessageError(f"no message is defined for key {key_expr!r}")
+    return _match(key_expr, prefix)[0]
 
 
 def encode(message: WireModel) -> bytes:
@@ -218,18 +228,25 @@ def decode(
 ) -> WireModel:
     """Check and parse a payload against the model of its key (or `model` if given,
     e.g. the query model of a queryable). Raises `MessageError` on anything wrong."""
-    spec = spec_for(key_expr, prefix)
+    spec, parts = _match(key_expr, prefix)
     model = model or spec.model
     if model is None:
         raise MessageError(f"key {key_expr!r} carries raw bytes, not JSON")
     if len(payload) > spec.max_bytes:
         raise MessageError(f"{len(payload)} bytes on {key_expr!r} exceed {spec.max_bytes}")
     try:
-        return model.model_validate_json(payload)
+        message = model.model_validate_json(payload)
     except ValidationError as err:
         first = err.errors()[0]
         where = ".".join(str(p) for p in first.get("loc", ())) or "payload"
         raise MessageError(f"{model.__name__} on {key_expr!r}: {where}: {first['msg']}") from err
+    for name, part in parts:
+        if name in spec.key_fields and getattr(message, name) != part:
+            raise MessageError(
+                f"{model.__name__} on {key_expr!r}: {name} {getattr(message, name)!r} "
+                f"is not the key's {part!r}"
+            )
+    return message
 
 
 def all_models() -> dict[str, type[WireModel]]:

@@ -1,4 +1,5 @@
-"""`alex watch` / `alex demo`: show devices joining and leaving, and their signal rates."""
+"""`alex watch` / `alex demo`: show devices joining and leaving, and their sample rates
+(one sample per sensor device and tick, carrying all its signals)."""
 
 from __future__ import annotations
 
@@ -41,12 +42,12 @@ def watch_bus(bus: Bus, prefix: str, stop: threading.Event, print_every_s: float
         else:
             print(f"- device {device:<12} left", flush=True)
 
-    def on_signal(message: Message) -> None:
+    def on_sample(message: Message) -> None:
         with lock:
-            tally[message.key.split("/")[-2]] += 1
+            tally[message.key.rsplit("/", 1)[-1]] += 1
 
     bus.subscribe_liveliness(f"{prefix}/device/*", on_device, history=True)
-    bus.subscribe(f"{prefix}/signal/**", on_signal)
+    bus.subscribe(f"{prefix}/signal/*", on_sample)
     last = time.monotonic()
     while not stop.wait(0.2):
         if time.monotonic() - last >= print_every_s:
@@ -60,7 +61,7 @@ def watch_bus(bus: Bus, prefix: str, stop: threading.Event, print_every_s: float
                 )
                 tally.clear()
             last = time.monotonic()
-            print(f"  signal samples: {rates}", flush=True)
+            print(f"  device samples: {rates}", flush=True)
 
 
 def watch(duration_s: float | None = None) -> int:

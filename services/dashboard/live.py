@@ -65,7 +65,7 @@ class LiveView:
         self._png: tuple[tuple, bytes] | None = None  # (the frame, its PNG), made on demand
         p = prefix
         self._handles = [
-            subscribe_typed(bus, f"{p}/signal/**", self._on_signal, self.rejections, prefix=p),
+            subscribe_typed(bus, f"{p}/signal/*", self._on_sample, self.rejections, prefix=p),
             subscribe_typed(bus, f"{p}/action/*", self._on_action, self.rejections, prefix=p),
             subscribe_typed(bus, f"{p}/tutor/*", self._on_tutor, self.rejections, prefix=p),
             subscribe_typed(bus, key("world/truth", p), self._on_truth, self.rejections, prefix=p),
@@ -81,12 +81,14 @@ class LiveView:
     def _tail(self, key_expr: str, part: str) -> str:
         return key_expr[len(f"{self.prefix}/{part}/") :]
 
-    def _on_signal(self, key_expr: str, sample) -> None:
+    def _on_sample(self, _key: str, sample) -> None:
+        """A device's sample replaces its signals on the page: one it lacks is absent."""
         with self._lock:
-            self._signals[self._tail(key_expr, "signal")] = {
-                "value": sample.value,
-                "tick": sample.tick,
-            }
+            for name in [n for n in self._signals if n.split("/")[0] == sample.device]:
+                if name.split("/", 1)[1] not in sample.values:
+                    del self._signals[name]
+            for name, value in sample.values.items():
+                self._signals[f"{sample.device}/{name}"] = {"value": value, "tick": sample.tick}
 
     def _on_action(self, key_expr: str, action) -> None:
         with self._lock:

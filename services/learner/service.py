@@ -1,16 +1,21 @@
 """The ALEX service: one learner for one effector, on the bus.
 
-It sees every signal (`signal/**`) with no semantics, learns which devices exist from
-liveliness (with history) and their ranges from `describe`, hears the tutor on
-`tutor/<effector>`, and publishes one `action/<effector>` per tick: the tutor's action
-while the tutor speaks (a demonstration: the learner adapts), its own proposal while
-the tutor is silent. A sensor that joins is used from its first sample; one that
-leaves is ignored. Inspection queryables: `learner/<effector>/{contexts, ambiguities,
-relevance, stats}`. The bus is passed in; this module has no Zenoh in it.
+It sees every signal with no semantics (one `DeviceSample` per sensor and tick on
+`signal/<device>`, each value by its id `<device>/<name>`), learns which devices exist
+from liveliness (with history) and their signals and ranges from `describe`, hears the
+tutor on `tutor/<effector>`, and publishes one `action/<effector>` per tick: the tutor's
+action while the tutor speaks (a demonstration: the learner adapts), its own proposal
+while the tutor is silent. A sensor that joins is used from its first sample after its
+description (one before it is dropped: its names cannot be checked yet); one that leaves
+is ignored. A sample naming a signal its device does not declare is rejected whole
+(counted and logged); a declared signal missing from a sample is absent from that tick's
+observation, and from the latest values until a sample carries it again. Inspection
+queryables: `learner/<effector>/{contexts, ambiguities, relevance, stats}`. The bus is
+passed in; this module has no Zenoh in it.
 
-Lock-step: act on tick N once every live sensor (from its first sample on) and the
-tutor (when present) have delivered tick N (`TickBarrier`), on the values read at
-tick N. Real time: act at `rate_hz` on the latest values.
+Lock-step: act on tick N once every live, described sensor device and the tutor (when
+present) have delivered tick N (`TickBarrier`), on the values read at tick N. Real time:
+act at `rate_hz` on the latest values.
 A human tutor's message (no tick) counts for the ticks that follow it for
 `human_hold_s`, so a person can take over at any moment, also in lock-step.
 """
@@ -27,7 +32,7 @@ from alex_platform.bus import Bus
 from alex_platform.discovery import describe
 from alex_platform.messaging import Rejections, publish, subscribe_typed
 from schemas.actions import Action, TutorAction
-from schemas.base import WireModel
+from schemas.base import MessageError, WireModel
 from schemas.keyspace import encode, key
 from schemas.learner import (
     AmbiguitiesReply,
@@ -35,7 +40,7 @@ from schemas.learner import (
     LearnerStats,
     RelevanceReply,
 )
-from schemas.signals import SignalSample
+from schemas.signals import DeviceSample
 from services.learner.replies import ambiguities_reply, contexts_reply, relevance_reply
 from services.learner.tick_barrier import TickBarrier
 
@@ -62,6 +67,7 @@ class LearnerService:
         self.rejections = Rejections(log)
         self.alive: set[str] = set()  # devices whose liveliness token is up
         self.sensors: dict[str, tuple[str, ...]] = {}  # live device -> its signal ids
+        self._names: dict[str, frozenset[str]] = {}  # live device -> its signal names
         self.latest: dict[str, float] = {}
         self.latest_tick = -1
         self.human: tuple[float, float] | None = None  # (value, monotonic time)
@@ -75,7 +81,7 @@ class LearnerService:
 
     def start(self) -> LearnerService:
         subscribe_typed(
-            self.bus, self._key("signal/**"), self._on_signal, self.rejections, prefix=self.prefix
+            self.bus, self._key("signal/*"), self._on_sample, self.rejections, prefix=self.prefix
         )
         subscribe_typed(
             self.bus,
@@ -151,9 +157,10 @@ class LearnerService:
         with self._cond:
             self.alive.discard(device)
             gone = self.sensors.pop(device, ())
+            self._names.pop(device, None)
             for signal_id in gone:
                 self.latest.pop(signal_id, None)
-            self.barrier.forget(gone)
+            self.barrier.forget((device,))
             self._cond.notify_all()
         if gone:
             log.info("sensor %s left: %s ignored from now on", device, ", ".join(gone))
@@ -179,21 +186,37 @@ class LearnerService:
             if device not in self.alive:
                 return  # it left while we asked
             self.sensors[device] = ids
-            self.barrier.expect(ids)
+            self._names[device] = frozenset(s.name for s in description.signals)
+            self.barrier.expect((device,))
             self._cond.notify_all()
         log.info("sensor %s joined: %s", device, ", ".join(ids))
 
-    def _on_signal(self, signal_key: str, sample: WireModel) -> None:
-        assert isinstance(sample, SignalSample)
-        signal_id = signal_key.removeprefix(f"{self.prefix}/signal/")
+    def _on_sample(self, sample_key: str, sample: WireModel) -> None:
+        assert isinstance(sample, DeviceSample)
+        device = sample.device  # the key's own (`decode` checks it)
         with self._cond:
-            if signal_id.split("/", 1)[0] not in self.alive:
-                return  # a late sample of a device that left (or never announced itself)
-            self.latest[signal_id] = sample.value
-            self.latest_tick = max(self.latest_tick, sample.tick)
-            self.barrier.sample(signal_id, sample.tick, sample.value)
-            if self.clock != "lockstep" or self.barrier.due():
-                self._cond.notify_all()  # only then: a wake-up per sample costs CPU
+            names = self._names.get(device)
+            if names is None or device not in self.alive:
+                # a late sample of a device that left, or one not (yet) described as a
+                # sensor: nothing to check its names against
+                return
+            unknown = sample.values.keys() - names
+            if not unknown:
+                values = sample.signal_ids()
+                self.latest.update(values)
+                if len(values) < len(names):  # a declared signal missing: absent
+                    for signal_id in self.sensors[device]:
+                        if signal_id not in values:
+                            self.latest.pop(signal_id, None)
+                self.latest_tick = max(self.latest_tick, sample.tick)
+                self.barrier.sample(device, sample.tick, values)
+                if self.clock != "lockstep" or self.barrier.due():
+                    self._cond.notify_all()  # only then: a wake-up per sample costs CPU
+        if unknown:
+            self.rejections.reject(
+                sample_key,
+                MessageError(f"{device} declares no signal {', '.join(sorted(unknown))}"),
+            )
 
     def _on_tutor(self, _key: str, message: WireModel) -> None:
         assert isinstance(message, TutorAction)
@@ -233,7 +256,7 @@ class LearnerService:
                     )
                 self.late_signal_ticks += ready.signals_late
                 self.late_tutor_ticks += ready.tutor_late
-                self.act(ready.tick, ready.tutor_value, ready.values)
+                self.act(ready.tick, ready.tutor_value, ready.values, ready.devices)
             else:
                 next_at += period
                 stop.wait(max(0.0, next_at - time.monotonic()))
@@ -243,16 +266,26 @@ class LearnerService:
                 self.act(self.latest_tick, recent[0] if fresh else None)
 
     def act(
-        self, tick: int, tutor_value: float | None, values: dict[str, float] | None = None
+        self,
+        tick: int,
+        tutor_value: float | None,
+        values: dict[str, float] | None = None,
+        devices: frozenset[str] = frozenset(),
     ) -> Action | None:
         """One decision: learn from the tutor if it spoke, else exploit; publish it.
-        `values` are the samples of tick `tick`; a signal without one there counts with
-        its latest value (it was late, or the clock is real time)."""
+        `values` are the signals of tick `tick` from the `devices` whose sample of it
+        arrived: a signal such a sample lacks is absent; a device without a sample there
+        counts with its latest values (it was late, or the clock is real time)."""
+        values = values or {}
         with self._cond:
             observation = {
-                **self.latest,
-                **{k: v for k, v in (values or {}).items() if k.split("/", 1)[0] in self.alive},
+                k: values.get(k, v)
+                for k, v in self.latest.items()
+                if k in values or k.split("/", 1)[0] not in devices
             }
+            for k, v in values.items():  # a value whose latest is gone since
+                if k not in observation and k.split("/", 1)[0] in self.alive:
+                    observation[k] = v
             human = self.human
         if human is not None and time.monotonic() - human[1] <= self.human_hold_s:
             tutor_value = human[0]  # a person's takeover beats the virtual tutor

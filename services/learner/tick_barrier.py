@@ -1,16 +1,17 @@
 """Which tick an ALEX instance may act on, and what it saw then: the lock-step barrier.
 
-Samples arrive one signal at a time, tagged with the world tick; the barrier keeps
-each tick's values apart, so the learner observes exactly what the sensors read at
-tick N, not whatever arrived last. Tick N is ready when every expected signal (those
-of live, described sensors, each from the first tick that starts after it was
-described: a sensor that joins in the middle of a tick is not waited for on that tick)
-has delivered tick N and, if a tutor is present, the tutor's tick-N message has
-arrived. A missing signal is waited for `deadline_s`, a missing tutor message
-`tutor_deadline_s` (longer: a tutor that is present promises one message per tick, and
-a demonstration tick acted on without it would be an autonomous tick), both counted
-from tick N's first message. Older ticks are dropped once a newer one is acted on, so
-a learner never goes back in time; a tick more than `RESTART_GAP` behind the last one
+Samples arrive one device at a time (a sensor's every signal of a tick in one message),
+tagged with the world tick; the barrier keeps each tick's values apart, so the learner
+observes exactly what the sensors read at tick N, not whatever arrived last. Tick N is
+ready when every expected device (the live, described sensors, each from the first tick
+that starts after it was described: a sensor that joins in the middle of a tick is not
+waited for on that tick) has delivered its tick-N sample and, if a tutor is present, the
+tutor's tick-N message has arrived. A device's sample counts whole, with whichever
+signals it carries. A missing sample is waited for `deadline_s`, a missing tutor message
+`tutor_deadline_s` (longer: a tutor that is present promises one message per tick, and a
+demonstration tick acted on without it would be an autonomous tick), both counted from
+tick N's first message. Older ticks are dropped once a newer one is acted on, so a
+learner never goes back in time; a tick more than `RESTART_GAP` behind the last one
 acted on means the clock restarted (a new world), and the barrier follows it. At most
 `MAX_PENDING` ticks wait at once.
 """
@@ -24,19 +25,22 @@ from dataclasses import dataclass, field
 @dataclass
 class _Pending:
     first_seen: float
-    values: dict[str, float] = field(default_factory=dict)
+    values: dict[str, float] = field(default_factory=dict)  # signal id -> value
+    devices: set[str] = field(default_factory=set)  # whose sample of this tick arrived
     tutor: bool = False
     tutor_value: float | None = None
 
 
 @dataclass(frozen=True)
 class Ready:
-    """A tick to act on: its tutor value, the values read at that tick, what was late."""
+    """A tick to act on: its tutor value, the values read at that tick (by signal id),
+    the devices whose sample of that tick arrived, and what was late."""
 
     tick: int
     tutor_value: float | None
     values: dict[str, float]
-    signals_late: bool = False  # released by the deadline with expected signals missing
+    devices: frozenset[str] = frozenset()
+    signals_late: bool = False  # released by the deadline with expected devices missing
     tutor_late: bool = False  # released with the present tutor's message missing
 
 
@@ -48,7 +52,7 @@ class TickBarrier:
     def __init__(self, deadline_s: float = 0.5, tutor_deadline_s: float | None = None) -> None:
         self.deadline_s = deadline_s
         self.tutor_deadline_s = max(deadline_s, tutor_deadline_s or deadline_s)
-        self._since: dict[str, int] = {}  # expected signal -> the first tick it binds
+        self._since: dict[str, int] = {}  # expected device -> the first tick it binds
         self._newest = -1  # the newest tick any message named
         self.tutor_present = False
         self.done = -1
@@ -58,16 +62,16 @@ class TickBarrier:
     def expected(self) -> set[str]:
         return set(self._since)
 
-    def expect(self, signal_ids) -> None:
-        """Wait for these signals from the first tick that starts after this call: a
+    def expect(self, devices) -> None:
+        """Wait for these devices from the first tick that starts after this call: a
         sensor described in the middle of tick N joins at N + 1, one described while the
         world waits between ticks joins at the next tick."""
-        for signal_id in signal_ids:
-            self._since.setdefault(signal_id, self._newest + 1)
+        for device in devices:
+            self._since.setdefault(device, self._newest + 1)
 
-    def forget(self, signal_ids) -> None:
-        for signal_id in signal_ids:
-            self._since.pop(signal_id, None)
+    def forget(self, devices) -> None:
+        for device in devices:
+            self._since.pop(device, None)
 
     def _entry(self, tick: int) -> _Pending | None:
         if tick < self.done - RESTART_GAP:
@@ -86,10 +90,12 @@ class TickBarrier:
             entry = self._pending[tick] = _Pending(time.monotonic())
         return entry
 
-    def sample(self, signal_id: str, tick: int, value: float = 0.0) -> None:
+    def sample(self, device: str, tick: int, values: dict[str, float] | None = None) -> None:
+        """Device `device`'s sample of tick `tick`: its values by signal id."""
         entry = self._entry(tick)
         if entry is not None:
-            entry.values[signal_id] = value
+            entry.devices.add(device)
+            entry.values.update(values or {})
 
     def tutor(self, tick: int, value: float | None) -> None:
         entry = self._entry(tick)
@@ -97,13 +103,13 @@ class TickBarrier:
             entry.tutor, entry.tutor_value = True, value
 
     def _missing(self, tick: int, entry: _Pending) -> tuple[bool, bool]:
-        """Whether tick `tick` still lacks an expected signal, and the present tutor."""
-        signals = any(since <= tick and s not in entry.values for s, since in self._since.items())
+        """Whether tick `tick` still lacks an expected device, and the present tutor."""
+        signals = any(since <= tick and d not in entry.devices for d, since in self._since.items())
         return signals, self.tutor_present and not entry.tutor
 
     def due(self) -> bool:
         """Whether `next_ready` would release the oldest pending tick now, before any
-        deadline: it holds every expected signal and the present tutor's message."""
+        deadline: it holds every expected device and the present tutor's message."""
         if not self._pending:
             return False
         tick = min(self._pending)
@@ -124,7 +130,14 @@ class TickBarrier:
         self.done = tick
         for old in [t for t in self._pending if t <= tick]:
             del self._pending[old]
-        return Ready(tick, entry.tutor_value, entry.values, signals_missing, tutor_missing)
+        return Ready(
+            tick,
+            entry.tutor_value,
+            entry.values,
+            frozenset(entry.devices),
+            signals_missing,
+            tutor_missing,
+        )
 
     def wait_hint(self) -> float:
         """Seconds until the oldest pending tick's next deadline (a cap for condition waits)."""

@@ -10,7 +10,7 @@ from devices.runtime import DeviceRunner
 from schemas import decode, encode
 from schemas.actions import Action, TutorAction
 from schemas.devices import DeviceDescription, DeviceStats, SignalSpec
-from schemas.signals import SignalSample
+from schemas.signals import DeviceSample
 from schemas.world import PhysicsCommand, RoverReadings
 
 
@@ -47,17 +47,62 @@ def test_sensor_announces_describes_and_publishes(hub):
     assert client.alive("alex/device/*") == ["alex/device/ranger"]
     [reply] = client.get("alex/device/ranger/describe")
     assert decode(reply.key, reply.payload) == RangeSensor().describe()
-    samples = _collect(client, "alex/signal/**")
+    samples = _collect(client, "alex/signal/*")
     raw = RoverReadings(tick=7, sim_time=0.35, distance=1.25, wheel_left=0, wheel_right=0)
     client.put("alex/world/raw/rover", encode(raw))
-    assert samples == [SignalSample(value=1.25, tick=7, sim_time=0.35, seq=1)]
+    assert samples == [
+        DeviceSample(device="ranger", tick=7, sim_time=0.35, seq=1, values={"range": 1.25})
+    ]
+    runner.close()
+
+
+class Wheels(Sensor):
+    id = "wheels"
+    signals = (SignalSpec(name="left"), SignalSpec(name="right"), SignalSpec(name="slip"))
+    source = "rover"
+
+    def read(self, raw):
+        values = {"right": raw.wheel_right, "left": raw.wheel_left}
+        if raw.distance > 1.0:  # a reading the sensor cannot make: NaN, or nothing at all
+            values["slip"] = float("nan") if raw.distance > 1.5 else values.pop("left")
+        return values
+
+
+def test_sensor_publishes_one_sample_per_tick_with_every_signal(hub):
+    runner = DeviceRunner(Wheels(), hub.attach()).start()
+    client = hub.attach()
+    messages = []
+    client.subscribe("alex/**", lambda m: messages.append(m.key))
+    raw = RoverReadings(tick=2, sim_time=0.1, distance=0.5, wheel_left=3.0, wheel_right=-4.0)
+    samples = _collect(client, "alex/signal/*")
+    client.put("alex/world/raw/rover", encode(raw))
+    [sample] = samples
+    assert [m for m in messages if "/signal/" in m] == ["alex/signal/wheels"]
+    assert list(sample.values.items()) == [("left", 3.0), ("right", -4.0)]  # described order
+    assert runner.stats().published == 1
+    runner.close()
+
+
+def test_a_missing_or_non_finite_signal_is_left_out_of_the_sample(hub):
+    runner = DeviceRunner(Wheels(), hub.attach()).start()
+    client = hub.attach()
+    samples = _collect(client, "alex/signal/*")
+    for tick, distance in ((1, 1.2), (2, 1.8)):  # slip without left; then slip NaN
+        raw = RoverReadings(
+            tick=tick, sim_time=0.0, distance=distance, wheel_left=3.0, wheel_right=-4.0
+        )
+        client.put("alex/world/raw/rover", encode(raw))
+    assert [s.values for s in samples] == [
+        {"right": -4.0, "slip": 3.0},
+        {"left": 3.0, "right": -4.0},
+    ]
     runner.close()
 
 
 def test_sensor_rejects_malformed_raw_and_keeps_going(hub):
     runner = DeviceRunner(RangeSensor(), hub.attach()).start()
     client = hub.attach()
-    samples = _collect(client, "alex/signal/**")
+    samples = _collect(client, "alex/signal/*")
     for bad in (
         b"{",
         b'{"tick": 1}',
@@ -69,7 +114,7 @@ def test_sensor_rejects_malformed_raw_and_keeps_going(hub):
         encode(RoverReadings(tick=1, sim_time=0.0, distance=0.5, wheel_left=0, wheel_right=0)),
     )
     assert runner.stats().rejected == 3 and runner.stats().received == 4
-    assert [s.value for s in samples] == [0.5]
+    assert [s.values for s in samples] == [{"range": 0.5}]
     runner.close()
 
 

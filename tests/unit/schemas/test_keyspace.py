@@ -17,7 +17,7 @@ NESTED = {"alex.signal_spec", "alex.obstacle", "alex.pose"}
 ARCHITECTURE_KEYS = [  # the key space of architecture.md
     "device/{device}",
     "device/{device}/describe",
-    "signal/{device}/{name}",
+    "signal/{device}",
     "tutor/{effector}",
     "action/{effector}",
     "learner/{effector}",
@@ -57,7 +57,7 @@ def test_each_concrete_key_finds_its_row():
 
 
 def test_prefix_is_configurable():
-    assert spec_for("home/signal/camera/white_x", prefix="home").pattern == "signal/{device}/{name}"
+    assert spec_for("home/signal/camera", prefix="home").pattern == "signal/{device}"
 
 
 def test_exported_json_schemas_are_fresh():

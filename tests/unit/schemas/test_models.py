@@ -15,13 +15,23 @@ from schemas.actions import Action, TutorAction
 from schemas.devices import DeviceDescription, SignalSpec
 from schemas.frames import FrameHeader, decode_frame, encode_frame
 from schemas.keyspace import MAX_MESSAGE_BYTES
-from schemas.signals import SignalSample
+from schemas.signals import MAX_SIGNALS, DeviceSample
 from schemas.world import PhysicsCommand, RoverReadings, WorldControl, WorldTruth
 
-SIGNAL_KEY = "alex/signal/distance/range"
+SIGNAL_KEY = "alex/signal/distance"
 
 EXAMPLES = [
-    ("alex/signal/distance/range", SignalSample(value=0.8, tick=3, sim_time=0.15, seq=3)),
+    (
+        "alex/signal/distance",
+        DeviceSample(device="distance", tick=3, sim_time=0.15, seq=3, values={"range": 0.8}),
+    ),
+    (
+        "alex/signal/camera",
+        DeviceSample(
+            device="camera", tick=3, sim_time=0.15, seq=3, values={"white_x": 80.0, "white_y": -1.0}
+        ),
+    ),
+    ("alex/signal/camera", DeviceSample(device="camera", tick=4, sim_time=0.2, seq=4, values={})),
     ("alex/tutor/left-wheel", TutorAction(value=50.0, tick=3)),
     ("alex/tutor/left-wheel", TutorAction(value=None, tick=4)),
     (
@@ -73,7 +83,10 @@ def test_device_description_round_trip_and_rules():
 
 
 def _sample(**override) -> bytes:
-    body = {"value": 1.0, "tick": 1, "sim_time": 0.0, "seq": 0, **override}
+    """A distance sample; `value` is its one signal's (`range`) value."""
+    value = override.pop("value", 1.0)
+    body = {"device": "distance", "tick": 1, "sim_time": 0.0, "seq": 0, **override}
+    body.setdefault("values", {"range": value})
     return json.dumps(body, allow_nan=True).encode()
 
 
@@ -100,7 +113,9 @@ def test_wrong_type_rejected(bad):
 
 
 @given(
-    st.text(min_size=1, max_size=12).filter(lambda s: s not in {"value", "tick", "sim_time", "seq"})
+    st.text(min_size=1, max_size=12).filter(
+        lambda s: s not in {"device", "tick", "sim_time", "seq", "values"}
+    )
 )
 @settings(max_examples=40, deadline=None)
 def test_unknown_field_rejected(name):
@@ -119,7 +134,34 @@ def test_negative_tick_and_missing_field_rejected():
     with pytest.raises(MessageError, match="tick"):
         decode(SIGNAL_KEY, _sample(tick=-1))
     with pytest.raises(MessageError, match="seq"):
-        decode(SIGNAL_KEY, b'{"value": 1.0, "tick": 1, "sim_time": 0.0}')
+        decode(SIGNAL_KEY, b'{"device": "distance", "tick": 1, "sim_time": 0.0, "values": {}}')
+
+
+def test_device_sample_on_another_devices_key_rejected():
+    with pytest.raises(MessageError, match="not the key's 'distance'"):
+        decode(SIGNAL_KEY, _sample(device="camera"))
+    assert decode("alex/signal/camera", _sample(device="camera", values={})).device == "camera"
+
+
+@pytest.mark.parametrize("name", ["Range", "a/b", "", "1x", "x" * 64, "r ange"])
+def test_device_sample_bad_signal_name_rejected(name):
+    with pytest.raises(MessageError, match="values"):
+        decode(SIGNAL_KEY, _sample(values={name: 1.0}))
+
+
+def test_device_sample_values_bounded():
+    with pytest.raises(MessageError, match="values"):
+        decode(SIGNAL_KEY, _sample(value=1e300))
+    with pytest.raises(MessageError, match="values"):
+        decode(SIGNAL_KEY, _sample(values={"range": "1.0"}))  # strict: no strings
+    many = {f"s{i}": 0.0 for i in range(MAX_SIGNALS + 1)}
+    with pytest.raises(MessageError, match="values"):
+        decode(SIGNAL_KEY, _sample(values=many))
+
+
+def test_device_sample_signal_ids():
+    sample = DeviceSample(device="camera", tick=1, sim_time=0.0, seq=1, values={"white_x": 3.0})
+    assert sample.signal_ids() == {"camera/white_x": 3.0}
 
 
 def test_oversize_rejected_before_parsing():

@@ -14,7 +14,7 @@ from alex_platform.memory_bus import MemoryBus
 from schemas.actions import Action, TutorAction
 from schemas.keyspace import decode, encode
 from schemas.run import TutorStatus
-from schemas.signals import SignalSample
+from schemas.signals import DeviceSample
 from schemas.world import Obstacle, Pose, WorldLayout
 from services.dashboard.hand_tutor import HOLD_S, HandTutor, UnknownCommand
 from services.dashboard.live import LiveView
@@ -103,16 +103,26 @@ def layout(seed: int, episode: int) -> WorldLayout:
     )
 
 
-def sample(value: float, tick: int = 1) -> bytes:
-    return encode(SignalSample(value=value, tick=tick, sim_time=tick / 20, seq=tick))
+def sample(signal: str, value: float, tick: int = 1, **more: float) -> bytes:
+    """One device sample: `signal` is `<device>/<name>`; `more`, its other signals."""
+    device, name = signal.split("/")
+    return encode(
+        DeviceSample(
+            device=device, tick=tick, sim_time=tick / 20, seq=tick, values={name: value, **more}
+        )
+    )
 
 
 def test_signals_and_actions_show_and_bad_payloads_are_counted_not_shown():
     bus = MemoryBus()
     view = LiveView(bus)
-    bus.put("alex/signal/distance/range", sample(0.8, 3))
-    bus.put("alex/signal/distance/range", b'{"value": NaN, "tick": 4, "sim_time": 0, "seq": 4}')
-    bus.put("alex/signal/camera/white_x", b"not json")
+    bus.put("alex/signal/distance", sample("distance/range", 0.8, 3))
+    bus.put(
+        "alex/signal/distance",
+        b'{"device": "distance", "tick": 4, "sim_time": 0, "seq": 4, "values": {"range": NaN}}',
+    )
+    bus.put("alex/signal/camera", b"not json")
+    bus.put("alex/signal/camera", sample("distance/range", 0.1))  # on another device's key
     bus.put(
         "alex/action/left-wheel",
         encode(Action(value=100.0, origin="alex", agent_id=7, utility=0.5, tick=3)),
@@ -121,7 +131,7 @@ def test_signals_and_actions_show_and_bad_payloads_are_counted_not_shown():
     assert snap["signals"] == {"distance/range": {"value": 0.8, "tick": 3}}
     assert snap["actions"]["left-wheel"]["origin"] == "alex"
     assert snap["actions"]["left-wheel"]["agent_id"] == 7
-    assert snap["rejected"] == 2
+    assert snap["rejected"] == 3
     json.dumps(snap)  # JSON-ready as it is
 
 
@@ -130,13 +140,22 @@ def test_a_device_that_leaves_takes_its_signals_with_it():
     view = LiveView(bus)
     camera = bus.attach()
     token = camera.declare_token("alex/device/camera")
-    camera.put("alex/signal/camera/white_x", sample(80.0))
-    bus.put("alex/signal/distance/range", sample(1.0))
+    camera.put("alex/signal/camera", sample("camera/white_x", 80.0))
+    bus.put("alex/signal/distance", sample("distance/range", 1.0))
     assert view.snapshot()["devices"] == ["camera"]
     token.close()
     snap = view.snapshot()
     assert snap["devices"] == []
     assert list(snap["signals"]) == ["distance/range"]
+
+
+def test_a_signal_missing_from_a_devices_sample_leaves_the_panel():
+    bus = MemoryBus()
+    view = LiveView(bus)
+    bus.put("alex/signal/camera", sample("camera/white_x", 80.0, 1, white_y=60.0))
+    assert list(view.snapshot()["signals"]) == ["camera/white_x", "camera/white_y"]
+    bus.put("alex/signal/camera", sample("camera/white_y", 50.0, 2))
+    assert view.snapshot()["signals"] == {"camera/white_y": {"value": 50.0, "tick": 2}}
 
 
 def test_a_new_episode_clears_the_trail_and_a_late_view_asks_for_the_layout():

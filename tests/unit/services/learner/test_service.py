@@ -14,7 +14,7 @@ from schemas import decode, encode
 from schemas.actions import Action, TutorAction
 from schemas.devices import SignalSpec
 from schemas.learner import ContextsReply, LearnerStats
-from schemas.signals import SignalSample
+from schemas.signals import DeviceSample
 from services.learner.service import LearnerService
 
 
@@ -61,17 +61,23 @@ def _wait(predicate, timeout: float = 5.0) -> None:
     raise AssertionError("condition not met")
 
 
+def _sample(client, device: str, values: dict[str, float], tick: int) -> None:
+    sample = DeviceSample(device=device, tick=tick, sim_time=tick / 20, seq=tick, values=values)
+    client.put(f"alex/signal/{device}", encode(sample))
+
+
 def _signal(client, signal: str, value: float, tick: int) -> None:
-    client.put(
-        f"alex/signal/{signal}",
-        encode(SignalSample(value=value, tick=tick, sim_time=tick / 20, seq=tick)),
-    )
+    """A device sample of one signal, `<device>/<name>`."""
+    device, name = signal.split("/")
+    _sample(client, device, {name: value}, tick)
 
 
 def _act_ready(service) -> Action | None:
     with service._cond:
         ready = service.barrier.next_ready()
-    return None if ready is None else service.act(ready.tick, ready.tutor_value, ready.values)
+    if ready is None:
+        return None
+    return service.act(ready.tick, ready.tutor_value, ready.values, ready.devices)
 
 
 def test_declares_ranges_from_describe(rig):
@@ -159,9 +165,87 @@ def test_human_takeover_overrides_and_teaches(rig):
 
 def test_malformed_samples_are_counted_and_never_reach_the_learner(rig):
     _hub, service, client, _actions, _ = rig
-    for bad in (b'{"value": NaN, "tick": 1, "sim_time": 0, "seq": 1}', b"{}", b"\x00"):
-        client.put("alex/signal/distance/range", bad)
-    assert service.stats().rejected == 3 and service.latest == {}
+    head = '"device": "distance", "tick": 1, "sim_time": 0, "seq": 1'
+    for bad in (
+        b'{%s, "values": {"range": NaN}}' % head.encode(),  # non-finite
+        b'{%s, "values": {"range": "far"}}' % head.encode(),  # wrong type
+        b'{%s, "values": [1.0]}' % head.encode(),  # wrong type
+        b'{%s, "values": {"Range!": 1.0}}' % head.encode(),  # not a signal name
+        b'{"device": "distance", "tick": 1, "sim_time": 0, "values": {}}',  # no seq
+        b"{}",
+        b"\x00",
+        b'{"device": "distance", "tick": 1',  # truncated JSON
+    ):
+        client.put("alex/signal/distance", bad)
+    assert service.stats().rejected == 8 and service.latest == {}
+    assert service.barrier._pending == {}  # nothing of it reached the barrier either
+
+
+def test_a_sample_naming_an_undeclared_signal_is_rejected_whole(rig):
+    _hub, service, client, _actions, _ = rig
+    _sample(client, "distance", {"range": 1.0, "speed": 3.0}, tick=1)
+    assert service.stats().rejected == 1 and service.latest == {}
+    assert service.barrier._pending == {}
+
+
+def test_a_sample_on_another_devices_key_is_rejected(rig):
+    _hub, service, client, _actions, _ = rig
+    forged = DeviceSample(device="light", tick=1, sim_time=0.0, seq=1, values={"range": 0.1})
+    client.put("alex/signal/distance", encode(forged))
+    assert service.stats().rejected == 1 and service.latest == {}
+
+
+def test_a_declared_signal_missing_from_a_sample_is_absent_for_that_tick(rig):
+    hub, service, client, _actions, _ = rig
+
+    class Pair(Sensor):
+        id = "pair"
+        signals = (SignalSpec(name="a", min=0.0, max=1.0), SignalSpec(name="b", min=0.0, max=1.0))
+        source = "rover"
+
+        def read(self, raw):
+            return {}
+
+    DeviceRunner(Pair(), hub.attach()).start()
+    _wait(lambda: "pair" in service.sensors)
+    seen = []
+    propose = service.alex.propose
+    service.alex.propose = lambda obs, **kw: seen.append(dict(obs)) or propose(obs, **kw)
+    for tick, values in ((1, {"a": 0.5, "b": 0.5}), (2, {"a": 0.25})):
+        _signal(client, "distance/range", 1.0, tick)
+        _sample(client, "pair", values, tick)
+        assert _act_ready(service).tick == tick  # a sample with b missing is not waited on
+    assert seen[-1] == {"distance/range": 1.0, "pair/a": 0.25}  # b absent, not its old 0.5
+    assert "pair/b" not in service.latest and service.stats().rejected == 0
+
+
+def test_a_late_device_counts_with_its_latest_values(rig):
+    hub, service, client, _actions, _ = rig
+    DeviceRunner(Light(), hub.attach()).start()
+    _wait(lambda: "light" in service.sensors)
+    service.barrier.deadline_s = 0.0
+    _signal(client, "distance/range", 1.0, tick=1)
+    _signal(client, "light/lux", 3.0, tick=1)
+    _act_ready(service)
+    seen = []
+    propose = service.alex.propose
+    service.alex.propose = lambda obs, **kw: seen.append(dict(obs)) or propose(obs, **kw)
+    _signal(client, "distance/range", 0.5, tick=2)  # light's tick-2 sample never comes
+    assert _act_ready(service).tick == 2
+    assert seen == [{"distance/range": 0.5, "light/lux": 3.0}]
+    assert service.late_signal_ticks == 0  # (counted by run(), not by act())
+
+
+def test_a_sample_before_its_device_is_described_is_dropped():
+    hub = MemoryBus()
+    service = LearnerService(Alex(action_range=(-1.0, 1.0)), hub.attach(), "left-wheel")
+    service.start()
+    client = hub.attach()
+    client.declare_token("alex/device/ghost")  # alive, but no describe queryable
+    _wait(lambda: "ghost" in service.alive)
+    _sample(client, "ghost", {"x": 1.0}, tick=1)
+    assert service.latest == {} and service.stats().rejected == 0
+    hub.close()
 
 
 def test_late_sample_of_a_departed_sensor_is_dropped(rig):
@@ -174,7 +258,8 @@ def test_late_sample_of_a_departed_sensor_is_dropped(rig):
 def test_huge_values_never_reach_the_learner(rig):
     _hub, service, client, _actions, _ = rig
     client.put(
-        "alex/signal/distance/range", b'{"value": 1e300, "tick": 1, "sim_time": 0.0, "seq": 1}'
+        "alex/signal/distance",
+        b'{"device": "distance", "tick": 1, "sim_time": 0.0, "seq": 1, "values": {"range": 1e300}}',
     )
     assert service.stats().rejected == 1 and service.latest == {}
     with pytest.raises(ValueError, match="exceeds"):
