@@ -65,7 +65,7 @@ def test_only_the_tutor_login_reaches_the_tutor_keys(acl_router):
         while not signal_seen.is_set() and time.monotonic() < deadline:
             for who, bus in (("device", device), ("learner", learner)):
                 bus.put("alex/tutor/left-wheel", who.encode())
-                bus.put(f"alex/signal/{who}/value", b"1")
+                bus.put(f"alex/signal/{who}", b"1")
             time.sleep(0.05)
         assert signal_seen.is_set(), "the router dropped every put, not just the tutor keys"
         time.sleep(0.3)  # anything of theirs still in flight on alex/tutor/** arrives now

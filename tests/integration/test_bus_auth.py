@@ -60,10 +60,10 @@ def test_only_sessions_that_log_in_are_taken_and_they_talk(locked_router, prefix
         _session(locked_router, "bob", prefix=prefix) as bob,
     ):
         got = []
-        handle = bob.subscribe(f"{prefix}/signal/**", lambda m: got.append(m.payload))
+        handle = bob.subscribe(f"{prefix}/signal/*", lambda m: got.append(m.payload))
         deadline = time.monotonic() + 5
         while not got and time.monotonic() < deadline:
-            alice.put(f"{prefix}/signal/probe/value", b"1")
+            alice.put(f"{prefix}/signal/probe", b"1")
             time.sleep(0.05)
         handle.close()
         assert got and got[0] == b"1"

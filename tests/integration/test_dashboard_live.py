@@ -12,7 +12,7 @@ import pytest
 from alex_platform.settings import free_port
 from schemas.actions import Action
 from schemas.keyspace import decode, encode
-from schemas.signals import SignalSample
+from schemas.signals import DeviceSample
 from tests.integration.conftest import (
     http_json,
     poll_until,
@@ -60,8 +60,12 @@ class TutorLog:
 
 def publish_range(bus, prefix: str, value: float, tick: int) -> None:
     bus.put(
-        f"{prefix}/signal/distance/range",
-        encode(SignalSample(value=value, tick=tick, sim_time=tick / 20, seq=tick)),
+        f"{prefix}/signal/distance",
+        encode(
+            DeviceSample(
+                device="distance", tick=tick, sim_time=tick / 20, seq=tick, values={"range": value}
+            )
+        ),
     )
 
 
@@ -149,7 +153,7 @@ def test_the_live_signals_show_and_a_held_command_drives_until_released(dashboar
         return http_json(dashboard + "/api/state")["signals"]
 
     assert poll_until(signals, 10) == {"distance/range": {"value": 0.75, "tick": 1}}
-    bus.put(f"{prefix}/signal/distance/range", b'{"value": "far"}')
+    bus.put(f"{prefix}/signal/distance", b'{"device": "distance", "values": {"range": "far"}}')
     poll_until(lambda: http_json(dashboard + "/api/state")["rejected"] == 1, 10)
 
     start = time.monotonic()

@@ -125,7 +125,7 @@ def test_zenoh_cli_shows_signals_and_liveliness(router, bus, prefix, tmp_path):
                 *cli,
                 "subscribe",
                 "-k",
-                f"{prefix}/signal/**",
+                f"{prefix}/signal/*",
                 "--decoder",
                 "json",
                 "--line",
@@ -140,8 +140,10 @@ def test_zenoh_cli_shows_signals_and_liveliness(router, bus, prefix, tmp_path):
         finally:
             stop(sub, signal.SIGTERM)
         key, body = line.split(" ", 1)
-        assert key in (f"{prefix}/signal/sine/value", f"{prefix}/signal/sine/phase")
-        assert set(json.loads(body)) == {"value", "tick", "sim_time", "seq"}
+        assert key == f"{prefix}/signal/sine"  # one sample a tick, every signal in it
+        sample = json.loads(body)
+        assert set(sample) == {"device", "tick", "sim_time", "seq", "values"}
+        assert sample["device"] == "sine" and set(sample["values"]) == {"value", "phase"}
     finally:
         stop(sine)
 

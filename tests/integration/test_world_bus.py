@@ -21,17 +21,19 @@ SIGNALS = {"distance/range", "encoders/left", "encoders/right"} | {
 
 
 class Recorder:
-    """Collects truth, signal keys and camera frame ticks; wakes waiters on truth."""
+    """Collects truth, signal ids (one device sample per device and tick carries them
+    all) and camera frame ticks; wakes waiters on truth."""
 
     def __init__(self, bus, prefix):
         self.prefix, self.truths, self.signal_keys, self.frames = prefix, [], set(), []
         self.cond = threading.Condition()
         bus.subscribe(f"{prefix}/world/truth", self._on_truth)
-        bus.subscribe(
-            f"{prefix}/signal/**",
-            lambda m: self.signal_keys.add(m.key.removeprefix(f"{prefix}/signal/")),
-        )
+        bus.subscribe(f"{prefix}/signal/*", self._on_sample)
         bus.subscribe(f"{prefix}/world/raw/camera", lambda m: self.frames.append(m))
+
+    def _on_sample(self, message: Message) -> None:
+        sample = decode(message.key, message.payload, self.prefix)
+        self.signal_keys.update(sample.signal_ids())
 
     def _on_truth(self, message: Message) -> None:
         truth = decode(message.key, message.payload, self.prefix)
