@@ -32,6 +32,10 @@ class Handle(ABC):
     @abstractmethod
     def close(self) -> None: ...
 
+    def connected(self) -> bool:
+        """Whether the session reaches the key space now (a heartbeat beats only then)."""
+        return True
+
 
 MessageCallback = Callable[[Message], None]
 LivelinessCallback = Callable[[str, bool], None]

@@ -141,6 +141,11 @@ class ZenohBus(Bus):
                 errors.append(reply.err.payload.to_bytes().decode("utf-8", "replace"))
         return answered_or_rejected(out, errors)
 
+    def connected(self) -> bool:
+        """The session is up while it has a router (every service is a client of one;
+        Zenoh reconnects on its own, so this turns True again once the router is back)."""
+        return not self._closed and bool(self.session.info.routers_zid())
+
     def close(self) -> None:
         if self._closed:
             return
