@@ -7,6 +7,7 @@ import time
 
 from pydantic_settings import SettingsConfigDict
 
+from alex_platform.heartbeat import for_service
 from alex_platform.lifecycle import setup_logging, shutdown_deadline, stop_event
 from alex_platform.settings import BusSettings
 from devices.catalog import load_all
@@ -29,13 +30,19 @@ def main(argv: list[str] | None = None) -> None:
     from alex_platform.zenoh_bus import ZenohBus
 
     with ZenohBus(settings) as bus:
+        heartbeat = for_service(args.device, bus.connected)
         runner = DeviceRunner(
-            registry.create(args.device), bus, settings.prefix, settings.device_stale_after_s
+            registry.create(args.device),
+            bus,
+            settings.prefix,
+            settings.device_stale_after_s,
+            beat=heartbeat.beat,
         ).start()
         stop.wait()
         started = time.monotonic()
         deadline = shutdown_deadline(1.5, log)  # a prompt stop, whatever Zenoh does
         runner.close()
+        heartbeat.clear()
     deadline.cancel()
     log.info("stopped in %.2f s", time.monotonic() - started)
 

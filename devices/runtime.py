@@ -35,7 +35,10 @@ RAW_DECODERS = {"camera": decode_frame}
 
 class DeviceRunner:
     """Runs one device on a bus until `close()`. `stale_after_s` arms the watchdog;
-    `clock` (monotonic seconds) is what the watchdog measures silence with."""
+    `clock` (monotonic seconds) is what the watchdog measures silence with. `beat`, if
+    given, is called from the loop that does the device's work (an effector's watchdog,
+    a self-timed sensor's publish loop, else a pulse that takes the device's lock), so
+    that a stuck device stops calling it (alex_platform/heartbeat.py)."""
 
     def __init__(
         self,
@@ -44,8 +47,10 @@ class DeviceRunner:
         prefix: str = "alex",
         stale_after_s: float = 1.0,
         clock: Callable[[], float] = time.monotonic,
+        beat: Callable[[], object] | None = None,
     ) -> None:
         self.device, self.bus, self.prefix = device, bus, prefix
+        self.beat = beat or (lambda: None)
         self.stale_after_s = stale_after_s
         self.clock = clock
         self.description = device.describe()
@@ -98,6 +103,7 @@ class DeviceRunner:
         if sensor.source is None:
             self._spawn(self._self_timed, sensor)
             return
+        self._spawn(self._pulse)  # its work is in callbacks: no loop of its own to beat
         raw_key = self._key("world/raw/{source}", source=sensor.source)
         decoder = RAW_DECODERS.get(sensor.source)
 
@@ -122,7 +128,15 @@ class DeviceRunner:
         period = 1.0 / sensor.rate_hz
         while not self._stop.wait(max(0.0, start + tick * period - time.monotonic())):
             self.publish_signals(sensor.read(None), tick, time.monotonic() - start)
+            self.beat()
             tick += 1
+
+    def _pulse(self) -> None:
+        """A device with no loop of its own: beat while its lock is not held for good."""
+        while not self._stop.wait(0.25):
+            with self._lock:
+                pass
+            self.beat()
 
     def publish_signals(self, values, tick: int, sim_time: float) -> None:
         """Publish one tick of a sensor's values; a bad value is a device bug: logged."""
@@ -170,6 +184,8 @@ class DeviceRunner:
         self.apply(effector.safe_default, None, "none")
         if self.stale_after_s > 0:
             self._spawn(self._watchdog)
+        else:
+            self._spawn(self._pulse)
 
     def _on_learner(self, _key: str, alive: bool) -> None:
         self.learner_attached = alive
@@ -202,6 +218,7 @@ class DeviceRunner:
     def _watchdog(self) -> None:
         while not self._stop.wait(min(0.05, self.stale_after_s / 4)):
             self.check_watchdog()
+            self.beat()
 
     def check_watchdog(self) -> bool:
         """Once per silence: after `stale_after_s` without an outside command, apply the

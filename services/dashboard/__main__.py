@@ -5,6 +5,7 @@ from __future__ import annotations
 from pydantic import Field
 from pydantic_settings import SettingsConfigDict
 
+from alex_platform.heartbeat import for_service
 from alex_platform.lifecycle import setup_logging, stop_event
 from alex_platform.settings import BusSettings, comma_list
 
@@ -37,19 +38,20 @@ def main(host: str | None = None, port: int | None = None) -> None:
     from alex_platform.zenoh_bus import ZenohBus
     from services.dashboard.server import DashboardServer
 
-    with (
-        ZenohBus(settings) as bus,
-        DashboardServer(
+    with ZenohBus(settings) as bus:
+        heartbeat = for_service("dashboard", bus.connected)
+        with DashboardServer(
             bus,
             settings.prefix,
             settings.dashboard_host,
             settings.dashboard_port,
             settings.extra_hosts,
-        ) as server,
-    ):
-        log.info("dashboard on %s", server.url)
-        print(f"dashboard: open {server.url}", flush=True)
-        stop.wait()
+            beat=heartbeat.beat,
+        ) as server:
+            log.info("dashboard on %s", server.url)
+            print(f"dashboard: open {server.url}", flush=True)
+            stop.wait()
+        heartbeat.clear()
     log.info("stopped")
 
 

@@ -25,6 +25,7 @@ from __future__ import annotations
 import json
 import logging
 import threading
+from collections.abc import Callable
 from http import HTTPStatus
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from pathlib import Path
@@ -279,7 +280,9 @@ LOOPBACK_NAMES = frozenset({"127.0.0.1", "localhost", "[::1]"})
 class DashboardServer:
     """`Dashboard` behind a threading HTTP server on (host, port); port 0 picks one.
     It answers requests addressed to a loopback name, to `host`, or to one of `hosts`
-    (the names it is reached by when it listens beyond loopback)."""
+    (the names it is reached by when it listens beyond loopback). `beat`, if given, is
+    called on every turn of the server's loop (at least every 0.1 s): a server that is
+    stuck stops calling it (alex_platform/heartbeat.py)."""
 
     def __init__(
         self,
@@ -288,6 +291,7 @@ class DashboardServer:
         host: str = "127.0.0.1",
         port: int = 8088,
         hosts: tuple[str, ...] = (),
+        beat: Callable[[], object] | None = None,
     ) -> None:
         allowed = frozenset({*LOOPBACK_NAMES, host, *hosts})
         self.httpd = ThreadingHTTPServer((host, port), None)  # bind first: a busy port fails
@@ -298,6 +302,8 @@ class DashboardServer:
             raise
         self.httpd.RequestHandlerClass = _handler(self.dashboard, allowed)
         self.httpd.daemon_threads = True
+        if beat is not None:
+            self.httpd.service_actions = beat  # type: ignore[method-assign]  # its loop's hook
         self._thread: threading.Thread | None = None
         self._token = None
 

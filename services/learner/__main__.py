@@ -19,6 +19,7 @@ from typing import Literal
 from pydantic_settings import SettingsConfigDict
 
 from alex_agent.presets import DEFAULT_LEARNER, LEARNERS, preset_name
+from alex_platform.heartbeat import for_service
 from alex_platform.lifecycle import setup_logging, stop_event
 from alex_platform.settings import BusSettings
 
@@ -120,6 +121,7 @@ def main() -> None:
             store or "memory",
         )
         service = None
+        heartbeat = for_service(f"alex-{settings.learner_effector}", bus.connected)
         try:
             service = LearnerService(
                 alex,
@@ -130,8 +132,10 @@ def main() -> None:
                 settings.learner_deadline_s,
                 settings.learner_rate_hz,
                 tutor_deadline_s=settings.learner_tutor_deadline_s,
+                beat=heartbeat.beat,
             ).start()
             service.run(stop)
+            heartbeat.clear()
         finally:
             try:
                 bus.close()  # no new callbacks: then the store

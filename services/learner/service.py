@@ -20,6 +20,7 @@ from __future__ import annotations
 import logging
 import threading
 import time
+from collections.abc import Callable
 from typing import Literal
 
 from alex_agent.learner import Alex
@@ -54,7 +55,9 @@ class LearnerService:
         rate_hz: float = 20.0,
         human_hold_s: float = 0.3,
         tutor_deadline_s: float = 1.5,
+        beat: Callable[[], object] | None = None,
     ) -> None:
+        self.beat = beat or (lambda: None)  # every turn of the actor loop (a heartbeat)
         self.alex, self.bus, self.effector, self.prefix = alex, bus, effector, prefix
         self.clock, self.rate_hz, self.human_hold_s = clock, rate_hz, human_hold_s
         self.barrier = TickBarrier(deadline_s, tutor_deadline_s)
@@ -218,6 +221,7 @@ class LearnerService:
         period = 1.0 / self.rate_hz
         next_at = time.monotonic()
         while not stop.is_set():
+            self.beat()
             if self.clock == "lockstep":
                 with self._cond:
                     ready = self.barrier.next_ready()

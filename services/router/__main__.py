@@ -22,6 +22,7 @@ import zenoh
 from pydantic import field_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
+from alex_platform.heartbeat import for_service
 from alex_platform.lifecycle import setup_logging, stop_event
 from alex_platform.settings import BusSettings, comma_list, zenoh_config
 
@@ -83,7 +84,7 @@ def main() -> None:
             ", ".join(settings.endpoints),
             f", taking {len(settings.logins)} logins" if settings.logins else "",
         )
-        stop.wait()
+        for_service("router").pulse(stop.wait)  # its session is the router itself
         token.undeclare()
     log.info("router stopped")
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pydantic_settings import SettingsConfigDict
 
+from alex_platform.heartbeat import for_service
 from alex_platform.lifecycle import setup_logging, stop_event
 from alex_platform.settings import BusSettings
 from schemas.run import TutorMode
@@ -35,7 +36,8 @@ def main() -> None:
             settings.tutor_takeover_ticks,
         ).start()
         log.info("virtual tutor up, mode %s", settings.tutor_mode)
-        stop.wait()
+        # its work is in the bus's callbacks: the main thread beats while the session is up
+        for_service("tutor", bus.connected).pulse(stop.wait)
     log.info("stopped")
 
 

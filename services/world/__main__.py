@@ -6,6 +6,7 @@ from typing import TYPE_CHECKING, Literal
 
 from pydantic_settings import SettingsConfigDict
 
+from alex_platform.heartbeat import for_service
 from alex_platform.lifecycle import setup_logging, stop_event
 from alex_platform.settings import BusSettings
 from services.world.layout import DEFAULT_OBSTACLES
@@ -57,6 +58,7 @@ def main() -> None:
     from services.world.service import WorldService
 
     with World(world_config(settings)) as world, ZenohBus(settings) as bus:
+        heartbeat = for_service("world", bus.connected)
         service = WorldService(
             world,
             bus,
@@ -66,9 +68,11 @@ def main() -> None:
             episode_ticks=int(settings.world_episode_s * settings.world_control_hz),
             deadline_s=settings.world_deadline_s,
             autostart=settings.world_autostart,
+            beat=heartbeat.beat,
         ).start()
         log.info("world up: %s clock, seed %d", settings.world_clock, settings.world_seed)
         service.run(stop, settings.world_control_hz)
+        heartbeat.clear()
     log.info("stopped")
 
 

@@ -24,6 +24,7 @@ import logging
 import queue
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -83,10 +84,12 @@ class WorldService:
         episode_ticks: int = 1200,
         deadline_s: float = 2.0,
         autostart: bool = True,
+        beat: Callable[[], object] | None = None,
     ) -> None:
         self.world, self.bus, self.prefix, self.clock = world, bus, prefix, clock
         self.seed, self.episode_ticks, self.deadline_s = seed, episode_ticks, deadline_s
         self.rejections = Rejections(log)
+        self.beat = beat or (lambda: None)  # every turn of the main loop (a heartbeat)
         self.effectors: set[str] = set()
         self.sensors: set[str] = set()
         self.alive: set[str] = set()
@@ -293,6 +296,7 @@ class WorldService:
         period, next_at = 1.0 / control_hz, time.monotonic()
         published, deadline = -1, 0.0
         while not stop.is_set():
+            self.beat()
             self._serve_requests()
             if self.paused:
                 with self._cond:
