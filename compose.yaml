@@ -2,6 +2,9 @@
 # `alex up` runs the same commands, with the same environment, as local processes.
 # Every endpoint is on 127.0.0.1 by default (network_mode: host); point
 # ALEX_ZENOH_CONNECT at a router elsewhere to spread services over machines.
+# Healthchecks read the age of each service's heartbeat file, which it touches from
+# its working loop while its session has a router ($ALEX_HEALTH_DIR/<service>;
+# alex_platform/heartbeat.py, docs/docker.md "Healthchecks"): no Python, no session.
 name: alex
 
 x-service: &service
@@ -54,11 +57,11 @@ services:
       ALEX_ROUTER_PORT: ${ALEX_ROUTER_PORT:-7447}
       ALEX_ROUTER_CREDENTIALS: ${ALEX_ROUTER_CREDENTIALS:-}  # user:password[,...] it takes
     healthcheck:
-      test: ["CMD", "alex", "health", "router"]
-      interval: 2s
-      timeout: 10s
-      retries: 15
-      start_period: 1s
+      test: ["CMD-SHELL", '[ $$(( $$(date +%s) - $$(stat -c %Y "$${ALEX_HEALTH_DIR:-/tmp/alex-health}/router" 2>/dev/null || echo 0) )) -lt 5 ]']
+      interval: 1s
+      timeout: 2s
+      retries: 3
+      start_period: 30s
 
   # The simulated world: PyBullet arena, rover and door (privileged ground truth).
   world:
@@ -76,10 +79,11 @@ services:
       ALEX_CAMERA_HEIGHT: ${ALEX_CAMERA_HEIGHT:-120}
     depends_on: *after-router
     healthcheck:
-      test: ["CMD", "alex", "health", "world"]
+      test: ["CMD-SHELL", '[ $$(( $$(date +%s) - $$(stat -c %Y "$${ALEX_HEALTH_DIR:-/tmp/alex-health}/world" 2>/dev/null || echo 0) )) -lt 5 ]']
       interval: 2s
-      timeout: 10s
-      retries: 15
+      timeout: 2s
+      retries: 3
+      start_period: 60s
 
   # Sensors and effectors of the rover, each an autonomous device.
   distance:
@@ -88,10 +92,11 @@ services:
     environment: *device-env
     depends_on: *after-world
     healthcheck:
-      test: ["CMD", "alex", "health", "device", "distance"]
+      test: ["CMD-SHELL", '[ $$(( $$(date +%s) - $$(stat -c %Y "$${ALEX_HEALTH_DIR:-/tmp/alex-health}/distance" 2>/dev/null || echo 0) )) -lt 5 ]']
       interval: 2s
-      timeout: 10s
-      retries: 15
+      timeout: 2s
+      retries: 3
+      start_period: 60s
 
   encoders:
     <<: *service
@@ -99,10 +104,11 @@ services:
     environment: *device-env
     depends_on: *after-world
     healthcheck:
-      test: ["CMD", "alex", "health", "device", "encoders"]
+      test: ["CMD-SHELL", '[ $$(( $$(date +%s) - $$(stat -c %Y "$${ALEX_HEALTH_DIR:-/tmp/alex-health}/encoders" 2>/dev/null || echo 0) )) -lt 5 ]']
       interval: 2s
-      timeout: 10s
-      retries: 15
+      timeout: 2s
+      retries: 3
+      start_period: 60s
 
   camera:
     <<: *service
@@ -111,10 +117,11 @@ services:
     environment: *device-env
     depends_on: *after-world
     healthcheck:
-      test: ["CMD", "alex", "health", "device", "camera"]
+      test: ["CMD-SHELL", '[ $$(( $$(date +%s) - $$(stat -c %Y "$${ALEX_HEALTH_DIR:-/tmp/alex-health}/camera" 2>/dev/null || echo 0) )) -lt 5 ]']
       interval: 2s
-      timeout: 10s
-      retries: 15
+      timeout: 2s
+      retries: 3
+      start_period: 60s
 
   left-wheel:
     <<: *service
@@ -122,10 +129,11 @@ services:
     environment: *device-env
     depends_on: *after-world
     healthcheck:
-      test: ["CMD", "alex", "health", "device", "left-wheel"]
+      test: ["CMD-SHELL", '[ $$(( $$(date +%s) - $$(stat -c %Y "$${ALEX_HEALTH_DIR:-/tmp/alex-health}/left-wheel" 2>/dev/null || echo 0) )) -lt 5 ]']
       interval: 2s
-      timeout: 10s
-      retries: 15
+      timeout: 2s
+      retries: 3
+      start_period: 60s
 
   right-wheel:
     <<: *service
@@ -133,10 +141,11 @@ services:
     environment: *device-env
     depends_on: *after-world
     healthcheck:
-      test: ["CMD", "alex", "health", "device", "right-wheel"]
+      test: ["CMD-SHELL", '[ $$(( $$(date +%s) - $$(stat -c %Y "$${ALEX_HEALTH_DIR:-/tmp/alex-health}/right-wheel" 2>/dev/null || echo 0) )) -lt 5 ]']
       interval: 2s
-      timeout: 10s
-      retries: 15
+      timeout: 2s
+      retries: 3
+      start_period: 60s
 
   door:
     <<: *service
@@ -145,10 +154,11 @@ services:
     environment: *device-env
     depends_on: *after-world
     healthcheck:
-      test: ["CMD", "alex", "health", "device", "door"]
+      test: ["CMD-SHELL", '[ $$(( $$(date +%s) - $$(stat -c %Y "$${ALEX_HEALTH_DIR:-/tmp/alex-health}/door" 2>/dev/null || echo 0) )) -lt 5 ]']
       interval: 2s
-      timeout: 10s
-      retries: 15
+      timeout: 2s
+      retries: 3
+      start_period: 60s
 
   # One ALEX learner per effector; each keeps its agents in a volume.
   alex-left-wheel:
@@ -168,10 +178,11 @@ services:
       left-wheel:
         condition: service_started
     healthcheck:
-      test: ["CMD", "alex", "health", "learner", "left-wheel"]
+      test: ["CMD-SHELL", '[ $$(( $$(date +%s) - $$(stat -c %Y "$${ALEX_HEALTH_DIR:-/tmp/alex-health}/alex-left-wheel" 2>/dev/null || echo 0) )) -lt 5 ]']
       interval: 2s
-      timeout: 10s
-      retries: 30
+      timeout: 2s
+      retries: 3
+      start_period: 60s
 
   alex-right-wheel:
     <<: *service
@@ -190,10 +201,11 @@ services:
       right-wheel:
         condition: service_started
     healthcheck:
-      test: ["CMD", "alex", "health", "learner", "right-wheel"]
+      test: ["CMD-SHELL", '[ $$(( $$(date +%s) - $$(stat -c %Y "$${ALEX_HEALTH_DIR:-/tmp/alex-health}/alex-right-wheel" 2>/dev/null || echo 0) )) -lt 5 ]']
       interval: 2s
-      timeout: 10s
-      retries: 30
+      timeout: 2s
+      retries: 3
+      start_period: 60s
 
   alex-door:
     <<: *service
@@ -213,10 +225,11 @@ services:
       door:
         condition: service_started
     healthcheck:
-      test: ["CMD", "alex", "health", "learner", "door"]
+      test: ["CMD-SHELL", '[ $$(( $$(date +%s) - $$(stat -c %Y "$${ALEX_HEALTH_DIR:-/tmp/alex-health}/alex-door" 2>/dev/null || echo 0) )) -lt 5 ]']
       interval: 2s
-      timeout: 10s
-      retries: 30
+      timeout: 2s
+      retries: 3
+      start_period: 60s
 
   # The virtual tutor: a planner with ground truth, demonstrating on alex/tutor/<effector>.
   tutor:
@@ -227,10 +240,11 @@ services:
       ALEX_TUTOR_MODE: ${ALEX_TUTOR_MODE:-demonstrate}
     depends_on: *after-world
     healthcheck:
-      test: ["CMD", "alex", "health", "tutor"]
+      test: ["CMD-SHELL", '[ $$(( $$(date +%s) - $$(stat -c %Y "$${ALEX_HEALTH_DIR:-/tmp/alex-health}/tutor" 2>/dev/null || echo 0) )) -lt 5 ]']
       interval: 2s
-      timeout: 10s
-      retries: 15
+      timeout: 2s
+      retries: 3
+      start_period: 60s
 
   # The web dashboard: the live map, signals, actions and learners, and teaching by hand
   # (hold a key). http://127.0.0.1:8088 (host network; ALEX_DASHBOARD_HOST to listen
@@ -244,10 +258,11 @@ services:
       ALEX_DASHBOARD_PORT: ${ALEX_DASHBOARD_PORT:-8088}
     depends_on: *after-router
     healthcheck:
-      test: ["CMD", "alex", "health", "dashboard"]
+      test: ["CMD-SHELL", '[ $$(( $$(date +%s) - $$(stat -c %Y "$${ALEX_HEALTH_DIR:-/tmp/alex-health}/dashboard" 2>/dev/null || echo 0) )) -lt 5 ]']
       interval: 2s
-      timeout: 10s
-      retries: 15
+      timeout: 2s
+      retries: 3
+      start_period: 60s
 
   # Toy devices that need no world: they exercise the runtime (`alex up sine lamp`).
   sine:
@@ -257,10 +272,11 @@ services:
     environment: *env
     depends_on: *after-router
     healthcheck:
-      test: ["CMD", "alex", "health", "device", "sine"]
+      test: ["CMD-SHELL", '[ $$(( $$(date +%s) - $$(stat -c %Y "$${ALEX_HEALTH_DIR:-/tmp/alex-health}/sine" 2>/dev/null || echo 0) )) -lt 5 ]']
       interval: 2s
-      timeout: 10s
-      retries: 15
+      timeout: 2s
+      retries: 3
+      start_period: 60s
 
   lamp:
     <<: *service
@@ -269,10 +285,11 @@ services:
     environment: *env
     depends_on: *after-router
     healthcheck:
-      test: ["CMD", "alex", "health", "device", "lamp"]
+      test: ["CMD-SHELL", '[ $$(( $$(date +%s) - $$(stat -c %Y "$${ALEX_HEALTH_DIR:-/tmp/alex-health}/lamp" 2>/dev/null || echo 0) )) -lt 5 ]']
       interval: 2s
-      timeout: 10s
-      retries: 15
+      timeout: 2s
+      retries: 3
+      start_period: 60s
 
   # Tools (profile `tools`, never started by `up`): the zenoh CLI on the bus, e.g.
   #   docker compose run --rm cli subscribe -k 'alex/**' --decoder json

@@ -3,8 +3,8 @@
 # the default system comes up, learners learn, the camera hot-plugs without
 # restarting anything, the system survives a stopped sensor, a learner keeps
 # its agents across a restart (SQLite store in a named volume), the `cli` and
-# `runner` tools work, a router given logins takes only those (services, the
-# health check and the zenoh CLI log in through compose), and `down -v` leaves
+# `runner` tools work, a router given logins takes only those (services, `alex
+# health` and the zenoh CLI log in through compose), and `down -v` leaves
 # nothing behind.
 #
 #   bash scripts/compose-e2e.sh          (CI: .ci/run, after the test suite)
@@ -260,7 +260,7 @@ logins() {  # the router takes only its logins; services and the zenoh CLI log i
     local secret
     secret="e2e-$(date +%s%N)"
     local -x ALEX_ROUTER_CREDENTIALS="e2e:$secret" ALEX_ZENOH_USER=e2e ALEX_ZENOH_PASSWORD="$secret"
-    dc up -d router distance  # distance waits for the router's healthcheck, which logs in
+    dc up -d router distance  # distance waits for the router's healthcheck (its heartbeat file)
     "${PROBE[@]}" alive --timeout 60 service/router device/distance \
         || fail "with logins: router or distance not alive"
     local out

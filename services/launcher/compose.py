@@ -3,7 +3,8 @@
 Supports what this project's file uses: YAML anchors and merge keys, `${VAR}`,
 `${VAR:-default}` and `${VAR-default}` interpolation from the environment, list or
 mapping forms of `command`, `environment` and `depends_on`, `profiles` and
-`healthcheck.test`. Services without profiles form the default set, as in Compose.
+`healthcheck.test` (`CMD`, `CMD-SHELL` or a string, both run as `sh -c`, and `NONE`).
+Services without profiles form the default set, as in Compose.
 """
 
 from __future__ import annotations
@@ -100,6 +101,22 @@ def _depends(value: object) -> dict[str, str]:
     return {name: (spec or {}).get("condition", "service_started") for name, spec in value.items()}
 
 
+def _healthcheck(value: object, env: Mapping[str, str]) -> list[str]:
+    """The healthcheck's argv: `CMD` runs as is, `CMD-SHELL` (or a plain string) as
+    `sh -c` in the service's environment (so its `$VAR`s are the service's), `NONE`
+    not at all."""
+    if isinstance(value, str):
+        return ["sh", "-c", interpolate(value, env)]
+    test = list(_words(value, env))
+    if test[:1] == ["CMD"]:
+        return test[1:]
+    if test[:1] == ["CMD-SHELL"]:
+        return ["sh", "-c", " ".join(test[1:])]
+    if test[:1] == ["NONE"]:
+        return []
+    return test
+
+
 def load_compose(path: Path, env: Mapping[str, str]) -> dict[str, ServiceDef]:
     data = yaml.safe_load(Path(path).read_text())
     services = (data or {}).get("services")
@@ -108,9 +125,7 @@ def load_compose(path: Path, env: Mapping[str, str]) -> dict[str, ServiceDef]:
     out: dict[str, ServiceDef] = {}
     for name, body in services.items():
         health = body.get("healthcheck") or {}
-        test = list(_words(health.get("test"), env))
-        if test[:1] in (["CMD"], ["CMD-SHELL"]):
-            test = test[1:] if test[0] == "CMD" else ["sh", "-c", " ".join(test[1:])]
+        test = _healthcheck(health.get("test"), env)
         command = _words(body.get("command"), env)
         if not command:
             raise ComposeError(f"{path}: service {name} has no command")

@@ -20,6 +20,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import TextIO
 
+from alex_platform.heartbeat import HEALTH_DIR_ENV
 from alex_platform.lifecycle import PARENT_PID_ENV
 from services.launcher.compose import ServiceDef, default_set, load_compose, start_order
 
@@ -92,6 +93,8 @@ class Launcher:
             colour = self.out.isatty() and "NO_COLOR" not in self.env
         self.colour = colour
         self.detach = detach  # children outlive this launcher: their output goes to files
+        # the services' heartbeat files, which their healthchecks read (the same env)
+        self.health_dir = Path(self.env.get(HEALTH_DIR_ENV) or self.run_dir / "health")
         self.children: dict[str, subprocess.Popen] = {}
         self._write_lock = threading.Lock()
         self._pumps: list[threading.Thread] = []
@@ -123,6 +126,7 @@ class Launcher:
 
     def service_env(self, service: ServiceDef) -> dict[str, str]:
         env = {**self.env, **service.environment, "PYTHONUNBUFFERED": "1"}
+        env[HEALTH_DIR_ENV] = str(self.health_dir)
         env.pop(PARENT_PID_ENV, None)
         if not self.detach:  # supervised: a child stops by itself once this process is gone
             env[PARENT_PID_ENV] = str(os.getpid())
@@ -155,6 +159,9 @@ class Launcher:
 
     def _start(self, service: ServiceDef) -> None:
         self.run_dir.mkdir(parents=True, exist_ok=True)
+        self.health_dir.mkdir(parents=True, exist_ok=True)
+        # a heartbeat left by an earlier run must not pass for this one's
+        (self.health_dir / service.name).unlink(missing_ok=True)
         command = resolve(service.command)
         log_path = self.run_dir / f"{service.name}.log"
         output = open(log_path, "ab") if self.detach else subprocess.PIPE  # noqa: SIM115

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import pytest
 
+from alex_platform.heartbeat import shell_check
 from services.launcher.compose import (
     ComposeError,
     default_set,
@@ -28,9 +29,36 @@ def test_repo_compose_parses_with_env_overrides():
     assert services["router"].command == ("python", "-m", "services.router")
     assert services["sine"].environment["ALEX_ZENOH_CONNECT"] == "tcp/127.0.0.1:9999"
     assert services["sine"].depends_on == {"router": "service_healthy"}
-    assert services["router"].healthcheck == ("alex", "health", "router")
+    assert services["router"].healthcheck == ("sh", "-c", shell_check("router"))
     assert "lamp" not in default_set(services) and "lamp" in default_set(services, ("toy",))
     assert "camera" not in default_set(services) and "world" in default_set(services)
+
+
+def test_every_healthcheck_is_its_heartbeat_files_age_in_sh():
+    """No healthcheck starts Python or a Zenoh session: each is the shell one-liner on
+    the heartbeat file named after its service (the learners' `alex-<effector>`)."""
+    services = load_compose(REPO_COMPOSE, {})
+    checked = {n: s for n, s in services.items() if s.healthcheck}
+    assert {"router", "world", "alex-left-wheel", "tutor", "dashboard"} <= set(checked)
+    for name, service in checked.items():
+        assert service.healthcheck == ("sh", "-c", shell_check(name)), name
+
+
+def test_healthcheck_forms(tmp_path):
+    path = tmp_path / "compose.yaml"
+    path.write_text("""
+services:
+  cmd: {command: x, healthcheck: {test: ["CMD", "alex", "health", "${WHO}"]}}
+  shell: {command: x, healthcheck: {test: ["CMD-SHELL", "test -f $${DIR}/a && echo ${WHO}"]}}
+  plain: {command: x, healthcheck: {test: "test -f /x || exit 1"}}
+  none: {command: x, healthcheck: {test: ["NONE"]}}
+  missing: {command: x}
+""")
+    services = load_compose(path, {"WHO": "me"})
+    assert services["cmd"].healthcheck == ("alex", "health", "me")
+    assert services["shell"].healthcheck == ("sh", "-c", "test -f ${DIR}/a && echo me")
+    assert services["plain"].healthcheck == ("sh", "-c", "test -f /x || exit 1")
+    assert services["none"].healthcheck == () and services["missing"].healthcheck == ()
 
 
 def test_start_order_puts_dependencies_first(tmp_path):

@@ -9,7 +9,10 @@ import subprocess
 import sys
 import time
 
-from services.launcher.processes import Launcher, start_ticks
+import pytest
+
+from alex_platform.heartbeat import shell_check
+from services.launcher.processes import Launcher, LaunchError, start_ticks
 
 
 def _launcher(tmp_path, command: str) -> Launcher:
@@ -71,3 +74,53 @@ def test_an_older_pid_file_without_a_start_time_needs_the_same_command(tmp_path)
     finally:
         process.kill()
         process.wait()
+
+
+BEATING = (
+    "import time; from alex_platform.heartbeat import for_service; time.sleep({delay}); "
+    "beat = for_service('svc'); [beat.beat() or time.sleep(0.1) for _ in range(300)]"
+)
+
+
+def _with_heartbeat_check(tmp_path, code: str) -> Launcher:
+    """`svc` runs `code` and has the heartbeat healthcheck of compose.yaml (CMD-SHELL);
+    `after` waits for it to be healthy."""
+    compose = tmp_path / "compose.yaml"
+    check = shell_check("svc").replace("$", "$$")  # compose's escape, as in compose.yaml
+    compose.write_text(
+        "services:\n"
+        f"  svc:\n    command: {json.dumps(['python', '-c', code])}\n"
+        f"    healthcheck: {{test: {json.dumps(['CMD-SHELL', check])}, interval: 1s}}\n"
+        "  after: {command: 'python -c \"import time; time.sleep(30)\"', "
+        "depends_on: {svc: {condition: service_healthy}}}\n"
+    )
+    env = {k: v for k, v in os.environ.items() if k != "ALEX_HEALTH_DIR"}
+    return Launcher(compose, env=env, run_dir=tmp_path / "run", out=io.StringIO(), colour=False)
+
+
+def test_up_waits_for_the_heartbeat_healthcheck_run_by_sh_in_the_service_env(tmp_path):
+    launcher = _with_heartbeat_check(tmp_path, BEATING.format(delay=1.0))
+    try:
+        started = time.monotonic()
+        assert launcher.up(["after"], health_timeout_s=30) == ["svc", "after"]
+        assert time.monotonic() - started >= 1.0  # not before its first beat
+        assert "svc   | healthy" in launcher.out.getvalue()
+        # the run's own folder, given to the service and to its healthcheck alike
+        assert (tmp_path / "run" / "health" / "svc").exists()
+        assert launcher.service_env(launcher.services["svc"])["ALEX_HEALTH_DIR"] == str(
+            tmp_path / "run" / "health"
+        )
+    finally:
+        launcher.stop(timeout_s=2.0)
+
+
+def test_a_heartbeat_left_by_an_earlier_run_does_not_pass_for_this_one(tmp_path):
+    launcher = _with_heartbeat_check(tmp_path, "import time; time.sleep(30)")  # never beats
+    stale = tmp_path / "run" / "health" / "svc"
+    stale.parent.mkdir(parents=True)
+    stale.touch()
+    try:
+        with pytest.raises(LaunchError, match="not healthy"):
+            launcher.up(["after"], health_timeout_s=2)
+    finally:
+        launcher.stop(timeout_s=2.0)
