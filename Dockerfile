@@ -10,6 +10,12 @@
 # bookworm's python3 in alex-base:bookworm (whose pip is "externally managed",
 # hence the venv in /opt/venv on both). The wheels never reach the final image:
 # they are installed in the `deps` stage and only /opt/venv is copied over.
+#
+# Every module is compiled to bytecode here, once (compileall, in /opt/venv's
+# __pycache__ folders, which the image keeps): no service, healthcheck or
+# `alex` command compiles its imports at start. The runtime user cannot write
+# /opt/venv, so nothing is written there later either. (A package's stray file
+# that is not Python, e.g. a template named .py, is listed and skipped.)
 ARG BASE_IMAGE=python:3.11-slim
 
 FROM ${BASE_IMAGE} AS base
@@ -17,7 +23,6 @@ ENV VIRTUAL_ENV=/opt/venv \
     PATH=/opt/venv/bin:$PATH \
     LANG=C.UTF-8 \
     PYTHONUNBUFFERED=1 \
-    PYTHONDONTWRITEBYTECODE=1 \
     PIP_DISABLE_PIP_VERSION_CHECK=1 \
     PIP_NO_CACHE_DIR=1 \
     PIP_ROOT_USER_ACTION=ignore \
@@ -40,7 +45,7 @@ print("\n".join(p["dependencies"] + [d for d in p.get("optional-dependencies", {
     else \
         pip install -r /tmp/deps/requirements.txt; \
     fi; \
-    find /opt/venv -name __pycache__ -prune -exec rm -rf {} +; \
+    python3 -m compileall -q -j 0 /opt/venv >/tmp/compileall.log || cat /tmp/compileall.log; \
     pip check
 
 # ---- build: the project's own wheel, built fresh from this context ----------
@@ -70,7 +75,8 @@ COPY --from=deps /opt/venv /opt/venv
 # are all installed already, and pip check proves it).
 COPY --from=build /dist/ /tmp/dist/
 RUN set -eu; pip install --no-index --no-deps /tmp/dist/*.whl; rm -rf /tmp/dist; \
-    find /opt/venv -name __pycache__ -prune -exec rm -rf {} +; pip check
+    python -m compileall -q -j 0 /opt/venv >/tmp/compileall.log || cat /tmp/compileall.log; \
+    rm -f /tmp/compileall.log; pip check
 # compose.yaml: `alex up`, `alex demo` and the experiment runner read it next to
 # the installed packages (their repo root), so link it there.
 COPY --chown=alex:alex compose.yaml /app/compose.yaml
