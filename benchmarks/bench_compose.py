@@ -11,8 +11,8 @@ and its own project name, so that it never meets a system on 7447:
 2. The running system (episodes, the virtual tutor demonstrating) for `--seconds`: the
    CPU of every container (cgroup usage from the engine's stats, healthcheck probes
    included, since they run in the container) and of the engine's own processes
-   (dockerd, containerd and its shims, with the children they reaped: runc), in % of
-   one core; the watchdog trips ("no command for") in the logs of that window.
+   (dockerd and containerd, and the containerd shims without the processes they
+   reaped), in % of one core; the watchdog trips ("no command for") in the logs of that window.
 3. The idle system: the world paused (`world/control` pause, so no episode runs), the
    same figures over another `--seconds`.
 
@@ -125,7 +125,10 @@ class Compose:
 
 
 def engine_cpu_s() -> float:
-    """CPU seconds of the engine's processes and the children they reaped (runc)."""
+    """CPU seconds of dockerd and containerd (with the children they reaped) and of the
+    containerd shims themselves. Not the shims' reaped children: those are the probes
+    `docker exec` ran, already in their container's figure, and `runc`, which cannot be
+    told apart from them."""
     tick = os.sysconf("SC_CLK_TCK")
     total = 0
     for stat in Path("/proc").glob("[0-9]*/stat"):
@@ -136,7 +139,8 @@ def engine_cpu_s() -> float:
         comm = text[text.index("(") + 1 : text.rindex(")")]
         if comm in ENGINE_PROCESSES or comm.startswith("containerd-shim"):
             fields = text.rsplit(")", 1)[1].split()
-            total += sum(int(f) for f in fields[11:15])  # utime stime cutime cstime
+            own = comm.startswith("containerd-shim")
+            total += sum(int(f) for f in fields[11 : 13 if own else 15])  # utime stime [cu cs]
     return total / tick
 
 

@@ -140,3 +140,20 @@ def test_description_of_effector():
     assert Wheel().describe() == DeviceDescription(
         id="wheel", kind="effector", action_min=-100, action_max=100, safe_default=0
     )
+
+
+@pytest.mark.parametrize("device", [RangeSensor(), Wheel()], ids=["world-fed sensor", "effector"])
+def test_a_running_device_beats_and_stops_beating_once_closed(hub, device):
+    """The heartbeat (alex_platform/heartbeat.py) is called from the device's own loop:
+    an effector's watchdog, a world-fed sensor's pulse; never after `close()`."""
+    import threading
+
+    beats = threading.Semaphore(0)
+    runner = DeviceRunner(device, hub, beat=beats.release).start()
+    try:
+        assert all(beats.acquire(timeout=2.0) for _ in range(3))
+    finally:
+        runner.close()
+    while beats.acquire(blocking=False):
+        pass
+    assert not beats.acquire(timeout=0.4)
