@@ -75,6 +75,8 @@ class LearnerService:
         self.latest_tick = -1
         self.human: tuple[float, float] | None = None  # (value, monotonic time)
         self.realtime_tutor: tuple[float | None, float] | None = None
+        self.fresh: set[str] = set()  # real time: devices with a sample since the last act
+        self.last_act = -float("inf")  # real time: when it last acted (monotonic s)
         self.published = 0
         self._cond = threading.Condition()
         self._alex_lock = threading.Lock()
@@ -212,6 +214,7 @@ class LearnerService:
                         if signal_id not in values:
                             self.latest.pop(signal_id, None)
                 self.latest_tick = max(self.latest_tick, sample.tick)
+                self.fresh.add(device)
                 self.barrier.sample(device, sample.tick, values)
                 if self.clock != "lockstep" or self.barrier.due():
                     self._cond.notify_all()  # only then: a wake-up per sample costs CPU
@@ -242,7 +245,6 @@ class LearnerService:
 
     def run(self, stop: threading.Event) -> None:
         period = 1.0 / self.rate_hz
-        next_at = time.monotonic()
         while not stop.is_set():
             self.beat()
             if self.clock == "lockstep":
@@ -262,12 +264,29 @@ class LearnerService:
                 self.late_tutor_ticks += ready.tutor_late
                 self.act(ready.tick, ready.tutor_value, ready.values, ready.devices)
             else:
-                next_at += period
-                stop.wait(max(0.0, next_at - time.monotonic()))
                 with self._cond:
+                    wait = self.realtime_wait(time.monotonic())
+                    if wait is not None:
+                        self._cond.wait(min(wait, period))
+                        continue
+                    self.fresh.clear()
                     recent = self.realtime_tutor
-                fresh = recent is not None and time.monotonic() - recent[1] < 2 * period
-                self.act(self.latest_tick, recent[0] if fresh else None)
+                self.last_act = now = time.monotonic()
+                spoke = recent is not None and now - recent[1] < 2 * period
+                self.act(self.latest_tick, recent[0] if spoke else None)
+
+    def realtime_wait(self, now: float) -> float | None:
+        """Real time: None when it is time to act, else how long to wait at most. It acts
+        as soon as every live sensor has sent a sample since the last act (at most twice
+        a period), or a period after the last act when some have; never on no new sample,
+        so a paused or silent world gets no commands (the effectors' watchdogs act)."""
+        period = 1.0 / self.rate_hz
+        if not self.fresh:
+            return period
+        since = now - self.last_act
+        if (self.fresh >= self.sensors.keys() and since >= period / 2) or since >= period:
+            return None
+        return (period / 2 if self.fresh >= self.sensors.keys() else period) - since
 
     def act(
         self,

@@ -265,3 +265,29 @@ def test_huge_values_never_reach_the_learner(rig):
     with pytest.raises(ValueError, match="exceeds"):
         service.alex.step({"distance/range": 1e300}, tutor_action=1.0)
     assert service.alex.n_agents == 0
+
+
+def test_in_real_time_it_acts_once_every_sensor_has_spoken_and_never_on_nothing_new():
+    hub = MemoryBus()
+    DeviceRunner(Range(), hub.attach()).start()
+    DeviceRunner(Light(), hub.attach()).start()
+    service = LearnerService(
+        Alex(action_range=(-100.0, 100.0)), hub.attach(), "left-wheel", clock="realtime"
+    ).start()
+    client = hub.attach()
+    _wait(lambda: len(service.sensors) == 2)
+    period = 1.0 / service.rate_hz
+    assert service.realtime_wait(100.0) == period  # nothing new: no act, however long
+    _signal(client, "distance/range", 1.0, tick=1)
+    assert service.realtime_wait(100.0) is None  # never acted yet: act on what there is
+    service.fresh.clear()
+    service.last_act = 100.0
+    _signal(client, "distance/range", 1.0, tick=2)
+    assert service.realtime_wait(100.01) == pytest.approx(period - 0.01)  # light not yet
+    _signal(client, "light/lux", 3.0, tick=2)
+    assert service.realtime_wait(100.01) == pytest.approx(period / 2 - 0.01)  # not too soon
+    assert service.realtime_wait(100.0 + period / 2) is None  # every sensor spoke
+    service.fresh.clear()
+    _signal(client, "light/lux", 3.0, tick=3)
+    assert service.realtime_wait(100.0 + period + 1e-9) is None  # a period on: act on what came
+    hub.close()
