@@ -2,8 +2,9 @@
 
 Arrow keys choose one of a few discrete wheel commands, held until the next key
 (a terminal cannot tell a held key from repeats); space stops; `o` / `c` open and
-close the door; `q` quits. The command is published on `alex/tutor/<effector>` at
-10 Hz with `source="human"`: with learners attached, these override ALEX and are
+close the door; `l` lets go (sends nothing until the next key, so the learners drive);
+`q` quits. The command is published on `alex/tutor/<effector>` at 10 Hz with
+`source="human"`: with learners attached, these override ALEX and are
 demonstrations; without, the effectors apply them directly. Run the virtual tutor
 in `silent` mode (or not at all) while a person teaches.
 """
@@ -34,9 +35,13 @@ KEYS: dict[str, str] = {
     " ": "stop",
     "o": "door_open",
     "c": "door_close",
+    "l": "let_go",
     "q": "quit",
 }
-HELP = "arrows/wasd: drive   z/e: arc left/right   space: stop   o/c: open/close door   q: quit"
+HELP = (
+    "arrows/wasd: drive   z/e: arc left/right   space: stop   o/c: open/close door   "
+    "l: let go (the learners drive)   q: quit"
+)
 
 
 class Teleop:
@@ -46,13 +51,18 @@ class Teleop:
         self.bus, self.prefix = bus, prefix
         self.wheels = (0.0, 0.0)
         self.door: float | None = None
+        self.holding = True  # False once let go: nothing is sent until the next command
         self.running = True
 
     def press(self, keys: str) -> None:
         name = KEYS.get(keys)
         if name == "quit":
             self.running = False
+        elif name == "let_go":
+            self.holding = False
+            self.wheels, self.door = (0.0, 0.0), None
         elif name in COMMANDS:
+            self.holding = True
             group, values = COMMANDS[name]
             if group == "door":
                 self.door = values[0]
@@ -60,6 +70,8 @@ class Teleop:
                 self.wheels = (values[0], values[1])
 
     def publish(self) -> None:
+        if not self.holding:
+            return
         values = effector_values("wheels", self.wheels)
         if self.door is not None:
             values["door"] = self.door
@@ -88,16 +100,17 @@ def run(bus: Bus, prefix: str, rate_hz: float = 10.0) -> int:
             keys = _read_keys(fd, 1.0 / rate_hz)
             if keys:
                 teleop.press(keys)
-                print(
-                    f"\rwheels {teleop.wheels[0]:+5.0f} {teleop.wheels[1]:+5.0f}   door "
-                    f"{'-' if teleop.door is None else teleop.door}   ",
-                    end="",
-                    flush=True,
+                state = (
+                    f"wheels {teleop.wheels[0]:+5.0f} {teleop.wheels[1]:+5.0f}   door "
+                    f"{'-' if teleop.door is None else teleop.door}"
+                    if teleop.holding
+                    else "let go: the learners drive"
                 )
+                print(f"\r{state:<40}", end="", flush=True)
             teleop.publish()
     finally:
         teleop.wheels = (0.0, 0.0)
-        teleop.publish()
+        teleop.publish()  # a last stop, unless it had let go
         termios.tcsetattr(fd, termios.TCSADRAIN, saved)
         print()
     return 0
