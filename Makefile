@@ -20,7 +20,8 @@ EXPERIMENT_ARGS = $(if $(LEARNER),--learner $(LEARNER)) $(if $(BEAM),--beam $(BE
 	$(if $(OBSTACLES),--obstacles $(OBSTACLES)) $(if $(NUDGES),--nudges $(NUDGES)) \
 	$(if $(CORRECTION_NUDGES),--correction-nudges $(CORRECTION_NUDGES))
 # make validate's teaching replicates: validation (8, ~8 min), validation-16 (~16 min), or
-# confirmation (16 others, on trial seeds of their own: to check a choice made on these)
+# confirmation (16 others, on trial seeds of their own: to check a choice made on these), or
+# held-out (16 more, declared for the learner that generalises: run once, at the end)
 SET ?= validation
 
 .NOTPARALLEL:  # one install at a time into .venv, even under make -j

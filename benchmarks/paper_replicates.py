@@ -76,6 +76,13 @@ SETS = {
         "trial_seeds": "3500-3509",
         "extra_seeds": "3510-3519",
     },
+    # declared before any tuning of the learner that generalises (issue 30): teaching and
+    # trial seeds of its own; nothing is chosen on it, and it is run once, at the end
+    "held-out": {
+        "offsets": tuple(range(40000, 48000, 500)),
+        "trial_seeds": "5000-5009",
+        "extra_seeds": "5010-5019",
+    },
 }
 RESERVED = ("--trial-seeds", "--extra-seeds", "--demo-offset", "--json", "--quiet")
 
