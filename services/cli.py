@@ -53,14 +53,6 @@ def cmd_down(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_ps(args: argparse.Namespace) -> int:
-    from services.launcher.processes import Launcher
-
-    for name, pid in Launcher(_compose_path(args)).running().items():
-        print(f"{name:<20} {pid}")
-    return 0
-
-
 def cmd_health(args: argparse.Namespace) -> int:
     from alex_platform.health import check
 
@@ -156,7 +148,12 @@ def build_parser() -> argparse.ArgumentParser:
     down.add_argument("services", nargs="*")
     down.set_defaults(func=cmd_down)
 
-    sub.add_parser("ps", help="list services started by `alex up`").set_defaults(func=cmd_ps)
+    from services import inspect_tools
+
+    sub.add_parser(
+        "ps", help="services started by `alex up`, dead ones too: pid, health"
+    ).set_defaults(func=inspect_tools.cmd_ps)
+    inspect_tools.add_parsers(sub)  # echo, hz, list, describe, logs, restart, forget
 
     health = sub.add_parser("health", help="exit 0 when a service is alive on the bus")
     health.add_argument(

@@ -17,18 +17,37 @@ import sys
 import threading
 import time
 from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TextIO
 
 from alex_platform.heartbeat import HEALTH_DIR_ENV
 from alex_platform.lifecycle import PARENT_PID_ENV
-from services.launcher.compose import ServiceDef, default_set, load_compose, start_order
+from services.launcher.compose import (
+    ComposeError,
+    ServiceDef,
+    default_set,
+    load_compose,
+    start_order,
+)
 
 COLOURS = ("36", "33", "35", "32", "34", "31", "96", "93", "95", "92", "94", "91")
 
 
 class LaunchError(RuntimeError):
     pass
+
+
+@dataclass(frozen=True)
+class ServiceStatus:
+    """What the run directory says of one service: `alive` False for a service whose
+    pid file is left but whose process has ended (it crashed, or was killed)."""
+
+    name: str
+    pid: int
+    alive: bool
+    started: float | None  # wall-clock start time, from the pid file
+    restarts: int  # how many times `alex restart` started it again
 
 
 def resolve(command: tuple[str, ...]) -> list[str]:
@@ -121,6 +140,49 @@ class Launcher:
 
     def running(self) -> dict[str, int]:
         return {n: pid for n in self.services if (pid := self.running_pid(n)) is not None}
+
+    def _record(self, name: str) -> dict[str, object] | None:
+        try:
+            record = json.loads(self._pid_file(name).read_text())
+            int(record["pid"])
+            return record if isinstance(record, dict) else None
+        except (OSError, ValueError, KeyError, TypeError):
+            return None
+
+    def status(self) -> list[ServiceStatus]:
+        """Every service with a pid file in the run directory, dead ones included."""
+        out = []
+        for name in self.services:
+            record = self._record(name)
+            if record is None:
+                continue
+            started = record.get("started")
+            out.append(
+                ServiceStatus(
+                    name=name,
+                    pid=int(str(record["pid"])),
+                    alive=self.running_pid(name) is not None,
+                    started=float(started) if isinstance(started, int | float) else None,
+                    restarts=int(str(record.get("restarts", 0) or 0)),
+                )
+            )
+        return out
+
+    def restart(self, name: str) -> None:
+        """Stop `name` (if it runs) and start it again alone, counting the restart in
+        its pid file (`alex list` shows it)."""
+        if name not in self.services:
+            known = ", ".join(sorted(self.services))
+            raise ComposeError(f"no service {name!r}; known: {known}")
+        before = self._record(name) or {}
+        restarts = int(str(before.get("restarts", 0) or 0)) + 1
+        self.stop([name])
+        self._pid_file(name).unlink(missing_ok=True)  # a dead one's record too
+        self.up([name], with_deps=False)
+        record = self._record(name)
+        if record is not None:
+            record["restarts"] = restarts
+            self._pid_file(name).write_text(json.dumps(record))
 
     # starting ----------------------------------------------------------------
 

@@ -35,6 +35,7 @@ SERVICE_ORDER = (
     "dashboard",
     "runner",
     "watch",
+    "inspect_tools",
     "cli",
 )
 
