@@ -37,6 +37,16 @@ BAD = [
     (["watch", "--duration", "inf"], "--duration: a number of seconds > 0"),
     (["demo", "--duration", "0"], "--duration: a number of seconds > 0"),
     (["nosuch"], "invalid choice: 'nosuch'"),
+    (["echo", "a/b/c"], "a device (distance), a signal (distance/range) or a key under alex/"),
+    (["echo", "distance", "--count", "0"], "--count: a whole number >= 1, not '0'"),
+    (["hz", "--window", "0"], "--window: a number of seconds > 0, not '0'"),
+    (["hz", "Camera"], "a name of lower-case letters, digits, '-' and '_', not 'Camera'"),
+    (["describe", "dist/ance"], "device: a name of lower-case letters"),
+    (["logs", "nosuch"], "alex logs: no service 'nosuch'; known:"),
+    (["restart", "nosuch"], "alex restart: no service 'nosuch'; known:"),
+    (["forget", "nosuch"], "no learner for 'nosuch'; learners: door, left-wheel, right-wheel"),
+    (["forget"], "name one EFFECTOR or give --all, not both or neither"),
+    (["forget", "door", "--all"], "name one EFFECTOR or give --all, not both or neither"),
 ]
 
 
