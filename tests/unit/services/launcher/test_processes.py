@@ -124,3 +124,21 @@ def test_a_heartbeat_left_by_an_earlier_run_does_not_pass_for_this_one(tmp_path)
             launcher.up(["after"], health_timeout_s=2)
     finally:
         launcher.stop(timeout_s=2.0)
+
+
+def test_restart_starts_a_new_process_counted_and_status_shows_a_dead_one(tmp_path):
+    launcher = _launcher(tmp_path, "sleep 30")
+    try:
+        launcher.up(["svc"])
+        first = launcher.running_pid("svc")
+        launcher.restart("svc")
+        [status] = launcher.status()
+        assert status.alive and status.pid != first and status.restarts == 1
+        os.killpg(status.pid, 9)  # it crashes: its pid file stays, dead
+        launcher.children["svc"].wait(5)
+        [status] = launcher.status()
+        assert not status.alive and status.restarts == 1
+        launcher.restart("svc")
+        assert launcher.status()[0].alive and launcher.status()[0].restarts == 2
+    finally:
+        launcher.stop()
