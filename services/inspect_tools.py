@@ -59,7 +59,8 @@ class EchoTarget:
 def echo_target(text: str, prefix: str) -> EchoTarget:
     """`DEVICE`, `DEVICE/SIGNAL`, or a key (expression) under the prefix."""
     if text.startswith(f"{prefix}/") or "*" in text:
-        return EchoTarget(text, "raw")
+        if "" not in text.split("/") and not set(text) & set("?#$ "):
+            return EchoTarget(text, "raw")
     parts = text.split("/")
     if len(parts) <= 2 and all(NAME.match(p) for p in parts):
         if len(parts) == 1:
@@ -562,9 +563,15 @@ def cmd_logs(args: argparse.Namespace) -> int:
 
 
 def cmd_restart(args: argparse.Namespace) -> int:
+    from services.launcher.processes import LaunchError
+
     launcher = _launcher(args)
     _known_service(launcher, args.service, "restart")
-    launcher.restart(args.service)
+    try:
+        launcher.restart(args.service)
+    except LaunchError as err:  # it started but never became healthy: one line
+        print(f"alex restart: {err}", file=sys.stderr)
+        return 1
     return 0
 
 

@@ -93,7 +93,9 @@ def test_echo_refuses_a_sample_that_fails_its_model_in_one_line():
     assert lines[0].startswith("# rejected: DeviceSample")
 
 
-@pytest.mark.parametrize("text", ["a/b/c", "Distance", "distance/", "/x"])
+@pytest.mark.parametrize(
+    "text", ["a/b/c", "Distance", "distance/", "/x", "alex//signal", "alex/signal/"]
+)
 def test_echo_target_names_what_it_expects(text):
     with pytest.raises(argparse.ArgumentTypeError, match="a device .distance., a signal"):
         echo_target(text, "alex")
