@@ -3,9 +3,11 @@ into `head` ends quietly, an unknown device is one line and exit 2."""
 
 from __future__ import annotations
 
+import signal
 import subprocess
 import sys
 import threading
+import time
 
 import pytest
 
@@ -98,3 +100,36 @@ def test_list_and_describe_a_live_device_and_refuse_an_unknown_one(
         f"alex describe: no device 'nosuch' answered on {prefix}/device/nosuch/describe; "
         "alive: distance"
     ]
+
+
+def test_hz_shows_the_rate_then_gone_once_the_token_left(router, bus, prefix):
+    token = bus.declare_token(f"{prefix}/device/distance")
+    hz = subprocess.Popen(
+        [sys.executable, "-m", "services.cli", "hz", "distance", "--window", "1"],
+        cwd=ROOT,
+        env=service_env(router, prefix),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
+    try:
+        deadline = time.monotonic() + 4.0  # its session opens, then 50 samples a second
+        tick = 0
+        while time.monotonic() < deadline:
+            sample = DeviceSample(
+                device="distance", tick=tick, sim_time=0.0, seq=tick, values={"range": 1.0}
+            )
+            bus.put(f"{prefix}/signal/distance", encode(sample))
+            tick += 1
+            time.sleep(0.02)
+        token.close()
+        time.sleep(2.0)
+    finally:
+        hz.send_signal(signal.SIGINT)
+        out, err = hz.communicate(timeout=15)
+    assert hz.returncode == 0, err
+    blocks = [b for b in out.split("--- ") if b.strip()]
+    rates = [float(b.split("distance/range")[1].split()[0]) for b in blocks if "range" in b]
+    assert rates and 30 < max(rates) < 70, out  # about 50 Hz
+    assert "gone" in blocks[-1] and "Hz" not in blocks[-1], out
