@@ -235,3 +235,23 @@ def test_forget_asks_first_deletes_on_yes_and_refuses_while_the_learner_runs(
     (project / "run" / "alex-door.json").write_text(json.dumps(_me()))
     code, _, err = _run(["forget", "--all", "--yes"], capsys)
     assert code == 2 and "stop alex-door first" in err and store.exists()
+
+
+def test_logs_follow_prints_what_is_appended_until_stopped(tmp_path):
+    from services.inspect_tools import follow
+
+    log = tmp_path / "svc.log"
+    log.write_text("one\n")
+    out = io.StringIO()
+    stop = threading.Event()
+    follower = threading.Thread(target=follow, args=(log, out, stop, True))
+    follower.start()
+    with log.open("a") as more:
+        more.write("two\n")
+    for _ in range(50):
+        if out.getvalue() == "one\ntwo\n":
+            break
+        stop.wait(0.05)
+    stop.set()
+    follower.join(timeout=2)
+    assert out.getvalue() == "one\ntwo\n" and not follower.is_alive()
