@@ -109,11 +109,18 @@ def test_detached_up_then_ps_and_down(tmp_path):
         alex("up", "-d", "sine")  # returns once started; the services keep running
         pids = _pids(run_dir)
         assert set(pids) == {"router", "sine"} and all(_alive(p) for p in pids.values())
-        assert set(alex("ps").split()[::2]) == {"router", "sine"}
+        rows = {ln.split()[0]: ln.split() for ln in alex("ps").splitlines()[1:]}
+        assert set(rows) == {"router", "sine"} and {r[2] for r in rows.values()} == {"alive"}
         assert "alive" in alex("health", "device", "sine")
+        alex("restart", "sine")  # a new process, counted, logging to the same file
+        assert _pids(run_dir)["sine"] != pids["sine"] and not _alive(pids["sine"])
+        assert (run_dir / "sine.log").stat().st_size <= len(alex("logs", "sine").encode())
+        rows = {ln.split()[0]: ln.split() for ln in alex("ps").splitlines()[1:]}
+        assert rows["sine"][2] == "alive" and rows["sine"][4] == "1"
+        pids = _pids(run_dir)
         alex("down")
         assert not any(_alive(p) for p in pids.values())
-        assert alex("ps") == ""
+        assert alex("ps").splitlines()[1:] == []
     finally:
         for pid in _pids(run_dir).values():
             with contextlib.suppress(ProcessLookupError):
