@@ -11,7 +11,7 @@ import math
 import sys
 from typing import NoReturn
 
-MAX_SEED = 2**31 - 1  # seeds feed numpy's and Python's generators and JSON: keep them ints
+from schemas.base import MAX_SEED  # seeds feed numpy's and Python's generators: 0..2^31 - 1
 
 
 class OneLineParser(argparse.ArgumentParser):

@@ -18,6 +18,10 @@ SCHEMA_VERSION = 1
 
 Finite = Annotated[float, Field(allow_inf_nan=False)]
 Tick = Annotated[int, Field(ge=0, le=2**53)]
+MAX_SEED = 2**31 - 1
+"""Seeds feed numpy's and Python's generators: a whole number from 0 to 2^31 - 1, as
+`alex_platform/arguments.py` takes them on the command line."""
+Seed = Annotated[int, Field(ge=0, le=MAX_SEED)]
 Identifier = Annotated[str, Field(pattern=r"^[a-z][a-z0-9_-]{0,62}$")]
 """Device, effector and signal names: lower case, digits, '-' and '_', no '/'."""
 

@@ -10,7 +10,7 @@ from typing import Literal
 
 from pydantic import Field
 
-from schemas.base import Finite, Tick, WireModel
+from schemas.base import Finite, Seed, Tick, WireModel
 
 
 class WorldTick(WireModel):
@@ -106,7 +106,7 @@ class WorldControl(WireModel):
 
     schema_name = "alex.world_control"
     command: Literal["reset", "pause", "resume", "status"]
-    seed: int | None = None
+    seed: Seed | None = None  # 0 to 2^31 - 1 (MAX_SEED): numpy refuses a negative one
     max_ticks: Tick | None = None
     # reset only: also end the episode at the door, or when the rover moved less than
     # end_stuck_m between the first and the last of its last end_stuck_ticks truths (the

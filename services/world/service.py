@@ -31,7 +31,7 @@ from typing import Literal
 from alex_platform.bus import Bus, QueryRejected
 from alex_platform.discovery import describe
 from alex_platform.messaging import Rejections, decode_request, publish, subscribe_typed
-from schemas.base import WireModel
+from schemas.base import MAX_SEED, WireModel
 from schemas.frames import FrameHeader, encode_frame
 from schemas.keyspace import encode, key
 from schemas.world import PhysicsCommand, WorldControl, WorldStatus, WorldTick
@@ -195,9 +195,13 @@ class WorldService:
         give_up_at = time.monotonic() + REQUEST_TIMEOUT_S
         while True:
             try:  # in slices: a world that stops must not hold its exit on this callback
-                return encode(pending.reply.get(timeout=0.1))
+                answer = pending.reply.get(timeout=0.1)
             except queue.Empty:
                 pass
+            else:
+                if isinstance(answer, Exception):  # the loop failed it (and counted it)
+                    raise QueryRejected(f"{request.command!r} failed: {answer}")
+                return encode(answer)
             stopped = self._stopped.is_set()
             if (stopped or time.monotonic() >= give_up_at) and pending.abandon():
                 raise QueryRejected(
@@ -250,31 +254,37 @@ class WorldService:
                 return
             if not pending.take():
                 continue  # its asker has been told it was not served
-            request = pending.request
-            if request.command == "reset":
-                if request.max_ticks is not None:
-                    self.episode_ticks = request.max_ticks
-                self.end_rule = EndRule(
-                    request.end_at_door, request.end_stuck_ticks, request.end_stuck_m
-                )
-                self.nudges = request.nudges
-                start = (
-                    None
-                    if request.start is None
-                    else (request.start.x, request.start.y, request.start.yaw)
-                )
-                self._reset(self.seed if request.seed is None else request.seed, start)
-                self.paused = False
-            elif request.command in ("pause", "resume"):
-                self.paused = request.command == "pause"
-            pending.reply.put(self.status())
+            try:  # no request may raise in the loop: it would end the world
+                pending.reply.put(self._serve(pending.request))
+            except Exception as err:  # counted, logged and answered: the world goes on
+                self.rejections.reject(self._key("world/control"), err)
+                pending.reply.put(err)
+
+    def _serve(self, request: WorldControl) -> WorldStatus:
+        if request.command == "reset":
+            if request.max_ticks is not None:
+                self.episode_ticks = request.max_ticks
+            self.end_rule = EndRule(
+                request.end_at_door, request.end_stuck_ticks, request.end_stuck_m
+            )
+            self.nudges = request.nudges
+            start = (
+                None
+                if request.start is None
+                else (request.start.x, request.start.y, request.start.yaw)
+            )
+            self._reset(self.seed if request.seed is None else request.seed, start)
+            self.paused = False
+        elif request.command in ("pause", "resume"):
+            self.paused = request.command == "pause"
+        return self.status()
 
     def _reset(self, seed: int, start: tuple[float, float, float] | None = None) -> None:
-        self.seed, self.ended = seed, False
         with self._cond:
             self.commands.clear()
         self.world.set_door_motor("door" in self.alive)
         self.state = self.world.reset(seed, start, self.nudges)
+        self.seed, self.ended = seed, False  # once drawn: a reset that failed keeps the old
         self.truths = [self.state.truth]
         if self.tick or self.episode:
             self.episode += 1
@@ -378,7 +388,7 @@ class WorldService:
         self._publish_tick()
         log.info("episode %d ends (%s) after %.1f s", self.episode, reason, self.state.sim_time)
         if self.clock == "realtime" and self.autostart:
-            self._reset(self.seed + 1)
+            self._reset(self.seed + 1 if self.seed < MAX_SEED else 0)  # seeds stay in range
         else:
             with self._cond:
                 self.paused, self.ended = True, True

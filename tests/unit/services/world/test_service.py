@@ -305,3 +305,29 @@ def test_a_request_the_loop_has_taken_is_answered_even_past_the_timeout(monkeypa
     finally:
         world.close()
         hub.close()
+
+
+def test_a_reset_to_a_negative_seed_is_refused_and_the_world_lives_on(rig):
+    hub, service = rig
+    client = hub.attach()
+    with pytest.raises(QueryRejected, match="seed"):
+        client.get("alex/world/control", b'{"command": "reset", "seed": -1}')
+    with pytest.raises(QueryRejected, match="seed"):
+        client.get("alex/world/control", b'{"command": "reset", "seed": 2147483648}')
+    assert service.rejections.count.value == 2
+    assert _control(client, command="reset", seed=2**31 - 1).seed == 2**31 - 1  # still alive
+
+
+def test_a_request_that_fails_in_the_loop_is_answered_with_an_error_and_counted(rig, monkeypatch):
+    hub, service = rig
+    client = hub.attach()
+
+    def broken(*_args, **_kwargs):
+        raise RuntimeError("the arena cannot be drawn")
+
+    monkeypatch.setattr(service.world, "reset", broken)
+    with pytest.raises(QueryRejected, match="arena cannot be drawn"):
+        client.get("alex/world/control", encode(WorldControl(command="reset", seed=3)))
+    assert service.rejections.count.value == 1
+    monkeypatch.undo()
+    assert _control(client, command="reset", seed=4).seed == 4  # the loop lives on
