@@ -17,7 +17,11 @@ SCHEMA_VERSION = 1
 """Bumped on any incompatible change of a model; carried in the encoding's schema."""
 
 Finite = Annotated[float, Field(allow_inf_nan=False)]
-Tick = Annotated[int, Field(ge=0, le=2**53)]
+MAX_TICK = 2**53 - 1
+"""The largest tick (and counter): the largest integer a JSON number (a double) holds
+exactly. A tick that is merely in range can still be from the future: the world and
+the learners hold ticks to the world's clock (`schemas.world.FUTURE_TICKS`)."""
+Tick = Annotated[int, Field(ge=0, le=MAX_TICK)]
 MAX_SEED = 2**31 - 1
 """Seeds feed numpy's and Python's generators: a whole number from 0 to 2^31 - 1, as
 `alex_platform/arguments.py` takes them on the command line."""

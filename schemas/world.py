@@ -13,6 +13,14 @@ from pydantic import Field
 from schemas.base import Finite, Seed, Tick, WireModel
 
 
+FUTURE_TICKS = 5
+"""A command (at the world) or a sample or tutor message (at a learner) may name a tick
+at most this many ahead of the world's newest tick; one further ahead is from the
+future (forged or broken) and rejected: kept, it would stand over every real message
+until the next reset. In step, ticks are never ahead: the margin covers a message that
+overtakes the world's own `world/tick`."""
+
+
 class WorldTick(WireModel):
     """`alex/world/tick`: the world has stepped to `tick` (lock-step barrier start)."""
 

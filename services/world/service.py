@@ -8,7 +8,9 @@ across episodes, so a late command of an old episode can never pass for a new on
 Lock-step: after publishing tick N it waits until every live effector has sent its
 tick-N command (or `deadline_s` passes), then steps. Deterministic for a seed and a
 command sequence. Real time: it steps at `control_hz` of wall clock with the latest
-commands. The door motor exists exactly while the `door` device is alive.
+commands. The door motor exists exactly while the `door` device is alive. A command
+whose tick is more than `FUTURE_TICKS` ahead of the world's is rejected (counted,
+logged): it would stand over every real command of its effector until the next reset.
 
 `world/control` (query): reset to a seed (with an episode length), pause, resume,
 status. An episode ends when complete, at `max_ticks`, or on the tick the reset's end
@@ -31,10 +33,10 @@ from typing import Literal
 from alex_platform.bus import Bus, QueryRejected
 from alex_platform.discovery import describe
 from alex_platform.messaging import Rejections, decode_request, publish, subscribe_typed
-from schemas.base import MAX_SEED, WireModel
+from schemas.base import MAX_SEED, MessageError, WireModel
 from schemas.frames import FrameHeader, encode_frame
 from schemas.keyspace import encode, key
-from schemas.world import PhysicsCommand, WorldControl, WorldStatus, WorldTick
+from schemas.world import FUTURE_TICKS, PhysicsCommand, WorldControl, WorldStatus, WorldTick
 from services.world.arena import generate_layout, min_gap
 from services.world.core import World, WorldState
 from services.world.ending import EndRule
@@ -170,6 +172,13 @@ class WorldService:
     def _on_command(self, command_key: str, command: WireModel) -> None:
         assert isinstance(command, PhysicsCommand)
         effector = command_key.rsplit("/", 1)[1]
+        if command.tick is not None and command.tick > self.tick + FUTURE_TICKS:
+            # from the future: kept, it would outrank every real command until a reset
+            self.rejections.reject(
+                command_key,
+                MessageError(f"tick {command.tick} is ahead of the world's {self.tick}"),
+            )
+            return
         with self._cond:
             held = self.commands.get(effector)
             if (

@@ -202,3 +202,20 @@ def test_frame_round_trip_and_rejections():
             decode_frame(broken)
     with pytest.raises(MessageError):
         encode_frame(header, pixels.astype(np.float32))
+
+
+def test_ticks_are_bounded_below_2_to_the_53():
+    ok = b'{"value": 1.0, "tick": 9007199254740991}'  # 2^53 - 1: an exact JSON number
+    assert decode("alex/world/command/left-wheel", ok).tick == 2**53 - 1
+    with pytest.raises(MessageError, match="tick"):
+        decode("alex/world/command/left-wheel", b'{"value": 1.0, "tick": 9007199254740992}')
+
+
+@pytest.mark.parametrize("seed", [-1, 2**31])
+def test_reset_seeds_are_bounded(seed):
+    with pytest.raises(MessageError, match="seed"):
+        decode(
+            "alex/world/control",
+            json.dumps({"command": "reset", "seed": seed}).encode(),
+            model=WorldControl,
+        )

@@ -331,3 +331,18 @@ def test_a_request_that_fails_in_the_loop_is_answered_with_an_error_and_counted(
     assert service.rejections.count.value == 1
     monkeypatch.undo()
     assert _control(client, command="reset", seed=4).seed == 4  # the loop lives on
+
+
+def test_a_command_from_the_future_is_rejected_and_never_pins_a_wheel(rig):
+    hub, service = rig
+    client = hub.attach()
+    _control(client, command="reset", seed=7, max_ticks=50)
+    now = service.tick
+    client.put("alex/world/command/left-wheel", encode(PhysicsCommand(value=80.0, tick=2**53 - 1)))
+    assert "left-wheel" not in service.commands and service.rejections.count.value == 1
+    client.put("alex/world/command/left-wheel", encode(PhysicsCommand(value=-40.0, tick=now)))
+    assert service.commands["left-wheel"].value == -40.0  # the present one is taken
+    client.put("alex/world/command/left-wheel", encode(PhysicsCommand(value=10.0, tick=now + 1)))
+    assert service.commands["left-wheel"].value == 10.0  # a tick just ahead is within margin
+    client.put("alex/world/command/left-wheel", encode(PhysicsCommand(value=10.0, tick=now + 99)))
+    assert service.rejections.count.value == 2
