@@ -1,7 +1,7 @@
 """Messages of the world service: ticks, raw readings, physics commands, ground truth.
 
 Ground truth (`WorldTruth`, `WorldLayout`) is privileged: for the tutor and for
-evaluation only. No learner subscribes to `alex/world/**`.
+evaluation only. No learner reads them; a learner hears `WorldTick` only, for its clock.
 """
 
 from __future__ import annotations
@@ -11,7 +11,6 @@ from typing import Literal
 from pydantic import Field
 
 from schemas.base import Finite, Seed, Tick, WireModel
-
 
 FUTURE_TICKS = 5
 """A command (at the world) or a sample or tutor message (at a learner) may name a tick

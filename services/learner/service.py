@@ -16,7 +16,9 @@ passed in; this module has no Zenoh in it.
 Lock-step: act on tick N once every live, described sensor device and the tutor (when
 present) have delivered tick N (`TickBarrier`), on the values read at tick N. Real time:
 act at `rate_hz` on the latest values.
-A human tutor's message (no tick) counts for the ticks that follow it for
+A sample or tutor message whose tick is more than `FUTURE_TICKS` ahead of the world's
+newest `world/tick` is rejected (counted, logged); before any world tick is heard every
+tick is taken. A human tutor's message (no tick) counts for the ticks that follow it for
 `human_hold_s`, so a person can take over at any moment, also in lock-step.
 """
 
@@ -42,6 +44,7 @@ from schemas.learner import (
     RelevanceReply,
 )
 from schemas.signals import DeviceSample
+from schemas.world import FUTURE_TICKS, WorldTick
 from services.learner.replies import ambiguities_reply, contexts_reply, relevance_reply
 from services.learner.tick_barrier import TickBarrier
 
@@ -73,6 +76,7 @@ class LearnerService:
         self._names: dict[str, frozenset[str]] = {}  # live device -> its signal names
         self.latest: dict[str, float] = {}
         self.latest_tick = -1
+        self.world_tick: int | None = None  # the world's newest tick (`world/tick`), if any
         self.human: tuple[float, float] | None = None  # (value, monotonic time)
         self.realtime_tutor: tuple[float | None, float] | None = None
         self.fresh: set[str] = set()  # real time: devices with a sample since the last act
@@ -87,6 +91,13 @@ class LearnerService:
     def start(self) -> LearnerService:
         subscribe_typed(
             self.bus, self._key("signal/*"), self._on_sample, self.rejections, prefix=self.prefix
+        )
+        subscribe_typed(  # the clock only (never ground truth): to refuse future ticks
+            self.bus,
+            self._key("world/tick"),
+            self._on_world_tick,
+            self.rejections,
+            prefix=self.prefix,
         )
         subscribe_typed(
             self.bus,
@@ -196,9 +207,28 @@ class LearnerService:
             self._cond.notify_all()
         log.info("sensor %s joined: %s", device, ", ".join(ids))
 
+    def _on_world_tick(self, _key: str, message: WireModel) -> None:
+        assert isinstance(message, WorldTick)
+        self.world_tick = message.tick  # the newest, not the largest: a world may restart
+
+    def _from_the_future(self, message_key: str, tick: int | None) -> bool:
+        """Whether `tick` is ahead of the world's clock by more than `FUTURE_TICKS`
+        (counted and logged): taken, it would stamp every later action with it. Before
+        any world tick is known (a world-less system, or the world not heard yet)
+        every tick is taken."""
+        world = self.world_tick
+        if tick is None or world is None or tick <= world + FUTURE_TICKS:
+            return False
+        self.rejections.reject(
+            message_key, MessageError(f"tick {tick} is ahead of the world's {world}")
+        )
+        return True
+
     def _on_sample(self, sample_key: str, sample: WireModel) -> None:
         assert isinstance(sample, DeviceSample)
         device = sample.device  # the key's own (`decode` checks it)
+        if self._from_the_future(sample_key, sample.tick):
+            return
         with self._cond:
             names = self._names.get(device)
             if names is None or device not in self.alive:
@@ -224,8 +254,10 @@ class LearnerService:
                 MessageError(f"{device} declares no signal {', '.join(sorted(unknown))}"),
             )
 
-    def _on_tutor(self, _key: str, message: WireModel) -> None:
+    def _on_tutor(self, tutor_key: str, message: WireModel) -> None:
         assert isinstance(message, TutorAction)
+        if self._from_the_future(tutor_key, message.tick):
+            return
         with self._cond:
             now = time.monotonic()
             if message.source == "human" and message.value is not None:

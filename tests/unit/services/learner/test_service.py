@@ -291,3 +291,42 @@ def test_in_real_time_it_acts_once_every_sensor_has_spoken_and_never_on_nothing_
     _signal(client, "light/lux", 3.0, tick=3)
     assert service.realtime_wait(100.0 + period + 1e-9) is None  # a period on: act on what came
     hub.close()
+
+
+def _world_tick(client, tick: int) -> None:
+    from schemas.world import WorldTick
+
+    client.put(
+        "alex/world/tick",
+        encode(WorldTick(tick=tick, sim_time=tick / 20, episode=0, clock="lockstep")),
+    )
+
+
+def test_a_sample_from_the_future_of_the_worlds_clock_is_rejected(rig):
+    _hub, service, client, actions, _ = rig
+    _world_tick(client, 10)
+    _signal(client, "distance/range", 1.5, tick=99999999)
+    assert service.stats().rejected == 1
+    assert service.latest_tick == -1 and service.latest == {}
+    assert _act_ready(service) is None  # the barrier never saw it
+    _signal(client, "distance/range", 1.0, tick=11)  # just ahead of world/tick: in margin
+    action = _act_ready(service)
+    assert action.tick == 11 and service.latest_tick == 11
+
+
+def test_a_tutor_message_from_the_future_is_rejected(rig):
+    _hub, service, client, _actions, _ = rig
+    token = client.declare_token("alex/tutor/left-wheel")
+    _world_tick(client, 1)
+    client.put("alex/tutor/left-wheel", encode(TutorAction(value=50.0, tick=99999999)))
+    assert service.stats().rejected == 1
+    _signal(client, "distance/range", 1.5, tick=1)
+    client.put("alex/tutor/left-wheel", encode(TutorAction(value=100.0, tick=1)))
+    assert _act_ready(service).tick == 1  # the barrier follows the world's clock
+    token.close()
+
+
+def test_before_any_world_tick_every_sample_tick_is_taken(rig):
+    _hub, service, client, _actions, _ = rig  # a world-less system (self-timed sensors)
+    _signal(client, "distance/range", 1.5, tick=5000)
+    assert service.stats().rejected == 0 and service.latest_tick == 5000
