@@ -4,7 +4,8 @@ For every device: a liveliness token `<prefix>/device/<id>`, a `describe` and a 
 queryable. For a sensor: read raw readings (or run self-timed) and publish all its
 signals of a tick in one `DeviceSample` on `<prefix>/signal/<id>`. For an effector: take
 actions from its ALEX instance on `<prefix>/action/<id>`, or, while no ALEX instance is
-attached (liveliness `<prefix>/learner/<id>`), the tutor's commands directly; clamp;
+attached (liveliness `<prefix>/learner/<id>`), the tutor's commands directly;
+refuse (count, log) a value outside the declared action range rather than clamp it;
 forward them to the world on `<prefix>/world/command/<id>`; apply the safe default when
 commands go stale (watchdog). Malformed messages are rejected, counted and logged.
 """
@@ -194,15 +195,32 @@ class DeviceRunner:
         self.learner_attached = alive
         log.info("%s: ALEX instance %s", self.device.id, "attached" if alive else "gone")
 
-    def _on_action(self, _key: str, action: WireModel) -> None:
+    def _in_range(self, message_key: str, value: float | None) -> bool:
+        """Whether a command's value is within the effector's declared range (or None:
+        the safe default). One outside is refused, counted and logged, not clamped: a
+        value beyond the range is a bug or an attack, not noise."""
+        lo, hi = self.description.action_min, self.description.action_max
+        assert lo is not None and hi is not None  # an effector's description has both
+        if value is None or lo <= value <= hi:
+            return True
+        self.rejections.reject(
+            message_key, MessageError(f"value {value:g} is outside [{lo:g}, {hi:g}]")
+        )
+        return False
+
+    def _on_action(self, action_key: str, action: WireModel) -> None:
         assert isinstance(action, Action)
+        if not self._in_range(action_key, action.value):
+            return
         value = self.device.safe_default if action.value is None else action.value
         self.apply(value, action.tick, action.origin, external=True)
 
-    def _on_tutor(self, _key: str, command: WireModel) -> None:
+    def _on_tutor(self, tutor_key: str, command: WireModel) -> None:
         assert isinstance(command, TutorAction)
         if self.learner_attached:
             return  # the learner hears the tutor too and forwards its decision
+        if not self._in_range(tutor_key, command.value):
+            return
         value = self.device.safe_default if command.value is None else command.value
         self.apply(value, command.tick, "tutor", external=True)
 

@@ -6,7 +6,7 @@ from typing import Literal
 
 from pydantic import Field
 
-from schemas.base import Finite, Tick, WireModel
+from schemas.base import ActionValue, Finite, Tick, WireModel
 
 
 class TutorAction(WireModel):
@@ -14,7 +14,7 @@ class TutorAction(WireModel):
     present but silent at this tick (lets lock-step learners stop waiting)."""
 
     schema_name = "alex.tutor"
-    value: Finite | None
+    value: ActionValue | None  # within +/-1e6 (MAX_ACTION), and the effector's range
     tick: Tick | None = None
     source: Literal["virtual", "human"] = "virtual"
 
@@ -25,10 +25,10 @@ class Action(WireModel):
     itself would do, `from_valid` whether a valid agent (not the nearest) proposed it."""
 
     schema_name = "alex.action"
-    value: Finite | None
+    value: ActionValue | None
     origin: Literal["tutor", "alex", "none"]
     agent_id: int | None = None
     utility: Finite | None = Field(default=None, ge=0.0, le=1.0)
-    proposal: Finite | None = None
+    proposal: ActionValue | None = None
     from_valid: bool | None = None
     tick: Tick | None = None

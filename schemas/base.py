@@ -22,6 +22,11 @@ MAX_TICK = 2**53 - 1
 exactly. A tick that is merely in range can still be from the future: the world and
 the learners hold ticks to the world's clock (`schemas.world.FUTURE_TICKS`)."""
 Tick = Annotated[int, Field(ge=0, le=MAX_TICK)]
+MAX_ACTION = 1e6
+"""An action or command value beyond +/-1e6 is a bug or an attack: no effector's range
+comes near it. Each effector's own range is stricter, held by the learner (a tutor's
+value) and the device runtime (a command) against its description."""
+ActionValue = Annotated[float, Field(allow_inf_nan=False, ge=-MAX_ACTION, le=MAX_ACTION)]
 MAX_SEED = 2**31 - 1
 """Seeds feed numpy's and Python's generators: a whole number from 0 to 2^31 - 1, as
 `alex_platform/arguments.py` takes them on the command line."""

@@ -10,7 +10,7 @@ from typing import Literal
 
 from pydantic import Field
 
-from schemas.base import Finite, Seed, Tick, WireModel
+from schemas.base import ActionValue, Finite, Seed, Tick, WireModel
 
 FUTURE_TICKS = 5
 """A command (at the world) or a sample or tutor message (at a learner) may name a tick
@@ -45,7 +45,7 @@ class PhysicsCommand(WireModel):
     """`alex/world/command/<effector>`: a clamped command for the world to apply."""
 
     schema_name = "alex.physics_command"
-    value: Finite
+    value: ActionValue
     tick: Tick | None = None
     origin: Literal["tutor", "alex", "none", "watchdog"] = "none"
 

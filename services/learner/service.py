@@ -258,6 +258,14 @@ class LearnerService:
         assert isinstance(message, TutorAction)
         if self._from_the_future(tutor_key, message.tick):
             return
+        lo, hi = self.alex.action_range  # the effector's, from its description
+        if message.value is not None and not lo <= message.value <= hi:
+            # clamped, it would be learnt as a demonstration of the range's end
+            self.rejections.reject(
+                tutor_key,
+                MessageError(f"tutor value {message.value:g} is outside [{lo:g}, {hi:g}]"),
+            )
+            return
         with self._cond:
             now = time.monotonic()
             if message.source == "human" and message.value is not None:

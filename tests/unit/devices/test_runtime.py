@@ -118,12 +118,24 @@ def test_sensor_rejects_malformed_raw_and_keeps_going(hub):
     runner.close()
 
 
-def test_effector_clamps_tutor_commands_without_learner(hub):
+def test_effector_refuses_commands_outside_its_range_instead_of_clamping(hub):
     runner = DeviceRunner(Wheel(), hub.attach(), stale_after_s=0).start()
     client = hub.attach()
     commands = _collect(client, "alex/world/command/wheel")
     client.put("alex/tutor/wheel", encode(TutorAction(value=250.0, tick=3)))
+    assert commands == [] and runner.stats().rejected == 1  # refused, not clamped to 100
+    client.put("alex/tutor/wheel", encode(TutorAction(value=100.0, tick=3)))
     assert commands[-1] == PhysicsCommand(value=100.0, tick=3, origin="tutor")
+    client.declare_token("alex/learner/wheel")
+    client.put("alex/action/wheel", encode(Action(value=-300.0, origin="alex", tick=4)))
+    assert len(commands) == 1 and runner.stats().rejected == 2
+    assert runner.stats().applied == 2  # the start's safe default and the tick-3 command
+
+
+def test_effector_applies_the_safe_default_for_a_silent_tutor(hub):
+    runner = DeviceRunner(Wheel(), hub.attach(), stale_after_s=0).start()
+    client = hub.attach()
+    commands = _collect(client, "alex/world/command/wheel")
     client.put("alex/tutor/wheel", encode(TutorAction(value=None, tick=4)))
     assert commands[-1] == PhysicsCommand(value=0.0, tick=4, origin="tutor")
     runner.close()

@@ -219,3 +219,21 @@ def test_reset_seeds_are_bounded(seed):
             json.dumps({"command": "reset", "seed": seed}).encode(),
             model=WorldControl,
         )
+
+
+@pytest.mark.parametrize(
+    ("key", "payload"),
+    [
+        ("alex/tutor/left-wheel", b'{"value": 1e308, "tick": 1}'),
+        ("alex/tutor/left-wheel", b'{"value": -1000001.0, "tick": 1}'),
+        ("alex/action/left-wheel", b'{"value": -1e308, "origin": "alex"}'),
+        ("alex/action/left-wheel", b'{"value": 1.0, "origin": "alex", "proposal": 1e7}'),
+        ("alex/world/command/left-wheel", b'{"value": 1e308}'),
+    ],
+)
+def test_action_values_are_bounded(key, payload):
+    with pytest.raises(MessageError, match="value|proposal"):
+        decode(key, payload)
+    assert decode(
+        key, payload.replace(b"1e308", b"1e6").replace(b"1000001.0", b"1e6").replace(b"1e7", b"1e6")
+    )

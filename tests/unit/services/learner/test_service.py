@@ -330,3 +330,16 @@ def test_before_any_world_tick_every_sample_tick_is_taken(rig):
     _hub, service, client, _actions, _ = rig  # a world-less system (self-timed sensors)
     _signal(client, "distance/range", 1.5, tick=5000)
     assert service.stats().rejected == 0 and service.latest_tick == 5000
+
+
+@pytest.mark.parametrize("source", ["virtual", "human"])
+def test_a_tutor_value_outside_the_action_range_is_refused_not_learnt(rig, source):
+    _hub, service, client, _actions, _ = rig
+    token = client.declare_token("alex/tutor/left-wheel")
+    _signal(client, "distance/range", 1.5, tick=1)
+    tick = 1 if source == "virtual" else None
+    client.put("alex/tutor/left-wheel", encode(TutorAction(value=150.0, tick=tick, source=source)))
+    assert service.stats().rejected == 1 and service.human is None
+    assert _act_ready(service) is None  # no false demonstration of 100: still waiting
+    assert service.alex.n_agents == 0
+    token.close()
