@@ -18,13 +18,14 @@ from schemas.actions import Action, TutorAction
 from schemas.base import MessageError, WireModel
 from schemas.devices import DeviceDescription, DeviceStats
 from schemas.learner import AmbiguitiesReply, ContextsReply, LearnerStats, RelevanceReply
-from schemas.run import TutorControl, TutorStatus
+from schemas.run import TutorControl, TutorStats, TutorStatus
 from schemas.signals import DeviceSample
 from schemas.world import (
     PhysicsCommand,
     RoverReadings,
     WorldControl,
     WorldLayout,
+    WorldStats,
     WorldStatus,
     WorldTick,
     WorldTruth,
@@ -166,6 +167,20 @@ KEYSPACE: tuple[KeySpec, ...] = (
         "put",
         "tutor",
         "what the tutor did this tick: phase, finished, demonstrating",
+    ),
+    KeySpec(
+        "run/tutor/stats",
+        TutorStats,
+        "queryable",
+        "tutor",
+        "rejected payloads and requests, stale learner actions seen",
+    ),
+    KeySpec(
+        "world/stats",
+        WorldStats,
+        "queryable",
+        "world",
+        "rejected payloads, requests and commands (malformed, out of bounds, future)",
     ),
     KeySpec(
         "world/control",

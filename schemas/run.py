@@ -37,3 +37,13 @@ class TutorStatus(WireModel):
     # expected 0 in lock-step, where a tick's actions come before the next truth (the
     # callbacks of two keys are not ordered, hence the count); meaningless in real time
     stale_action_ticks: Tick = 0
+
+
+class TutorStats(WireModel):
+    """Reply of `alex/run/tutor/stats`: the virtual tutor's counters. `rejected` counts
+    every payload and request it refused; `stale_action_ticks` the corrective checks
+    that found a learner's action older than the tick before (as `TutorStatus` has it)."""
+
+    schema_name = "alex.tutor_stats"
+    rejected: Tick = 0
+    stale_action_ticks: Tick = 0

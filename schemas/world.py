@@ -143,3 +143,12 @@ class WorldStatus(WireModel):
     clock: Literal["realtime", "lockstep"]
     effectors: tuple[str, ...]
     sensors: tuple[str, ...]
+
+
+class WorldStats(WireModel):
+    """Reply of `alex/world/stats`: the world's counters. `rejected` counts every
+    payload, request and command it refused (malformed, out of bounds, from the future,
+    a control request that failed in its loop), which its log shows only in part."""
+
+    schema_name = "alex.world_stats"
+    rejected: Tick = 0

@@ -8,6 +8,7 @@ Modes (`alex/run/tutor` query): `demonstrate` (always), `silent` (never), and
 `corrective` (silent, but takes over for `takeover_ticks` when the learners' actions
 disagree with the planner's for `takeover_after` ticks in a row, or on a collision;
 those ticks are demonstrations: whenever the tutor acts, the agents learn).
+`alex/run/tutor/stats` (query): its rejection count and stale learner actions.
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ from alex_platform.messaging import (
 from schemas.actions import Action, TutorAction
 from schemas.base import WireModel
 from schemas.keyspace import encode, key
-from schemas.run import TutorControl, TutorMode, TutorStatus
+from schemas.run import TutorControl, TutorMode, TutorStats, TutorStatus
 from schemas.world import WorldLayout, WorldTruth
 from services.tutor.coach import WATCHED, Coach
 from services.tutor.planner import TutorCommand, VirtualTutor
@@ -79,6 +80,9 @@ class TutorService:
             self.bus, self._key("action/*"), self._on_action, self.rejections, prefix=self.prefix
         )
         self.bus.declare_queryable(self._key("run/tutor"), self._on_control)
+        self.bus.declare_queryable(
+            self._key("run/tutor/stats"), lambda _k, _p: encode(self.stats())
+        )
         for effector in EFFECTORS:
             self.bus.declare_token(self._key("tutor/{effector}", effector=effector))
         layouts = query_typed(
@@ -88,6 +92,11 @@ class TutorService:
             self._on_layout("", layout, only_if_none=True)
         self.bus.declare_token(self._key("service/tutor"))  # ready: a runner may reset now
         return self
+
+    def stats(self) -> TutorStats:
+        return TutorStats(
+            rejected=self.rejections.count.value, stale_action_ticks=self.stale_action_ticks
+        )
 
     def _on_control(self, _key: str, payload: bytes | None) -> bytes | None:
         request = decode_request(

@@ -12,12 +12,13 @@ commands. The door motor exists exactly while the `door` device is alive. A comm
 whose tick is more than `FUTURE_TICKS` ahead of the world's is rejected (counted,
 logged): it would stand over every real command of its effector until the next reset.
 
-`world/control` (query): reset to a seed (with an episode length), pause, resume,
-status. An episode ends when complete, at `max_ticks`, or on the tick the reset's end
-rule holds (`end_at_door`, `end_stuck_ticks`: see `services.world.ending`), so no tick
-runs past the end. In lock-step it then pauses; in real time, with `autostart`, the next
-episode (seed + 1) begins, with the same length, end rule and nudge rate (a reset's
-`nudges`: services/world/nudge.py).
+`world/stats` (query): the world's rejection count. `world/control` (query): reset to a
+seed (with an episode length), pause, resume, status. An episode ends when complete, at
+`max_ticks`, or on the tick the reset's end rule holds (`end_at_door`,
+`end_stuck_ticks`: see `services.world.ending`), so no tick runs past the end. In
+lock-step it then pauses; in real time, with `autostart`, the next episode (seed + 1) begins,
+with the same length, end rule and nudge rate (a reset's `nudges`:
+services/world/nudge.py).
 """
 
 from __future__ import annotations
@@ -36,7 +37,14 @@ from alex_platform.messaging import Rejections, decode_request, publish, subscri
 from schemas.base import MAX_SEED, MessageError, WireModel
 from schemas.frames import FrameHeader, encode_frame
 from schemas.keyspace import encode, key
-from schemas.world import FUTURE_TICKS, PhysicsCommand, WorldControl, WorldStatus, WorldTick
+from schemas.world import (
+    FUTURE_TICKS,
+    PhysicsCommand,
+    WorldControl,
+    WorldStats,
+    WorldStatus,
+    WorldTick,
+)
 from services.world.arena import generate_layout, min_gap
 from services.world.core import World, WorldState
 from services.world.ending import EndRule
@@ -130,9 +138,13 @@ class WorldService:
                 layout_message(self.world.layout, self.episode, self.world.cfg.obstacles)
             ),
         )
+        self.bus.declare_queryable(self._key("world/stats"), lambda _k, _p: encode(self.stats()))
         self._reset(self.seed)
         self.bus.declare_token(self._key("service/world"))
         return self
+
+    def stats(self) -> WorldStats:
+        return WorldStats(rejected=self.rejections.count.value)
 
     def _on_device(self, device_key: str, alive: bool) -> None:
         device = device_key.rsplit("/", 1)[1]

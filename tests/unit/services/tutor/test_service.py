@@ -113,3 +113,14 @@ def test_a_reset_during_the_start_up_query_is_not_overwritten_by_its_stale_reply
     finally:
         hub.close()
         world.close()
+
+
+def test_the_tutors_rejections_are_on_its_stats_queryable(rig):
+    from schemas.run import TutorStats
+
+    _world, _tutor, client, _answers = rig
+    with pytest.raises(QueryRejected):
+        client.get("alex/run/tutor", b'{"mode": "dance"}')
+    client.put("alex/action/left-wheel", b'{"value": 1e308, "origin": "alex"}')
+    [reply] = client.get("alex/run/tutor/stats")
+    assert decode(reply.key, reply.payload) == TutorStats(rejected=2, stale_action_ticks=0)

@@ -346,3 +346,15 @@ def test_a_command_from_the_future_is_rejected_and_never_pins_a_wheel(rig):
     assert service.commands["left-wheel"].value == 10.0  # a tick just ahead is within margin
     client.put("alex/world/command/left-wheel", encode(PhysicsCommand(value=10.0, tick=now + 99)))
     assert service.rejections.count.value == 2
+
+
+def test_the_worlds_rejections_are_on_its_stats_queryable(rig):
+    from schemas.world import WorldStats
+
+    hub, _service = rig
+    client = hub.attach()
+    with pytest.raises(QueryRejected):
+        client.get("alex/world/control", b'{"command": "reset", "seed": -1}')
+    client.put("alex/world/command/left-wheel", b'{"value": 1e308}')
+    [reply] = client.get("alex/world/stats")
+    assert decode(reply.key, reply.payload) == WorldStats(rejected=2)
