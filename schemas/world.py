@@ -1,7 +1,7 @@
 """Messages of the world service: ticks, raw readings, physics commands, ground truth.
 
 Ground truth (`WorldTruth`, `WorldLayout`) is privileged: for the tutor and for
-evaluation only. No learner subscribes to `alex/world/**`.
+evaluation only. No learner reads them; a learner hears `WorldTick` only, for its clock.
 """
 
 from __future__ import annotations
@@ -10,7 +10,14 @@ from typing import Literal
 
 from pydantic import Field
 
-from schemas.base import Finite, Tick, WireModel
+from schemas.base import ActionValue, Finite, Seed, Tick, WireModel
+
+FUTURE_TICKS = 5
+"""A command (at the world) or a sample or tutor message (at a learner) may name a tick
+at most this many ahead of the world's newest tick; one further ahead is from the
+future (forged or broken) and rejected: kept, it would stand over every real message
+until the next reset. In step, ticks are never ahead: the margin covers a message that
+overtakes the world's own `world/tick`."""
 
 
 class WorldTick(WireModel):
@@ -38,7 +45,7 @@ class PhysicsCommand(WireModel):
     """`alex/world/command/<effector>`: a clamped command for the world to apply."""
 
     schema_name = "alex.physics_command"
-    value: Finite
+    value: ActionValue
     tick: Tick | None = None
     origin: Literal["tutor", "alex", "none", "watchdog"] = "none"
 
@@ -106,7 +113,7 @@ class WorldControl(WireModel):
 
     schema_name = "alex.world_control"
     command: Literal["reset", "pause", "resume", "status"]
-    seed: int | None = None
+    seed: Seed | None = None  # 0 to 2^31 - 1 (MAX_SEED): numpy refuses a negative one
     max_ticks: Tick | None = None
     # reset only: also end the episode at the door, or when the rover moved less than
     # end_stuck_m between the first and the last of its last end_stuck_ticks truths (the
@@ -136,3 +143,12 @@ class WorldStatus(WireModel):
     clock: Literal["realtime", "lockstep"]
     effectors: tuple[str, ...]
     sensors: tuple[str, ...]
+
+
+class WorldStats(WireModel):
+    """Reply of `alex/world/stats`: the world's counters. `rejected` counts every
+    payload, request and command it refused (malformed, out of bounds, from the future,
+    a control request that failed in its loop), which its log shows only in part."""
+
+    schema_name = "alex.world_stats"
+    rejected: Tick = 0

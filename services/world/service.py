@@ -8,14 +8,17 @@ across episodes, so a late command of an old episode can never pass for a new on
 Lock-step: after publishing tick N it waits until every live effector has sent its
 tick-N command (or `deadline_s` passes), then steps. Deterministic for a seed and a
 command sequence. Real time: it steps at `control_hz` of wall clock with the latest
-commands. The door motor exists exactly while the `door` device is alive.
+commands. The door motor exists exactly while the `door` device is alive. A command
+whose tick is more than `FUTURE_TICKS` ahead of the world's is rejected (counted,
+logged): it would stand over every real command of its effector until the next reset.
 
-`world/control` (query): reset to a seed (with an episode length), pause, resume,
-status. An episode ends when complete, at `max_ticks`, or on the tick the reset's end
-rule holds (`end_at_door`, `end_stuck_ticks`: see `services.world.ending`), so no tick
-runs past the end. In lock-step it then pauses; in real time, with `autostart`, the next
-episode (seed + 1) begins, with the same length, end rule and nudge rate (a reset's
-`nudges`: services/world/nudge.py).
+`world/stats` (query): the world's rejection count. `world/control` (query): reset to a
+seed (with an episode length), pause, resume, status. An episode ends when complete, at
+`max_ticks`, or on the tick the reset's end rule holds (`end_at_door`,
+`end_stuck_ticks`: see `services.world.ending`), so no tick runs past the end. In
+lock-step it then pauses; in real time, with `autostart`, the next episode (seed + 1) begins,
+with the same length, end rule and nudge rate (a reset's `nudges`:
+services/world/nudge.py).
 """
 
 from __future__ import annotations
@@ -31,10 +34,17 @@ from typing import Literal
 from alex_platform.bus import Bus, QueryRejected
 from alex_platform.discovery import describe
 from alex_platform.messaging import Rejections, decode_request, publish, subscribe_typed
-from schemas.base import WireModel
+from schemas.base import MAX_SEED, MessageError, WireModel
 from schemas.frames import FrameHeader, encode_frame
 from schemas.keyspace import encode, key
-from schemas.world import PhysicsCommand, WorldControl, WorldStatus, WorldTick
+from schemas.world import (
+    FUTURE_TICKS,
+    PhysicsCommand,
+    WorldControl,
+    WorldStats,
+    WorldStatus,
+    WorldTick,
+)
 from services.world.arena import generate_layout, min_gap
 from services.world.core import World, WorldState
 from services.world.ending import EndRule
@@ -128,9 +138,13 @@ class WorldService:
                 layout_message(self.world.layout, self.episode, self.world.cfg.obstacles)
             ),
         )
+        self.bus.declare_queryable(self._key("world/stats"), lambda _k, _p: encode(self.stats()))
         self._reset(self.seed)
         self.bus.declare_token(self._key("service/world"))
         return self
+
+    def stats(self) -> WorldStats:
+        return WorldStats(rejected=self.rejections.count.value)
 
     def _on_device(self, device_key: str, alive: bool) -> None:
         device = device_key.rsplit("/", 1)[1]
@@ -170,6 +184,13 @@ class WorldService:
     def _on_command(self, command_key: str, command: WireModel) -> None:
         assert isinstance(command, PhysicsCommand)
         effector = command_key.rsplit("/", 1)[1]
+        if command.tick is not None and command.tick > self.tick + FUTURE_TICKS:
+            # from the future: kept, it would outrank every real command until a reset
+            self.rejections.reject(
+                command_key,
+                MessageError(f"tick {command.tick} is ahead of the world's {self.tick}"),
+            )
+            return
         with self._cond:
             held = self.commands.get(effector)
             if (
@@ -195,9 +216,13 @@ class WorldService:
         give_up_at = time.monotonic() + REQUEST_TIMEOUT_S
         while True:
             try:  # in slices: a world that stops must not hold its exit on this callback
-                return encode(pending.reply.get(timeout=0.1))
+                answer = pending.reply.get(timeout=0.1)
             except queue.Empty:
                 pass
+            else:
+                if isinstance(answer, Exception):  # the loop failed it (and counted it)
+                    raise QueryRejected(f"{request.command!r} failed: {answer}")
+                return encode(answer)
             stopped = self._stopped.is_set()
             if (stopped or time.monotonic() >= give_up_at) and pending.abandon():
                 raise QueryRejected(
@@ -250,31 +275,37 @@ class WorldService:
                 return
             if not pending.take():
                 continue  # its asker has been told it was not served
-            request = pending.request
-            if request.command == "reset":
-                if request.max_ticks is not None:
-                    self.episode_ticks = request.max_ticks
-                self.end_rule = EndRule(
-                    request.end_at_door, request.end_stuck_ticks, request.end_stuck_m
-                )
-                self.nudges = request.nudges
-                start = (
-                    None
-                    if request.start is None
-                    else (request.start.x, request.start.y, request.start.yaw)
-                )
-                self._reset(self.seed if request.seed is None else request.seed, start)
-                self.paused = False
-            elif request.command in ("pause", "resume"):
-                self.paused = request.command == "pause"
-            pending.reply.put(self.status())
+            try:  # no request may raise in the loop: it would end the world
+                pending.reply.put(self._serve(pending.request))
+            except Exception as err:  # counted, logged and answered: the world goes on
+                self.rejections.reject(self._key("world/control"), err)
+                pending.reply.put(err)
+
+    def _serve(self, request: WorldControl) -> WorldStatus:
+        if request.command == "reset":
+            if request.max_ticks is not None:
+                self.episode_ticks = request.max_ticks
+            self.end_rule = EndRule(
+                request.end_at_door, request.end_stuck_ticks, request.end_stuck_m
+            )
+            self.nudges = request.nudges
+            start = (
+                None
+                if request.start is None
+                else (request.start.x, request.start.y, request.start.yaw)
+            )
+            self._reset(self.seed if request.seed is None else request.seed, start)
+            self.paused = False
+        elif request.command in ("pause", "resume"):
+            self.paused = request.command == "pause"
+        return self.status()
 
     def _reset(self, seed: int, start: tuple[float, float, float] | None = None) -> None:
-        self.seed, self.ended = seed, False
         with self._cond:
             self.commands.clear()
         self.world.set_door_motor("door" in self.alive)
         self.state = self.world.reset(seed, start, self.nudges)
+        self.seed, self.ended = seed, False  # once drawn: a reset that failed keeps the old
         self.truths = [self.state.truth]
         if self.tick or self.episode:
             self.episode += 1
@@ -378,7 +409,7 @@ class WorldService:
         self._publish_tick()
         log.info("episode %d ends (%s) after %.1f s", self.episode, reason, self.state.sim_time)
         if self.clock == "realtime" and self.autostart:
-            self._reset(self.seed + 1)
+            self._reset(self.seed + 1 if self.seed < MAX_SEED else 0)  # seeds stay in range
         else:
             with self._cond:
                 self.paused, self.ended = True, True

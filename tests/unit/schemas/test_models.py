@@ -202,3 +202,38 @@ def test_frame_round_trip_and_rejections():
             decode_frame(broken)
     with pytest.raises(MessageError):
         encode_frame(header, pixels.astype(np.float32))
+
+
+def test_ticks_are_bounded_below_2_to_the_53():
+    ok = b'{"value": 1.0, "tick": 9007199254740991}'  # 2^53 - 1: an exact JSON number
+    assert decode("alex/world/command/left-wheel", ok).tick == 2**53 - 1
+    with pytest.raises(MessageError, match="tick"):
+        decode("alex/world/command/left-wheel", b'{"value": 1.0, "tick": 9007199254740992}')
+
+
+@pytest.mark.parametrize("seed", [-1, 2**31])
+def test_reset_seeds_are_bounded(seed):
+    with pytest.raises(MessageError, match="seed"):
+        decode(
+            "alex/world/control",
+            json.dumps({"command": "reset", "seed": seed}).encode(),
+            model=WorldControl,
+        )
+
+
+@pytest.mark.parametrize(
+    ("key", "payload"),
+    [
+        ("alex/tutor/left-wheel", b'{"value": 1e308, "tick": 1}'),
+        ("alex/tutor/left-wheel", b'{"value": -1000001.0, "tick": 1}'),
+        ("alex/action/left-wheel", b'{"value": -1e308, "origin": "alex"}'),
+        ("alex/action/left-wheel", b'{"value": 1.0, "origin": "alex", "proposal": 1e7}'),
+        ("alex/world/command/left-wheel", b'{"value": 1e308}'),
+    ],
+)
+def test_action_values_are_bounded(key, payload):
+    with pytest.raises(MessageError, match="value|proposal"):
+        decode(key, payload)
+    assert decode(
+        key, payload.replace(b"1e308", b"1e6").replace(b"1000001.0", b"1e6").replace(b"1e7", b"1e6")
+    )

@@ -305,3 +305,56 @@ def test_a_request_the_loop_has_taken_is_answered_even_past_the_timeout(monkeypa
     finally:
         world.close()
         hub.close()
+
+
+def test_a_reset_to_a_negative_seed_is_refused_and_the_world_lives_on(rig):
+    hub, service = rig
+    client = hub.attach()
+    with pytest.raises(QueryRejected, match="seed"):
+        client.get("alex/world/control", b'{"command": "reset", "seed": -1}')
+    with pytest.raises(QueryRejected, match="seed"):
+        client.get("alex/world/control", b'{"command": "reset", "seed": 2147483648}')
+    assert service.rejections.count.value == 2
+    assert _control(client, command="reset", seed=2**31 - 1).seed == 2**31 - 1  # still alive
+
+
+def test_a_request_that_fails_in_the_loop_is_answered_with_an_error_and_counted(rig, monkeypatch):
+    hub, service = rig
+    client = hub.attach()
+
+    def broken(*_args, **_kwargs):
+        raise RuntimeError("the arena cannot be drawn")
+
+    monkeypatch.setattr(service.world, "reset", broken)
+    with pytest.raises(QueryRejected, match="arena cannot be drawn"):
+        client.get("alex/world/control", encode(WorldControl(command="reset", seed=3)))
+    assert service.rejections.count.value == 1
+    monkeypatch.undo()
+    assert _control(client, command="reset", seed=4).seed == 4  # the loop lives on
+
+
+def test_a_command_from_the_future_is_rejected_and_never_pins_a_wheel(rig):
+    hub, service = rig
+    client = hub.attach()
+    _control(client, command="reset", seed=7, max_ticks=50)
+    now = service.tick
+    client.put("alex/world/command/left-wheel", encode(PhysicsCommand(value=80.0, tick=2**53 - 1)))
+    assert "left-wheel" not in service.commands and service.rejections.count.value == 1
+    client.put("alex/world/command/left-wheel", encode(PhysicsCommand(value=-40.0, tick=now)))
+    assert service.commands["left-wheel"].value == -40.0  # the present one is taken
+    client.put("alex/world/command/left-wheel", encode(PhysicsCommand(value=10.0, tick=now + 1)))
+    assert service.commands["left-wheel"].value == 10.0  # a tick just ahead is within margin
+    client.put("alex/world/command/left-wheel", encode(PhysicsCommand(value=10.0, tick=now + 99)))
+    assert service.rejections.count.value == 2
+
+
+def test_the_worlds_rejections_are_on_its_stats_queryable(rig):
+    from schemas.world import WorldStats
+
+    hub, _service = rig
+    client = hub.attach()
+    with pytest.raises(QueryRejected):
+        client.get("alex/world/control", b'{"command": "reset", "seed": -1}')
+    client.put("alex/world/command/left-wheel", b'{"value": 1e308}')
+    [reply] = client.get("alex/world/stats")
+    assert decode(reply.key, reply.payload) == WorldStats(rejected=2)
