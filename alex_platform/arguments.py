@@ -13,6 +13,8 @@ from typing import NoReturn
 
 from schemas.base import MAX_SEED  # seeds feed numpy's and Python's generators: 0..2^31 - 1
 
+MAX_SEEDS = 100_000  # seeds one argument may name (each is a run of its own)
+
 
 class OneLineParser(argparse.ArgumentParser):
     """An ArgumentParser whose error is `<prog>: <message>` on one line, exit status 2
@@ -70,6 +72,8 @@ def seeds(text: str) -> tuple[int, ...]:
         first, last = seed(lo), seed(hi)
         if last < first:
             raise argparse.ArgumentTypeError(f"an upward range like 1000-1009, not {part!r}")
+        if len(out) + last - first + 1 > MAX_SEEDS:
+            raise argparse.ArgumentTypeError(f"at most {MAX_SEEDS} seeds, not {part!r}")
         out.extend(range(first, last + 1))
     if not out:
         raise argparse.ArgumentTypeError(f"seeds like 1000-1009 or 1000,1003, not {text!r}")

@@ -26,7 +26,7 @@ from schemas.base import MessageError, WireModel
 from schemas.devices import DeviceStats
 from schemas.frames import decode_frame
 from schemas.keyspace import decode, encode, key
-from schemas.signals import DeviceSample
+from schemas.signals import MAX_SIGNAL, DeviceSample
 from schemas.world import PhysicsCommand
 
 log = logging.getLogger(__name__)
@@ -150,7 +150,7 @@ class DeviceRunner:
         good: dict[str, float] = {}
         for spec in self.description.signals:
             value = values.get(spec.name)
-            if value is None or not math.isfinite(value):
+            if value is None or not math.isfinite(value) or abs(value) > MAX_SIGNAL:
                 log.error(
                     "sensor %s produced %r for %s; not published", self.device.id, value, spec.name
                 )

@@ -15,9 +15,11 @@ def _compose_path(args: argparse.Namespace) -> Path:
 
 def cmd_up(args: argparse.Namespace) -> int:
     from alex_platform.lifecycle import stop_event
+    from services.launcher.compose import default_set
     from services.launcher.processes import Launcher
 
     launcher = Launcher(_compose_path(args), detach=args.detach)
+    default_set(launcher.services, tuple(args.profile))  # an unknown profile: refused now
     stop = stop_event()
     try:
         started = launcher.up(

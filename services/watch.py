@@ -88,7 +88,7 @@ def demo(compose_path: Path, duration_s: float = 20.0) -> int:
     stop = stop_event()
     _timer(duration_s, stop)
     try:
-        launcher.up()
+        launcher.up(stop=stop)
         with ZenohBus(BusSettings()) as bus:
             watcher = threading.Thread(
                 target=watch_bus, args=(bus, BusSettings().prefix, stop), daemon=True
@@ -96,7 +96,7 @@ def demo(compose_path: Path, duration_s: float = 20.0) -> int:
             watcher.start()
             if not stop.wait(min(5.0, duration_s / 3)):
                 print("hot-plugging the camera (alex up camera) ...", flush=True)
-                launcher.up(["camera"])
+                launcher.up(["camera"], stop=stop)
             stop.wait()
             watcher.join(timeout=2.0)
     finally:

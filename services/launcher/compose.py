@@ -173,4 +173,13 @@ def start_order(
 
 
 def default_set(services: Mapping[str, ServiceDef], profiles: tuple[str, ...] = ()) -> list[str]:
-    return [n for n, s in services.items() if not s.profiles or set(s.profiles) & set(profiles)]
+    """The services without a profile, and those of `profiles` ('*': every profile, as
+    Compose takes it). An unknown profile raises ComposeError."""
+    known = {p for s in services.values() for p in s.profiles}
+    unknown = sorted(set(profiles) - known - {"*"})
+    if unknown:
+        raise ComposeError(f"no profile {unknown[0]!r}; known: {', '.join(sorted(known))}")
+    every = "*" in profiles
+    return [
+        n for n, s in services.items() if not s.profiles or every or set(s.profiles) & set(profiles)
+    ]

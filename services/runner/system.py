@@ -237,7 +237,7 @@ class System:
                 finished = True
             seen = count
         with self._cond:
-            if finished and episode.tutor:
+            if finished and episode.tutor and episode.truths:
                 # the tutor's status of the final tick comes by another route than its
                 # truth: wait for it (what the tutor taught there counts), but not forever
                 self._cond.wait_for(

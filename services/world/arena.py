@@ -34,7 +34,7 @@ def generate_layout(seed: int) -> Layout:
     """Obstacles (3-5 boxes in area A) and a start pose in A, redrawn until the
     grid planner finds a path from the start through the door to the goal. Cached (a
     Layout is frozen): a world reset, the start check before it, the runner's
-    trial records ask for the same seed's layout, about 6 ms to draw."""
+    trial records ask for the same seed's layout."""
     rng = np.random.default_rng(seed)
     for _ in range(200):
         obstacles: list[tuple[float, float, float, float]] = []

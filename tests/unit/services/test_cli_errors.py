@@ -16,6 +16,8 @@ ROOT = Path(__file__).resolve().parents[3]
 # (arguments, words the one line must hold)
 BAD = [
     (["up", "cammera"], "no service 'cammera'"),
+    (["up", "--profile", "cammera"], "no profile 'cammera'"),
+    (["experiment", "paper", "--trial-seeds", "0-2147483647"], "at most 100000 seeds"),
     (["down", "nosuch"], "no service 'nosuch'"),
     (["experiment", "paper", "--demos", "-3"], "--demos: a whole number >= 1, not '-3'"),
     (["experiment", "paper", "--demos", "0"], "--demos: a whole number >= 1, not '0'"),
@@ -48,6 +50,22 @@ BAD = [
     (["forget"], "name one EFFECTOR or give --all, not both or neither"),
     (["forget", "door", "--all"], "name one EFFECTOR or give --all, not both or neither"),
 ]
+
+
+@pytest.fixture(autouse=True)
+def signals_as_they_were():
+    """main() takes SIGTERM and SIGHUP over, and `alex up` the stop event's SIGINT and
+    wakeup pipe: give the test process its own back afterwards."""
+    import signal
+
+    from alex_platform import lifecycle
+
+    saved = {n: signal.getsignal(n) for n in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
+    yield
+    for number, handler in saved.items():
+        signal.signal(number, handler)
+    signal.set_wakeup_fd(-1)
+    lifecycle._stop = None
 
 
 @pytest.mark.parametrize(("argv", "words"), BAD, ids=[" ".join(a) for a, _ in BAD])

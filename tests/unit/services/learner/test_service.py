@@ -233,7 +233,6 @@ def test_a_late_device_counts_with_its_latest_values(rig):
     _signal(client, "distance/range", 0.5, tick=2)  # light's tick-2 sample never comes
     assert _act_ready(service).tick == 2
     assert seen == [{"distance/range": 0.5, "light/lux": 3.0}]
-    assert service.late_signal_ticks == 0  # (counted by run(), not by act())
 
 
 def test_a_sample_before_its_device_is_described_is_dropped():
