@@ -89,6 +89,21 @@ def supervising_parent() -> int | None:
     return int(raw) if raw.isdigit() and int(raw) > 1 else None
 
 
+def sigterm_self_when_orphaned() -> None:
+    """For a command that takes SIGTERM as its stop (no stop event): once the pid in
+    `ALEX_PARENT_PID` is no longer its parent, send itself SIGTERM, on a watcher thread."""
+    parent = supervising_parent()
+    if parent is None:
+        return
+    gone = threading.Event()
+
+    def watch() -> None:
+        watch_parent(parent, gone)
+        os.kill(os.getpid(), signal.SIGTERM)
+
+    threading.Thread(target=watch, daemon=True, name="parent-watch").start()
+
+
 def watch_parent(parent: int, event: threading.Event, poll_s: float = PARENT_POLL_S) -> None:
     """Set `event` once `parent` is no longer this process's parent (it ended, and the
     kernel gave this process to another)."""

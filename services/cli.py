@@ -306,6 +306,7 @@ def main(argv: list[str] | None = None) -> None:
 
     from alex_platform.arguments import refuse
     from alex_platform.bus import BusUnreachable
+    from alex_platform.lifecycle import sigterm_self_when_orphaned
     from services.launcher.compose import ComposeError
 
     args = build_parser().parse_args(argv)
@@ -313,6 +314,7 @@ def main(argv: list[str] | None = None) -> None:
     # stopped on the way out (a command that waits on stop_event() takes them over)
     for number in (signal.SIGTERM, signal.SIGHUP):
         signal.signal(number, _stop_like_ctrl_c)
+    sigterm_self_when_orphaned()  # started by a supervisor that is gone: stop as on SIGTERM
     try:
         sys.exit(args.func(args))
     except BusUnreachable as err:  # no router, or a login it refused: one line, no traceback

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import pytest
 
+from alex_platform.lifecycle import PARENT_PID_ENV
 from alex_platform.settings import BusSettings, free_port
 from alex_platform.zenoh_bus import ZenohBus
 
@@ -60,11 +61,13 @@ def login_session(
 
 
 def spawn(args: list[str], env: dict[str, str], log: Path | None = None) -> subprocess.Popen:
+    """A service or an `alex` command as a child of this test process, which it does not
+    outlive: should pytest itself be killed, the child stops as on SIGTERM."""
     out = open(log, "wb") if log else subprocess.DEVNULL  # noqa: SIM115 - owned by the child
     return subprocess.Popen(
         [sys.executable, *args],
         cwd=ROOT,
-        env=env,
+        env={**env, PARENT_PID_ENV: str(os.getpid())},
         stdout=out,
         stderr=subprocess.STDOUT,
         start_new_session=True,

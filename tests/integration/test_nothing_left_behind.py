@@ -8,6 +8,8 @@ import contextlib
 import json
 import os
 import signal
+import subprocess
+import sys
 import time
 
 import pytest
@@ -15,7 +17,7 @@ import pytest
 from alex_platform.lifecycle import PARENT_POLL_S
 from services.launcher.processes import pid_alive
 from services.runner.schedule import STAGES
-from tests.integration.conftest import free_port, spawn, stop
+from tests.integration.conftest import ROOT, free_port, spawn, stop
 
 pytestmark = pytest.mark.integration
 
@@ -135,3 +137,56 @@ def test_services_outlive_a_killed_launcher_only_briefly(tmp_path, command):
         assert _gone_within(pids, ORPHAN_BOUND_S) == [], log.read_text()
     finally:
         _kill_groups(pids)
+
+
+ORPHANED_EXPERIMENT = """
+import os, subprocess, sys
+from alex_platform.lifecycle import PARENT_PID_ENV
+run = subprocess.Popen(sys.argv[1:], env={**os.environ, PARENT_PID_ENV: str(os.getpid())},
+                       start_new_session=True)
+print(run.pid, flush=True)
+run.wait()
+"""
+
+
+def test_an_experiment_whose_supervisor_is_killed_stops_its_system(tmp_path):
+    """A test process or script that started `alex experiment` (with ALEX_PARENT_PID, as
+    the fixtures do) and is SIGKILLed: the experiment stops as on SIGTERM, and so does
+    everything it started."""
+    out = tmp_path / "out"
+    args = [
+        sys.executable,
+        "-m",
+        "services.cli",
+        "experiment",
+        "paper",
+        "--demos",
+        "1",
+        "--corrections",
+        "0",
+        "--trial-seeds",
+        "1000",
+        "--port",
+        str(free_port()),
+        "--out",
+        str(out),
+    ]
+    supervisor = subprocess.Popen(
+        [sys.executable, "-c", ORPHANED_EXPERIMENT, *args],
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    experiment = int(supervisor.stdout.readline())
+    pids: dict[str, int] = {}
+    try:
+        deadline = time.monotonic() + 90
+        while time.monotonic() < deadline and not set(pids) >= STAGE_1A:
+            pids = _pids(out / "run") if (out / "run").exists() else {}
+            time.sleep(0.2)
+        assert set(pids) >= STAGE_1A
+        supervisor.kill()
+        supervisor.wait(5)
+        assert _gone_within({"experiment": experiment, **pids}, 15.0) == []
+    finally:
+        _kill_groups({"experiment": experiment, **pids})
