@@ -91,6 +91,19 @@ def effector_range(
     raise TimeoutError(f"effector {effector} did not describe itself in {timeout_s} s")
 
 
+def resumes(effector: str, alex, store: str | None) -> str:
+    """The start-up line that says what the learner carries on from."""
+    if not store:
+        return f"{effector}: no store, learning in memory only"
+    if alex.n_agents == 0:
+        return f"{effector}: starts with no agents (store {store})"
+    agents, demos = alex.n_agents, alex.counters.demonstrations
+    return (
+        f"{effector}: resumes {agents} agent{'s' * (agents != 1)} and {demos} "
+        f"demonstration{'s' * (demos != 1)} from {store} (alex forget {effector} starts afresh)"
+    )
+
+
 def main() -> None:
     settings = LearnerSettings()
     log = setup_logging(f"alex.{settings.learner_effector}")
@@ -112,14 +125,13 @@ def main() -> None:
             Path(store).parent.mkdir(parents=True, exist_ok=True)
         alex = Alex(action_range=(lo, hi), config=config, store=store)
         log.info(
-            "learning %s in [%s, %s] as '%s'; %d agents from %s",
+            "learning %s in [%s, %s] as '%s'",
             settings.learner_effector,
             lo,
             hi,
             preset_name(alex.config),
-            alex.n_agents,
-            store or "memory",
         )
+        log.info("%s", resumes(settings.learner_effector, alex, store))
         service = None
         heartbeat = for_service(f"alex-{settings.learner_effector}", bus.connected)
         try:

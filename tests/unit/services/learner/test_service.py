@@ -342,3 +342,22 @@ def test_a_tutor_value_outside_the_action_range_is_refused_not_learnt(rig, sourc
     assert _act_ready(service) is None  # no false demonstration of 100: still waiting
     assert service.alex.n_agents == 0
     token.close()
+
+
+def test_the_start_up_line_says_what_the_learner_resumes(tmp_path):
+    from services.learner.__main__ import resumes
+
+    store = tmp_path / "left-wheel.sqlite"
+    alex = Alex(action_range=(-100.0, 100.0), store=store)
+    assert resumes("left-wheel", alex, str(store)) == (
+        f"left-wheel: starts with no agents (store {store})"
+    )
+    alex.step({"distance/range": 1.0}, 50.0)
+    alex.close()
+    again = Alex(action_range=(-100.0, 100.0), store=store)
+    assert resumes("left-wheel", again, str(store)) == (
+        f"left-wheel: resumes 1 agent and 1 demonstration from {store} "
+        "(alex forget left-wheel starts afresh)"
+    )
+    again.close()
+    assert resumes("left-wheel", Alex(), None) == "left-wheel: no store, learning in memory only"
