@@ -55,6 +55,7 @@ log = logging.getLogger(__name__)
 Clock = Literal["realtime", "lockstep"]
 
 
+STUCK_S = 4.0  # a watched episode ends once the rover has moved < 3 cm in this long
 REQUEST_TIMEOUT_S = 10.0  # a control query the loop has not served by then is dropped
 
 
@@ -110,7 +111,10 @@ class WorldService:
         self.ended = False
         self.autostart = autostart
         self.state: WorldState | None = None
-        self.end_rule = EndRule()
+        # until a reset says otherwise: an episode that tells its story, ending at the shut
+        # door when no door motor can open it, or once the rover is stuck (a watched system
+        # then starts the next seed instead of ramming the door for the rest of the episode)
+        self.end_rule: EndRule | None = None
         self.nudges = 0.0  # a reset's nudge rate (services/world/nudge.py)
         self.truths: list = []  # this episode's ground truths, for the end rule
         self._cond = threading.Condition()
@@ -399,10 +403,17 @@ class WorldService:
             if self.state.truth.complete
             else "length"
             if self.world.tick >= self.episode_ticks
-            else self.end_rule.reason(self.truths)
+            else self.ending().reason(self.truths)
         )
         if reason is not None:
             self._end_episode(reason)
+
+    def ending(self) -> EndRule:
+        """The end rule of the running episode: a reset's, or the watched system's."""
+        if self.end_rule is not None:
+            return self.end_rule
+        stuck_ticks = round(STUCK_S * self.world.cfg.control_hz)
+        return EndRule(at_door="door" not in self.alive, stuck_ticks=stuck_ticks)
 
     def _end_episode(self, reason: str) -> None:
         assert self.state is not None

@@ -14,6 +14,7 @@ from devices.runtime import DeviceRunner
 from schemas import decode, encode
 from schemas.world import PhysicsCommand, Pose, WorldControl, WorldStatus, WorldTruth
 from services.world.core import World, WorldConfig
+from services.world.ending import EndRule
 from services.world.service import WorldService
 
 
@@ -358,3 +359,15 @@ def test_the_worlds_rejections_are_on_its_stats_queryable(rig):
     client.put("alex/world/command/left-wheel", b'{"value": 1e308}')
     [reply] = client.get("alex/world/stats")
     assert decode(reply.key, reply.payload) == WorldStats(rejected=2)
+
+
+def test_a_watched_episode_ends_at_the_shut_door_or_stuck_until_a_reset_says_otherwise(rig):
+    """Started by itself (no reset yet), an episode ends where its story does: at the door
+    when no motor can open it, or once the rover is stuck; a reset's rule replaces that."""
+    hub, service = rig
+    assert service.ending() == EndRule(at_door=True, stuck_ticks=80)
+    service.alive.add("door")
+    assert service.ending() == EndRule(at_door=False, stuck_ticks=80)
+    client = hub.attach()
+    _control(client, command="reset", seed=7, max_ticks=30)
+    assert service.ending() == EndRule()  # the reset gave no rule: to its length
