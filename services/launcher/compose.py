@@ -3,7 +3,8 @@
 Supports what this project's file uses: YAML anchors and merge keys, `${VAR}`,
 `${VAR:-default}` and `${VAR-default}` interpolation from the environment, list or
 mapping forms of `command`, `environment` and `depends_on`, `profiles` and
-`healthcheck.test` (`CMD`, `CMD-SHELL` or a string, both run as `sh -c`, and `NONE`).
+`healthcheck.test` (`CMD`, `CMD-SHELL` or a string, both run as `sh -c`, and `NONE`)
+and `restart` (`no`, the default, `always`, `on-failure`, `unless-stopped`).
 Services without profiles form the default set, as in Compose.
 """
 
@@ -22,6 +23,20 @@ _VAR = re.compile(r"\$\{([A-Za-z_][A-Za-z0-9_]*)(?:(:?-)([^}]*))?\}|\$\$")
 
 class ComposeError(ValueError):
     pass
+
+
+RESTART_POLICIES = ("no", "always", "on-failure", "unless-stopped")
+
+
+def _restart(value: object, env: Mapping[str, str]) -> str:
+    """The `restart` policy; an unquoted `no` reads as YAML's false. Compose's
+    `on-failure:N` (a retry limit) is refused rather than taken without its limit."""
+    if value is None or value is False:
+        return "no"
+    policy = interpolate(str(value), env).strip()
+    if policy not in RESTART_POLICIES:
+        raise ComposeError(f"bad restart policy {policy!r}; known: {', '.join(RESTART_POLICIES)}")
+    return policy
 
 
 PACKAGE_ROOT = Path(__file__).resolve().parents[2]
@@ -48,6 +63,7 @@ class ServiceDef:
     healthcheck: tuple[str, ...] = ()
     health_interval_s: float = 2.0
     health_retries: int = 15
+    restart: str = "no"  # one of RESTART_POLICIES; only a foreground `alex up` acts on it
     extra: Mapping[str, object] = field(default_factory=dict)
 
 
@@ -138,6 +154,7 @@ def load_compose(path: Path, env: Mapping[str, str]) -> dict[str, ServiceDef]:
             healthcheck=tuple(test),
             health_interval_s=_seconds(health.get("interval"), 2.0),
             health_retries=int(health.get("retries", 15)),
+            restart=_restart(body.get("restart"), env),
         )
     for service in out.values():
         for dep in service.depends_on:

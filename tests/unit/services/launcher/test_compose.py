@@ -127,3 +127,37 @@ def test_the_obstacles_colour_reaches_the_world_and_the_camera_its_colours():
     default = load_compose(REPO_COMPOSE, {})  # compose's defaults are the code's
     assert default["world"].environment["ALEX_WORLD_OBSTACLES"] == DEFAULT_OBSTACLES
     assert default["camera"].environment["ALEX_CAMERA_COLOURS"] == ",".join(COLOURS)
+
+
+def test_restart_policies_default_to_no_as_in_compose(tmp_path):
+    compose = tmp_path / "compose.yaml"
+    body = "services:\n" + "".join(
+        f"  {name}: {{command: 'true'{restart}}}\n"
+        for name, restart in [
+            ("plain", ""),
+            ("bare_no", ", restart: no"),
+            ("quoted_no", ', restart: "no"'),
+            ("always", ", restart: always"),
+            ("failure", ", restart: on-failure"),
+            ("unless", ", restart: unless-stopped"),
+        ]
+    )
+    compose.write_text(body)
+    services = load_compose(compose, {})
+    assert {n: s.restart for n, s in services.items()} == {
+        "plain": "no",
+        "bare_no": "no",
+        "quoted_no": "no",
+        "always": "always",
+        "failure": "on-failure",
+        "unless": "unless-stopped",
+    }
+    compose.write_text("services:\n  svc: {command: 'true', restart: sometimes}\n")
+    with pytest.raises(ComposeError, match="restart policy"):
+        load_compose(compose, {})
+
+
+def test_repo_compose_restarts_its_services_unless_stopped():
+    services = load_compose(REPO_COMPOSE, {})
+    assert services["router"].restart == services["sine"].restart == "unless-stopped"
+    assert sorted(n for n, s in services.items() if s.restart == "no") == ["cli", "runner"]
