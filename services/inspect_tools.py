@@ -402,12 +402,12 @@ def launcher_known(launcher: Launcher) -> dict[tuple[str, str], Known]:
 
 
 def ps_text(launcher: Launcher) -> list[str]:
-    rows = [f"{'SERVICE':<20} {'PID':>7} {'HEALTH':<6} {'UPTIME':>8} {'RESTARTS':>8}"]
+    rows = [f"{'SERVICE':<20} {'PID':>7} {'HEALTH':<10} {'UPTIME':>8} {'RESTARTS':>8}"]
     now = time.time()
     for s in launcher.status():
         uptime = now - s.started if s.alive and s.started is not None else None
-        health = "alive" if s.alive else "dead"
-        rows.append(f"{s.name:<20} {s.pid:>7} {health:<6} {duration(uptime):>8} {s.restarts:>8}")
+        health = "alive" if s.alive else "restarting" if s.restarting else "dead"
+        rows.append(f"{s.name:<20} {s.pid:>7} {health:<10} {duration(uptime):>8} {s.restarts:>8}")
     return rows
 
 

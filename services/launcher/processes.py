@@ -5,6 +5,14 @@ Each service runs in its own process group with its compose environment, in
 healthcheck command), its output prefixed and coloured. A pid file per service in the
 run directory lets a second `alex up camera` hot-plug one more service into a running
 system (dependencies already running are left alone) and `alex down` stop them.
+
+A launcher in the foreground (`Launcher.wait`) also supervises what it started: a
+service that exits by itself is started again when its compose `restart` policy says
+so (`always`/`unless-stopped`: any exit, `on-failure`: a non-zero one), after a
+back-off that doubles from 0.5 s to 10 s and starts over once a run lasted 30 s. A
+service being stopped (`alex down`, Ctrl-C, `Launcher.stop`, `alex restart`) is marked
+`stopping` in its pid file first and is never restarted. `alex up -d` leaves its
+services unsupervised.
 """
 
 from __future__ import annotations
@@ -47,7 +55,8 @@ class ServiceStatus:
     pid: int
     alive: bool
     started: float | None  # wall-clock start time, from the pid file
-    restarts: int  # how many times `alex restart` started it again
+    restarts: int  # how many times `alex restart` or the restart policy started it again
+    restarting: bool = False  # it exited and waits out its back-off before it restarts
 
 
 def resolve(command: tuple[str, ...]) -> list[str]:
@@ -117,6 +126,17 @@ class Launcher:
         self.children: dict[str, subprocess.Popen] = {}
         self._write_lock = threading.Lock()
         self._pumps: list[threading.Thread] = []
+        # supervision (foreground only): the restart policy's back-off and its state
+        self.clock = time.monotonic
+        self.backoff_initial_s = 0.5
+        self.backoff_max_s = 10.0
+        self.backoff_reset_s = 30.0  # a run this long starts the back-off over
+        self._supervise_lock = threading.RLock()
+        self._stopping: set[str] = set()  # services being stopped: never restarted
+        self._stopping_all = False  # stop() of everything: nothing is restarted any more
+        self._started_at: dict[str, float] = {}  # clock() when each child started
+        self._delay: dict[str, float] = {}  # the back-off each service last waited
+        self._due: dict[str, float] = {}  # services waiting for their restart: clock() due
 
     # state -----------------------------------------------------------------
 
@@ -164,6 +184,7 @@ class Launcher:
                     alive=self.running_pid(name) is not None,
                     started=float(started) if isinstance(started, int | float) else None,
                     restarts=int(str(record.get("restarts", 0) or 0)),
+                    restarting=bool(record.get("restarting")),
                 )
             )
         return out
@@ -219,7 +240,7 @@ class Launcher:
                 self.wait_healthy(name, health_timeout_s, stop)
         return started
 
-    def _start(self, service: ServiceDef) -> None:
+    def _start(self, service: ServiceDef, restarts: int = 0) -> None:
         self.run_dir.mkdir(parents=True, exist_ok=True)
         self.health_dir.mkdir(parents=True, exist_ok=True)
         # a heartbeat left by an earlier run must not pass for this one's
@@ -240,16 +261,16 @@ class Launcher:
             errors=None if self.detach else "replace",
         )
         self.children[service.name] = child
-        self._pid_file(service.name).write_text(
-            json.dumps(
-                {
-                    "pid": child.pid,
-                    "command": command,
-                    "started": time.time(),
-                    "start_ticks": start_ticks(child.pid),
-                }
-            )
-        )
+        self._started_at[service.name] = self.clock()
+        record: dict[str, object] = {
+            "pid": child.pid,
+            "command": command,
+            "started": time.time(),
+            "start_ticks": start_ticks(child.pid),
+        }
+        if restarts:
+            record["restarts"] = restarts
+        self._pid_file(service.name).write_text(json.dumps(record))
         if self.detach:
             output.close()  # the child holds its own descriptor
             self.say(service.name, f"started (pid {child.pid}), logging to {log_path}")
@@ -314,11 +335,14 @@ class Launcher:
     def stop(self, names: list[str] | None = None, timeout_s: float = 5.0) -> None:
         """Stop services (default: all this launcher started), dependants first:
         SIGINT to the process group, SIGKILL after `timeout_s`."""
-        pids = {
-            n: p
-            for n, p in self.running().items()
-            if names is None and n in self.children or names is not None and n in names
-        }
+        with self._supervise_lock:  # from here on, none of these is restarted
+            if names is None:
+                self._stopping_all = True
+            targets = set(self.children if names is None else names)
+            self._stopping |= targets
+            for name in targets:
+                self._mark_stopping(name)
+            pids = {n: p for n, p in self.running().items() if n in targets}
         order = [n for n in reversed(start_order(self.services, list(self.services))) if n in pids]
         for name in order:
             _signal_group(pids[name], signal.SIGINT)
@@ -338,16 +362,83 @@ class Launcher:
         for pump in self._pumps:
             pump.join(timeout=1.0)
 
+    def _mark_stopping(self, name: str) -> None:
+        """Tell any launcher supervising `name` (this one or another process) that it
+        is being stopped; one waiting for its restart is not restarted: its pid file
+        goes."""
+        record = self._record(name)
+        if record is None:
+            return
+        if record.get("restarting"):
+            self._due.pop(name, None)
+            self._pid_file(name).unlink(missing_ok=True)
+            return
+        record["stopping"] = True
+        self._pid_file(name).write_text(json.dumps(record))
+
     def _reap(self, name: str) -> None:
         child = self.children.get(name)
         if child is not None:
             child.poll()
 
-    def wait(self, stop: threading.Event) -> None:
-        """Block until `stop` is set or every child of this launcher has exited."""
-        while not stop.wait(0.2):
-            if self.children and all(c.poll() is not None for c in self.children.values()):
+    def wait(self, stop: threading.Event, tick_s: float = 0.2) -> None:
+        """Block until `stop` is set or every child of this launcher has exited and
+        none waits for a restart; meanwhile restart services as their policy says."""
+        while not stop.wait(tick_s):
+            self.supervise()
+            if (
+                self.children
+                and not self._due
+                and all(c.poll() is not None for c in self.children.values())
+            ):
                 return
+
+    def supervise(self) -> None:
+        """One round of supervision at `clock()`: schedule the restart of each child
+        that exited by itself under a restarting policy, and start those now due."""
+        with self._supervise_lock:
+            now = self.clock()
+            for name, child in list(self.children.items()):
+                code = child.poll()
+                if code is None or name in self._due:
+                    continue
+                if self._wants_restart(name, child, code):
+                    self._schedule(name, code, now)
+            for name, due in list(self._due.items()):
+                if now >= due:
+                    self._restart_now(name)
+
+    def _wants_restart(self, name: str, child: subprocess.Popen, code: int) -> bool:
+        policy = self.services[name].restart
+        if self._stopping_all or name in self._stopping or policy == "no":
+            return False
+        if policy == "on-failure" and code == 0:
+            return False
+        record = self._record(name)  # gone, stopping or another pid: someone else's now
+        return record is not None and record.get("pid") == child.pid and not record.get("stopping")
+
+    def _schedule(self, name: str, code: int, now: float) -> None:
+        ran = now - self._started_at.get(name, now)
+        previous = self._delay.get(name)
+        if previous is None or ran >= self.backoff_reset_s:
+            delay = self.backoff_initial_s
+        else:
+            delay = min(previous * 2, self.backoff_max_s)
+        self._delay[name] = delay
+        self._due[name] = now + delay
+        record = self._record(name) or {}
+        record["restarting"] = True
+        self._pid_file(name).write_text(json.dumps(record))
+        restarts = int(str(record.get("restarts", 0) or 0)) + 1
+        self.say(name, f"{name} exited with {code}; restarting in {delay:g} s (restart {restarts})")
+
+    def _restart_now(self, name: str) -> None:
+        del self._due[name]
+        record = self._record(name)
+        if record is None or not record.get("restarting") or record.get("stopping"):
+            return  # stopped (or taken over) while it waited
+        restarts = int(str(record.get("restarts", 0) or 0)) + 1
+        self._start(self.services[name], restarts=restarts)
 
 
 def _signal_group(pid: int, signum: int) -> None:

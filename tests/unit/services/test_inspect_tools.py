@@ -212,6 +212,15 @@ def test_ps_shows_a_dead_service_too(project, capsys):
     assert rows["alex-door"][2] == "alive" and rows["alex-door"][4] == "1"
 
 
+def test_ps_shows_a_service_waiting_for_its_restart(project, capsys):
+    (project / "run" / "svc.json").write_text(
+        json.dumps({"pid": 2**22 + 7, "started": 0, "restarts": 2, "restarting": True})
+    )
+    code, out, _ = _run(["ps"], capsys)
+    rows = {line.split()[0]: line.split() for line in out.splitlines()[1:]}
+    assert code == 0 and rows["svc"][2] == "restarting" and rows["svc"][4] == "2"
+
+
 def test_logs_prints_the_services_log_and_refuses_a_missing_one(project, capsys):
     (project / "run" / "svc.log").write_text("one\ntwo\n")
     assert _run(["logs", "svc"], capsys)[:2] == (0, "one\ntwo\n")

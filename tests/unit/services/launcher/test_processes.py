@@ -142,3 +142,133 @@ def test_restart_starts_a_new_process_counted_and_status_shows_a_dead_one(tmp_pa
         assert launcher.status()[0].alive and launcher.status()[0].restarts == 2
     finally:
         launcher.stop()
+
+
+CRASH = 'python -c "import sys; sys.exit(3)"'
+
+
+def _policy_launcher(tmp_path, command: str, restart: str) -> tuple[Launcher, list[float]]:
+    """A launcher of one service `svc` under `restart`, on a clock the test moves."""
+    compose = tmp_path / "compose.yaml"
+    compose.write_text(
+        f"services:\n  svc: {{command: {json.dumps(command)}, restart: {json.dumps(restart)}}}\n"
+    )
+    launcher = Launcher(
+        compose, env=dict(os.environ), run_dir=tmp_path / "run", out=io.StringIO(), colour=False
+    )
+    now = [0.0]
+    launcher.clock = lambda: now[0]
+    return launcher, now
+
+
+def _exited(launcher: Launcher) -> int:
+    return launcher.children["svc"].wait(10)
+
+
+@pytest.mark.parametrize("restart", ["unless-stopped", "always", "on-failure"])
+def test_a_service_that_exits_is_restarted_with_a_growing_back_off_and_counted(tmp_path, restart):
+    launcher, now = _policy_launcher(tmp_path, CRASH, restart)
+    try:
+        launcher.up(["svc"])
+        delays = []
+        for restarts in range(1, 7):
+            assert _exited(launcher) == 3
+            first = launcher.children["svc"]
+            launcher.supervise()  # it exited: its restart is scheduled
+            [status] = launcher.status()
+            assert status.restarting and not status.alive and status.restarts == restarts - 1
+            due = launcher._due["svc"]
+            delays.append(due - now[0])
+            now[0] = due - 0.01
+            launcher.supervise()  # not yet due
+            assert launcher.children["svc"] is first
+            now[0] = due
+            launcher.supervise()
+            assert launcher.children["svc"] is not first
+            [status] = launcher.status()
+            assert not status.restarting and status.restarts == restarts
+            now[0] += 0.1  # it ran 0.1 s
+        assert delays == [0.5, 1.0, 2.0, 4.0, 8.0, 10.0]
+        shown = launcher.out.getvalue()
+        assert "svc | svc exited with 3; restarting in 0.5 s (restart 1)" in shown, shown
+        assert "restarting in 10 s (restart 6)" in shown
+        _exited(launcher)
+        now[0] += 30.0  # a run of 30 s: the back-off starts over
+        launcher.supervise()
+        assert launcher._due["svc"] - now[0] == 0.5
+    finally:
+        launcher.stop(timeout_s=2.0)
+
+
+@pytest.mark.parametrize(("restart", "command"), [("no", CRASH), ("on-failure", "true")])
+def test_a_service_is_not_restarted_without_a_policy_for_its_exit(tmp_path, restart, command):
+    launcher, now = _policy_launcher(tmp_path, command, restart)
+    try:
+        launcher.up(["svc"])
+        first = launcher.children["svc"]
+        _exited(launcher)
+        for _ in range(3):
+            launcher.supervise()
+            now[0] += 20.0
+        assert launcher.children["svc"] is first and not launcher._due
+        [status] = launcher.status()
+        assert not status.alive and not status.restarting and status.restarts == 0
+        assert "restarting" not in launcher.out.getvalue()
+    finally:
+        launcher.stop(timeout_s=2.0)
+
+
+def test_stop_during_the_back_off_cancels_the_restart_and_wait_returns(tmp_path):
+    import threading
+
+    launcher, _ = _policy_launcher(tmp_path, CRASH, "unless-stopped")
+    launcher.clock = time.monotonic
+    launcher.backoff_initial_s = 60.0
+    stop = threading.Event()
+    launcher.up(["svc"])
+    first = launcher.children["svc"]
+    waiter = threading.Thread(target=launcher.wait, args=(stop, 0.02))
+    waiter.start()
+    try:
+        deadline = time.monotonic() + 10
+        while "svc" not in launcher._due and time.monotonic() < deadline:
+            time.sleep(0.02)
+        assert launcher.status()[0].restarting
+        launcher.stop(timeout_s=2.0)
+        waiter.join(5)
+        assert not waiter.is_alive()  # nothing runs or waits any more: wait() is done
+        assert launcher.children["svc"] is first and launcher.status() == []
+    finally:
+        stop.set()
+        waiter.join(5)
+
+
+def test_a_service_stopped_by_another_launcher_is_not_restarted(tmp_path):
+    """`alex down svc` from another process while this launcher supervises it: running,
+    or waiting for its restart."""
+    launcher, now = _policy_launcher(tmp_path, "sleep 30", "always")
+    other = Launcher(
+        tmp_path / "compose.yaml", env=dict(os.environ), run_dir=tmp_path / "run", out=io.StringIO()
+    )
+    try:
+        launcher.up(["svc"])
+        first = launcher.children["svc"]
+        other.stop(["svc"], timeout_s=2.0)
+        _exited(launcher)
+        launcher.supervise()
+        now[0] += 20.0
+        launcher.supervise()
+        assert launcher.children["svc"] is first and launcher.status() == []
+
+        launcher._stopping.clear()  # (as a new launcher would be) and now a crash:
+        launcher.up(["svc"])
+        os.killpg(launcher.children["svc"].pid, 9)
+        assert _exited(launcher) == -9
+        launcher.supervise()
+        assert launcher.status()[0].restarting
+        other.stop(["svc"], timeout_s=2.0)  # during the back-off
+        now[0] += 20.0
+        launcher.supervise()
+        assert launcher.status() == [] and launcher.children["svc"].returncode == -9
+    finally:
+        launcher.stop(timeout_s=2.0)
