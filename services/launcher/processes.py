@@ -261,6 +261,7 @@ class Launcher:
             errors=None if self.detach else "replace",
         )
         self.children[service.name] = child
+        self._stopping.discard(service.name)  # started again (`restart`): supervised again
         self._started_at[service.name] = self.clock()
         record: dict[str, object] = {
             "pid": child.pid,

@@ -260,8 +260,7 @@ def test_a_service_stopped_by_another_launcher_is_not_restarted(tmp_path):
         launcher.supervise()
         assert launcher.children["svc"] is first and launcher.status() == []
 
-        launcher._stopping.clear()  # (as a new launcher would be) and now a crash:
-        launcher.up(["svc"])
+        launcher.up(["svc"])  # started again, and now it crashes:
         os.killpg(launcher.children["svc"].pid, 9)
         assert _exited(launcher) == -9
         launcher.supervise()
