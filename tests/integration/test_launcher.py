@@ -155,3 +155,42 @@ def test_ctrl_c_during_a_health_check_stops_the_start_up(tmp_path):
         assert not _alive(slow) and "after" not in log.read_text().split("slow", 1)[-1]
     finally:
         stop(up)
+
+
+def test_a_killed_service_comes_back_under_a_foreground_up(tmp_path):
+    """compose.yaml's `restart: unless-stopped`: sine killed with SIGKILL under a
+    foreground `alex up sine` is started again, counted, and is back on the bus."""
+    port, run_dir = free_port(), tmp_path / "run"
+    env = {
+        **os.environ,
+        "ALEX_ROUTER_PORT": str(port),
+        "ALEX_ZENOH_CONNECT": f"tcp/127.0.0.1:{port}",
+        "ALEX_RUN_DIR": str(run_dir),
+        "NO_COLOR": "1",
+    }
+    log = tmp_path / "up.log"
+    up = spawn(["-m", "services.cli", "up", "sine"], env, log)
+    try:
+        bus = _connect(env, up, log)
+        with bus:
+            wait_for_token(bus, "alex/device/sine", timeout=30)
+            first = _pids(run_dir)["sine"]
+            os.killpg(first, signal.SIGKILL)
+            wait_for_token(bus, "alex/device/sine", alive=False, timeout=10)
+            wait_for_token(bus, "alex/device/sine", timeout=30)
+            record = json.loads((run_dir / "sine.json").read_text())
+            assert record["pid"] != first and record["restarts"] == 1
+            assert _alive(record["pid"])
+            assert re.search(
+                r"^sine +\| sine exited with -9; restarting in 0\.5 s \(restart 1\)",
+                log.read_text(),
+                re.M,
+            ), log.read_text()
+        assert stop(up, signal.SIGINT, timeout=15) == 0
+        assert not _alive(record["pid"])
+        assert list(run_dir.glob("*.json")) == []
+    finally:
+        stop(up, signal.SIGKILL)
+        for pid in _pids(run_dir).values():
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(pid, signal.SIGKILL)
