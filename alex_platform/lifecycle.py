@@ -8,6 +8,7 @@ import os
 import signal
 import sys
 import threading
+import time
 from types import TracebackType
 
 
@@ -43,11 +44,13 @@ _STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 PARENT_PID_ENV = "ALEX_PARENT_PID"
 PARENT_POLL_S = 0.25
 _stop: threading.Event | None = None
+_watching_parent = False
 
 
 def stop_event() -> threading.Event:
     """An event set by SIGINT, SIGTERM or SIGHUP, the same one however often it is asked
-    for; also set once the pid in `ALEX_PARENT_PID` is no longer this process's parent.
+    for; also set once the pid in `ALEX_PARENT_PID` is no longer this process's parent
+    (`sigterm_self_when_orphaned`).
     The main thread waits on it; Zenoh callbacks keep running on their own threads until
     the service closes its bus.
 
@@ -74,11 +77,7 @@ def stop_event() -> threading.Event:
     signal.set_wakeup_fd(write_fd, warn_on_full_buffer=False)
     for number in _STOP_SIGNALS:
         signal.signal(number, _written_to_the_wakeup_pipe)
-    parent = supervising_parent()
-    if parent is not None:
-        threading.Thread(
-            target=watch_parent, args=(parent, event), daemon=True, name="parent-watch"
-        ).start()
+    sigterm_self_when_orphaned()  # its SIGTERM then sets the event, like any other
     _stop = event
     return event
 
@@ -90,27 +89,23 @@ def supervising_parent() -> int | None:
 
 
 def sigterm_self_when_orphaned() -> None:
-    """For a command that takes SIGTERM as its stop (no stop event): once the pid in
-    `ALEX_PARENT_PID` is no longer its parent, send itself SIGTERM, on a watcher thread."""
+    """Once the pid in `ALEX_PARENT_PID` is no longer this process's parent (it ended, and
+    the kernel gave this process to another), send itself SIGTERM, from one watcher thread
+    however often it is asked for: a service's stop event and a command's Ctrl-C path both
+    take that as their stop."""
+    global _watching_parent
     parent = supervising_parent()
-    if parent is None:
+    if parent is None or _watching_parent:
         return
-    gone = threading.Event()
+    _watching_parent = True
 
     def watch() -> None:
-        watch_parent(parent, gone)
+        while os.getppid() == parent:
+            time.sleep(PARENT_POLL_S)
+        logging.getLogger(__name__).warning("launcher (pid %d) is gone; stopping", parent)
         os.kill(os.getpid(), signal.SIGTERM)
 
     threading.Thread(target=watch, daemon=True, name="parent-watch").start()
-
-
-def watch_parent(parent: int, event: threading.Event, poll_s: float = PARENT_POLL_S) -> None:
-    """Set `event` once `parent` is no longer this process's parent (it ended, and the
-    kernel gave this process to another)."""
-    while not event.wait(poll_s):
-        if os.getppid() != parent:
-            logging.getLogger(__name__).warning("launcher (pid %d) is gone; stopping", parent)
-            event.set()
 
 
 def _written_to_the_wakeup_pipe(_signum: int, _frame: object) -> None:
