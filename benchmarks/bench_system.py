@@ -34,6 +34,7 @@ from alex_agent.presets import DEFAULT_LEARNER, LEARNERS
 from alex_agent.synthetic import populate_boxes
 from alex_platform.settings import free_port
 from alex_platform.zenoh_bus import ZenohBus
+from services.runner.schedule import STAGES
 from services.runner.system import System
 
 DEVICES = ["distance", "encoders", "camera", "left-wheel", "right-wheel", "door"]
@@ -227,17 +228,7 @@ def realtime(seconds: float) -> dict:
             },
         )
         try:
-            wanted = [
-                "router",
-                "world",
-                "distance",
-                "left-wheel",
-                "right-wheel",
-                "alex-left-wheel",
-                "alex-right-wheel",
-                "tutor",
-            ]
-            system.up(wanted)
+            system.up(list(STAGES[0][1]))  # stage 1a: distance, wheels, their learners
             system.wait_alive(
                 ["service/world", "device/distance", "learner/left-wheel", "learner/right-wheel"],
                 timeout=120,

@@ -60,6 +60,25 @@ def login_session(
     )
 
 
+def local_system_env(tmp_path: Path) -> tuple[dict[str, str], Path]:
+    """The environment of an `alex up` system of a test's own: a free router port and a
+    run directory under `tmp_path` (returned too: its pid files say what runs)."""
+    port, run_dir = free_port(), tmp_path / "run"
+    env = {
+        **os.environ,
+        "ALEX_ROUTER_PORT": str(port),
+        "ALEX_ZENOH_CONNECT": f"tcp/127.0.0.1:{port}",
+        "ALEX_RUN_DIR": str(run_dir),
+        "NO_COLOR": "1",
+    }
+    return env, run_dir
+
+
+def run_pids(run_dir: Path) -> dict[str, int]:
+    """Service -> pid, from the launcher's pid files in `run_dir`."""
+    return {p.stem: json.loads(p.read_text())["pid"] for p in run_dir.glob("*.json")}
+
+
 def spawn(args: list[str], env: dict[str, str], log: Path | None = None) -> subprocess.Popen:
     """A service or an `alex` command as a child of this test process, which it does not
     outlive: should pytest itself be killed, the child stops as on SIGTERM."""

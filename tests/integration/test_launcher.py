@@ -16,13 +16,15 @@ import pytest
 from alex_platform.settings import BusSettings
 from alex_platform.zenoh_bus import ZenohBus
 from services.launcher.processes import pid_alive
-from tests.integration.conftest import free_port, spawn, stop, wait_for_token
+from tests.integration.conftest import (
+    local_system_env,
+    run_pids,
+    spawn,
+    stop,
+    wait_for_token,
+)
 
 pytestmark = pytest.mark.integration
-
-
-def _pids(run_dir) -> dict[str, int]:
-    return {p.stem: json.loads(p.read_text())["pid"] for p in run_dir.glob("*.json")}
 
 
 def _alive(pid: int) -> bool:
@@ -30,26 +32,19 @@ def _alive(pid: int) -> bool:
 
 
 def test_up_then_hot_plug_another_service(tmp_path):
-    port, run_dir = free_port(), tmp_path / "run"
-    env = {
-        **os.environ,
-        "ALEX_ROUTER_PORT": str(port),
-        "ALEX_ZENOH_CONNECT": f"tcp/127.0.0.1:{port}",
-        "ALEX_RUN_DIR": str(run_dir),
-        "NO_COLOR": "1",
-    }
+    env, run_dir = local_system_env(tmp_path)
     first = spawn(["-m", "services.cli", "up", "sine"], env, tmp_path / "first.log")
     second = None
     try:
         bus = _connect(env, first, tmp_path / "first.log")
         with bus:
             wait_for_token(bus, "alex/device/sine", timeout=30)
-            before = _pids(run_dir)
+            before = run_pids(run_dir)
             assert set(before) == {"router", "sine"}
 
             second = spawn(["-m", "services.cli", "up", "lamp"], env, tmp_path / "second.log")
             wait_for_token(bus, "alex/device/lamp", timeout=30)
-            after = _pids(run_dir)
+            after = run_pids(run_dir)
             assert {k: after[k] for k in before} == before  # nothing restarted
             second_log = (tmp_path / "second.log").read_text()
             assert re.search(r"^lamp +\| started", second_log, re.M)
@@ -65,7 +60,7 @@ def test_up_then_hot_plug_another_service(tmp_path):
         for process in (second, first):
             if process is not None:
                 stop(process, signal.SIGKILL)
-        for pid in _pids(run_dir).values():  # children live in their own process groups
+        for pid in run_pids(run_dir).values():  # children live in their own process groups
             with contextlib.suppress(ProcessLookupError):
                 os.killpg(pid, signal.SIGKILL)
 
@@ -85,14 +80,7 @@ def _connect(env, process, log) -> ZenohBus:
 
 
 def test_detached_up_then_ps_and_down(tmp_path):
-    port, run_dir = free_port(), tmp_path / "run"
-    env = {
-        **os.environ,
-        "ALEX_ROUTER_PORT": str(port),
-        "ALEX_ZENOH_CONNECT": f"tcp/127.0.0.1:{port}",
-        "ALEX_RUN_DIR": str(run_dir),
-        "NO_COLOR": "1",
-    }
+    env, run_dir = local_system_env(tmp_path)
 
     def alex(*args: str) -> str:
         result = subprocess.run(
@@ -107,22 +95,22 @@ def test_detached_up_then_ps_and_down(tmp_path):
 
     try:
         alex("up", "-d", "sine")  # returns once started; the services keep running
-        pids = _pids(run_dir)
+        pids = run_pids(run_dir)
         assert set(pids) == {"router", "sine"} and all(_alive(p) for p in pids.values())
         rows = {ln.split()[0]: ln.split() for ln in alex("ps").splitlines()[1:]}
         assert set(rows) == {"router", "sine"} and {r[2] for r in rows.values()} == {"alive"}
         assert "alive" in alex("health", "device", "sine")
         alex("restart", "sine")  # a new process, counted, logging to the same file
-        assert _pids(run_dir)["sine"] != pids["sine"] and not _alive(pids["sine"])
+        assert run_pids(run_dir)["sine"] != pids["sine"] and not _alive(pids["sine"])
         assert (run_dir / "sine.log").stat().st_size <= len(alex("logs", "sine").encode())
         rows = {ln.split()[0]: ln.split() for ln in alex("ps").splitlines()[1:]}
         assert rows["sine"][2] == "alive" and rows["sine"][4] == "1"
-        pids = _pids(run_dir)
+        pids = run_pids(run_dir)
         alex("down")
         assert not any(_alive(p) for p in pids.values())
         assert alex("ps").splitlines()[1:] == []
     finally:
-        for pid in _pids(run_dir).values():
+        for pid in run_pids(run_dir).values():
             with contextlib.suppress(ProcessLookupError):
                 os.killpg(pid, signal.SIGKILL)
 
@@ -145,9 +133,9 @@ def test_ctrl_c_during_a_health_check_stops_the_start_up(tmp_path):
     up = spawn(["-m", "services.cli", "-f", str(compose), "up", "after"], env, log)
     try:
         deadline = time.monotonic() + 30
-        while "slow" not in _pids(run_dir) and time.monotonic() < deadline:
+        while "slow" not in run_pids(run_dir) and time.monotonic() < deadline:
             time.sleep(0.1)
-        slow = _pids(run_dir)["slow"]
+        slow = run_pids(run_dir)["slow"]
         time.sleep(1.0)  # inside the health-check loop now
         interrupted = time.monotonic()
         assert stop(up, signal.SIGINT, timeout=10) == 130
@@ -160,21 +148,14 @@ def test_ctrl_c_during_a_health_check_stops_the_start_up(tmp_path):
 def test_a_killed_service_comes_back_under_a_foreground_up(tmp_path):
     """compose.yaml's `restart: unless-stopped`: sine killed with SIGKILL under a
     foreground `alex up sine` is started again, counted, and is back on the bus."""
-    port, run_dir = free_port(), tmp_path / "run"
-    env = {
-        **os.environ,
-        "ALEX_ROUTER_PORT": str(port),
-        "ALEX_ZENOH_CONNECT": f"tcp/127.0.0.1:{port}",
-        "ALEX_RUN_DIR": str(run_dir),
-        "NO_COLOR": "1",
-    }
+    env, run_dir = local_system_env(tmp_path)
     log = tmp_path / "up.log"
     up = spawn(["-m", "services.cli", "up", "sine"], env, log)
     try:
         bus = _connect(env, up, log)
         with bus:
             wait_for_token(bus, "alex/device/sine", timeout=30)
-            first = _pids(run_dir)["sine"]
+            first = run_pids(run_dir)["sine"]
             os.killpg(first, signal.SIGKILL)
             wait_for_token(bus, "alex/device/sine", alive=False, timeout=10)
             wait_for_token(bus, "alex/device/sine", timeout=30)
@@ -191,6 +172,6 @@ def test_a_killed_service_comes_back_under_a_foreground_up(tmp_path):
         assert list(run_dir.glob("*.json")) == []
     finally:
         stop(up, signal.SIGKILL)
-        for pid in _pids(run_dir).values():
+        for pid in run_pids(run_dir).values():
             with contextlib.suppress(ProcessLookupError):
                 os.killpg(pid, signal.SIGKILL)

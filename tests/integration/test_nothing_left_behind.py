@@ -5,7 +5,6 @@ they have lost their parent and stop by themselves."""
 from __future__ import annotations
 
 import contextlib
-import json
 import os
 import signal
 import subprocess
@@ -17,7 +16,7 @@ import pytest
 from alex_platform.lifecycle import PARENT_POLL_S
 from services.launcher.processes import pid_alive
 from services.runner.schedule import STAGES
-from tests.integration.conftest import ROOT, free_port, spawn, stop
+from tests.integration.conftest import ROOT, free_port, local_system_env, run_pids, spawn, stop
 
 pytestmark = pytest.mark.integration
 
@@ -26,24 +25,13 @@ pytestmark = pytest.mark.integration
 ORPHAN_BOUND_S = PARENT_POLL_S + 3.0
 
 
-def _pids(run_dir) -> dict[str, int]:
-    return {p.stem: json.loads(p.read_text())["pid"] for p in run_dir.glob("*.json")}
-
-
 def _start_toy_system(tmp_path):
-    port, run_dir = free_port(), tmp_path / "run"
-    env = {
-        **os.environ,
-        "ALEX_ROUTER_PORT": str(port),
-        "ALEX_ZENOH_CONNECT": f"tcp/127.0.0.1:{port}",
-        "ALEX_RUN_DIR": str(run_dir),
-        "NO_COLOR": "1",
-    }
+    env, run_dir = local_system_env(tmp_path)
     log = tmp_path / "up.log"
     up = spawn(["-m", "services.cli", "up", "sine"], env, log)
     deadline = time.monotonic() + 40
     while time.monotonic() < deadline:
-        pids = _pids(run_dir)
+        pids = run_pids(run_dir)
         if set(pids) == {"router", "sine"} and "sensor sine is up" in log.read_text():
             return up, pids, log
         assert up.poll() is None, log.read_text()
@@ -69,11 +57,9 @@ def _kill_groups(pids: dict[str, int]) -> None:
 STAGE_1A = set(STAGES[0][1])  # the services stage 1a starts
 
 
-def _start_experiment(tmp_path):
-    out = tmp_path / "out"
-    log = tmp_path / "experiment.log"
-    env = {**os.environ, "NO_COLOR": "1"}
-    args = [
+def _experiment(out) -> list[str]:
+    """`alex experiment` at its smallest: stage 1a's system starts, then one demonstration."""
+    return [
         "-m",
         "services.cli",
         "experiment",
@@ -89,15 +75,30 @@ def _start_experiment(tmp_path):
         "--out",
         str(out),
     ]
-    run = spawn(args, env, log)
+
+
+def _wait_for_stage_1a(out, process, log=None) -> dict[str, int]:
+    """The pids of stage 1a's services once all run; `process` (that started them, its
+    output in `log`) must not end meanwhile."""
     deadline = time.monotonic() + 90
     while time.monotonic() < deadline:
-        pids = _pids(out / "run") if (out / "run").exists() else {}
-        if set(pids) >= STAGE_1A and "demo 1/1" in log.read_text():
-            return run, pids, log
-        assert run.poll() is None, log.read_text()
+        pids = run_pids(out / "run") if (out / "run").exists() else {}
+        if set(pids) >= STAGE_1A:
+            return pids
+        assert process.poll() is None, log.read_text() if log else ""
         time.sleep(0.2)
-    raise AssertionError(log.read_text())
+    raise AssertionError(f"stage 1a not started: {pids}")
+
+
+def _start_experiment(tmp_path):
+    out, log = tmp_path / "out", tmp_path / "experiment.log"
+    run = spawn(_experiment(out), {**os.environ, "NO_COLOR": "1"}, log)
+    pids = _wait_for_stage_1a(out, run, log)
+    deadline = time.monotonic() + 60
+    while "demo 1/1" not in log.read_text():
+        assert run.poll() is None and time.monotonic() < deadline, log.read_text()
+        time.sleep(0.2)
+    return run, pids, log
 
 
 STARTERS = {"alex up": _start_toy_system, "alex experiment": _start_experiment}
@@ -122,7 +123,7 @@ def test_alex_up_forgets_what_it_stopped(tmp_path):
     try:
         os.kill(up.pid, signal.SIGTERM)
         up.wait(timeout=20)
-        assert _pids(tmp_path / "run") == {}  # no stale pid files
+        assert run_pids(tmp_path / "run") == {}  # no stale pid files
     finally:
         stop(up, signal.SIGKILL)
         _kill_groups(pids)
@@ -154,23 +155,7 @@ def test_an_experiment_whose_supervisor_is_killed_stops_its_system(tmp_path):
     the fixtures do) and is SIGKILLed: the experiment stops as on SIGTERM, and so does
     everything it started."""
     out = tmp_path / "out"
-    args = [
-        sys.executable,
-        "-m",
-        "services.cli",
-        "experiment",
-        "paper",
-        "--demos",
-        "1",
-        "--corrections",
-        "0",
-        "--trial-seeds",
-        "1000",
-        "--port",
-        str(free_port()),
-        "--out",
-        str(out),
-    ]
+    args = [sys.executable, *_experiment(out)]
     supervisor = subprocess.Popen(
         [sys.executable, "-c", ORPHANED_EXPERIMENT, *args],
         cwd=ROOT,
@@ -180,11 +165,7 @@ def test_an_experiment_whose_supervisor_is_killed_stops_its_system(tmp_path):
     experiment = int(supervisor.stdout.readline())
     pids: dict[str, int] = {}
     try:
-        deadline = time.monotonic() + 90
-        while time.monotonic() < deadline and not set(pids) >= STAGE_1A:
-            pids = _pids(out / "run") if (out / "run").exists() else {}
-            time.sleep(0.2)
-        assert set(pids) >= STAGE_1A
+        pids = _wait_for_stage_1a(out, supervisor)
         supervisor.kill()
         supervisor.wait(5)
         assert _gone_within({"experiment": experiment, **pids}, 15.0) == []
