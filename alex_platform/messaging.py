@@ -13,6 +13,7 @@ from collections.abc import Callable
 from alex_platform.bus import Bus, Handle, Message, QueryRejected
 from schemas.base import MessageError, WireModel
 from schemas.keyspace import DEFAULT_PREFIX, decode, encode
+from schemas.world import FUTURE_TICKS
 
 
 def encoding_of(message: WireModel) -> str:
@@ -51,6 +52,15 @@ class Rejections:
         n = self.count.add()
         if n <= self._first or n % self._every == 0:
             self._log.warning("rejected message #%d on %s: %s", n, key, error)
+
+    def from_the_future(self, key: str, tick: int | None, world_tick: int | None) -> bool:
+        """Reject (count, log) a message whose `tick` is more than `FUTURE_TICKS` ahead of
+        the world's: taken, it would outrank every later real one. True when rejected;
+        with no tick, or no world tick known yet, nothing is."""
+        if tick is None or world_tick is None or tick <= world_tick + FUTURE_TICKS:
+            return False
+        self.reject(key, MessageError(f"tick {tick} is ahead of the world's {world_tick}"))
+        return True
 
 
 def subscribe_typed(

@@ -15,7 +15,8 @@ passed in; this module has no Zenoh in it.
 
 Lock-step: act on tick N once every live, described sensor device and the tutor (when
 present) have delivered tick N (`TickBarrier`), on the values read at tick N. Real time:
-act at `rate_hz` on the latest values.
+act on the latest values once every live sensor has sent a sample since the last act, or
+a period (`rate_hz`) on when some have; never on nothing new (`realtime_wait`).
 A sample or tutor message whose tick is more than `FUTURE_TICKS` ahead of the world's
 newest `world/tick` is rejected (counted, logged); before any world tick is heard every
 tick is taken. A human tutor's message (no tick) counts for the ticks that follow it for
@@ -44,7 +45,7 @@ from schemas.learner import (
     RelevanceReply,
 )
 from schemas.signals import DeviceSample
-from schemas.world import FUTURE_TICKS, WorldTick
+from schemas.world import WorldTick
 from services.learner.replies import ambiguities_reply, contexts_reply, relevance_reply
 from services.learner.tick_barrier import TickBarrier
 
@@ -211,23 +212,10 @@ class LearnerService:
         assert isinstance(message, WorldTick)
         self.world_tick = message.tick  # the newest, not the largest: a world may restart
 
-    def _from_the_future(self, message_key: str, tick: int | None) -> bool:
-        """Whether `tick` is ahead of the world's clock by more than `FUTURE_TICKS`
-        (counted and logged): taken, it would stamp every later action with it. Before
-        any world tick is known (a world-less system, or the world not heard yet)
-        every tick is taken."""
-        world = self.world_tick
-        if tick is None or world is None or tick <= world + FUTURE_TICKS:
-            return False
-        self.rejections.reject(
-            message_key, MessageError(f"tick {tick} is ahead of the world's {world}")
-        )
-        return True
-
     def _on_sample(self, sample_key: str, sample: WireModel) -> None:
         assert isinstance(sample, DeviceSample)
         device = sample.device  # the key's own (`decode` checks it)
-        if self._from_the_future(sample_key, sample.tick):
+        if self.rejections.from_the_future(sample_key, sample.tick, self.world_tick):
             return
         with self._cond:
             names = self._names.get(device)
@@ -256,7 +244,7 @@ class LearnerService:
 
     def _on_tutor(self, tutor_key: str, message: WireModel) -> None:
         assert isinstance(message, TutorAction)
-        if self._from_the_future(tutor_key, message.tick):
+        if self.rejections.from_the_future(tutor_key, message.tick, self.world_tick):
             return
         lo, hi = self.alex.action_range  # the effector's, from its description
         if message.value is not None and not lo <= message.value <= hi:

@@ -34,11 +34,10 @@ from typing import Literal
 from alex_platform.bus import Bus, QueryRejected
 from alex_platform.discovery import describe
 from alex_platform.messaging import Rejections, decode_request, publish, subscribe_typed
-from schemas.base import MAX_SEED, MessageError, WireModel
+from schemas.base import MAX_SEED, WireModel
 from schemas.frames import FrameHeader, encode_frame
 from schemas.keyspace import encode, key
 from schemas.world import (
-    FUTURE_TICKS,
     PhysicsCommand,
     WorldControl,
     WorldStats,
@@ -188,13 +187,8 @@ class WorldService:
     def _on_command(self, command_key: str, command: WireModel) -> None:
         assert isinstance(command, PhysicsCommand)
         effector = command_key.rsplit("/", 1)[1]
-        if command.tick is not None and command.tick > self.tick + FUTURE_TICKS:
-            # from the future: kept, it would outrank every real command until a reset
-            self.rejections.reject(
-                command_key,
-                MessageError(f"tick {command.tick} is ahead of the world's {self.tick}"),
-            )
-            return
+        if self.rejections.from_the_future(command_key, command.tick, self.tick):
+            return  # kept, it would outrank every real command until a reset
         with self._cond:
             held = self.commands.get(effector)
             if (
