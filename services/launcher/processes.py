@@ -145,11 +145,10 @@ class Launcher:
 
     def running_pid(self, name: str) -> int | None:
         """The pid of `name` if a launcher started it and it still runs."""
-        try:
-            record = json.loads(self._pid_file(name).read_text())
-            pid = int(record["pid"])
-        except (OSError, ValueError, KeyError, TypeError):
+        record = self._record(name)
+        if record is None:
             return None
+        pid = int(str(record["pid"]))
         if not pid_alive(pid):
             return None
         started = record.get("start_ticks")
@@ -162,12 +161,16 @@ class Launcher:
         return {n: pid for n in self.services if (pid := self.running_pid(n)) is not None}
 
     def _record(self, name: str) -> dict[str, object] | None:
+        """The pid file of `name`, or None when there is none or it is unreadable."""
         try:
             record = json.loads(self._pid_file(name).read_text())
             int(record["pid"])
             return record if isinstance(record, dict) else None
         except (OSError, ValueError, KeyError, TypeError):
             return None
+
+    def _write_record(self, name: str, record: dict[str, object]) -> None:
+        self._pid_file(name).write_text(json.dumps(record))
 
     def status(self) -> list[ServiceStatus]:
         """Every service with a pid file in the run directory, dead ones included."""
@@ -183,7 +186,7 @@ class Launcher:
                     pid=int(str(record["pid"])),
                     alive=self.running_pid(name) is not None,
                     started=float(started) if isinstance(started, int | float) else None,
-                    restarts=int(str(record.get("restarts", 0) or 0)),
+                    restarts=_restarts(record),
                     restarting=bool(record.get("restarting")),
                 )
             )
@@ -196,14 +199,14 @@ class Launcher:
             known = ", ".join(sorted(self.services))
             raise ComposeError(f"no service {name!r}; known: {known}")
         before = self._record(name) or {}
-        restarts = int(str(before.get("restarts", 0) or 0)) + 1
+        restarts = _restarts(before) + 1
         self.stop([name])
         self._pid_file(name).unlink(missing_ok=True)  # a dead one's record too
         self.up([name], with_deps=False)
         record = self._record(name)
         if record is not None:
             record["restarts"] = restarts
-            self._pid_file(name).write_text(json.dumps(record))
+            self._write_record(name, record)
 
     # starting ----------------------------------------------------------------
 
@@ -271,7 +274,7 @@ class Launcher:
         }
         if restarts:
             record["restarts"] = restarts
-        self._pid_file(service.name).write_text(json.dumps(record))
+        self._write_record(service.name, record)
         if self.detach:
             output.close()  # the child holds its own descriptor
             self.say(service.name, f"started (pid {child.pid}), logging to {log_path}")
@@ -375,7 +378,7 @@ class Launcher:
             self._pid_file(name).unlink(missing_ok=True)
             return
         record["stopping"] = True
-        self._pid_file(name).write_text(json.dumps(record))
+        self._write_record(name, record)
 
     def _reap(self, name: str) -> None:
         child = self.children.get(name)
@@ -429,8 +432,8 @@ class Launcher:
         self._due[name] = now + delay
         record = self._record(name) or {}
         record["restarting"] = True
-        self._pid_file(name).write_text(json.dumps(record))
-        restarts = int(str(record.get("restarts", 0) or 0)) + 1
+        self._write_record(name, record)
+        restarts = _restarts(record) + 1
         self.say(name, f"{name} exited with {code}; restarting in {delay:g} s (restart {restarts})")
 
     def _restart_now(self, name: str) -> None:
@@ -438,8 +441,13 @@ class Launcher:
         record = self._record(name)
         if record is None or not record.get("restarting") or record.get("stopping"):
             return  # stopped (or taken over) while it waited
-        restarts = int(str(record.get("restarts", 0) or 0)) + 1
+        restarts = _restarts(record) + 1
         self._start(self.services[name], restarts=restarts)
+
+
+def _restarts(record: Mapping[str, object]) -> int:
+    """How often a pid file's service was restarted (0 in a file written before counts)."""
+    return int(str(record.get("restarts", 0) or 0))
 
 
 def _signal_group(pid: int, signum: int) -> None:
