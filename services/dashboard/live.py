@@ -2,7 +2,9 @@
 
 Every payload goes through the key space's models (`subscribe_typed`): a malformed one
 is counted in `rejections` and logged, and never reaches the page. A device that
-leaves takes its signals off the page; a new episode (its layout) clears the trail.
+leaves has its signals marked gone for DEPARTED_S, then taken off the page; a new
+episode (its layout) clears the trail. Each signal keeps HISTORY_S of values (one every
+HISTORY_STEP_S) for the page's longer history, asked for on demand.
 """
 
 from __future__ import annotations
@@ -36,6 +38,14 @@ AGENT_ORDERS = {
 }
 IDENTIFIER = re.compile(r"[a-z][a-z0-9_-]{0,62}")  # an effector name (schemas.base.Identifier)
 FRAME_FRESH_S = 2.0  # nor a camera frame (the world puts one per tick while a camera lives)
+DEPARTED_S = 10.0  # a departed device's signals are shown greyed this long, then dropped
+HISTORY_S = 300.0  # seconds of each signal's values kept for the page's longer history ...
+HISTORY_STEP_S = 0.2  # ... at most one value per this many seconds
+
+
+def _age(now: float, at: float | None) -> float | None:
+    """Seconds from `at` to `now`, to the tenth (None for never)."""
+    return None if at is None else round(max(0.0, now - at), 1)
 
 
 class UnreadableReply(Exception):
@@ -53,6 +63,11 @@ class LiveView:
         self.rejections = Rejections(log)
         self._lock = threading.Lock()
         self._signals: dict[str, dict] = {}  # "device/name" -> value, tick
+        self._heard: dict[str, float] = {}  # "device/name" -> when its last value came
+        self._history: dict[str, deque[tuple[float, float]]] = {}  # -> (when, value)
+        self._departed: dict[str, float] = {}  # device -> when its token went
+        self._tutor_status: tuple[dict, float] | None = None  # the virtual tutor's, when
+        self._when: dict[str, float] = {}  # "truth" | "actions" -> when it last came
         self._actions: dict[str, dict] = {}  # effector -> the learner's last Action
         self._tutor: dict[str, dict] = {}  # effector -> source -> (value, when heard)
         self._truth: dict | None = None
@@ -72,6 +87,9 @@ class LiveView:
             subscribe_typed(
                 bus, key("world/layout", p), self._on_layout, self.rejections, prefix=p
             ),
+            subscribe_typed(
+                bus, key("run/tutor/status", p), self._on_status, self.rejections, prefix=p
+            ),
             bus.subscribe(key("world/raw/camera", p), self._on_frame),
             bus.subscribe_liveliness(f"{p}/device/*", self._on_device, history=True),
             bus.subscribe_liveliness(f"{p}/learner/*", self._on_learner, history=True),
@@ -83,18 +101,46 @@ class LiveView:
 
     def _on_sample(self, _key: str, sample) -> None:
         """A device's sample replaces its signals on the page: one it lacks is absent."""
+        now = self.clock()
         with self._lock:
             for name in [n for n in self._signals if n.split("/")[0] == sample.device]:
                 if name.split("/", 1)[1] not in sample.values:
-                    del self._signals[name]
+                    self._forget(name)
             for name, value in sample.values.items():
-                self._signals[f"{sample.device}/{name}"] = {"value": value, "tick": sample.tick}
+                name = f"{sample.device}/{name}"
+                self._signals[name] = {"value": value, "tick": sample.tick}
+                self._heard[name] = now
+                kept = self._history.get(name)
+                if kept is None:
+                    kept = self._history[name] = deque()
+                if not kept or now - kept[-1][0] >= HISTORY_STEP_S:
+                    kept.append((now, value))
+                    while now - kept[0][0] > HISTORY_S:
+                        kept.popleft()
+
+    def _forget(self, name: str) -> None:
+        """A signal off the page (the caller holds the lock)."""
+        self._signals.pop(name, None)
+        self._heard.pop(name, None)
+        self._history.pop(name, None)
+
+    def tutor_status(self, status) -> None:
+        """The virtual tutor's status, as it puts it each tick or answers a mode change."""
+        with self._lock:
+            self._tutor_status = (
+                status.model_dump(include={"mode", "phase", "finished", "demonstrating"}),
+                self.clock(),
+            )
+
+    def _on_status(self, _key: str, status) -> None:
+        self.tutor_status(status)
 
     def _on_action(self, key_expr: str, action) -> None:
         with self._lock:
             self._actions[self._tail(key_expr, "action")] = action.model_dump(
                 include={"value", "origin", "agent_id", "utility", "tick"}
             )
+            self._when["actions"] = self.clock()
 
     def _on_tutor(self, key_expr: str, message) -> None:
         with self._lock:
@@ -106,6 +152,7 @@ class LiveView:
     def _on_truth(self, _key: str, truth) -> None:
         with self._lock:
             self._truth = truth.model_dump()
+            self._when["truth"] = self.clock()
             self._trail.append((round(truth.x, 3), round(truth.y, 3)))
 
     def _on_layout(self, _key: str, layout, only_if_none: bool = False) -> None:
@@ -161,15 +208,20 @@ class LiveView:
         with self._lock:
             if alive:
                 self._devices.add(device)
+                self._departed.pop(device, None)
             else:
                 self._devices.discard(device)
-                for name in [n for n in self._signals if n.split("/")[0] == device]:
-                    del self._signals[name]
+                self._departed[device] = self.clock()  # its signals are greyed, then dropped
 
     def _on_learner(self, key_expr: str, alive: bool) -> None:
         effector = self._tail(key_expr, "learner")
         with self._lock:
             (self._learners.add if alive else self._learners.discard)(effector)
+
+    def live_learners(self) -> list[str]:
+        """The learners whose liveliness token is up."""
+        with self._lock:
+            return sorted(self._learners)
 
     # --- queries -------------------------------------------------------------------
     def fetch_layout(self, timeout: float = 1.0) -> bool:
@@ -289,22 +341,57 @@ class LiveView:
         }
 
     def snapshot(self) -> dict:
-        """Everything the page draws, as JSON-ready values."""
-        if self._layout is None and self.clock() - self._asked > 2.0:
-            self._asked = self.clock()
+        """Everything the page draws, as JSON-ready values. `ages` says, per panel, how
+        many seconds ago its latest message came (None: never); `departed`, the devices
+        that left within DEPARTED_S and how long ago (their signals are still listed);
+        `camera`, the tick of a fresh frame or None (the page asks for none then)."""
+        now = self.clock()
+        if self._layout is None and now - self._asked > 2.0:
+            self._asked = now
             self.fetch_layout(0.5)  # joined mid-episode: the layout was put before we came
         with self._lock:
+            for device in [d for d, at in self._departed.items() if now - at > DEPARTED_S]:
+                del self._departed[device]
+                for name in [n for n in self._signals if n.split("/")[0] == device]:
+                    self._forget(name)
+            frame = self._frame
+            fresh = frame is not None and now - frame[2] <= FRAME_FRESH_S
+            status = self._tutor_status
+            heard = {
+                **self._when,
+                "signals": max(self._heard.values(), default=None),
+                "camera": frame[2] if frame is not None else None,
+                "tutor_status": status[1] if status is not None else None,
+            }
             return {
                 "signals": dict(sorted(self._signals.items())),
+                "signal_ages": {n: _age(now, at) for n, at in sorted(self._heard.items())},
                 "actions": dict(sorted(self._actions.items())),
                 "tutor": self._tutor_now(),
+                "tutor_status": status[0] if status is not None else None,
                 "truth": self._truth,
                 "layout": self._layout,
                 "trail": list(self._trail),
                 "devices": sorted(self._devices),
+                "departed": {d: _age(now, at) for d, at in sorted(self._departed.items())},
                 "learners": sorted(self._learners),
+                "camera": {"tick": frame[0]} if fresh and frame is not None else None,
+                "ages": {panel: _age(now, at) for panel, at in sorted(heard.items())},
                 "rejected": self.rejections.count.value,
             }
+
+    def history(self, seconds: float) -> dict[str, list[list[float]]]:
+        """Per signal, its kept values of the last `seconds` as [seconds ago, value],
+        oldest first, ending with its latest."""
+        now = self.clock()
+        out: dict[str, list[list[float]]] = {}
+        with self._lock:
+            for name, kept in sorted(self._history.items()):
+                points = [(at, value) for at, value in kept if now - at <= seconds]
+                if self._heard[name] > kept[-1][0]:
+                    points.append((self._heard[name], self._signals[name]["value"]))
+                out[name] = [[_age(now, at), value] for at, value in points]
+        return out
 
     def _tutor_now(self) -> dict[str, dict]:
         """Per effector, the last message of each tutor source heard within TUTOR_FRESH_S

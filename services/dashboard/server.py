@@ -3,7 +3,12 @@
     GET  /                the page (page.html)
     GET  /api/config      commands, key repeat and hold times
     GET  /api/state       LiveView.snapshot() plus what the hand tutor holds
+    GET  /api/events      Server-Sent Events: `state` (as /api/state) every PUSH_S, and
+                          `learners` (the learner panel: rows with their age and
+                          staleness, learners.py) after each round of learner queries
     GET  /api/learners    every live learner's stats, relevance and ambiguity (queries)
+    GET  /api/history[?seconds=N]  each signal's values of the last N seconds (300, at
+                          most live.HISTORY_S) as [seconds ago, value]
     GET  /api/camera.png  the rover camera's latest frame (404 without a camera)
     GET  /api/agents/<effector>[?top=N&order=valid|utility|newest]  that learner's first N
                           agents (12) in that order (the most often valid first) with their
@@ -39,12 +44,14 @@ from schemas.base import MessageError
 from schemas.keyspace import key
 from schemas.run import TutorControl
 from services.dashboard.hand_tutor import HOLD_S, REPEAT_S, HandTutor, UnknownCommand
-from services.dashboard.live import AGENTS_SHOWN, LiveView, UnreadableReply
+from services.dashboard.learners import LearnerPanel
+from services.dashboard.live import AGENTS_SHOWN, HISTORY_S, LiveView, UnreadableReply
 from services.tutor.human import COMMANDS
 
 log = logging.getLogger(__name__)
 PAGE = Path(__file__).with_name("page.html")
 MAX_BODY = 4096
+PUSH_S = 0.2  # the state pushed to each page this often
 
 
 class BadRequest(ValueError):
@@ -60,7 +67,9 @@ class Dashboard:
         self.bus, self.prefix = bus, prefix
         self.live = LiveView(bus, prefix)
         self.hand = HandTutor(bus, prefix)
+        self.learners = LearnerPanel(self.live)
         self.rejections = Rejections(log)
+        self.closing = threading.Event()
 
     def state(self) -> dict:
         return {
@@ -76,7 +85,42 @@ class Dashboard:
             "repeat_s": REPEAT_S,
             "hold_s": HOLD_S,
             "prefix": self.prefix,
+            "push_s": PUSH_S,
+            "history_s": HISTORY_S,
         }
+
+    def stream(self, write: Callable[[bytes], object]) -> None:
+        """Push events through `write` until the dashboard closes or `write` fails (the
+        page went away: OSError)."""
+
+        def event(name: str, value) -> None:
+            write(f"event: {name}\ndata: {json.dumps(value, allow_nan=False)}\n\n".encode())
+
+        self.learners.watch()
+        try:
+            told = -1
+            while not self.closing.is_set():
+                event("state", self.state())
+                panel = self.learners.view()
+                if panel["rounds"] != told:
+                    told = panel["rounds"]
+                    event("learners", panel)
+                self.closing.wait(PUSH_S)
+        finally:
+            self.learners.unwatch()
+
+    def history(self, query: str) -> dict:
+        """`/api/history?seconds=N`: each signal's kept values of the last N seconds."""
+        try:
+            params = parse_qs(query, keep_blank_values=True, strict_parsing=bool(query))
+        except ValueError:
+            raise BadRequest(f"not a query: {query!r}") from None
+        if set(params) - {"seconds"} or len(params.get("seconds", [""])) > 1:
+            raise BadRequest(f"expected ?seconds=N once, got {query!r}")
+        seconds = params.get("seconds", ["300"])[0]
+        if not seconds.isdigit() or not 1 <= int(seconds) <= HISTORY_S:
+            raise BadRequest(f"seconds: 1..{HISTORY_S:.0f}, got {seconds!r}")
+        return {"seconds": int(seconds), "signals": self.live.history(int(seconds))}
 
     def hand_request(self, body: dict) -> dict:
         if set(body) == {"command"}:
@@ -103,6 +147,7 @@ class Dashboard:
             raise BadRequest(f"the tutor refused: {err}") from None
         if not replies:
             raise BadRequest("no virtual tutor answered", HTTPStatus.SERVICE_UNAVAILABLE)
+        self.live.tutor_status(replies[0])  # shown at once, not at the next world tick
         return replies[0].model_dump()
 
     def agents(self, tail: str) -> dict:
@@ -130,6 +175,8 @@ class Dashboard:
         return reply
 
     def close(self) -> None:
+        self.closing.set()
+        self.learners.close()
         self.hand.close()
         self.live.close()
 
@@ -223,12 +270,32 @@ def _handler(dashboard: Dashboard, allowed_hosts: frozenset[str]) -> type[BaseHT
                     self._json({"error": "no camera frame"}, HTTPStatus.NOT_FOUND)
                 else:
                     self._send(HTTPStatus.OK, png, "image/png")
+            elif self.path == "/api/events":
+                self._events()
+            elif self.path.split("?")[0] == "/api/history":
+                self._json(dashboard.history(self.path.partition("?")[2]))
             elif self.path.startswith("/api/agents/"):
                 self._json(dashboard.agents(self.path[len("/api/agents/") :]))
             elif self.path in routes:
                 self._json(routes[self.path]())
             else:
                 self._json({"error": f"no such page: {self.path}"}, HTTPStatus.NOT_FOUND)
+
+        def _events(self) -> None:
+            self.send_response(HTTPStatus.OK)
+            self.send_header("Content-Type", "text/event-stream")
+            self.send_header("Cache-Control", "no-store")
+            self.end_headers()
+            self.close_connection = True
+
+            def write(data: bytes) -> None:
+                self.wfile.write(data)
+                self.wfile.flush()
+
+            try:
+                dashboard.stream(write)
+            except OSError:  # the page went away, or stopped reading for `timeout`
+                pass
 
         def _post(self) -> None:
             routes = {"/api/hand": dashboard.hand_request, "/api/tutor-mode": dashboard.tutor_mode}
@@ -325,6 +392,7 @@ class DashboardServer:
         return self
 
     def close(self) -> None:
+        self.dashboard.closing.set()  # the event streams end first
         if self._token is not None:
             self._token.close()
         if self._thread is not None:

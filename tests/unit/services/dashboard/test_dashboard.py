@@ -135,18 +135,85 @@ def test_signals_and_actions_show_and_bad_payloads_are_counted_not_shown():
     json.dumps(snap)  # JSON-ready as it is
 
 
-def test_a_device_that_leaves_takes_its_signals_with_it():
+def test_a_device_that_leaves_is_greyed_then_dropped_with_its_signals():
+    import services.dashboard.live as live
+
     bus = MemoryBus()
-    view = LiveView(bus)
+    clock = Clock()
+    view = LiveView(bus, clock=clock)
     camera = bus.attach()
     token = camera.declare_token("alex/device/camera")
     camera.put("alex/signal/camera", sample("camera/white_x", 80.0))
     bus.put("alex/signal/distance", sample("distance/range", 1.0))
     assert view.snapshot()["devices"] == ["camera"]
     token.close()
+    clock.now += 1.0
     snap = view.snapshot()
-    assert snap["devices"] == []
-    assert list(snap["signals"]) == ["distance/range"]
+    assert snap["devices"] == [] and snap["departed"] == {"camera": 1.0}
+    assert list(snap["signals"]) == ["camera/white_x", "distance/range"]  # still listed, gone
+    clock.now += live.DEPARTED_S
+    snap = view.snapshot()
+    assert snap["departed"] == {} and list(snap["signals"]) == ["distance/range"]
+    assert list(view.history(300)) == ["distance/range"]
+
+
+def test_a_device_back_before_it_is_dropped_is_no_longer_departed():
+    bus = MemoryBus()
+    view = LiveView(bus, clock=Clock())
+    camera = bus.attach()
+    camera.declare_token("alex/device/camera").close()
+    assert view.snapshot()["departed"] == {"camera": 0.0}
+    camera.declare_token("alex/device/camera")
+    assert view.snapshot()["departed"] == {} and view.snapshot()["devices"] == ["camera"]
+
+
+def test_each_panel_says_how_old_its_latest_message_is():
+    bus = MemoryBus()
+    clock = Clock()
+    view = LiveView(bus, clock=clock)
+    ages = view.snapshot()["ages"]
+    assert ages == {"camera": None, "signals": None, "tutor_status": None}  # nothing heard yet
+    bus.put("alex/signal/distance", sample("distance/range", 1.0))
+    clock.now += 2.5
+    bus.put(
+        "alex/action/left-wheel",
+        encode(Action(value=100.0, origin="alex", agent_id=7, utility=0.5, tick=3)),
+    )
+    snap = view.snapshot()
+    assert snap["ages"]["signals"] == 2.5 and snap["ages"]["actions"] == 0.0
+    assert snap["signal_ages"] == {"distance/range": 2.5}
+    assert snap["camera"] is None  # no frame: the page asks for none
+
+
+def test_signal_history_keeps_minutes_at_a_bounded_rate():
+    import services.dashboard.live as live
+
+    bus = MemoryBus()
+    clock = Clock()
+    view = LiveView(bus, clock=clock)
+    for tick in range(1, 20 * 400):  # 400 s at 20 Hz
+        clock.now += 0.05
+        bus.put("alex/signal/distance", sample("distance/range", tick / 1000, tick))
+    kept = view.history(300)["distance/range"]
+    assert 300 / live.HISTORY_STEP_S / 2 < len(kept) <= 300 / live.HISTORY_STEP_S + 1
+    assert kept[0][0] >= 299 and kept[-1] == [0.0, 7.999]  # oldest first, seconds ago
+    assert len(view.history(10)["distance/range"]) <= 10 / live.HISTORY_STEP_S + 1
+
+
+def test_the_virtual_tutors_mode_is_shown_from_its_status():
+    bus = MemoryBus()
+    view = LiveView(bus, clock=Clock())
+    assert view.snapshot()["tutor_status"] is None
+    status = TutorStatus(
+        tick=3, episode=0, mode="demonstrate", phase="done", finished=True, demonstrating=False
+    )
+    bus.put("alex/run/tutor/status", encode(status))
+    assert view.snapshot()["tutor_status"] == {
+        "mode": "demonstrate",
+        "phase": "done",
+        "finished": True,
+        "demonstrating": False,
+    }
 
 
 def test_a_signal_missing_from_a_devices_sample_leaves_the_panel():
@@ -568,3 +635,130 @@ def test_the_virtual_tutor_mode_is_switched_or_its_absence_said(server):
     bus.declare_queryable("alex/run/tutor", tutor)
     status, reply = call(srv.url + "/api/tutor-mode", b'{"mode": "silent"}')
     assert status == 200 and reply["mode"] == "silent" and modes == ["silent"]
+
+
+# --- the learners' panel and the pushed events ----------------------------------------
+def serve_stats(bus: MemoryBus, effector: str, agents: int):
+    from schemas.learner import LearnerStats
+
+    stats = LearnerStats(
+        effector=effector,
+        ticks=5,
+        demonstrations=4,
+        agreements=3,
+        agents=agents,
+        created=agents,
+        destroyed=0,
+        rejected=0,
+    )
+    return bus.declare_queryable(f"alex/learner/{effector}/stats", lambda _k, _p: encode(stats))
+
+
+def test_a_learner_that_stops_answering_is_kept_stale_not_emptied_then_dropped():
+    import services.dashboard.learners as learners
+    from services.dashboard.learners import LearnerPanel
+
+    bus = MemoryBus()
+    clock = Clock()
+    panel = LearnerPanel(LiveView(bus, clock=clock), clock=clock, timeout=0.05)
+    assert panel.view() == {"learners": [], "age": None, "rounds": 0}
+    left, right = serve_stats(bus, "left-wheel", 9), serve_stats(bus, "right-wheel", 4)
+    token = bus.declare_token("alex/learner/right-wheel")  # right is alive, left has no token
+    panel.refresh()
+    rows = panel.view()["learners"]
+    assert [(r["effector"], r["agents"], r["stale"]) for r in rows] == [
+        ("left-wheel", 9, False),
+        ("right-wheel", 4, False),
+    ]
+    left.close(), right.close()  # both stop answering (timed out under load, or gone)
+    clock.now += 3.0
+    panel.refresh()
+    view = panel.view()
+    assert [(r["effector"], r["agents"], r["stale"], r["age"]) for r in view["learners"]] == [
+        ("left-wheel", 9, True, 3.0),
+        ("right-wheel", 4, True, 3.0),
+    ]
+    assert view["age"] == 0.0 and view["rounds"] == 2
+    clock.now += learners.DROP_S
+    panel.refresh()
+    assert [r["effector"] for r in panel.view()["learners"]] == ["right-wheel"]  # token up
+    token.close()
+    panel.refresh()
+    assert panel.view()["learners"] == []
+
+
+def read_events(url: str, wanted: set[str], timeout: float = 5.0) -> dict[str, dict]:
+    """The first event of each name in `wanted` from a Server-Sent Events stream."""
+    import http.client
+    from urllib.parse import urlsplit
+
+    where = urlsplit(url)
+    conn = http.client.HTTPConnection(where.hostname, where.port, timeout=timeout)
+    conn.request("GET", where.path)
+    reply = conn.getresponse()
+    assert reply.status == 200 and reply.headers["Content-Type"] == "text/event-stream"
+    got: dict[str, dict] = {}
+    name = None
+    try:
+        while not wanted <= set(got):
+            line = reply.fp.readline().decode().rstrip("\n")
+            if line.startswith("event: "):
+                name = line[len("event: ") :]
+            elif line.startswith("data: ") and name is not None:
+                got.setdefault(name, json.loads(line[len("data: ") :]))
+    finally:
+        conn.close()
+    return got
+
+
+def test_the_state_and_the_learners_are_pushed_as_events(server):
+    srv, bus = server
+    serve_stats(bus, "left-wheel", 7)
+    bus.put("alex/signal/distance", sample("distance/range", 0.5, 2))
+    events = read_events(srv.url + "/api/events", {"state", "learners"})
+    assert events["state"]["signals"] == {"distance/range": {"value": 0.5, "tick": 2}}
+    assert "held" in events["state"] and "ages" in events["state"]
+    first = events["learners"]
+    if not first["learners"]:  # the first event may come before the first round
+        first = poll_events_until(srv.url, lambda e: e["learners"])
+    assert [(r["effector"], r["agents"]) for r in first["learners"]] == [("left-wheel", 7)]
+
+
+def poll_events_until(url: str, check, timeout: float = 5.0) -> dict:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        event = read_events(url + "/api/events", {"learners"})["learners"]
+        if check(event):
+            return event
+        time.sleep(0.2)
+    raise AssertionError("no such learners event")
+
+
+def test_an_event_stream_ends_when_the_dashboard_closes():
+    bus = MemoryBus()
+    srv = DashboardServer(bus, port=0).start()
+    import http.client
+    from urllib.parse import urlsplit
+
+    where = urlsplit(srv.url)
+    conn = http.client.HTTPConnection(where.hostname, where.port, timeout=5)
+    conn.request("GET", "/api/events")
+    reply = conn.getresponse()
+    assert reply.fp.readline().startswith(b"event: state")
+    started = time.monotonic()
+    srv.close()
+    while reply.fp.readline():  # the stream ends (no hanging thread keeps writing)
+        pass
+    assert time.monotonic() - started < 2.0
+    conn.close()
+
+
+def test_the_signal_history_is_asked_for_in_seconds(server):
+    srv, bus = server
+    bus.put("alex/signal/distance", sample("distance/range", 0.5, 2))
+    status, reply = call(srv.url + "/api/history?seconds=300")
+    assert status == 200 and reply["seconds"] == 300
+    assert [v for _, v in reply["signals"]["distance/range"]] == [0.5]
+    assert call(srv.url + "/api/history")[1]["seconds"] == 300
+    for bad in ("seconds=0", "seconds=301", "seconds=abc", "x=1", "seconds=1&seconds=2"):
+        assert call(srv.url + "/api/history?" + bad)[0] == 400, bad
