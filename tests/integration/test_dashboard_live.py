@@ -10,7 +10,7 @@ import time
 import pytest
 
 from alex_platform.settings import free_port
-from schemas.actions import Action
+from schemas.actions import Action, TutorAction
 from schemas.keyspace import decode, encode
 from schemas.signals import DeviceSample
 from tests.integration.conftest import (
@@ -69,13 +69,13 @@ def publish_range(bus, prefix: str, value: float, tick: int) -> None:
     )
 
 
-def publish_frame(bus, prefix: str) -> None:
+def publish_frame(bus, prefix: str, tick: int = 1) -> None:
     import numpy as np
 
     from schemas.frames import FrameHeader, encode_frame
 
     pixels = np.full((120, 160, 3), 90, np.uint8)
-    header = FrameHeader(tick=1, sim_time=0.05, height=120, width=160, channels=3)
+    header = FrameHeader(tick=tick, sim_time=tick / 20, height=120, width=160, channels=3)
     bus.put(f"{prefix}/world/raw/camera", encode_frame(header, pixels))
 
 
@@ -205,7 +205,17 @@ def _browser():
         "--window-size=1300,900",
     ):
         options.add_argument(flag)
+    options.set_capability("goog:loggingPrefs", {"browser": "ALL"})  # the console's errors
     return webdriver.Chrome(service=Service(CHROMEDRIVER), options=options)
+
+
+def set_width(browser, width: int, height: int = 800) -> None:
+    """The page's viewport `width` CSS pixels wide, as a phone's or a small laptop's
+    (headless Chromium's windows are never narrower than 500 px, its emulation is)."""
+    browser.execute_cdp_cmd(
+        "Emulation.setDeviceMetricsOverride",
+        {"width": width, "height": height, "deviceScaleFactor": 1, "mobile": width < 500},
+    )
 
 
 def test_in_a_browser_the_page_shows_signals_and_a_held_arrow_key_teaches(dashboard, bus, prefix):
@@ -295,4 +305,131 @@ def test_in_a_browser_the_page_shows_signals_and_a_held_arrow_key_teaches(dashbo
         for handle in handles:
             handle.close()
     finally:
+        browser.quit()
+
+
+def cell_text(browser, signal: str) -> str | None:
+    from selenium.webdriver.common.by import By
+
+    cells = browser.find_elements(By.CSS_SELECTOR, f'#signals tr[data-key="{signal}"] td')
+    return cells[1].text if len(cells) > 1 else None
+
+
+def test_in_a_browser_updates_are_pushed_fresh_or_marked_stale_at_any_width(dashboard, bus, prefix):
+    from selenium.webdriver.common.by import By
+
+    from schemas.run import TutorStatus
+
+    browser = _browser()
+    handles: list = []
+    try:
+        device = bus.declare_token(f"{prefix}/device/distance")
+        browser.get(dashboard)
+        # pushed: each new value shows within a push or two, and the page polls nothing
+        for value in (0.5, 1.5):
+            poll_until(
+                lambda v=value: (
+                    publish_range(bus, prefix, v, 2),
+                    cell_text(browser, "distance/range") == f"{v:.2f}",
+                )[1],
+                10,
+            )
+        assert browser.execute_script("return events.readyState") == 1  # an open EventSource
+        asked = browser.execute_script(
+            "return performance.getEntriesByType('resource').map(e => new URL(e.name).pathname)"
+        )
+        assert asked == ["/api/config"], asked  # no /api/state, /api/learners, camera.png
+        assert browser.find_element(By.CSS_SELECTOR, '.age[data-panel="signals"]').text == "live"
+
+        # the tutor's mode, shown as its status says, and why its door says nothing
+        for tick in range(3, 100):
+            status = TutorStatus(
+                tick=tick,
+                episode=0,
+                mode="demonstrate",
+                phase="to_door",
+                finished=False,
+                demonstrating=True,
+            )
+            bus.put(f"{prefix}/run/tutor/status", encode(status))
+            bus.put(f"{prefix}/tutor/door", encode(TutorAction(value=None, tick=tick)))
+            if "virtual: no command" in browser.find_element(By.ID, "actions").text:
+                break
+            time.sleep(0.1)
+        assert "demonstrate" in browser.find_element(By.ID, "mode").text
+        assert "silent" not in browser.find_element(By.ID, "actions").text
+        assert browser.find_element(By.CSS_SELECTOR, "button.on[data-mode]").text == "demonstrate"
+
+        # every colour the camera reports is ringed, yellow too
+        def camera_marks() -> str | None:
+            tick = int(time.monotonic() * 20)
+            bus.put(
+                f"{prefix}/signal/camera",
+                encode(
+                    DeviceSample(
+                        device="camera",
+                        tick=tick,
+                        sim_time=tick / 20,
+                        seq=tick,
+                        values={
+                            "yellow_x": 40.0,
+                            "yellow_y": 30.0,
+                            "blue_x": -1.0,
+                            "blue_y": -1.0,
+                            "white_x": 90.0,
+                            "white_y": 60.0,
+                        },
+                    )
+                ),
+            )
+            publish_frame(bus, prefix, tick)
+            return browser.find_element(By.ID, "camera").get_attribute("data-marked")
+
+        assert poll_until(camera_marks, 10) == "white,yellow"
+
+        # a learner answers, then stops (its queries time out) while its token says it
+        # lives: its row stays, the same element, greyed, and the panel says stale
+        handles = serve_a_learner(bus, prefix)
+        handles.append(bus.declare_token(f"{prefix}/learner/left-wheel"))
+        row = poll_until(
+            lambda: browser.find_elements(By.CSS_SELECTOR, '#learners tr[data-key="left-wheel"]'),
+            10,
+        )[0]
+        assert browser.find_element(By.ID, "learnersage").text == "live"
+        for handle in handles[:2]:
+            handle.close()
+        poll_until(lambda: "stale" in row.get_attribute("class"), 10)  # no stale element error
+        assert "stale" in browser.find_element(By.ID, "learnersage").text
+        assert [c.text for c in row.find_elements(By.TAG_NAME, "td")][:2] == ["left-wheel", "3"]
+
+        # a device that leaves: its signals greyed (dropped later: the unit tests)
+        device.close()
+        poll_until(
+            lambda: browser.find_elements(
+                By.CSS_SELECTOR, '#signals tr.gone[data-key="distance/range"]'
+            ),
+            10,
+        )
+        assert "gone" in browser.find_element(By.ID, "devices").text
+
+        # the layout: nothing off-screen sideways at a small laptop's width or a phone's;
+        # at 1024 px the signals and camera column is on the first screen beside the arena
+        for width in (1024, 375):
+            set_width(browser, width)
+            time.sleep(0.3)
+            inner, scroll, side, arena = browser.execute_script(
+                "return [innerWidth, document.documentElement.scrollWidth,"
+                " document.getElementById('side').getBoundingClientRect().toJSON(),"
+                " document.getElementById('map').getBoundingClientRect().toJSON()]"
+            )
+            assert inner == width and scroll <= width, (width, scroll)
+            assert side["right"] <= width and arena["right"] <= width
+            if width == 1024:
+                assert side["left"] >= arena["right"] and side["top"] < 200
+        # 1024 and 375 px: the camera's ring, the stale learner and no console errors
+        errors = [e for e in browser.get_log("browser") if e["level"] == "SEVERE"]
+        assert errors == [], errors  # no 404s (camera.png, favicon) nor script errors
+    finally:
+        for handle in handles:
+            handle.close()
         browser.quit()
