@@ -9,6 +9,8 @@ Modes (`alex/run/tutor` query): `demonstrate` (always), `silent` (never), and
 disagree with the planner's for `takeover_after` ticks in a row, or on a collision;
 those ticks are demonstrations: whenever the tutor acts, the agents learn).
 `alex/run/tutor/stats` (query): its rejection count and stale learner actions.
+Its liveliness token `alex/tutor/<effector>` says a learner of that effector may wait
+for it; the door's is declared only while a door device (`alex/device/door`) is alive.
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ from __future__ import annotations
 import logging
 import threading
 
-from alex_platform.bus import Bus
+from alex_platform.bus import Bus, Handle
 from alex_platform.messaging import (
     Rejections,
     decode_request,
@@ -35,6 +37,7 @@ from services.world.messages import layout_from_message
 
 log = logging.getLogger(__name__)
 EFFECTORS = ("left-wheel", "right-wheel", "door")
+DOOR = "door"  # the effector taught only while its device lives
 
 
 class TutorService:
@@ -61,6 +64,7 @@ class TutorService:
         )
         self._early_truth: WorldTruth | None = None
         self._lock = threading.Lock()
+        self._door_token: Handle | None = None
 
     def _key(self, pattern: str, **parts: str) -> str:
         return key(pattern, self.prefix, **parts)
@@ -84,7 +88,11 @@ class TutorService:
             self._key("run/tutor/stats"), lambda _k, _p: encode(self.stats())
         )
         for effector in EFFECTORS:
-            self.bus.declare_token(self._key("tutor/{effector}", effector=effector))
+            if effector != DOOR:
+                self.bus.declare_token(self._key("tutor/{effector}", effector=effector))
+        self.bus.subscribe_liveliness(
+            self._key("device/{device}", device=DOOR), self._on_door_device, history=True
+        )
         layouts = query_typed(
             self.bus, self._key("world/layout"), prefix=self.prefix, rejections=self.rejections
         )  # the world's current layout
@@ -92,6 +100,16 @@ class TutorService:
             self._on_layout("", layout, only_if_none=True)
         self.bus.declare_token(self._key("service/tutor"))  # ready: a runner may reset now
         return self
+
+    def _on_door_device(self, _key: str, alive: bool) -> None:
+        with self._lock:
+            token, self._door_token = self._door_token, None
+            if alive:
+                self._door_token = token or self.bus.declare_token(
+                    self._key("tutor/{effector}", effector=DOOR)
+                )
+            elif token is not None:
+                token.close()
 
     def stats(self) -> TutorStats:
         return TutorStats(

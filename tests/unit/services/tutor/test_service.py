@@ -124,3 +124,27 @@ def test_the_tutors_rejections_are_on_its_stats_queryable(rig):
     client.put("alex/action/left-wheel", b'{"value": 1e308, "origin": "alex"}')
     [reply] = client.get("alex/run/tutor/stats")
     assert decode(reply.key, reply.payload) == TutorStats(rejected=2, stale_action_ticks=0)
+
+
+def test_the_door_token_lives_only_while_a_door_device_does():
+    hub = MemoryBus()
+    TutorService(hub.attach()).start()
+    client = hub.attach()
+    tokens = lambda: client.alive("alex/tutor/*")  # noqa: E731
+    assert tokens() == ["alex/tutor/left-wheel", "alex/tutor/right-wheel"]
+    door = client.declare_token("alex/device/door")
+    assert tokens() == ["alex/tutor/door", "alex/tutor/left-wheel", "alex/tutor/right-wheel"]
+    door.close()
+    assert "alex/tutor/door" not in tokens()
+    client.declare_token("alex/device/door")  # plugged in again
+    assert "alex/tutor/door" in tokens()
+    hub.close()
+
+
+def test_a_door_device_alive_before_the_tutor_gets_its_token():
+    hub = MemoryBus()
+    client = hub.attach()
+    client.declare_token("alex/device/door")
+    TutorService(hub.attach()).start()
+    assert "alex/tutor/door" in client.alive("alex/tutor/*")
+    hub.close()
