@@ -16,10 +16,9 @@ import re
 import sys
 import threading
 import time
-from collections import deque
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TextIO
 
@@ -29,6 +28,7 @@ from schemas.base import MessageError
 from schemas.devices import DeviceDescription
 from schemas.keyspace import decode
 from schemas.signals import DeviceSample
+from services.watch import Rates, follow_rates
 
 if TYPE_CHECKING:
     from services.launcher.processes import Launcher
@@ -161,66 +161,6 @@ def echo_bus(
 # hz --------------------------------------------------------------------------------
 
 
-@dataclass
-class Rates:
-    """Arrival times per device and per signal, over a sliding window."""
-
-    window_s: float
-    clock: Callable[[], float] = time.monotonic
-    devices: dict[str, deque[float]] = field(default_factory=dict)
-    signals: dict[str, dict[str, deque[float]]] = field(default_factory=dict)
-    gone: set[str] = field(default_factory=set)
-    first: dict[str, float] = field(default_factory=dict)
-    lock: threading.Lock = field(default_factory=threading.Lock)
-
-    def sample(self, device: str, names: list[str]) -> None:
-        now = self.clock()
-        with self.lock:
-            self.first.setdefault(device, now)
-            self.devices.setdefault(device, deque()).append(now)
-            per_signal = self.signals.setdefault(device, {})
-            for signal in names:
-                per_signal.setdefault(signal, deque()).append(now)
-            self.gone.discard(device)
-
-    def liveliness(self, device: str, alive: bool) -> None:
-        with self.lock:
-            if alive:
-                self.gone.discard(device)
-            else:
-                self.gone.add(device)
-                self.devices.pop(device, None)  # its old rate is no rate of now
-                self.signals.pop(device, None)
-                self.first.pop(device, None)
-
-    def _rate(self, times: deque[float], since: float, now: float) -> float:
-        while times and times[0] < now - self.window_s:
-            times.popleft()
-        span = min(self.window_s, now - since)
-        return len(times) / span if span > 0 else 0.0
-
-    def report(self, wanted: list[str] | None = None) -> list[str]:
-        now = self.clock()
-        with self.lock:
-            names = sorted(set(self.devices) | self.gone | set(wanted or ()))
-            if wanted:
-                names = [n for n in names if n in wanted]
-            rows = []
-            for device in names:
-                if device in self.gone:
-                    rows.append(f"{device:<24} gone")
-                    continue
-                if device not in self.devices:
-                    rows.append(f"{device:<24} no samples")
-                    continue
-                since = self.first[device]
-                rows.append(f"{device:<24} {self._rate(self.devices[device], since, now):7.1f} Hz")
-                for signal, times in sorted(self.signals.get(device, {}).items()):
-                    ident = f"{device}/{signal}"
-                    rows.append(f"  {ident:<22} {self._rate(times, since, now):7.1f} Hz")
-            return rows
-
-
 def hz_bus(
     bus: Bus,
     prefix: str,
@@ -232,23 +172,7 @@ def hz_bus(
 ) -> int:
     """Print every `every_s` the sample rate of each device and signal over `window_s`."""
     rates = Rates(window_s)
-
-    def on_sample(message: Message) -> None:
-        try:
-            sample = decode(message.key, message.payload, prefix)
-        except MessageError:
-            return
-        if isinstance(sample, DeviceSample):
-            rates.sample(sample.device, list(sample.values))
-
-    def on_device(key: str, alive: bool) -> None:
-        device = key.rsplit("/", 1)[1]
-        if alive or not devices or device in devices:
-            rates.liveliness(device, alive)
-
-    keys = [f"{prefix}/signal/{d}" for d in devices] or [f"{prefix}/signal/*"]
-    handles = [bus.subscribe(k, on_sample) for k in keys]
-    handles.append(bus.subscribe_liveliness(f"{prefix}/device/*", on_device, history=False))
+    handles = follow_rates(bus, prefix, rates, devices)
     try:
         while not stop.wait(every_s):
             rows = rates.report(devices or None) or ["(no samples yet)"]

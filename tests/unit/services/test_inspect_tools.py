@@ -18,7 +18,6 @@ from schemas.signals import DeviceSample
 from services.cli import main
 from services.inspect_tools import (
     Known,
-    Rates,
     describe_text,
     echo_bus,
     echo_target,
@@ -99,23 +98,6 @@ def test_echo_refuses_a_sample_that_fails_its_model_in_one_line():
 def test_echo_target_names_what_it_expects(text):
     with pytest.raises(argparse.ArgumentTypeError, match="a device .distance., a signal"):
         echo_target(text, "alex")
-
-
-def test_rates_are_windowed_and_a_departed_device_is_gone_not_stale():
-    now = [100.0]
-    rates = Rates(window_s=2.0, clock=lambda: now[0])
-    for _ in range(40):  # 20 Hz for 2 s, the camera sends two signals a sample
-        rates.sample("camera", ["white_x", "white_y"])
-        now[0] += 0.05
-    report = rates.report()
-    assert report[0].split() == ["camera", "20.0", "Hz"]
-    assert report[1].split() == ["camera/white_x", "20.0", "Hz"]
-    now[0] += 1.0  # a second of silence: half the window is empty
-    assert rates.report()[0].split() == ["camera", "10.0", "Hz"]
-    rates.liveliness("camera", False)
-    assert rates.report() == [f"{'camera':<24} gone"]
-    rates.sample("camera", ["white_x"])  # back
-    assert "gone" not in rates.report()[0]
 
 
 def test_hz_prints_every_period_and_shows_a_departed_device_as_gone():
