@@ -317,6 +317,7 @@ def cell_text(browser, signal: str) -> str | None:
 
 def test_in_a_browser_updates_are_pushed_fresh_or_marked_stale_at_any_width(dashboard, bus, prefix):
     from selenium.webdriver.common.by import By
+    from selenium.webdriver.support.ui import Select
 
     from schemas.run import TutorStatus
 
@@ -324,6 +325,14 @@ def test_in_a_browser_updates_are_pushed_fresh_or_marked_stale_at_any_width(dash
     handles: list = []
     try:
         device = bus.declare_token(f"{prefix}/device/distance")
+        poll_until(
+            lambda: (
+                publish_range(bus, prefix, 0.25, 1),
+                http_json(dashboard + "/api/history?seconds=60")["signals"],
+            )[1],
+            10,
+        )  # values from before the page opened
+        time.sleep(0.5)
         browser.get(dashboard)
         # pushed: each new value shows within a push or two, and the page polls nothing
         for value in (0.5, 1.5):
@@ -340,6 +349,16 @@ def test_in_a_browser_updates_are_pushed_fresh_or_marked_stale_at_any_width(dash
         )
         assert asked == ["/api/config"], asked  # no /api/state, /api/learners, camera.png
         assert browser.find_element(By.CSS_SELECTOR, '.age[data-panel="signals"]').text == "live"
+
+        # the longer history, on demand: the server's values from before the page opened
+        Select(browser.find_element(By.ID, "window")).select_by_value("300")
+        poll_until(
+            lambda: browser.execute_script(
+                "return history['distance/range'][0][0] < 0"  # seconds since the page opened
+            ),
+            5,
+        )
+        assert browser.find_element(By.ID, "windowhead").text == "5 min"
 
         # the tutor's mode, shown as its status says, and why its door says nothing
         for tick in range(3, 100):
