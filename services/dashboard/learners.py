@@ -1,6 +1,7 @@
 """The learners' panel, kept between queries so that a slow learner is shown stale, not gone.
 
-Each round asks every learner for its stats, relevance and ambiguity (`LiveView.learners`).
+Each round asks every learner for its stats, relevance and ambiguity
+(`LearnerQueries.learners`).
 A learner that answers has its row replaced; one that does not (its query timed out
 under load, or it is gone) keeps its last row, marked `stale` with its `age`, while its
 liveliness token says it is alive, and for DROP_S otherwise. The page greys a stale row
@@ -14,7 +15,7 @@ import threading
 import time
 from collections.abc import Callable
 
-from services.dashboard.live import LiveView
+from services.dashboard.queries import LearnerQueries
 
 log = logging.getLogger(__name__)
 EVERY_S = 2.0  # seconds between rounds of learner queries while a page is watching
@@ -27,12 +28,15 @@ class LearnerPanel:
 
     def __init__(
         self,
-        live: LiveView,
+        queries: LearnerQueries,
+        alive: Callable[[], list[str]],
         clock: Callable[[], float] = time.monotonic,
         every: float = EVERY_S,
         timeout: float = TIMEOUT_S,
     ) -> None:
-        self.live, self.clock, self.every, self.timeout = live, clock, every, timeout
+        """`alive()`: the learners whose liveliness token is up."""
+        self.queries, self.alive = queries, alive
+        self.clock, self.every, self.timeout = clock, every, timeout
         self._rows: dict[str, tuple[dict, float]] = {}  # effector -> its row, when answered
         self._round: float | None = None  # when the latest round started
         self._lock = threading.Lock()
@@ -45,9 +49,9 @@ class LearnerPanel:
     def refresh(self) -> None:
         """One round: ask every learner, keep what did not answer."""
         started = self.clock()
-        answered = self.live.learners(self.timeout)
+        answered = self.queries.learners(self.timeout)
         now = self.clock()
-        alive = set(self.live.live_learners())
+        alive = set(self.alive())
         with self._lock:
             for row in answered:
                 self._rows[row["effector"]] = (row, now)

@@ -45,7 +45,8 @@ from schemas.keyspace import key
 from schemas.run import TutorControl
 from services.dashboard.hand_tutor import HOLD_S, REPEAT_S, HandTutor, UnknownCommand
 from services.dashboard.learners import LearnerPanel
-from services.dashboard.live import AGENTS_SHOWN, HISTORY_S, LiveView, UnreadableReply
+from services.dashboard.live import HISTORY_S, LiveView
+from services.dashboard.queries import AGENTS_SHOWN, LearnerQueries, UnreadableReply
 from services.tutor.human import COMMANDS
 
 log = logging.getLogger(__name__)
@@ -67,7 +68,8 @@ class Dashboard:
         self.bus, self.prefix = bus, prefix
         self.live = LiveView(bus, prefix)
         self.hand = HandTutor(bus, prefix)
-        self.learners = LearnerPanel(self.live)
+        self.queries = LearnerQueries(bus, prefix, self.live.rejections, self.live.last_action)
+        self.learners = LearnerPanel(self.queries, self.live.live_learners)
         self.rejections = Rejections(log)
         self.closing = threading.Event()
 
@@ -165,7 +167,7 @@ class Dashboard:
             raise BadRequest(f"top: a number of agents, got {top!r}")
         order = params.get("order", ["valid"])[0]
         try:
-            reply = self.live.agents(effector, top=int(top), order=order)
+            reply = self.queries.agents(effector, top=int(top), order=order)
         except UnreadableReply as err:
             raise BadRequest(str(err), HTTPStatus.BAD_GATEWAY) from None
         except ValueError as err:
@@ -260,7 +262,7 @@ def _handler(dashboard: Dashboard, allowed_hosts: frozenset[str]) -> type[BaseHT
             routes = {
                 "/api/state": dashboard.state,
                 "/api/config": dashboard.config,
-                "/api/learners": dashboard.live.learners,
+                "/api/learners": dashboard.queries.learners,
             }
             if self.path in ("/", "/index.html"):
                 self._send(HTTPStatus.OK, PAGE.read_bytes(), "text/html; charset=utf-8")

@@ -18,6 +18,7 @@ from schemas.signals import DeviceSample
 from schemas.world import Obstacle, Pose, WorldLayout
 from services.dashboard.hand_tutor import HOLD_S, HandTutor, UnknownCommand
 from services.dashboard.live import LiveView
+from services.dashboard.queries import LearnerQueries
 from services.dashboard.server import MAX_BODY, DashboardServer
 
 
@@ -308,7 +309,7 @@ def test_each_learner_says_what_matters_and_where_it_is_ambiguous():
         ),
     )
     view = LiveView(bus)
-    learners = view.learners()
+    learners = LearnerQueries(bus, "alex", view.rejections, view.last_action).learners()
     assert view.snapshot()["rejected"] == 1  # the garbage reply
     assert [(x["effector"], x["agents"]) for x in learners] == [
         ("left-wheel", 9),
@@ -660,7 +661,9 @@ def test_a_learner_that_stops_answering_is_kept_stale_not_emptied_then_dropped()
 
     bus = MemoryBus()
     clock = Clock()
-    panel = LearnerPanel(LiveView(bus, clock=clock), clock=clock, timeout=0.05)
+    view = LiveView(bus, clock=clock)
+    queries = LearnerQueries(bus, "alex", view.rejections, view.last_action)
+    panel = LearnerPanel(queries, view.live_learners, clock=clock, timeout=0.05)
     assert panel.view() == {"learners": [], "age": None, "rounds": 0}
     left, right = serve_stats(bus, "left-wheel", 9), serve_stats(bus, "right-wheel", 4)
     token = bus.declare_token("alex/learner/right-wheel")  # right is alive, left has no token
