@@ -218,6 +218,13 @@ def set_width(browser, width: int, height: int = 800) -> None:
     )
 
 
+def agent_ids(browser) -> list[str]:
+    """The agents listed, read at once (the table may be redrawn between two reads)."""
+    return browser.execute_script(
+        "return [...document.querySelectorAll('#agents tr[data-agent]')].map(r => r.dataset.agent)"
+    )
+
+
 def test_in_a_browser_the_page_shows_signals_and_a_held_arrow_key_teaches(dashboard, bus, prefix):
     from selenium.webdriver.common.action_chains import ActionChains
     from selenium.webdriver.common.by import By
@@ -275,10 +282,8 @@ def test_in_a_browser_the_page_shows_signals_and_a_held_arrow_key_teaches(dashbo
             10,
         )
         row[0].click()
-        agents = poll_until(
-            lambda: browser.find_elements(By.CSS_SELECTOR, "#agents tr[data-agent]"), 10
-        )
-        assert [a.get_attribute("data-agent") for a in agents] == ["3", "2", "1"]  # most valid
+        agents = poll_until(lambda: agent_ids(browser), 10)
+        assert agents == ["3", "2", "1"]  # most valid first
         assert browser.find_elements(By.CSS_SELECTOR, '#agents tr[data-agent="2"] .span i')
         # the learner acts with agent 2: its row is marked, and the note says so
         bus.put(
@@ -292,16 +297,7 @@ def test_in_a_browser_the_page_shows_signals_and_a_held_arrow_key_teaches(dashbo
         assert "agent 2 chose its last action" in browser.find_element(By.ID, "agents").text
         # another order, chosen on the page
         Select(browser.find_element(By.ID, "agentsorder")).select_by_value("utility")
-        poll_until(
-            lambda: (
-                [
-                    a.get_attribute("data-agent")
-                    for a in browser.find_elements(By.CSS_SELECTOR, "#agents tr[data-agent]")
-                ]
-                == ["1", "2", "3"]
-            ),
-            10,
-        )
+        poll_until(lambda: agent_ids(browser) == ["1", "2", "3"], 10)
         for handle in handles:
             handle.close()
     finally:
