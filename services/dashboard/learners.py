@@ -2,7 +2,8 @@
 
 Each round asks every learner for its stats, relevance and ambiguity
 (`LearnerQueries.learners`).
-A learner that answers has its row replaced; one that does not (its query timed out
+A learner that answers has its row replaced (a part of it that timed out, relevance or
+ambiguity, keeps its last value); one that does not (its query timed out
 under load, or it is gone) keeps its last row, marked `stale` with its `age`, while its
 liveliness token says it is alive, and for DROP_S otherwise. The page greys a stale row
 instead of emptying the panel.
@@ -54,6 +55,10 @@ class LearnerPanel:
         alive = set(self.alive())
         with self._lock:
             for row in answered:
+                before = self._rows.get(row["effector"], ({}, now))[0]
+                for part in ("relevance", "ambiguity"):  # a part that timed out: the last
+                    if part not in row and part in before:
+                        row[part] = before[part]
                 self._rows[row["effector"]] = (row, now)
             for effector, (_, at) in list(self._rows.items()):
                 if effector not in alive and now - at > DROP_S:

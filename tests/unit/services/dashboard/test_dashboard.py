@@ -657,6 +657,7 @@ def serve_stats(bus: MemoryBus, effector: str, agents: int):
 
 def test_a_learner_that_stops_answering_is_kept_stale_not_emptied_then_dropped():
     import services.dashboard.learners as learners
+    from schemas.learner import RelevanceReply
     from services.dashboard.learners import LearnerPanel
 
     bus = MemoryBus()
@@ -667,7 +668,16 @@ def test_a_learner_that_stops_answering_is_kept_stale_not_emptied_then_dropped()
     assert panel.view() == {"learners": [], "age": None, "rounds": 0}
     left, right = serve_stats(bus, "left-wheel", 9), serve_stats(bus, "right-wheel", 4)
     token = bus.declare_token("alex/learner/right-wheel")  # right is alive, left has no token
+    relevance = bus.declare_queryable(
+        "alex/learner/left-wheel/relevance",
+        lambda _k, _p: encode(
+            RelevanceReply(effector="left-wheel", scores={"distance/range": 0.5})
+        ),
+    )
     panel.refresh()
+    relevance.close()  # its relevance times out, its stats do not: the last relevance stays
+    panel.refresh()
+    assert panel.view()["learners"][0]["relevance"] == {"distance/range": 0.5}
     rows = panel.view()["learners"]
     assert [(r["effector"], r["agents"], r["stale"]) for r in rows] == [
         ("left-wheel", 9, False),
@@ -681,7 +691,7 @@ def test_a_learner_that_stops_answering_is_kept_stale_not_emptied_then_dropped()
         ("left-wheel", 9, True, 3.0),
         ("right-wheel", 4, True, 3.0),
     ]
-    assert view["age"] == 0.0 and view["rounds"] == 2
+    assert view["age"] == 0.0 and view["rounds"] == 3
     clock.now += learners.DROP_S
     panel.refresh()
     assert [r["effector"] for r in panel.view()["learners"]] == ["right-wheel"]  # token up
