@@ -1,12 +1,11 @@
 """The learners' panel, kept between queries so that a slow learner is shown stale, not gone.
 
 Each round asks every learner for its stats, relevance and ambiguity
-(`LearnerQueries.learners`).
-A learner that answers has its row replaced (a part of it that timed out, relevance or
-ambiguity, keeps its last value); one that does not (its query timed out
-under load, or it is gone) keeps its last row, marked `stale` with its `age`, while its
-liveliness token says it is alive, and for DROP_S otherwise. The page greys a stale row
-instead of emptying the panel.
+(`LearnerQueries.learners`). A learner that answers has its row replaced (a part that
+timed out, relevance or ambiguity, keeps its last value); one that does not (its query
+timed out under load, or it is gone) keeps its last row, marked `stale` with its `age`,
+while its liveliness token says it is alive, and for DROP_S otherwise. The page greys a
+stale row instead of emptying the panel.
 """
 
 from __future__ import annotations
