@@ -21,6 +21,12 @@ A sample or tutor message whose tick is more than `FUTURE_TICKS` ahead of the wo
 newest `world/tick` is rejected (counted, logged); before any world tick is heard every
 tick is taken. A human tutor's message (no tick) counts for the ticks that follow it for
 `human_hold_s`, so a person can take over at any moment, also in lock-step.
+
+The bus callbacks (`on_sample`, `on_tutor`, `on_world_tick`, `on_tutor_presence`,
+`device_joined`, `described`, `device_left`) and one lock-step decision (`step`) are
+public, and every time is read on `now`: `alex relearn` (services/recorder/relearn.py)
+feeds a recording through exactly these, on the recording's log time, to rebuild a
+learner offline.
 """
 
 from __future__ import annotations
@@ -37,6 +43,7 @@ from alex_platform.discovery import describe
 from alex_platform.messaging import Rejections, publish, subscribe_typed
 from schemas.actions import Action, TutorAction
 from schemas.base import MessageError, WireModel
+from schemas.devices import DeviceDescription
 from schemas.keyspace import encode, key
 from schemas.learner import (
     AmbiguitiesReply,
@@ -47,7 +54,7 @@ from schemas.learner import (
 from schemas.signals import DeviceSample
 from schemas.world import WorldTick
 from services.learner.replies import ambiguities_reply, contexts_reply, relevance_reply
-from services.learner.tick_barrier import TickBarrier
+from services.learner.tick_barrier import Ready, TickBarrier
 
 log = logging.getLogger(__name__)
 
@@ -65,11 +72,13 @@ class LearnerService:
         human_hold_s: float = 0.3,
         tutor_deadline_s: float = 1.5,
         beat: Callable[[], object] | None = None,
+        now: Callable[[], float] = time.monotonic,
     ) -> None:
+        self.now = now  # monotonic seconds: deadlines and a person's hold
         self.beat = beat or (lambda: None)  # every turn of the actor loop (a heartbeat)
         self.alex, self.bus, self.effector, self.prefix = alex, bus, effector, prefix
         self.clock, self.rate_hz, self.human_hold_s = clock, rate_hz, human_hold_s
-        self.barrier = TickBarrier(deadline_s, tutor_deadline_s)
+        self.barrier = TickBarrier(deadline_s, tutor_deadline_s, now)
         self.late_signal_ticks = self.late_tutor_ticks = 0
         self.rejections = Rejections(log)
         self.alive: set[str] = set()  # devices whose liveliness token is up
@@ -91,26 +100,26 @@ class LearnerService:
 
     def start(self) -> LearnerService:
         subscribe_typed(
-            self.bus, self._key("signal/*"), self._on_sample, self.rejections, prefix=self.prefix
+            self.bus, self._key("signal/*"), self.on_sample, self.rejections, prefix=self.prefix
         )
         subscribe_typed(  # the clock only (never ground truth): to refuse future ticks
             self.bus,
             self._key("world/tick"),
-            self._on_world_tick,
+            self.on_world_tick,
             self.rejections,
             prefix=self.prefix,
         )
         subscribe_typed(
             self.bus,
             self._key("tutor/{effector}", effector=self.effector),
-            self._on_tutor,
+            self.on_tutor,
             self.rejections,
             prefix=self.prefix,
         )
         self.bus.subscribe_liveliness(self._key("device/*"), self._on_device, history=True)
         self.bus.subscribe_liveliness(
             self._key("tutor/{effector}", effector=self.effector),
-            self._on_tutor_presence,
+            self.on_tutor_presence,
             history=True,
         )
         base = self._key("learner/{effector}", effector=self.effector)
@@ -167,10 +176,18 @@ class LearnerService:
     def _on_device(self, device_key: str, alive: bool) -> None:
         device = device_key.rsplit("/", 1)[1]
         if alive:
-            with self._cond:
-                self.alive.add(device)
+            self.device_joined(device)
             threading.Thread(target=self._describe, args=(device,), daemon=True).start()
-            return
+        else:
+            self.device_left(device)
+
+    def device_joined(self, device: str) -> None:
+        """Its liveliness token is up: its samples count once it is `described`."""
+        with self._cond:
+            self.alive.add(device)
+
+    def device_left(self, device: str) -> None:
+        """Its token is gone: its signals are ignored, and no tick waits for it."""
         with self._cond:
             self.alive.discard(device)
             gone = self.sensors.pop(device, ())
@@ -190,7 +207,13 @@ class LearnerService:
             self.rejections,
             still_wanted=lambda: device in self.alive,
         )
-        if description is None or description.kind != "sensor":
+        if description is not None:
+            self.described(device, description)
+
+    def described(self, device: str, description: DeviceDescription) -> None:
+        """A live device's description: a sensor's signals are declared to the learner
+        and it joins the lock-step barrier from the next tick; other kinds are ignored."""
+        if description.kind != "sensor":
             return
         ids = tuple(f"{device}/{s.name}" for s in description.signals)
         with self._alex_lock:
@@ -208,11 +231,11 @@ class LearnerService:
             self._cond.notify_all()
         log.info("sensor %s joined: %s", device, ", ".join(ids))
 
-    def _on_world_tick(self, _key: str, message: WireModel) -> None:
+    def on_world_tick(self, _key: str, message: WireModel) -> None:
         assert isinstance(message, WorldTick)
         self.world_tick = message.tick  # the newest, not the largest: a world may restart
 
-    def _on_sample(self, sample_key: str, sample: WireModel) -> None:
+    def on_sample(self, sample_key: str, sample: WireModel) -> None:
         assert isinstance(sample, DeviceSample)
         device = sample.device  # the key's own (`decode` checks it)
         if self.rejections.from_the_future(sample_key, sample.tick, self.world_tick):
@@ -242,7 +265,7 @@ class LearnerService:
                 MessageError(f"{device} declares no signal {', '.join(sorted(unknown))}"),
             )
 
-    def _on_tutor(self, tutor_key: str, message: WireModel) -> None:
+    def on_tutor(self, tutor_key: str, message: WireModel) -> None:
         assert isinstance(message, TutorAction)
         if self.rejections.from_the_future(tutor_key, message.tick, self.world_tick):
             return
@@ -255,7 +278,7 @@ class LearnerService:
             )
             return
         with self._cond:
-            now = time.monotonic()
+            now = self.now()
             if message.source == "human" and message.value is not None:
                 self.human = (message.value, now)
             elif message.tick is not None:
@@ -264,7 +287,7 @@ class LearnerService:
             if self.clock != "lockstep" or message.tick is None or self.barrier.due():
                 self._cond.notify_all()
 
-    def _on_tutor_presence(self, _key: str, alive: bool) -> None:
+    def on_tutor_presence(self, _key: str, alive: bool) -> None:
         with self._cond:
             self.barrier.tutor_present = alive
             self._cond.notify_all()
@@ -276,32 +299,40 @@ class LearnerService:
         while not stop.is_set():
             self.beat()
             if self.clock == "lockstep":
-                with self._cond:
-                    ready = self.barrier.next_ready()
-                    if ready is None:
-                        self._cond.wait(min(0.1, self.barrier.wait_hint() + 1e-3))
-                        continue
-                if ready.signals_late or ready.tutor_late:
-                    log.debug(
-                        "tick %d acted on at its deadline (signals late: %s, tutor late: %s)",
-                        ready.tick,
-                        ready.signals_late,
-                        ready.tutor_late,
-                    )
-                self.late_signal_ticks += ready.signals_late
-                self.late_tutor_ticks += ready.tutor_late
-                self.act(ready.tick, ready.tutor_value, ready.values, ready.devices)
+                self.step(wait_s=0.1)
             else:
                 with self._cond:
-                    wait = self.realtime_wait(time.monotonic())
+                    wait = self.realtime_wait(self.now())
                     if wait is not None:
                         self._cond.wait(min(wait, period))
                         continue
                     self.fresh.clear()
                     recent = self.realtime_tutor
-                self.last_act = now = time.monotonic()
+                self.last_act = now = self.now()
                 spoke = recent is not None and now - recent[1] < 2 * period
                 self.act(self.latest_tick, recent[0] if spoke else None)
+
+    def step(self, wait_s: float = 0.0) -> Ready | None:
+        """Lock-step: act on the oldest tick the barrier releases now (complete, or at its
+        deadline) and return it; else wait up to `wait_s` for a message and return None.
+        The live loop and `alex relearn` both decide through this."""
+        with self._cond:  # checked and waited on under one lock: no wake-up is lost
+            ready = self.barrier.next_ready()
+            if ready is None:
+                if wait_s > 0:
+                    self._cond.wait(min(wait_s, self.barrier.wait_hint() + 1e-3))
+                return None
+        if ready.signals_late or ready.tutor_late:
+            log.debug(
+                "tick %d acted on at its deadline (signals late: %s, tutor late: %s)",
+                ready.tick,
+                ready.signals_late,
+                ready.tutor_late,
+            )
+        self.late_signal_ticks += ready.signals_late
+        self.late_tutor_ticks += ready.tutor_late
+        self.act(ready.tick, ready.tutor_value, ready.values, ready.devices)
+        return ready
 
     def realtime_wait(self, now: float) -> float | None:
         """Real time: None when it is time to act, else how long to wait at most. It acts
@@ -338,7 +369,7 @@ class LearnerService:
                 if k not in observation and k.split("/", 1)[0] in self.alive:
                     observation[k] = v
             human = self.human
-        if human is not None and time.monotonic() - human[1] <= self.human_hold_s:
+        if human is not None and self.now() - human[1] <= self.human_hold_s:
             tutor_value = human[0]  # a person's takeover beats the virtual tutor
         if not observation:
             return None

@@ -13,12 +13,14 @@ demonstration tick acted on without it would be an autonomous tick), both counte
 tick N's first message. Older ticks are dropped once a newer one is acted on, so a
 learner never goes back in time; a tick more than `RESTART_GAP` behind the last one
 acted on means the clock restarted (a new world), and the barrier follows it. At most
-`MAX_PENDING` ticks wait at once.
+`MAX_PENDING` ticks wait at once. Deadlines are read on `clock` (monotonic seconds): the
+live learner's own, or a recording's log time when `alex relearn` replays one offline.
 """
 
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 
@@ -49,7 +51,13 @@ MAX_PENDING = 64
 
 
 class TickBarrier:
-    def __init__(self, deadline_s: float = 0.5, tutor_deadline_s: float | None = None) -> None:
+    def __init__(
+        self,
+        deadline_s: float = 0.5,
+        tutor_deadline_s: float | None = None,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
+        self.clock = clock
         self.deadline_s = deadline_s
         self.tutor_deadline_s = max(deadline_s, tutor_deadline_s or deadline_s)
         self._since: dict[str, int] = {}  # expected device -> the first tick it binds
@@ -87,7 +95,7 @@ class TickBarrier:
             del self._pending[min(self._pending)]
         entry = self._pending.get(tick)
         if entry is None:
-            entry = self._pending[tick] = _Pending(time.monotonic())
+            entry = self._pending[tick] = _Pending(self.clock())
         return entry
 
     def sample(self, device: str, tick: int, values: dict[str, float] | None = None) -> None:
@@ -121,7 +129,7 @@ class TickBarrier:
             return None
         tick = min(self._pending)
         entry = self._pending[tick]
-        age = time.monotonic() - entry.first_seen
+        age = self.clock() - entry.first_seen
         signals_missing, tutor_missing = self._missing(tick, entry)
         if signals_missing and age < self.deadline_s:
             return None
@@ -144,7 +152,7 @@ class TickBarrier:
         if not self._pending:
             return self.deadline_s
         first = self._pending[min(self._pending)].first_seen
-        remaining = first + self.deadline_s - time.monotonic()
+        remaining = first + self.deadline_s - self.clock()
         if remaining <= 0:
-            remaining = first + self.tutor_deadline_s - time.monotonic()
+            remaining = first + self.tutor_deadline_s - self.clock()
         return max(0.0, remaining)

@@ -77,10 +77,9 @@ def test_each_tick_keeps_its_own_values():
     assert barrier.next_ready().values == {"a/x": 0.2}
 
 
-def test_a_present_tutor_is_waited_for_longer_than_a_sensor(monkeypatch):
-    clock = [100.0]
-    monkeypatch.setattr("services.learner.tick_barrier.time.monotonic", lambda: clock[0])
-    barrier = TickBarrier(deadline_s=0.5, tutor_deadline_s=1.5)
+def test_a_present_tutor_is_waited_for_longer_than_a_sensor():
+    clock = [100.0]  # the barrier's clock: the live learner's monotonic one, or log time
+    barrier = TickBarrier(deadline_s=0.5, tutor_deadline_s=1.5, clock=lambda: clock[0])
     barrier.expect({"a"})
     barrier.tutor_present = True
     barrier.sample("a", 1, {"a/x": 1.0})
