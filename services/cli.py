@@ -157,6 +157,10 @@ def build_parser() -> argparse.ArgumentParser:
     ).set_defaults(func=inspect_tools.cmd_ps)
     inspect_tools.add_parsers(sub)  # echo, hz, list, describe, logs, restart, forget
 
+    from services.recorder import commands as recorder_commands
+
+    recorder_commands.add_parsers(sub)  # record, replay, relearn
+
     health = sub.add_parser("health", help="exit 0 when a service is alive on the bus")
     health.add_argument(
         "what", choices=["router", "device", "learner", "world", "tutor", "dashboard"]

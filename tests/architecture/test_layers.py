@@ -33,6 +33,7 @@ SERVICE_ORDER = (
     "tutor",
     "launcher",
     "dashboard",
+    "recorder",
     "runner",
     "watch",
     "inspect_tools",

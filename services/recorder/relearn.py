@@ -1,0 +1,325 @@
+"""`alex relearn`: build a learner from a recording alone, offline.
+
+The recorded signals, tutor messages, world ticks, liveliness and descriptions are fed,
+in the order they were recorded and on the recording's log time as the clock, into a
+`LearnerService` (services/learner/service.py) through the very callbacks its bus calls
+and the very lock-step decision (`step`) its live loop makes, over an in-memory bus
+nobody listens to. So with the config the live learner had, a lock-step session gives
+the store the live learner wrote, agent for agent and bound for bound
+(`compare_stores` says where two stores differ).
+
+The learner exists from the moment its liveliness token (`learner/<effector>`) joins in
+the recording: it then knows the devices and the tutor alive at that moment, as the live
+one learns them from liveliness history; it stops when the token leaves and carries on
+(the same learner, as from its store) when it joins again. A recording that starts with
+the learner already alive misses what it learnt before: `Relearnt.warnings` says so. The
+action range is the effector's recorded description. Only lock-step sessions are
+reproduced tick for tick: a real-time learner acts on its own timer.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sqlite3
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from alex_agent.config import AlexConfig
+from alex_agent.learner import Alex
+from alex_platform.memory_bus import MemoryBus
+from schemas.actions import TutorAction
+from schemas.base import MessageError
+from schemas.devices import DeviceDescription
+from schemas.keyspace import decode, key
+from schemas.signals import DeviceSample
+from schemas.world import WorldTick
+from services.learner.service import LearnerService
+from services.recorder.mcap_file import LIVELINESS, Contents, LivelinessChange, Record, read
+
+
+class RelearnError(Exception):
+    """The recording cannot give this learner (no such effector, no description)."""
+
+
+@dataclass
+class Relearnt:
+    contents: Contents
+    ticks: int = 0
+    demonstrations: int = 0
+    agents: int = 0
+    signals: tuple[str, ...] = ()
+    rejected: int = 0
+    late_ticks: int = 0
+    skipped: int = 0  # records that failed their key's model
+    warnings: list[str] = field(default_factory=list)
+
+    def line(self) -> str:
+        return (
+            f"{self.ticks} ticks acted on, {self.demonstrations} demonstrations, "
+            f"{self.agents} agents over {len(self.signals)} signals; {self.rejected} "
+            f"rejected, {self.late_ticks} ticks released at a deadline, {self.skipped} "
+            "records skipped (invalid)"
+        )
+
+
+def effector_range(path: Path, effector: str) -> tuple[tuple[float, float], Contents]:
+    """The action range the effector described in the recording, and the recording's
+    contents up to that description (its prefix and the tokens alive at its start)."""
+    contents = Contents(path)
+    for record in read(path, contents):
+        if record.topic == key("device/{device}/describe", contents.prefix, device=effector):
+            try:
+                description = decode(record.topic, record.data, contents.prefix)
+            except MessageError:
+                continue
+            if isinstance(description, DeviceDescription) and description.kind == "effector":
+                assert description.action_min is not None and description.action_max is not None
+                return (description.action_min, description.action_max), contents
+    raise RelearnError(
+        f"{path}: no description of an effector {effector!r} in the recording "
+        f"(effectors described: {', '.join(_effectors(path)) or 'none'})"
+    )
+
+
+def _effectors(path: Path) -> list[str]:
+    found = []
+    contents = Contents(path)
+    for record in read(path, contents):
+        if record.topic.endswith("/describe") and b'"effector"' in record.data:
+            found.append(record.topic.split("/")[-2])
+    return sorted(set(found))
+
+
+class _Feed:
+    """The recording, fed into a learner service as its bus would have."""
+
+    def __init__(
+        self,
+        alex: Alex,
+        effector: str,
+        prefix: str,
+        deadline_s: float,
+        tutor_deadline_s: float,
+        result: Relearnt,
+    ) -> None:
+        self.alex, self.effector, self.prefix = alex, effector, prefix
+        self.deadline_s, self.tutor_deadline_s = deadline_s, tutor_deadline_s
+        self.result = result
+        self.now = 0.0  # the clock: the current record's log time, in seconds
+        self.alive: set[str] = set()  # tokens alive in the recording
+        self.descriptions: dict[str, DeviceDescription] = {}
+        self.service: LearnerService | None = None
+        self.learner_token = key("learner/{effector}", prefix, effector=effector)
+        self.tutor_token = key("tutor/{effector}", prefix, effector=effector)
+        self.device_prefix = key("device/", prefix)
+        self.records = 0
+
+    def _start(self) -> None:
+        service = LearnerService(
+            self.alex,
+            MemoryBus(),
+            self.effector,
+            self.prefix,
+            "lockstep",
+            self.deadline_s,
+            tutor_deadline_s=self.tutor_deadline_s,
+            now=lambda: self.now,
+        )
+        self.service = service
+        for token in sorted(self.alive):  # what liveliness history tells a new learner
+            self._token(token, True)
+
+    def stop(self) -> None:
+        service, self.service = self.service, None
+        if service is not None:
+            self.result.rejected += service.rejections.count.value
+            self.result.late_ticks += service.late_signal_ticks + service.late_tutor_ticks
+
+    def _token(self, token: str, alive: bool) -> None:
+        service = self.service
+        if service is None:
+            return
+        if token == self.tutor_token:
+            service.on_tutor_presence(token, alive)
+        elif token.startswith(self.device_prefix) and "/" not in token[len(self.device_prefix) :]:
+            device = token[len(self.device_prefix) :]
+            if not alive:
+                service.device_left(device)
+                return
+            service.device_joined(device)
+            if device in self.descriptions:
+                service.described(device, self.descriptions[device])
+
+    def drain(self) -> None:
+        if self.service is not None:
+            while self.service.step() is not None:
+                self.result.ticks += 1
+
+    def feed(self, record: Record) -> None:
+        self.now = record.log_time / 1e9
+        self.drain()  # the ticks whose deadline passed before this record arrived
+        if record.topic == LIVELINESS:
+            self._liveliness(record)
+        else:
+            self._message(record)
+        self.drain()
+
+    def _liveliness(self, record: Record) -> None:
+        try:
+            change = LivelinessChange.model_validate_json(record.data)
+        except ValueError:
+            self.result.skipped += 1
+            return
+        token, alive = change.key, change.alive
+        if alive:
+            self.alive.add(token)
+        else:
+            self.alive.discard(token)
+        if token == self.learner_token:
+            if alive and self.service is None:
+                self._start()
+            elif not alive:
+                self.stop()
+            return
+        self._token(token, alive)
+
+    def _message(self, record: Record) -> None:
+        self.records += 1
+        topic = record.topic
+        if topic.endswith("/raw/camera"):
+            return
+        try:
+            message = decode(topic, record.data, self.prefix)
+        except MessageError:
+            self.result.skipped += 1
+            return
+        service = self.service
+        if isinstance(message, DeviceDescription):
+            self.descriptions[message.id] = message
+            token = key("device/{device}", self.prefix, device=message.id)
+            if service is not None and token in self.alive:
+                service.described(message.id, message)
+            return
+        if service is None:
+            return
+        if isinstance(message, DeviceSample):
+            service.on_sample(topic, message)
+        elif isinstance(message, TutorAction) and topic == self.tutor_token:
+            service.on_tutor(topic, message)
+        elif isinstance(message, WorldTick):
+            service.on_world_tick(topic, message)
+
+
+def relearn(
+    path: Path,
+    effector: str,
+    config: AlexConfig,
+    out: Path,
+    deadline_s: float = 0.5,
+    tutor_deadline_s: float = 1.5,
+) -> Relearnt:
+    """Feed the recording at `path` into a new learner of `effector` with `config`,
+    stored at `out` (which must not exist yet)."""
+    if out.exists():
+        raise RelearnError(f"{out} exists: remove it, or give another --out")
+    action_range, found = effector_range(path, effector)
+    result = Relearnt(Contents(path))
+    if key("learner/{effector}", found.prefix, effector=effector) in found.alive_at_start:
+        result.warnings.append(
+            f"{effector}'s learner was alive when the recording began: what it learnt "
+            "before is not in the recording"
+        )
+    out.parent.mkdir(parents=True, exist_ok=True)
+    alex = Alex(action_range=action_range, config=config, store=out)
+    try:
+        feed = _Feed(alex, effector, found.prefix, deadline_s, tutor_deadline_s, result)
+        for record in read(path, result.contents):
+            feed.feed(record)
+        feed.stop()
+        if not feed.records:
+            result.warnings.append("the recording holds no messages")
+    finally:
+        alex.close()
+    c = alex.counters
+    result.demonstrations = c.demonstrations
+    result.agents = alex.n_agents
+    result.signals = tuple(s.id for s in alex.signals)
+    return result
+
+
+# comparing stores ----------------------------------------------------------------------
+
+
+def _rows(path: Path) -> tuple[dict, dict, dict]:
+    conn = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
+    try:
+        meta = {k: json.loads(v) for k, v in conn.execute("SELECT key, value FROM meta")}
+        columns = {
+            col: sid for col, sid in conn.execute("SELECT col, id FROM signals ORDER BY col")
+        }
+        signals = {
+            sid: (dmin, dmax, lo, hi)
+            for sid, dmin, dmax, lo, hi in conn.execute(
+                "SELECT id, declared_min, declared_max, lo, hi FROM signals"
+            )
+        }
+        agents = {}
+        for aid, action, utility, n_valid, n_right, n_wrong, blob in conn.execute(
+            "SELECT id, action, utility, n_valid, n_right, n_wrong, bounds FROM agents"
+        ):
+            bounds = np.frombuffer(blob, dtype=np.float64).reshape(6, -1)
+            per_signal = {
+                columns[c]: tuple(float(v) for v in bounds[:, c]) for c in range(bounds.shape[1])
+            }
+            agents[aid] = ((action, utility, n_valid, n_right, n_wrong), per_signal)
+    finally:
+        conn.close()
+    return meta, signals, agents
+
+
+def _same(a: object, b: object) -> bool:
+    if isinstance(a, float) and isinstance(b, float):
+        return a == b or (math.isnan(a) and math.isnan(b))
+    if isinstance(a, tuple | list) and isinstance(b, tuple | list):
+        return len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b, strict=True))
+    return a == b
+
+
+def compare_stores(a: Path, b: Path, at_most: int = 10) -> list[str]:
+    """Where two learner stores differ (empty: equal): the setup (action range and
+    config), the counters, the signals, and every agent: its action, utility, counts and,
+    per signal id, its six bounds (lo, hi and their steps and feedbacks). Signals are
+    matched by id, not column, so the order they were declared in does not matter."""
+    meta_a, signals_a, agents_a = _rows(a)
+    meta_b, signals_b, agents_b = _rows(b)
+    out: list[str] = []
+    if meta_a.get("setup") != meta_b.get("setup"):
+        out.append(f"setup differs: {meta_a.get('setup')} vs {meta_b.get('setup')}")
+    state_a, state_b = meta_a.get("state", {}), meta_b.get("state", {})
+    for name in ("counters", "next_id"):
+        if state_a.get(name) != state_b.get(name):
+            out.append(f"{name} differ: {state_a.get(name)} vs {state_b.get(name)}")
+    if signals_a.keys() != signals_b.keys():
+        out.append(f"signals differ: {sorted(signals_a)} vs {sorted(signals_b)}")
+    for sid in sorted(signals_a.keys() & signals_b.keys()):
+        if not _same(signals_a[sid], signals_b[sid]):
+            out.append(f"signal {sid} differs: {signals_a[sid]} vs {signals_b[sid]}")
+    if agents_a.keys() != agents_b.keys():
+        only_a, only_b = agents_a.keys() - agents_b.keys(), agents_b.keys() - agents_a.keys()
+        out.append(
+            f"agents differ: {len(agents_a)} vs {len(agents_b)} "
+            f"(only in the first: {sorted(only_a)[:5]}, only in the second: {sorted(only_b)[:5]})"
+        )
+    for aid in sorted(agents_a.keys() & agents_b.keys()):
+        (scalars_a, bounds_a), (scalars_b, bounds_b) = agents_a[aid], agents_b[aid]
+        if not _same(scalars_a, scalars_b):
+            out.append(f"agent {aid}: action, utility, counts {scalars_a} vs {scalars_b}")
+        for sid in sorted(bounds_a.keys() | bounds_b.keys()):
+            if not _same(bounds_a.get(sid), bounds_b.get(sid)):
+                out.append(f"agent {aid}, signal {sid}: {bounds_a.get(sid)} vs {bounds_b.get(sid)}")
+        if len(out) >= at_most:
+            break
+    return out[:at_most]
