@@ -49,6 +49,19 @@ BAD = [
     (["forget", "nosuch"], "no learner for 'nosuch'; learners: door, left-wheel, right-wheel"),
     (["forget"], "name one EFFECTOR or give --all, not both or neither"),
     (["forget", "door", "--all"], "name one EFFECTOR or give --all, not both or neither"),
+    (["record", "--out", "x.mcap", "--keys", "alex//x"], "--keys: a key expression like"),
+    (["record", "--out", "x.mcap", "--duration", "0"], "--duration: a number of seconds > 0"),
+    (["record", "--out", "nofolder/x.mcap"], "no folder nofolder for nofolder/x.mcap"),
+    (["record"], "the following arguments are required: --out"),
+    (["replay", "x.mcap", "--speed", "-2"], "--speed: a factor > 0 (1: as recorded), or 0"),
+    (["replay", "nosuch.mcap", "--info"], "nosuch.mcap: No such file or directory"),
+    (["relearn", "x.mcap", "--effector", "Door", "--out", "s"], "--effector: a name of lower"),
+    (["relearn", "x.mcap", "--effector", "door", "--learner", "nosuch", "--out", "s"], "a preset"),
+    (
+        ["relearn", "x.mcap", "--effector", "door", "--learner", '{"nosuch": 1}', "--out", "s"],
+        "--learner: ",
+    ),
+    (["relearn", "nosuch.mcap", "--effector", "door", "--out", "s"], "nosuch.mcap: No such file"),
 ]
 
 

@@ -10,6 +10,7 @@ import pytest
 
 from alex_agent import Alex
 from alex_agent.config import AlexConfig
+from alex_agent.presets import DEFAULT_LEARNER, LEARNERS
 from alex_platform.memory_bus import MemoryBus
 from devices.base import Sensor
 from devices.runtime import DeviceRunner
@@ -25,6 +26,7 @@ from services.recorder.relearn import RelearnError, compare_stores, relearn
 from services.recorder.replay import Replayer
 
 EFFECTOR = "left-wheel"
+CONFIG = LEARNERS[DEFAULT_LEARNER]  # what a live learner starts a new store with
 
 
 class Range(Sensor):
@@ -76,7 +78,7 @@ def teach(tmp_path, ticks: int = 120):
     _effector(client)
     sensors = [DeviceRunner(Range(), hub.attach()).start()]
     client.declare_token(f"alex/tutor/{EFFECTOR}")
-    alex = Alex(action_range=(-1.0, 1.0), config=AlexConfig(), store=live_store)
+    alex = Alex(action_range=(-1.0, 1.0), config=CONFIG, store=live_store)
     service = LearnerService(alex, hub.attach(), EFFECTOR, deadline_s=5.0).start()
     acting = threading.Thread(target=service.run, args=(stop,), daemon=True)
     acting.start()
@@ -166,7 +168,7 @@ def decode_liveliness(record):
 def test_relearning_the_recording_gives_the_live_store(session, tmp_path):
     path, live_store, service = session
     out = tmp_path / "relearnt.sqlite"
-    result = relearn(path, EFFECTOR, AlexConfig(), out)
+    result = relearn(path, EFFECTOR, CONFIG, out)
     assert result.warnings == []
     assert result.ticks == 120
     assert result.skipped == 1  # the malformed sample: never fed
@@ -178,7 +180,9 @@ def test_relearning_the_recording_gives_the_live_store(session, tmp_path):
 def test_another_config_gives_another_store_and_the_comparison_says_where(session, tmp_path):
     path, live_store, _ = session
     out = tmp_path / "other.sqlite"
-    relearn(path, EFFECTOR, AlexConfig(action_tolerance=0.5), out)
+    relearn(
+        path, EFFECTOR, AlexConfig.from_dict({**CONFIG.to_dict(), "action_tolerance": 0.5}), out
+    )
     differences = compare_stores(out, live_store)
     assert differences and differences[0].startswith("setup differs")
 
