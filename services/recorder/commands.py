@@ -127,9 +127,9 @@ def cmd_relearn(args: argparse.Namespace) -> int:
     from services.recorder.mcap_file import RecordingError
     from services.recorder.relearn import RelearnError, compare_stores, relearn
 
-    path, out = Path(args.file), Path(args.out)
+    paths, out = [Path(f) for f in args.files], Path(args.out)
     try:
-        result = relearn(path, args.effector, args.learner, out)
+        result = relearn(paths, args.effector, args.learner, out)
     except (RecordingError, RelearnError) as err:
         _fail("relearn", err)
     for warning in result.warnings:
@@ -180,7 +180,9 @@ def add_parsers(sub: argparse._SubParsersAction[Any]) -> None:
     relearn = sub.add_parser(
         "relearn", help="build a learner from a recording's signals and tutor actions, offline"
     )
-    relearn.add_argument("file")
+    relearn.add_argument(
+        "files", nargs="+", metavar="FILE", help="a recording, or a series of them in order"
+    )
     relearn.add_argument("--effector", type=name, required=True)
     relearn.add_argument(
         "--learner",

@@ -65,9 +65,26 @@ class Relearnt:
         )
 
 
-def effector_range(path: Path, effector: str) -> tuple[tuple[float, float], Contents]:
-    """The action range the effector described in the recording, and the recording's
-    contents up to that description (its prefix and the tokens alive at its start)."""
+def effector_range(
+    paths: list[Path], effector: str
+) -> tuple[tuple[float, float], Contents, Contents]:
+    """The action range the effector described in the first recording that has it, the
+    first recording's contents (its prefix and the tokens alive at its start) and that
+    one's."""
+    first = None
+    for path in paths:
+        found = _effector_range(path, effector)
+        first = first or found[1]
+        if found[0] is not None:
+            return found[0], first, found[1]
+    assert first is not None
+    raise RelearnError(
+        f"{', '.join(map(str, paths))}: no description of an effector {effector!r} in the "
+        f"recording (effectors described: {', '.join(_effectors(paths)) or 'none'})"
+    )
+
+
+def _effector_range(path: Path, effector: str) -> tuple[tuple[float, float] | None, Contents]:
     contents = Contents(path)
     for record in read(path, contents):
         if record.topic == key("device/{device}/describe", contents.prefix, device=effector):
@@ -78,18 +95,15 @@ def effector_range(path: Path, effector: str) -> tuple[tuple[float, float], Cont
             if isinstance(description, DeviceDescription) and description.kind == "effector":
                 assert description.action_min is not None and description.action_max is not None
                 return (description.action_min, description.action_max), contents
-    raise RelearnError(
-        f"{path}: no description of an effector {effector!r} in the recording "
-        f"(effectors described: {', '.join(_effectors(path)) or 'none'})"
-    )
+    return None, contents
 
 
-def _effectors(path: Path) -> list[str]:
+def _effectors(paths: list[Path]) -> list[str]:
     found = []
-    contents = Contents(path)
-    for record in read(path, contents):
-        if record.topic.endswith("/describe") and b'"effector"' in record.data:
-            found.append(record.topic.split("/")[-2])
+    for path in paths:
+        for record in read(path):
+            if record.topic.endswith("/describe") and b'"effector"' in record.data:
+                found.append(record.topic.split("/")[-2])
     return sorted(set(found))
 
 
@@ -174,6 +188,8 @@ class _Feed:
             self.result.skipped += 1
             return
         token, alive = change.key, change.alive
+        if alive and token in self.alive:
+            return  # the next recording of a series: its tokens alive at the start again
         if alive:
             self.alive.add(token)
         else:
@@ -198,8 +214,11 @@ class _Feed:
             return
         service = self.service
         if isinstance(message, DeviceDescription):
+            known = self.descriptions.get(message.id)
             self.descriptions[message.id] = message
             token = key("device/{device}", self.prefix, device=message.id)
+            if known == message and service is not None and message.id in service.sensors:
+                return  # asked again by the next recording of a series: nothing new
             if service is not None and token in self.alive:
                 service.described(message.id, message)
             return
@@ -214,19 +233,22 @@ class _Feed:
 
 
 def relearn(
-    path: Path,
+    paths: Path | list[Path],
     effector: str,
     config: AlexConfig,
     out: Path,
     deadline_s: float = 0.5,
     tutor_deadline_s: float = 1.5,
 ) -> Relearnt:
-    """Feed the recording at `path` into a new learner of `effector` with `config`,
-    stored at `out` (which must not exist yet)."""
+    """Feed the recording(s) at `paths`, one after the other (the stages of one
+    experiment), into a new learner of `effector` with `config`, stored at `out` (which
+    must not exist yet). `Relearnt.contents` is the last file read: a cut file ends the
+    series there."""
+    paths = [paths] if isinstance(paths, Path) else list(paths)
     if out.exists():
         raise RelearnError(f"{out} exists: remove it, or give another --out")
-    action_range, found = effector_range(path, effector)
-    result = Relearnt(Contents(path))
+    action_range, found, _ = effector_range(paths, effector)
+    result = Relearnt(Contents(paths[0]))
     if key("learner/{effector}", found.prefix, effector=effector) in found.alive_at_start:
         result.warnings.append(
             f"{effector}'s learner was alive when the recording began: what it learnt "
@@ -236,8 +258,12 @@ def relearn(
     alex = Alex(action_range=action_range, config=config, store=out)
     try:
         feed = _Feed(alex, effector, found.prefix, deadline_s, tutor_deadline_s, result)
-        for record in read(path, result.contents):
-            feed.feed(record)
+        for path in paths:
+            result.contents = Contents(path)
+            for record in read(path, result.contents):
+                feed.feed(record)
+            if result.contents.problem:
+                break
         feed.stop()
         if not feed.records:
             result.warnings.append("the recording holds no messages")

@@ -63,17 +63,24 @@ def _effector(client: MemoryBus) -> None:
     client.declare_token(f"alex/device/{EFFECTOR}")
 
 
-def teach(tmp_path, ticks: int = 120):
+def _recording(hub: MemoryBus, path, stop: threading.Event) -> threading.Thread:
+    listening = len(hub.hub.liveliness)
+    recorder = Recorder(hub.attach(), "alex", path)
+    thread = threading.Thread(target=recorder.run, args=(stop,), daemon=True)
+    thread.start()
+    _wait(lambda: len(hub.hub.liveliness) > listening)  # the recorder listens
+    return thread
+
+
+def teach(tmp_path, ticks: int = 120, split: bool = False):
     """A lock-step session on one hub: recorder first, then the effector, a sensor, the
     tutor and the learner; a second sensor hot-plugged half-way. Returns the recording
-    and the live learner's store."""
+    (with `split`, a second recorder takes over from the first at the hot-plug, as the
+    experiment's stages are recorded), the live learner's store and service."""
     hub = MemoryBus()
-    stop = threading.Event()
+    stop, stop_first = threading.Event(), threading.Event()
     path, live_store = tmp_path / "session.mcap", tmp_path / "live.sqlite"
-    recorder = Recorder(hub.attach(), "alex", path)
-    recording = threading.Thread(target=recorder.run, args=(stop,), daemon=True)
-    recording.start()
-    _wait(lambda: hub.hub.liveliness)  # the recorder listens
+    recording = _recording(hub, path, stop_first if split else stop)
     client = hub.attach()
     _effector(client)
     sensors = [DeviceRunner(Range(), hub.attach()).start()]
@@ -86,6 +93,10 @@ def teach(tmp_path, ticks: int = 120):
     try:
         for tick in range(ticks):
             if tick == ticks // 2:
+                if split:
+                    stop_first.set()
+                    recording.join(5)
+                    recording = _recording(hub, path.with_name("second.mcap"), stop)
                 sensors.append(DeviceRunner(Bearing(), hub.attach()).start())
                 _wait(lambda: "bearing" in service.sensors)
             client.put(
@@ -128,6 +139,8 @@ def teach(tmp_path, ticks: int = 120):
         recording.join(5)
         service.close_store()
         hub.close()
+    if split:
+        return [path, path.with_name("second.mcap")], live_store, service
     return path, live_store, service
 
 
@@ -175,6 +188,18 @@ def test_relearning_the_recording_gives_the_live_store(session, tmp_path):
     assert compare_stores(out, live_store) == []
     assert result.agents == service.alex.n_agents > 0
     assert set(result.signals) == {"distance/range", "bearing/angle", "bearing/seen"}
+
+
+def test_a_session_recorded_in_two_files_relearns_as_one(tmp_path):
+    paths, live_store, _ = teach(tmp_path, split=True)
+    out = tmp_path / "relearnt.sqlite"
+    result = relearn(paths, EFFECTOR, CONFIG, out)
+    assert result.warnings == [] and result.ticks == 120
+    assert compare_stores(out, live_store) == []
+    assert relearn(paths[1], EFFECTOR, CONFIG, tmp_path / "half.sqlite").warnings == [
+        f"{EFFECTOR}'s learner was alive when the recording began: what it learnt before "
+        "is not in the recording"
+    ]
 
 
 def test_another_config_gives_another_store_and_the_comparison_says_where(session, tmp_path):
