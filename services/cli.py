@@ -292,6 +292,12 @@ def build_parser() -> argparse.ArgumentParser:
         f"{defaults.obstacles}; README, what limits it)",
     )
     paper.add_argument("--out", default="results/paper")
+    paper.add_argument(
+        "--record",
+        default=None,
+        metavar="DIR",
+        help="record each stage to DIR/stage-<name>.mcap (alex record; docs/recording.md)",
+    )
     paper.add_argument("--port", type=types.port, default=None, help="router port (default: free)")
     paper.set_defaults(func=cmd_experiment_paper)
 

@@ -9,11 +9,24 @@ can with a cut file's complete part.
 from __future__ import annotations
 
 import argparse
+import os
+import re
 import sys
 from pathlib import Path
 from typing import Any
 
 from alex_platform.arguments import refuse
+
+NAME = re.compile(r"^[a-z][a-z0-9_-]{0,62}$")  # schemas.base.Identifier
+
+
+def name(text: str) -> str:
+    """An effector's name (lower case, digits, '-', '_')."""
+    if not NAME.match(text):
+        raise argparse.ArgumentTypeError(
+            f"a name of lower-case letters, digits, '-' and '_', not {text!r}"
+        )
+    return text
 
 
 def key_expression(text: str) -> str:
@@ -98,10 +111,15 @@ def cmd_replay(args: argparse.Namespace) -> int:
 
         contents = Contents(path)
         try:
-            for line in info_lines(path, contents):
-                print(line)
+            lines = info_lines(path, contents)
         except RecordingError as err:
             _fail("replay", err)
+        try:
+            sys.stdout.write("\n".join(lines) + "\n")
+            sys.stdout.flush()
+        except BrokenPipeError:  # `alex replay FILE --info | head` ends quietly
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+            return 0
         _cut("replay", contents)
         return 0
     from alex_platform.lifecycle import stop_event
@@ -150,7 +168,6 @@ def cmd_relearn(args: argparse.Namespace) -> int:
 def add_parsers(sub: argparse._SubParsersAction[Any]) -> None:
     from alex_agent.presets import DEFAULT_LEARNER
     from alex_platform import arguments as types
-    from services.inspect_tools import name
 
     record = sub.add_parser("record", help="record the key space to an MCAP file")
     record.add_argument(

@@ -2,11 +2,13 @@
 each stage's devices hot-plugged with the launcher while everything else keeps running
 (PIDs are checked), every episode run in lock-step over Zenoh. `run_paper` is
 `alex experiment paper`: the whole schedule on this back end, then results.json,
-report.md and the figures.
+report.md and the figures; with `record`, every stage is recorded to its own MCAP file
+(`alex record`, services/recorder/), which the report links.
 """
 
 from __future__ import annotations
 
+import os
 import shutil
 import time
 from pathlib import Path
@@ -99,12 +101,37 @@ def as_episode(episode: BusEpisode) -> Episode:
 class BusBackend:
     """The engine's back end on a running `System` (launcher plus one bus client)."""
 
-    def __init__(self, cfg: PaperConfig, system: System) -> None:
-        self.cfg, self.system = cfg, system
+    def __init__(self, cfg: PaperConfig, system: System, record: Path | None = None) -> None:
+        self.cfg, self.system, self.record = cfg, system, record
         self._before: dict[str, int] = {}
+        self._recording = None
+        self._closed = False
+        self.recordings: list[tuple[Path, str]] = []  # each stage's file, and its totals
+
+    def _record_stage(self, index: int) -> None:
+        """The stage's recording starts before its devices are hot-plugged, so their joins
+        are in it; the stage before's ends here (between stages nothing runs)."""
+        self._stop_recording()
+        if self.record is None:
+            return
+        from services.recorder.record import Background
+
+        if index == 0:
+            self.system.up(["router"])  # the recorder needs a router to listen on
+        self.record.mkdir(parents=True, exist_ok=True)
+        path = self.record / f"stage-{STAGES[index][0]}.mcap"
+        path.unlink(missing_ok=True)
+        self._recording = (path, Background(self.system.env, path))
+
+    def _stop_recording(self) -> None:
+        if self._recording is not None:
+            path, recording = self._recording
+            self._recording = None
+            self.recordings.append((path, recording.stop()))
 
     def start_stage(self, index: int) -> None:
         system = self.system
+        self._record_stage(index)
         self._before = system.pids()
         system.up(list(STAGES[index][1]))
         learners = self.learners()
@@ -162,23 +189,54 @@ class BusBackend:
         return run_reference(seed)
 
     def close(self) -> None:
-        self.system.close()
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            self._stop_recording()
+        finally:
+            self.system.close()
 
 
-def run_paper(cfg: PaperConfig, out: Path, port: int, progress: Progress = print) -> PaperResults:
-    """`alex experiment paper`: every stage on the bus back end, outputs written to `out`."""
+def link_recordings(report: Path, recordings: list[tuple[Path, str]]) -> None:
+    """Add a section to the report linking each stage's recording."""
+    lines = ["", "## Recordings", ""]
+    for path, totals in recordings:
+        target = os.path.relpath(path, report.parent)
+        lines.append(f"- [{path.name}]({target}): {totals}")
+    lines.append(
+        "\nOpen one in Foxglove, `alex replay` it onto a bus, or relearn a learner from the "
+        "series: `alex relearn stage-*.mcap --effector left-wheel --out STORE` "
+        "(docs/recording.md in the repository)."
+    )
+    with report.open("a") as f:
+        f.write("\n".join(lines) + "\n")
+
+
+def run_paper(
+    cfg: PaperConfig,
+    out: Path,
+    port: int,
+    progress: Progress = print,
+    record: Path | None = None,
+) -> PaperResults:
+    """`alex experiment paper`: every stage on the bus back end, outputs written to `out`
+    (and, with `record`, each stage's recording to that folder)."""
     out.mkdir(parents=True, exist_ok=True)
     for stale in ("stores", "run", "inspection"):  # a new experiment starts with no agents
         shutil.rmtree(out / stale, ignore_errors=True)
     (out / "services.log").unlink(missing_ok=True)
     backend = BusBackend(
-        cfg, System(out / "run", port, out / "services.log", env=service_env(cfg, out))
+        cfg, System(out / "run", port, out / "services.log", env=service_env(cfg, out)), record
     )
     try:
         results, inspections = run_experiment(cfg, backend, progress)
+        backend.close()  # the last stage's recording is closed, with its totals
         from services.runner.report import write_outputs
 
         write_outputs(results, inspections, out)
+        if record is not None:
+            link_recordings(out / "report.md", backend.recordings)
         return results
     finally:
         backend.close()

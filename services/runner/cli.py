@@ -86,10 +86,16 @@ def run_paper_command(args: argparse.Namespace) -> int:
     cfg = paper_config(args)
     out = Path(args.out)
     results = run_paper(
-        cfg, out, args.port or free_port(), progress=lambda line: print(line, flush=True)
+        cfg,
+        out,
+        args.port or free_port(),
+        progress=lambda line: print(line, flush=True),
+        record=Path(args.record) if args.record else None,
     )
     print()
     print(table(results))
     print(pattern_summary(results))
     print(f"report: {out / 'report.md'}   results: {out / 'results.json'}")
+    if args.record:
+        print(f"recordings: {Path(args.record)}/stage-*.mcap")
     return 0
