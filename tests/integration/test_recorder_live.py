@@ -17,6 +17,7 @@ import pytest
 
 from alex_platform.settings import free_port
 from services.recorder.mcap_file import LIVELINESS, Contents, LivelinessChange, read
+from services.recorder.record import Background
 from services.recorder.relearn import compare_stores
 from services.runner.system import System
 from tests.integration.conftest import ROOT, service_env, spawn, stop
@@ -67,15 +68,14 @@ def session(tmp_path_factory):
     system = System(
         tmp / "run", free_port(), tmp / "services.log", env={"ALEX_STORE_DIR": str(tmp / "stores")}
     )
-    recorders = []
+    recorders, recording = [], None
     try:
         system.up(["router"])
         path, killed = tmp / "session.mcap", tmp / "killed.mcap"
-        for out in (path, killed):
-            log = out.with_suffix(".log")
-            recorders.append((alex("record", "--out", str(out), env=system.env, log=log), log))
-        for process, log in recorders:
-            wait_recording(log, process)
+        recording = Background(system.env, path)  # what `experiment paper --record` runs
+        log = killed.with_suffix(".log")
+        recorders.append((alex("record", "--out", str(killed), env=system.env, log=log), log))
+        wait_recording(log, recorders[0][0])
         system.up(FIRST + [f"alex-{e}" for e in LEARNERS])
         system.wait_alive(["service/world", "service/tutor"] + [f"learner/{e}" for e in LEARNERS])
         system.wait_world_knows(set(LEARNERS), {"distance"})
@@ -87,16 +87,19 @@ def session(tmp_path_factory):
         from services.runner.bus_backend import wait_learners_see
 
         wait_learners_see(system, list(LEARNERS), {"distance", "encoders"})
-        stop(recorders[1][0], signal.SIGKILL)  # mid-session: no summary, no footer
+        stop(recorders[0][0], signal.SIGKILL)  # mid-session: no summary, no footer
         system.run_episode(seed=12, max_ticks=80)
         system.tutor("silent")  # the learners drive on their own
         system.run_episode(seed=13, max_ticks=40)
         time.sleep(1.0)  # the last actions reach the recorder
-        assert stop(recorders[0][0], signal.SIGINT, timeout=20) == 0
-        print(recorders[0][1].read_text()[-500:])
+        totals, recording = recording.stop(), None
+        print(totals)
+        assert " messages, " in totals
     finally:
         for process, _ in recorders:
             stop(process, signal.SIGKILL)
+        if recording is not None:
+            recording.stop()
         system.close()
     return path, killed, tmp / "stores"
 
