@@ -257,16 +257,7 @@ def relearn(
     out.parent.mkdir(parents=True, exist_ok=True)
     alex = Alex(action_range=action_range, config=config, store=out)
     try:
-        feed = _Feed(alex, effector, found.prefix, deadline_s, tutor_deadline_s, result)
-        for path in paths:
-            result.contents = Contents(path)
-            for record in read(path, result.contents):
-                feed.feed(record)
-            if result.contents.problem:
-                break
-        feed.stop()
-        if not feed.records:
-            result.warnings.append("the recording holds no messages")
+        _feed_all(paths, _Feed(alex, effector, found.prefix, deadline_s, tutor_deadline_s, result))
     finally:
         alex.close()
     c = alex.counters
@@ -274,6 +265,78 @@ def relearn(
     result.agents = alex.n_agents
     result.signals = tuple(s.id for s in alex.signals)
     return result
+
+
+def _feed_all(paths: list[Path], feed: _Feed) -> None:
+    result = feed.result
+    for path in paths:
+        result.contents = Contents(path)
+        for record in read(path, result.contents):
+            feed.feed(record)
+        if result.contents.problem:
+            break
+    feed.stop()
+    if not feed.records:
+        result.warnings.append("the recording holds no messages")
+
+
+@dataclass
+class Tape:
+    """What a learner was asked, tick by tick: the observation and the tutor's value
+    (None: silent), and the index of the recording it came from; and each signal it was
+    told of (id, declared min, max) with the number of ticks before it."""
+
+    action_range: tuple[float, float]
+    ticks: list[tuple[dict[str, float], float | None, int]]
+    result: Relearnt
+    declared: list[tuple[int, str, float | None, float | None]] = field(default_factory=list)
+
+    def replay(self, alex: Alex) -> None:
+        """Teach `alex` what the taped learner was taught, in the same order."""
+        pending = iter(self.declared)
+        declaration = next(pending, None)
+        for i, (observation, value, _) in enumerate(self.ticks):
+            while declaration is not None and declaration[0] <= i:
+                alex.declare_signal(*declaration[1:])
+                declaration = next(pending, None)
+            alex.step(observation, value)
+
+
+class _Taping(Alex):
+    """A learner that keeps every question the service asks it."""
+
+    def __init__(self, action_range: tuple[float, float]) -> None:
+        super().__init__(action_range=action_range)
+        self.tape: list[tuple[dict[str, float], float | None, int]] = []
+        self.declared: list[tuple[int, str, float | None, float | None]] = []
+        self.file = 0
+
+    def declare_signal(self, signal_id, min=None, max=None):  # type: ignore[no-untyped-def]  # noqa: A002
+        self.declared.append((len(self.tape), signal_id, min, max))
+        super().declare_signal(signal_id, min, max)
+
+    def propose(self, observation, tutor_action=None):  # type: ignore[no-untyped-def]
+        self.tape.append((dict(observation), tutor_action, self.file))
+        return super().propose(observation, tutor_action)
+
+
+def tape(paths: list[Path], effector: str) -> Tape:
+    """Every observation and tutor value the learner of `effector` was given over the
+    recordings, through the same service and barrier as `relearn` (what it learns from
+    them does not change them: the barrier decides what it sees)."""
+    action_range, found, _ = effector_range(paths, effector)
+    alex = _Taping(action_range)
+    result = Relearnt(Contents(paths[0]))
+    feed = _Feed(alex, effector, found.prefix, 0.5, 1.5, result)
+    for index, path in enumerate(paths):
+        alex.file = index
+        result.contents = Contents(path)
+        for record in read(path, result.contents):
+            feed.feed(record)
+        if result.contents.problem:
+            break
+    feed.stop()
+    return Tape(action_range, alex.tape, result, alex.declared)
 
 
 # comparing stores ----------------------------------------------------------------------

@@ -62,6 +62,9 @@ BAD = [
         "--learner: ",
     ),
     (["relearn", "nosuch.mcap", "--effector", "door", "--out", "s"], "nosuch.mcap: No such file"),
+    (["compare", "a.mcap", "--held-out", "b.mcap", "--learners", "knn3"], "not 'knn3'"),
+    (["compare", "a.mcap"], "the following arguments are required: --held-out"),
+    (["compare", "nosuch.mcap", "--held-out", "b.mcap"], "nosuch.mcap: No such file"),
 ]
 
 
