@@ -175,7 +175,7 @@ def test_replay_recorded_again_gives_the_same_messages(session, router, tmp_path
     try:
         wait_recording(log, recorder)
         replay = subprocess.run(
-            [sys.executable, "-m", "services.cli", "replay", str(path), "--speed", "4"],
+            [sys.executable, "-m", "services.cli", "replay", str(path), "--speed", "max"],
             cwd=ROOT,
             env=env,
             capture_output=True,
@@ -186,7 +186,10 @@ def test_replay_recorded_again_gives_the_same_messages(session, router, tmp_path
         assert "0 skipped" in replay.stdout
         time.sleep(1.0)
     finally:
-        assert stop(recorder, signal.SIGINT, timeout=20) == 0
+        assert stop(recorder, signal.SIGTERM, timeout=20) == 0  # closes it as Ctrl-C does
+    contents = Contents(again)
+    list(read(again, contents))
+    assert contents.complete
     first, second = by_topic(path), by_topic(again)
     assert second == first  # every key, every payload, in order
     assert joined(path) <= joined(again)

@@ -11,3 +11,68 @@ def test_without_frames_the_default_keys_leave_the_camera_out_of_the_subscriptio
     assert not any("camera" in k or "**" in k for k in keys)
     assert subscriptions("alex", "alex/**", frames=True) == ["alex/**"]
     assert subscriptions("alex", "alex/signal/*", frames=False) == ["alex/signal/*"]
+
+
+def test_a_duration_ends_the_recording_with_a_complete_file_and_progress_lines(tmp_path):
+    import io
+    import threading
+    import time
+
+    from alex_platform.memory_bus import MemoryBus
+    from services.recorder.mcap_file import Contents, read
+    from services.recorder.record import Recorder
+
+    hub = MemoryBus()
+    path, progress = tmp_path / "d.mcap", io.StringIO()
+    recorder = Recorder(hub.attach(), "alex", path)
+    hub.attach().put("alex/world/raw/camera", b"\0" * 64)  # before it listens: not recorded
+    began = time.monotonic()
+    done = threading.Thread(target=recorder.run, args=(threading.Event(), 1.3, progress))
+    done.start()
+    time.sleep(0.3)
+    hub.attach().put("alex/tutor/door", b'{"value": 1.0, "tick": 3}')
+    hub.attach().put("alex/world/raw/camera", b"\0" * 64)  # frames are off: left out
+    done.join(5)
+    assert 1.2 < time.monotonic() - began < 3.0
+    contents = Contents(path)
+    assert [r.topic for r in read(path, contents)] == ["alex/tutor/door"]
+    assert contents.complete
+    assert progress.getvalue().startswith(f"recording {path}: 1 messages, ")
+
+
+def test_frames_are_recorded_with_the_flag_and_replay_skips_a_broken_one(tmp_path):
+    import threading
+    import time
+
+    import numpy as np
+
+    from alex_platform.memory_bus import MemoryBus
+    from schemas.frames import FrameHeader, encode_frame
+    from services.recorder.mcap_file import FRAME, read
+    from services.recorder.record import Recorder
+    from services.recorder.replay import Replayer
+
+    hub = MemoryBus()
+    path = tmp_path / "frames.mcap"
+    recorder = Recorder(hub.attach(), "alex", path, frames=True)
+    stop = threading.Event()
+    done = threading.Thread(target=recorder.run, args=(stop,))
+    done.start()
+    time.sleep(0.2)
+    header = FrameHeader(tick=7, sim_time=0.35, height=2, width=3, channels=3)
+    frame = encode_frame(header, np.zeros((2, 3, 3), dtype=np.uint8))
+    hub.attach().put("alex/world/raw/camera", frame)
+    hub.attach().put("alex/world/raw/camera", frame[:-1])  # a pixel short
+    time.sleep(0.2)
+    stop.set()
+    done.join(5)
+    records = list(read(path))
+    assert [(r.encoding, r.sequence, r.publish_time) for r in records] == [
+        (FRAME, 7, 350_000_000),
+        (FRAME, 7, 350_000_000),
+    ]
+    seen = []
+    replay_hub = MemoryBus()
+    replay_hub.attach().subscribe("alex/world/raw/camera", lambda m: seen.append(m.payload))
+    result = Replayer(replay_hub.attach(), "alex", speed=0).run(path, threading.Event())
+    assert seen == [frame] and result.skipped == 1
