@@ -143,7 +143,8 @@ def cmd_replay(args: argparse.Namespace) -> int:
 
 def cmd_relearn(args: argparse.Namespace) -> int:
     from services.recorder.mcap_file import RecordingError
-    from services.recorder.relearn import RelearnError, compare_stores, relearn
+    from services.recorder.relearn import RelearnError, relearn
+    from services.recorder.stores import compare_stores
 
     paths, out = [Path(f) for f in args.files], Path(args.out)
     try:
@@ -189,7 +190,7 @@ def learner_names(text: str) -> list[str]:
 
 def cmd_compare(args: argparse.Namespace) -> int:
     from services.recorder.mcap_file import RecordingError
-    from services.recorder.relearn import RelearnError, _effectors
+    from services.recorder.relearn import RelearnError, effectors_described
 
     train, held_out = [Path(f) for f in args.files], [Path(f) for f in args.held_out]
     if any(n in ("knn1", "knn5", "tree") for n in args.learners):
@@ -200,7 +201,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from services.recorder.compare import compare, table
 
     try:
-        effectors = args.effectors or _effectors(train)
+        effectors = args.effectors or effectors_described(train)
         scores = compare(train, held_out, effectors, args.learners)
     except (RecordingError, RelearnError, ValueError) as err:
         _fail("compare", err)

@@ -18,7 +18,7 @@ import pytest
 from alex_platform.settings import free_port
 from services.recorder.mcap_file import LIVELINESS, Contents, LivelinessChange, read
 from services.recorder.record import Background
-from services.recorder.relearn import compare_stores
+from services.recorder.stores import compare_stores
 from services.runner.system import System
 from tests.integration.conftest import ROOT, service_env, spawn, stop
 

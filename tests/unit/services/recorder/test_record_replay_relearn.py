@@ -22,8 +22,9 @@ from schemas.world import WorldTick
 from services.learner.service import LearnerService
 from services.recorder.mcap_file import LIVELINESS, Contents, read
 from services.recorder.record import Recorder
-from services.recorder.relearn import RelearnError, compare_stores, relearn
+from services.recorder.relearn import RelearnError, relearn
 from services.recorder.replay import Replayer
+from services.recorder.stores import compare_stores
 
 EFFECTOR = "left-wheel"
 CONFIG = LEARNERS[DEFAULT_LEARNER]  # what a live learner starts a new store with
