@@ -184,3 +184,119 @@ def exclusive_create(
         agents.lo[:, r], agents.hi[:, r], _ = _box(sig, radius)
         agents.refresh(r)
     return r
+
+
+def separate(
+    agents: AgentTable,
+    sig: SignalTable,
+    window: DemoWindow,
+    cfg: AlexConfig,
+    r: int,
+    tol: float,
+    keep_lo: np.ndarray,
+    keep_hi: np.ndarray,
+) -> bool:
+    """Cut row ``r``'s box until it holds no remembered demonstration of another action
+    (AlexConfig.boxes='separating'), keeping ``[keep_lo, keep_hi]`` inside; False (box
+    unchanged) when a conflict lies inside what must be kept.
+
+    Conflicts are cut one at a time, nearest to the kept box first. Each is cut on one
+    signal where it lies outside the kept box, the bound set halfway between the two (a
+    margin on either side, as a person would draw the line). The signal is chosen by
+    evidence, as in reduction: the cut that keeps the most of the window's demonstrations
+    of the agent's own action inside the box; ties: the smallest fraction of width lost.
+    So a signal that does not separate the actions is seldom cut and stays wide.
+    """
+    wx, wp, wa = window.recent(cfg.consistency_window)
+    if wa.size == 0:
+        return True
+    same = np.abs(wa - agents.action[r]) <= tol
+    saved = agents.row_bounds(r)
+    lo, hi = agents.lo[:, r], agents.hi[:, r]  # views: cuts below write the table
+    bounded = np.isfinite(lo) | np.isfinite(hi)
+    other = ~same & wp[:, bounded].all(axis=1)
+    if not other.any():
+        return True
+    ox, op = wx[other], wp[other]
+    own = np.flatnonzero(same)
+    ex, ep = wx[own], wp[own]
+    span = sig.span
+    changed = False
+    while True:
+        held = inside(ox, op, lo, hi)
+        n_other = int(held.sum())
+        if n_other == 0:
+            break
+        held_own = inside(ex, ep, lo, hi)
+        if n_other <= cfg.impurity * (n_other + int(held_own.sum()) + 1):  # +1: x itself
+            break
+        cx, cp = ox[held], op[held]
+        # distance of each conflict from the kept box, normalised (L-inf over its signals)
+        gap = np.maximum(keep_lo - cx, cx - keep_hi) / span
+        gap = np.where(cp & np.isfinite(gap), gap, -np.inf)
+        far = gap.max(axis=1)
+        if far.max() <= 0:  # a conflict inside the kept box: cannot be cut away
+            agents.set_row_bounds(r, saved)
+            return False
+        c = int(np.argmin(np.where(far > 0, far, np.inf)))
+        d, dp = cx[c], cp[c]
+        new_hi = np.where(dp & (d > keep_hi), (d + keep_hi) / 2, np.nan)
+        new_lo = np.where(dp & (d < keep_lo), (d + keep_lo) / 2, np.nan)
+        cand = [(s, "hi", v) for s, v in enumerate(new_hi) if not np.isnan(v)]
+        cand += [(s, "lo", v) for s, v in enumerate(new_lo) if not np.isnan(v)]
+        kx, kp = ex[held_own], ep[held_own]
+        best: tuple[int, float] | None = None
+        pick = cand[0]
+        for s, side, v in cand:
+            if side == "hi":
+                kept = int(((kx[:, s] <= v) | ~kp[:, s]).sum())
+                width_lost = (min(hi[s], sig.hi[s]) - v) / span[s]
+            else:
+                kept = int(((kx[:, s] >= v) | ~kp[:, s]).sum())
+                width_lost = (v - max(lo[s], sig.lo[s])) / span[s]
+            key = (kept, -float(width_lost))
+            if best is None or key > best:
+                best, pick = key, (s, side, v)
+        s, side, v = pick
+        if not (np.isfinite(lo[s]) or np.isfinite(hi[s])):
+            agents.dlo[s, r] = agents.dhi[s, r] = cfg.avt_initial_step * span[s]
+            agents.flo[s, r] = agents.fhi[s, r] = NONE
+        if side == "hi":
+            hi[s] = v
+        else:
+            lo[s] = v
+        changed = True
+    if changed:
+        agents.refresh(r)
+    return True
+
+
+def separating_create(
+    agents: AgentTable,
+    sig: SignalTable,
+    window: DemoWindow,
+    cfg: AlexConfig,
+    action: float,
+    tol: float,
+) -> int:
+    """:func:`create`, then :func:`separate` with only x kept; returns the row."""
+    r = create(agents, sig, cfg, action)
+    x = np.where(sig.present, sig.x, np.nan)
+    separate(agents, sig, window, cfg, r, tol, x, x)
+    return r
+
+
+def separating_expand(
+    agents: AgentTable, sig: SignalTable, window: DemoWindow, cfg: AlexConfig, r: int, tol: float
+) -> bool:
+    """:func:`expand` of row ``r``, then :func:`separate` keeping the old box and x; undone
+    (returning False) when that cannot hold no other action's demonstration."""
+    saved = agents.row_bounds(r)
+    x = np.where(sig.present, sig.x, np.nan)
+    keep_lo = np.fmin(agents.lo[:, r], x)
+    keep_hi = np.fmax(agents.hi[:, r], x)
+    expand(agents, sig, cfg, r)
+    if separate(agents, sig, window, cfg, r, tol, keep_lo, keep_hi):
+        return True
+    agents.set_row_bounds(r, saved)
+    return False

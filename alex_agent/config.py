@@ -81,7 +81,14 @@ class AlexConfig:
     # action that saw every signal the box bounds (the last consistency_window
     # demonstrations): a creation halves its radius until its box holds none, an expansion
     # that would hold one is replaced by a creation (see adapt.exclusive_create)
-    boxes: str = field(default="spec", metadata=_choice("spec", "exclusive"))
+    boxes: str = field(default="spec", metadata=_choice("spec", "exclusive", "separating"))
+    # which agents of the tutor's action may grow to a new demonstration with
+    # boxes='separating': those whose extensible box holds it (the spec), or the nearest
+    # one wherever it is, since the grown box is cut clear of every other action anyway
+    reach: str = field(default="extensible", metadata=_choice("extensible", "any"))
+    # share of the remembered demonstrations inside a box that may be of another action
+    # with boxes='separating' (teaching that the signals cannot tell apart)
+    impurity: float = field(default=0.0, metadata=_number(0.0, 1.0, lo_open=False, hi_open=True))
     # demonstrations remembered for boxes='exclusive' (the window then keeps
     # max(demo_window, this); reduction evidence and the diagnostics still use the last
     # demo_window)
@@ -100,7 +107,7 @@ class AlexConfig:
     @property
     def window_capacity(self) -> int:
         """Demonstrations the learner's window keeps."""
-        if self.boxes == "exclusive":
+        if self.boxes in ("exclusive", "separating"):
             return max(self.demo_window, self.consistency_window)
         return self.demo_window
 

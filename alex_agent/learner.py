@@ -267,12 +267,22 @@ class Alex:
             if adapt.reduce(agents, sig, self._window, cfg, agents.row_of[aid], tol):
                 self.counters.agents_destroyed += 1
         if not known:
-            rows = agents.extensible(sig.xa, sig.xb)
+            if cfg.boxes == "separating" and cfg.reach == "any":
+                rows = np.arange(agents.n)
+            else:
+                rows = agents.extensible(sig.xa, sig.xb)
             rows = rows[np.abs(agents.action[rows] - t) <= tol]
             if deciders is not None:
                 rows = rows[np.isin(agents.ids[rows], deciders)]
             target = decide.nearest(agents, sig, rows) if rows.size else None
-            if cfg.boxes == "exclusive":
+            if cfg.boxes == "separating":
+                window = self._window
+                if target is None or not adapt.separating_expand(
+                    agents, sig, window, cfg, target, tol
+                ):
+                    adapt.separating_create(agents, sig, window, cfg, t, tol)
+                    self.counters.agents_created += 1
+            elif cfg.boxes == "exclusive":
                 window = self._window
                 if target is None or not adapt.exclusive_expand(
                     agents, sig, window, cfg, target, tol
