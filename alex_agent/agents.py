@@ -76,11 +76,14 @@ class AgentTable:
         self.row_of: dict[int, int] = {}
         self.changed: set[int] = set()
         self.removed: set[int] = set()
+        self.version = 0  # bumped by every change of rows or bounds (caches key on it)
+        self.cache: dict[str, tuple[object, np.ndarray]] = {}  # per-tick results, by version
         self._alloc(self.cap, m)
 
     def _alloc(self, cap: int, m: int) -> None:
         """(Re)allocate every buffer at ``cap`` rows and ``m`` columns, keeping live rows."""
         n, old = self.n, dict(self.__dict__)
+        self.version = old.get("version", 0) + 1
         for f in _BOUND_FIELDS:
             dtype = np.int8 if f in ("flo", "fhi") else np.float64
             a = np.full((m, cap), _FILL.get(f, 0), dtype=dtype)
@@ -159,6 +162,7 @@ class AgentTable:
             getattr(self, f)[:, last] = _FILL.get(f.removesuffix("32"), 0)
         del self.row_of[aid]
         self.n = last
+        self.version += 1
         self.changed.discard(aid)
         self.removed.add(aid)
 
@@ -179,6 +183,7 @@ class AgentTable:
         self.lo32[:, r], self.hi32[:, r] = _down32(self.lo[:, r]), _up32(self.hi[:, r])
         self.elo32[:, r], self.ehi32[:, r] = _down32(self.elo[:, r]), _up32(self.ehi[:, r])
         self.changed.add(int(self.ids[r]))
+        self.version += 1
 
     def _inside(self, box: str, xa: np.ndarray, xb: np.ndarray) -> np.ndarray:
         """Rows (ascending) whose ``box`` ('' or 'e' for extensible) contains x, exactly.
@@ -244,6 +249,8 @@ class AgentTable:
         Per signal ``max(lo - x, x - hi, 0) / span`` over present signals, squared and summed
         (``weight = present / span``; the sum is one matrix-vector product).
         """
+        if rows is not None and rows.size > self.n // 4:  # cheaper than gathering the rows
+            return self.distance(x0, weight)[rows]
         if rows is None:  # the whole contiguous buffer (spare rows are +/-inf: distance 0)
             f1, f2, out, lo, hi = self._f1, self._f2, self._dist, self.lo, self.hi
         else:

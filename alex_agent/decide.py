@@ -78,8 +78,18 @@ def most_bounded(agents: AgentTable, sig: SignalTable) -> np.ndarray:
 
 def deciders(agents: AgentTable, sig: SignalTable, mode: str) -> np.ndarray | None:
     """Rows of the agents that may decide under ``AlexConfig.deciders`` = ``mode``; None when
-    every agent may ('all')."""
-    return most_bounded(agents, sig) if mode == "most-bounded" else None
+    every agent may ('all'). The rows of 'most-bounded' are kept until the table or the
+    present signals change (a tick without a tutor changes neither)."""
+    if mode != "most-bounded":
+        return None
+    key = (agents.version, sig.present.tobytes())
+    cached = agents.cache.get("most_bounded")
+    if cached is not None and cached[0] == key:
+        return cached[1]
+    rows = most_bounded(agents, sig)
+    rows.flags.writeable = False
+    agents.cache["most_bounded"] = (key, rows)
+    return rows
 
 
 def nearest(agents: AgentTable, sig: SignalTable, rows: np.ndarray | None = None) -> int | None:

@@ -327,3 +327,22 @@ def test_a_store_that_called_exclusive_boxes_consistent_loads_as_exclusive(tmp_p
             setup["config_version"] = 2
         conn.execute("UPDATE meta SET value=? WHERE key='setup'", (json.dumps(setup),))
     assert Alex.load(tmp_path / "s.db").config == cfg
+
+
+def test_the_deciders_kept_between_ticks_follow_every_change_of_agents_and_signals():
+    """deciders() keeps most_bounded's rows while nothing changes; a creation, a removal, a
+    new signal or a signal gone absent gives the rows most_bounded gives afresh."""
+    from alex_agent import decide
+
+    rng = np.random.default_rng(5)
+    alex = Alex((-1.0, 1.0), AlexConfig(deciders="most-bounded", creation_radius=0.02))
+    ids = ["a", "b", "c"]
+    for tick in range(300):
+        present = ids if tick < 100 else ids + ["d"]  # d joins at tick 100
+        if tick % 7 == 0:
+            present = present[1:]  # a absent now and then
+        x = {s: float(rng.random()) for s in present}
+        alex.step(x, float(rng.choice([-1.0, 1.0])) if tick % 3 else None)
+        agents, sig = alex._agents, alex._sig
+        kept = decide.deciders(agents, sig, "most-bounded")
+        assert np.array_equal(kept, decide.most_bounded(agents, sig))
