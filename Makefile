@@ -59,6 +59,7 @@ test-integration: $(STAMP)  ## integration tests only (a real router on loopback
 
 bench: $(STAMP)  ## the learner's and the bus's benchmarks
 	$(PY) -m benchmarks.bench_alex
+	$(PY) -m benchmarks.fixed_tasks
 	$(PY) -m benchmarks.bench_lockstep
 	$(PY) -m benchmarks.bench_system
 

@@ -87,14 +87,32 @@ def steps_per_mode(quick: bool) -> dict[str, int]:
     }
 
 
+def scan_us(alex: Alex, obs: list[dict], repeats: int = 2000) -> float:
+    """Median microseconds of one vectorised validity scan of ``alex``'s bounds
+    (``lo <= x <= hi`` over every agent and signal): the yardstick of a step's cost."""
+    t = alex.agent_table
+    lo, hi = t.lo[:, : t.n].copy(), t.hi[:, : t.n].copy()
+    xs = [np.fromiter(o.values(), float)[:, None] for o in obs[:50]]
+    out = []
+    for i in range(repeats):
+        x = xs[i % len(xs)]
+        t0 = time.perf_counter()
+        ((lo <= x) & (x <= hi)).all(axis=0)
+        out.append(time.perf_counter() - t0)
+    return float(np.median(out)) * 1e6
+
+
 def run_default(quick: bool, seed: int) -> list[dict]:
-    """The default learner's step against the specification's, 1,000 agents, full window."""
+    """The default learner's step against the specification's, 1,000 agents, full window,
+    each also as a multiple of one validity scan of the same bounds (machines differ in
+    numpy's speed; the ratio does not)."""
     k = steps_per_mode(quick)
     rows = []
     for m in (11, 32):  # 11: the paper's stage 3 signals
         for name in ("spec", DEFAULT_LEARNER):
             config = LEARNERS[name]
             alex, ids, rng = build(1000, m, seed, config, demos=config.window_capacity)
+            scan = scan_us(alex, observations(alex, ids, rng, 50, "exploit"))
             for mode, n in k.items():
                 obs = observations(alex, ids, rng, n, mode)
                 tutor = rng.choice(ACTIONS, n).tolist() if mode == "tutor" else None
@@ -109,12 +127,14 @@ def run_default(quick: bool, seed: int) -> list[dict]:
                         "mode": mode,
                         "window": config.window_capacity,
                         "alex": t,
+                        "scan_us": scan,
+                        "scans_per_step": t["median_us"] / scan,
                     }
                 )
                 print(
                     f"default {name:<10} 1000 {m:>3} {mode:<13} window "
                     f"{config.window_capacity:>4}  median {t['median_us']:8.1f} us  "
-                    f"p99 {t['p99_us']:8.1f} us"
+                    f"p99 {t['p99_us']:8.1f} us  {t['median_us'] / scan:5.1f} scans"
                 )
     return rows
 
