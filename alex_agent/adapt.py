@@ -224,11 +224,7 @@ def separate(
     changed = False
     while True:
         held = inside(ox, op, lo, hi)
-        n_other = int(held.sum())
-        if n_other == 0:
-            break
-        held_own = inside(ex, ep, lo, hi)
-        if n_other <= cfg.impurity * (n_other + int(held_own.sum()) + 1):  # +1: x itself
+        if not held.any():
             break
         cx, cp = ox[held], op[held]
         # distance of each conflict from the kept box, normalised (L-inf over its signals)
@@ -244,6 +240,7 @@ def separate(
         new_lo = np.where(dp & (d < keep_lo), (d + keep_lo) / 2, np.nan)
         cand = [(s, "hi", v) for s, v in enumerate(new_hi) if not np.isnan(v)]
         cand += [(s, "lo", v) for s, v in enumerate(new_lo) if not np.isnan(v)]
+        held_own = inside(ex, ep, lo, hi)
         kx, kp = ex[held_own], ep[held_own]
         best: tuple[int, float] | None = None
         pick = cand[0]

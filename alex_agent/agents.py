@@ -250,7 +250,8 @@ class AgentTable:
         (``weight = present / span``; the sum is one matrix-vector product).
         """
         if rows is not None and rows.size > self.n // 4:  # cheaper than gathering the rows
-            return self.distance(x0, weight)[rows]
+            picked: np.ndarray = self.distance(x0, weight)[rows]
+            return picked
         if rows is None:  # the whole contiguous buffer (spare rows are +/-inf: distance 0)
             f1, f2, out, lo, hi = self._f1, self._f2, self._dist, self.lo, self.hi
         else:

@@ -86,9 +86,6 @@ class AlexConfig:
     # boxes='separating': those whose extensible box holds it (the spec), or the nearest
     # one wherever it is, since the grown box is cut clear of every other action anyway
     reach: str = field(default="extensible", metadata=_choice("extensible", "any"))
-    # share of the remembered demonstrations inside a box that may be of another action
-    # with boxes='separating' (teaching that the signals cannot tell apart)
-    impurity: float = field(default=0.0, metadata=_number(0.0, 1.0, lo_open=False, hi_open=True))
     # demonstrations remembered for boxes='exclusive' (the window then keeps
     # max(demo_window, this); reduction evidence and the diagnostics still use the last
     # demo_window)

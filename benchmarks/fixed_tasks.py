@@ -72,7 +72,9 @@ def moons() -> Task:
     x, y = make_moons(600, noise=0.25, random_state=0)
     xa, xb, ya, yb = train_test_split(x, y, test_size=0.25, random_state=0)
     lo, hi = xa.min(axis=0), xa.max(axis=0)
-    return Task("moons", ("u", "v"), (xa - lo) / (hi - lo), ya, (xb - lo) / (hi - lo), yb, ("u", "v"))
+    return Task(
+        "moons", ("u", "v"), (xa - lo) / (hi - lo), ya, (xb - lo) / (hi - lo), yb, ("u", "v")
+    )
 
 
 TASKS = {"iris": iris, "regions-noise": regions_noise, "moons": moons}
@@ -91,7 +93,9 @@ class Result:
 def run(task: Task, config: AlexConfig) -> Result:
     n_classes = int(max(task.y_train.max(), task.y_test.max())) + 1
     alex = Alex(action_range=(0.0, float(n_classes - 1)), config=config)
-    for s, lo, hi in zip(task.signals, task.x_train.min(axis=0), task.x_train.max(axis=0), strict=True):
+    for s, lo, hi in zip(
+        task.signals, task.x_train.min(axis=0), task.x_train.max(axis=0), strict=True
+    ):
         alex.declare_signal(s, float(lo), float(hi))  # as a device declares its range
     t0 = time.perf_counter()
     for x, c in zip(task.x_train, task.y_train, strict=True):
@@ -116,12 +120,18 @@ def knn_accuracy(task: Task, k: int) -> float:
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--learner", choices=sorted(LEARNERS), default=None,
-                   help="one preset (default: every preset)")
+    p.add_argument(
+        "--learner",
+        choices=sorted(LEARNERS),
+        default=None,
+        help="one preset (default: every preset)",
+    )
     a = p.parse_args(argv)
     names = [a.learner] if a.learner else sorted(LEARNERS, key=lambda n: n != DEFAULT_LEARNER)
-    print(f"{'task':14} {'learner':11} {'accuracy':>8} {'agents':>6} {'valid':>6} "
-          f"{'1-NN':>6} {'5-NN':>6}  most relevant")
+    print(
+        f"{'task':14} {'learner':11} {'accuracy':>8} {'agents':>6} {'valid':>6} "
+        f"{'1-NN':>6} {'5-NN':>6}  most relevant"
+    )
     for make in TASKS.values():
         task = make()
         k1, k5 = knn_accuracy(task, 1), knn_accuracy(task, 5)
@@ -129,8 +139,10 @@ def main(argv: list[str] | None = None) -> int:
             r = run(task, LEARNERS[name])
             top = sorted(r.relevance, key=lambda s: -r.relevance[s])[:3]
             rel = ", ".join(f"{s} {r.relevance[s]:.2f}" for s in top)
-            print(f"{task.name:14} {name:11} {r.accuracy:8.3f} {r.agents:6d} "
-                  f"{r.from_valid:6.2f} {k1:6.3f} {k5:6.3f}  {rel}")
+            print(
+                f"{task.name:14} {name:11} {r.accuracy:8.3f} {r.agents:6d} "
+                f"{r.from_valid:6.2f} {k1:6.3f} {k5:6.3f}  {rel}"
+            )
     return 0
 
 
