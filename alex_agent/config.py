@@ -82,10 +82,6 @@ class AlexConfig:
     # demonstrations): a creation halves its radius until its box holds none, an expansion
     # that would hold one is replaced by a creation (see adapt.exclusive_create)
     boxes: str = field(default="spec", metadata=_choice("spec", "exclusive", "separating"))
-    # which agents of the tutor's action may grow to a new demonstration with
-    # boxes='separating': those whose extensible box holds it (the spec), or the nearest
-    # one wherever it is, since the grown box is cut clear of every other action anyway
-    reach: str = field(default="extensible", metadata=_choice("extensible", "any"))
     # demonstrations remembered for boxes='exclusive' (the window then keeps
     # max(demo_window, this); reduction evidence and the diagnostics still use the last
     # demo_window)

@@ -267,10 +267,7 @@ class Alex:
             if adapt.reduce(agents, sig, self._window, cfg, agents.row_of[aid], tol):
                 self.counters.agents_destroyed += 1
         if not known:
-            if cfg.boxes == "separating" and cfg.reach == "any":
-                rows = np.arange(agents.n)
-            else:
-                rows = agents.extensible(sig.xa, sig.xb)
+            rows = agents.extensible(sig.xa, sig.xb)
             rows = rows[np.abs(agents.action[rows] - t) <= tol]
             if deciders is not None:
                 rows = rows[np.isin(agents.ids[rows], deciders)]

@@ -9,8 +9,9 @@ is the real ``Alex.step``. In ``tutor`` mode both learners are reset to the popu
 every 20 steps (outside the timing) so the agent count stays put. ``store`` rows: the same
 steps with ``Alex(..., store=path)`` (one SQLite transaction per step). ``default`` rows:
 the same three situations for the product's default learner (``alex_agent.presets``,
-``consistent``: every new or grown box is checked against its 2000 remembered
-demonstrations) against the specification's config, on 1,000 agents with a full window.
+``separating``: every new or grown box is cut clear of its 2000 remembered
+demonstrations) against the specification's config, on 1,000 agents with a full window,
+also as multiples of one vectorised validity scan of the same bounds.
 
     python -m benchmarks.bench_alex [--quick] [--out benchmarks/results/alex.json]
 """
@@ -220,13 +221,20 @@ def print_row(r: dict) -> None:
     )
 
 
-def targets(rows: list[dict]) -> dict:
+def targets(rows: list[dict], default: list[dict]) -> dict:
     cell = {(r["agents"], r["signals"], r["mode"]): r for r in rows}
     ex, tu = cell[(1000, 32, "exploit")], cell[(1000, 32, "tutor")]
+    mine = {
+        r["mode"]: r["scans_per_step"]
+        for r in default
+        if r["learner"] == DEFAULT_LEARNER and r["signals"] == 32
+    }
     return {
         "exploit_1000x32_median_le_100us": ex["alex"]["median_us"] <= 100.0,
         "exploit_1000x32_speedup_ge_20": ex["speedup"] >= 20.0,
         "tutor_1000x32_median_le_300us": tu["alex"]["median_us"] <= 300.0,
+        "default_without_tutor_le_2_scans": max(mine["exploit"], mine["exploit-miss"]) <= 2.0,
+        "default_with_tutor_le_5_scans": mine["tutor"] <= 5.0,
     }
 
 
@@ -253,7 +261,7 @@ def main(argv=None) -> int:
         "steps": rows,
         "store": store,
         "default_learner": default,
-        "targets": targets(rows),
+        "targets": targets(rows, default),
     }
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(result, indent=2))

@@ -143,7 +143,21 @@ def main(argv: list[str] | None = None) -> int:
                 f"{task.name:14} {name:11} {r.accuracy:8.3f} {r.agents:6d} "
                 f"{r.from_valid:6.2f} {k1:6.3f} {k5:6.3f}  {rel}"
             )
+    if DEFAULT_LEARNER in names:
+        print("targets (default learner):", targets(LEARNERS[DEFAULT_LEARNER]))
     return 0
+
+
+def targets(config: AlexConfig) -> dict[str, bool]:
+    """The learner that generalises: iris >= 0.97 with <= 10 agents, the noisy regions
+    >= 0.97 with <= 30, moons at least as accurate as 5-NN."""
+    iris_r, noise_r = run(iris(), config), run(regions_noise(), config)
+    moons_task = moons()
+    return {
+        "iris_ge_0.97_le_10_agents": iris_r.accuracy >= 0.97 and iris_r.agents <= 10,
+        "regions_noise_ge_0.97_le_30_agents": noise_r.accuracy >= 0.97 and noise_r.agents <= 30,
+        "moons_ge_5nn": run(moons_task, config).accuracy >= knn_accuracy(moons_task, 5),
+    }
 
 
 if __name__ == "__main__":

@@ -6,7 +6,7 @@ bus run, tick for tick, in a fraction of its time. Usage:
 
     .venv/bin/python -m benchmarks.paper_inprocess [--demos 4] [--corrections 4,8,12,4]
         [--trial-seeds 1000-1009] [--extra-seeds 2000-2009] [--stage-trials none]
-        [--demo-offset 0] [--stages 4] [--learner consistent] [--alex-set FIELD=VALUE]
+        [--demo-offset 0] [--stages 4] [--learner separating] [--alex-set FIELD=VALUE]
         [--baseline knn:K] [--beam 0:1] [--obstacles yellow] [--json out.json] [--quiet]
 
 `--extra-seeds` runs more silent trials in stages 2 and 3, after the trial seeds;

@@ -268,8 +268,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--learner",
         choices=tuple(LEARNERS),
         default=DEFAULT_LEARNER,
-        help="the learners' config (alex_agent.presets): consistent (default), "
-        "memory, or the specification's (spec); README",
+        help="the learners' config (alex_agent.presets): separating (default), "
+        "consistent, memory, or the specification's (spec); README",
     )
     paper.add_argument(
         "--beam",

@@ -2,9 +2,9 @@
 
 Settings (`ALEX_*`): `LEARNER_EFFECTOR` (required), `LEARNER_STORE` (SQLite path; the
 learner carries on from it after a restart), `LEARNER` (a named config of
-`alex_agent.presets`: consistent, memory or spec), `LEARNER_CONFIG` (a JSON object of
+`alex_agent.presets`: separating, consistent, memory or spec), `LEARNER_CONFIG` (a JSON object of
 `AlexConfig` fields set on top of it). With neither set, a new store gets the default
-preset (consistent) and an existing one carries on with the config it was written with;
+preset (separating) and an existing one carries on with the config it was written with;
 with either set, a store written with another config is refused before the service
 touches the bus. `WORLD_CLOCK` realtime|lockstep,
 `LEARNER_DEADLINE_S`. The action range comes from the effector's `describe`.

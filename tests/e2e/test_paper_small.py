@@ -109,9 +109,9 @@ def test_outputs_are_written(outcome):
     for effector in ("left-wheel", "right-wheel", "door"):
         config = Alex.load(out / "stores" / f"{effector}.sqlite").config
         assert config == LEARNER
-    assert loaded.learner == "consistent with initial_capacity=96"
+    assert loaded.learner == "separating with initial_capacity=96"
     assert AlexConfig.from_dict(loaded.learner_config) == LEARNER
-    assert "Learners: consistent with initial_capacity=96." in report
+    assert "Learners: separating with initial_capacity=96." in report
     for name in (
         "trajectories-1a.png",
         "trajectories-3.png",

@@ -32,9 +32,10 @@ CHILD = textwrap.dedent(
 )
 
 
-# the spec's learner, and one whose window (kept for its boxes) wraps within the run
+# the spec's learner, and two whose window (kept for their boxes) wraps within the run
 CONFIGS = {
     "spec": AlexConfig(),
+    "separating": AlexConfig(boxes="separating", demo_window=20, consistency_window=60),
     "consistent": AlexConfig(
         boxes="exclusive", creation_radius=0.05, demo_window=20, consistency_window=60
     ),

@@ -38,29 +38,29 @@ def test_the_default_learner_learns_this_teaching_as_it_did():
     alex = taught()
     snap = alex.snapshot()
     assert (snap.stats.n_agents, snap.stats.agents_created, snap.stats.agents_destroyed) == (
-        115,
-        115,
+        6,
+        6,
         0,
     )
     first, last = snap.agents[0], snap.agents[-1]
     assert (first.id, first.action) == (0, -1.0)
     assert (first.bounds["a"].lo, first.bounds["a"].hi) == pytest.approx(
-        (0.02504697035406891, 0.05504697035406891)
+        (-0.1999530296459311, 0.5000469703540689)
     )
     assert (first.bounds["b"].lo, first.bounds["b"].hi) == pytest.approx(
-        (0.5013222985714494, 0.5113222985714494)
+        (0.05632229857144938, 0.5874973154075537)
     )
-    assert first.bounds["a"].step_hi == pytest.approx(0.02)
+    assert first.bounds["a"].step_hi == pytest.approx(0.2)
     assert first.bounds["c"].lo is None  # born before c joined
-    assert (last.id, last.action) == (114, -1.0)
-    assert (last.bounds["c"].lo, last.bounds["c"].hi) == pytest.approx(
-        (0.48703716703419525, 0.49699290297095394)
-    )
+    assert (last.id, last.action) == (5, 1.0)
+    # no demonstration after c joined was unknown to the agents, which tell the actions
+    # apart without it, so no agent bounds c
+    assert last.bounds["c"].lo is None
     assert [alex.step({"a": a, "b": b, "c": c}) for a, b, c in POINTS] == [
         -1.0,
         1.0,
         1.0,
         -1.0,
-        -1.0,
+        1.0,
         1.0,
     ]

@@ -118,7 +118,7 @@ def test_the_learner_settings_name_a_preset_and_set_fields_on_top_or_say_what_is
     # fields on top of the preset; the rest stay the preset's
     cfg = learner_config('{"initial_capacity": 96}')
     assert cfg == dataclasses.replace(LEARNERS[DEFAULT_LEARNER], initial_capacity=96)
-    assert cfg.boxes == "exclusive"
+    assert cfg.boxes == "separating"
     # a full config (what the experiment runner passes) is taken whole, whatever the preset
     for name, preset in LEARNERS.items():
         assert learner_config(AlexConfig().to_json(), name) == AlexConfig()
@@ -155,11 +155,11 @@ def _write_store(path, config):
 def test_with_no_learner_setting_a_new_store_gets_the_default_and_an_old_one_keeps_its_own(
     tmp_path,
 ):
-    from alex_agent.presets import CONSISTENT, SPEC
+    from alex_agent.presets import SEPARATING, SPEC
     from services.learner.__main__ import choose_config
 
-    assert choose_config(_settings(tmp_path / "new.sqlite")) == CONSISTENT
-    assert choose_config(_settings(tmp_path / "new.sqlite", learner_config="  ")) == CONSISTENT
+    assert choose_config(_settings(tmp_path / "new.sqlite")) == SEPARATING
+    assert choose_config(_settings(tmp_path / "new.sqlite", learner_config="  ")) == SEPARATING
     _write_store(tmp_path / "old.sqlite", SPEC)  # e.g. written before the default changed
     assert choose_config(_settings(tmp_path / "old.sqlite")) is None  # the store's own
     again = Alex((-1, 1), None, store=tmp_path / "old.sqlite")

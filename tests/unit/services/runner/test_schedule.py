@@ -77,7 +77,7 @@ def test_cli_takes_one_count_or_four():
         parser.parse_args(["experiment", "paper", "--corrections", "1,2"])
 
 
-@pytest.mark.parametrize("name", ["spec", "memory", "consistent"])
+@pytest.mark.parametrize("name", ["separating", "spec", "memory", "consistent"])
 def test_every_learner_choice_reaches_the_services_unchanged(name):
     from services.learner.__main__ import learner_config
     from services.runner.cli import paper_config
@@ -86,7 +86,8 @@ def test_every_learner_choice_reaches_the_services_unchanged(name):
     args = build_parser().parse_args(["experiment", "paper", "--learner", name])
     config = paper_config(args).learner
     assert config == LEARNERS[name]
-    assert (config.boxes == "exclusive") == (name == "consistent")
+    boxes = {"separating": "separating", "consistent": "exclusive"}.get(name, "spec")
+    assert config.boxes == boxes
     # the runner hands it to every ALEX service as ALEX_LEARNER_CONFIG (JSON)
     assert learner_config(config.to_json()) == config
 
