@@ -81,7 +81,7 @@ class AlexConfig:
     # action that saw every signal the box bounds (the last consistency_window
     # demonstrations): a creation halves its radius until its box holds none, an expansion
     # that would hold one is replaced by a creation (see adapt.exclusive_create)
-    boxes: str = field(default="spec", metadata=_choice("spec", "exclusive"))
+    boxes: str = field(default="spec", metadata=_choice("spec", "exclusive", "separating"))
     # demonstrations remembered for boxes='exclusive' (the window then keeps
     # max(demo_window, this); reduction evidence and the diagnostics still use the last
     # demo_window)
@@ -100,7 +100,7 @@ class AlexConfig:
     @property
     def window_capacity(self) -> int:
         """Demonstrations the learner's window keeps."""
-        if self.boxes == "exclusive":
+        if self.boxes in ("exclusive", "separating"):
             return max(self.demo_window, self.consistency_window)
         return self.demo_window
 

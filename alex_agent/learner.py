@@ -272,7 +272,14 @@ class Alex:
             if deciders is not None:
                 rows = rows[np.isin(agents.ids[rows], deciders)]
             target = decide.nearest(agents, sig, rows) if rows.size else None
-            if cfg.boxes == "exclusive":
+            if cfg.boxes == "separating":
+                window = self._window
+                if target is None or not adapt.separating_expand(
+                    agents, sig, window, cfg, target, tol
+                ):
+                    adapt.separating_create(agents, sig, window, cfg, t, tol)
+                    self.counters.agents_created += 1
+            elif cfg.boxes == "exclusive":
                 window = self._window
                 if target is None or not adapt.exclusive_expand(
                     agents, sig, window, cfg, target, tol

@@ -9,8 +9,9 @@ is the real ``Alex.step``. In ``tutor`` mode both learners are reset to the popu
 every 20 steps (outside the timing) so the agent count stays put. ``store`` rows: the same
 steps with ``Alex(..., store=path)`` (one SQLite transaction per step). ``default`` rows:
 the same three situations for the product's default learner (``alex_agent.presets``,
-``consistent``: every new or grown box is checked against its 2000 remembered
-demonstrations) against the specification's config, on 1,000 agents with a full window.
+``separating``: every new or grown box is cut clear of its 2000 remembered
+demonstrations) against the specification's config, on 1,000 agents with a full window,
+also as multiples of one vectorised validity scan of the same bounds.
 
     python -m benchmarks.bench_alex [--quick] [--out benchmarks/results/alex.json]
 """
@@ -87,14 +88,32 @@ def steps_per_mode(quick: bool) -> dict[str, int]:
     }
 
 
+def scan_us(alex: Alex, obs: list[dict], repeats: int = 2000) -> float:
+    """Median microseconds of one vectorised validity scan of ``alex``'s bounds
+    (``lo <= x <= hi`` over every agent and signal): the yardstick of a step's cost."""
+    t = alex.agent_table
+    lo, hi = t.lo[:, : t.n].copy(), t.hi[:, : t.n].copy()
+    xs = [np.fromiter(o.values(), float)[:, None] for o in obs[:50]]
+    out = []
+    for i in range(repeats):
+        x = xs[i % len(xs)]
+        t0 = time.perf_counter()
+        ((lo <= x) & (x <= hi)).all(axis=0)
+        out.append(time.perf_counter() - t0)
+    return float(np.median(out)) * 1e6
+
+
 def run_default(quick: bool, seed: int) -> list[dict]:
-    """The default learner's step against the specification's, 1,000 agents, full window."""
+    """The default learner's step against the specification's, 1,000 agents, full window,
+    each also as a multiple of one validity scan of the same bounds (machines differ in
+    numpy's speed; the ratio does not)."""
     k = steps_per_mode(quick)
     rows = []
     for m in (11, 32):  # 11: the paper's stage 3 signals
         for name in ("spec", DEFAULT_LEARNER):
             config = LEARNERS[name]
             alex, ids, rng = build(1000, m, seed, config, demos=config.window_capacity)
+            scan = scan_us(alex, observations(alex, ids, rng, 50, "exploit"))
             for mode, n in k.items():
                 obs = observations(alex, ids, rng, n, mode)
                 tutor = rng.choice(ACTIONS, n).tolist() if mode == "tutor" else None
@@ -109,12 +128,14 @@ def run_default(quick: bool, seed: int) -> list[dict]:
                         "mode": mode,
                         "window": config.window_capacity,
                         "alex": t,
+                        "scan_us": scan,
+                        "scans_per_step": t["median_us"] / scan,
                     }
                 )
                 print(
                     f"default {name:<10} 1000 {m:>3} {mode:<13} window "
                     f"{config.window_capacity:>4}  median {t['median_us']:8.1f} us  "
-                    f"p99 {t['p99_us']:8.1f} us"
+                    f"p99 {t['p99_us']:8.1f} us  {t['median_us'] / scan:5.1f} scans"
                 )
     return rows
 
@@ -200,13 +221,20 @@ def print_row(r: dict) -> None:
     )
 
 
-def targets(rows: list[dict]) -> dict:
+def targets(rows: list[dict], default: list[dict]) -> dict:
     cell = {(r["agents"], r["signals"], r["mode"]): r for r in rows}
     ex, tu = cell[(1000, 32, "exploit")], cell[(1000, 32, "tutor")]
+    mine = {
+        r["mode"]: r["scans_per_step"]
+        for r in default
+        if r["learner"] == DEFAULT_LEARNER and r["signals"] == 32
+    }
     return {
         "exploit_1000x32_median_le_100us": ex["alex"]["median_us"] <= 100.0,
         "exploit_1000x32_speedup_ge_20": ex["speedup"] >= 20.0,
         "tutor_1000x32_median_le_300us": tu["alex"]["median_us"] <= 300.0,
+        "default_without_tutor_le_2_scans": max(mine["exploit"], mine["exploit-miss"]) <= 2.0,
+        "default_with_tutor_le_5_scans": mine["tutor"] <= 5.0,
     }
 
 
@@ -233,7 +261,7 @@ def main(argv=None) -> int:
         "steps": rows,
         "store": store,
         "default_learner": default,
-        "targets": targets(rows),
+        "targets": targets(rows, default),
     }
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(result, indent=2))

@@ -118,7 +118,7 @@ def test_the_learner_settings_name_a_preset_and_set_fields_on_top_or_say_what_is
     # fields on top of the preset; the rest stay the preset's
     cfg = learner_config('{"initial_capacity": 96}')
     assert cfg == dataclasses.replace(LEARNERS[DEFAULT_LEARNER], initial_capacity=96)
-    assert cfg.boxes == "exclusive"
+    assert cfg.boxes == "separating"
     # a full config (what the experiment runner passes) is taken whole, whatever the preset
     for name, preset in LEARNERS.items():
         assert learner_config(AlexConfig().to_json(), name) == AlexConfig()
@@ -155,11 +155,11 @@ def _write_store(path, config):
 def test_with_no_learner_setting_a_new_store_gets_the_default_and_an_old_one_keeps_its_own(
     tmp_path,
 ):
-    from alex_agent.presets import CONSISTENT, SPEC
+    from alex_agent.presets import SEPARATING, SPEC
     from services.learner.__main__ import choose_config
 
-    assert choose_config(_settings(tmp_path / "new.sqlite")) == CONSISTENT
-    assert choose_config(_settings(tmp_path / "new.sqlite", learner_config="  ")) == CONSISTENT
+    assert choose_config(_settings(tmp_path / "new.sqlite")) == SEPARATING
+    assert choose_config(_settings(tmp_path / "new.sqlite", learner_config="  ")) == SEPARATING
     _write_store(tmp_path / "old.sqlite", SPEC)  # e.g. written before the default changed
     assert choose_config(_settings(tmp_path / "old.sqlite")) is None  # the store's own
     again = Alex((-1, 1), None, store=tmp_path / "old.sqlite")
@@ -327,3 +327,22 @@ def test_a_store_that_called_exclusive_boxes_consistent_loads_as_exclusive(tmp_p
             setup["config_version"] = 2
         conn.execute("UPDATE meta SET value=? WHERE key='setup'", (json.dumps(setup),))
     assert Alex.load(tmp_path / "s.db").config == cfg
+
+
+def test_the_deciders_kept_between_ticks_follow_every_change_of_agents_and_signals():
+    """deciders() keeps most_bounded's rows while nothing changes; a creation, a removal, a
+    new signal or a signal gone absent gives the rows most_bounded gives afresh."""
+    from alex_agent import decide
+
+    rng = np.random.default_rng(5)
+    alex = Alex((-1.0, 1.0), AlexConfig(deciders="most-bounded", creation_radius=0.02))
+    ids = ["a", "b", "c"]
+    for tick in range(300):
+        present = ids if tick < 100 else ids + ["d"]  # d joins at tick 100
+        if tick % 7 == 0:
+            present = present[1:]  # a absent now and then
+        x = {s: float(rng.random()) for s in present}
+        alex.step(x, float(rng.choice([-1.0, 1.0])) if tick % 3 else None)
+        agents, sig = alex._agents, alex._sig
+        kept = decide.deciders(agents, sig, "most-bounded")
+        assert np.array_equal(kept, decide.most_bounded(agents, sig))
