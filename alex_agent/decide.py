@@ -82,13 +82,16 @@ def deciders(agents: AgentTable, sig: SignalTable, mode: str) -> np.ndarray | No
     present signals change (a tick without a tutor changes neither)."""
     if mode != "most-bounded":
         return None
+    cache = getattr(agents, "cache", None)  # a read-only view of the table has none
+    if cache is None:
+        return most_bounded(agents, sig)
     key = (agents.version, sig.present.tobytes())
-    cached = agents.cache.get("most_bounded")
+    cached = cache.get("most_bounded")
     if cached is not None and cached[0] == key:
         return cached[1]
     rows = most_bounded(agents, sig)
     rows.flags.writeable = False
-    agents.cache["most_bounded"] = (key, rows)
+    cache["most_bounded"] = (key, rows)
     return rows
 
 

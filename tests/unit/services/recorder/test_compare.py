@@ -6,6 +6,7 @@ from __future__ import annotations
 import pytest
 
 from alex_agent import Alex
+from alex_agent.presets import DEFAULT_LEARNER
 from services.recorder.compare import compare, table
 from services.recorder.relearn import tape
 from tests.unit.services.recorder.test_record_replay_relearn import CONFIG, EFFECTOR, teach
@@ -33,13 +34,13 @@ def test_the_tape_is_what_the_live_learner_was_taught(session):
 def test_each_learner_is_judged_on_the_held_out_tutor_ticks(session):
     path, _, service = session
     scores = {
-        s.learner: s for s in compare([path], [path], [EFFECTOR], ["consistent", "knn1", "tree"])
+        s.learner: s for s in compare([path], [path], [EFFECTOR], [DEFAULT_LEARNER, "knn1", "tree"])
     }
     # judged on what they were fitted on, with one right answer per observation
     assert scores["knn1"].agreement == (1.0,) and scores["tree"].agreement == (1.0,)
     assert scores["knn1"].size == 90 and scores["knn1"].tutor_ticks == (90,)
-    assert scores["consistent"].size == service.alex.n_agents
-    assert 0.0 <= scores["consistent"].overall <= 1.0
+    assert scores[DEFAULT_LEARNER].size == service.alex.n_agents
+    assert 0.0 <= scores[DEFAULT_LEARNER].overall <= 1.0
     lines = table(list(scores.values()), [path])
     assert lines[0] == "| learner | effector | size | fit s | agreement | session.mcap |"
     assert any(line.startswith("| knn1 | left-wheel | 90 |") for line in lines)
