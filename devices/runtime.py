@@ -4,7 +4,9 @@ For every device: a liveliness token `<prefix>/device/<id>`, a `describe` and a 
 queryable. For a sensor: read raw readings (or run self-timed) and publish all its
 signals of a tick in one `DeviceSample` on `<prefix>/signal/<id>`. For an effector: take
 actions from its ALEX instance on `<prefix>/action/<id>`, or, while no ALEX instance is
-attached (liveliness `<prefix>/learner/<id>`), the tutor's commands directly;
+attached (liveliness `<prefix>/learner/<id>`), the tutor's commands directly (also
+while an attached learner is silent for `learner_silent_s`: frozen or cut off, it holds
+its token for a whole lease, and a person must be able to take over meanwhile);
 refuse (count, log) a value outside the declared action range rather than clamp it;
 forward them to the world on `<prefix>/world/command/<id>`; apply the safe default when
 commands go stale (watchdog). Malformed messages are rejected, counted and logged.
@@ -59,6 +61,10 @@ class DeviceRunner:
         self.watchdog_trips = Counter()
         self.rejections = Rejections(log)
         self.learner_attached = False
+        # an attached learner that has not acted for this long is taken as gone
+        self.learner_silent_s = stale_after_s if stale_after_s > 0 else 1.0
+        self._learner_heard: float | None = None  # clock() of its attach or last action
+        self.takeovers = Counter()
         self.last_applied: float | None = None
         self._last_command: float | None = None  # of the last command from outside
         self._tripped = False  # the watchdog has acted on the current silence
@@ -96,6 +102,8 @@ class DeviceRunner:
             applied=self.applied.value,
             watchdog_trips=self.watchdog_trips.value,
             last_applied=self.last_applied,
+            callback_errors=self.bus.callback_errors,
+            takeovers=self.takeovers.value,
         )
 
     # sensors ---------------------------------------------------------------
@@ -192,8 +200,17 @@ class DeviceRunner:
             self._spawn(self._pulse)
 
     def _on_learner(self, _key: str, alive: bool) -> None:
-        self.learner_attached = alive
+        with self._lock:
+            self.learner_attached = alive
+            self._learner_heard = self.clock()
         log.info("%s: ALEX instance %s", self.device.id, "attached" if alive else "gone")
+
+    def learner_silent(self) -> bool:
+        """Whether the attached learner has neither attached nor acted for
+        `learner_silent_s`: alive by its token, but not there."""
+        with self._lock:
+            heard = self._learner_heard
+        return heard is not None and self.clock() - heard > self.learner_silent_s
 
     def _in_range(self, message_key: str, value: float | None) -> bool:
         """Whether a command's value is within the effector's declared range (or None:
@@ -212,15 +229,19 @@ class DeviceRunner:
         assert isinstance(action, Action)
         if not self._in_range(action_key, action.value):
             return
+        with self._lock:
+            self._learner_heard = self.clock()
         value = self.device.safe_default if action.value is None else action.value
         self.apply(value, action.tick, action.origin, external=True)
 
     def _on_tutor(self, tutor_key: str, command: WireModel) -> None:
         assert isinstance(command, TutorAction)
-        if self.learner_attached:
+        if self.learner_attached and not self.learner_silent():
             return  # the learner hears the tutor too and forwards its decision
         if not self._in_range(tutor_key, command.value):
             return
+        if self.learner_attached:
+            self.takeovers.add()
         value = self.device.safe_default if command.value is None else command.value
         self.apply(value, command.tick, "tutor", external=True)
 

@@ -69,3 +69,6 @@ class DeviceStats(WireModel):
     applied: Tick = 0
     watchdog_trips: Tick = 0
     last_applied: Finite | None = None
+    callback_errors: Tick = 0  # bus callbacks that raised (a bug: caught, counted, logged)
+    # tutor commands applied while the attached learner was silent (frozen, cut off)
+    takeovers: Tick = 0

@@ -109,6 +109,12 @@ class LearnerStats(WireModel):
     # the present tutor's message missing (that tick was autonomous, not a demonstration)
     late_signal_ticks: Tick = 0
     late_tutor_ticks: Tick = 0
+    # bus callbacks that raised (a bug: caught, counted, logged, the service goes on)
+    callback_errors: Tick = 0
+    # real time: how often a live sensor fell silent for longer than `silent_s` (its
+    # values are then left out, as a departed sensor's are), and the ones silent now
+    silences: Tick = 0
+    silent: tuple[str, ...] = ()
 
 
 class RelevanceReply(WireModel):

@@ -42,8 +42,12 @@ class TutorStatus(WireModel):
 class TutorStats(WireModel):
     """Reply of `alex/run/tutor/stats`: the virtual tutor's counters. `rejected` counts
     every payload and request it refused; `stale_action_ticks` the corrective checks
-    that found a learner's action older than the tick before (as `TutorStatus` has it)."""
+    that found a learner's action older than the tick before (as `TutorStatus` has it);
+    `callback_errors` the bus callbacks that raised; `layout_queries` how often it asked
+    the world for the layout of an episode whose truths came without one."""
 
     schema_name = "alex.tutor_stats"
     rejected: Tick = 0
     stale_action_ticks: Tick = 0
+    callback_errors: Tick = 0
+    layout_queries: Tick = 0

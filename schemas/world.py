@@ -10,7 +10,7 @@ from typing import Literal
 
 from pydantic import Field
 
-from schemas.base import ActionValue, Finite, Seed, Tick, WireModel
+from schemas.base import ActionValue, Finite, Identifier, Seed, Tick, WireModel
 
 FUTURE_TICKS = 5
 """A command (at the world) or a sample or tutor message (at a learner) may name a tick
@@ -148,7 +148,13 @@ class WorldStatus(WireModel):
 class WorldStats(WireModel):
     """Reply of `alex/world/stats`: the world's counters. `rejected` counts every
     payload, request and command it refused (malformed, out of bounds, from the future,
-    a control request that failed in its loop), which its log shows only in part."""
+    a control request that failed in its loop), which its log shows only in part;
+    `callback_errors` the bus callbacks that raised (a bug: caught, counted, logged);
+    `silences` how often a live effector fell silent for longer than the world waits,
+    and `silent` those it holds at their safe default for that now."""
 
     schema_name = "alex.world_stats"
     rejected: Tick = 0
+    callback_errors: Tick = 0
+    silences: Tick = 0
+    silent: tuple[Identifier, ...] = ()

@@ -7,7 +7,8 @@ learner carries on from it after a restart), `LEARNER` (a named config of
 preset (consistent) and an existing one carries on with the config it was written with;
 with either set, a store written with another config is refused before the service
 touches the bus. `WORLD_CLOCK` realtime|lockstep,
-`LEARNER_DEADLINE_S`. The action range comes from the effector's `describe`.
+`LEARNER_DEADLINE_S`, `LEARNER_SILENT_S` (real time: a sensor silent this long counts as
+gone until it speaks again). The action range comes from the effector's `describe`.
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ class LearnerSettings(BusSettings):
     learner_deadline_s: float = 0.5  # lock-step: wait this long for a late sensor
     learner_tutor_deadline_s: float = 1.5  # ... and this long for a present tutor
     learner_rate_hz: float = 20.0
+    learner_silent_s: float = 1.0  # real time: a sensor silent this long counts as gone
     learner: str = ""  # a name of alex_agent.presets.LEARNERS; empty: see choose_config
     learner_config: str = ""  # JSON object of AlexConfig fields set on top of it
 
@@ -144,6 +146,7 @@ def main() -> None:
                 settings.learner_deadline_s,
                 settings.learner_rate_hz,
                 tutor_deadline_s=settings.learner_tutor_deadline_s,
+                silent_s=settings.learner_silent_s,
                 beat=heartbeat.beat,
             ).start()
             service.run(stop)

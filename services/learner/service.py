@@ -16,7 +16,10 @@ passed in; this module has no Zenoh in it.
 Lock-step: act on tick N once every live, described sensor device and the tutor (when
 present) have delivered tick N (`TickBarrier`), on the values read at tick N. Real time:
 act on the latest values once every live sensor has sent a sample since the last act, or
-a period (`rate_hz`) on when some have; never on nothing new (`realtime_wait`).
+a period (`rate_hz`) on when some have; never on nothing new (`realtime_wait`). A live
+sensor silent for more than `silent_s` (frozen, cut off, or its world stopped) counts as
+gone until its next sample: its values are left out and it is not waited for, so the
+learner never commands on frozen readings.
 A sample or tutor message whose tick is more than `FUTURE_TICKS` ahead of the world's
 newest `world/tick` is rejected (counted, logged); before any world tick is heard every
 tick is taken. A human tutor's message (no tick) counts for the ticks that follow it for
@@ -65,6 +68,7 @@ class LearnerService:
         human_hold_s: float = 0.3,
         tutor_deadline_s: float = 1.5,
         beat: Callable[[], object] | None = None,
+        silent_s: float = 1.0,
     ) -> None:
         self.beat = beat or (lambda: None)  # every turn of the actor loop (a heartbeat)
         self.alex, self.bus, self.effector, self.prefix = alex, bus, effector, prefix
@@ -81,6 +85,10 @@ class LearnerService:
         self.human: tuple[float, float] | None = None  # (value, monotonic time)
         self.realtime_tutor: tuple[float | None, float] | None = None
         self.fresh: set[str] = set()  # real time: devices with a sample since the last act
+        self.silent_s = silent_s
+        self.heard: dict[str, float] = {}  # sensor -> monotonic time of its last sample
+        self.silent: set[str] = set()  # real time: live sensors silent for > silent_s
+        self.silences = 0
         self.last_act = -float("inf")  # real time: when it last acted (monotonic s)
         self.published = 0
         self._cond = threading.Condition()
@@ -160,6 +168,9 @@ class LearnerService:
                 signals=tuple(s.id for s in self.alex.signals),
                 late_signal_ticks=self.late_signal_ticks,
                 late_tutor_ticks=self.late_tutor_ticks,
+                callback_errors=self.bus.callback_errors,
+                silences=self.silences,
+                silent=tuple(sorted(self.silent)),
             )
 
     # bus side --------------------------------------------------------------------
@@ -173,6 +184,8 @@ class LearnerService:
             return
         with self._cond:
             self.alive.discard(device)
+            self.silent.discard(device)
+            self.heard.pop(device, None)
             gone = self.sensors.pop(device, ())
             self._names.pop(device, None)
             for signal_id in gone:
@@ -203,6 +216,7 @@ class LearnerService:
             if device not in self.alive:
                 return  # it left while we asked
             self.sensors[device] = ids
+            self.heard[device] = time.monotonic()  # silent from now on if it says nothing
             self._names[device] = frozenset(s.name for s in description.signals)
             self.barrier.expect((device,))
             self._cond.notify_all()
@@ -233,6 +247,10 @@ class LearnerService:
                             self.latest.pop(signal_id, None)
                 self.latest_tick = max(self.latest_tick, sample.tick)
                 self.fresh.add(device)
+                self.heard[device] = time.monotonic()
+                if device in self.silent:
+                    self.silent.discard(device)
+                    log.info("sensor %s speaks again", device)
                 self.barrier.sample(device, sample.tick, values)
                 if self.clock != "lockstep" or self.barrier.due():
                     self._cond.notify_all()  # only then: a wake-up per sample costs CPU
@@ -293,6 +311,7 @@ class LearnerService:
                 self.act(ready.tick, ready.tutor_value, ready.values, ready.devices)
             else:
                 with self._cond:
+                    self.notice_silence(time.monotonic())
                     wait = self.realtime_wait(time.monotonic())
                     if wait is not None:
                         self._cond.wait(min(wait, period))
@@ -303,6 +322,23 @@ class LearnerService:
                 spoke = recent is not None and now - recent[1] < 2 * period
                 self.act(self.latest_tick, recent[0] if spoke else None)
 
+    def notice_silence(self, now: float) -> None:
+        """Real time (under `_cond`): a live sensor with no sample for `silent_s` is
+        taken as gone until it speaks again; its values leave the latest ones."""
+        for device, heard in self.heard.items():
+            if device in self.silent or now - heard <= self.silent_s:
+                continue
+            self.silent.add(device)
+            self.silences += 1
+            self.fresh.discard(device)
+            for signal_id in self.sensors.get(device, ()):
+                self.latest.pop(signal_id, None)
+            log.warning(
+                "sensor %s silent for %.1f s: its values are left out until it speaks",
+                device,
+                now - heard,
+            )
+
     def realtime_wait(self, now: float) -> float | None:
         """Real time: None when it is time to act, else how long to wait at most. It acts
         as soon as every live sensor has sent a sample since the last act (at most twice
@@ -312,9 +348,10 @@ class LearnerService:
         if not self.fresh:
             return period
         since = now - self.last_act
-        if (self.fresh >= self.sensors.keys() and since >= period / 2) or since >= period:
+        every = self.fresh >= self.sensors.keys() - self.silent
+        if (every and since >= period / 2) or since >= period:
             return None
-        return (period / 2 if self.fresh >= self.sensors.keys() else period) - since
+        return (period / 2 if every else period) - since
 
     def act(
         self,

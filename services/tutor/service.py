@@ -9,12 +9,17 @@ Modes (`alex/run/tutor` query): `demonstrate` (always), `silent` (never), and
 disagree with the planner's for `takeover_after` ticks in a row, or on a collision;
 those ticks are demonstrations: whenever the tutor acts, the agents learn).
 `alex/run/tutor/stats` (query): its rejection count and stale learner actions.
+
+A truth of an episode whose layout never came (put while the router was away, say) is
+not waited on for ever: after `LAYOUT_WAIT_S` the tutor asks the world's `world/layout`
+queryable for it, and answers the truth once it has it.
 """
 
 from __future__ import annotations
 
 import logging
 import threading
+import time
 
 from alex_platform.bus import Bus
 from alex_platform.messaging import (
@@ -35,6 +40,7 @@ from services.world.messages import layout_from_message
 
 log = logging.getLogger(__name__)
 EFFECTORS = ("left-wheel", "right-wheel", "door")
+LAYOUT_WAIT_S = 0.2  # a truth's layout may come this much later by itself (key order)
 
 
 class TutorService:
@@ -60,6 +66,8 @@ class TutorService:
             tick=0, episode=0, mode=mode, phase="idle", finished=False, demonstrating=False
         )
         self._early_truth: WorldTruth | None = None
+        self._asking = False  # a layout query is on its way
+        self.layout_queries = 0
         self._lock = threading.Lock()
 
     def _key(self, pattern: str, **parts: str) -> str:
@@ -95,7 +103,10 @@ class TutorService:
 
     def stats(self) -> TutorStats:
         return TutorStats(
-            rejected=self.rejections.count.value, stale_action_ticks=self.stale_action_ticks
+            rejected=self.rejections.count.value,
+            stale_action_ticks=self.stale_action_ticks,
+            callback_errors=self.bus.callback_errors,
+            layout_queries=self.layout_queries,
         )
 
     def _on_control(self, _key: str, payload: bytes | None) -> bytes | None:
@@ -129,6 +140,36 @@ class TutorService:
         if early is not None:
             self._on_truth("", early)  # its tick was waiting for us: answer it now
 
+    def _ask_layout(self) -> None:
+        """On its own thread: if the early truth still waits after `LAYOUT_WAIT_S`, ask
+        the world for its current layout and take it when it is a new episode's."""
+        try:
+            time.sleep(LAYOUT_WAIT_S)
+            with self._lock:
+                if self._early_truth is None:
+                    return  # its layout came by itself
+                self.layout_queries += 1
+            try:
+                layouts = query_typed(
+                    self.bus,
+                    self._key("world/layout"),
+                    prefix=self.prefix,
+                    rejections=self.rejections,
+                )
+            except Exception as err:  # noqa: BLE001 - no world, or no router: the next truth asks again
+                log.info("no layout from the world: %s", err)
+                return
+            for layout in layouts:
+                assert isinstance(layout, WorldLayout)
+                with self._lock:
+                    known = (self.seed, self.episode)
+                if (layout.seed, layout.episode) != known:
+                    log.info("asked the world for episode %d's layout", layout.episode)
+                    self._on_layout("", layout)
+        finally:
+            with self._lock:
+                self._asking = False
+
     def _on_action(self, action_key: str, message: WireModel) -> None:
         assert isinstance(message, Action)
         with self._lock:
@@ -145,8 +186,12 @@ class TutorService:
         with self._lock:
             if self.planner is None or (truth.seed, truth.episode) != (self.seed, self.episode):
                 # callbacks of different keys are not ordered: the new episode's first
-                # truth can come before its layout; answer it when the layout comes
+                # truth can come before its layout; answer it when the layout comes, or
+                # ask the world for it should it not come by itself (it was lost)
                 self._early_truth = truth
+                if not self._asking:
+                    self._asking = True
+                    threading.Thread(target=self._ask_layout, daemon=True).start()
                 return
             if truth.tick <= self.answered:
                 return  # a replayed early truth overtaken by its successor: too late

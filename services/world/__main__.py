@@ -17,10 +17,11 @@ if TYPE_CHECKING:
 
 class WorldSettings(BusSettings):
     """`ALEX_WORLD_CLOCK` realtime|lockstep, `ALEX_WORLD_SEED`, `ALEX_WORLD_EPISODE_S`,
-    `ALEX_WORLD_DEADLINE_S` (lock-step barrier), `ALEX_WORLD_AUTOSTART`,
-    `ALEX_CAMERA_WIDTH` / `ALEX_CAMERA_HEIGHT`, `ALEX_WORLD_BEAM_DEG` /
-    `ALEX_WORLD_BEAM_RAYS` (the distance sensor's beam; default one thin ray),
-    `ALEX_WORLD_OBSTACLES` (their colour: yellow, which the camera reports, or grey)."""
+        `ALEX_WORLD_DEADLINE_S` (lock-step barrier), `ALEX_WORLD_SILENT_S` (an effector silent
+    this long is stepped at its safe default), `ALEX_WORLD_AUTOSTART`,
+        `ALEX_CAMERA_WIDTH` / `ALEX_CAMERA_HEIGHT`, `ALEX_WORLD_BEAM_DEG` /
+        `ALEX_WORLD_BEAM_RAYS` (the distance sensor's beam; default one thin ray),
+        `ALEX_WORLD_OBSTACLES` (their colour: yellow, which the camera reports, or grey)."""
 
     model_config = SettingsConfigDict(env_prefix="ALEX_", extra="ignore")
     world_clock: Literal["realtime", "lockstep"] = "realtime"
@@ -28,6 +29,7 @@ class WorldSettings(BusSettings):
     world_control_hz: int = 20
     world_episode_s: float = 60.0
     world_deadline_s: float = 2.0  # > a learner's wait for its tutor (1.5 s)
+    world_silent_s: float = 1.5  # an effector silent this long is at its safe default
     world_autostart: bool = True
     camera_width: int = 160
     camera_height: int = 120
@@ -69,6 +71,7 @@ def main() -> None:
             deadline_s=settings.world_deadline_s,
             autostart=settings.world_autostart,
             beat=heartbeat.beat,
+            silent_s=settings.world_silent_s,
         ).start()
         log.info("world up: %s clock, seed %d", settings.world_clock, settings.world_seed)
         service.run(stop, settings.world_control_hz)

@@ -11,8 +11,12 @@ command sequence. Real time: it steps at `control_hz` of wall clock with the lat
 commands. The door motor exists exactly while the `door` device is alive. A command
 whose tick is more than `FUTURE_TICKS` ahead of the world's is rejected (counted,
 logged): it would stand over every real command of its effector until the next reset.
+An effector that is alive but silent (frozen, or cut off from the router) for more than
+`silent_s` gets its safe default, as one that died does, until it speaks again: its last
+command must not drive the rover on for the whole of a liveliness lease.
 
-`world/stats` (query): the world's rejection count. `world/control` (query): reset to a
+`world/stats` (query): the world's rejection count, callback errors, and the effectors
+it holds at their safe default for silence. `world/control` (query): reset to a
 seed (with an episode length), pause, resume, status. An episode ends when complete, at
 `max_ticks`, or on the tick the reset's end rule holds (`end_at_door`,
 `end_stuck_ticks`: see `services.world.ending`), so no tick runs past the end. In
@@ -54,6 +58,7 @@ log = logging.getLogger(__name__)
 Clock = Literal["realtime", "lockstep"]
 
 
+SILENT_S = 1.5  # an effector heard from longer ago is at its safe default (> its watchdog)
 STUCK_S = 4.0  # a watched episode ends once the rover has moved < 3 cm in this long
 REQUEST_TIMEOUT_S = 10.0  # a control query the loop has not served by then is dropped
 
@@ -95,8 +100,11 @@ class WorldService:
         deadline_s: float = 2.0,
         autostart: bool = True,
         beat: Callable[[], object] | None = None,
+        silent_s: float = SILENT_S,
+        now: Callable[[], float] = time.monotonic,
     ) -> None:
         self.world, self.bus, self.prefix, self.clock = world, bus, prefix, clock
+        self.silent_s, self.now = silent_s, now
         self.seed, self.episode_ticks, self.deadline_s = seed, episode_ticks, deadline_s
         self.rejections = Rejections(log)
         self.beat = beat or (lambda: None)  # every turn of the main loop (a heartbeat)
@@ -104,6 +112,9 @@ class WorldService:
         self.sensors: set[str] = set()
         self.alive: set[str] = set()
         self.commands: dict[str, PhysicsCommand] = {}
+        self.heard: dict[str, float] = {}  # effector -> now() of its last command
+        self.silenced: set[str] = set()  # effectors held at their safe default for silence
+        self.silences = 0  # how often an effector fell silent (counted once per silence)
         self.safe_defaults: dict[str, float] = {}
         self.tick, self.episode = 0, 0
         self.paused = not autostart
@@ -147,7 +158,14 @@ class WorldService:
         return self
 
     def stats(self) -> WorldStats:
-        return WorldStats(rejected=self.rejections.count.value)
+        with self._cond:
+            silent = tuple(sorted(self.silenced))
+        return WorldStats(
+            rejected=self.rejections.count.value,
+            callback_errors=self.bus.callback_errors,
+            silences=self.silences,
+            silent=silent,
+        )
 
     def _on_device(self, device_key: str, alive: bool) -> None:
         device = device_key.rsplit("/", 1)[1]
@@ -157,6 +175,7 @@ class WorldService:
             else:
                 self.alive.discard(device)
                 self.sensors.discard(device)
+                self.silenced.discard(device)
                 if device in self.effectors:  # its watchdog died with it: stop its motor
                     self.effectors.discard(device)
                     self.commands[device] = PhysicsCommand(
@@ -198,6 +217,10 @@ class WorldService:
             ):
                 return  # an older tick's command arriving late: the newer one stands
             self.commands[effector] = command
+            self.heard[effector] = self.now()
+            if effector in self.silenced:
+                self.silenced.discard(effector)
+                log.info("effector %s speaks again", effector)
             self._cond.notify_all()
 
     def _on_control(self, _key: str, payload: bytes | None) -> bytes | None:
@@ -389,6 +412,8 @@ class WorldService:
         self.world.set_door_motor("door" in self.alive)
         with self._cond:
             commands = {name: c.value for name, c in self.commands.items()}
+            for name in self._silent_effectors():
+                commands[name] = self.safe_defaults.get(name, 0.0)
         self.state = self.world.step(commands)
         self.tick += 1
         self.truths.append(self.state.truth)
@@ -401,6 +426,23 @@ class WorldService:
         )
         if reason is not None:
             self._end_episode(reason)
+
+    def _silent_effectors(self) -> list[str]:
+        """Live effectors whose last command is older than `silent_s` (under `_cond`):
+        each is stepped at its safe default; the first step of a silence is logged."""
+        now, out = self.now(), []
+        for name in self.effectors:
+            if name in self.commands and now - self.heard.get(name, now) > self.silent_s:
+                out.append(name)
+                if name not in self.silenced:
+                    self.silenced.add(name)
+                    self.silences += 1
+                    log.warning(
+                        "effector %s silent for %.1f s: at its safe default until it speaks",
+                        name,
+                        now - self.heard[name],
+                    )
+        return out
 
     def ending(self) -> EndRule:
         """The end rule of the running episode: a reset's, or the watched system's."""

@@ -214,3 +214,23 @@ def test_a_running_device_beats_and_stops_beating_once_closed(hub, device):
     while beats.acquire(blocking=False):
         pass
     assert not beats.acquire(timeout=0.4)
+
+
+def test_a_silent_learner_lets_the_tutor_take_over(hub):
+    """A frozen learner keeps its token for a whole lease; its effector used to ignore
+    the tutor all that time, so nobody could take over."""
+    now = [100.0]
+    runner = DeviceRunner(Wheel(), hub.attach(), stale_after_s=1.0, clock=lambda: now[0]).start()
+    client = hub.attach()
+    commands = _collect(client, "alex/world/command/wheel")
+    client.declare_token("alex/learner/wheel")
+    client.put("alex/action/wheel", encode(Action(value=-30.0, origin="alex", tick=1)))
+    client.put("alex/tutor/wheel", encode(TutorAction(value=50.0, source="human")))
+    assert [c.value for c in commands] == [-30.0]  # the learner speaks: it relays the tutor
+    now[0] += 1.1  # the learner says nothing any more, its token still up
+    client.put("alex/tutor/wheel", encode(TutorAction(value=50.0, source="human")))
+    assert [c.value for c in commands] == [-30.0, 50.0] and runner.stats().takeovers == 1
+    client.put("alex/action/wheel", encode(Action(value=-10.0, origin="alex", tick=2)))
+    client.put("alex/tutor/wheel", encode(TutorAction(value=50.0, source="human")))
+    assert [c.value for c in commands] == [-30.0, 50.0, -10.0]  # it is back: it leads again
+    runner.close()

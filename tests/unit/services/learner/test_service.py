@@ -361,3 +361,34 @@ def test_the_start_up_line_says_what_the_learner_resumes(tmp_path):
     )
     again.close()
     assert resumes("left-wheel", Alex(), None) == "left-wheel: no store, learning in memory only"
+
+
+def test_in_real_time_a_silent_sensor_is_left_out_until_it_speaks():
+    """A sensor alive but silent (frozen, its world stopped) used to leave its last
+    values in every later observation: the learner commanded on frozen readings."""
+    hub = MemoryBus()
+    DeviceRunner(Range(), hub.attach()).start()
+    DeviceRunner(Light(), hub.attach()).start()
+    service = LearnerService(
+        Alex(action_range=(-100.0, 100.0)),
+        hub.attach(),
+        "left-wheel",
+        clock="realtime",
+        silent_s=1.0,
+    ).start()
+    client = hub.attach()
+    _wait(lambda: len(service.sensors) == 2)
+    _signal(client, "distance/range", 1.0, tick=1)
+    _signal(client, "light/lux", 3.0, tick=1)
+    start = service.heard["light"]
+    service.heard["distance"] = start + 2.0  # distance goes on, light falls silent
+    with service._cond:
+        service.notice_silence(start + 1.5)
+    assert service.latest == {"distance/range": 1.0}
+    assert service.stats().silent == ("light",) and service.stats().silences == 1
+    service.fresh, service.last_act = {"distance"}, start + 1.5
+    # distance alone is every sensor that speaks: no full period's wait for light
+    assert service.realtime_wait(start + 1.5 + 0.5 / service.rate_hz + 1e-9) is None
+    _signal(client, "light/lux", 4.0, tick=2)
+    assert service.latest["light/lux"] == 4.0 and service.stats().silent == ()
+    hub.close()

@@ -3,6 +3,8 @@ truth comes before the layout of its episode (callbacks of two keys are not orde
 
 from __future__ import annotations
 
+import threading
+
 import pytest
 
 from alex_platform.bus import QueryRejected
@@ -124,3 +126,27 @@ def test_the_tutors_rejections_are_on_its_stats_queryable(rig):
     client.put("alex/action/left-wheel", b'{"value": 1e308, "origin": "alex"}')
     [reply] = client.get("alex/run/tutor/stats")
     assert decode(reply.key, reply.payload) == TutorStats(rejected=2, stale_action_ticks=0)
+
+
+def test_a_truth_whose_layout_was_lost_is_answered_once_the_world_is_asked(rig):
+    """A router outage lost the new episode's layout: the tutor used to wait for it for
+    the whole episode, silent; now it asks the world's layout queryable."""
+    world, tutor, client, answers = rig
+    _episode(world, client, seed=3, episode=0, tick=1, layout_first=True)
+    state = world.reset(4)
+    layout = encode(layout_message(world.layout, 1))
+    client.declare_queryable("alex/world/layout", lambda _k, _p: layout)
+    client.put("alex/world/truth", encode(truth_message(state, 2, 1, 4)))  # its layout lost
+    for _ in range(300):
+        if [a.tick for a in answers] == [1, 2]:
+            break
+        threading.Event().wait(0.01)
+    assert [a.tick for a in answers] == [1, 2] and tutor.seed == 4
+    assert tutor.stats().layout_queries == 1
+
+
+def test_a_layout_that_comes_by_itself_is_not_asked_for(rig):
+    world, tutor, client, answers = rig
+    _episode(world, client, seed=3, episode=0, tick=1, layout_first=False)
+    threading.Event().wait(0.4)
+    assert [a.tick for a in answers] == [1] and tutor.stats().layout_queries == 0

@@ -371,3 +371,36 @@ def test_a_watched_episode_ends_at_the_shut_door_or_stuck_until_a_reset_says_oth
     client = hub.attach()
     _control(client, command="reset", seed=7, max_ticks=30)
     assert service.ending() == EndRule()  # the reset gave no rule: to its length
+
+
+def test_a_silent_effector_is_stepped_at_its_safe_default_until_it_speaks():
+    """An effector alive but silent (frozen, cut off from the router) used to have its
+    last command applied for the whole liveliness lease: the rover drove on blind."""
+    from schemas.world import WorldStats
+
+    hub, world, now = MemoryBus(), World(), [100.0]
+    service = WorldService(
+        world, hub.attach(), clock="realtime", autostart=False, silent_s=1.5, now=lambda: now[0]
+    ).start()
+    try:
+        DeviceRunner(LeftWheel(), hub.attach(), stale_after_s=0).start()
+        for _ in range(200):
+            if "left-wheel" in service.effectors:
+                break
+            threading.Event().wait(0.01)
+        client = hub.attach()
+        client.put("alex/world/command/left-wheel", encode(PhysicsCommand(value=100.0)))
+        service._step()
+        assert world.commands["left-wheel"] == 100.0
+        now[0] += 1.6  # its token is still up, but it says nothing
+        service._step()
+        service._step()
+        assert world.commands["left-wheel"] == 0.0
+        [reply] = client.get("alex/world/stats")
+        assert decode(reply.key, reply.payload) == WorldStats(silences=1, silent=("left-wheel",))
+        client.put("alex/world/command/left-wheel", encode(PhysicsCommand(value=50.0)))
+        service._step()
+        assert world.commands["left-wheel"] == 50.0 and service.stats().silent == ()
+    finally:
+        world.close()
+        hub.close()
