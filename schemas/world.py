@@ -6,9 +6,9 @@ evaluation only. No learner reads them; a learner hears `WorldTick` only, for it
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Annotated, Literal
 
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from schemas.base import ActionValue, Finite, Identifier, Seed, Tick, WireModel
 
@@ -50,12 +50,21 @@ class PhysicsCommand(WireModel):
     origin: Literal["tutor", "alex", "none", "watchdog"] = "none"
 
 
+MAX_ARENA_M = 20.0
+"""Every coordinate of a layout is within +/-20 m (the arena is 6 m by 4 m): the tutor
+builds its planning grid over the layout's bounds, and a forged layout of unbounded
+size used to make it allocate without end."""
+MAX_OBSTACLES = 64
+Coordinate = Annotated[float, Field(allow_inf_nan=False, ge=-MAX_ARENA_M, le=MAX_ARENA_M)]
+HalfSize = Annotated[float, Field(allow_inf_nan=False, gt=0.0, le=MAX_ARENA_M)]
+
+
 class Obstacle(WireModel):
     schema_name = "alex.obstacle"
-    x: Finite
-    y: Finite
-    half_x: Finite = Field(gt=0.0)
-    half_y: Finite = Field(gt=0.0)
+    x: Coordinate
+    y: Coordinate
+    half_x: HalfSize
+    half_y: HalfSize
 
 
 class Pose(WireModel):
@@ -71,20 +80,26 @@ class WorldLayout(WireModel):
     schema_name = "alex.world_layout"
     seed: int
     episode: Tick = 0  # the world's episode counter (a seed may be run again)
-    x_min: Finite
-    x_max: Finite
-    y_min: Finite
-    y_max: Finite
-    wall_x: Finite
-    door_y: Finite
-    door_width: Finite = Field(gt=0.0)
-    obstacles: tuple[Obstacle, ...]
+    x_min: Coordinate
+    x_max: Coordinate
+    y_min: Coordinate
+    y_max: Coordinate
+    wall_x: Coordinate
+    door_y: Coordinate
+    door_width: HalfSize
+    obstacles: tuple[Obstacle, ...] = Field(max_length=MAX_OBSTACLES)
     # WorldConfig.obstacles (the names of layout.OBSTACLE_COLOURS); grey for a layout from
     # a world older than the field, whose obstacles were grey
     obstacle_colour: Literal["grey", "yellow"] = "grey"
     start: Pose
-    goal_x: Finite
-    goal_y: Finite
+    goal_x: Coordinate
+    goal_y: Coordinate
+
+    @model_validator(mode="after")
+    def _ordered(self) -> WorldLayout:
+        if not (self.x_min < self.x_max and self.y_min < self.y_max):
+            raise ValueError("the bounds must have x_min < x_max and y_min < y_max")
+        return self
 
 
 class WorldTruth(WireModel):

@@ -127,10 +127,15 @@ class TutorService:
         """A new episode's layout. `only_if_none`: the reply to the start-up query, which a
         layout published meanwhile (a reset) has overtaken if one has arrived."""
         assert isinstance(message, WorldLayout)
+        try:  # a layout the planner cannot use (forged: the schema takes it) is refused
+            planner = VirtualTutor(layout_from_message(message))
+        except Exception as err:  # noqa: BLE001 - counted and logged, the tutor goes on
+            self.rejections.reject(self._key("world/layout"), err)
+            return
         with self._lock:
             if only_if_none and self.planner is not None:
                 return
-            self.planner = VirtualTutor(layout_from_message(message))
+            self.planner = planner
             self.seed, self.episode = message.seed, message.episode
             self.coach.new_episode()
             self.answered = -1
