@@ -364,9 +364,17 @@ class WorldService:
             if self.clock == "lockstep":
                 self._await_commands(self.tick, stop, deadline)
             else:
-                next_at += period
+                next_at = self._next_tick_at(next_at, period, time.monotonic())
                 stop.wait(max(0.0, next_at - time.monotonic()))
             self._step()
+
+    @staticmethod
+    def _next_tick_at(last: float, period: float, now: float) -> float:
+        """Real time: when the next tick is due. A world that fell behind by more than a
+        period (stopped, starved of CPU) goes on from now: it would otherwise rush
+        through every tick it missed at full speed, the rover's physics with it."""
+        due = last + period
+        return now if due < now - period else due
 
     def _publish_tick(self) -> None:
         state, tick = self.state, self.tick

@@ -404,3 +404,12 @@ def test_a_silent_effector_is_stepped_at_its_safe_default_until_it_speaks():
     finally:
         world.close()
         hub.close()
+
+
+def test_a_real_time_world_that_fell_behind_goes_on_from_now_instead_of_rushing():
+    """A world stopped for 15 s (SIGSTOP) used to step its 300 missed ticks back to
+    back once it went on."""
+    due = WorldService._next_tick_at
+    assert due(10.0, 0.05, 10.03) == pytest.approx(10.05)  # on time: the next period
+    assert due(10.0, 0.05, 10.09) == pytest.approx(10.05)  # a little late: catches up
+    assert due(10.0, 0.05, 25.0) == 25.0  # far behind: from now, no burst
