@@ -146,14 +146,15 @@ class WorldService:
             prefix=self.prefix,
         )
         self.bus.declare_queryable(self._key("world/control"), self._on_control)
+        self.bus.declare_queryable(self._key("world/stats"), lambda _k, _p: encode(self.stats()))
+        self._reset(self.seed)
+        # once there is a layout: a query before the first reset used to raise in its handler
         self.bus.declare_queryable(
             self._key("world/layout"),
             lambda _k, _p: encode(
                 layout_message(self.world.layout, self.episode, self.world.cfg.obstacles)
             ),
         )
-        self.bus.declare_queryable(self._key("world/stats"), lambda _k, _p: encode(self.stats()))
-        self._reset(self.seed)
         self.bus.declare_token(self._key("service/world"))
         return self
 
