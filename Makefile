@@ -27,7 +27,7 @@ SET ?= validation
 .NOTPARALLEL:  # one install at a time into .venv, even under make -j
 
 .DEFAULT_GOAL := help
-.PHONY: help demo validate test test-unit test-integration bench lint format schemas clean
+.PHONY: help demo validate test test-unit test-integration bench faults fuzz lint format schemas clean
 
 help:  ## this list
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | sed -E 's/:.*## /\t/' | expand -t 18
@@ -61,6 +61,12 @@ bench: $(STAMP)  ## the learner's and the bus's benchmarks
 	$(PY) -m benchmarks.bench_alex
 	$(PY) -m benchmarks.bench_lockstep
 	$(PY) -m benchmarks.bench_system
+
+faults: $(STAMP)  ## kill, freeze, restart every service of a running system: the fault table
+	$(PY) -m benchmarks.fault_matrix --out results/faults.json
+
+fuzz: $(STAMP)  ## 10,000 bad payloads on every key and queryable, and the dashboard's API
+	$(PY) -m benchmarks.fuzz_keys --per-key 10000 --out results/fuzz.json
 
 lint: $(STAMP)  ## ruff check, ruff format --check, mypy on the contract, platform and learner
 	$(VENV)/bin/ruff check .

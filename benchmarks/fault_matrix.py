@@ -358,20 +358,19 @@ def plan(services: list[str], faults: list[str]) -> list[tuple[str, str]]:
 
 
 def run(
-    services: list[str] | None = None,
-    faults: list[str] | None = None,
+    faults: list[tuple[str, str]] | None = None,
     stop_s: float = 15.0,
     recover_s: float = 30.0,
 ) -> list[Trial]:
+    """Each (service, fault) of `faults` (default: the whole matrix) in turn on one
+    running system."""
     logging.getLogger("services.runner.system").setLevel(logging.ERROR)
     trials = []
     with tempfile.TemporaryDirectory() as tmp:
         matrix = Matrix(Path(tmp), stop_s, recover_s)
         try:
             matrix.start()
-            for service, fault in plan(
-                services or list(SERVICES), faults or ["SIGKILL", "SIGSTOP"]
-            ):
+            for service, fault in faults or plan(list(SERVICES), ["SIGKILL", "SIGSTOP"]):
                 trial = matrix.trial(service, fault)
                 trials.append(trial)
                 print(row(trial), flush=True)
@@ -420,7 +419,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.stop_s <= 0 or args.recover_s <= 0:
         parser.error("--stop-s and --recover-s must be positive")
     print(HEADER, flush=True)
-    trials = run(services, faults, args.stop_s, args.recover_s)
+    trials = run(plan(services, faults), args.stop_s, args.recover_s)
     if args.out:
         args.out.parent.mkdir(parents=True, exist_ok=True)
         args.out.write_text(json.dumps([asdict(t) for t in trials], indent=1))
