@@ -79,6 +79,7 @@ class Trial:
     safe_s: float | None = None
     back_s: float | None = None
     steps_lost: int = 0
+    world_silences: int = 0  # effectors the world held at their safe default for silence
     hand: list[str] = field(default_factory=list)
     note: str = ""
 
@@ -167,10 +168,10 @@ class Poller:
             sources = []
             try:
                 for e in LEARNERS:
-                    stats = self.system.query(f"learner/{e}/stats", timeout=0.5)
+                    stats = self.system.query(f"learner/{e}/stats", timeout=1.0)
                     sources += [(f"alex-{e}", s) for s in stats.silent]
                 sources += [
-                    ("world", s) for s in self.system.query("world/stats", timeout=0.5).silent
+                    ("world", s) for s in self.system.query("world/stats", timeout=1.0).silent
                 ]
             except Exception:  # noqa: BLE001 - a service (or the router) is away: try again
                 continue
@@ -264,6 +265,12 @@ class Matrix:
             time.sleep(0.05)
         return None
 
+    def world_silences(self) -> int | None:
+        try:
+            return self.system.query("world/stats", timeout=2.0).silences
+        except TimeoutError:
+            return None
+
     def ticks(self) -> dict[str, int]:
         """Each learner's ticks, asking again while one is still starting."""
         deadline, out = time.monotonic() + 20, {}
@@ -282,6 +289,7 @@ class Matrix:
         if self.wait_normal(30) is None:
             trial.note = "not normal before the fault"
         before = self.ticks()
+        silences = self.world_silences()
         pid = self.system.pids()[service]
         self.poller.reset()
         t0 = time.monotonic()
@@ -301,6 +309,9 @@ class Matrix:
         self.measure(trial, t0)
         after = self.ticks()
         trial.steps_lost = sum(max(0, before[e] - after[e]) for e in LEARNERS)
+        now_silences = self.world_silences()
+        if None not in (silences, now_silences):  # a restarted world counts from 0
+            trial.world_silences = max(0, now_silences - silences)  # type: ignore[operator]
         return trial
 
     def measure(self, trial: Trial, t0: float) -> None:
@@ -385,7 +396,7 @@ def _s(value: float | None) -> str:
 
 HEADER = (
     "| service | fault | noticed s | silence noticed s | effectors safe s | back s "
-    "| steps lost | needed a hand |\n|---|---|---|---|---|---|---|---|"
+    "| steps lost | world held | needed a hand |\n|---|---|---|---|---|---|---|---|---|"
 )
 
 
@@ -394,7 +405,7 @@ def row(t: Trial) -> str:
     note = f" ({t.note})" if t.note else ""
     return (
         f"| {t.service} | {t.fault} | {_s(t.noticed_s)} | {_s(t.silence_s)} | {_s(t.safe_s)} "
-        f"| {_s(t.back_s)} | {t.steps_lost} | {hand}{note} |"
+        f"| {_s(t.back_s)} | {t.steps_lost} | {t.world_silences} | {hand}{note} |"
     )
 
 

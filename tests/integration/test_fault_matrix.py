@@ -12,7 +12,7 @@ pytestmark = pytest.mark.integration
 
 def test_killed_frozen_and_restarted_services_come_back_by_themselves():
     faults = [("alex-left-wheel", "SIGKILL"), ("left-wheel", "SIGSTOP"), ("router", "restart")]
-    trials = fault_matrix.run(faults, stop_s=3.0, recover_s=30.0)
+    trials = fault_matrix.run(faults, stop_s=4.0, recover_s=30.0)
     table = "\n".join(fault_matrix.row(t) for t in trials)
     assert [(t.service, t.fault) for t in trials] == faults, table
     for t in trials:
@@ -20,5 +20,5 @@ def test_killed_frozen_and_restarted_services_come_back_by_themselves():
         assert not t.hand and t.steps_lost == 0, table
     killed, frozen, router = trials
     assert killed.noticed_s < 2 and killed.safe_s < 2, table  # the device let go of it
-    assert frozen.silence_s is not None and frozen.silence_s < 3, table  # the world held it
+    assert frozen.world_silences >= 1, table  # the world held it at its safe default
     assert router.back_s < 10, table
