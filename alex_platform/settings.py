@@ -50,6 +50,9 @@ class BusSettings(BaseSettings):
         return comma_list(self.zenoh_connect)
 
 
+RECONNECT_MAX_MS = 1000
+
+
 def zenoh_config_dict(
     settings: BusSettings, *, mode: str = "client", listen: list[str] | None = None
 ) -> dict[str, Any]:
@@ -63,6 +66,9 @@ def zenoh_config_dict(
         conf["connect"] = {
             "endpoints": settings.endpoints,
             "timeout_ms": settings.connect_timeout_ms,
+            # a lost router is tried again every RECONNECT_MAX_MS at most (Zenoh's own
+            # default grows to 4 s), so a restarted router has every client back soon
+            "retry": {"period_init_ms": 250, "period_max_ms": RECONNECT_MAX_MS},
         }
     if mode == "router":
         conf["adminspace"] = {"enabled": True}
@@ -86,10 +92,13 @@ def zenoh_config(
     return conf
 
 
+WHOLE = {"connect/retry"}  # optional sections Zenoh takes whole, not leaf by leaf
+
+
 def _flatten(tree: dict[str, Any], prefix: str = "") -> Iterator[tuple[str, Any]]:
     for name, value in tree.items():
         path = f"{prefix}/{name}" if prefix else name
-        if isinstance(value, dict) and value:
+        if isinstance(value, dict) and value and path not in WHOLE:
             yield from _flatten(value, path)
         else:
             yield path, value
