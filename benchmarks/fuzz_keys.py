@@ -64,6 +64,7 @@ class KeyResult:
     kind: str
     sent: int
     seconds: float
+    distinct: int = 0  # of the payloads sent, how many differ
     counted: dict[str, tuple[int, int, int]] = field(default_factory=dict)  # min, max, got
     answered: int | None = None  # queryables: replies (ok or refusal) received
 
@@ -267,7 +268,7 @@ def fuzz_target(rig: Rig, target: targets.Target, n: int, seed: int, rate: float
     else:
         answered = fuzz_query(rig, target, sent)
     after = settle(rig.counters, {k: before[k] + hi for k, (_lo, hi) in expected.items()})
-    result = KeyResult(target.key, target.kind, len(sent), time.monotonic() - began)
+    result = KeyResult(target.key, target.kind, len(sent), time.monotonic() - began, len(set(sent)))
     result.answered = answered
     for name in before:
         lo, hi = expected.get(name, (0, 0))
@@ -424,7 +425,7 @@ def row(r: KeyResult) -> str:
     answered = "" if r.answered is None else f", answered {r.answered}"
     verdict = "ok" if r.ok else "FAIL"
     return (
-        f"{verdict:4} {r.key:32} {r.kind:5} sent {r.sent:6}{answered} "
+        f"{verdict:4} {r.key:32} {r.kind:5} sent {r.sent:6} ({r.distinct} distinct){answered} "
         f"in {r.seconds:5.1f} s; rejected: {counted}"
     )
 

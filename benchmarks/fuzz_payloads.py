@@ -134,23 +134,28 @@ def payloads(base: dict, max_bytes: int) -> st.SearchStrategy[bytes]:
     )
 
 
-def draw(strategy: st.SearchStrategy, n: int, seed: int = 0) -> list:
-    """`n` examples of `strategy` (fewer only if it has fewer), the same for a seed."""
+def draw(strategy: st.SearchStrategy, n: int, seed: int = 0, batch: int = 10) -> list:
+    """`n` examples of `strategy`, the same for a seed. Drawn `batch` to a hypothesis
+    example (its overhead per example is most of the cost), in as many runs as it takes."""
     out: list = []
+    for attempt in range(20):
+        if len(out) >= n:
+            break
+        wanted = -(-(n - len(out)) // batch)
 
-    @hypothesis_seed(seed)
-    @settings(
-        max_examples=n,
-        database=None,
-        deadline=None,
-        phases=[Phase.generate],
-        suppress_health_check=list(HealthCheck),
-    )
-    @given(strategy)
-    def collect(example) -> None:
-        out.append(example)
+        @hypothesis_seed(seed * 1000 + attempt)
+        @settings(
+            max_examples=wanted,
+            database=None,
+            deadline=None,
+            phases=[Phase.generate],
+            suppress_health_check=list(HealthCheck),
+        )
+        @given(st.lists(strategy, min_size=batch, max_size=batch, unique=True))
+        def collect(examples) -> None:
+            out.extend(examples)
 
-    collect()
+        collect()
     return out[:n]
 
 

@@ -333,7 +333,7 @@ class LearnerService:
             self.fresh.discard(device)
             for signal_id in self.sensors.get(device, ()):
                 self.latest.pop(signal_id, None)
-            log.warning(
+            log.info(  # also each time the world pauses: not a warning
                 "sensor %s silent for %.1f s: its values are left out until it speaks",
                 device,
                 now - heard,
