@@ -159,6 +159,7 @@ class Poller:
     def __init__(self, system: System) -> None:
         self.system = system
         self.silent_at: dict[tuple[str, str], float] = {}  # (who, source) -> first seen
+        self.takeovers: dict[str, int] = {}  # effector -> its takeovers at the reset
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, daemon=True)
         self._thread.start()
@@ -178,6 +179,14 @@ class Poller:
             now = time.monotonic()
             for source in sources:
                 self.silent_at.setdefault(source, now)
+            for e in LEARNERS:  # an effector taking the tutor's word from a silent learner
+                try:
+                    takeovers = self.system.query(f"device/{e}/stats", timeout=1.0).takeovers
+                except Exception:  # noqa: BLE001 - away: next round
+                    continue
+                base = self.takeovers.setdefault(e, takeovers)
+                if takeovers > base:
+                    self.silent_at.setdefault(("takeover", e), now)
 
     def first(self, who: set[str], source: str, since: float) -> float | None:
         """When every one of `who` had `source` silent (first seen after `since`)."""
@@ -188,6 +197,7 @@ class Poller:
 
     def reset(self) -> None:
         self.silent_at.clear()
+        self.takeovers.clear()
 
     def close(self) -> None:
         self._stop.set()
@@ -328,9 +338,16 @@ class Matrix:
             held = gone if trial.fault != "SIGSTOP" else silent
             trial.safe_s = None if held is None else held - t0
         if service.startswith("alex-"):
+            # killed, its effector lets go of it on its token's DELETE (and follows the
+            # tutor); frozen, its watchdog applies the safe default or it takes the
+            # tutor's commands, whichever comes first
             effector = service[len("alex-") :]
-            first = obs.first_command(effector, t0, {"watchdog", "tutor", "none"})
-            trial.safe_s = None if first is None else first - t0
+            firsts = [obs.first_command(effector, t0, {"watchdog"})]
+            firsts.append(self.poller.first({"takeover"}, effector, t0))
+            if trial.fault != "SIGSTOP":
+                firsts.append(gone)
+            known = [t for t in firsts if t is not None]
+            trial.safe_s = min(known) - t0 if known else None
         elif service == "world":
             firsts = [obs.first_command(e, t0, {"watchdog"}) for e in LEARNERS]
             if all(firsts):
