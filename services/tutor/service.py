@@ -11,12 +11,17 @@ those ticks are demonstrations: whenever the tutor acts, the agents learn).
 `alex/run/tutor/stats` (query): its rejection count and stale learner actions.
 Its liveliness token `alex/tutor/<effector>` says a learner of that effector may wait
 for it; the door's is declared only while a door device (`alex/device/door`) is alive.
+
+A truth of an episode whose layout never came (put while the router was away, say) is
+not waited on for ever: after `LAYOUT_WAIT_S` the tutor asks the world's `world/layout`
+queryable for it, and answers the truth once it has it.
 """
 
 from __future__ import annotations
 
 import logging
 import threading
+import time
 
 from alex_platform.bus import Bus, Handle
 from alex_platform.messaging import (
@@ -38,6 +43,7 @@ from services.world.messages import layout_from_message
 log = logging.getLogger(__name__)
 EFFECTORS = ("left-wheel", "right-wheel", "door")
 DOOR = "door"  # the effector taught only while its device lives
+LAYOUT_WAIT_S = 0.2  # a truth's layout may come this much later by itself (key order)
 
 
 class TutorService:
@@ -63,6 +69,8 @@ class TutorService:
             tick=0, episode=0, mode=mode, phase="idle", finished=False, demonstrating=False
         )
         self._early_truth: WorldTruth | None = None
+        self._asking = False  # a layout query is on its way
+        self.layout_queries = 0
         self._lock = threading.Lock()
         self._door_token: Handle | None = None
 
@@ -113,7 +121,10 @@ class TutorService:
 
     def stats(self) -> TutorStats:
         return TutorStats(
-            rejected=self.rejections.count.value, stale_action_ticks=self.stale_action_ticks
+            rejected=self.rejections.count.value,
+            stale_action_ticks=self.stale_action_ticks,
+            callback_errors=self.bus.callback_errors,
+            layout_queries=self.layout_queries,
         )
 
     def _on_control(self, _key: str, payload: bytes | None) -> bytes | None:
@@ -134,10 +145,15 @@ class TutorService:
         """A new episode's layout. `only_if_none`: the reply to the start-up query, which a
         layout published meanwhile (a reset) has overtaken if one has arrived."""
         assert isinstance(message, WorldLayout)
+        try:  # a layout the planner cannot use (forged: the schema takes it) is refused
+            planner = VirtualTutor(layout_from_message(message))
+        except Exception as err:  # noqa: BLE001 - counted and logged, the tutor goes on
+            self.rejections.reject(self._key("world/layout"), err)
+            return
         with self._lock:
             if only_if_none and self.planner is not None:
                 return
-            self.planner = VirtualTutor(layout_from_message(message))
+            self.planner = planner
             self.seed, self.episode = message.seed, message.episode
             self.coach.new_episode()
             self.answered = -1
@@ -146,6 +162,36 @@ class TutorService:
                 early = None
         if early is not None:
             self._on_truth("", early)  # its tick was waiting for us: answer it now
+
+    def _ask_layout(self) -> None:
+        """On its own thread: if the early truth still waits after `LAYOUT_WAIT_S`, ask
+        the world for its current layout and take it when it is a new episode's."""
+        try:
+            time.sleep(LAYOUT_WAIT_S)
+            with self._lock:
+                if self._early_truth is None:
+                    return  # its layout came by itself
+                self.layout_queries += 1
+            try:
+                layouts = query_typed(
+                    self.bus,
+                    self._key("world/layout"),
+                    prefix=self.prefix,
+                    rejections=self.rejections,
+                )
+            except Exception as err:  # noqa: BLE001 - no world, or no router: the next truth asks again
+                log.info("no layout from the world: %s", err)
+                return
+            for layout in layouts:
+                assert isinstance(layout, WorldLayout)
+                with self._lock:
+                    known = (self.seed, self.episode)
+                if (layout.seed, layout.episode) != known:
+                    log.info("asked the world for episode %d's layout", layout.episode)
+                    self._on_layout("", layout)
+        finally:
+            with self._lock:
+                self._asking = False
 
     def _on_action(self, action_key: str, message: WireModel) -> None:
         assert isinstance(message, Action)
@@ -163,8 +209,12 @@ class TutorService:
         with self._lock:
             if self.planner is None or (truth.seed, truth.episode) != (self.seed, self.episode):
                 # callbacks of different keys are not ordered: the new episode's first
-                # truth can come before its layout; answer it when the layout comes
+                # truth can come before its layout; answer it when the layout comes, or
+                # ask the world for it should it not come by itself (it was lost)
                 self._early_truth = truth
+                if not self._asking:
+                    self._asking = True
+                    threading.Thread(target=self._ask_layout, daemon=True).start()
                 return
             if truth.tick <= self.answered:
                 return  # a replayed early truth overtaken by its successor: too late
