@@ -7,8 +7,10 @@ service; the defaults keep every endpoint on loopback.
 from __future__ import annotations
 
 import json
+import os
 import socket
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from pydantic import Field
@@ -34,6 +36,12 @@ class BusSettings(BaseSettings):
     user-password authentication) when set: a router given `ALEX_ROUTER_CREDENTIALS`
     takes no session without one, and one without them takes no session with one.
     `ALEX_ZENOH_CONFIG` names a JSON5 file merged first, for TLS or access control.
+
+    A locked system (the default, `services/router/logins.py`) gives each service its
+    login: `ALEX_ZENOH_USER`, with the password from `ALEX_ZENOH_PASSWORD` or else from
+    the store `ALEX_ZENOH_LOGINS` names. `ALEX_INSECURE=1`: no login at all (an open
+    bus). `ALEX_TLS=1`: `tcp/` endpoints are taken as `tls/`, trusting the CA the
+    router made in `ALEX_SECRETS_DIR`.
     """
 
     model_config = SettingsConfigDict(env_prefix="ALEX_", extra="ignore")
@@ -43,11 +51,37 @@ class BusSettings(BaseSettings):
     zenoh_user: str | None = None
     zenoh_password: str | None = None
     zenoh_config: str | None = None
+    zenoh_logins: str | None = None
+    insecure: bool = False
+    tls: bool = False
     connect_timeout_ms: int = 10_000
 
     @property
     def endpoints(self) -> list[str]:
-        return comma_list(self.zenoh_connect)
+        ends = comma_list(self.zenoh_connect)
+        return [f"tls/{e[4:]}" if self.tls and e.startswith("tcp/") else e for e in ends]
+
+    def login(self) -> tuple[str, str] | None:
+        """(user, password) this session gives, or None (an open bus, or no login)."""
+        if self.insecure or not self.zenoh_user:
+            return None
+        if self.zenoh_password:
+            return self.zenoh_user, self.zenoh_password
+        if self.zenoh_logins:
+            try:
+                entry = json.loads(Path(self.zenoh_logins).read_text())["logins"][self.zenoh_user]
+                return self.zenoh_user, str(entry["password"])
+            except (OSError, ValueError, KeyError, TypeError):
+                return None  # refused by the router, which says so in one line
+        return None
+
+
+def secrets_dir(env: Mapping[str, str] | None = None, root: Path | None = None) -> Path:
+    """Where a locked system keeps its logins and certificates: `ALEX_SECRETS_DIR`,
+    else `.alex/secrets`, below `root` (default: the working directory)."""
+    env = os.environ if env is None else env
+    folder = Path(env.get("ALEX_SECRETS_DIR") or ".alex/secrets")
+    return folder if folder.is_absolute() else (root or Path.cwd()) / folder
 
 
 def zenoh_config_dict(
@@ -66,10 +100,12 @@ def zenoh_config_dict(
         }
     if mode == "router":
         conf["adminspace"] = {"enabled": True}
-    if settings.zenoh_user and settings.zenoh_password:
-        conf["transport"] = {
-            "auth": {"usrpwd": {"user": settings.zenoh_user, "password": settings.zenoh_password}}
-        }
+    login = settings.login()
+    if login is not None:
+        conf["transport"] = {"auth": {"usrpwd": {"user": login[0], "password": login[1]}}}
+    if settings.tls and mode == "client":
+        ca = secrets_dir() / "tls" / "ca.pem"
+        conf.setdefault("transport", {})["link"] = {"tls": {"root_ca_certificate": str(ca)}}
     return conf
 
 

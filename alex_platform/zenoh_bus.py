@@ -53,11 +53,8 @@ class ZenohBus(Bus):
         try:
             self.session = zenoh.open(config)
         except zenoh.ZError as err:
-            who = (
-                f" as user {s.zenoh_user!r}"
-                if s.zenoh_user and s.zenoh_password
-                else " without credentials"
-            )
+            login = s.login()
+            who = f" as user {login[0]!r}" if login else " without credentials"
             tls = (
                 ", and is its certificate signed by the root_ca_certificate of ALEX_ZENOH_CONFIG"
                 if any(e.startswith("tls/") for e in s.endpoints)

@@ -55,6 +55,12 @@ def cmd_down(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_pair(args: argparse.Namespace) -> int:
+    from services.launcher.pairing import cmd_pair as pair
+
+    return pair(_compose_path(args).resolve().parent, args.device, args.keys, args.password)
+
+
 def cmd_health(args: argparse.Namespace) -> int:
     from alex_platform.health import check
 
@@ -156,6 +162,14 @@ def build_parser() -> argparse.ArgumentParser:
         "ps", help="services started by `alex up`, dead ones too: pid, health"
     ).set_defaults(func=inspect_tools.cmd_ps)
     inspect_tools.add_parsers(sub)  # echo, hz, list, describe, logs, restart, forget
+
+    pair = sub.add_parser("pair", help="give a device not in compose.yaml a login of its own")
+    pair.add_argument("device", help="its id, as `python -m devices <id>` names it")
+    pair.add_argument(
+        "--keys", nargs="+", default=[], help="more key expressions it may write (below alex/)"
+    )
+    pair.add_argument("--password", action="store_true", help="print its password too")
+    pair.set_defaults(func=cmd_pair)
 
     health = sub.add_parser("health", help="exit 0 when a service is alive on the bus")
     health.add_argument(
@@ -310,6 +324,10 @@ def main(argv: list[str] | None = None) -> None:
     from services.launcher.compose import ComposeError
 
     args = build_parser().parse_args(argv)
+    if args.command not in ("up", "down", "pair"):  # the tools log in as the user
+        from services.launcher.pairing import local_login
+
+        local_login(_compose_path(args).resolve().parent)
     # SIGTERM and SIGHUP end a command the way Ctrl-C does, so whatever it started is
     # stopped on the way out (a command that waits on stop_event() takes them over)
     for number in (signal.SIGTERM, signal.SIGHUP):

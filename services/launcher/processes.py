@@ -31,6 +31,7 @@ from typing import TextIO
 
 from alex_platform.heartbeat import HEALTH_DIR_ENV
 from alex_platform.lifecycle import PARENT_PID_ENV
+from alex_platform.settings import BusSettings, secrets_dir
 from services.launcher.compose import (
     ComposeError,
     ServiceDef,
@@ -38,6 +39,7 @@ from services.launcher.compose import (
     load_compose,
     start_order,
 )
+from services.router.logins import ensure_store, store_path
 
 COLOURS = ("36", "33", "35", "32", "34", "31", "96", "93", "95", "92", "94", "91")
 
@@ -123,6 +125,12 @@ class Launcher:
         self.detach = detach  # children outlive this launcher: their output goes to files
         # the services' heartbeat files, which their healthchecks read (the same env)
         self.health_dir = Path(self.env.get(HEALTH_DIR_ENV) or self.run_dir / "health")
+        # a locked system (the default): its logins' store, made before the router starts
+        self.insecure = BusSettings.model_validate(
+            {"insecure": self.env.get("ALEX_INSECURE") or False}
+        ).insecure
+        self.locked = not self.insecure and not self.env.get("ALEX_ROUTER_CREDENTIALS")
+        self.secrets = secrets_dir(self.env, self.root)
         self.children: dict[str, subprocess.Popen] = {}
         self._write_lock = threading.Lock()
         self._pumps: list[threading.Thread] = []
@@ -213,6 +221,9 @@ class Launcher:
     def service_env(self, service: ServiceDef) -> dict[str, str]:
         env = {**self.env, **service.environment, "PYTHONUNBUFFERED": "1"}
         env[HEALTH_DIR_ENV] = str(self.health_dir)
+        if self.locked:  # each service reads its own password from the store
+            env["ALEX_SECRETS_DIR"] = str(self.secrets)
+            env["ALEX_ZENOH_LOGINS"] = str(store_path(self.secrets))
         env.pop(PARENT_PID_ENV, None)
         if not self.detach:  # supervised: a child stops by itself once this process is gone
             env[PARENT_PID_ENV] = str(os.getpid())
@@ -231,6 +242,18 @@ class Launcher:
         `stop` (Ctrl-C) ends the start-up at once, also while a health check waits."""
         wanted = names or default_set(self.services, profiles)
         started = []
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        if self.locked:
+            ensure_store(self.secrets)
+        # what the `alex` tools of this run directory log in with (alex_platform.settings)
+        (self.run_dir / "bus.json").write_text(
+            json.dumps(
+                {
+                    "insecure": self.insecure,
+                    "logins": str(store_path(self.secrets)) if self.locked else None,
+                }
+            )
+        )
         for name in start_order(self.services, wanted, with_deps):
             if stop is not None and stop.is_set():
                 break

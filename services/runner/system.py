@@ -72,7 +72,8 @@ class System:
             **(env or {}),
         }
         # its private router takes the login its sessions give (ALEX_ZENOH_USER and
-        # ALEX_ZENOH_PASSWORD from the shell), or any session when they give none
+        # ALEX_ZENOH_PASSWORD from the shell), or any session when they give none: the
+        # experiment's system is not locked (docs/security.md)
         user, password = self.env.get("ALEX_ZENOH_USER"), self.env.get("ALEX_ZENOH_PASSWORD")
         login = f"{user}:{password}" if user and password else ""
         if any(c == "," or c.isspace() for c in login):
@@ -81,6 +82,8 @@ class System:
                 "router takes logins with no comma or space in them"
             )
         self.env["ALEX_ROUTER_CREDENTIALS"] = login
+        if not login:  # a private system on a free loopback port, open as before
+            self.env.setdefault("ALEX_INSECURE", "1")
         self.log = open(log_path, "a", buffering=1)  # noqa: SIM115 - closed in close()
         self.launcher = Launcher(
             compose or compose_file(self.env), env=self.env, out=self.log, colour=False

@@ -69,6 +69,8 @@ def local_system_env(tmp_path: Path) -> tuple[dict[str, str], Path]:
         "ALEX_ROUTER_PORT": str(port),
         "ALEX_ZENOH_CONNECT": f"tcp/127.0.0.1:{port}",
         "ALEX_RUN_DIR": str(run_dir),
+        "ALEX_SECRETS_DIR": str(tmp_path / "secrets"),
+        "ALEX_INSECURE": "1",  # the open bus these tests were written for (test_locked_*)
         "NO_COLOR": "1",
     }
     return env, run_dir
@@ -143,9 +145,14 @@ def http_json(url: str, body: dict | None = None):
         return json.loads(reply.read())
 
 
-def start_router(env: dict[str, str], log: Path, session) -> subprocess.Popen:
+def start_router(
+    env: dict[str, str], log: Path, session, locked: bool = False
+) -> subprocess.Popen:
     """Spawn `python -m services.router` with `env`; return once `session()` (a ZenohBus
-    the caller can open on it) opens, or fail with the router's log."""
+    the caller can open on it) opens, or fail with the router's log. Unless `locked`
+    or given logins (ALEX_ROUTER_CREDENTIALS) it runs open (ALEX_INSECURE=1)."""
+    if not locked and not env.get("ALEX_ROUTER_CREDENTIALS"):
+        env = {**env, "ALEX_INSECURE": "1"}
     process = spawn(["-m", "services.router"], env, log)
     deadline = time.monotonic() + 20
     while True:
