@@ -61,15 +61,15 @@ RUN set -eu; \
 
 # ---- runtime image ---------------------------------------------------------
 FROM base
-# Non-root user; /app, /app/.alex/stores (learner stores), /app/results (runner)
-# and /data writable by it. A named volume mounted on one of them starts as a
+# Non-root user; /app, /app/.alex/stores (learner stores), /app/.alex/secrets (the
+# logins the router makes, mode 0700), /app/results (runner) and /data writable by it. A named volume mounted on one of them starts as a
 # copy of that directory, so it inherits the alex ownership and stays writable
 # (a directory missing from the image would be created root-owned).
 RUN set -eu; \
     (getent group alex >/dev/null || groupadd --gid 1000 alex); \
     (id alex >/dev/null 2>&1 || useradd --uid 1000 --gid alex --home-dir /app --no-create-home --shell /bin/bash alex); \
-    mkdir -p /app/.alex/stores /app/results /data; \
-    chown -R alex:alex /app /data
+    mkdir -p /app/.alex/stores /app/.alex/secrets /app/results /data; \
+    chown -R alex:alex /app /data; chmod 700 /app/.alex/secrets
 COPY --from=deps /opt/venv /opt/venv
 # The project itself, non-editable, from the wheel built above (no deps: they
 # are all installed already, and pip check proves it).

@@ -21,12 +21,18 @@ x-service: &service
   network_mode: host
   init: true
   restart: unless-stopped
+  volumes:
+    - secrets:/app/.alex/secrets  # the logins (and certificates) of this system
 
 x-env: &env
   ALEX_ZENOH_CONNECT: ${ALEX_ZENOH_CONNECT:-tcp/127.0.0.1:7447}
-  # the login of every session (the router takes any while ALEX_ROUTER_CREDENTIALS is unset)
-  ALEX_ZENOH_USER: ${ALEX_ZENOH_USER:-}
-  ALEX_ZENOH_PASSWORD: ${ALEX_ZENOH_PASSWORD:-}
+  # Locked by default (docs/security.md): each service logs in as itself (its
+  # ALEX_ZENOH_USER below) with its own password, from the store the router makes on
+  # its first start in the volume `secrets`; the router's ACL lets it write only its
+  # own keys. ALEX_INSECURE=1: an open bus, for development. ALEX_TLS=1: TLS.
+  ALEX_ZENOH_LOGINS: .alex/secrets/logins.json
+  ALEX_INSECURE: ${ALEX_INSECURE:-}
+  ALEX_TLS: ${ALEX_TLS:-}
   ALEX_PREFIX: ${ALEX_PREFIX:-alex}
   ALEX_LOG_LEVEL: ${ALEX_LOG_LEVEL:-INFO}
 
@@ -55,7 +61,7 @@ services:
       <<: *env
       ALEX_ROUTER_HOST: ${ALEX_ROUTER_HOST:-127.0.0.1}
       ALEX_ROUTER_PORT: ${ALEX_ROUTER_PORT:-7447}
-      ALEX_ROUTER_CREDENTIALS: ${ALEX_ROUTER_CREDENTIALS:-}  # user:password[,...] it takes
+      ALEX_TLS_HOSTS: ${ALEX_TLS_HOSTS:-}  # with ALEX_TLS=1: more names its certificate is for
     healthcheck:
       test: ["CMD-SHELL", '[ $$(( $$(date +%s) - $$(stat -c %Y "$${ALEX_HEALTH_DIR:-/tmp/alex-health}/router" 2>/dev/null || echo 0) )) -lt 5 ]']
       interval: 1s
@@ -69,6 +75,7 @@ services:
     command: ["python", "-m", "services.world"]
     environment:
       <<: *env
+      ALEX_ZENOH_USER: world
       ALEX_WORLD_CLOCK: ${ALEX_WORLD_CLOCK:-realtime}
       ALEX_WORLD_SEED: ${ALEX_WORLD_SEED:-0}
       ALEX_WORLD_EPISODE_S: ${ALEX_WORLD_EPISODE_S:-30}
@@ -89,7 +96,9 @@ services:
   distance:
     <<: *service
     command: ["python", "-m", "devices", "distance"]
-    environment: *device-env
+    environment:
+      <<: *device-env
+      ALEX_ZENOH_USER: distance
     depends_on: *after-world
     healthcheck:
       test: ["CMD-SHELL", '[ $$(( $$(date +%s) - $$(stat -c %Y "$${ALEX_HEALTH_DIR:-/tmp/alex-health}/distance" 2>/dev/null || echo 0) )) -lt 5 ]']
@@ -101,7 +110,9 @@ services:
   encoders:
     <<: *service
     command: ["python", "-m", "devices", "encoders"]
-    environment: *device-env
+    environment:
+      <<: *device-env
+      ALEX_ZENOH_USER: encoders
     depends_on: *after-world
     healthcheck:
       test: ["CMD-SHELL", '[ $$(( $$(date +%s) - $$(stat -c %Y "$${ALEX_HEALTH_DIR:-/tmp/alex-health}/encoders" 2>/dev/null || echo 0) )) -lt 5 ]']
@@ -114,7 +125,9 @@ services:
     <<: *service
     profiles: ["camera"]
     command: ["python", "-m", "devices", "camera"]
-    environment: *device-env
+    environment:
+      <<: *device-env
+      ALEX_ZENOH_USER: camera
     depends_on: *after-world
     healthcheck:
       test: ["CMD-SHELL", '[ $$(( $$(date +%s) - $$(stat -c %Y "$${ALEX_HEALTH_DIR:-/tmp/alex-health}/camera" 2>/dev/null || echo 0) )) -lt 5 ]']
@@ -126,7 +139,9 @@ services:
   left-wheel:
     <<: *service
     command: ["python", "-m", "devices", "left-wheel"]
-    environment: *device-env
+    environment:
+      <<: *device-env
+      ALEX_ZENOH_USER: left-wheel
     depends_on: *after-world
     healthcheck:
       test: ["CMD-SHELL", '[ $$(( $$(date +%s) - $$(stat -c %Y "$${ALEX_HEALTH_DIR:-/tmp/alex-health}/left-wheel" 2>/dev/null || echo 0) )) -lt 5 ]']
@@ -138,7 +153,9 @@ services:
   right-wheel:
     <<: *service
     command: ["python", "-m", "devices", "right-wheel"]
-    environment: *device-env
+    environment:
+      <<: *device-env
+      ALEX_ZENOH_USER: right-wheel
     depends_on: *after-world
     healthcheck:
       test: ["CMD-SHELL", '[ $$(( $$(date +%s) - $$(stat -c %Y "$${ALEX_HEALTH_DIR:-/tmp/alex-health}/right-wheel" 2>/dev/null || echo 0) )) -lt 5 ]']
@@ -151,7 +168,9 @@ services:
     <<: *service
     profiles: ["door"]
     command: ["python", "-m", "devices", "door"]
-    environment: *device-env
+    environment:
+      <<: *device-env
+      ALEX_ZENOH_USER: door
     depends_on: *after-world
     healthcheck:
       test: ["CMD-SHELL", '[ $$(( $$(date +%s) - $$(stat -c %Y "$${ALEX_HEALTH_DIR:-/tmp/alex-health}/door" 2>/dev/null || echo 0) )) -lt 5 ]']
@@ -166,12 +185,14 @@ services:
     command: ["python", "-m", "services.learner"]
     environment:
       <<: *env
+      ALEX_ZENOH_USER: alex-left-wheel
       ALEX_LEARNER_EFFECTOR: left-wheel
       ALEX_LEARNER_STORE: ${ALEX_STORE_DIR:-.alex/stores}/left-wheel.sqlite
       ALEX_LEARNER: ${ALEX_LEARNER:-}  # consistent, memory or spec; empty: consistent, or the store's
       ALEX_LEARNER_CONFIG: ${ALEX_LEARNER_CONFIG:-}  # JSON of AlexConfig fields on top of it
       ALEX_WORLD_CLOCK: ${ALEX_WORLD_CLOCK:-realtime}
     volumes:
+      - secrets:/app/.alex/secrets
       - learner-stores:/app/.alex/stores
     depends_on:
       <<: *after-world
@@ -189,12 +210,14 @@ services:
     command: ["python", "-m", "services.learner"]
     environment:
       <<: *env
+      ALEX_ZENOH_USER: alex-right-wheel
       ALEX_LEARNER_EFFECTOR: right-wheel
       ALEX_LEARNER_STORE: ${ALEX_STORE_DIR:-.alex/stores}/right-wheel.sqlite
       ALEX_LEARNER: ${ALEX_LEARNER:-}  # consistent, memory or spec; empty: consistent, or the store's
       ALEX_LEARNER_CONFIG: ${ALEX_LEARNER_CONFIG:-}  # JSON of AlexConfig fields on top of it
       ALEX_WORLD_CLOCK: ${ALEX_WORLD_CLOCK:-realtime}
     volumes:
+      - secrets:/app/.alex/secrets
       - learner-stores:/app/.alex/stores
     depends_on:
       <<: *after-world
@@ -213,12 +236,14 @@ services:
     command: ["python", "-m", "services.learner"]
     environment:
       <<: *env
+      ALEX_ZENOH_USER: alex-door
       ALEX_LEARNER_EFFECTOR: door
       ALEX_LEARNER_STORE: ${ALEX_STORE_DIR:-.alex/stores}/door.sqlite
       ALEX_LEARNER: ${ALEX_LEARNER:-}  # consistent, memory or spec; empty: consistent, or the store's
       ALEX_LEARNER_CONFIG: ${ALEX_LEARNER_CONFIG:-}  # JSON of AlexConfig fields on top of it
       ALEX_WORLD_CLOCK: ${ALEX_WORLD_CLOCK:-realtime}
     volumes:
+      - secrets:/app/.alex/secrets
       - learner-stores:/app/.alex/stores
     depends_on:
       <<: *after-world
@@ -237,6 +262,7 @@ services:
     command: ["python", "-m", "services.tutor"]
     environment:
       <<: *env
+      ALEX_ZENOH_USER: tutor
       ALEX_TUTOR_MODE: ${ALEX_TUTOR_MODE:-demonstrate}
     depends_on: *after-world
     healthcheck:
@@ -254,6 +280,7 @@ services:
     command: ["python", "-m", "services.dashboard"]
     environment:
       <<: *env
+      ALEX_ZENOH_USER: dashboard
       ALEX_DASHBOARD_HOST: ${ALEX_DASHBOARD_HOST:-127.0.0.1}
       ALEX_DASHBOARD_PORT: ${ALEX_DASHBOARD_PORT:-8088}
     depends_on: *after-router
@@ -269,7 +296,9 @@ services:
     <<: *service
     profiles: ["toy"]
     command: ["python", "-m", "devices", "sine"]
-    environment: *env
+    environment:
+      <<: *env
+      ALEX_ZENOH_USER: sine
     depends_on: *after-router
     healthcheck:
       test: ["CMD-SHELL", '[ $$(( $$(date +%s) - $$(stat -c %Y "$${ALEX_HEALTH_DIR:-/tmp/alex-health}/sine" 2>/dev/null || echo 0) )) -lt 5 ]']
@@ -282,7 +311,9 @@ services:
     <<: *service
     profiles: ["toy"]
     command: ["python", "-m", "devices", "lamp"]
-    environment: *env
+    environment:
+      <<: *env
+      ALEX_ZENOH_USER: lamp
     depends_on: *after-router
     healthcheck:
       test: ["CMD-SHELL", '[ $$(( $$(date +%s) - $$(stat -c %Y "$${ALEX_HEALTH_DIR:-/tmp/alex-health}/lamp" 2>/dev/null || echo 0) )) -lt 5 ]']
@@ -294,21 +325,25 @@ services:
   # Tools (profile `tools`, never started by `up`): the zenoh CLI on the bus, e.g.
   #   docker compose run --rm cli subscribe -k 'alex/**' --decoder json
   #   docker compose run --rm cli liveliness get -k 'alex/**'
-  # (The local launcher ignores `entrypoint`; use the host's `zenoh` there.)
+  # It logs in as `user` with the config file the router writes next to the logins
+  # (none on an open bus). (The local launcher ignores `entrypoint`; use the host's
+  # `zenoh` there, README.)
   cli:
     <<: *service
     profiles: ["tools"]
     restart: "no"
     entrypoint:
+      - sh
+      - -c
+      - >-
+        if [ -z "$$ALEX_INSECURE" ]; then set -- --config .alex/secrets/user.json5 "$$@"; fi;
+        exec zenoh --mode client --connect "$$ALEX_ZENOH_CONNECT"
+        --cfg scouting/multicast/enabled:false "$$@"
       - zenoh
-      - --mode
-      - client
-      - --connect
-      - ${ALEX_ZENOH_CONNECT:-tcp/127.0.0.1:7447}
-      - --cfg
-      - scouting/multicast/enabled:false
     command: ["liveliness", "get", "-k", "${ALEX_PREFIX:-alex}/**"]
-    environment: *env
+    environment:
+      <<: *env
+      ALEX_ZENOH_USER: user
 
   # The experiment runner: `docker compose run --rm runner` (or with its own
   # arguments: `docker compose run --rm runner alex experiment paper ...`).
@@ -319,10 +354,12 @@ services:
     profiles: ["tools"]
     restart: "no"
     command: ["alex", "experiment", "paper"]
-    environment: *env
+    environment:
+      <<: *env
     volumes:
       - results:/app/results
 
 volumes:
   learner-stores:
   results:
+  secrets:

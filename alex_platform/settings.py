@@ -44,7 +44,8 @@ class BusSettings(BaseSettings):
     router made in `ALEX_SECRETS_DIR`.
     """
 
-    model_config = SettingsConfigDict(env_prefix="ALEX_", extra="ignore")
+    # an empty variable (compose passes `${ALEX_INSECURE:-}` as "") is an unset one
+    model_config = SettingsConfigDict(env_prefix="ALEX_", extra="ignore", env_ignore_empty=True)
 
     zenoh_connect: str = DEFAULT_ENDPOINT
     prefix: str = Field(default="alex", pattern=r"^[a-z][a-z0-9_-]*$")

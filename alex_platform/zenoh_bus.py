@@ -55,6 +55,8 @@ class ZenohBus(Bus):
         except zenoh.ZError as err:
             login = s.login()
             who = f" as user {login[0]!r}" if login else " without credentials"
+            if not login and s.zenoh_user and not s.insecure:  # a device never paired
+                who += f" (no password for {s.zenoh_user!r} in ALEX_ZENOH_LOGINS: not paired?)"
             tls = (
                 ", and is its certificate signed by the root_ca_certificate of ALEX_ZENOH_CONFIG"
                 if any(e.startswith("tls/") for e in s.endpoints)

@@ -20,7 +20,11 @@ SHELL_LOGINS = (
 @pytest.fixture(scope="session", autouse=True)
 def _no_shell_logins(tmp_path_factory):
     """... and no test makes or reads the logins of the checkout's own `.alex/secrets`."""
-    saved = {name: os.environ.pop(name) for name in (*SHELL_LOGINS, "ALEX_SECRETS_DIR") if name in os.environ}
+    saved = {
+        name: os.environ.pop(name)
+        for name in (*SHELL_LOGINS, "ALEX_SECRETS_DIR")
+        if name in os.environ
+    }
     os.environ["ALEX_SECRETS_DIR"] = str(tmp_path_factory.mktemp("secrets"))
     yield
     os.environ.pop("ALEX_SECRETS_DIR", None)

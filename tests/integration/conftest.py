@@ -145,9 +145,7 @@ def http_json(url: str, body: dict | None = None):
         return json.loads(reply.read())
 
 
-def start_router(
-    env: dict[str, str], log: Path, session, locked: bool = False
-) -> subprocess.Popen:
+def start_router(env: dict[str, str], log: Path, session, locked: bool = False) -> subprocess.Popen:
     """Spawn `python -m services.router` with `env`; return once `session()` (a ZenohBus
     the caller can open on it) opens, or fail with the router's log. Unless `locked`
     or given logins (ALEX_ROUTER_CREDENTIALS) it runs open (ALEX_INSECURE=1)."""

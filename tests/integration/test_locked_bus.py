@@ -110,7 +110,9 @@ def test_a_device_writes_only_its_own_keys_and_the_dashboard_tutors(locked):
         assert not _delivered(listener, wheel, "alex/action/right-wheel", own)
         assert not _delivered(listener, wheel, "alex/tutor/left-wheel", own)
         assert not _delivered(listener, wheel, "alex/signal/distance", own)
-        assert not _delivered(listener, learner, "alex/action/right-wheel", "alex/action/left-wheel")
+        assert not _delivered(
+            listener, learner, "alex/action/right-wheel", "alex/action/left-wheel"
+        )
         assert not _delivered(listener, learner, "alex/tutor/left-wheel", "alex/action/left-wheel")
         assert _delivered(listener, dashboard, "alex/tutor/left-wheel", "alex/tutor/right-wheel")
 

@@ -96,22 +96,25 @@ def test_image_commands_map_to_this_interpreter():
     assert resolve(("alex", "health", "router"))[:3] == [sys.executable, "-m", "services.cli"]
 
 
-def test_every_service_gets_the_login_and_the_router_its_logins():
-    login = {
-        "ALEX_ZENOH_USER": "alice",
-        "ALEX_ZENOH_PASSWORD": "s3cret",
-        "ALEX_ROUTER_CREDENTIALS": "alice:s3cret",
-    }
-    services = load_compose(REPO_COMPOSE, login)
+def test_every_service_logs_in_as_itself_with_a_login_of_the_routers_roster():
+    from services.router.logins import roster
+
+    services = load_compose(REPO_COMPOSE, {"ALEX_ZENOH_USER": "alice"})  # the shell's: unused
+    users = {}
     for name, service in services.items():
-        if "ALEX_ZENOH_CONNECT" in service.environment:  # every client of the bus
-            assert service.environment["ALEX_ZENOH_USER"] == "alice", name
-            assert service.environment["ALEX_ZENOH_PASSWORD"] == "s3cret", name
-    assert services["router"].environment["ALEX_ROUTER_CREDENTIALS"] == "alice:s3cret"
-    assert "ALEX_ROUTER_CREDENTIALS" not in services["camera"].environment
-    unset = load_compose(REPO_COMPOSE, {})
-    assert unset["router"].environment["ALEX_ROUTER_CREDENTIALS"] == ""  # takes any session
-    assert unset["camera"].environment["ALEX_ZENOH_USER"] == ""
+        if name in ("router", "runner"):  # the router itself; the runner's system is its own
+            assert "ALEX_ZENOH_USER" not in service.environment, name
+            continue
+        users[name] = service.environment["ALEX_ZENOH_USER"]
+        assert service.environment["ALEX_ZENOH_LOGINS"] == ".alex/secrets/logins.json", name
+    assert users.pop("cli") == "user"
+    assert users == {name: name for name in users}, "each service is its own login"
+    assert set(users) <= set(roster()), "the router makes a login for every one"
+    assert load_compose(REPO_COMPOSE, {})["camera"].environment["ALEX_INSECURE"] == ""
+    assert (
+        load_compose(REPO_COMPOSE, {"ALEX_INSECURE": "1"})["camera"].environment["ALEX_INSECURE"]
+        == "1"
+    )
 
 
 def test_the_obstacles_colour_reaches_the_world_and_the_camera_its_colours():
