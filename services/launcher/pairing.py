@@ -28,7 +28,7 @@ def local_login(root: Path, env: MutableMapping[str, str] | None = None) -> None
         return
     run_dir = Path(env.get("ALEX_RUN_DIR") or root / ".alex/run")
     try:
-        bus = json.loads((run_dir / "bus.json").read_text())
+        bus = json.loads((run_dir / "bus-login").read_text())
     except (OSError, ValueError):
         bus = {}
     if bus.get("insecure"):

@@ -246,7 +246,7 @@ class Launcher:
         if self.locked:
             ensure_store(self.secrets)
         # what the `alex` tools of this run directory log in with (alex_platform.settings)
-        (self.run_dir / "bus.json").write_text(
+        (self.run_dir / "bus-login").write_text(
             json.dumps(
                 {
                     "insecure": self.insecure,
