@@ -13,6 +13,10 @@ on failure, prints what it did see. Exit 0 on success, 1 on a failed check.
                                                       (SIGNAL may end in '*': a prefix)
     bus_probe.py wait-ticks [--timeout S] [--min-agents N] EFFECTOR MORE_THAN
                                                       ticks > MORE_THAN (and agents >= N)
+    bus_probe.py locked LOGINS_JSON DASHBOARD_URL     the locked bus: no login refused, a
+                                                      device's login cannot forge an action,
+                                                      a tutor action or world control; the
+                                                      dashboard's login drives
 """
 
 from __future__ import annotations
@@ -20,10 +24,95 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import threading
 import time
+import urllib.request
 
+from alex_platform.bus import BusUnreachable
 from alex_platform.settings import BusSettings
 from alex_platform.zenoh_bus import ZenohBus
+
+FORGED = b'{"forged": true}'
+
+
+def _as(settings: BusSettings, logins: dict, user: str | None) -> ZenohBus:
+    password = logins[user]["password"] if user else None
+    return ZenohBus(
+        settings.model_copy(
+            update={"zenoh_user": user, "zenoh_password": password, "connect_timeout_ms": 3000}
+        )
+    )
+
+
+def locked(settings: BusSettings, logins_file: str, dashboard: str) -> int:
+    """Each check prints one line; exit 1 at the first that fails."""
+    prefix = settings.prefix
+    logins = json.loads(open(logins_file).read())["logins"]
+    try:
+        _as(settings, logins, None).close()
+        print("FAILED: a session without a login was taken", file=sys.stderr)
+        return 1
+    except BusUnreachable as err:
+        print(f"ok: no login refused ({str(err)[:80]}...)")
+    got: list[tuple[str, bytes]] = []
+    probe_seen = threading.Event()
+    probe = f"{prefix}/world/command/left-wheel"  # the wheel's own key: it arrives
+
+    def on_message(message) -> None:
+        got.append((message.key, message.payload))
+        if message.key == probe and message.payload == FORGED:
+            probe_seen.set()
+
+    with _as(settings, logins, "user") as user, _as(settings, logins, "left-wheel") as wheel:
+        handles = [user.subscribe(f"{prefix}/**", on_message)]
+        forged = (f"{prefix}/action/right-wheel", f"{prefix}/tutor/left-wheel")
+        deadline = time.monotonic() + 10
+        while not probe_seen.is_set() and time.monotonic() < deadline:
+            for k in (*forged, probe):
+                wheel.put(k, FORGED)
+            time.sleep(0.1)
+        time.sleep(0.5)
+        if not probe_seen.is_set():
+            print("FAILED: not even the wheel's own key arrived", file=sys.stderr)
+            return 1
+        through = sorted({k for k, p in got if p == FORGED and k in forged})
+        if through:
+            print(f"FAILED: the wheel's login forged {through}", file=sys.stderr)
+            return 1
+        print(f"ok: the left-wheel login cannot put on {', '.join(forged)}")
+        if wheel.get(f"{prefix}/world/control", b'{"command": "status"}', timeout=2):
+            print("FAILED: the wheel's login reached the world's control", file=sys.stderr)
+            return 1
+        print("ok: the left-wheel login gets no answer from the world's control")
+        got.clear()
+        request = urllib.request.Request(
+            f"{dashboard}/api/hand",
+            data=json.dumps({"command": "forward"}).encode(),
+            headers={"Content-Type": "application/json"},
+        )
+        deadline = time.monotonic() + 10
+        human = []
+        while not human and time.monotonic() < deadline:
+            urllib.request.urlopen(request, timeout=5).read()
+            time.sleep(0.2)
+            human = [
+                k for k, p in list(got) if k.startswith(f"{prefix}/tutor/") and b'"human"' in p
+            ]
+        urllib.request.urlopen(
+            urllib.request.Request(
+                f"{dashboard}/api/hand",
+                data=json.dumps({"release": "all"}).encode(),
+                headers={"Content-Type": "application/json"},
+            ),
+            timeout=5,
+        ).read()
+        for handle in handles:
+            handle.close()
+        if not human:
+            print("FAILED: the dashboard's command did not reach the tutor keys", file=sys.stderr)
+            return 1
+        print(f"ok: the dashboard drives ({sorted(set(human))})")
+    return 0
 
 
 def _stats(bus: ZenohBus, prefix: str, effector: str) -> dict | None:
@@ -80,10 +169,15 @@ def main() -> int:
     p.add_argument("--min-agents", type=int, default=0)
     p.add_argument("effector")
     p.add_argument("more_than", type=int)
+    p = sub.add_parser("locked")
+    p.add_argument("logins")
+    p.add_argument("dashboard")
     args = parser.parse_args()
 
     settings = BusSettings()
     prefix = settings.prefix
+    if args.cmd == "locked":
+        return locked(settings, args.logins, args.dashboard)
     with ZenohBus(settings) as bus:
         if args.cmd == "list":
             print("\n".join(bus.alive(f"{prefix}/**", timeout=2.0)))

@@ -48,7 +48,8 @@ def cmd_pair(root: Path, device: str, keys: list[str], show_password: bool) -> i
     store = store_path(folder)
     what = "paired" if new else "already paired; its keys now"
     print(f"{device}: {what}: {', '.join(('signal/' + device, 'device/' + device, *login.keys))}")
-    print("the router takes it within a second (its clients reconnect on their own); start it with")
+    print("the router takes it within a second (its clients reconnect on their own);")
+    print("start the device with its login, e.g.:")
     secret = (
         f"ALEX_ZENOH_PASSWORD={login.password}" if show_password else f"ALEX_ZENOH_LOGINS={store}"
     )
