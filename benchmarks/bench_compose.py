@@ -203,12 +203,23 @@ def measure(compose: Compose, seconds: float) -> dict:
     }
 
 
-def pause_world(connect: str) -> str:
+def user_password(compose: Compose) -> str | None:
+    """The `user` login's password, from the store the router made in its volume (none
+    on an open bus, ALEX_INSECURE=1)."""
+    if compose.env.get("ALEX_INSECURE"):
+        return None
+    store = compose.run("exec", "-T", "router", "cat", ".alex/secrets/logins.json")
+    return str(json.loads(store)["logins"]["user"]["password"])
+
+
+def pause_world(connect: str, password: str | None = None) -> str:
     """Pause the world over the bus, so that no episode runs; its status reply."""
     from alex_platform.settings import BusSettings
     from alex_platform.zenoh_bus import ZenohBus
 
-    settings = BusSettings(zenoh_connect=connect)
+    settings = BusSettings(
+        zenoh_connect=connect, zenoh_user="user" if password else None, zenoh_password=password
+    )
     with ZenohBus(settings) as bus:
         request = json.dumps({"command": "pause"}).encode()
         replies = bus.get(f"{settings.prefix}/world/control", request, timeout=5.0)
@@ -254,7 +265,7 @@ def main(argv: list[str] | None = None) -> int:
         figures["running"] = measure(compose, args.seconds)
         print(f"running: {json.dumps(figures['running'])}", flush=True)
         if not args.no_idle:
-            figures["pause_reply"] = pause_world(env["ALEX_ZENOH_CONNECT"])
+            figures["pause_reply"] = pause_world(env["ALEX_ZENOH_CONNECT"], user_password(compose))
             time.sleep(2.0)
             figures["idle"] = measure(compose, args.seconds)
             print(f"idle: {json.dumps(figures['idle'])}", flush=True)

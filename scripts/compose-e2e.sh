@@ -3,9 +3,11 @@
 # the default system comes up, learners learn, the camera hot-plugs without
 # restarting anything, the system survives a stopped sensor, a learner keeps
 # its agents across a restart (SQLite store in a named volume), the `cli` and
-# `runner` tools work, a router given logins takes only those (services, `alex
-# health` and the zenoh CLI log in through compose), and `down -v` leaves
-# nothing behind.
+# `runner` tools work, the bus is locked (a session without a login is
+# refused, a device's login cannot forge another effector's action, a tutor
+# action or a world reset, the dashboard still drives), `docker compose
+# --profile '*' down` leaves nothing running, hot-plugged profile services
+# included, and keeps the logins, and `down -v` leaves nothing behind.
 #
 #   bash scripts/compose-e2e.sh          (CI: .ci/run, after the test suite)
 #
@@ -53,6 +55,7 @@ UP=0
 cleanup() {
     local rc=$?
     set +e
+    [[ -z "${SECRETS_DIR:-}" ]] || rm -rf "$SECRETS_DIR"
     if [[ $UP == 1 ]]; then
         if [[ $rc != 0 ]]; then
             log "state at failure:"
@@ -132,9 +135,21 @@ DEFAULT_TOKENS=(service/router service/world service/tutor service/dashboard dev
                 device/encoders device/left-wheel device/right-wheel learner/left-wheel
                 learner/right-wheel)
 
+SECRETS_DIR=
+# user_login: the store the router made on its first start, copied out of the
+# volume into a private folder; the host's probes log in as `user` with it
+user_login() {
+    [[ -n "$SECRETS_DIR" ]] || SECRETS_DIR=$(mktemp -d /tmp/alex-e2e-secrets.XXXXXX)
+    chmod 700 "$SECRETS_DIR"
+    dc exec -T router cat .alex/secrets/logins.json >"$SECRETS_DIR/logins.json" \
+        || fail "no logins store in the router's volume"
+    export ALEX_ZENOH_USER=user ALEX_ZENOH_LOGINS="$SECRETS_DIR/logins.json"
+}
+
 compose_up() {
     UP=1
     dc up -d
+    user_login
     "${PROBE[@]}" alive --timeout 120 "${DEFAULT_TOKENS[@]}" || fail "not every service became alive"
     local want
     want=$(dc config --services | sort | tr '\n' ' ')
@@ -255,27 +270,43 @@ print(f"dashboard: {len(state['signals'])} signals, learners {state['learners']}
 PYEOF
 }
 
-logins() {  # the router takes only its logins; services and the zenoh CLI log in through compose
-    dc --profile '*' down --timeout 5  # the hot-plugged camera too: it would log in with none
-    local secret
-    secret="e2e-$(date +%s%N)"
-    local -x ALEX_ROUTER_CREDENTIALS="e2e:$secret" ALEX_ZENOH_USER=e2e ALEX_ZENOH_PASSWORD="$secret"
-    dc up -d router distance  # distance waits for the router's healthcheck (its heartbeat file)
-    "${PROBE[@]}" alive --timeout 60 service/router device/distance \
-        || fail "with logins: router or distance not alive"
+locked() {  # the default bus is locked; --profile '*' down takes the hot-plugged too
     local out
-    out=$(dc run --rm -T cli --cfg "transport/auth/usrpwd/user:\"e2e\"" \
-          --cfg "transport/auth/usrpwd/password:\"$secret\"" liveliness get -k "$PREFIX/**")
-    grep -q "\"$PREFIX/device/distance\"" <<<"$out" || fail "cli with a login does not list distance"
-    if out=$(env -u ALEX_ZENOH_USER -u ALEX_ZENOH_PASSWORD "${PROBE[@]}" list 2>&1); then
-        fail "a session without a login was taken: $out"
+    out=$(dc run --rm -T cli liveliness get -k "$PREFIX/service/*")  # the cli logs in as user
+    grep -q "\"$PREFIX/service/router\"" <<<"$out" || fail "the cli (as user) lists nothing: $out"
+    "${PROBE[@]}" locked "$ALEX_ZENOH_LOGINS" "http://127.0.0.1:$ALEX_DASHBOARD_PORT" \
+        || fail "the locked bus let something through, or the dashboard could not drive"
+    dc logs --no-color router 2>&1 | grep -q "locked: " || fail "the router does not say it is locked"
+    if out=$(dc run --rm -T --no-deps -e ALEX_ZENOH_USER=ghost sine 2>&1); then
+        fail "a device that was never paired was taken: $out"
     fi
-    grep -q "without credentials" <<<"$out" || fail "the refusal does not say it gave no login: $out"
-    if out=$(dc run --rm -T -e ALEX_ZENOH_PASSWORD=wrong runner alex health router 2>&1); then
-        fail "alex health with a wrong password passed: $out"
-    fi
-    grep -q "as user 'e2e'" <<<"$out" || fail "no reason for the refused login: $out"
-    log "logins: the router took e2e and refused no login and a wrong password"
+    grep -q "not paired" <<<"$out" || fail "the refusal of an unpaired device does not say why: $out"
+    log "an unpaired device is refused, saying so: $(grep -m1 -o "no router.*not paired?)" <<<"$out")"
+    dc exec -T router alex pair thermo >/dev/null || fail "alex pair in the router's container"
+    local t0
+    t0=$(date +%s.%N)
+    until dc logs --no-color router 2>&1 | grep -q "opening again"; do
+        awk -v e="$(elapsed "$t0")" 'BEGIN { exit !(e < 20) }' || fail "the router did not take the paired device"
+        sleep 0.5
+    done
+    "${PROBE[@]}" alive --timeout 30 service/router service/world service/tutor service/dashboard \
+        device/distance device/camera learner/left-wheel learner/right-wheel \
+        || fail "not every service came back after the router opened again"
+    log "paired thermo: the router took it and every service was back $(elapsed "$t0") s later"
+    local before
+    user_login
+    before=$(cat "$ALEX_ZENOH_LOGINS")
+    dc up -d --no-deps door alex-door  # hot-plug two profile services next to the camera
+    "${PROBE[@]}" alive --timeout 60 device/door learner/door || fail "door or alex-door not alive"
+    dc --profile '*' down --timeout 10
+    local left
+    left=$(docker ps -q --filter "label=com.docker.compose.project=$COMPOSE_PROJECT_NAME")
+    [[ -z "$left" ]] || fail "running after --profile '*' down: $(docker ps --filter "label=com.docker.compose.project=$COMPOSE_PROJECT_NAME" --format '{{.Names}}')"
+    log "--profile '*' down: nothing of the project is running (camera, door and alex-door included)"
+    dc up -d router
+    user_login
+    [[ "$(cat "$ALEX_ZENOH_LOGINS")" == "$before" ]] || fail "the logins changed across down and up"
+    log "the logins made on the first start are kept in the volume across down and up"
 }
 
 runner_tool() {
@@ -304,5 +335,5 @@ step stop-encoders stop_encoders
 step restart restart_learner
 step cli cli_tool
 step runner runner_tool
-step logins logins
+step locked locked
 log "all checks passed"

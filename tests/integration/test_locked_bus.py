@@ -225,3 +225,42 @@ def test_the_zenoh_cli_logs_in_with_the_users_config_file(locked):
         timeout=30,
     )
     assert '"key": "alex/service/router"' in listing.stdout, listing.stderr
+
+
+def test_one_setting_turns_tls_on_with_certificates_made_on_the_first_start(tmp_path, monkeypatch):
+    import shutil
+
+    from alex_platform.settings import BusSettings
+
+    if not shutil.which("openssl"):
+        pytest.skip("needs openssl (.ci/run installs it)")
+    secrets = tmp_path / "secrets"
+    monkeypatch.setenv("ALEX_SECRETS_DIR", str(secrets))  # where a client finds the CA
+    router = Router(free_port(), None)  # type: ignore[arg-type]
+
+    def session(tls: bool = True, user: str | None = "user") -> ZenohBus:
+        password = read_store(secrets)[user].password if user else None
+        return ZenohBus(
+            BusSettings(
+                zenoh_connect=router.endpoint,
+                tls=tls,
+                zenoh_user=user,
+                zenoh_password=password,
+                connect_timeout_ms=1500,
+            )
+        )
+
+    env = service_env(router, "alex", ALEX_SECRETS_DIR=str(secrets), ALEX_TLS="1")
+    router.process = start_router(env, tmp_path / "router.log", session, locked=True)
+    try:
+        assert (secrets / "tls" / "ca.pem").exists()
+        assert stat.S_IMODE((secrets / "tls" / "router.key").stat().st_mode) == 0o600
+        with session() as bus:  # its token comes a moment after it opens
+            poll_until(lambda: "alex/service/router" in bus.alive("alex/service/router"), 5)
+        with pytest.raises(BusUnreachable):  # plain TCP is not served any more
+            session(tls=False)
+        with pytest.raises(BusUnreachable, match="without credentials"):
+            session(user=None)  # TLS does not replace the login
+        poll_until(lambda: "TLS on" in (tmp_path / "router.log").read_text(), 5)
+    finally:
+        stop(router.process)
