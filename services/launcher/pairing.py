@@ -21,8 +21,8 @@ from services.router.logins import USER, LoginError, pair, store_path
 def local_login(root: Path, env: MutableMapping[str, str] | None = None) -> None:
     """Let the `alex` tools log in as `user` to the locked system of `root` (its store
     in `ALEX_SECRETS_DIR` or `.alex/secrets`), unless a login is given, the bus is
-    open (`ALEX_INSECURE`, or the run directory says `alex up` opened it) or there is
-    no store."""
+    open (`ALEX_INSECURE`, or the run directory says `alex up` opened it). With no
+    store (yet) the session gives no login."""
     env = os.environ if env is None else env
     if env.get("ALEX_ZENOH_USER") or env.get("ALEX_INSECURE"):
         return
@@ -33,10 +33,9 @@ def local_login(root: Path, env: MutableMapping[str, str] | None = None) -> None
         bus = {}
     if bus.get("insecure"):
         return
-    store = Path(bus.get("logins") or store_path(secrets_dir(env, root)))
-    if store.exists():
-        env["ALEX_ZENOH_USER"] = USER
-        env["ALEX_ZENOH_LOGINS"] = str(store)
+    # read when the session opens: `alex demo` makes the store after this runs
+    env["ALEX_ZENOH_USER"] = USER
+    env["ALEX_ZENOH_LOGINS"] = str(bus.get("logins") or store_path(secrets_dir(env, root)))
 
 
 def cmd_pair(root: Path, device: str, keys: list[str], show_password: bool) -> int:

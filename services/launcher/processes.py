@@ -241,20 +241,10 @@ class Launcher:
         the services this call started. Already running ones are skipped. Setting
         `stop` (Ctrl-C) ends the start-up at once, also while a health check waits."""
         wanted = names or default_set(self.services, profiles)
+        order = start_order(self.services, wanted, with_deps)  # an unknown name: refused here
         started = []
-        self.run_dir.mkdir(parents=True, exist_ok=True)
-        if self.locked:
-            ensure_store(self.secrets)
-        # what the `alex` tools of this run directory log in with (alex_platform.settings)
-        (self.run_dir / "bus-login").write_text(
-            json.dumps(
-                {
-                    "insecure": self.insecure,
-                    "logins": str(store_path(self.secrets)) if self.locked else None,
-                }
-            )
-        )
-        for name in start_order(self.services, wanted, with_deps):
+        self._prepare_bus()
+        for name in order:
             if stop is not None and stop.is_set():
                 break
             if self.running_pid(name) is not None:
@@ -265,6 +255,17 @@ class Launcher:
             if any(s.depends_on[name] == "service_healthy" for s in dependants):
                 self.wait_healthy(name, health_timeout_s, stop)
         return started
+
+    def _prepare_bus(self) -> None:
+        """The logins of a locked system, made before its router starts, and a note in
+        the run directory of how the `alex` tools log in (services/launcher/pairing.py)."""
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        if self.locked:
+            ensure_store(self.secrets)
+        note = {"insecure": self.insecure, "logins": None}
+        if self.locked:
+            note["logins"] = str(store_path(self.secrets))
+        (self.run_dir / "bus-login").write_text(json.dumps(note))
 
     def _start(self, service: ServiceDef, restarts: int = 0) -> None:
         self.run_dir.mkdir(parents=True, exist_ok=True)
