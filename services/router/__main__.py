@@ -155,10 +155,11 @@ def main() -> None:
         how = plan(settings, bus)
         with open_router(settings, bus, how) as session:
             token = session.liveliness().declare_token(f"{bus.prefix}/service/router")
+            ends = [tls.secure_endpoint(e) if bus.tls else e for e in settings.endpoints]
             log.info(
                 "router %s listening on %s%s",
                 session.zid(),
-                ", ".join(settings.endpoints),
+                ", ".join(ends),
                 f", taking {len(how.logins)} logins" if how.logins else "",
             )
             _say_how(log, how, bus)

@@ -228,8 +228,8 @@ def owned(login: Login) -> dict[str, tuple[str, ...]]:
             "queryable": ("run/tutor", "run/tutor/stats"),
             "token": ("tutor/*", "service/tutor"),
         }
-    if role in ("dashboard", USER):
-        return {"put": ("tutor/**",), "control": CONTROL, "token": (f"service/{role}",)}
+    if role in ("dashboard", USER):  # the person may run a dashboard by hand too
+        return {"put": ("tutor/**",), "control": CONTROL, "token": ("service/dashboard",)}
     raise LoginError(f"login {name!r} has an unknown role {role!r}")
 
 
