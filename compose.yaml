@@ -336,9 +336,11 @@ services:
       - sh
       - -c
       - >-
+        c=$$ALEX_ZENOH_CONNECT;
+        if [ -n "$$ALEX_TLS" ]; then c=tls/$${c#tcp/};
+        set -- --cfg 'transport/link/tls/root_ca_certificate:".alex/secrets/tls/ca.pem"' "$$@"; fi;
         if [ -z "$$ALEX_INSECURE" ]; then set -- --config .alex/secrets/user.json5 "$$@"; fi;
-        exec zenoh --mode client --connect "$$ALEX_ZENOH_CONNECT"
-        --cfg scouting/multicast/enabled:false "$$@"
+        exec zenoh --mode client --connect "$$c" --cfg scouting/multicast/enabled:false "$$@"
       - zenoh
     command: ["liveliness", "get", "-k", "${ALEX_PREFIX:-alex}/**"]
     environment:
