@@ -15,12 +15,15 @@ from alex_platform.heartbeat import shell_check
 from services.launcher.processes import Launcher, LaunchError, start_ticks
 
 
+# these services are no bus clients: no logins to make (the locked default: test_locked_*)
+def _env() -> dict[str, str]:
+    return {**os.environ, "ALEX_INSECURE": "1"}
+
+
 def _launcher(tmp_path, command: str) -> Launcher:
     compose = tmp_path / "compose.yaml"
     compose.write_text(f"services:\n  svc: {{command: {json.dumps(command)}}}\n")
-    return Launcher(
-        compose, env=dict(os.environ), run_dir=tmp_path / "run", out=io.StringIO(), colour=False
-    )
+    return Launcher(compose, env=_env(), run_dir=tmp_path / "run", out=io.StringIO(), colour=False)
 
 
 def test_a_pid_file_whose_pid_was_reused_names_no_running_service(tmp_path):
@@ -94,7 +97,7 @@ def _with_heartbeat_check(tmp_path, code: str) -> Launcher:
         "  after: {command: 'python -c \"import time; time.sleep(30)\"', "
         "depends_on: {svc: {condition: service_healthy}}}\n"
     )
-    env = {k: v for k, v in os.environ.items() if k != "ALEX_HEALTH_DIR"}
+    env = {k: v for k, v in _env().items() if k != "ALEX_HEALTH_DIR"}
     return Launcher(compose, env=env, run_dir=tmp_path / "run", out=io.StringIO(), colour=False)
 
 
@@ -154,7 +157,7 @@ def _policy_launcher(tmp_path, command: str, restart: str) -> tuple[Launcher, li
         f"services:\n  svc: {{command: {json.dumps(command)}, restart: {json.dumps(restart)}}}\n"
     )
     launcher = Launcher(
-        compose, env=dict(os.environ), run_dir=tmp_path / "run", out=io.StringIO(), colour=False
+        compose, env=_env(), run_dir=tmp_path / "run", out=io.StringIO(), colour=False
     )
     now = [0.0]
     launcher.clock = lambda: now[0]
@@ -248,7 +251,7 @@ def test_a_service_stopped_by_another_launcher_is_not_restarted(tmp_path):
     or waiting for its restart."""
     launcher, now = _policy_launcher(tmp_path, "sleep 30", "always")
     other = Launcher(
-        tmp_path / "compose.yaml", env=dict(os.environ), run_dir=tmp_path / "run", out=io.StringIO()
+        tmp_path / "compose.yaml", env=_env(), run_dir=tmp_path / "run", out=io.StringIO()
     )
     try:
         launcher.up(["svc"])
