@@ -324,7 +324,8 @@ def main(argv: list[str] | None = None) -> None:
     from services.launcher.compose import ComposeError
 
     args = build_parser().parse_args(argv)
-    if args.command not in ("up", "down", "pair"):  # the tools log in as the user
+    # the tools log in as the user (an experiment runs a system of its own)
+    if args.command not in ("up", "down", "pair", "experiment"):
         from services.launcher.pairing import local_login
 
         local_login(_compose_path(args).resolve().parent)

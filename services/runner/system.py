@@ -111,7 +111,13 @@ class System:
             prefix=self.prefix,
             zenoh_user=self.env.get("ALEX_ZENOH_USER") or None,
             zenoh_password=self.env.get("ALEX_ZENOH_PASSWORD") or None,
+            insecure=self._open_bus(),
         )
+
+    def _open_bus(self) -> bool:
+        """Its private router is open without a login of the shell, or when told to be."""
+        told = self.env.get("ALEX_INSECURE", "").strip().lower() in ("1", "true", "yes", "on")
+        return told or not self.env["ALEX_ROUTER_CREDENTIALS"]
 
     def attach(self, bus: Bus) -> None:
         """Ask on `bus` and follow the world's truths, the tutor's status and the actions."""
