@@ -128,7 +128,8 @@ def test_ctrl_c_during_a_health_check_stops_the_start_up(tmp_path):
         "    depends_on: {slow: {condition: service_healthy}}\n"
     )
     run_dir = tmp_path / "run"
-    env = {**os.environ, "ALEX_RUN_DIR": str(run_dir), "NO_COLOR": "1"}
+    # no bus clients, so no logins to make (ALEX_INSECURE): none left for later tests' tools
+    env = {**os.environ, "ALEX_RUN_DIR": str(run_dir), "NO_COLOR": "1", "ALEX_INSECURE": "1"}
     log = tmp_path / "up.log"
     up = spawn(["-m", "services.cli", "-f", str(compose), "up", "after"], env, log)
     try:
