@@ -171,6 +171,10 @@ def build_parser() -> argparse.ArgumentParser:
     pair.add_argument("--password", action="store_true", help="print its password too")
     pair.set_defaults(func=cmd_pair)
 
+    from services.recorder import commands as recorder_commands
+
+    recorder_commands.add_parsers(sub)  # record, replay, relearn
+
     health = sub.add_parser("health", help="exit 0 when a service is alive on the bus")
     health.add_argument(
         "what", choices=["router", "device", "learner", "world", "tutor", "dashboard"]
@@ -302,6 +306,12 @@ def build_parser() -> argparse.ArgumentParser:
         f"{defaults.obstacles}; README, what limits it)",
     )
     paper.add_argument("--out", default="results/paper")
+    paper.add_argument(
+        "--record",
+        default=None,
+        metavar="DIR",
+        help="record each stage to DIR/stage-<name>.mcap (alex record; docs/recording.md)",
+    )
     paper.add_argument("--port", type=types.port, default=None, help="router port (default: free)")
     paper.set_defaults(func=cmd_experiment_paper)
 
