@@ -17,6 +17,7 @@ from tests.integration.conftest import (
     ROOT,
     Router,
     login_session,
+    poll_until,
     service_env,
     spawn,
     start_router,
@@ -67,7 +68,8 @@ def test_only_sessions_that_log_in_are_taken_and_they_talk(locked_router, prefix
             time.sleep(0.05)
         handle.close()
         assert got and got[0] == b"1"
-        assert "alex/service/router" in alice.alive("alex/service/router")
+        # the router declares its token a moment after it takes the first session
+        poll_until(lambda: "alex/service/router" in alice.alive("alex/service/router"), 5)
     for user, password in (("alice", "wrong"), ("mallory", "s3cret"), ("bob", "with")):
         with pytest.raises(BusUnreachable, match=f"as user '{user}'"):
             _session(locked_router, user, password)
