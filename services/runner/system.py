@@ -72,7 +72,8 @@ class System:
             **(env or {}),
         }
         # its private router takes the login its sessions give (ALEX_ZENOH_USER and
-        # ALEX_ZENOH_PASSWORD from the shell), or any session when they give none
+        # ALEX_ZENOH_PASSWORD from the shell), or any session when they give none: the
+        # experiment's system is not locked (docs/security.md)
         user, password = self.env.get("ALEX_ZENOH_USER"), self.env.get("ALEX_ZENOH_PASSWORD")
         login = f"{user}:{password}" if user and password else ""
         if any(c == "," or c.isspace() for c in login):
@@ -81,6 +82,8 @@ class System:
                 "router takes logins with no comma or space in them"
             )
         self.env["ALEX_ROUTER_CREDENTIALS"] = login
+        if not login:  # a private system on a free loopback port, open as before
+            self.env.setdefault("ALEX_INSECURE", "1")
         self.log = open(log_path, "a", buffering=1)  # noqa: SIM115 - closed in close()
         self.launcher = Launcher(
             compose or compose_file(self.env), env=self.env, out=self.log, colour=False
@@ -108,7 +111,13 @@ class System:
             prefix=self.prefix,
             zenoh_user=self.env.get("ALEX_ZENOH_USER") or None,
             zenoh_password=self.env.get("ALEX_ZENOH_PASSWORD") or None,
+            insecure=self._open_bus(),
         )
+
+    def _open_bus(self) -> bool:
+        """Its private router is open without a login of the shell, or when told to be."""
+        told = self.env.get("ALEX_INSECURE", "").strip().lower() in ("1", "true", "yes", "on")
+        return told or not self.env["ALEX_ROUTER_CREDENTIALS"]
 
     def attach(self, bus: Bus) -> None:
         """Ask on `bus` and follow the world's truths, the tutor's status and the actions."""
