@@ -188,7 +188,7 @@ services:
       ALEX_ZENOH_USER: alex-left-wheel
       ALEX_LEARNER_EFFECTOR: left-wheel
       ALEX_LEARNER_STORE: ${ALEX_STORE_DIR:-.alex/stores}/left-wheel.sqlite
-      ALEX_LEARNER: ${ALEX_LEARNER:-}  # consistent, memory or spec; empty: consistent, or the store's
+      ALEX_LEARNER: ${ALEX_LEARNER:-}  # separating, consistent, memory or spec; empty: separating, or the store's
       ALEX_LEARNER_CONFIG: ${ALEX_LEARNER_CONFIG:-}  # JSON of AlexConfig fields on top of it
       ALEX_WORLD_CLOCK: ${ALEX_WORLD_CLOCK:-realtime}
     volumes:
@@ -213,7 +213,7 @@ services:
       ALEX_ZENOH_USER: alex-right-wheel
       ALEX_LEARNER_EFFECTOR: right-wheel
       ALEX_LEARNER_STORE: ${ALEX_STORE_DIR:-.alex/stores}/right-wheel.sqlite
-      ALEX_LEARNER: ${ALEX_LEARNER:-}  # consistent, memory or spec; empty: consistent, or the store's
+      ALEX_LEARNER: ${ALEX_LEARNER:-}  # separating, consistent, memory or spec; empty: separating, or the store's
       ALEX_LEARNER_CONFIG: ${ALEX_LEARNER_CONFIG:-}  # JSON of AlexConfig fields on top of it
       ALEX_WORLD_CLOCK: ${ALEX_WORLD_CLOCK:-realtime}
     volumes:
@@ -239,7 +239,7 @@ services:
       ALEX_ZENOH_USER: alex-door
       ALEX_LEARNER_EFFECTOR: door
       ALEX_LEARNER_STORE: ${ALEX_STORE_DIR:-.alex/stores}/door.sqlite
-      ALEX_LEARNER: ${ALEX_LEARNER:-}  # consistent, memory or spec; empty: consistent, or the store's
+      ALEX_LEARNER: ${ALEX_LEARNER:-}  # separating, consistent, memory or spec; empty: separating, or the store's
       ALEX_LEARNER_CONFIG: ${ALEX_LEARNER_CONFIG:-}  # JSON of AlexConfig fields on top of it
       ALEX_WORLD_CLOCK: ${ALEX_WORLD_CLOCK:-realtime}
     volumes:
