@@ -23,6 +23,7 @@ from alex_platform.bus import (
 from alex_platform.settings import BusSettings, zenoh_config
 
 log = logging.getLogger(__name__)
+MAX_PUBLISHERS = 256  # keys a bus keeps a publisher for; puts on any further key go direct
 _REJECTED = zenoh.Encoding.TEXT_PLAIN.with_schema(REJECTED_SCHEMA)  # our error replies
 
 
@@ -70,6 +71,10 @@ class ZenohBus(Bus):
             ) from None
         self._handles: list[_ZenohHandle] = []
         self._closed = False
+        # one declared publisher per (key, encoding), made on its first put: a put through
+        # it skips parsing the key and the encoding and resolving the route each time
+        self._publishers: dict[tuple[str, str], Any] = {}
+        self._publishers_lock = threading.Lock()
 
     def _track(self, entity: Any) -> Handle:
         handle = _ZenohHandle(entity)
@@ -77,10 +82,26 @@ class ZenohBus(Bus):
         return handle
 
     def put(self, key: str, payload: bytes, encoding: str = "") -> None:
-        if encoding:
+        publisher = self._publishers.get((key, encoding)) or self._publisher(key, encoding)
+        if publisher is not None:
+            publisher.put(payload)
+        elif encoding:
             self.session.put(key, payload, encoding=zenoh.Encoding(encoding))
         else:
             self.session.put(key, payload)
+
+    def _publisher(self, key: str, encoding: str) -> Any:
+        """The publisher of (key, encoding), declared now; None once the bus is closed or
+        holds `MAX_PUBLISHERS` (a put then goes through the session, as it would anyway)."""
+        with self._publishers_lock:
+            publisher = self._publishers.get((key, encoding))
+            if publisher is not None or self._closed or len(self._publishers) >= MAX_PUBLISHERS:
+                return publisher
+            publisher = self.session.declare_publisher(
+                key, encoding=zenoh.Encoding(encoding) if encoding else None
+            )
+            self._publishers[(key, encoding)] = publisher
+            return publisher
 
     def subscribe(self, key_expr: str, callback: MessageCallback) -> Handle:
         def on_sample(sample: zenoh.Sample) -> None:
@@ -150,6 +171,10 @@ class ZenohBus(Bus):
         if self._closed:
             return
         self._closed = True
+        with self._publishers_lock:
+            publishers, self._publishers = list(self._publishers.values()), {}
+        for publisher in publishers:
+            _ZenohHandle(publisher).close()
         for handle in reversed(self._handles):
             handle.close()
         self._handles.clear()

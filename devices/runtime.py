@@ -4,7 +4,8 @@ For every device: a liveliness token `<prefix>/device/<id>`, a `describe` and a 
 queryable. For a sensor: read raw readings (or run self-timed) and publish all its
 signals of a tick in one `DeviceSample` on `<prefix>/signal/<id>`. For an effector: take
 actions from its ALEX instance on `<prefix>/action/<id>`, or, while no ALEX instance is
-attached (liveliness `<prefix>/learner/<id>`), the tutor's commands directly;
+attached (liveliness `<prefix>/learner/<id>`), the tutor's commands directly (it
+subscribes to `<prefix>/tutor/<id>` only then);
 refuse (count, log) a value outside the declared action range rather than clamp it;
 forward them to the world on `<prefix>/world/command/<id>`; apply the safe default when
 commands go stale (watchdog). Malformed messages are rejected, counted and logged.
@@ -18,7 +19,7 @@ import threading
 import time
 from collections.abc import Callable
 
-from alex_platform.bus import Bus, Message
+from alex_platform.bus import Bus, Handle, Message
 from alex_platform.messaging import Counter, Rejections, publish, subscribe_typed
 from devices.base import Device, Effector, Sensor
 from schemas.actions import Action, TutorAction
@@ -64,6 +65,8 @@ class DeviceRunner:
         self._tripped = False  # the watchdog has acted on the current silence
         self._seq = 0
         self._lock = threading.Lock()
+        self._tutor: Handle | None = None  # an effector's tutor subscription, while it has one
+        self._tutor_lock = threading.Lock()
         self._stop = threading.Event()
         self._threads: list[threading.Thread] = []
 
@@ -174,14 +177,7 @@ class DeviceRunner:
             self.received,
             self.prefix,
         )
-        subscribe_typed(
-            self.bus,
-            self._key("tutor/{effector}", effector=dev_id),
-            self._on_tutor,
-            self.rejections,
-            self.received,
-            self.prefix,
-        )
+        self._follow_tutor()  # until liveliness says a learner is attached
         self.bus.subscribe_liveliness(
             self._key("learner/{effector}", effector=dev_id), self._on_learner, history=True
         )
@@ -193,7 +189,26 @@ class DeviceRunner:
 
     def _on_learner(self, _key: str, alive: bool) -> None:
         self.learner_attached = alive
+        self._follow_tutor()
         log.info("%s: ALEX instance %s", self.device.id, "attached" if alive else "gone")
+
+    def _follow_tutor(self) -> None:
+        """Hear the tutor exactly while no learner is attached: the learner relays the
+        tutor then, and a subscription the device would ignore still costs every tick a
+        delivery through the router and a decode."""
+        with self._tutor_lock:
+            if self.learner_attached and self._tutor is not None:
+                self._tutor.close()
+                self._tutor = None
+            elif not self.learner_attached and self._tutor is None:
+                self._tutor = subscribe_typed(
+                    self.bus,
+                    self._key("tutor/{effector}", effector=self.device.id),
+                    self._on_tutor,
+                    self.rejections,
+                    self.received,
+                    self.prefix,
+                )
 
     def _in_range(self, message_key: str, value: float | None) -> bool:
         """Whether a command's value is within the effector's declared range (or None:

@@ -13,6 +13,11 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+# OpenCV's own worker threads spin (sched_yield) waiting for work between the small calls
+# below; on a machine whose cores the other services need, that is CPU taken from them
+# for no gain on a 160x120 frame. One thread gives the same results.
+cv2.setNumThreads(1)
+
 # what the camera reports by default: the paper's blue, white and green, red, and yellow,
 # the obstacles' colour (services.world.layout.OBSTACLE_COLOURS)
 COLOURS = ("blue", "white", "green", "red", "yellow")

@@ -89,6 +89,17 @@ class WorldState:
 COMMAND_RANGES = {"left-wheel": (-100.0, 100.0), "right-wheel": (-100.0, 100.0), "door": (0.0, 1.0)}
 
 
+class _Client(bullet_client.BulletClient):
+    """A `BulletClient` that binds each pybullet function to its client once: the base
+    class builds a new partial on every attribute access, several dozen times a tick."""
+
+    def __getattr__(self, name: str):
+        attribute = super().__getattr__(name)
+        if name != "disconnect":  # the base class marks the client gone when it is asked
+            self.__dict__[name] = attribute
+        return attribute
+
+
 class World:
     def __init__(self, cfg: WorldConfig | None = None) -> None:
         self.cfg = cfg or WorldConfig()
@@ -97,7 +108,7 @@ class World:
         self.substeps = self.cfg.physics_hz // self.cfg.control_hz
         self.dt = 1.0 / self.cfg.physics_hz
         with stdout_to_stderr():
-            self.p = bullet_client.BulletClient(connection_mode=pybullet.DIRECT)
+            self.p = _Client(connection_mode=pybullet.DIRECT)
         self.camera = CameraModel(self.cfg.camera_width, self.cfg.camera_height)
         self.door_motor = self.cfg.door_motor
         self._layout: Layout | None = None

@@ -157,6 +157,23 @@ def test_effector_follows_its_learner_once_attached(hub):
     runner.close()
 
 
+def test_effector_hears_the_tutor_only_while_no_learner_is_attached(hub):
+    runner = DeviceRunner(Wheel(), hub.attach(), stale_after_s=0).start()
+    client = hub.attach()
+    commands = _collect(client, "alex/world/command/wheel")
+    learner_token = client.declare_token("alex/learner/wheel")
+    client.put("alex/tutor/wheel", encode(TutorAction(value=50.0, tick=1)))
+    assert runner.stats().received == 0  # not subscribed: the learner relays the tutor
+    learner_token.close()
+    client.put("alex/tutor/wheel", encode(TutorAction(value=40.0, tick=2)))
+    assert runner.stats().received == 1
+    assert commands[-1] == PhysicsCommand(value=40.0, tick=2, origin="tutor")
+    learner_token = client.declare_token("alex/learner/wheel")  # back: deaf again
+    client.put("alex/tutor/wheel", encode(TutorAction(value=30.0, tick=3)))
+    assert runner.stats().received == 1 and commands[-1].tick == 2
+    runner.close()
+
+
 def test_effector_counts_rejections(hub):
     runner = DeviceRunner(Wheel(), hub.attach(), stale_after_s=0).start()
     client = hub.attach()
