@@ -11,14 +11,22 @@
    hops between plain processes (publish, relay, relay) measured in the same run. Both are
    seen by one observer session, on one clock. Prints p50 and p99 and their ratio.
 
+`--profile DIR` samples every service with py-spy (`pip install py-spy`; native frames
+too) during the first measured lock-step episode, writes one raw file per service to DIR
+and prints each one's busiest functions (py-spy's sampling slows the run: its rate is
+not the benchmark's).
+
     python -m benchmarks.bench_system [--episodes 2] [--max-ticks 400] [--latency-s 20]
+        [--profile DIR]
 """
 
 from __future__ import annotations
 
 import argparse
+import collections
 import json
 import os
+import shutil
 import statistics
 import subprocess
 import sys
@@ -83,7 +91,53 @@ def cpu_s(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / CLK_TCK
 
 
-def lockstep(episodes: int, max_ticks: int) -> dict:
+def start_profiles(pids: dict[str, int], out: Path, seconds: float) -> list[subprocess.Popen]:
+    """py-spy record of every service for `seconds`, one raw file each in `out`."""
+    spy = shutil.which("py-spy") or str(Path(sys.executable).with_name("py-spy"))
+    if not Path(spy).exists():
+        raise SystemExit("--profile needs py-spy: pip install py-spy")
+    out.mkdir(parents=True, exist_ok=True)
+    return [
+        subprocess.Popen(
+            [
+                spy,
+                "record",
+                "--pid",
+                str(pid),
+                "--duration",
+                str(int(seconds)),
+                "--rate",
+                "200",
+                "--format",
+                "raw",
+                "--native",
+                "--nonblocking",
+                "--output",
+                str(out / f"{name}.txt"),
+            ],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
+        for name, pid in pids.items()
+    ]
+
+
+def profile_summary(out: Path, top: int = 6) -> dict[str, list[tuple[str, float]]]:
+    """Per service, the functions most often on top of a sampled stack (share of its
+    samples); a thread with no Python frame (Zenoh's) counts as its native leaf."""
+    summary = {}
+    for path in sorted(out.glob("*.txt")):
+        leaves: collections.Counter[str] = collections.Counter()
+        for line in path.read_text().splitlines():
+            stack, _, count = line.rpartition(" ")
+            if stack and count.isdigit():
+                leaves[stack.split(";")[-1].split(" (")[0]] += int(count)
+        total = sum(leaves.values()) or 1
+        summary[path.stem] = [(f, round(n / total, 3)) for f, n in leaves.most_common(top)]
+    return summary
+
+
+def lockstep(episodes: int, max_ticks: int, profile: Path | None = None) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         stores = Path(tmp) / "stores"
         write_stores(stores)
@@ -109,6 +163,7 @@ def lockstep(episodes: int, max_ticks: int) -> dict:
             pids = system.pids()
             before = {name: cpu_s(pid) for name, pid in pids.items()}
             ticks, wall = 0, 0.0
+            spies = start_profiles(pids, profile, max_ticks / 40) if profile else []
             for seed in range(1, episodes + 1):
                 episode = system.run_episode(seed, max_ticks)
                 ticks += len(episode.truths)
@@ -119,6 +174,8 @@ def lockstep(episodes: int, max_ticks: int) -> dict:
                     flush=True,
                 )
             after = {name: cpu_s(pid) for name, pid in pids.items()}
+            for spy in spies:
+                spy.wait()
             agents = {e: system.query(f"learner/{e}/stats").agents for e in LEARNER_OF}
         finally:
             system.close()
@@ -262,9 +319,10 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--max-ticks", type=int, default=400)
     parser.add_argument("--latency-s", type=float, default=20.0)
     parser.add_argument("--out", default="benchmarks/results/system.json")
+    parser.add_argument("--profile", type=Path, help="py-spy every service into this folder")
     args = parser.parse_args(argv)
     print("lock-step, stage 3 with three learners of stage-3 size:", flush=True)
-    lock = lockstep(args.episodes, args.max_ticks)
+    lock = lockstep(args.episodes, args.max_ticks, args.profile)
     print(
         f"  {lock['ticks_per_s']} ticks/s ({lock['realtime_factor']}x real time); "
         f"agents {lock['agents']}"
@@ -272,6 +330,11 @@ def main(argv: list[str] | None = None) -> None:
     print(f"  CPU per tick, {lock['cpu_ms_per_tick_total']} ms in all:")
     for name, ms in lock["cpu_ms_per_tick"].items():
         print(f"    {name:<18}{ms:>8.2f} ms")
+    if args.profile:
+        lock["profile"] = profile_summary(args.profile)
+        print(f"  busiest functions (py-spy, {args.profile}):")
+        for name, leaves in lock["profile"].items():
+            print(f"    {name:<18}" + "; ".join(f"{f} {share:.0%}" for f, share in leaves[:4]))
     print("real time, sensor sample -> learner -> wheel command:", flush=True)
     real = realtime(args.latency_s)
     for name in ("through_learner", "raw_chain"):
