@@ -11,10 +11,11 @@
    hops between plain processes (publish, relay, relay) measured in the same run. Both are
    seen by one observer session, on one clock. Prints p50 and p99 and their ratio.
 
-`--profile DIR` samples every service with py-spy (`pip install py-spy`; native frames
-too) during the first measured lock-step episode, writes one raw file per service to DIR
-and prints each one's busiest functions (py-spy's sampling slows the run: its rate is
-not the benchmark's).
+`--profile DIR` samples every service with py-spy (`pip install py-spy`) during the first
+measured lock-step episode, without stopping them (so Python frames only, and by wall
+clock: a thread waiting for a core counts where it waits), writes one raw file per
+service to DIR and prints each one's busiest functions. The sampling slows the run: its
+rate is not the benchmark's.
 
     python -m benchmarks.bench_system [--episodes 2] [--max-ticks 400] [--latency-s 20]
         [--profile DIR]
@@ -110,7 +111,6 @@ def start_profiles(pids: dict[str, int], out: Path, seconds: float) -> list[subp
                 "200",
                 "--format",
                 "raw",
-                "--native",
                 "--nonblocking",
                 "--output",
                 str(out / f"{name}.txt"),
@@ -124,7 +124,7 @@ def start_profiles(pids: dict[str, int], out: Path, seconds: float) -> list[subp
 
 def profile_summary(out: Path, top: int = 6) -> dict[str, list[tuple[str, float]]]:
     """Per service, the functions most often on top of a sampled stack (share of its
-    samples); a thread with no Python frame (Zenoh's) counts as its native leaf."""
+    samples); samples with no Python frame (Zenoh's own threads) are left out."""
     summary = {}
     for path in sorted(out.glob("*.txt")):
         leaves: collections.Counter[str] = collections.Counter()
