@@ -82,8 +82,8 @@ def deciders(agents: AgentTable, sig: SignalTable, mode: str) -> np.ndarray | No
     present signals change (a tick without a tutor changes neither)."""
     if mode != "most-bounded":
         return None
-    cache = getattr(agents, "cache", None)  # a read-only view of the table has none
-    if cache is None:
+    cache: dict[str, tuple[object, np.ndarray]] | None = getattr(agents, "cache", None)
+    if cache is None:  # a read-only view of the table has none
         return most_bounded(agents, sig)
     key = (agents.version, sig.present.tobytes())
     cached = cache.get("most_bounded")

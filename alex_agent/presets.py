@@ -44,6 +44,8 @@ LEARNERS: dict[str, AlexConfig] = {
     "consistent": CONSISTENT,
 }
 DEFAULT_LEARNER = "separating"
+
+
 def preset_name(config: AlexConfig) -> str:
     """`config` in words: a preset's name, or the nearest preset with the fields that
     differ from it, e.g. 'separating with initial_capacity=96'."""
@@ -56,4 +58,3 @@ def preset_name(config: AlexConfig) -> str:
     name = min(LEARNERS, key=lambda n: len(differing(LEARNERS[n])))
     diff = differing(LEARNERS[name])
     return name if not diff else name + " with " + ", ".join(f"{k}={v}" for k, v in diff.items())
-
