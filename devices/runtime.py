@@ -236,8 +236,11 @@ class DeviceRunner:
 
     def _on_tutor(self, tutor_key: str, command: WireModel) -> None:
         assert isinstance(command, TutorAction)
-        if self.learner_attached and not self.learner_silent():
-            return  # the learner hears the tutor too and forwards its decision
+        if self.learner_attached and (command.value is None or not self.learner_silent()):
+            # the learner hears the tutor too and forwards its decision; a silent tutor
+            # never takes over (a lock-step learner is quiet through every pause of the
+            # world; a frozen one's effector the world holds at its safe default)
+            return
         if not self._in_range(tutor_key, command.value):
             return
         if self.learner_attached:

@@ -18,13 +18,18 @@ from services.launcher.compose import ComposeError
 from services.router.logins import USER, LoginError, pair, store_path
 
 
+def _truthy(value: str) -> bool:
+    """An environment flag as pydantic's settings read a bool: 1, true, yes, on."""
+    return value.strip().lower() in ("1", "true", "yes", "on", "y", "t")
+
+
 def local_login(root: Path, env: MutableMapping[str, str] | None = None) -> None:
     """Let the `alex` tools log in as `user` to the locked system of `root` (its store
     in `ALEX_SECRETS_DIR` or `.alex/secrets`), unless a login is given, the bus is
     open (`ALEX_INSECURE`, or the run directory says `alex up` opened it). With no
     store (yet) the session gives no login."""
     env = os.environ if env is None else env
-    if env.get("ALEX_ZENOH_USER") or env.get("ALEX_INSECURE"):
+    if env.get("ALEX_ZENOH_USER") or _truthy(env.get("ALEX_INSECURE", "")):
         return
     run_dir = Path(env.get("ALEX_RUN_DIR") or root / ".alex/run")
     try:

@@ -234,3 +234,21 @@ def test_a_silent_learner_lets_the_tutor_take_over(hub):
     client.put("alex/tutor/wheel", encode(TutorAction(value=50.0, source="human")))
     assert [c.value for c in commands] == [-30.0, 50.0, -10.0]  # it is back: it leads again
     runner.close()
+
+
+def test_a_silent_tutor_never_takes_over_from_a_quiet_learner(hub):
+    """In lock-step a learner says nothing while the world pauses (between episodes, while
+    a stage's devices join); the tutor's first message after it, silent on an autonomous
+    tick, used to reach the world as the effector's safe default for that tick."""
+    now = [100.0]
+    runner = DeviceRunner(Wheel(), hub.attach(), stale_after_s=1.0, clock=lambda: now[0]).start()
+    client = hub.attach()
+    commands = _collect(client, "alex/world/command/wheel")
+    client.declare_token("alex/learner/wheel")
+    client.put("alex/action/wheel", encode(Action(value=-30.0, origin="alex", tick=1)))
+    now[0] += 5.0  # the world paused
+    client.put("alex/tutor/wheel", encode(TutorAction(value=None, tick=2)))
+    client.put("alex/action/wheel", encode(Action(value=-20.0, origin="alex", tick=2)))
+    assert [(c.value, c.tick) for c in commands] == [(-30.0, 1), (-20.0, 2)]
+    assert runner.stats().takeovers == 0
+    runner.close()
