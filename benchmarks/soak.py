@@ -142,6 +142,7 @@ def run(seconds: float, signals: int = 50, hz: float = 100.0, every_s: float = 5
             "ALEX_RUN_DIR": str(Path(tmp) / "run"),
             "ALEX_STORE_DIR": str(stores),
             "ALEX_WORLD_CLOCK": "lockstep",
+            "ALEX_INSECURE": "1",  # a private system on a free loopback port, as experiments
             "NO_COLOR": "1",
         }
         log = open(Path(tmp) / "services.log", "a", buffering=1)  # noqa: SIM115 - closed below

@@ -30,7 +30,7 @@ from schemas.base import MessageError
 from schemas.devices import DeviceDescription
 from schemas.keyspace import decode, key
 from schemas.signals import DeviceSample
-from schemas.world import WorldTick
+from schemas.world import FUTURE_TICKS, WorldTick
 from services.learner.service import LearnerService
 from services.recorder.mcap_file import LIVELINESS, Contents, LivelinessChange, Record, read
 
@@ -125,6 +125,10 @@ class _Feed:
         self.tutor_token = key("tutor/{effector}", prefix, effector=effector)
         self.device_prefix = key("device/", prefix)
         self.records = 0
+        # samples and tutor messages heard by the recorder before the world's tick that
+        # preceded them (it hears each publisher on its own path through the router);
+        # the live learner heard them after it, so they wait for it here
+        self.early: list[tuple[str, DeviceSample | TutorAction]] = []
 
     def _start(self) -> None:
         service = LearnerService(
@@ -141,7 +145,32 @@ class _Feed:
         for token in sorted(self.alive):  # what liveliness history tells a new learner
             self._token(token, True)
 
+    def _ahead(self, tick: int | None) -> bool:
+        """Whether a message of `tick` is further ahead of the world than a live
+        learner takes (``Rejections.from_the_future``)."""
+        world = None if self.service is None else self.service.world_tick
+        return tick is not None and world is not None and tick > world + FUTURE_TICKS
+
+    def _deliver(self, topic: str, message: DeviceSample | TutorAction) -> None:
+        assert self.service is not None
+        if isinstance(message, DeviceSample):
+            self.service.on_sample(topic, message)
+        else:
+            self.service.on_tutor(topic, message)
+
+    def _release_early(self) -> None:
+        waiting, self.early = self.early, []
+        for topic, message in waiting:
+            if self._ahead(message.tick):
+                self.early.append((topic, message))
+            else:
+                self._deliver(topic, message)
+
     def stop(self) -> None:
+        if self.service is not None:  # what never caught up is judged as it stands
+            for topic, message in self.early:
+                self._deliver(topic, message)
+        self.early = []
         service, self.service = self.service, None
         if service is not None:
             self.result.rejected += service.rejections.count.value
@@ -219,12 +248,16 @@ class _Feed:
             return
         if service is None:
             return
-        if isinstance(message, DeviceSample):
-            service.on_sample(topic, message)
-        elif isinstance(message, TutorAction) and topic == self.tutor_token:
-            service.on_tutor(topic, message)
+        if isinstance(message, DeviceSample) or (
+            isinstance(message, TutorAction) and topic == self.tutor_token
+        ):
+            if self._ahead(message.tick):
+                self.early.append((topic, message))
+            else:
+                self._deliver(topic, message)
         elif isinstance(message, WorldTick):
             service.on_world_tick(topic, message)
+            self._release_early()
 
 
 def relearn(

@@ -15,7 +15,7 @@ import pytest
 from alex_platform.bus import BusUnreachable
 from alex_platform.settings import BusSettings, free_port
 from alex_platform.zenoh_bus import ZenohBus
-from tests.integration.conftest import ROOT, start_router, stop
+from tests.integration.conftest import ROOT, start_router, stop, wait_for_token
 
 pytestmark = pytest.mark.integration
 
@@ -117,7 +117,7 @@ def test_a_client_that_trusts_the_routers_ca_gets_in_and_others_do_not(tls_route
     endpoint, tls_port = tls_router
     for address in (endpoint, f"tls/localhost:{tls_port}"):  # both names are certified
         with _session(address, certificates / "trusts-ca.json5") as bus:
-            assert "alex/service/router" in bus.alive("alex/service/router")
+            wait_for_token(bus, "alex/service/router", timeout=10.0)  # a slow machine's first query
     with pytest.raises(BusUnreachable, match="certificate"):
         _session(endpoint, certificates / "trusts-other-ca.json5")
 

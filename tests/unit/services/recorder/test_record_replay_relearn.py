@@ -280,3 +280,44 @@ def test_a_decoded_recorded_sample_is_what_was_published(session):
     first = next(r for r in read(path) if r.topic == "alex/signal/distance")
     sample = decode(first.topic, first.data)
     assert isinstance(sample, DeviceSample) and first.sequence == sample.tick
+
+
+def test_messages_the_recorder_heard_before_the_worlds_earlier_ticks_wait_for_them(
+    session, tmp_path
+):
+    """The recorder hears each publisher on its own path through the router: under load
+    a tutor message reached it several world ticks early, and relearn refused it as from
+    the future where the live learner, which heard the ticks first, took it."""
+    import dataclasses
+
+    from services.recorder.mcap_file import RecordingWriter
+    from services.recorder.relearn import effector_range
+
+    path, live_store, _ = session
+    records = list(read(path))
+    tutor = next(
+        r
+        for r in records
+        if r.topic == f"alex/tutor/{EFFECTOR}" and r.sequence is not None and r.sequence >= 100
+    )
+    late = [
+        r
+        for r in records
+        if r.topic == "alex/world/tick"
+        and tutor.sequence - 7 <= (r.sequence or -1) < tutor.sequence
+    ]
+    assert len(late) == 7
+    moved = {id(r) for r in late}
+    shifted = [dataclasses.replace(r, log_time=tutor.log_time + 1 + i) for i, r in enumerate(late)]
+    reordered = [r for r in records if id(r) not in moved and r is not tutor]
+    at = reordered.index(next(r for r in reordered if r.log_time > tutor.log_time))
+    reordered[at:at] = [tutor, *shifted]
+    early = tmp_path / "early.mcap"
+    writer = RecordingWriter(early, "alex", "alex/**", frames=False)
+    writer.alive_at_start(sorted(effector_range([path], EFFECTOR)[1].alive_at_start))
+    for r in reordered:
+        writer.write(r)
+    writer.close()
+    result = relearn(early, EFFECTOR, CONFIG, tmp_path / "relearnt.sqlite")
+    assert result.rejected == 0
+    assert compare_stores(tmp_path / "relearnt.sqlite", live_store) == []
