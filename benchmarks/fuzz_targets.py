@@ -125,9 +125,15 @@ def tutor_target(ctx: Context, effector: str) -> Target:
 
     def world_rejects(p: bytes) -> bool:
         # what the device forwards keeps the message's tick: one from the future is the
-        # world's to refuse
+        # world's to refuse; a silent tutor (no value) never takes over from the learner,
+        # so nothing of it is forwarded
         m = parsed(ctx, key, p)
-        return m is not None and _in_range(ctx, effector, m.value) and ctx.future(m.tick)
+        return (
+            m is not None
+            and m.value is not None
+            and _in_range(ctx, effector, m.value)
+            and ctx.future(m.tick)
+        )
 
     def harden(p: bytes) -> bytes:
         return p if learner_rejects(p) else _retick(p, ctx.far_tick)
