@@ -28,6 +28,12 @@ SignalRow = tuple[int, str, float | None, float | None, float | None, float | No
 AgentRow = tuple[int, int, float, float, int, int, int, np.ndarray]
 DemoRow = tuple[int, float, np.ndarray, np.ndarray]
 
+# AlexConfig.boxes kept clear of the other actions' demonstrations: (expand, create)
+KEPT_CLEAR = {
+    "exclusive": (adapt.exclusive_expand, adapt.exclusive_create),
+    "separating": (adapt.separating_expand, adapt.separating_create),
+}
+
 
 @dataclass(frozen=True, slots=True)
 class Decision:
@@ -272,19 +278,11 @@ class Alex:
             if deciders is not None:
                 rows = rows[np.isin(agents.ids[rows], deciders)]
             target = decide.nearest(agents, sig, rows) if rows.size else None
-            if cfg.boxes == "separating":
+            if cfg.boxes in KEPT_CLEAR:
+                grow, make = KEPT_CLEAR[cfg.boxes]
                 window = self._window
-                if target is None or not adapt.separating_expand(
-                    agents, sig, window, cfg, target, tol
-                ):
-                    adapt.separating_create(agents, sig, window, cfg, t, tol)
-                    self.counters.agents_created += 1
-            elif cfg.boxes == "exclusive":
-                window = self._window
-                if target is None or not adapt.exclusive_expand(
-                    agents, sig, window, cfg, target, tol
-                ):
-                    adapt.exclusive_create(agents, sig, window, cfg, t, tol)
+                if target is None or not grow(agents, sig, window, cfg, target, tol):
+                    make(agents, sig, window, cfg, t, tol)
                     self.counters.agents_created += 1
             elif target is not None:
                 adapt.expand(agents, sig, cfg, target)
