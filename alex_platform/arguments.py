@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import re
 import sys
 from typing import NoReturn
 
@@ -22,6 +23,18 @@ class OneLineParser(argparse.ArgumentParser):
 
     def error(self, message: str) -> NoReturn:
         self.exit(2, f"{self.prog}: {message} (see {self.prog} --help)\n")
+
+
+NAME = re.compile(r"^[a-z][a-z0-9_-]{0,62}$")  # schemas.base.Identifier
+
+
+def name(text: str) -> str:
+    """A device, effector or service name (lower case, digits, '-', '_')."""
+    if not NAME.match(text):
+        raise argparse.ArgumentTypeError(
+            f"a name of lower-case letters, digits, '-' and '_', not {text!r}"
+        )
+    return text
 
 
 def refuse(prog: str, message: str) -> NoReturn:

@@ -12,7 +12,6 @@ import argparse
 import json
 import os
 import queue
-import re
 import sys
 import threading
 import time
@@ -22,6 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TextIO
 
+from alex_platform.arguments import NAME, name
 from alex_platform.bus import Bus, Message
 from alex_platform.discovery import describe
 from schemas.base import MessageError
@@ -33,19 +33,8 @@ from services.watch import Rates, follow_rates
 if TYPE_CHECKING:
     from services.launcher.processes import Launcher
 
-NAME = re.compile(r"^[a-z][a-z0-9_-]{0,62}$")  # schemas.base.Identifier
-
 
 # arguments -------------------------------------------------------------------
-
-
-def name(text: str) -> str:
-    """A device, effector or service name (lower case, digits, '-', '_')."""
-    if not NAME.match(text):
-        raise argparse.ArgumentTypeError(
-            f"a name of lower-case letters, digits, '-' and '_', not {text!r}"
-        )
-    return text
 
 
 @dataclass(frozen=True)

@@ -10,23 +10,11 @@ from __future__ import annotations
 
 import argparse
 import os
-import re
 import sys
 from pathlib import Path
 from typing import Any
 
-from alex_platform.arguments import refuse
-
-NAME = re.compile(r"^[a-z][a-z0-9_-]{0,62}$")  # schemas.base.Identifier
-
-
-def name(text: str) -> str:
-    """An effector's name (lower case, digits, '-', '_')."""
-    if not NAME.match(text):
-        raise argparse.ArgumentTypeError(
-            f"a name of lower-case letters, digits, '-' and '_', not {text!r}"
-        )
-    return text
+from alex_platform.arguments import name, refuse
 
 
 def key_expression(text: str) -> str:
