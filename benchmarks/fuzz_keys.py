@@ -28,7 +28,7 @@ import sys
 import tempfile
 import time
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import zenoh
@@ -39,6 +39,7 @@ from alex_platform.settings import free_port
 from alex_platform.zenoh_bus import ZenohBus
 from benchmarks import fuzz_http
 from benchmarks import fuzz_targets as targets
+from benchmarks.checks import print_checks, write_report
 from benchmarks.fuzz_payloads import draw
 from schemas.keyspace import decode
 from services.runner.system import System
@@ -444,15 +445,12 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--per-key must be at least 1")
     report = run(args.per_key, args.seed, args.rate, args.only)
     print()
-    for name, why in report.checks.items():
-        print(f"{'ok  ' if not why else 'FAIL'} {name}{': ' + why if why else ''}")
+    print_checks(report.checks)
     print(
         f"{report.sent} payloads on {len(report.keys)} keys and the dashboard's API "
         f"in {report.seconds:.0f} s: {'all checks passed' if report.ok else 'FAILED'}"
     )
-    if args.out:
-        args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.write_text(json.dumps(asdict(report) | {"ok": report.ok}, indent=1))
+    write_report(args.out, report)
     return 0 if report.ok else 1
 
 

@@ -19,19 +19,19 @@ figures and writes `--out` (JSON); exit 1 when a check fails.
 
 from __future__ import annotations
 
-import json
 import math
 import os
 import sys
 import tempfile
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from alex_platform.arguments import OneLineParser
 from alex_platform.messaging import publish
 from alex_platform.settings import BusSettings, free_port
 from alex_platform.zenoh_bus import ZenohBus
+from benchmarks.checks import print_checks, write_report
 from devices.base import Sensor
 from devices.rover import DoorMotor, LeftWheel, RightWheel
 from devices.runtime import DeviceRunner
@@ -245,16 +245,13 @@ def main(argv: list[str] | None = None) -> int:
     if args.seconds < 20 or args.signals < 3 or args.hz <= 0:
         parser.error("need --seconds of at least 20, --signals of at least 3, --hz above 0")
     report = run(args.seconds, args.signals, args.hz)
-    for name, why in report.checks.items():
-        print(f"{'ok  ' if not why else 'FAIL'} {name}{': ' + why if why else ''}")
+    print_checks(report.checks)
     for e in EFFECTORS:
         print(
             f"{e}: memory {report.rss_growth[e]:+.1%} after the warm-up, "
             f"acted on {report.acted[e]:.0%} of the sensor's ticks"
         )
-    if args.out:
-        args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.write_text(json.dumps(asdict(report) | {"ok": report.ok}, indent=1))
+    write_report(args.out, report)
     return 0 if report.ok else 1
 
 
