@@ -174,6 +174,9 @@ def build_parser() -> argparse.ArgumentParser:
     from services.recorder import commands as recorder_commands
 
     recorder_commands.add_parsers(sub)  # record, replay, relearn
+    from services.runner import compare_command
+
+    compare_command.add_parser(sub)  # compare: offline and closed-loop
 
     health = sub.add_parser("health", help="exit 0 when a service is alive on the bus")
     health.add_argument(

@@ -176,28 +176,6 @@ def learner_names(text: str) -> list[str]:
     return out
 
 
-def cmd_compare(args: argparse.Namespace) -> int:
-    from services.recorder.mcap_file import RecordingError
-    from services.recorder.relearn import RelearnError, effectors_described
-
-    train, held_out = [Path(f) for f in args.files], [Path(f) for f in args.held_out]
-    if any(n in ("knn1", "knn5", "tree") for n in args.learners):
-        try:
-            import sklearn  # noqa: F401
-        except ImportError:
-            refuse("alex compare", "the baselines need scikit-learn: pip install '.[compare]'")
-    from services.recorder.compare import compare, table
-
-    try:
-        effectors = args.effectors or effectors_described(train)
-        scores = compare(train, held_out, effectors, args.learners)
-    except (RecordingError, RelearnError, ValueError) as err:
-        _fail("compare", err)
-    print(f"fitted on {', '.join(map(str, train))}; agreement with the tutor on its ticks of:")
-    print("\n".join(table(scores, held_out)))
-    return 0
-
-
 def add_parsers(sub: argparse._SubParsersAction[Any]) -> None:
     from alex_agent.presets import DEFAULT_LEARNER
     from alex_platform import arguments as types
@@ -246,28 +224,3 @@ def add_parsers(sub: argparse._SubParsersAction[Any]) -> None:
         "--compare", default=None, metavar="STORE", help="then compare with this store"
     )
     relearn.set_defaults(func=cmd_relearn)
-
-    from services.recorder.compare import DEFAULT_LEARNERS
-
-    compare = sub.add_parser(
-        "compare", help="learners fitted on some recordings, judged on others (k-NN, tree too)"
-    )
-    compare.add_argument("files", nargs="+", metavar="FILE", help="the recordings to fit on")
-    compare.add_argument(
-        "--held-out", nargs="+", required=True, metavar="FILE", help="the recordings to judge on"
-    )
-    compare.add_argument(
-        "--effectors",
-        type=names,
-        default=None,
-        help="comma-separated (default: every effector described in the recordings)",
-    )
-    compare.add_argument(
-        "--learners",
-        type=learner_names,
-        default=list(DEFAULT_LEARNERS),
-        help="comma-separated: presets and knn1, knn5, tree (default: "
-        + ",".join(DEFAULT_LEARNERS)
-        + ")",
-    )
-    compare.set_defaults(func=cmd_compare)

@@ -17,9 +17,11 @@ presence column beside it. Fitting and asking are timed; a learner's size is its
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
+from contextlib import AbstractContextManager, nullcontext
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -58,9 +60,15 @@ Fitted = tuple[Callable[[dict[str, float]], float | None], int, float]
 """How to ask a fitted learner, its size, and the tolerance it is judged with."""
 
 
-def _alex(name: str, train: Tape) -> Fitted:
+def fit_alex(name: str, train: Tape) -> Alex:
+    """An ALEX learner of preset `name` taught the training ticks as the live one was."""
     alex = Alex(action_range=train.action_range, config=LEARNERS[name])
     train.replay(alex)  # the ticks and the signals' ranges, as the live learner had them
+    return alex
+
+
+def _alex(name: str, train: Tape) -> Fitted:
+    alex = fit_alex(name, train)
 
     def ask(observation: dict[str, float]) -> float | None:
         value = alex.propose(observation)
@@ -71,34 +79,53 @@ def _alex(name: str, train: Tape) -> Fitted:
     return ask, alex.n_agents, LEARNERS[name].action_tolerance * (hi - lo)
 
 
+class Baseline:
+    """A scikit-learn baseline fitted on the training recordings' tutor ticks at once:
+    `answer` is its action for an observation, `size` its training samples (k-NN) or
+    nodes (tree)."""
+
+    def __init__(self, name: str, train: Tape) -> None:
+        from sklearn.neighbors import KNeighborsRegressor
+        from sklearn.pipeline import make_pipeline
+        from sklearn.preprocessing import StandardScaler
+        from sklearn.tree import DecisionTreeRegressor
+
+        taught = _taught(train)
+        self.name, self.signals = name, sorted({s for obs, _, _ in taught for s in obs})
+        x = np.array([self._features(obs) for obs, _, _ in taught], dtype=float)
+        y = np.array([value for _, value, _ in taught], dtype=float)
+        self.model: Any
+        if name == "tree":
+            self.model = DecisionTreeRegressor(random_state=0).fit(x, y)
+            self.size = int(self.model.tree_.node_count)
+        else:
+            k = min(int(name.removeprefix("knn")), len(y))
+            self.model = make_pipeline(StandardScaler(), KNeighborsRegressor(n_neighbors=k))
+            self.model.fit(x, y)
+            self.size = len(y)
+
+    def _features(self, observation: Mapping[str, float]) -> list[float]:
+        present = [float(s in observation) for s in self.signals]
+        return [observation.get(s, 0.0) for s in self.signals] + present
+
+    def answer(self, observation: Mapping[str, float]) -> float:
+        return float(self.model.predict(np.array([self._features(observation)]))[0])
+
+
 def _baseline(name: str, train: Tape) -> Fitted:
-    from sklearn.neighbors import KNeighborsRegressor
-    from sklearn.pipeline import make_pipeline
-    from sklearn.preprocessing import StandardScaler
-    from sklearn.tree import DecisionTreeRegressor
-
-    taught = _taught(train)
-    signals = sorted({s for obs, _, _ in taught for s in obs})
-
-    def features(observation: dict[str, float]) -> list[float]:
-        present = [float(s in observation) for s in signals]
-        return [observation.get(s, 0.0) for s in signals] + present
-
-    x = np.array([features(obs) for obs, _, _ in taught], dtype=float)
-    y = np.array([value for _, value, _ in taught], dtype=float)
-    if name == "tree":
-        model = DecisionTreeRegressor(random_state=0).fit(x, y)
-        size = int(model.tree_.node_count)
-    else:
-        k = min(int(name.removeprefix("knn")), len(y))
-        model = make_pipeline(StandardScaler(), KNeighborsRegressor(n_neighbors=k)).fit(x, y)
-        size = len(y)
-
-    def ask(observation: dict[str, float]) -> float | None:
-        return float(model.predict(np.array([features(observation)]))[0])
-
+    model = Baseline(name, train)
     lo, hi = train.action_range
-    return ask, size, TOLERANCE * (hi - lo)
+    return model.answer, model.size, TOLERANCE * (hi - lo)
+
+
+def one_thread() -> AbstractContextManager[object]:
+    """Native thread pools at one thread: scikit-learn's k-NN asked one observation at a
+    time spends far longer starting threads than computing on a loaded machine."""
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:  # scikit-learn brings it; ALEX alone does not need it
+        return nullcontext()
+    return threadpool_limits(1)
 
 
 def score(name: str, effector: str, train: Tape, held_out: Tape, files: int) -> Score:
@@ -107,8 +134,9 @@ def score(name: str, effector: str, train: Tape, held_out: Tape, files: int) -> 
     ask, size, tolerance = fit(name, train)
     fit_s = time.process_time() - began
     agree, count = [0] * files, [0] * files
-    for observation, value, f in _taught(held_out):
-        answer = ask(observation)
+    with one_thread():
+        answers = [(ask(obs), value, f) for obs, value, f in _taught(held_out)]
+    for answer, value, f in answers:
         count[f] += 1
         agree[f] += answer is not None and abs(answer - value) <= tolerance
     return Score(
@@ -122,20 +150,36 @@ def score(name: str, effector: str, train: Tape, held_out: Tape, files: int) -> 
 
 
 def compare(
-    train: list[Path], held_out: list[Path], effectors: list[str], learners: list[str]
+    train: list[Path],
+    held_out: list[Path],
+    effectors: list[str],
+    learners: list[str],
+    tapes: dict[str, Tape] | None = None,
 ) -> list[Score]:
+    """Each learner fitted on `train` and judged on `held_out`, per effector. `tapes`
+    keeps the training recordings' tape of each effector (read when absent), for a
+    closed-loop run to fit on without reading the files again."""
+    tapes = {} if tapes is None else tapes
     out = []
     for effector in effectors:
-        fitted, judged = tape(train, effector), tape(held_out, effector)
+        if effector not in tapes:
+            tapes[effector] = tape(train, effector)
+        fitted, judged = tapes[effector], tape(held_out, effector)
         if not _taught(fitted):
             raise ValueError(f"the training recordings hold no demonstration of {effector}")
         out.extend(score(n, effector, fitted, judged, len(held_out)) for n in learners)
     return out
 
 
-def table(scores: list[Score], held_out: list[Path]) -> list[str]:
+def table(
+    scores: list[Score], held_out: list[Path], success: Mapping[str, str] | None = None
+) -> list[str]:
+    """The comparison as a Markdown table; `success` adds a column of each learner's
+    closed-loop stage-3 success (one for all its effectors, so on each of its rows)."""
     names = [p.name for p in held_out]
     head = ["learner", "effector", "size", "fit s", "agreement", *names]
+    if success is not None:
+        head.append("stage 3 success")
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for s in scores:
         cells = [
@@ -149,5 +193,7 @@ def table(scores: list[Score], held_out: list[Path]) -> list[str]:
                 for a, n in zip(s.agreement, s.tutor_ticks, strict=True)
             ),
         ]
+        if success is not None:
+            cells.append(success.get(s.learner, "-"))
         lines.append("| " + " | ".join(cells) + " |")
     return lines

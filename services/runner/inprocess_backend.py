@@ -222,8 +222,10 @@ class InProcessBackend:
                 first = alex.next_agent_id
                 value = acting.step(obs, tutor_action=given)
                 learned[name] = value
+                decision = alex.last_decision  # None: a policy acts and the learner is idle
                 if given is None and name in WHEELS and value is not None and not ended:
-                    episode.valid_flags.append(alex.last_decision.from_valid_agent)
+                    if decision is not None:
+                        episode.valid_flags.append(decision.from_valid_agent)
                 effector = self.effectors[name]
                 applied[name] = effector.apply(effector.safe_default if value is None else value)
                 if self.observers:

@@ -65,6 +65,8 @@ BAD = [
     (["compare", "a.mcap", "--held-out", "b.mcap", "--learners", "knn3"], "not 'knn3'"),
     (["compare", "a.mcap"], "the following arguments are required: --held-out"),
     (["compare", "nosuch.mcap", "--held-out", "b.mcap"], "nosuch.mcap: No such file"),
+    (["compare", "a.mcap", "--held-out", "b.mcap", "--trials", "x"], "--trials: a seed from 0"),
+    (["compare", "a.mcap", "--held-out", "b.mcap", "--trials", "1", "--offline"], "not allowed"),
 ]
 
 
