@@ -16,6 +16,10 @@ from typing import Any
 from alex_platform.arguments import refuse, seeds
 from services.recorder.commands import learner_names, names
 
+# closed_loop.TRIAL_SEEDS, the paper's first five trial seeds: named here so that building
+# the parser does not import the world (and PyBullet's banner on stderr)
+TRIAL_SEEDS = tuple(range(1000, 1005))
+
 
 def cmd_compare(args: argparse.Namespace) -> int:
     from services.recorder.mcap_file import RecordingError
@@ -79,7 +83,6 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
 def add_parser(sub: argparse._SubParsersAction[Any]) -> None:
     from services.recorder.compare import DEFAULT_LEARNERS
-    from services.runner.closed_loop import TRIAL_SEEDS
 
     default_seeds = f"{TRIAL_SEEDS[0]}-{TRIAL_SEEDS[-1]}"
     compare = sub.add_parser(

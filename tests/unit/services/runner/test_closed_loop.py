@@ -153,3 +153,10 @@ def test_a_closed_loop_needs_every_effector_demonstrated(tmp_path, capsys):
         _run(["compare", str(path), "--held-out", str(path), "--learners", "knn1", "--offline"])
         == 0
     )
+
+
+def test_the_default_trial_seeds_are_the_papers_first_five():
+    from services.runner import closed_loop as loop
+    from services.runner.compare_command import TRIAL_SEEDS
+
+    assert TRIAL_SEEDS == loop.TRIAL_SEEDS == PaperConfig().trial_seeds[:5]
