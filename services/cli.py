@@ -340,8 +340,11 @@ def main(argv: list[str] | None = None) -> None:
     # the tools log in as the user (an experiment runs a system of its own)
     if args.command not in ("up", "down", "pair", "experiment"):
         from services.launcher.pairing import local_login
+        from services.router.logins import REPLAY, USER
 
-        local_login(_compose_path(args).resolve().parent)
+        # a replay publishes as the services it recorded: the replay login may, user not
+        user = REPLAY if args.command == "replay" else USER
+        local_login(_compose_path(args).resolve().parent, user=user)
     # SIGTERM and SIGHUP end a command the way Ctrl-C does, so whatever it started is
     # stopped on the way out (a command that waits on stop_event() takes them over)
     for number in (signal.SIGTERM, signal.SIGHUP):

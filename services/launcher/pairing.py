@@ -23,11 +23,11 @@ def _truthy(value: str) -> bool:
     return value.strip().lower() in ("1", "true", "yes", "on", "y", "t")
 
 
-def local_login(root: Path, env: MutableMapping[str, str] | None = None) -> None:
-    """Let the `alex` tools log in as `user` to the locked system of `root` (its store
-    in `ALEX_SECRETS_DIR` or `.alex/secrets`), unless a login is given, the bus is
-    open (`ALEX_INSECURE`, or the run directory says `alex up` opened it). With no
-    store (yet) the session gives no login."""
+def local_login(root: Path, env: MutableMapping[str, str] | None = None, user: str = USER) -> None:
+    """Let the `alex` tools log in as `user` (`alex replay` as `replay`) to the locked
+    system of `root` (its store in `ALEX_SECRETS_DIR` or `.alex/secrets`), unless a
+    login is given, the bus is open (`ALEX_INSECURE`, or the run directory says `alex
+    up` opened it). With no store (yet) the session gives no login."""
     env = os.environ if env is None else env
     if env.get("ALEX_ZENOH_USER") or _truthy(env.get("ALEX_INSECURE", "")):
         return
@@ -39,7 +39,7 @@ def local_login(root: Path, env: MutableMapping[str, str] | None = None) -> None
     if bus.get("insecure"):
         return
     # read when the session opens: `alex demo` makes the store after this runs
-    env["ALEX_ZENOH_USER"] = USER
+    env["ALEX_ZENOH_USER"] = user
     env["ALEX_ZENOH_LOGINS"] = str(bus.get("logins") or store_path(secrets_dir(env, root)))
 
 

@@ -11,7 +11,9 @@ the devices paired later (`pair`). The router takes only these logins, and its A
 - the world: its ticks, truths, layout, raw readings and queryables;
 - the tutor: the tutor keys, its status and queryables;
 - the dashboard and `user` (the person: `alex teleop`, the zenoh CLI): the tutor
-  keys and the control queryables (`world/control`, `run/tutor`).
+  keys and the control queryables (`world/control`, `run/tutor`);
+- `replay` (`alex replay`): what a recording holds, the put keys and liveliness tokens
+  of the key-space table and the devices' `describe`; no control, no other queryable.
 
 Every login may subscribe to and read (liveliness, queries) the rest of the key
 space below the prefix; nothing else is allowed (`default_permission: deny`).
@@ -36,6 +38,7 @@ __all__ = ["secrets_dir"]
 
 STORE_NAME = "logins.json"
 USER = "user"  # the person's login: CLI tools, teleop, the zenoh CLI
+REPLAY = "replay"  # `alex replay`: publishes a recording as the services it holds
 CONTROL = ("world/control", "run/tutor")  # queryables that change what the system does
 # The shipped devices (kind by id) and the other services of compose.yaml; a unit test
 # keeps this in step with the device registry and compose.yaml.
@@ -49,7 +52,7 @@ DEVICES = {
     "sine": "sensor",
     "lamp": "effector",
 }
-SERVICES = ("world", "tutor", "dashboard", USER)
+SERVICES = ("world", "tutor", "dashboard", USER, REPLAY)
 NAME = re.compile(r"^[a-z][a-z0-9_-]{0,62}$")
 
 
@@ -228,9 +231,22 @@ def owned(login: Login) -> dict[str, tuple[str, ...]]:
             "queryable": ("run/tutor", "run/tutor/stats"),
             "token": ("tutor/*", "service/tutor"),
         }
+    if role == REPLAY:
+        return {
+            "put": _table("put"),
+            "queryable": ("device/*/describe",),
+            "token": _table("liveliness"),
+        }
     if role in ("dashboard", USER):  # the person may run a dashboard by hand too
         return {"put": ("tutor/**",), "control": CONTROL, "token": ("service/dashboard",)}
     raise LoginError(f"login {name!r} has an unknown role {role!r}")
+
+
+def _table(use: str) -> tuple[str, ...]:
+    """The key-space table's keys of one use (put, liveliness), each `{part}` a `*`."""
+    from schemas.keyspace import KEYSPACE
+
+    return tuple(sorted({re.sub(r"\{[a-z_]+\}", "*", k.pattern) for k in KEYSPACE if k.use == use}))
 
 
 def access_control(logins: Mapping[str, Login], prefix: str) -> dict[str, Any]:

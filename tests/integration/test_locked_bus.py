@@ -6,6 +6,7 @@ the router then takes; `ALEX_INSECURE=1` opens the bus and says so."""
 from __future__ import annotations
 
 import json
+import signal
 import stat
 import subprocess
 import sys
@@ -264,3 +265,96 @@ def test_one_setting_turns_tls_on_with_certificates_made_on_the_first_start(tmp_
         poll_until(lambda: "TLS on" in (tmp_path / "router.log").read_text(), 5)
     finally:
         stop(router.process)
+
+
+def _session_recording(path) -> None:
+    """A small recording as `alex record` writes one: a device, a learner, the tutor
+    and the world joining, the device's description, and ticks of every kind of put."""
+    from schemas.actions import Action, TutorAction
+    from schemas.devices import DeviceDescription, SignalSpec
+    from schemas.keyspace import encode
+    from schemas.signals import DeviceSample
+    from schemas.world import WorldTick
+    from services.recorder.mcap_file import LIVELINESS, LivelinessChange, RecordingWriter, stamp
+
+    writer = RecordingWriter(path, "alex", "alex/**", frames=False)
+    at = iter(range(1, 10**6))
+
+    def put(topic: str, data: bytes) -> None:
+        writer.write(stamp(topic, data, next(at) * 1_000_000))
+
+    for token in ("device/distance", "learner/left-wheel", "tutor/left-wheel", "service/world"):
+        put(
+            LIVELINESS, LivelinessChange(key=f"alex/{token}", alive=True).model_dump_json().encode()
+        )
+    spec = SignalSpec(name="range", min=0.0, max=2.0)
+    put(
+        "alex/device/distance/describe",
+        encode(DeviceDescription(id="distance", kind="sensor", signals=(spec,))),
+    )
+    for tick in range(20):
+        put(
+            "alex/world/tick",
+            encode(WorldTick(tick=tick, sim_time=tick / 20, episode=0, clock="lockstep")),
+        )
+        sample = DeviceSample(
+            device="distance", tick=tick, sim_time=tick / 20, seq=tick, values={"range": 1.0}
+        )
+        put("alex/signal/distance", encode(sample))
+        put("alex/tutor/left-wheel", encode(TutorAction(value=0.5, tick=tick)))
+        put("alex/action/left-wheel", encode(Action(value=0.5, origin="tutor", tick=tick)))
+    writer.close()
+
+
+def _replayed(env: dict[str, str], path, tmp_path, name: str, **login: str):
+    """`alex record` (as `user`) of `alex replay FILE` on the locked bus; the replay logs
+    in as `alex` chooses unless `login` says otherwise."""
+    from tests.integration.conftest import spawn
+    from tests.integration.test_recorder_live import wait_recording
+
+    out, log = tmp_path / f"{name}.mcap", tmp_path / f"{name}.log"
+    logins = ("ALEX_ZENOH_USER", "ALEX_ZENOH_PASSWORD", "ALEX_ZENOH_LOGINS")
+    quiet = {k: v for k, v in env.items() if k not in logins}  # the tools choose
+    recorder = spawn(["-m", "services.cli", "record", "--out", str(out)], quiet, log)
+    try:
+        wait_recording(log, recorder)
+        replay = subprocess.run(
+            [sys.executable, "-m", "services.cli", "replay", str(path), "--speed", "max"],
+            cwd=ROOT,
+            env={**quiet, **login},
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
+        time.sleep(1.0)
+    finally:
+        assert stop(recorder, signal.SIGTERM, timeout=20) == 0
+    return replay, out
+
+
+def test_replay_publishes_a_recording_on_the_locked_bus_as_its_own_login(locked, tmp_path):
+    from tests.integration.test_recorder_live import by_topic, joined
+
+    router, secrets, _, env = locked
+    env = {**env, "ALEX_RUN_DIR": str(tmp_path / "run")}
+    original = tmp_path / "session.mcap"
+    _session_recording(original)
+    replay, again = _replayed(env, original, tmp_path, "again")
+    assert replay.returncode == 0, replay.stderr
+    assert "0 skipped" in replay.stdout
+    assert by_topic(again) == by_topic(original)  # every put and the description delivered
+    assert joined(original) <= joined(again)  # and every token
+    # as `user`, the same replay is dropped by the router: the login is what lets it in
+    store = str(secrets / "logins.json")
+    replay, dropped = _replayed(
+        env, original, tmp_path, "as-user", ALEX_ZENOH_USER="user", ALEX_ZENOH_LOGINS=store
+    )
+    assert replay.returncode == 0, replay.stderr
+    assert set(by_topic(dropped)) == {"alex/tutor/left-wheel"}  # the person's own keys only
+    # and the replay login may not use the world's control
+    with _as(router, secrets, "world") as world, _as(router, secrets, "replay") as player:
+        handle = world.declare_queryable("alex/world/control", lambda _k, _p: b"{}")
+        with _as(router, secrets, "dashboard") as dashboard:
+            poll_until(lambda: dashboard.get("alex/world/control", b"{}", timeout=1), 10)
+        assert player.get("alex/world/control", b'{"command": "reset"}', timeout=1) == []
+        handle.close()

@@ -78,3 +78,16 @@ def test_the_acl_denies_by_default_and_gives_each_login_only_its_own_writes(tmp_
     for policy in acl["policies"][1:]:
         (subject,) = policy["subjects"]
         assert all(r.startswith(f"{subject} ") for r in policy["rules"])
+
+
+def test_the_replay_login_writes_what_a_recording_holds_and_nothing_to_control():
+    from services.recorder.record import subscriptions
+
+    own = store.owned(store.Login("replay", "x", "replay"))
+    assert "replay" in store.roster()
+    recorded = {k.removeprefix("alex/") for k in subscriptions("alex", "alex/**", frames=False)}
+    assert recorded <= set(own["put"])  # every put a recording holds by default
+    assert "world/raw/camera" in own["put"]  # and its frames, when recorded
+    assert own["queryable"] == ("device/*/describe",)
+    assert set(own["token"]) == {"device/*", "learner/*", "tutor/*", "service/*"}
+    assert "control" not in own
