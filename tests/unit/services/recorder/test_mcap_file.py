@@ -146,3 +146,52 @@ def test_info_lists_every_channel_with_its_count(tmp_path):
     lines = info_lines(path)
     assert any("alex/signal/distance" in line and " 5 msgs" in line for line in lines)
     assert "messages:  6" in lines
+
+
+def test_the_file_holds_together_as_mcap_doctor_checks_it(tmp_path):
+    """What `mcap doctor` checks of a file, read record by record with CRCs validated:
+    schemas before their channels, channels before their messages, each chunk's time
+    range around its messages, a chunk index per chunk, and statistics that agree."""
+    from mcap.records import Channel, Chunk, ChunkIndex, Message, Schema, Statistics
+    from mcap.stream_reader import StreamReader, breakup_chunk
+
+    path = tmp_path / "r.mcap"
+    write(path, 3000, flush_every=700)  # several chunks, one of them flushed early
+    schemas, channels, counts, chunks, indexes = set(), {}, {}, [], 0
+    statistics = None
+    times = []
+
+    def take(record, chunk=None) -> None:
+        nonlocal statistics, indexes
+        if isinstance(record, Schema):
+            schemas.add(record.id)
+        elif isinstance(record, Channel):
+            assert record.schema_id in schemas, record.topic
+            channels[record.id] = record.topic
+        elif isinstance(record, Message):
+            assert record.channel_id in channels
+            if chunk is not None:
+                assert chunk.message_start_time <= record.log_time <= chunk.message_end_time
+            counts[record.channel_id] = counts.get(record.channel_id, 0) + 1
+            times.append(record.log_time)
+        elif isinstance(record, Chunk):
+            chunks.append(record)
+            for inner in breakup_chunk(record, validate_crc=True):
+                take(inner, record)
+        elif isinstance(record, ChunkIndex):
+            indexes += 1
+        elif isinstance(record, Statistics):
+            statistics = record
+
+    with open(path, "rb") as stream:
+        for record in StreamReader(stream, emit_chunks=True, validate_crcs=True).records:
+            take(record)
+    assert len(chunks) > 3 and indexes == len(chunks)
+    assert times == sorted(times)  # log times in order, file-wide
+    assert statistics is not None
+    assert statistics.message_count == sum(counts.values()) == 3001
+    assert statistics.chunk_count == len(chunks)
+    assert statistics.channel_count == len(channels)
+    assert statistics.schema_count == len(schemas)
+    assert dict(statistics.channel_message_counts) == counts
+    assert (statistics.message_start_time, statistics.message_end_time) == (times[0], times[-1])
