@@ -7,7 +7,8 @@ bus run, tick for tick, in a fraction of its time. Usage:
     .venv/bin/python -m benchmarks.paper_inprocess [--demos 4] [--corrections 4,8,12,4]
         [--trial-seeds 1000-1009] [--extra-seeds 2000-2009] [--stage-trials none]
         [--demo-offset 0] [--stages 4] [--learner separating] [--alex-set FIELD=VALUE]
-        [--baseline knn:K] [--beam 0:1] [--obstacles yellow] [--json out.json] [--quiet]
+        [--baseline knn:K] [--beam 0:1] [--obstacles yellow] [--plug sine@2]
+        [--json out.json] [--quiet]
 
 `--extra-seeds` runs more silent trials in stages 2 and 3, after the trial seeds;
 `--stage-trials` gives stages 1a and 1b other trial seeds ('none': no trials there).
@@ -16,7 +17,8 @@ No learning happens in a silent trial, so neither changes what a later stage lea
 replicate on the same trial seeds (benchmarks/paper_replicates.py). `--baseline knn:K`
 applies, whenever the tutor is silent, the majority action of the K nearest
 demonstrations instead of ALEX's proposal (benchmarks/knn_baseline.py; ALEX still learns,
-so agents and ambiguities are its own). `--json` writes the run's results as
+so agents and ambiguities are its own). `--plug sine@2` hot-plugs the toy `sine` sensor
+at stage 2's start, a signal that says nothing of the task. `--json` writes the run's results as
 `alex experiment paper` writes results.json. Deterministic: the same arguments give the
 same numbers. `main(argv, observers=[f])` calls each `f` with every tick's `TickRecord`
 (benchmarks/trace_trial.py, benchmarks/shadow_knn.py).
@@ -143,9 +145,36 @@ def parser() -> argparse.ArgumentParser:
         help="the obstacles' colour: yellow, which the camera reports, or grey, "
         f"which it does not see (default {base.obstacles})",
     )
+    ap.add_argument(
+        "--plug",
+        type=parse_plug,
+        action="append",
+        default=[],
+        metavar="DEVICE@STAGE",
+        help="hot-plug a self-timed sensor at a stage's start, e.g. sine@2 (a useless "
+        "signal: benchmarks/useless_sensor.py); repeatable",
+    )
     ap.add_argument("--json", default="", help="write the results here (results.json's form)")
     ap.add_argument("--quiet", action="store_true", help="no line per episode")
     return ap
+
+
+def parse_plug(text: str) -> tuple[int, str]:
+    """`DEVICE@STAGE` (a stage name, 1a to 3) as (stage index, device id)."""
+    device, sep, stage = text.partition("@")
+    names = [name for name, _ in STAGES]
+    if not sep or not device or stage not in names:
+        raise argparse.ArgumentTypeError(
+            f"DEVICE@STAGE with a stage among {', '.join(names)}, not {text!r}"
+        )
+    return names.index(stage), device
+
+
+def plugged(pairs: list[tuple[int, str]]) -> dict[int, list[str]]:
+    out: dict[int, list[str]] = {}
+    for index, device in pairs:
+        out.setdefault(index, []).append(device)
+    return out
 
 
 def config(args: argparse.Namespace, ap: argparse.ArgumentParser) -> PaperConfig:
@@ -205,7 +234,15 @@ def main(argv: Sequence[str] | None = None, observers: Sequence[Observer] = ()) 
     ap = parser()
     args = ap.parse_args(argv)
     cfg = config(args, ap)
-    backend = InProcessBackend(cfg, observers=observers, policy=knn_policy(args.baseline, ap))
+    try:
+        backend = InProcessBackend(
+            cfg,
+            observers=observers,
+            policy=knn_policy(args.baseline, ap),
+            plugged=plugged(args.plug),
+        )
+    except (KeyError, ValueError) as err:
+        ap.error(f"--plug: {err.args[0] if err.args else err}")
     print(
         f"demos {cfg.demos} corrections {list(cfg.corrections_per_stage)} demo offset "
         f"{cfg.demo_offset} learner {args.learner} "

@@ -25,7 +25,13 @@ class SineSensor(Sensor):
         self._start = time.monotonic()
 
     def read(self, raw: object) -> dict[str, float]:
-        phase = ((time.monotonic() - self._start) * 0.2) % 1.0
+        """Self-timed on a bus (`raw` None: the wall clock since start); a run with a clock
+        of its own passes its seconds since start (the in-process engine: its ticks)."""
+        if isinstance(raw, int | float):
+            elapsed = float(raw)
+        else:
+            elapsed = time.monotonic() - self._start
+        phase = (elapsed * 0.2) % 1.0
         return {"value": math.sin(2 * math.pi * phase), "phase": phase}
 
 

@@ -169,6 +169,7 @@ def learner_report(inspection: Inspection) -> LearnerReport:
         inconsistent_rate=round(amb.inconsistent_rate, 4),
         most_relevant=[(k, round(v, 4)) for k, v in ranked[:3]],
         least_relevant=[(k, round(v, 4)) for k, v in ranked[-3:]],
+        relevance={k: round(v, 4) for k, v in ranked},
         late_ticks=stats.late_signal_ticks + stats.late_tutor_ticks,
     )
 

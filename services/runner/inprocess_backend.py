@@ -24,7 +24,7 @@ tick's `TickRecord` (benchmarks/trace_trial.py, benchmarks/shadow_knn.py).
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 from alex_agent.learner import Alex
@@ -90,7 +90,9 @@ Observer = Callable[[TickRecord], None]
 class InProcessBackend:
     """The engine's back end in one process. `policy(effector, alex)` may wrap a learner
     in what acts instead of it (a baseline, benchmarks/knn_baseline.py): it still learns,
-    and it is what `inspect` reports."""
+    and it is what `inspect` reports. `plugged` hot-plugs more self-timed catalogue sensors
+    at the start of a stage (stage index -> device ids; the toy `sine`: a signal that says
+    nothing of the task), read each tick at the run's own clock (ticks / control rate)."""
 
     def __init__(
         self,
@@ -98,6 +100,7 @@ class InProcessBackend:
         observers: Sequence[Observer] = (),
         policy: Callable[[str, Alex], object] | None = None,
         world: World | None = None,
+        plugged: Mapping[int, Sequence[str]] | None = None,
     ) -> None:
         if observers and policy is not None:
             raise ValueError("observers trace ALEX's decisions: not with a baseline policy")
@@ -116,6 +119,13 @@ class InProcessBackend:
             "camera": camera,
             **{e: registry.create(e) for e in EFFECTORS},
         }
+        self._plugged = {i: tuple(ids) for i, ids in (plugged or {}).items()}
+        for ids in self._plugged.values():
+            for name in ids:
+                sensor = registry.create(name)
+                if not isinstance(sensor, Sensor) or sensor.source is not None:
+                    raise ValueError(f"{name!r} is not a self-timed sensor; only those plug in")
+                self._catalogue[name] = sensor
         self.sensors: dict[str, Sensor] = {}
         self.effectors: dict[str, Effector] = {}
         self.alex: dict[str, Alex] = {}  # the learners, by effector
@@ -135,7 +145,7 @@ class InProcessBackend:
             alex.declare_signal(f"{sensor.id}/{spec.name}", spec.min, spec.max)
 
     def start_stage(self, index: int) -> None:
-        for name in SENSORS_BY_STAGE[index]:
+        for name in (*SENSORS_BY_STAGE[index], *self._plugged.get(index, ())):
             sensor = self._catalogue[name]
             self.sensors[name] = sensor
             for alex in self.alex.values():
@@ -176,6 +186,8 @@ class InProcessBackend:
                     ),
                     frame,
                 )
+            elif sensor.source is None:  # self-timed: at the run's clock
+                raw = tick / self.cfg.control_hz
             else:
                 raw = readings_message(state, tick)
             for signal, value in sensor.read(raw).items():

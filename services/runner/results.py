@@ -78,6 +78,9 @@ class LearnerReport(_Model):
     inconsistent_rate: float
     most_relevant: list[tuple[str, float]]
     least_relevant: list[tuple[str, float]]
+    relevance: dict[str, float] = Field(
+        default_factory=dict, description="every signal's relevance, most relevant first"
+    )
     late_ticks: int = Field(
         0,
         description="ticks this learner has acted on at a deadline "
