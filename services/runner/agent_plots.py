@@ -25,6 +25,9 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 
 
+MIN_DRAWN = 0.006  # of a span: the narrowest valid range drawn
+
+
 def _snapshot(source):
     """The snapshot of ``source``: itself when it is one, else ``source.snapshot()``."""
     return source.snapshot() if callable(getattr(source, "snapshot", None)) else source
@@ -71,7 +74,9 @@ def plot_agent_bounds(source, path, agent_ids=None, signals=None, max_agents: in
                 continue
             elo, ehi = b.lo - (b.step_lo or 0.0), b.hi + (b.step_hi or 0.0)
             ax.barh(y, norm(ehi) - norm(elo), left=norm(elo), color="#9bd49b", height=0.8)
-            ax.barh(y, norm(b.hi) - norm(b.lo), left=norm(b.lo), color="#f2d94e", height=0.5)
+            # a box reduced to a point still shows, as a line
+            valid = max(norm(b.hi) - norm(b.lo), MIN_DRAWN)
+            ax.barh(y, valid, left=norm(b.lo), color="#f2d94e", height=0.5)
         ax.set_yticks(range(len(sigs)), [s.id for s in sigs], fontsize=7)
         ax.set_xlim(-0.25, 1.25)
         ax.set_title(
