@@ -326,22 +326,14 @@ services:
   #   docker compose run --rm cli subscribe -k 'alex/**' --decoder json
   #   docker compose run --rm cli liveliness get -k 'alex/**'
   # It logs in as `user` with the config file the router writes next to the logins
-  # (none on an open bus). (The local launcher ignores `entrypoint`; use the host's
-  # `zenoh` there, README.)
+  # (none on an open bus), deciding ALEX_INSECURE and ALEX_TLS by the rule every service
+  # reads them (alex_platform/zenoh_cli.py: ALEX_INSECURE=0 is a locked bus). (The
+  # local launcher ignores `entrypoint`; use the host's `zenoh` there, README.)
   cli:
     <<: *service
     profiles: ["tools"]
     restart: "no"
-    entrypoint:
-      - sh
-      - -c
-      - >-
-        c=$$ALEX_ZENOH_CONNECT;
-        if [ -n "$$ALEX_TLS" ]; then c=tls/$${c#tcp/};
-        set -- --cfg 'transport/link/tls/root_ca_certificate:".alex/secrets/tls/ca.pem"' "$$@"; fi;
-        if [ -z "$$ALEX_INSECURE" ]; then set -- --config .alex/secrets/user.json5 "$$@"; fi;
-        exec zenoh --mode client --connect "$$c" --cfg scouting/multicast/enabled:false "$$@"
-      - zenoh
+    entrypoint: ["python", "-m", "alex_platform.zenoh_cli"]
     command: ["liveliness", "get", "-k", "${ALEX_PREFIX:-alex}/**"]
     environment:
       <<: *env
