@@ -27,7 +27,7 @@ SET ?= validation
 .NOTPARALLEL:  # one install at a time into .venv, even under make -j
 
 .DEFAULT_GOAL := help
-.PHONY: help demo validate test test-unit test-integration bench faults fuzz lint format schemas clean
+.PHONY: help demo validate test test-unit test-integration bench faults link-cut fuzz lint format schemas clean
 
 help:  ## this list
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | sed -E 's/:.*## /\t/' | expand -t 18
@@ -65,6 +65,9 @@ bench: $(STAMP)  ## the learner's and the bus's benchmarks
 
 faults: $(STAMP)  ## kill, freeze, restart every service of a running system: the fault table
 	$(PY) -m benchmarks.fault_matrix --out results/faults.json
+
+link-cut: $(STAMP)  ## two hosts in network namespaces, their link cut for 10 s (root)
+	$(PY) -m benchmarks.link_cut --runs 3 --out results/link_cut.json
 
 fuzz: $(STAMP)  ## 10,000 bad payloads on every key and queryable, and the dashboard's API
 	$(PY) -m benchmarks.fuzz_keys --per-key 10000 --out results/fuzz.json
