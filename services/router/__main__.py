@@ -11,7 +11,8 @@ changes (`alex pair`) it opens again with the new logins, and its clients reconn
 `ALEX_ROUTER_CREDENTIALS` (`user:password`, comma-separated) gives it its logins by
 hand instead of the store, with no access control but what `ALEX_ZENOH_CONFIG` holds.
 Zenoh reads the logins from a file: the router writes it, readable by its own user
-only, and removes it once the session is open.
+only, and removes it once the session is open. A session refused for its login is
+logged, one line each, with the peer's address (`services/router/refusals.py`).
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ from alex_platform.heartbeat import for_service
 from alex_platform.lifecycle import setup_logging, stop_event
 from alex_platform.settings import BusSettings, comma_list, zenoh_config
 from services.router import logins as store
+from services.router import refusals as refused
 from services.router import tls
 
 
@@ -146,6 +148,7 @@ def _say_how(log: logging.Logger, how: Plan, bus: BusSettings) -> None:
 
 
 def main() -> None:
+    refused.watch(logging.getLogger("router"))  # before the first Zenoh session
     log = setup_logging("router")
     settings = RouterSettings()
     bus = BusSettings()

@@ -264,3 +264,24 @@ def test_one_setting_turns_tls_on_with_certificates_made_on_the_first_start(tmp_
         poll_until(lambda: "TLS on" in (tmp_path / "router.log").read_text(), 5)
     finally:
         stop(router.process)
+
+
+def test_each_refused_session_is_a_line_in_the_routers_log(locked):
+    router, secrets, log, _ = locked
+
+    def refusals() -> list[str]:
+        return [x for x in log.read_text().splitlines() if "refused a session from" in x]
+
+    cases = ((None, None, "no login"), ("mallory", "guess", "a login it does not know"))
+    for user, password, reason in (*cases, ("left-wheel", "guess", "a wrong password")):
+        before = len(refusals())
+        with pytest.raises(BusUnreachable):  # (a session tries more than once)
+            login_session(router, user, password)
+        new = poll_until(lambda b=before: refusals()[b:], 5)
+        assert all(x.endswith("so far)") and f": {reason} (" in x for x in new), new
+        assert all("WARNING router: refused a session from 127.0.0.1:" in x for x in new), new
+    before = len(refusals())
+    with _as(router, secrets, "user"):  # a good login is not one of them
+        time.sleep(0.3)
+    assert len(refusals()) == before
+    assert "guess" not in log.read_text()  # no password in the log

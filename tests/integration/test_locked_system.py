@@ -1,7 +1,7 @@
 """`alex up` locked by default, as a user runs it: the launcher makes the logins before
 the router starts, every service logs in as itself, the `alex` tools log in as the
 user on their own, a session without a login is refused, and a device that was never
-paired says in one line why it is refused."""
+paired says in one line why it is refused, and the router's log names the refusal."""
 
 from __future__ import annotations
 
@@ -17,6 +17,7 @@ from tests.integration.conftest import (
     Router,
     local_system_env,
     login_session,
+    poll_until,
     spawn,
 )
 
@@ -58,6 +59,9 @@ def test_alex_up_is_locked_and_the_tools_log_in_as_the_user(tmp_path):
         said = (tmp_path / "ghost.log").read_text()
         assert "no password for 'ghost'" in said and "not paired" in said, said
         assert "Traceback" not in said
+        router_log = run_dir / "router.log"  # the refusal seen from the router's side too
+        poll_until(lambda: ": no login (" in router_log.read_text(), 5)
+        assert "refused a session from 127.0.0.1:" in router_log.read_text()
     finally:
         down = _alex(env, "down")
         assert down.returncode == 0, down.stderr
