@@ -262,6 +262,7 @@ def test_one_setting_turns_tls_on_with_certificates_made_on_the_first_start(tmp_
         with pytest.raises(BusUnreachable, match="without credentials"):
             session(user=None)  # TLS does not replace the login
         poll_until(lambda: "TLS on" in (tmp_path / "router.log").read_text(), 5)
+        poll_until(lambda: ": no login (" in (tmp_path / "router.log").read_text(), 5)
     finally:
         stop(router.process)
 
