@@ -125,7 +125,8 @@ def one_thread() -> AbstractContextManager[object]:
         from threadpoolctl import threadpool_limits
     except ImportError:  # scikit-learn brings it; ALEX alone does not need it
         return nullcontext()
-    return threadpool_limits(1)
+    limits: AbstractContextManager[object] = threadpool_limits(1)
+    return limits
 
 
 def score(name: str, effector: str, train: Tape, held_out: Tape, files: int) -> Score:
@@ -160,7 +161,7 @@ def compare(
     keeps the training recordings' tape of each effector (read when absent), for a
     closed-loop run to fit on without reading the files again."""
     tapes = {} if tapes is None else tapes
-    out = []
+    out: list[Score] = []
     for effector in effectors:
         if effector not in tapes:
             tapes[effector] = tape(train, effector)

@@ -35,7 +35,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from services.runner.closed_loop import closed_loop, fit
     from services.runner.schedule import EFFECTORS
 
-    tapes: dict = {}
+    tapes: dict[str, Any] = {}
     try:
         effectors = args.effectors or effectors_described(train)
         scores = compare(train, held_out, effectors, args.learners, tapes)
