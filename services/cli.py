@@ -174,6 +174,9 @@ def build_parser() -> argparse.ArgumentParser:
     from services.recorder import commands as recorder_commands
 
     recorder_commands.add_parsers(sub)  # record, replay, relearn
+    from services.runner import compare_command
+
+    compare_command.add_parser(sub)  # compare: offline and closed-loop
 
     health = sub.add_parser("health", help="exit 0 when a service is alive on the bus")
     health.add_argument(
@@ -337,8 +340,11 @@ def main(argv: list[str] | None = None) -> None:
     # the tools log in as the user (an experiment runs a system of its own)
     if args.command not in ("up", "down", "pair", "experiment"):
         from services.launcher.pairing import local_login
+        from services.router.logins import REPLAY, USER
 
-        local_login(_compose_path(args).resolve().parent)
+        # a replay publishes as the services it recorded: the replay login may, user not
+        user = REPLAY if args.command == "replay" else USER
+        local_login(_compose_path(args).resolve().parent, user=user)
     # SIGTERM and SIGHUP end a command the way Ctrl-C does, so whatever it started is
     # stopped on the way out (a command that waits on stop_event() takes them over)
     for number in (signal.SIGTERM, signal.SIGHUP):

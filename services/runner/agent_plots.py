@@ -24,7 +24,6 @@ from matplotlib.colors import Normalize
 from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 
-
 MIN_DRAWN = 0.006  # of a span: the narrowest valid range drawn
 
 
