@@ -140,8 +140,8 @@ class Rig:
             out[d] = s.query(f"device/{d}/stats").rejected
         out["world"] = s.query("world/stats").rejected
         out["tutor"] = s.query("run/tutor/stats").rejected
-        state = self.dashboard_state()
-        out["dashboard"], out["dashboard-http"] = state["rejected"], state["bad_requests"]
+        dashboard = s.query("run/dashboard/stats")
+        out["dashboard"], out["dashboard-http"] = dashboard.rejected, dashboard.bad_requests
         return out
 
     def callback_errors(self) -> dict[str, int]:
@@ -150,14 +150,8 @@ class Rig:
         out.update({d: s.query(f"device/{d}/stats").callback_errors for d in DEVICES})
         out["world"] = s.query("world/stats").callback_errors
         out["tutor"] = s.query("run/tutor/stats").callback_errors
+        out["dashboard"] = s.query("run/dashboard/stats").callback_errors
         return out
-
-    def dashboard_state(self) -> dict:
-        import urllib.request
-
-        url = f"http://127.0.0.1:{self.http_port}/api/state"
-        with urllib.request.urlopen(url, timeout=5) as reply:
-            return json.loads(reply.read())
 
     def learners(self) -> dict[str, tuple]:
         """Each learner's counters and its every context agent (what its store holds)."""
@@ -316,6 +310,7 @@ def all_targets(rig: Rig, ctx: targets.Context) -> list[targets.Target]:
         "world/layout",
         "world/stats",
         "run/tutor/stats",
+        "run/dashboard/stats",
         *(f"device/{d}/{q}" for d in DEVICES for q in ("describe", "stats")),
         *(
             f"learner/{e}/{q}"

@@ -18,7 +18,7 @@ from schemas.actions import Action, TutorAction
 from schemas.base import MessageError, WireModel
 from schemas.devices import DeviceDescription, DeviceStats
 from schemas.learner import AmbiguitiesReply, ContextsReply, LearnerStats, RelevanceReply
-from schemas.run import TutorControl, TutorStats, TutorStatus
+from schemas.run import DashboardStats, TutorControl, TutorStats, TutorStatus
 from schemas.signals import DeviceSample
 from schemas.world import (
     PhysicsCommand,
@@ -174,6 +174,13 @@ KEYSPACE: tuple[KeySpec, ...] = (
         "queryable",
         "tutor",
         "rejected payloads and requests, stale learner actions seen",
+    ),
+    KeySpec(
+        "run/dashboard/stats",
+        DashboardStats,
+        "queryable",
+        "dashboard",
+        "rejected payloads, learner replies and HTTP requests, layout queries",
     ),
     KeySpec(
         "world/stats",

@@ -51,3 +51,17 @@ class TutorStats(WireModel):
     stale_action_ticks: Tick = 0
     callback_errors: Tick = 0
     layout_queries: Tick = 0
+
+
+class DashboardStats(WireModel):
+    """Reply of `alex/run/dashboard/stats`: the dashboard's counters. `rejected` counts
+    the bus payloads and learner replies it refused, `bad_requests` the HTTP requests
+    it refused, `callback_errors` the bus callbacks that raised, `layout_queries` how
+    often it asked the world for the layout (joined mid-episode, or truths of an episode
+    whose layout never came)."""
+
+    schema_name = "alex.dashboard_stats"
+    rejected: Tick = 0
+    bad_requests: Tick = 0
+    callback_errors: Tick = 0
+    layout_queries: Tick = 0

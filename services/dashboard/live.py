@@ -3,8 +3,10 @@
 Every payload goes through the key space's models (`subscribe_typed`): a malformed one
 is counted in `rejections` and logged, and never reaches the page. A device that
 leaves has its signals marked gone for DEPARTED_S, then taken off the page; a new
-episode (its layout) clears the trail. Each signal keeps HISTORY_S of values (one every
-HISTORY_STEP_S) for the page's longer history, asked for on demand.
+episode (its layout) clears the trail; a layout that never came (the view joined
+mid-episode, or it was put while the router was away) is asked of the world. Each
+signal keeps HISTORY_S of values (one every HISTORY_STEP_S) for the page's longer
+history, asked for on demand.
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ FRAME_FRESH_S = 2.0  # nor a camera frame (the world puts one per tick while a c
 DEPARTED_S = 10.0  # a departed device's signals are shown greyed this long, then dropped
 HISTORY_S = 300.0  # seconds of each signal's values kept for the page's longer history ...
 HISTORY_STEP_S = 0.2  # ... at most one value per this many seconds
+LAYOUT_ASK_S = 2.0  # a missing layout is asked for at most this often
 
 
 def _age(now: float, at: float | None) -> float | None:
@@ -61,6 +64,7 @@ class LiveView:
         self._devices: set[str] = set()
         self._learners: set[str] = set()
         self._asked = -1e9  # when the layout was last queried
+        self.layout_queries = 0  # how often it was
         self._frame: tuple[int, np.ndarray, float] | None = None  # tick, RGB, when heard
         self._png: tuple[tuple, bytes] | None = None  # (the frame, its PNG), made on demand
         p = prefix
@@ -140,11 +144,12 @@ class LiveView:
             self._when["truth"] = self.clock()
             self._trail.append((round(truth.x, 3), round(truth.y, 3)))
 
-    def _on_layout(self, _key: str, layout, only_if_none: bool = False) -> None:
-        """The arena of a new episode. `only_if_none`: a query's reply, which a layout put
-        meanwhile (a newer episode) has overtaken if one has arrived."""
+    def _on_layout(self, _key: str, layout, asked: bool = False) -> None:
+        """The arena of a new episode. `asked`: a query's reply, taken only while the view
+        has no layout or one of another episode than the truths' (a layout put meanwhile
+        may have overtaken it)."""
         with self._lock:
-            if only_if_none and self._layout is not None:
+            if asked and not self._layout_missing():
                 return
             new = self._layout is None or (layout.seed, layout.episode) != (
                 self._layout["seed"],
@@ -153,6 +158,18 @@ class LiveView:
             self._layout = layout.model_dump()
             if new:
                 self._trail.clear()
+
+    def _layout_missing(self) -> bool:
+        """No layout, or truths of an episode whose layout never came (put while the
+        router was away, say). The caller holds the lock."""
+        if self._layout is None:
+            return True
+        if self._truth is None:
+            return False
+        return (self._truth["seed"], self._truth["episode"]) != (
+            self._layout["seed"],
+            self._layout["episode"],
+        )
 
     def _on_frame(self, message) -> None:
         """The world's camera frame (put only while a camera device is alive)."""
@@ -219,7 +236,7 @@ class LiveView:
             log.info("no layout yet: %s", err)
             return False
         if replies:
-            self._on_layout("", replies[0], only_if_none=True)
+            self._on_layout("", replies[0], asked=True)
         return bool(replies)
 
     def last_action(self, effector: str) -> dict:
@@ -233,9 +250,12 @@ class LiveView:
         that left within DEPARTED_S and how long ago (their signals are still listed);
         `camera`, the tick of a fresh frame or None (the page asks for none then)."""
         now = self.clock()
-        if self._layout is None and now - self._asked > 2.0:
+        with self._lock:
+            missing = self._layout_missing()
+        if missing and now - self._asked > LAYOUT_ASK_S:
             self._asked = now
-            self.fetch_layout(0.5)  # joined mid-episode: the layout was put before we came
+            self.layout_queries += 1
+            self.fetch_layout(0.5)  # joined mid-episode, or its layout was lost on the way
         with self._lock:
             for device in [d for d, at in self._departed.items() if now - at > DEPARTED_S]:
                 del self._departed[device]

@@ -20,6 +20,7 @@
 
 A bad request (not JSON, an unknown command or field, over MAX_BODY bytes) is answered
 400 or 413 with {"error": ...}, counted in `bad_requests` and logged; nothing is sent.
+The counts are on the bus too: `alex/run/dashboard/stats` (DashboardStats).
 Commands are accepted only as JSON from this server's own origin (415, 403), and only
 requests addressed to a name the server answers to (403): another site open in the
 same browser cannot drive the rover.
@@ -41,8 +42,8 @@ from pydantic import ValidationError
 from alex_platform.bus import QueryRejected
 from alex_platform.messaging import Rejections, query_typed
 from schemas.base import MessageError
-from schemas.keyspace import key
-from schemas.run import TutorControl
+from schemas.keyspace import encode, key
+from schemas.run import DashboardStats, TutorControl
 from services.dashboard.hand_tutor import HOLD_S, REPEAT_S, HandTutor, UnknownCommand
 from services.dashboard.learners import LearnerPanel
 from services.dashboard.live import HISTORY_S, LiveView
@@ -72,6 +73,19 @@ class Dashboard:
         self.learners = LearnerPanel(self.queries, self.live.live_learners)
         self.rejections = Rejections(log)
         self.closing = threading.Event()
+        self._stats = bus.declare_queryable(
+            key("run/dashboard/stats", prefix), lambda _k, _p: encode(self.stats())
+        )
+
+    def stats(self) -> DashboardStats:
+        """What `alex/run/dashboard/stats` answers: what was refused, on the bus and over
+        HTTP, and how often the layout was asked for."""
+        return DashboardStats(
+            rejected=self.live.rejections.count.value,
+            bad_requests=self.rejections.count.value,
+            callback_errors=self.bus.callback_errors,
+            layout_queries=self.live.layout_queries,
+        )
 
     def state(self) -> dict:
         return {
@@ -178,6 +192,7 @@ class Dashboard:
 
     def close(self) -> None:
         self.closing.set()
+        self._stats.close()
         self.learners.close()
         self.hand.close()
         self.live.close()

@@ -11,7 +11,8 @@ the devices paired later (`pair`). The router takes only these logins, and its A
 - the world: its ticks, truths, layout, raw readings and queryables;
 - the tutor: the tutor keys, its status and queryables;
 - the dashboard and `user` (the person: `alex teleop`, the zenoh CLI): the tutor
-  keys and the control queryables (`world/control`, `run/tutor`);
+  keys, the control queryables (`world/control`, `run/tutor`) and the dashboard's
+  `run/dashboard/stats`;
 - `replay` (`alex replay`): what a recording holds, the put keys and liveliness tokens
   of the key-space table and the devices' `describe`; no control, no other queryable.
 
@@ -198,7 +199,14 @@ EVERY = (
     "declare_liveliness_subscriber",
     "liveliness_query",
 )
-READ_QUERIES = ("device/**", "learner/**", "world/layout", "world/stats", "run/tutor/stats")
+READ_QUERIES = (
+    "device/**",
+    "learner/**",
+    "world/layout",
+    "world/stats",
+    "run/tutor/stats",
+    "run/dashboard/stats",
+)
 
 
 def owned(login: Login) -> dict[str, tuple[str, ...]]:
@@ -238,7 +246,12 @@ def owned(login: Login) -> dict[str, tuple[str, ...]]:
             "token": _table("liveliness"),
         }
     if role in ("dashboard", USER):  # the person may run a dashboard by hand too
-        return {"put": ("tutor/**",), "control": CONTROL, "token": ("service/dashboard",)}
+        return {
+            "put": ("tutor/**",),
+            "queryable": ("run/dashboard/stats",),
+            "control": CONTROL,
+            "token": ("service/dashboard",),
+        }
     raise LoginError(f"login {name!r} has an unknown role {role!r}")
 
 

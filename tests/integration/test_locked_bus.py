@@ -152,6 +152,20 @@ def test_only_the_control_logins_reach_the_worlds_control(locked):
             handle.close()
 
 
+def test_the_dashboards_login_serves_its_stats_and_a_devices_cannot(locked):
+    router, secrets, _, _ = locked
+    stats = "alex/run/dashboard/stats"
+    with _as(router, secrets, "user") as person, _as(router, secrets, "dashboard") as dashboard:
+        handle = dashboard.declare_queryable(stats, lambda _k, _p: b'{"rejected": 0}')
+        poll_until(lambda: person.get(stats, timeout=1), 10)
+        handle.close()
+        with _as(router, secrets, "distance") as impostor:
+            fake = impostor.declare_queryable(stats, lambda _k, _p: b"fake")
+            time.sleep(0.5)
+            assert not [m for m in person.get(stats, timeout=1)]
+            fake.close()
+
+
 def test_alex_pair_lets_a_new_device_in_and_the_router_takes_it(locked, tmp_path):
     router, secrets, log, env = locked
     with pytest.raises(BusUnreachable):

@@ -15,9 +15,9 @@ from schemas.actions import Action, TutorAction
 from schemas.keyspace import decode, encode
 from schemas.run import TutorStatus
 from schemas.signals import DeviceSample
-from schemas.world import Obstacle, Pose, WorldLayout
+from schemas.world import Obstacle, Pose, WorldLayout, WorldTruth
 from services.dashboard.hand_tutor import HOLD_S, HandTutor, UnknownCommand
-from services.dashboard.live import LiveView
+from services.dashboard.live import LAYOUT_ASK_S, LiveView
 from services.dashboard.queries import LearnerQueries
 from services.dashboard.server import MAX_BODY, DashboardServer
 
@@ -101,6 +101,24 @@ def layout(seed: int, episode: int) -> WorldLayout:
         start=Pose(x=0.5, y=0.5, yaw=0.0),
         goal_x=5.35,
         goal_y=2.0,
+    )
+
+
+def truth(seed: int, episode: int, tick: int = 1) -> WorldTruth:
+    return WorldTruth(
+        tick=tick,
+        sim_time=tick / 20,
+        episode=episode,
+        seed=seed,
+        x=1.0,
+        y=1.0,
+        yaw=0.0,
+        door_opening=0.0,
+        area="A",
+        collisions=0,
+        in_collision=False,
+        complete=False,
+        door_motor=False,
     )
 
 
@@ -251,6 +269,36 @@ def test_a_new_episode_clears_the_trail_and_a_late_view_asks_for_the_layout():
     bus.put("alex/world/layout", encode(layout(6, 1)))
     snap = view.snapshot()
     assert snap["layout"]["seed"] == 6 and snap["trail"] == []
+
+
+def test_truths_of_an_episode_whose_layout_never_came_make_the_view_ask_for_it():
+    """A layout put while the router was away is lost; the truths of its episode still
+    come, and the view asks the world for the layout, at most every LAYOUT_ASK_S."""
+    bus, clock = MemoryBus(), Clock()
+    current = {"layout": layout(5, 0)}
+    bus.declare_queryable("alex/world/layout", lambda _k, _p: encode(current["layout"]))
+    view = LiveView(bus, clock=clock)
+    assert view.snapshot()["layout"]["seed"] == 5 and view.layout_queries == 1
+    current["layout"] = layout(6, 1)  # a new episode, its put lost
+    bus.put("alex/world/truth", encode(truth(seed=6, episode=1)))
+    assert view.snapshot()["layout"]["seed"] == 5  # asked too recently: waits
+    clock.now += LAYOUT_ASK_S + 1
+    snap = view.snapshot()
+    assert snap["layout"]["seed"] == 6 and view.layout_queries == 2
+    clock.now += LAYOUT_ASK_S + 1
+    view.snapshot()
+    assert view.layout_queries == 2  # the truths' episode has its layout: nothing asked
+
+
+def test_the_dashboards_refusals_are_on_its_stats_queryable(server):
+    srv, bus = server
+    bus.put("alex/signal/distance", b"not json")
+    assert call(srv.url + "/api/hand", b'{"command": "fly"}')[0] == 400
+    [reply] = bus.get("alex/run/dashboard/stats")
+    stats = decode("alex/run/dashboard/stats", reply.payload)
+    assert (stats.rejected, stats.bad_requests, stats.callback_errors) == (1, 1, 0)
+    srv.dashboard.close()
+    assert bus.get("alex/run/dashboard/stats") == []
 
 
 def test_a_person_and_the_virtual_tutor_are_shown_apart_while_they_speak(monkeypatch):
