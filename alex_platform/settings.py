@@ -85,6 +85,11 @@ def secrets_dir(env: Mapping[str, str] | None = None, root: Path | None = None) 
     return folder if folder.is_absolute() else (root or Path.cwd()) / folder
 
 
+def ca_certificate() -> Path:
+    """The CA a TLS client trusts: the one a locked system made on first start."""
+    return secrets_dir() / "tls" / "ca.pem"
+
+
 RECONNECT_MAX_MS = 1000
 
 
@@ -111,8 +116,8 @@ def zenoh_config_dict(
     if login is not None:
         conf["transport"] = {"auth": {"usrpwd": {"user": login[0], "password": login[1]}}}
     if settings.tls and mode == "client":
-        ca = secrets_dir() / "tls" / "ca.pem"
-        conf.setdefault("transport", {})["link"] = {"tls": {"root_ca_certificate": str(ca)}}
+        ca = str(ca_certificate())
+        conf.setdefault("transport", {})["link"] = {"tls": {"root_ca_certificate": ca}}
     return conf
 
 

@@ -17,7 +17,7 @@ from collections.abc import Sequence
 from pydantic import ValidationError
 
 from alex_platform.arguments import refuse
-from alex_platform.settings import BusSettings, secrets_dir
+from alex_platform.settings import BusSettings, ca_certificate, secrets_dir
 
 PROG = "python -m alex_platform.zenoh_cli"
 
@@ -30,8 +30,7 @@ def command(settings: BusSettings, args: Sequence[str]) -> list[str]:
     if not settings.insecure:
         argv += ["--config", str(secrets_dir() / "user.json5")]
     if settings.tls:
-        ca = secrets_dir() / "tls" / "ca.pem"
-        argv += ["--cfg", f'transport/link/tls/root_ca_certificate:"{ca}"']
+        argv += ["--cfg", f'transport/link/tls/root_ca_certificate:"{ca_certificate()}"']
     return [*argv, *args]
 
 

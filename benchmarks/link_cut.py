@@ -84,6 +84,19 @@ class Result:
     crashed: list[str] = field(default_factory=list)
     listening: dict[str, list[str]] = field(default_factory=dict)  # host -> its TCP listeners
 
+    def failures(self) -> list[str]:
+        """What this cut did wrong, by the two-host test's rules (none: it passed)."""
+        checks = {
+            "a process crashed or was replaced": bool(self.crashed),
+            "the effectors were not safe within 2 s": self.safe_s is None or self.safe_s >= 2.0,
+            "a learner's or the tutor's command reached the world": bool(
+                self.learner_commands_in_cut
+            ),
+            "the world held no silent wheel": self.world_silences < 1,
+            "not back within 5 s of the restore": self.back_s is None or self.back_s >= 5.0,
+        }
+        return [what for what, failed in checks.items() if failed]
+
 
 def why_not() -> str | None:
     """Why network namespaces cannot be made here, or None when they can."""
@@ -260,7 +273,7 @@ class Inside:
             env={
                 **common,
                 "ALEX_WORLD_AUTOSTART": "true",
-                "ALEX_ROUTER_LISTEN": f"tcp/{ROVER_ADDR}:{PORT}",  # the veth's address only
+                "ALEX_ROUTER_LISTEN": f"tcp/{ROVER_ADDR}:{PORT}",  # also on the veth address
             },
         )
         router_config = work / "brain-router.json5"  # the brain's router dials the rover's
@@ -477,21 +490,18 @@ def main(argv: list[str] | None = None) -> int:
     print(HEADER, flush=True)
     results = []
     for _ in range(args.runs):
-        with Hosts() as hosts:
-            results.append(run(hosts, args.cut_s))
+        try:
+            with Hosts() as hosts:
+                results.append(run(hosts, args.cut_s))
+        except (RuntimeError, OSError, subprocess.SubprocessError) as err:
+            refuse(parser.prog, f"the two hosts could not be run: {err}")
         print(row(results[-1]), flush=True)
     if args.out:
         args.out.parent.mkdir(parents=True, exist_ok=True)
         args.out.write_text(json.dumps([asdict(r) for r in results], indent=1))
-    bad = [
-        r
-        for r in results
-        if r.crashed
-        or r.learner_commands_in_cut
-        or r.safe_s is None
-        or r.back_s is None
-        or r.back_s > 5.0
-    ]
+    bad = [r for r in results if r.failures()]
+    for r in bad:
+        print("failed: " + "; ".join(r.failures()))
     print(
         f"{len(results)} cuts: {f'{len(bad)} failed' if bad else 'every one recovered within 5 s'}"
     )

@@ -31,16 +31,20 @@ import dataclasses
 import time
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from alex_agent.config import AlexConfig
+from alex_platform.arguments import OneLineParser
 from benchmarks.knn_baseline import KnnPolicy
+from devices.catalog import self_timed
 from services.runner.cli import parse_beam, parse_counts, parse_rate, parse_rates, parse_seeds
 from services.runner.engine import run_experiment
-from services.runner.inprocess_backend import InProcessBackend, Observer
-from services.runner.report import beam_words
 from services.runner.results import PaperResults
 from services.runner.schedule import DEFAULT_LEARNER, LEARNERS, STAGES, PaperConfig
 from services.world.layout import OBSTACLE_COLOURS
+
+if TYPE_CHECKING:
+    from services.runner.inprocess_backend import Observer
 
 
 def changed_fields(config: AlexConfig) -> dict:
@@ -65,7 +69,7 @@ def alex_fields(pairs: list[str]) -> dict:
 def parser() -> argparse.ArgumentParser:
     base = PaperConfig()
     # no abbreviations: benchmarks/trace_trial.py adds options the user did not give
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0], allow_abbrev=False)
+    ap = OneLineParser(description=__doc__.split("\n")[0], allow_abbrev=False)
     ap.add_argument("--demos", type=int, default=base.demos, help="demonstrations per stage")
     ap.add_argument(
         "--corrections",
@@ -167,6 +171,10 @@ def parse_plug(text: str) -> tuple[int, str]:
         raise argparse.ArgumentTypeError(
             f"DEVICE@STAGE with a stage among {', '.join(names)}, not {text!r}"
         )
+    try:
+        self_timed(device)
+    except (KeyError, ValueError) as err:
+        raise argparse.ArgumentTypeError(str(err.args[0] if err.args else err)) from None
     return names.index(stage), device
 
 
@@ -234,15 +242,14 @@ def main(argv: Sequence[str] | None = None, observers: Sequence[Observer] = ()) 
     ap = parser()
     args = ap.parse_args(argv)
     cfg = config(args, ap)
-    try:
-        backend = InProcessBackend(
-            cfg,
-            observers=observers,
-            policy=knn_policy(args.baseline, ap),
-            plugged=plugged(args.plug),
-        )
-    except (KeyError, ValueError) as err:
-        ap.error(f"--plug: {err.args[0] if err.args else err}")
+    # imported once the command line is read: they load PyBullet, whose banner would
+    # come before a bad command line's one line
+    from services.runner.inprocess_backend import InProcessBackend
+    from services.runner.report import beam_words
+
+    backend = InProcessBackend(
+        cfg, observers=observers, policy=knn_policy(args.baseline, ap), plugged=plugged(args.plug)
+    )
     print(
         f"demos {cfg.demos} corrections {list(cfg.corrections_per_stage)} demo offset "
         f"{cfg.demo_offset} learner {args.learner} "

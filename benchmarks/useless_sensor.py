@@ -37,10 +37,6 @@ class Ranks:
 
     rows: list[dict] = field(default_factory=list)
 
-    @property
-    def all_last(self) -> bool:
-        return bool(self.rows) and all(r["last"] for r in self.rows)
-
 
 def ranks(results: dict, device: str) -> Ranks:
     """Where `device`'s signals rank in each learner's relevance (results.json's form)."""
@@ -92,22 +88,19 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("plugged", type=Path, help="the same set's folder, with the plug")
     ap.add_argument("--device", default="sine", help="the plugged device's id (default sine)")
     args = ap.parse_args(argv)
-    summaries = []
-    for folder in (args.base, args.plugged):
-        path = folder / "summary.json"
-        if not path.is_file():
-            ap.error(f"no summary.json in {folder} (a benchmarks.paper_replicates --out folder)")
-        summaries.append(json.loads(path.read_text()))
     try:
+        summaries = [read_summary(folder) for folder in (args.base, args.plugged)]
         print(compare(*summaries))
-    except ValueError as err:
+        loss = stage3_loss(*summaries)
+        every: list[dict] = []
+        for result in sorted(args.plugged.glob("replicate-*.json")):
+            offset = result.stem.removeprefix("replicate-")
+            for row in ranks(_json(result), args.device).rows:
+                every.append(row | {"replicate": offset})
+    except KeyError as err:
+        ap.error(f"a result without {err.args[0]!r}: not of benchmarks.paper_replicates")
+    except (OSError, ValueError, TypeError, AttributeError) as err:
         ap.error(str(err))
-    loss = stage3_loss(*summaries)
-    every: list[dict] = []
-    for result in sorted(args.plugged.glob("replicate-*.json")):
-        offset = result.stem.removeprefix("replicate-")
-        for row in ranks(json.loads(result.read_text()), args.device).rows:
-            every.append(row | {"replicate": offset})
     print(
         f"\n| replicate | stage | learner | ranks of {args.device}'s signals | lowest other > 0 |"
     )
@@ -119,18 +112,38 @@ def main(argv: list[str] | None = None) -> int:
         low = "-" if r["lowest_other"] is None else f"{r['lowest_other']:.3f}"
         print(f"| {r['replicate']} | {r['stage']} | {r['effector']} | {shown} | {low} |")
     last = sum(r["last"] for r in every)
+    checks = {
+        f"stage 3 loses at most {MAX_LOSS_POINTS:g} points": ""
+        if loss is not None and loss <= MAX_LOSS_POINTS
+        else f"{'no stage 3' if loss is None else f'{loss:.1f} points lost'}",
+        f"{args.device} ranks last": ""
+        if every and last == len(every)
+        else f"last in {last} of {len(every)} (learner, stage) pairs",
+    }
     print()
-    print_checks(
-        {
-            f"stage 3 loses at most {MAX_LOSS_POINTS:g} points": ""
-            if loss is not None and loss <= MAX_LOSS_POINTS
-            else f"{'no stage 3' if loss is None else f'{loss:.1f} points lost'}",
-            f"{args.device} ranks last": ""
-            if every and last == len(every)
-            else f"last in {last} of {len(every)} (learner, stage) pairs",
-        }
-    )
-    return 0
+    print_checks(checks)
+    return 1 if any(checks.values()) else 0
+
+
+def _json(path: Path) -> dict:
+    """A JSON object from `path`; ValueError naming the file when it is none."""
+    try:
+        data = json.loads(path.read_text())
+    except (UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise ValueError(f"{path}: not JSON ({err})") from None
+    if not isinstance(data, dict):
+        raise ValueError(f"{path}: not a JSON object")
+    return data
+
+
+def read_summary(folder: Path) -> dict:
+    """A benchmarks.paper_replicates --out folder's summary.json."""
+    path = folder / "summary.json"
+    if not path.is_file():
+        raise ValueError(
+            f"no summary.json in {folder} (a benchmarks.paper_replicates --out folder)"
+        )
+    return _json(path)
 
 
 if __name__ == "__main__":

@@ -14,8 +14,12 @@ const { loadDecompressHandlers } = require("@mcap/support");
 const fs = require("fs");
 
 function coreVersion() {
-  let dir = require("path").dirname(require.resolve("@mcap/core"));
-  while (!fs.existsSync(`${dir}/package.json`) || !dir.endsWith("core")) dir = require("path").dirname(dir);
+  const path = require("path");
+  let dir = path.dirname(require.resolve("@mcap/core"));
+  while (!(fs.existsSync(`${dir}/package.json`) && dir.endsWith("core"))) {
+    if (path.dirname(dir) === dir) return "(version unknown)";
+    dir = path.dirname(dir);
+  }
   return JSON.parse(fs.readFileSync(`${dir}/package.json`)).version;
 }
 
@@ -27,15 +31,20 @@ async function main(path) {
   stream.append(fs.readFileSync(path));
   const schemas = new Map(), channels = new Map(), perChannel = new Map();
   let messages = 0, chunks = 0, chunkIndexes = 0, stats = null, footer = false, inChunk = null;
+  const compressions = new Set();
   let minT = null, maxT = null;
   for (let rec; (rec = stream.nextRecord()); ) {
+    // a chunk's records (schemas, channels, messages) come right after it; any other
+    // record ends it (message indexes follow a chunk when written, but may be left out)
+    if (!["Message", "Chunk", "Schema", "Channel"].includes(rec.type)) inChunk = null;
     switch (rec.type) {
       case "Schema": schemas.set(rec.id, rec); break;
       case "Channel":
         if (rec.schemaId !== 0 && !schemas.has(rec.schemaId)) problems.push(`channel ${rec.topic}: schema ${rec.schemaId} not defined before it`);
         channels.set(rec.id, rec); break;
-      case "Chunk": chunks++; inChunk = { start: rec.messageStartTime, end: rec.messageEndTime, last: null }; break;
-      case "MessageIndex": inChunk = null; break;
+      case "Chunk":
+        chunks++; compressions.add(rec.compression || "uncompressed");
+        inChunk = { start: rec.messageStartTime, end: rec.messageEndTime, last: null }; break;
       case "Message": {
         messages++;
         const ch = channels.get(rec.channelId);
@@ -85,7 +94,7 @@ async function main(path) {
   const size = fs.statSync(path).size;
   const version = coreVersion();
   console.log(`@mcap/core ${version}: ${path}: ${size} bytes`);
-  console.log(`stream read, CRCs checked: ${messages} messages in ${chunks} zstd chunks, ${channels.size} channels, ${schemas.size} JSON schemas`);
+  console.log(`stream read, CRCs checked: ${messages} messages in ${chunks} chunks (${[...compressions].join(", ") || "none"}), ${channels.size} channels, ${schemas.size} JSON schemas`);
   console.log(`indexed read (as a viewer opens it): ${indexed} messages, ${reader ? reader.chunkIndexes.length : 0} chunk indexes, ${reader ? reader.channelsById.size : 0} channels`);
   for (const w of warnings.slice(0, 5)) console.log(`warning: ${w}`);
   if (warnings.length) console.log(`${warnings.length} warnings`);

@@ -52,7 +52,7 @@ class Score:
         return sum((a or 0.0) * t for a, t in pairs) / n
 
 
-def _taught(t: Tape) -> list[tuple[dict[str, float], float, int]]:
+def taught(t: Tape) -> list[tuple[dict[str, float], float, int]]:
     return [(obs, value, f) for obs, value, f in t.ticks if value is not None]
 
 
@@ -90,10 +90,10 @@ class Baseline:
         from sklearn.preprocessing import StandardScaler
         from sklearn.tree import DecisionTreeRegressor
 
-        taught = _taught(train)
-        self.name, self.signals = name, sorted({s for obs, _, _ in taught for s in obs})
-        x = np.array([self._features(obs) for obs, _, _ in taught], dtype=float)
-        y = np.array([value for _, value, _ in taught], dtype=float)
+        ticks = taught(train)
+        self.name, self.signals = name, sorted({s for obs, _, _ in ticks for s in obs})
+        x = np.array([self._features(obs) for obs, _, _ in ticks], dtype=float)
+        y = np.array([value for _, value, _ in ticks], dtype=float)
         self.model: Any
         if name == "tree":
             self.model = DecisionTreeRegressor(random_state=0).fit(x, y)
@@ -136,7 +136,7 @@ def score(name: str, effector: str, train: Tape, held_out: Tape, files: int) -> 
     fit_s = time.process_time() - began
     agree, count = [0] * files, [0] * files
     with one_thread():
-        answers = [(ask(obs), value, f) for obs, value, f in _taught(held_out)]
+        answers = [(ask(obs), value, f) for obs, value, f in taught(held_out)]
     for answer, value, f in answers:
         count[f] += 1
         agree[f] += answer is not None and abs(answer - value) <= tolerance
@@ -166,7 +166,7 @@ def compare(
         if effector not in tapes:
             tapes[effector] = tape(train, effector)
         fitted, judged = tapes[effector], tape(held_out, effector)
-        if not _taught(fitted):
+        if not taught(fitted):
             raise ValueError(f"the training recordings hold no demonstration of {effector}")
         out.extend(score(n, effector, fitted, judged, len(held_out)) for n in learners)
     return out

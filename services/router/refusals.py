@@ -8,9 +8,13 @@ its fd 1 (Zenoh logs to stdout) that a thread reads, and logs each refusal as on
 
     WARNING router: refused a session from 127.0.0.1:52578: no login (1 so far)
 
-Python's own stdout keeps the original descriptor. Zenoh's other lines are dropped, as
-they were before (the router never turned Zenoh's log on), unless RUST_LOG asks for
-them: then Zenoh logs what RUST_LOG says and every line of it is passed on.
+Python's own stdout keeps the original descriptor. Zenoh's other lines are dropped
+unless RUST_LOG asks for them: then Zenoh logs what RUST_LOG says (refusals show only if
+it enables the targets of FILTER) and every line of it is passed on.
+
+The peer is matched to its refusal by Zenoh's thread: the login check runs on the thread
+that accepted the link, so the address named is the last one that thread accepted. With
+connections accepted on one thread at once, it can name another of them (best effort).
 """
 
 from __future__ import annotations
@@ -86,14 +90,20 @@ def watch(log: logging.Logger) -> Refusals:
     zenoh.init_log_from_env_or(FILTER)
 
     def pump() -> None:
+        # it must keep reading: a full pipe would block Zenoh's logging, and the router
+        passing_on = passed_on
         with open(read, errors="replace") as lines:
             for line in lines:
                 try:
                     refusals.feed(line)
                 except Exception:  # noqa: BLE001 - a line it cannot read never stops it
                     log.exception("could not read Zenoh's log line %r", line[:200])
-                if passed_on:
-                    sys.stdout.write(line)
+                if passing_on:
+                    try:
+                        sys.stdout.write(line)
+                    except (OSError, ValueError) as err:  # stdout gone: keep draining
+                        passing_on = False
+                        log.warning("Zenoh's log is no longer passed on: %s", err)
 
     threading.Thread(target=pump, name="zenoh-log", daemon=True).start()
     return refusals

@@ -26,21 +26,21 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from services.recorder.relearn import RelearnError, effectors_described, tape
 
     train, held_out = [Path(f) for f in args.files], [Path(f) for f in args.held_out]
-    if any(n in ("knn1", "knn5", "tree") for n in args.learners):
+    from services.recorder.compare import BASELINES, compare, table, taught
+
+    if any(n in BASELINES for n in args.learners):
         try:
             import sklearn  # noqa: F401
         except ImportError:
             refuse("alex compare", "the baselines need scikit-learn: pip install '.[compare]'")
-    from services.recorder.compare import compare, table
     from services.runner.closed_loop import closed_loop, fit
     from services.runner.schedule import EFFECTORS
 
     tapes: dict[str, Any] = {}
     try:
-        effectors = args.effectors or effectors_described(train)
-        scores = compare(train, held_out, effectors, args.learners, tapes)
+        described = effectors_described(train)
+        scores = compare(train, held_out, args.effectors or described, args.learners, tapes)
         if args.trials:
-            described = effectors_described(train)
             absent = [e for e in EFFECTORS if e not in described]
             if absent:
                 raise ValueError(
@@ -50,6 +50,13 @@ def cmd_compare(args: argparse.Namespace) -> int:
             for effector in EFFECTORS:
                 if effector not in tapes:
                     tapes[effector] = tape(train, effector)
+            untaught = [e for e in EFFECTORS if not taught(tapes[e])]
+            if untaught:
+                raise ValueError(
+                    f"the closed loop fits every effector: the training recordings hold no "
+                    f"demonstration of {', '.join(untaught)} (--offline compares agreement "
+                    "only)"
+                )
     except (RecordingError, RelearnError, ValueError) as err:
         refuse("alex compare", str(err))
     success = None

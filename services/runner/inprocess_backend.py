@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 from alex_agent.learner import Alex
 from devices.base import Effector, Sensor
 from devices.camera import Camera, CameraSettings
-from devices.catalog import load_all
+from devices.catalog import load_all, self_timed
 from schemas.frames import FrameHeader
 from schemas.learner import LearnerStats
 from schemas.world import WorldTruth
@@ -122,10 +122,7 @@ class InProcessBackend:
         self._plugged = {i: tuple(ids) for i, ids in (plugged or {}).items()}
         for ids in self._plugged.values():
             for name in ids:
-                sensor = registry.create(name)
-                if not isinstance(sensor, Sensor) or sensor.source is not None:
-                    raise ValueError(f"{name!r} is not a self-timed sensor; only those plug in")
-                self._catalogue[name] = sensor
+                self._catalogue[name] = self_timed(name, registry)
         self.sensors: dict[str, Sensor] = {}
         self.effectors: dict[str, Effector] = {}
         self.alex: dict[str, Alex] = {}  # the learners, by effector

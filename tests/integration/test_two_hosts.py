@@ -36,17 +36,15 @@ def hosts() -> Iterator[link_cut.Hosts]:
 
 def test_a_cut_link_makes_the_effectors_safe_and_the_system_comes_back(hosts, tmp_path):
     result = link_cut.run(hosts, cut_s=10.0, work=tmp_path)
-    print(link_cut.HEADER)
-    print(link_cut.row(result))
     table = link_cut.row(result)
+    print(link_cut.HEADER)
+    print(table)
     services = [f"rover/{s}" for s in ("router", *link_cut.ROVER)]
     services += [f"brain/{s}" for s in (*link_cut.BRAIN, "alex up")]
     assert sorted(result.watched) == sorted(services), result.watched
-    assert not result.crashed, table  # every process of both hosts still the same one
-    assert result.safe_s is not None and result.safe_s < 2.0, table  # the watchdogs
-    assert result.learner_commands_in_cut == 0, table
-    assert result.world_silences >= 1, table  # the world held the silent wheels too
-    assert result.back_s is not None and result.back_s < 5.0, table
+    # nothing crashed, the watchdogs made the wheels safe within 2 s and the world held
+    # them too, no learner's command reached the world, back within 5 s of the restore
+    assert result.failures() == [], table
     for host, found in result.listening.items():
         addresses = {a.rsplit(":", 1)[0] for a in found}
         assert addresses and addresses <= OURS, f"{host} listens on {found}"

@@ -43,3 +43,18 @@ def test_bad_arguments_are_one_line(capsys):
         assert stop.value.code == 2
         err = capsys.readouterr().err
         assert err.count("\n") == 1, err
+
+
+def test_a_cut_fails_by_each_of_the_two_host_rules():
+    good = link_cut.Result(cut_s=10.0, safe_s=1.0, back_s=0.5, world_silences=2)
+    assert good.failures() == []
+    bad = link_cut.Result(cut_s=10.0, safe_s=2.5, back_s=None, crashed=["rover/world"])
+    assert bad.failures() == [
+        "a process crashed or was replaced",
+        "the effectors were not safe within 2 s",
+        "the world held no silent wheel",
+        "not back within 5 s of the restore",
+    ]
+    assert link_cut.Result(
+        cut_s=10.0, safe_s=1.0, back_s=1.0, world_silences=1, learner_commands_in_cut=3
+    ).failures() == ["a learner's or the tutor's command reached the world"]

@@ -49,8 +49,8 @@ def test_a_bad_plug_is_one_line_and_exit_2(bad, capsys):
     with pytest.raises(SystemExit) as exit_:
         inprocess_main(["--plug", bad, "--stages", "1"])
     assert exit_.value.code == 2
-    err = capsys.readouterr().err.strip().splitlines()[-1]
-    assert "--plug" in err and "Traceback" not in err
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--plug" in err, err
 
 
 def _results(relevance_by_learner: dict[str, dict[str, float]]) -> dict:
@@ -63,7 +63,7 @@ def test_ranks_say_last_only_below_every_other_signal_that_reads_above_0():
     (row,) = useless_sensor.ranks(low, "sine").rows
     assert row["ranks"] == {"sine/value": 3} and row["of"] == 4 and row["last"]
     high = _results({"left-wheel": {"a": 0.4, "sine/value": 0.2, "b": 0.1}})
-    assert not useless_sensor.ranks(high, "sine").all_last
+    assert not any(r["last"] for r in useless_sensor.ranks(high, "sine").rows)
     assert useless_sensor.ranks(_results({"door": {"a": 0.1}}), "sine").rows == []
 
 
@@ -86,7 +86,7 @@ def test_the_benchmark_prints_the_loss_and_fails_a_check_over_3_points(tmp_path,
     (plugged / "replicate-0.json").write_text(
         json.dumps(_results({"left-wheel": {"a": 0.3, "sine/phase": 0.01}}))
     )
-    assert useless_sensor.main([str(base), str(plugged)]) == 0
+    assert useless_sensor.main([str(base), str(plugged)]) == 1
     out = capsys.readouterr().out
     assert "stage 3 complete: 37/40 -> 34/40" in out
     assert "FAIL stage 3 loses at most 3 points: 7.5 points lost" in out
@@ -98,3 +98,30 @@ def test_a_folder_without_a_summary_is_one_line_and_exit_2(tmp_path, capsys):
         useless_sensor.main([str(tmp_path), str(tmp_path)])
     assert exit_.value.code == 2
     assert "no summary.json" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("summary", "replicate", "said"),
+    [
+        ("{not json", None, "summary.json: not JSON"),
+        (
+            json.dumps({"set": "validation", "replicates": {"0": {"n3": 20}, "500": {"n3": 20}}}),
+            None,
+            "stage3_complete",
+        ),
+        (None, "[1, 2]", "replicate-0.json: not a JSON object"),
+        (None, json.dumps({"stages": [{"stage": "2"}]}), "learners"),
+    ],
+)
+def test_unreadable_results_are_one_line_and_exit_2(tmp_path, capsys, summary, replicate, said):
+    base, plugged = tmp_path / "base", tmp_path / "plugged"
+    for folder in (base, plugged):
+        folder.mkdir()
+        (folder / "summary.json").write_text(summary or json.dumps(_summary({0: 18, 500: 19})))
+    if replicate is not None:
+        (plugged / "replicate-0.json").write_text(replicate)
+    with pytest.raises(SystemExit) as exit_:
+        useless_sensor.main([str(base), str(plugged)])
+    assert exit_.value.code == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and said in err, err

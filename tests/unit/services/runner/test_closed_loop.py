@@ -30,8 +30,9 @@ pytest.importorskip("sklearn")
 SEED = 402  # a stage-3 demonstration seed of the paper (the tutor never stops 4 s on it)
 
 
-def record_demonstration(path, seed: int = SEED) -> int:
-    """One in-process stage-3 demonstration on `seed`, written to `path`; its ticks."""
+def record_demonstration(path, seed: int = SEED, demonstrated=EFFECTORS) -> int:
+    """One in-process stage-3 demonstration on `seed`, written to `path` with the tutor's
+    actions of the `demonstrated` effectors only; its ticks."""
     cfg = PaperConfig(demos=1, corrections=0, nudges=0.0, trial_seeds=(seed,))
     ticks: list[TickRecord] = []
     backend = InProcessBackend(cfg, observers=[ticks.append])
@@ -70,6 +71,8 @@ def record_demonstration(path, seed: int = SEED) -> int:
             sample = DeviceSample(device=device, tick=i, sim_time=sim, seq=i, values=values)
             put(f"alex/signal/{device}", encode(sample), at)
         for effector, step in tick.steps.items():
+            if effector not in demonstrated:
+                continue
             put(f"alex/tutor/{effector}", encode(TutorAction(value=step.tutor_action, tick=i)), at)
     writer.close()
     return len(ticks)
@@ -100,7 +103,6 @@ def test_a_learner_fitted_on_the_demonstration_drives_it_again(tapes):
     for score in (*scores.values(), still):
         assert score.seeds == (SEED, 1000)
         assert all(t > 1 for t in score.ticks)  # the trials really ran
-        assert 0.0 <= score.success <= 1.0
         assert len(score.ends) == 2
     for score in scores.values():
         assert score.complete[0], score  # the demonstration's own seed: the tutor's path
@@ -109,11 +111,14 @@ def test_a_learner_fitted_on_the_demonstration_drives_it_again(tapes):
     assert still.success < scores["knn1"].success
 
 
-def test_alex_drives_the_same_effector_path_and_the_table_has_the_column(tapes):
+def test_a_fitted_alex_runs_a_trial_and_the_table_has_the_column(tapes):
     path, taped = tapes
-    score = closed_loop("consistent", fit("consistent", taped), seeds=(1000,))
-    assert score.seeds == (1000,) and score.ticks[0] > 1 and score.ends[0]
-    assert 0.0 <= score.success <= 1.0
+    fitted = fit("consistent", taped)
+    assert all(learner.n_agents > 0 for learner in fitted.values())
+    score = closed_loop("consistent", fitted, seeds=(1000,))
+    assert score.seeds == (1000,) and score.ticks[0] > 1
+    assert score.ends[0] in ("complete", "stuck", "timeout")
+    assert score.success == float(score.ends[0] == "complete")
     scores = compare([path], [path], ["door"], ["consistent"], tapes=dict(taped))
     lines = table(scores, [path], {"consistent": score.cell()})
     assert lines[0].endswith("| stage 3 success |")
@@ -153,6 +158,16 @@ def test_a_closed_loop_needs_every_effector_demonstrated(tmp_path, capsys):
         _run(["compare", str(path), "--held-out", str(path), "--learners", "knn1", "--offline"])
         == 0
     )
+
+
+def test_a_closed_loop_needs_every_effector_taught_not_only_described(tmp_path, capsys):
+    path = tmp_path / "left-only.mcap"
+    record_demonstration(path, demonstrated=("left-wheel",))
+    argv = ["compare", str(path), "--held-out", str(path), "--effectors", "left-wheel"]
+    assert _run([*argv, "--learners", "knn1", "--trials", "1000"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1, err
+    assert "hold no demonstration of right-wheel, door (--offline" in err
 
 
 def test_the_default_trial_seeds_are_the_papers_first_five():
