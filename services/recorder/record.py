@@ -82,19 +82,26 @@ class Recorder:
         self.camera = key(CAMERA, prefix)
         self.writer = RecordingWriter(out, prefix, self.keys, frames)
         self._queue: queue.Queue[tuple[str, bytes, int]] = queue.Queue()
+        # the bus calls back on several threads: stamping and queueing under one lock
+        # keeps the log times in the order the records are written
+        self._arrival = threading.Lock()
         self.skipped_frames = 0
+
+    def _arrived(self, topic: str, data: bytes) -> None:
+        with self._arrival:
+            self._queue.put((topic, data, self.clock()))
 
     def _on_message(self, message: Message) -> None:
         if message.key == self.camera and not self.frames:
             self.skipped_frames += 1
             return
-        self._queue.put((message.key, message.payload, self.clock()))
+        self._arrived(message.key, message.payload)
 
     def _on_token(self, token: str, alive: bool) -> None:
         if not intersects(self.keys, token):
             return
         change = LivelinessChange(key=token, alive=alive)
-        self._queue.put((LIVELINESS, change.model_dump_json().encode(), self.clock()))
+        self._arrived(LIVELINESS, change.model_dump_json().encode())
         prefix = f"{self.prefix}/device/"
         if alive and token.startswith(prefix) and token.count("/") == self.prefix.count("/") + 2:
             device = token.removeprefix(prefix)
@@ -104,7 +111,7 @@ class Recorder:
         description = describe(self.bus, self.prefix, device)
         if description is not None:
             topic = key("device/{device}/describe", self.prefix, device=device)
-            self._queue.put((topic, encode(description), self.clock()))
+            self._arrived(topic, encode(description))
 
     def run(
         self,

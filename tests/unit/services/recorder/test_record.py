@@ -76,3 +76,46 @@ def test_frames_are_recorded_with_the_flag_and_replay_skips_a_broken_one(tmp_pat
     replay_hub.attach().subscribe("alex/world/raw/camera", lambda m: seen.append(m.payload))
     result = Replayer(replay_hub.attach(), "alex", speed=0).run(path, threading.Event())
     assert seen == [frame] and result.skipped == 1
+
+
+def test_messages_from_several_threads_are_written_in_the_order_of_their_log_times(tmp_path):
+    """The bus calls back on several threads; a thread that read the clock first must
+    not queue its record after one stamped later."""
+    import itertools
+    import threading
+    import time
+
+    from alex_platform.memory_bus import MemoryBus
+    from services.recorder.mcap_file import Contents, read
+    from services.recorder.record import Recorder
+
+    ticks = itertools.count(1)
+
+    def clock() -> int:  # a clock read that lets another thread in before it returns
+        now = next(ticks)
+        time.sleep(0)
+        return now
+
+    hub = MemoryBus()
+    path = tmp_path / "threads.mcap"
+    recorder = Recorder(hub.attach(), "alex", path, clock=clock)
+    stop = threading.Event()
+    done = threading.Thread(target=recorder.run, args=(stop,))
+    done.start()
+    time.sleep(0.2)
+
+    def publish(i: int) -> None:
+        bus = hub.attach()
+        for n in range(300):
+            bus.put("alex/tutor/door", f'{{"value": {i}, "tick": {n}}}'.encode())
+
+    threads = [threading.Thread(target=publish, args=(i,)) for i in range(6)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    stop.set()
+    done.join(5)
+    times = [r.log_time for r in read(path, Contents(path)) if r.topic == "alex/tutor/door"]
+    assert len(times) == 1800
+    assert times == sorted(times)
