@@ -6,8 +6,9 @@ docs/experiment.md and docs/experiment-log.md.
 - `separating` (the default): the specification's boxes (radius 0.25 of a span, AVT steps
   from 0.2), each new or grown box cut, one signal at a time and halfway, until it holds no
   remembered demonstration of another action (``AlexConfig.boxes``); decided by the agents
-  that bound every live sensor. Few wide agents, tight only on the signals that separate
-  the actions, so a designer can read them.
+  that bound every live sensor. On consistent teaching (the fixed tasks) few wide agents,
+  tight only on the signals that separate the actions, so a designer can read them; on
+  the rover's inconsistent demonstrations many are cut to slivers on one signal.
 - `consistent` (the former default): boxes that start small, grow by AVT steps but never
   over a remembered demonstration of another action: in behaviour a nearest-neighbour
   memory.
