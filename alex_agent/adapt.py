@@ -236,8 +236,12 @@ def separate(
             return False
         c = int(np.argmin(np.where(far > 0, far, np.inf)))
         d, dp = cx[c], cp[c]
-        new_hi = np.where(dp & (d > keep_hi), (d + keep_hi) / 2, np.nan)
-        new_lo = np.where(dp & (d < keep_lo), (d + keep_lo) / 2, np.nan)
+        # halfway, unless d is so near that halfway rounds to d itself (neighbouring
+        # floats): then at the kept box's edge, so that every cut leaves d out
+        up, down = (d + keep_hi) / 2, (d + keep_lo) / 2
+        up, down = np.where(up < d, up, keep_hi), np.where(down > d, down, keep_lo)
+        new_hi = np.where(dp & (d > keep_hi), up, np.nan)
+        new_lo = np.where(dp & (d < keep_lo), down, np.nan)
         cand = [(s, "hi", v) for s, v in enumerate(new_hi) if not np.isnan(v)]
         cand += [(s, "lo", v) for s, v in enumerate(new_lo) if not np.isnan(v)]
         held_own = inside(ex, ep, lo, hi)

@@ -77,3 +77,19 @@ def test_an_expansion_that_cannot_be_cut_clear_becomes_a_creation():
     assert len(ones) == 2 and _holds_other(alex, demos) == 0
     assert (ones[0].lo, ones[0].hi) == pytest.approx((1.5, 2.5))  # the expansion undone
     assert ones[1].lo == pytest.approx(3.75)  # the new box cut halfway to 3.5
+
+
+@pytest.mark.timeout(20)
+@pytest.mark.parametrize("direction", [np.inf, -np.inf])
+def test_a_conflict_one_float_away_is_cut_off_and_the_cut_ends(direction):
+    """Halfway between two neighbouring floats rounds to one of them: the cut must still
+    leave the other action's demonstration out (it used to cut at that demonstration
+    itself, forever)."""
+    near = float(np.nextafter(5.0, direction))
+    demos = [((5.0,), 1.0), ((near,), -1.0)]
+    alex = _teach(SEPARATING, demos)
+    assert _holds_other(alex, demos) == 0
+    newest = alex.snapshot().agents[-1]
+    assert newest.action == -1.0
+    bound = newest.bounds["a"]
+    assert bound.lo <= near <= bound.hi
