@@ -8,8 +8,11 @@ recording are alive again while the replay runs: each recorded liveliness join d
 the token and each leave undeclares it, and a device's recorded description answers its
 `describe` queryable (from the start: the recorder asked after the device joined, a
 learner asks as it joins), so a learner uses the replayed samples as it would a live
-device's. A payload that fails its key's model (or a frame that is not a frame) is never
-published: it is counted in `skipped` and the replay goes on.
+device's. After the last record the replay stays up to LINGER_S for a listener that
+has not yet asked a replayed device's description (it asks when the token comes, and a
+short replay at full speed can be over by then). A payload that fails its key's model
+(or a frame that is not a frame) is never published: it is counted in `skipped` and the
+replay goes on.
 """
 
 from __future__ import annotations
@@ -34,6 +37,8 @@ from services.recorder.mcap_file import (
     Record,
     read,
 )
+
+LINGER_S = 2.0  # the longest a finished replay waits for a description to be asked
 
 
 @dataclass
@@ -63,9 +68,11 @@ class Replayer:
         self._tokens: dict[str, Handle] = {}
         self._descriptions: dict[str, bytes] = {}
         self._queryables: dict[str, Handle] = {}
+        self._asked: set[str] = set()  # the descriptions a listener asked for
         self._lock = threading.Lock()
 
     def run(self, path: Path, stop: threading.Event) -> Replayed:
+        """Publish `path`'s records until the end or `stop`; what was published."""
         result = Replayed(Contents(path))
         self._describe_all(path)
         began, first = time.monotonic(), None
@@ -81,10 +88,23 @@ class Replayer:
                 elif stop.is_set():
                     break
                 self._one(record, old, result)
+            else:
+                self._linger(stop)
         finally:
             for handle in [*self._tokens.values(), *self._queryables.values()]:
                 handle.close()
         return result
+
+    def _linger(self, stop: threading.Event) -> None:
+        """Wait, at most LINGER_S, until the description of every device still alive in the
+        replay was asked for."""
+        deadline = time.monotonic() + LINGER_S
+        while time.monotonic() < deadline and not stop.is_set():
+            with self._lock:
+                alive = {t for t in self._queryables if t.removesuffix("/describe") in self._tokens}
+                if alive <= self._asked:
+                    return
+            stop.wait(0.05)
 
     def _skip(self, result: Replayed, topic: str, error: Exception) -> None:
         result.skipped += 1
@@ -155,5 +175,10 @@ class Replayer:
             self._descriptions[topic] = payload
         if topic not in self._queryables:
             self._queryables[topic] = self.bus.declare_queryable(
-                topic, lambda _k, _p, t=topic: self._descriptions[t]
+                topic, lambda _k, _p, t=topic: self._answer(t)
             )
+
+    def _answer(self, topic: str) -> bytes:
+        with self._lock:
+            self._asked.add(topic)
+            return self._descriptions[topic]

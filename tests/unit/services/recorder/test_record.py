@@ -119,3 +119,42 @@ def test_messages_from_several_threads_are_written_in_the_order_of_their_log_tim
     times = [r.log_time for r in read(path, Contents(path)) if r.topic == "alex/tutor/door"]
     assert len(times) == 1800
     assert times == sorted(times)
+
+
+def test_a_finished_replay_waits_for_a_late_listener_to_ask_a_description(tmp_path):
+    """A short replay at full speed is over before a listener that asks a device's
+    description when its token comes has asked: the replay stays until it has."""
+    import threading
+    import time
+
+    from alex_platform.memory_bus import MemoryBus
+    from schemas.devices import DeviceDescription, SignalSpec
+    from schemas.keyspace import encode
+    from services.recorder.mcap_file import LIVELINESS, LivelinessChange, RecordingWriter, stamp
+    from services.recorder.replay import LINGER_S, Replayer
+
+    path = tmp_path / "short.mcap"
+    writer = RecordingWriter(path, "alex", "alex/**", frames=False)
+    joined = LivelinessChange(key="alex/device/distance", alive=True)
+    writer.write(stamp(LIVELINESS, joined.model_dump_json().encode(), 1))
+    spec = SignalSpec(name="range", min=0.0, max=2.0)
+    described = encode(DeviceDescription(id="distance", kind="sensor", signals=(spec,)))
+    writer.write(stamp("alex/device/distance/describe", described, 2))
+    writer.close()
+
+    hub = MemoryBus()
+    listener, answers = hub.attach(), []
+
+    def ask_later(_token: str, alive: bool) -> None:
+        def ask() -> None:
+            time.sleep(0.3)  # as a busy recorder would, after the replay's last record
+            answers.extend(m.payload for m in listener.get("alex/device/distance/describe"))
+
+        if alive:
+            threading.Thread(target=ask).start()
+
+    listener.subscribe_liveliness("alex/device/*", ask_later)
+    began = time.monotonic()
+    Replayer(hub.attach(), "alex", speed=0).run(path, threading.Event())
+    assert answers == [described]
+    assert time.monotonic() - began < LINGER_S  # it went once the description was asked
