@@ -1,5 +1,6 @@
-"""What the checking benchmarks (fuzz_keys, soak) print and write alike: one line per
-check, and the report as JSON with its verdict."""
+"""What the checking benchmarks (fuzz_keys, soak, fault_matrix, link_cut) print and write
+alike: one line per check, seconds in their tables, and the report as JSON with its
+verdict."""
 
 from __future__ import annotations
 
@@ -8,6 +9,11 @@ from collections.abc import Mapping
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
+
+
+def seconds(value: float | None) -> str:
+    """A table's seconds to the hundredth, `-` for none measured."""
+    return "-" if value is None else f"{value:.2f}"
 
 
 def print_checks(checks: Mapping[str, str]) -> None:

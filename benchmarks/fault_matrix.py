@@ -44,6 +44,7 @@ from alex_platform.arguments import OneLineParser
 from alex_platform.messaging import Rejections, subscribe_typed
 from alex_platform.settings import free_port
 from alex_platform.zenoh_bus import ZenohBus
+from benchmarks.checks import seconds
 from services.runner.system import System
 
 LEARNERS = ("left-wheel", "right-wheel")
@@ -407,10 +408,6 @@ def run(
     return trials
 
 
-def _s(value: float | None) -> str:
-    return "-" if value is None else f"{value:.2f}"
-
-
 HEADER = (
     "| service | fault | noticed s | silence noticed s | effectors safe s | back s "
     "| steps lost | world held | needed a hand |\n|---|---|---|---|---|---|---|---|---|"
@@ -421,8 +418,9 @@ def row(t: Trial) -> str:
     hand = ", ".join(t.hand) or "none"
     note = f" ({t.note})" if t.note else ""
     return (
-        f"| {t.service} | {t.fault} | {_s(t.noticed_s)} | {_s(t.silence_s)} | {_s(t.safe_s)} "
-        f"| {_s(t.back_s)} | {t.steps_lost} | {t.world_silences} | {hand}{note} |"
+        f"| {t.service} | {t.fault} | {seconds(t.noticed_s)} | {seconds(t.silence_s)} "
+        f"| {seconds(t.safe_s)} | {seconds(t.back_s)} | {t.steps_lost} | {t.world_silences} "
+        f"| {hand}{note} |"
     )
 
 

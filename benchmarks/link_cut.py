@@ -48,6 +48,7 @@ from pathlib import Path
 from alex_platform.arguments import OneLineParser, refuse
 from alex_platform.lifecycle import PARENT_PID_ENV
 from alex_platform.zenoh_bus import ZenohBus
+from benchmarks.checks import seconds
 from benchmarks.fault_matrix import FRESH_S, STEADY_S, Observer
 from services.launcher.compose import PACKAGE_ROOT, compose_file
 from services.launcher.processes import Launcher
@@ -450,10 +451,6 @@ def inside(work: Path, brain_ns: str, veth: str, cut_s: float) -> int:
     return 0
 
 
-def _s(value: float | None) -> str:
-    return "-" if value is None else f"{value:.2f}"
-
-
 HEADER = (
     "| link cut s | effectors safe s | learner commands in the cut | tokens gone s "
     "| back s | world held | crashed |\n|---|---|---|---|---|---|---|"
@@ -462,8 +459,8 @@ HEADER = (
 
 def row(r: Result) -> str:
     return (
-        f"| {r.cut_s:g} | {_s(r.safe_s)} | {r.learner_commands_in_cut} | "
-        f"{_s(r.tokens_gone_s)} | {_s(r.back_s)} | {r.world_silences} | "
+        f"| {r.cut_s:g} | {seconds(r.safe_s)} | {r.learner_commands_in_cut} | "
+        f"{seconds(r.tokens_gone_s)} | {seconds(r.back_s)} | {r.world_silences} | "
         f"{', '.join(r.crashed) or 'none'} |"
     )
 

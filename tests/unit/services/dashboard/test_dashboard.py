@@ -249,22 +249,7 @@ def test_a_new_episode_clears_the_trail_and_a_late_view_asks_for_the_layout():
     bus.declare_queryable("alex/world/layout", lambda _k, _p: encode(layout(5, 0)))
     view = LiveView(bus)
     assert view.snapshot()["layout"]["seed"] == 5  # queried: it was put before the view came
-    truth = {
-        "tick": 1,
-        "sim_time": 0.05,
-        "episode": 0,
-        "seed": 5,
-        "x": 1.0,
-        "y": 1.0,
-        "yaw": 0.0,
-        "door_opening": 0.0,
-        "area": "A",
-        "collisions": 0,
-        "in_collision": False,
-        "complete": False,
-        "door_motor": False,
-    }
-    bus.put("alex/world/truth", json.dumps(truth).encode())
+    bus.put("alex/world/truth", encode(truth(seed=5, episode=0)))
     assert view.snapshot()["trail"] == [(1.0, 1.0)]
     bus.put("alex/world/layout", encode(layout(6, 1)))
     snap = view.snapshot()
