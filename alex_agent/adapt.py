@@ -14,7 +14,7 @@ from .agents import AgentTable
 from .avt import DOWN, NONE, UP, track
 from .config import AlexConfig
 from .signals import SignalTable
-from .window import DemoWindow, inside
+from .window import DemoWindow, inside, rows_inside, rows_within
 
 
 def _move(
@@ -60,15 +60,16 @@ def choose_reduction(
     lo, hi = agents.lo[present, r], agents.hi[present, r]
     eps = cfg.avt_min_step * span
     cut = np.concatenate([x - eps, x + eps])  # new hi, new lo
-    wx, wp, wa = window.recent(cfg.demo_window)
-    own = np.flatnonzero(np.abs(wa - agents.action[r]) <= tol)
+    slots = window.recent_slots(cfg.demo_window)
+    own = slots[np.abs(window.action[slots] - agents.action[r]) <= tol]
     count = np.zeros(2 * p, np.intp)
     if own.size:
-        own = own[inside(wx[own], wp[own], agents.lo[:, r], agents.hi[:, r])]
+        bounded = np.flatnonzero(agents.bounded[:, r])
+        own = rows_inside(window.x, own, agents.lo[:, r], agents.hi[:, r], bounded)
         if own.size:
-            dx, dp = wx[np.ix_(own, present)], wp[np.ix_(own, present)]
-            count[:p] = ((dx <= cut[:p]) | ~dp).sum(axis=0)
-            count[p:] = ((dx >= cut[p:]) | ~dp).sum(axis=0)
+            dx = window.x[np.ix_(own, present)]  # NaN where absent: kept by either cut
+            count[:p] = (~(dx > cut[:p])).sum(axis=0)
+            count[p:] = (~(dx < cut[p:])).sum(axis=0)
     best = np.flatnonzero(count == count.max())
     if best.size > 1:
         elo = np.where(np.isfinite(lo), lo, sig.lo[present])
@@ -207,35 +208,35 @@ def separate(
     of the agent's own action inside the box; ties: the smallest fraction of width lost.
     So a signal that does not separate the actions is seldom cut and stays wide.
     """
-    wx, wp, wa = window.recent(cfg.consistency_window)
+    wx, _, wa = window.recent(cfg.consistency_window)
     if wa.size == 0:
         return True
     same = np.abs(wa - agents.action[r]) <= tol
     saved = agents.row_bounds(r)
     lo, hi = agents.lo[:, r], agents.hi[:, r]  # views: cuts below write the table
-    bounded = np.isfinite(lo) | np.isfinite(hi)
-    other = ~same & wp[:, bounded].all(axis=1)
-    if not other.any():
-        return True
-    ox, op = wx[other], wp[other]
-    own = np.flatnonzero(same)
-    ex, ep = wx[own], wp[own]
     span = sig.span
+    bounded = np.flatnonzero(agents.bounded[:, r])
+    width = (np.fmin(hi, sig.hi) - np.fmax(lo, sig.lo))[bounded] / span[bounded]
+    bounded = bounded[np.argsort(width, kind="stable")]  # the narrowest sides filter most
+    # the conflicts: demonstrations of another action that saw every signal the box bounds
+    # and lie inside it; each cut below moves one bound, so only these can stay held
+    held = rows_within(wx, np.flatnonzero(~same), lo, hi, bounded)
+    if held.size == 0:
+        return True
+    own = rows_inside(wx, np.flatnonzero(same), lo, hi, bounded)  # own action, inside
     changed = False
-    while True:
-        held = inside(ox, op, lo, hi)
-        if not held.any():
-            break
-        cx, cp = ox[held], op[held]
+    while held.size:
+        cx = wx[held]
         # distance of each conflict from the kept box, normalised (L-inf over its signals)
         gap = np.maximum(keep_lo - cx, cx - keep_hi) / span
-        gap = np.where(cp & np.isfinite(gap), gap, -np.inf)
+        gap = np.where(np.isfinite(gap), gap, -np.inf)  # NaN: absent, or no kept bound
         far = gap.max(axis=1)
         if far.max() <= 0:  # a conflict inside the kept box: cannot be cut away
             agents.set_row_bounds(r, saved)
             return False
         c = int(np.argmin(np.where(far > 0, far, np.inf)))
-        d, dp = cx[c], cp[c]
+        d = cx[c]
+        dp = ~np.isnan(d)
         # halfway, unless d is so near that halfway rounds to d itself (neighbouring
         # floats): then at the kept box's edge, so that every cut leaves d out
         up, down = (d + keep_hi) / 2, (d + keep_lo) / 2
@@ -244,16 +245,15 @@ def separate(
         new_lo = np.where(dp & (d < keep_lo), down, np.nan)
         cand = [(s, "hi", v) for s, v in enumerate(new_hi) if not np.isnan(v)]
         cand += [(s, "lo", v) for s, v in enumerate(new_lo) if not np.isnan(v)]
-        held_own = inside(ex, ep, lo, hi)
-        kx, kp = ex[held_own], ep[held_own]
+        kx = wx[own]
         best: tuple[int, float] | None = None
         pick = cand[0]
         for s, side, v in cand:
             if side == "hi":
-                kept = int(((kx[:, s] <= v) | ~kp[:, s]).sum())
+                kept = int((~(kx[:, s] > v)).sum())
                 width_lost = (min(hi[s], sig.hi[s]) - v) / span[s]
             else:
-                kept = int(((kx[:, s] >= v) | ~kp[:, s]).sum())
+                kept = int((~(kx[:, s] < v)).sum())
                 width_lost = (v - max(lo[s], sig.lo[s])) / span[s]
             key = (kept, -float(width_lost))
             if best is None or key > best:
@@ -267,6 +267,9 @@ def separate(
         else:
             lo[s] = v
         changed = True
+        cut = np.array([s])
+        held = rows_inside(wx, held, lo, hi, cut)
+        own = rows_inside(wx, own, lo, hi, cut)
     if changed:
         agents.refresh(r)
     return True

@@ -7,7 +7,9 @@ side plus a reduction over signals. Unbounded is ``-inf`` / ``+inf`` (never NaN)
 preallocated with capacity doubling; removal swaps the last row in. Adding a signal appends
 a column of +/-inf. ``elo`` / ``ehi`` (the extensible box, bound -/+ AVT step) and float32
 mirrors of the four boxes (lower bounds rounded down, upper bounds up, so they contain the
-float64 boxes) are kept up to date row by row through :meth:`refresh`. With many agents,
+float64 boxes), and which signals each row bounds (``bounded``, counted in ``n_bounded``:
+the deciders' specificity, so that it costs nothing per tick), are kept up to date row by
+row through :meth:`refresh`. With many agents,
 validity is a float32 prefilter on the most selective signals, confirmed in float64 on the
 few candidate rows, so the result is exact (see :meth:`_inside`).
 """
@@ -61,6 +63,8 @@ class AgentTable:
     hi32: npt.NDArray[np.float32]
     elo32: npt.NDArray[np.float32]
     ehi32: npt.NDArray[np.float32]
+    bounded: npt.NDArray[np.bool_]
+    n_bounded: npt.NDArray[np.int64]
     ids: npt.NDArray[np.int64]
     action: npt.NDArray[np.float64]
     utility: npt.NDArray[np.float64]
@@ -100,6 +104,8 @@ class AgentTable:
             if f in old:
                 col[:n] = old[f][:n]
             setattr(self, f, col)
+        self.bounded = np.isfinite(self.lo) | np.isfinite(self.hi)
+        self.n_bounded = self.bounded.sum(axis=0)
         self._b1 = np.empty((m, cap), bool)
         self._b2 = np.empty((m, cap), bool)
         self._f1 = np.empty((m, cap))
@@ -152,7 +158,8 @@ class AgentTable:
             for f in _BOUND_FIELDS + _MIRRORS:
                 a = getattr(self, f)
                 a[:, r] = a[:, last]
-            for f in _ROW_FIELDS:
+            self.bounded[:, r] = self.bounded[:, last]
+            for f in _ROW_FIELDS + ("n_bounded",):
                 a = getattr(self, f)
                 a[r] = a[last]
             moved = int(self.ids[r])
@@ -160,6 +167,7 @@ class AgentTable:
             self.changed.add(moved)
         for f in _BOUND_FIELDS + _MIRRORS:
             getattr(self, f)[:, last] = _FILL.get(f.removesuffix("32"), 0)
+        self.bounded[:, last], self.n_bounded[last] = False, 0
         del self.row_of[aid]
         self.n = last
         self.version += 1
@@ -177,11 +185,15 @@ class AgentTable:
         self.refresh(r)
 
     def refresh(self, r: int) -> None:
-        """Recompute row ``r``'s extensible box after its bounds or steps changed."""
+        """Recompute row ``r``'s extensible box, float32 mirrors and bounded signals after
+        its bounds or steps changed."""
         np.subtract(self.lo[:, r], self.dlo[:, r], out=self.elo[:, r])
         np.add(self.hi[:, r], self.dhi[:, r], out=self.ehi[:, r])
         self.lo32[:, r], self.hi32[:, r] = _down32(self.lo[:, r]), _up32(self.hi[:, r])
         self.elo32[:, r], self.ehi32[:, r] = _down32(self.elo[:, r]), _up32(self.ehi[:, r])
+        b = self.bounded[:, r]
+        np.logical_or(np.isfinite(self.lo[:, r]), np.isfinite(self.hi[:, r]), out=b)
+        self.n_bounded[r] = np.count_nonzero(b)
         self.changed.add(int(self.ids[r]))
         self.version += 1
 
@@ -223,7 +235,7 @@ class AgentTable:
             for s in order[1:].tolist():
                 if rows.size <= 32:
                     break
-                kept = rows[(lo32[s, rows] <= xa32[s]) & (hi32[s, rows] >= xb32[s])]
+                kept = rows[(lo32[s][rows] <= xa32[s]) & (hi32[s][rows] >= xb32[s])]
                 shrunk, rows = kept.size < 0.8 * rows.size, kept
                 if not shrunk:  # the remaining signals hardly filter: confirm directly
                     break
@@ -252,8 +264,14 @@ class AgentTable:
         if rows is not None and rows.size > self.n // 4:  # cheaper than gathering the rows
             picked: np.ndarray = self.distance(x0, weight)[rows]
             return picked
-        if rows is None:  # the whole contiguous buffer (spare rows are +/-inf: distance 0)
-            f1, f2, out, lo, hi = self._f1, self._f2, self._dist, self.lo, self.hi
+        if rows is None:  # the live rows' slices of the buffers (no gathering, no copies)
+            # the live rows rounded up to a whole block of 64 (spare rows are +/-inf:
+            # distance 0), on contiguous scratch of that shape: BLAS then sums every
+            # column as it does for the whole buffer, whatever the capacity
+            m, n = self.m, min(self.cap, -(-self.n // 64) * 64)
+            f1 = self._f1.reshape(-1)[: m * n].reshape(m, n)
+            f2 = self._f2.reshape(-1)[: m * n].reshape(m, n)
+            out, lo, hi = self._dist[:n], self.lo[:, :n], self.hi[:, :n]
         else:
             lo, hi = self.lo[:, rows], self.hi[:, rows]
             f1, f2, out = np.empty_like(lo), np.empty_like(lo), np.empty(len(rows))

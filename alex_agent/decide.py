@@ -24,16 +24,14 @@ def oldest(agents: AgentTable, rows: np.ndarray) -> int:
 
 def n_bounded(agents: AgentTable, rows: np.ndarray | None, sig: SignalTable) -> np.ndarray:
     """Per row, how many of the present signals the agent bounds (its specificity).
-    ``rows=None``: every agent, on slices of the tables (no fancy indexing: the deciders'
-    per-tick cost)."""
-    if rows is None:
-        lo, hi = agents.lo[:, : agents.n], agents.hi[:, : agents.n]
-        if not sig.present.all():
-            lo, hi = lo[sig.present], hi[sig.present]
-    else:
-        present = np.flatnonzero(sig.present)
-        lo, hi = agents.lo[np.ix_(present, rows)], agents.hi[np.ix_(present, rows)]
-    count: np.ndarray = (np.isfinite(lo) | np.isfinite(hi)).sum(axis=0)
+    ``rows=None``: every agent. From the table's own per-row counts, less the absent
+    signals' (usually none), so the deciders cost no pass over the bounds."""
+    n = agents.n
+    count: np.ndarray = agents.n_bounded[:n] if rows is None else agents.n_bounded[rows]
+    if not sig.present.all():
+        absent = np.flatnonzero(~sig.present)
+        b = agents.bounded[absent, :n] if rows is None else agents.bounded[np.ix_(absent, rows)]
+        count = count - b.sum(axis=0)
     return count
 
 

@@ -263,10 +263,11 @@ class Alex:
         agents.n_right[valid_rows[same]] += 1
         agents.n_wrong[valid_rows[~same]] += 1
         agents.changed.update(agents.ids[valid_rows].tolist())
-        deciders = None  # ids: rows shift when reduction removes an agent
+        deciders = None  # by id (rows shift when reduction removes an agent): is a decider
         if cfg.covers == "deciders" and among is not None:
-            deciders = agents.ids[among].copy()
-            known = bool(np.isin(agents.ids[valid_rows[same]], deciders).any())
+            deciders = np.zeros(agents.next_id, bool)
+            deciders[agents.ids[among]] = True
+            known = bool(deciders[agents.ids[valid_rows[same]]].any())
         else:
             known = bool(same.any())
         for aid in agents.ids[valid_rows[~same]].tolist():
@@ -276,7 +277,7 @@ class Alex:
             rows = agents.extensible(sig.xa, sig.xb)
             rows = rows[np.abs(agents.action[rows] - t) <= tol]
             if deciders is not None:
-                rows = rows[np.isin(agents.ids[rows], deciders)]
+                rows = rows[deciders[agents.ids[rows]]]
             target = decide.nearest(agents, sig, rows) if rows.size else None
             if cfg.boxes in KEPT_CLEAR:
                 grow, make = KEPT_CLEAR[cfg.boxes]

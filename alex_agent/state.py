@@ -73,7 +73,8 @@ class AgentTableView:
     the last row into the gap; ``row_of`` maps an id to its row). Per row (length ``n``):
     ``ids``, ``action``, ``utility``, ``n_valid``, ``n_right``, ``n_wrong``. Per signal and
     row (shape ``[m, n]``): bounds ``lo`` / ``hi`` (-inf / +inf when unbounded), AVT steps
-    ``dlo`` / ``dhi`` and the last AVT feedback ``flo`` / ``fhi`` (``alex_agent.avt``).
+    ``dlo`` / ``dhi`` and the last AVT feedback ``flo`` / ``fhi`` (``alex_agent.avt``),
+    ``bounded`` (a finite side); ``n_bounded`` per row counts those signals.
     ``next_id``: the id the next new agent gets (ids are never reused)."""
 
     n: int
@@ -92,18 +93,23 @@ class AgentTableView:
     dhi: np.ndarray
     flo: np.ndarray
     fhi: np.ndarray
+    bounded: np.ndarray
+    n_bounded: np.ndarray
 
     @classmethod
     def of(cls, ag: AgentTable) -> AgentTableView:
         n = ag.n
-        rows = (
-            read_only(getattr(ag, f)[:n])
-            for f in ("ids", "action", "utility", "n_valid", "n_right", "n_wrong")
+        rows = {
+            f: read_only(getattr(ag, f)[:n])
+            for f in ("ids", "action", "utility", "n_valid", "n_right", "n_wrong", "n_bounded")
+        }
+        bounds = {
+            f: read_only(getattr(ag, f)[:, :n])
+            for f in ("lo", "hi", "dlo", "dhi", "flo", "fhi", "bounded")
+        }
+        return cls(
+            n=n, m=ag.m, next_id=ag.next_id, row_of=MappingProxyType(ag.row_of), **rows, **bounds
         )
-        bounds = (
-            read_only(getattr(ag, f)[:, :n]) for f in ("lo", "hi", "dlo", "dhi", "flo", "fhi")
-        )
-        return cls(n, ag.m, ag.next_id, MappingProxyType(ag.row_of), *rows, *bounds)
 
 
 @dataclass(frozen=True, slots=True)

@@ -4,9 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 
+_BLOCK = 2048  # rows x signals left below which the rest is checked at once
+
 
 class DemoWindow:
-    """Ring buffer of the last ``size`` demonstrations: values ``x[k, m]`` (NaN = absent),
+    """Ring buffer of the last ``size`` demonstrations: values ``x[k, m]`` (NaN exactly where
+    a signal was absent: the learner takes finite values only),
     ``present[k, m]`` and ``action[k]``. ``seq`` counts every push; ``changed`` holds the
     slots written since the store last drained it.
     """
@@ -40,6 +43,13 @@ class DemoWindow:
         k = self.count
         return self.x[:k], self.present[:k], self.action[:k]
 
+    def recent_slots(self, k: int) -> np.ndarray:
+        """The slots of the last ``k`` demonstrations, ascending (the rows :meth:`recent`
+        gives, without copying them)."""
+        if self.count <= k:
+            return np.arange(self.count)
+        return np.sort((self.seq - 1 - np.arange(k)) % self.size)
+
     def recent(self, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(x, present, action)`` of the last ``k`` demonstrations (ring order); the
         whole :meth:`view` when it holds no more than ``k``."""
@@ -53,3 +63,38 @@ def inside(x: np.ndarray, present: np.ndarray, lo: np.ndarray, hi: np.ndarray) -
     """Bool per demonstration row of ``x``: inside box ``[lo, hi]`` on every signal it has."""
     held: np.ndarray = (((x >= lo) & (x <= hi)) | ~present).all(axis=1)
     return held
+
+
+def rows_within(
+    x: np.ndarray, rows: np.ndarray, lo: np.ndarray, hi: np.ndarray, signals: np.ndarray
+) -> np.ndarray:
+    """The ``rows`` of ``x`` within ``[lo, hi]`` on each of ``signals``, a signal absent
+    (NaN) failing it: one signal at a time, on the rows still left, so that a narrow box
+    costs a few passes over ever fewer rows (give the most selective signals first); the
+    last rows on the remaining signals at once."""
+    left = signals.size
+    for i, s in enumerate(signals.tolist()):
+        if rows.size * (left - i) <= _BLOCK:
+            rest = signals[i:]
+            v = x[np.ix_(rows, rest)]
+            kept: np.ndarray = rows[((v >= lo[rest]) & (v <= hi[rest])).all(axis=1)]
+            return kept
+        v = x[:, s][rows]  # a column view, then one gather: cheaper than x[rows, s]
+        rows = rows[(v >= lo[s]) & (v <= hi[s])]
+    return rows
+
+
+def rows_inside(
+    x: np.ndarray, rows: np.ndarray, lo: np.ndarray, hi: np.ndarray, signals: np.ndarray
+) -> np.ndarray:
+    """As :func:`rows_within`, an absent signal passing (as :func:`inside` has it)."""
+    left = signals.size
+    for i, s in enumerate(signals.tolist()):
+        if rows.size * (left - i) <= _BLOCK:
+            rest = signals[i:]
+            v = x[np.ix_(rows, rest)]
+            passed: np.ndarray = rows[(~((v < lo[rest]) | (v > hi[rest]))).all(axis=1)]
+            return passed
+        v = x[:, s][rows]  # a column view, then one gather: cheaper than x[rows, s]
+        rows = rows[~((v < lo[s]) | (v > hi[s]))]
+    return rows

@@ -3,10 +3,12 @@
 import dataclasses
 import math
 
+import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from alex_agent import Alex
+from alex_agent.presets import LEARNERS
 
 SIGNALS = ("a", "b", "c")
 value = st.floats(-5.0, 5.0, allow_nan=False)
@@ -30,6 +32,21 @@ def test_living_agents_have_lo_le_hi(ticks):
             for b in a.bounds.values():
                 assert (b.lo is None) == (b.hi is None)
                 assert b.lo is None or (math.isfinite(b.lo) and b.lo <= b.hi)
+
+
+@FAST
+@given(stream, st.sampled_from(sorted(LEARNERS)))
+def test_the_kept_bounded_counts_follow_every_change_of_the_bounds(ticks, learner):
+    """The table's per-row bounded signals and their count (what the deciders read) equal
+    what the bounds say after creations, expansions, reductions, removals and new
+    signals."""
+    alex = Alex(config=LEARNERS[learner])
+    for x, t in ticks:
+        alex.step(x, t)
+        table = alex.agent_table
+        finite = np.isfinite(table.lo) | np.isfinite(table.hi)
+        assert np.array_equal(table.bounded, finite)
+        assert np.array_equal(table.n_bounded, finite.sum(axis=0))
 
 
 @FAST

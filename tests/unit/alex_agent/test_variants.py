@@ -182,9 +182,9 @@ def test_a_learner_setting_that_contradicts_the_store_is_refused_naming_both(tmp
 
 
 def test_the_deciders_fast_paths_equal_their_definitions():
-    """most_bounded (sliced, no fancy indexing) is the agents bounding the most present
-    signals by n_bounded, and restrict is np.intersect1d, on tables with unbounded sides,
-    an absent signal and rows of any order of ids."""
+    """most_bounded (from the table's kept counts) is the agents bounding the most present
+    signals, counted from their bounds, and restrict is np.intersect1d, on tables with
+    unbounded sides, an absent signal and rows of any order of ids."""
     from alex_agent import decide
     from alex_agent.synthetic import place_agent, signal_ids
 
@@ -204,7 +204,10 @@ def test_the_deciders_fast_paths_equal_their_definitions():
         agents, sig = alex.agent_table, alex.signal_table
         assert not sig.present.all()
         rows = np.arange(agents.n)
-        nb = decide.n_bounded(agents, rows, sig)
+        finite = np.isfinite(agents.lo) | np.isfinite(agents.hi)
+        nb = finite[sig.present].sum(axis=0)
+        assert np.array_equal(decide.n_bounded(agents, None, sig), nb)
+        assert np.array_equal(decide.n_bounded(agents, rows[::-2], sig), nb[::-2])
         assert np.array_equal(decide.most_bounded(agents, sig), rows[nb == nb.max()])
         for _ in range(20):
             a = np.flatnonzero(rng.random(agents.n) < 0.5)
