@@ -19,7 +19,10 @@ few at a time, and adds the trials up per stage. Four seed sets:
   schedule neighbouring replicates share a few teaching seeds (0 and 7 share 6);
 - `confirmation`: 16 replicates (20000 to 27500 in steps of 500) x trial seeds
   3500-3519, none of which any other set uses: to check, once, a setting chosen on the
-  sets above.
+  sets above;
+- `held-out` (16 replicates from 40000, trial seeds 5000-5019) and `held-out-2` (16 from
+  60000, trial seeds 59000-59019): declared before tuning, each run once at the end of
+  the steps it was declared for.
 
 Usage (about 8 minutes for validation on 2 cores with `--jobs 2`, 16 for validation-16
 and confirmation):
@@ -82,6 +85,14 @@ SETS = {
         "offsets": tuple(range(40000, 48000, 500)),
         "trial_seeds": "5000-5009",
         "extra_seeds": "5010-5019",
+    },
+    # declared before the variants tried after `held-out` had been run (issue 30, its
+    # later steps): teaching seeds in blocks no other set uses (60000 to 67999) and trial
+    # seeds outside every block; nothing is chosen on it, and it is run once, at the end
+    "held-out-2": {
+        "offsets": tuple(range(60000, 68000, 500)),
+        "trial_seeds": "59000-59009",
+        "extra_seeds": "59010-59019",
     },
 }
 RESERVED = ("--trial-seeds", "--extra-seeds", "--demo-offset", "--json", "--quiet")

@@ -330,14 +330,16 @@ def test_compare_from_the_command_line_refuses_what_it_cannot_compare(tmp_path):
         assert err.value.code == 2
 
 
-def test_the_held_out_set_shares_no_seed_with_any_other_set():
+@pytest.mark.parametrize("held_out", ["held-out", "held-out-2"])
+def test_a_held_out_set_shares_no_seed_with_any_other_set(held_out):
     def seeds_of(name):
         taught = set().union(*(teaching_seeds(o) for o in SETS[name]["offsets"]))
         trials = parse_seeds(SETS[name]["trial_seeds"]) + parse_seeds(SETS[name]["extra_seeds"])
         return taught | set(trials), set(trials)
 
-    mine, trials = seeds_of("held-out")
-    assert len(SETS["held-out"]["offsets"]) == 16 and len(trials) == 20
-    assert overlapping(SETS["held-out"]["offsets"]) == []
-    for name in SETS.keys() - {"held-out"}:
+    mine, trials = seeds_of(held_out)
+    assert len(SETS[held_out]["offsets"]) == 16 and len(trials) == 20
+    assert overlapping(SETS[held_out]["offsets"]) == []
+    assert not trials & set().union(*(teaching_seeds(o) for o in SETS[held_out]["offsets"]))
+    for name in SETS.keys() - {held_out}:
         assert not mine & seeds_of(name)[0], name
