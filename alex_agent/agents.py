@@ -264,10 +264,10 @@ class AgentTable:
         if rows is not None and rows.size > self.n // 4:  # cheaper than gathering the rows
             picked: np.ndarray = self.distance(x0, weight)[rows]
             return picked
-        if rows is None:  # the live rows' slices of the buffers (no gathering, no copies)
+        if rows is None:
             # the live rows rounded up to a whole block of 64 (spare rows are +/-inf:
-            # distance 0), on contiguous scratch of that shape: BLAS then sums every
-            # column as it does for the whole buffer, whatever the capacity
+            # distance 0), sliced, no gathering; on contiguous scratch of that shape BLAS
+            # sums every column as it does for the whole buffer, whatever the capacity
             m, n = self.m, min(self.cap, -(-self.n // 64) * 64)
             f1 = self._f1.reshape(-1)[: m * n].reshape(m, n)
             f2 = self._f2.reshape(-1)[: m * n].reshape(m, n)
