@@ -67,7 +67,7 @@ def choose_reduction(
         bounded = np.flatnonzero(agents.bounded[:, r])
         own = rows_inside(window.x, own, agents.lo[:, r], agents.hi[:, r], bounded)
         if own.size:
-            dx = window.x[np.ix_(own, present)]  # NaN where absent: kept by either cut
+            dx = window.x[own][:, present]  # NaN where absent: kept by either cut
             count[:p] = (~(dx > cut[:p])).sum(axis=0)
             count[p:] = (~(dx < cut[p:])).sum(axis=0)
     best = np.flatnonzero(count == count.max())
@@ -212,7 +212,6 @@ def separate(
     if wa.size == 0:
         return True
     same = np.abs(wa - agents.action[r]) <= tol
-    saved = agents.row_bounds(r)
     lo, hi = agents.lo[:, r], agents.hi[:, r]  # views: cuts below write the table
     span = sig.span
     bounded = np.flatnonzero(agents.bounded[:, r])
@@ -223,6 +222,7 @@ def separate(
     held = rows_within(wx, np.flatnonzero(~same), lo, hi, bounded)
     if held.size == 0:
         return True
+    saved = agents.row_bounds(r)
     own = rows_inside(wx, np.flatnonzero(same), lo, hi, bounded)  # own action, inside
     changed = False
     while held.size:

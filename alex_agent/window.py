@@ -76,7 +76,7 @@ def rows_within(
     for i, s in enumerate(signals.tolist()):
         if rows.size * (left - i) <= _BLOCK:
             rest = signals[i:]
-            v = x[np.ix_(rows, rest)]
+            v = x[rows][:, rest]  # rows, then columns: cheaper than np.ix_
             kept: np.ndarray = rows[((v >= lo[rest]) & (v <= hi[rest])).all(axis=1)]
             return kept
         v = x[:, s][rows]  # a column view, then one gather: cheaper than x[rows, s]
@@ -92,7 +92,7 @@ def rows_inside(
     for i, s in enumerate(signals.tolist()):
         if rows.size * (left - i) <= _BLOCK:
             rest = signals[i:]
-            v = x[np.ix_(rows, rest)]
+            v = x[rows][:, rest]  # rows, then columns: cheaper than np.ix_
             passed: np.ndarray = rows[(~((v < lo[rest]) | (v > hi[rest]))).all(axis=1)]
             return passed
         v = x[:, s][rows]  # a column view, then one gather: cheaper than x[rows, s]
