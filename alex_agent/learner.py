@@ -348,7 +348,7 @@ class Alex:
             ag.flo[:, r], ag.fhi[:, r] = full[4], full[5]
             ag.n_valid[r], ag.n_right[r], ag.n_wrong[r] = nv, nr, nw
         for slot, action, x, present in demos:
-            win.x[slot, : x.size] = x
+            win.x[slot, : x.size] = np.where(present, x, np.nan)  # NaN exactly where absent
             win.present[slot, : x.size] = present
             win.action[slot] = action
         for k, v in state["counters"].items():

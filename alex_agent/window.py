@@ -32,7 +32,7 @@ class DemoWindow:
 
     def push(self, x: np.ndarray, present: np.ndarray, action: float) -> None:
         slot = self.seq % self.size
-        self.x[slot] = x
+        self.x[slot] = np.where(present, x, np.nan)  # the row filters below rely on it
         self.present[slot] = present
         self.action[slot] = action
         self.seq += 1
