@@ -17,7 +17,7 @@ import pytest
 
 from alex_platform.settings import free_port
 from services.recorder.mcap_file import LIVELINESS, Contents, LivelinessChange, read
-from services.recorder.record import Background
+from services.recorder.record import Background, Recorder
 from services.recorder.stores import compare_stores
 from services.runner.system import System
 from tests.integration.conftest import ROOT, service_env, spawn, stop
@@ -25,6 +25,7 @@ from tests.integration.conftest import ROOT, service_env, spawn, stop
 pytestmark = pytest.mark.integration
 
 LEARNERS = ("left-wheel", "right-wheel")
+FLUSH_S = Recorder.__init__.__defaults__[2]  # the recorder's default flush period
 FIRST = ["router", "world", "distance", "left-wheel", "right-wheel", "tutor"]
 
 
@@ -39,6 +40,22 @@ def wait_recording(log: Path, process: subprocess.Popen, timeout: float = 30.0) 
         assert process.poll() is None, log.read_text()
         assert time.monotonic() < deadline, "the recorder never started"
         time.sleep(0.1)
+
+
+def written(log: Path) -> int:
+    """The messages the recorder's last progress line says it has written."""
+    lines = [line for line in log.read_text().splitlines() if line.startswith("recording ")]
+    return int(lines[-1].split(": ", 1)[1].split(" messages", 1)[0]) if lines else 0
+
+
+def written_at_least(log: Path, process: subprocess.Popen, n: int, timeout: float = 30.0) -> int:
+    """Until the recorder's progress says it has written at least `n` messages; how many."""
+    deadline = time.monotonic() + timeout
+    while (count := written(log)) < n:
+        assert process.poll() is None, log.read_text()
+        assert time.monotonic() < deadline, f"the recorder wrote {count} messages in {timeout} s"
+        time.sleep(0.1)
+    return count
 
 
 def by_topic(path: Path) -> dict[str, list[bytes]]:
@@ -87,6 +104,9 @@ def session(tmp_path_factory):
         from services.runner.bus_backend import wait_learners_see
 
         wait_learners_see(system, list(LEARNERS), {"distance", "encoders"})
+        # what it had written a flush period before the kill is in finished chunks
+        before_kill = written_at_least(log, recorders[0][0], 100)
+        time.sleep(FLUSH_S + 0.5)
         stop(recorders[0][0], signal.SIGKILL)  # mid-session: no summary, no footer
         system.run_episode(seed=12, max_ticks=80)
         system.tutor("silent")  # the learners drive on their own
@@ -101,7 +121,7 @@ def session(tmp_path_factory):
         if recording is not None:
             recording.stop()
         system.close()
-    return path, killed, tmp / "stores"
+    return path, (killed, before_kill), tmp / "stores"
 
 
 def test_the_recording_is_complete_with_every_key_of_the_session(session):
@@ -155,12 +175,12 @@ def test_relearning_the_recording_gives_each_live_store(session, tmp_path):
 
 
 def test_a_recorder_killed_outright_leaves_its_chunks_readable(session):
-    path, killed, _ = session
+    path, (killed, before_kill), _ = session
     contents = Contents(killed)
     list(read(killed, contents))
     cut = by_topic(killed)
     assert not contents.complete and "cut short" in contents.problem
-    assert sum(map(len, cut.values())) > 100  # a second's chunks at least
+    assert contents.messages >= before_kill  # at most the last flush period is lost
     whole = by_topic(path)
     for topic, messages in cut.items():  # each publisher's messages, in order, a prefix
         assert messages == whole[topic][: len(messages)], topic
