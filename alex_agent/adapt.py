@@ -43,6 +43,43 @@ def _move(
     return v
 
 
+def reduction_cuts(
+    agents: AgentTable, sig: SignalTable, cfg: AlexConfig, r: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(present, cut)`` of wrong agent ``r``: the present signals' columns and where
+    reduction would set each of their bounds, just past x (by d_min): every hi first,
+    then every lo."""
+    present = np.flatnonzero(sig.present)
+    x, eps = sig.x[present], cfg.avt_min_step * sig.span[present]
+    return present, np.concatenate([x - eps, x + eps])
+
+
+def pick_reduction(
+    agents: AgentTable,
+    sig: SignalTable,
+    r: int,
+    present: np.ndarray,
+    cut: np.ndarray,
+    count: np.ndarray,
+) -> tuple[int, str]:
+    """The bound of :func:`reduction_cuts`' order with the largest evidence ``count``;
+    ties: smallest fraction of width lost (zero width or degenerate span costs 1), then
+    hi before lo, then signal order. An unbounded side is costed on the observed span."""
+    p = present.size
+    best = np.flatnonzero(count == count.max())
+    if best.size > 1:
+        lo, hi = agents.lo[present, r], agents.hi[present, r]
+        elo = np.where(np.isfinite(lo), lo, sig.lo[present])
+        ehi = np.where(np.isfinite(hi), hi, sig.hi[present])
+        width = ehi - elo
+        ok = (width > 0) & ~sig.degenerate()[present]
+        lost = np.concatenate([ehi - cut[:p], cut[p:] - elo]) / np.tile(np.where(ok, width, 1), 2)
+        loss = np.where(np.tile(ok, 2), np.clip(lost, 0.0, 1.0), 1.0)[best]
+        best = best[loss == loss.min()]
+    b = int(best[0])  # [hi of each signal..., lo of each signal...]: hi first, then order
+    return int(present[b % p]), ("hi" if b < p else "lo")
+
+
 def choose_reduction(
     agents: AgentTable, sig: SignalTable, window: DemoWindow, cfg: AlexConfig, r: int, tol: float
 ) -> tuple[int, str]:
@@ -50,16 +87,10 @@ def choose_reduction(
 
     Count the window's demonstrations (its last ``demo_window``) of the agent's own action
     inside its box that would stay inside if that bound were set just past x; take the
-    largest count. Ties: smallest fraction of width lost (zero width or degenerate span
-    costs 1), then hi before lo, then signal order. A signal unbounded on the agent is
-    costed on its full observed span.
+    largest count (ties: :func:`pick_reduction`).
     """
-    present = np.flatnonzero(sig.present)
+    present, cut = reduction_cuts(agents, sig, cfg, r)
     p = present.size
-    x, span = sig.x[present], sig.span[present]
-    lo, hi = agents.lo[present, r], agents.hi[present, r]
-    eps = cfg.avt_min_step * span
-    cut = np.concatenate([x - eps, x + eps])  # new hi, new lo
     slots = window.recent_slots(cfg.demo_window)
     own = slots[np.abs(window.action[slots] - agents.action[r]) <= tol]
     count = np.zeros(2 * p, np.intp)
@@ -70,17 +101,7 @@ def choose_reduction(
             dx = window.x[own][:, present]  # NaN where absent: kept by either cut
             count[:p] = (~(dx > cut[:p])).sum(axis=0)
             count[p:] = (~(dx < cut[p:])).sum(axis=0)
-    best = np.flatnonzero(count == count.max())
-    if best.size > 1:
-        elo = np.where(np.isfinite(lo), lo, sig.lo[present])
-        ehi = np.where(np.isfinite(hi), hi, sig.hi[present])
-        width = ehi - elo
-        ok = (width > 0) & ~sig.degenerate()[present]
-        lost = np.concatenate([ehi - cut[:p], cut[p:] - elo]) / np.tile(np.where(ok, width, 1), 2)
-        loss = np.where(np.tile(ok, 2), np.clip(lost, 0.0, 1.0), 1.0)[best]
-        best = best[loss == loss.min()]
-    b = int(best[0])  # [hi of each signal..., lo of each signal...]: hi first, then order
-    return int(present[b % p]), ("hi" if b < p else "lo")
+    return pick_reduction(agents, sig, r, present, cut, count)
 
 
 def reduce(
@@ -224,55 +245,72 @@ def separate(
         return True
     saved = agents.row_bounds(r)
     own = rows_inside(wx, np.flatnonzero(same), lo, hi, bounded)  # own action, inside
-    changed = False
     while held.size:
-        cx = wx[held]
-        # distance of each conflict from the kept box, normalised (L-inf over its signals)
-        gap = np.maximum(keep_lo - cx, cx - keep_hi) / span
-        gap = np.where(np.isfinite(gap), gap, -np.inf)  # NaN: absent, or no kept bound
-        far = gap.max(axis=1)
-        if far.max() <= 0:  # a conflict inside the kept box: cannot be cut away
+        s = cut_nearest_conflict(agents, sig, cfg, r, wx[held], wx[own], keep_lo, keep_hi)
+        if s is None:  # a conflict inside the kept box: cannot be cut away
             agents.set_row_bounds(r, saved)
             return False
-        c = int(np.argmin(np.where(far > 0, far, np.inf)))
-        d = cx[c]
-        dp = ~np.isnan(d)
-        # halfway, unless d is so near that halfway rounds to d itself (neighbouring
-        # floats): then at the kept box's edge, so that every cut leaves d out
-        up, down = (d + keep_hi) / 2, (d + keep_lo) / 2
-        up, down = np.where(up < d, up, keep_hi), np.where(down > d, down, keep_lo)
-        new_hi = np.where(dp & (d > keep_hi), up, np.nan)
-        new_lo = np.where(dp & (d < keep_lo), down, np.nan)
-        cand = [(s, "hi", v) for s, v in enumerate(new_hi) if not np.isnan(v)]
-        cand += [(s, "lo", v) for s, v in enumerate(new_lo) if not np.isnan(v)]
-        kx = wx[own]
-        best: tuple[int, float] | None = None
-        pick = cand[0]
-        for s, side, v in cand:
-            if side == "hi":
-                kept = int((~(kx[:, s] > v)).sum())
-                width_lost = (min(hi[s], sig.hi[s]) - v) / span[s]
-            else:
-                kept = int((~(kx[:, s] < v)).sum())
-                width_lost = (v - max(lo[s], sig.lo[s])) / span[s]
-            key = (kept, -float(width_lost))
-            if best is None or key > best:
-                best, pick = key, (s, side, v)
-        s, side, v = pick
-        if not (np.isfinite(lo[s]) or np.isfinite(hi[s])):
-            agents.dlo[s, r] = agents.dhi[s, r] = cfg.avt_initial_step * span[s]
-            agents.flo[s, r] = agents.fhi[s, r] = NONE
-        if side == "hi":
-            hi[s] = v
-        else:
-            lo[s] = v
-        changed = True
         cut = np.array([s])
         held = rows_inside(wx, held, lo, hi, cut)
         own = rows_inside(wx, own, lo, hi, cut)
-    if changed:
-        agents.refresh(r)
+    agents.refresh(r)
     return True
+
+
+def cut_nearest_conflict(
+    agents: AgentTable,
+    sig: SignalTable,
+    cfg: AlexConfig,
+    r: int,
+    conflicts: np.ndarray,
+    own: np.ndarray,
+    keep_lo: np.ndarray,
+    keep_hi: np.ndarray,
+) -> int | None:
+    """One cut of :func:`separate`: the bound of row ``r`` that leaves out the conflict
+    (a row of ``conflicts``, NaN where absent) nearest to the kept box, halfway, on the
+    signal that keeps the most of ``own`` (the own action's demonstrations still inside);
+    returns the signal cut (the table's row is written, not refreshed), or None, cutting
+    nothing, when a conflict lies inside the kept box."""
+    lo, hi = agents.lo[:, r], agents.hi[:, r]  # views: the cut writes the table
+    span = sig.span
+    # distance of each conflict from the kept box, normalised (L-inf over its signals)
+    gap = np.maximum(keep_lo - conflicts, conflicts - keep_hi) / span
+    gap = np.where(np.isfinite(gap), gap, -np.inf)  # NaN: absent, or no kept bound
+    far = gap.max(axis=1)
+    if far.max() <= 0:
+        return None
+    d = conflicts[int(np.argmin(np.where(far > 0, far, np.inf)))]
+    dp = ~np.isnan(d)
+    # halfway, unless d is so near that halfway rounds to d itself (neighbouring
+    # floats): then at the kept box's edge, so that every cut leaves d out
+    up, down = (d + keep_hi) / 2, (d + keep_lo) / 2
+    up, down = np.where(up < d, up, keep_hi), np.where(down > d, down, keep_lo)
+    new_hi = np.where(dp & (d > keep_hi), up, np.nan)
+    new_lo = np.where(dp & (d < keep_lo), down, np.nan)
+    cand = [(s, "hi", v) for s, v in enumerate(new_hi) if not np.isnan(v)]
+    cand += [(s, "lo", v) for s, v in enumerate(new_lo) if not np.isnan(v)]
+    best: tuple[int, float] | None = None
+    pick = cand[0]
+    for s, side, v in cand:  # NaN (absent) stays inside either cut
+        if side == "hi":
+            kept = int((~(own[:, s] > v)).sum())
+            width_lost = (min(hi[s], sig.hi[s]) - v) / span[s]
+        else:
+            kept = int((~(own[:, s] < v)).sum())
+            width_lost = (v - max(lo[s], sig.lo[s])) / span[s]
+        key = (kept, -float(width_lost))
+        if best is None or key > best:
+            best, pick = key, (s, side, v)
+    s, side, v = pick
+    if not (np.isfinite(lo[s]) or np.isfinite(hi[s])):
+        agents.dlo[s, r] = agents.dhi[s, r] = cfg.avt_initial_step * span[s]
+        agents.flo[s, r] = agents.fhi[s, r] = NONE
+    if side == "hi":
+        hi[s] = v
+    else:
+        lo[s] = v
+    return s
 
 
 def separating_create(

@@ -10,22 +10,18 @@ import pytest
 
 from alex_agent import adapt
 from alex_agent.agents import AgentTable
-from alex_agent.avt import NONE
 from alex_agent.config import AlexConfig
 from alex_agent.signals import SignalTable
 from alex_agent.window import DemoWindow, inside
 
 
-# -- the definitions, over whole copies of the window -------------------------------------
+# -- the definitions, over whole copies of the window (the evidence counted and the
+# conflicts found afresh; the choice among them is the learner's own) --------------------
 def _choose_reduction_reference(
     agents: AgentTable, sig: SignalTable, window: DemoWindow, cfg: AlexConfig, r: int, tol: float
 ) -> tuple[int, str]:
-    present = np.flatnonzero(sig.present)
+    present, cut = adapt.reduction_cuts(agents, sig, cfg, r)
     p = present.size
-    x, span = sig.x[present], sig.span[present]
-    lo, hi = agents.lo[present, r], agents.hi[present, r]
-    eps = cfg.avt_min_step * span
-    cut = np.concatenate([x - eps, x + eps])  # new hi, new lo
     wx, wp, wa = window.recent(cfg.demo_window)
     own = np.flatnonzero(np.abs(wa - agents.action[r]) <= tol)
     count = np.zeros(2 * p, np.intp)
@@ -35,17 +31,7 @@ def _choose_reduction_reference(
             dx, dp = wx[np.ix_(own, present)], wp[np.ix_(own, present)]
             count[:p] = ((dx <= cut[:p]) | ~dp).sum(axis=0)
             count[p:] = ((dx >= cut[p:]) | ~dp).sum(axis=0)
-    best = np.flatnonzero(count == count.max())
-    if best.size > 1:
-        elo = np.where(np.isfinite(lo), lo, sig.lo[present])
-        ehi = np.where(np.isfinite(hi), hi, sig.hi[present])
-        width = ehi - elo
-        ok = (width > 0) & ~sig.degenerate()[present]
-        lost = np.concatenate([ehi - cut[:p], cut[p:] - elo]) / np.tile(np.where(ok, width, 1), 2)
-        loss = np.where(np.tile(ok, 2), np.clip(lost, 0.0, 1.0), 1.0)[best]
-        best = best[loss == loss.min()]
-    b = int(best[0])  # [hi of each signal..., lo of each signal...]: hi first, then order
-    return int(present[b % p]), ("hi" if b < p else "lo")
+    return adapt.pick_reduction(agents, sig, r, present, cut, count)
 
 
 def _separate_reference(
@@ -58,65 +44,26 @@ def _separate_reference(
     keep_lo: np.ndarray,
     keep_hi: np.ndarray,
 ) -> bool:
+    """Every cut tests the whole window again, through ``inside``."""
     wx, wp, wa = window.recent(cfg.consistency_window)
     if wa.size == 0:
         return True
     same = np.abs(wa - agents.action[r]) <= tol
     saved = agents.row_bounds(r)
-    lo, hi = agents.lo[:, r], agents.hi[:, r]  # views: cuts below write the table
+    lo, hi = agents.lo[:, r], agents.hi[:, r]  # views: the cuts write the table
     bounded = np.isfinite(lo) | np.isfinite(hi)
     other = ~same & wp[:, bounded].all(axis=1)
-    if not other.any():
-        return True
     ox, op = wx[other], wp[other]
-    own = np.flatnonzero(same)
-    ex, ep = wx[own], wp[own]
-    span = sig.span
+    ex, ep = wx[same], wp[same]
     changed = False
-    while True:
-        held = inside(ox, op, lo, hi)
-        if not held.any():
-            break
-        cx, cp = ox[held], op[held]
-        # distance of each conflict from the kept box, normalised (L-inf over its signals)
-        gap = np.maximum(keep_lo - cx, cx - keep_hi) / span
-        gap = np.where(cp & np.isfinite(gap), gap, -np.inf)
-        far = gap.max(axis=1)
-        if far.max() <= 0:  # a conflict inside the kept box: cannot be cut away
+    while (held := inside(ox, op, lo, hi)).any():
+        kept = inside(ex, ep, lo, hi)
+        if (
+            adapt.cut_nearest_conflict(agents, sig, cfg, r, ox[held], ex[kept], keep_lo, keep_hi)
+            is None
+        ):
             agents.set_row_bounds(r, saved)
             return False
-        c = int(np.argmin(np.where(far > 0, far, np.inf)))
-        d, dp = cx[c], cp[c]
-        # halfway, unless d is so near that halfway rounds to d itself (neighbouring
-        # floats): then at the kept box's edge, so that every cut leaves d out
-        up, down = (d + keep_hi) / 2, (d + keep_lo) / 2
-        up, down = np.where(up < d, up, keep_hi), np.where(down > d, down, keep_lo)
-        new_hi = np.where(dp & (d > keep_hi), up, np.nan)
-        new_lo = np.where(dp & (d < keep_lo), down, np.nan)
-        cand = [(s, "hi", v) for s, v in enumerate(new_hi) if not np.isnan(v)]
-        cand += [(s, "lo", v) for s, v in enumerate(new_lo) if not np.isnan(v)]
-        held_own = inside(ex, ep, lo, hi)
-        kx, kp = ex[held_own], ep[held_own]
-        best: tuple[int, float] | None = None
-        pick = cand[0]
-        for s, side, v in cand:
-            if side == "hi":
-                kept = int(((kx[:, s] <= v) | ~kp[:, s]).sum())
-                width_lost = (min(hi[s], sig.hi[s]) - v) / span[s]
-            else:
-                kept = int(((kx[:, s] >= v) | ~kp[:, s]).sum())
-                width_lost = (v - max(lo[s], sig.lo[s])) / span[s]
-            key = (kept, -float(width_lost))
-            if best is None or key > best:
-                best, pick = key, (s, side, v)
-        s, side, v = pick
-        if not (np.isfinite(lo[s]) or np.isfinite(hi[s])):
-            agents.dlo[s, r] = agents.dhi[s, r] = cfg.avt_initial_step * span[s]
-            agents.flo[s, r] = agents.fhi[s, r] = NONE
-        if side == "hi":
-            hi[s] = v
-        else:
-            lo[s] = v
         changed = True
     if changed:
         agents.refresh(r)
