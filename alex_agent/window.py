@@ -72,29 +72,35 @@ def rows_within(
     (NaN) failing it: one signal at a time, on the rows still left, so that a narrow box
     costs a few passes over ever fewer rows (give the most selective signals first); the
     last rows on the remaining signals at once."""
-    left = signals.size
-    for i, s in enumerate(signals.tolist()):
-        if rows.size * (left - i) <= _BLOCK:
-            rest = signals[i:]
-            v = x[rows][:, rest]  # rows, then columns: cheaper than np.ix_
-            kept: np.ndarray = rows[((v >= lo[rest]) & (v <= hi[rest])).all(axis=1)]
-            return kept
-        v = x[:, s][rows]  # a column view, then one gather: cheaper than x[rows, s]
-        rows = rows[(v >= lo[s]) & (v <= hi[s])]
-    return rows
+    return _filter(x, rows, lo, hi, signals, absent_passes=False)
 
 
 def rows_inside(
     x: np.ndarray, rows: np.ndarray, lo: np.ndarray, hi: np.ndarray, signals: np.ndarray
 ) -> np.ndarray:
     """As :func:`rows_within`, an absent signal passing (as :func:`inside` has it)."""
+    return _filter(x, rows, lo, hi, signals, absent_passes=True)
+
+
+def _filter(
+    x: np.ndarray,
+    rows: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    signals: np.ndarray,
+    absent_passes: bool,
+) -> np.ndarray:
+    def keep(v: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        ok: np.ndarray = ~((v < a) | (v > b)) if absent_passes else (v >= a) & (v <= b)
+        return ok
+
     left = signals.size
     for i, s in enumerate(signals.tolist()):
         if rows.size * (left - i) <= _BLOCK:
             rest = signals[i:]
             v = x[rows][:, rest]  # rows, then columns: cheaper than np.ix_
-            passed: np.ndarray = rows[(~((v < lo[rest]) | (v > hi[rest]))).all(axis=1)]
-            return passed
+            kept: np.ndarray = rows[keep(v, lo[rest], hi[rest]).all(axis=1)]
+            return kept
         v = x[:, s][rows]  # a column view, then one gather: cheaper than x[rows, s]
-        rows = rows[~((v < lo[s]) | (v > hi[s]))]
+        rows = rows[keep(v, lo[s], hi[s])]
     return rows
